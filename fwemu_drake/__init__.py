@@ -1,0 +1,39 @@
+"""fwemu_drake: a gimballed multicopter camera that emulates a fixed-wing aircraft's camera.
+
+The package implements *Dynamic System Emulation: Fixed Wing Dynamics on a
+Multicopter* on Drake's systems framework. Its blocks are scalar-convertible
+``LeafSystem`` s, one module each:
+
+- :mod:`fwemu_drake.fixed_wing` — aircraft plant and trim solver;
+- :mod:`fwemu_drake.multicopter_gimbal` — multicopter with roll–pitch gimbal;
+- :mod:`fwemu_drake.compensator` — the thrust double integrator.
+
+Parameters live in :mod:`fwemu_drake.params`, layouts in :mod:`fwemu_drake.layouts`.
+"""
+
+from .compensator import DynamicCompensator, DynamicCompensator_
+from .fixed_wing import FixedWingPlant, FixedWingPlant_, TrimPoint, trim_level_flight
+from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
+from .params import (
+    FixedWingParams,
+    MulticopterParams,
+    ParameterError,
+    load_fixed_wing_params,
+    load_multicopter_params,
+)
+
+__all__ = [
+    "DynamicCompensator",
+    "DynamicCompensator_",
+    "FixedWingParams",
+    "FixedWingPlant",
+    "FixedWingPlant_",
+    "MulticopterGimbalPlant",
+    "MulticopterGimbalPlant_",
+    "MulticopterParams",
+    "ParameterError",
+    "TrimPoint",
+    "load_fixed_wing_params",
+    "load_multicopter_params",
+    "trim_level_flight",
+]

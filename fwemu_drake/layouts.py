@@ -1,0 +1,42 @@
+"""Named state and port layouts shared by the blocks (``namedview`` s and slices).
+
+This module owns the order of every vector the blocks exchange, so that the
+dynamics, the controller, the loggers and the CSV writer agree on one layout.
+Vector groups are read with the slices (``FW_QUATERNION`` …) and single
+entries by name through the namedviews.
+"""
+
+from pydrake.common.containers import namedview
+
+FixedWingState = namedview(
+    "FixedWingState",
+    ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"],
+)
+"""Aircraft state (13): ``p_WA`` (m, W), ``q_WA``, ``v_A`` (m/s, body FLU), ``ω_A`` (rad/s, body)."""
+
+FixedWingControl = namedview("FixedWingControl", ["thrust", "aileron", "elevator", "rudder"])
+"""Aircraft input ``u_A`` (4): thrust F (N), aileron δa, elevator δe, rudder δr (rad)."""
+
+AirData = namedview("AirData", ["airspeed", "alpha", "beta"])
+"""Air data (3): airspeed V (m/s), angle of attack α (rad), sideslip β (rad)."""
+
+MulticopterState = namedview(
+    "MulticopterState",
+    ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz", "gimbal_roll", "gimbal_pitch"],
+)
+"""Multicopter state (15): ``p_WM`` (m), ``q_WM``, ``v_WM`` (m/s, expressed in W),
+``ω_M`` (rad/s, body), gimbal roll φ_G and pitch θ_G (rad)."""
+
+CompensatorState = namedview("CompensatorState", ["thrust", "thrust_rate"])
+"""Compensator state χ (2): thrust T (N) and its rate Ṫ (N/s)."""
+
+POSITION = slice(0, 3)
+QUATERNION = slice(3, 7)
+VELOCITY = slice(7, 10)
+ANGULAR_VELOCITY = slice(10, 13)
+GIMBAL_ANGLES = slice(13, 15)
+
+FIXED_WING_STATE_SIZE = 13
+MULTICOPTER_STATE_SIZE = 15
+COMPENSATOR_STATE_SIZE = 2
+CAMERA_POSE_SIZE = 7

@@ -1,0 +1,154 @@
+"""Scalar-generic rotation and quaternion helpers shared by every block.
+
+This module owns the project's attitude conventions (SPEC §1): quaternions
+are scalar first ``(w, x, y, z)`` and ``q_WB`` maps vectors from frame B to
+frame W. Every function works element-wise on ``float``, ``AutoDiffXd``,
+``Expression`` and :class:`fwemu_drake.jets.Jet` scalars (no Python branching
+on values, no ``math.*`` calls), so the same code serves simulation,
+linearisation, symbolic analysis and Taylor-series reference extraction.
+"""
+
+import numpy as np
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Returns the cross product ``a × b`` of two 3-vectors of any scalar type."""
+    return np.array(
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    )
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> object:
+    """Returns the dot product of two 3-vectors of any scalar type."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def matvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Returns ``R v`` for a 3×3 matrix and a 3-vector of any scalar type."""
+    return np.array([dot(R[i], v) for i in range(3)])
+
+
+def matTvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Returns ``Rᵀ v`` for a 3×3 matrix and a 3-vector of any scalar type."""
+    return np.array(
+        [R[0][i] * v[0] + R[1][i] * v[1] + R[2][i] * v[2] for i in range(3)]
+    )
+
+
+def rotation_matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
+    """Returns the rotation matrix of a quaternion, normalising it on the way.
+
+    Args:
+        q: quaternion ``(w, x, y, z)``, any non-zero norm. The result is the
+            rotation of ``q / |q|``: dividing the quadratic form by ``|q|²``
+            makes it exact without a square root.
+
+    Returns:
+        3×3 array ``R`` such that ``R v`` maps a vector from the quaternion's
+        body frame to its parent frame.
+    """
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return np.array(
+        [
+            [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+            [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+            [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)],
+        ]
+    )
+
+
+def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Returns the Hamilton product ``a ⊗ b`` of two scalar-first quaternions."""
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def quaternion_rate(q: np.ndarray, w_B: np.ndarray, stabilisation_rate: float = 1.0):
+    """Returns ``q̇ = ½ q ⊗ (0, ω_B) + k (1 − |q|²) q``.
+
+    Args:
+        q: quaternion ``q_WB`` (scalar first).
+        w_B: angular velocity of B in W, expressed in B (rad/s).
+        stabilisation_rate: ``k`` (1/s). The term vanishes on the unit sphere
+            (so trajectories are unchanged) and pulls integration drift of the
+            norm back to one instead of letting it accumulate silently.
+
+    Returns:
+        The quaternion time derivative (1/s), 4 entries.
+    """
+    half = 0.5
+    qdot = quaternion_product(q, np.array([0.0 * w_B[0], w_B[0], w_B[1], w_B[2]]))
+    norm_error = 1.0 - (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return np.array(
+        [half * qdot[i] + stabilisation_rate * norm_error * q[i] for i in range(4)]
+    )
+
+
+def quaternion_about_x(angle: object) -> np.ndarray:
+    """Returns ``q_x(angle)``, a rotation by ``angle`` (rad) about x."""
+    return np.array([np.cos(0.5 * angle), np.sin(0.5 * angle), 0.0 * angle, 0.0 * angle])
+
+
+def quaternion_about_y(angle: object) -> np.ndarray:
+    """Returns ``q_y(angle)``, a rotation by ``angle`` (rad) about y."""
+    return np.array([np.cos(0.5 * angle), 0.0 * angle, np.sin(0.5 * angle), 0.0 * angle])
+
+
+def rotation_about_x(angle: object) -> np.ndarray:
+    """Returns ``Rx(angle)`` (angle in rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0 + 0.0 * c, 0.0 * c, 0.0 * c], [0.0 * c, c, -s], [0.0 * c, s, c]])
+
+
+def rotation_about_y(angle: object) -> np.ndarray:
+    """Returns ``Ry(angle)`` (angle in rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0 * c, s], [0.0 * c, 1.0 + 0.0 * c, 0.0 * c], [-s, 0.0 * c, c]])
+
+
+def gimbal_rotation(roll: object, pitch: object) -> np.ndarray:
+    """Returns ``R_MC = Rx(φ_G) Ry(θ_G)``, the camera-to-body rotation (SPEC §1)."""
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    zero = 0.0 * cr
+    return np.array(
+        [[cp, zero, sp], [sr * sp, cr, -sr * cp], [-cr * sp, sr, cr * cp]]
+    )
+
+
+def gimbal_quaternion(roll: object, pitch: object) -> np.ndarray:
+    """Returns ``q_MC = q_x(φ_G) ⊗ q_y(θ_G)`` (SPEC §1)."""
+    return quaternion_product(quaternion_about_x(roll), quaternion_about_y(pitch))
+
+
+def quaternion_from_rotation_matrix(R: np.ndarray) -> np.ndarray:
+    """Returns the unit quaternion (w ≥ 0) of a float rotation matrix.
+
+    Float only (it branches), for initial conditions and post-processing.
+    """
+    from pydrake.math import RotationMatrix
+
+    q = RotationMatrix(np.asarray(R, dtype=float)).ToQuaternion()
+    out = np.array([q.w(), q.x(), q.y(), q.z()])
+    return out if out[0] >= 0 else -out
+
+
+def rotation_angle_between_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Returns the geodesic angle ``∠(R_aᵀ R_b)`` in degrees (float only)."""
+    R = np.asarray(R_a, dtype=float).T @ np.asarray(R_b, dtype=float)
+    # atan2 of (|sin|, cos) stays accurate near zero, where acos loses digits.
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return float(np.degrees(np.arctan2(0.5 * np.linalg.norm(skew), 0.5 * (np.trace(R) - 1.0))))

@@ -1,0 +1,54 @@
+"""Parameter files: packaged values, and every kind of bad input named in the error."""
+
+from pathlib import Path
+
+import pytest
+
+from fwemu_drake.params import DATA_DIR, ParameterError, load_fixed_wing_params, load_multicopter_params
+
+EDGE = (DATA_DIR / "edge540.yaml").read_text()
+ALTA = (DATA_DIR / "alta_x.yaml").read_text()
+
+
+def test_packaged_values_are_the_papers_table(edge540, alta_x):
+    assert edge540.mass_kg == 530.0
+    assert edge540.inertia_diagonal_kg_m2 == [2419.0, 2133.0, 4552.0]
+    assert (edge540.wingspan_m, edge540.wing_area_m2, edge540.mean_chord_m) == (7.40, 9.10, 1.23)
+    assert (edge540.aero.C_m_0, edge540.aero.C_m_alpha, edge540.aero.C_m_q, edge540.aero.C_m_delta_e) == (
+        -0.01, -0.5, -3.6, -0.5)
+    assert (edge540.aero.C_n_beta, edge540.aero.C_n_delta_r) == (0.25, -0.032)
+    assert alta_x.mass_kg == 10.6 and alta_x.inertia_diagonal_kg_m2 == [0.48, 0.48, 0.41]
+    assert alta_x.max_thrust_N() == pytest.approx(342.369, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    "text, loader, message",
+    [
+        (EDGE.replace("mass_kg: 530.0", "mass_kg: 0.0"), load_fixed_wing_params, "'mass_kg' must be positive"),
+        (EDGE.replace("mass_kg: 530.0", "mass_kg: -1"), load_fixed_wing_params, "'mass_kg' must be positive"),
+        (EDGE.replace("wing_area_m2: 9.10", "wing_area_m2: 0"), load_fixed_wing_params, "'wing_area_m2'"),
+        (EDGE.replace("mass_kg: 530.0\n", ""), load_fixed_wing_params, "missing or non-finite required value 'mass_kg'"),
+        (EDGE.replace("  C_m_q: -3.6\n", ""), load_fixed_wing_params, "'aero.C_m_q'"),
+        (EDGE.replace("C_L_alpha:", "C_L_alfa:"), load_fixed_wing_params, "unknown key 'aero.C_L_alfa' (did you mean 'C_L_alpha'?)"),
+        (EDGE.replace("[2419.0, 2133.0, 4552.0]", "[2419.0, -2133.0, 4552.0]"), load_fixed_wing_params,
+         "'inertia_diagonal_kg_m2[1]' must be positive"),
+        (EDGE.replace("inertia_xz_kg_m2: 0.0", "inertia_xz_kg_m2: 5000.0"), load_fixed_wing_params,
+         "not positive definite"),
+        (EDGE.replace("[2419.0, 2133.0, 4552.0]", "[2419.0, 2133.0]"), load_fixed_wing_params, "needs 3 values"),
+        (EDGE.replace("mass_kg: 530.0", "mass_kg: heavy"), load_fixed_wing_params, "could not convert"),
+        (ALTA.replace("[0.48, 0.48, 0.41]", "[0.1, 0.1, 0.41]"), load_multicopter_params, "triangle inequality"),
+        (ALTA.replace("mass_kg: 10.6", "mass_kg: 0"), load_multicopter_params, "'mass_kg' must be positive"),
+        (ALTA.replace("mass_kg: 10.6", "mass_kg: 50"), load_multicopter_params, "'max_takeoff_mass_kg'"),
+        (ALTA + "thrust_N: 3\n", load_multicopter_params, "unknown key 'thrust_N'"),
+        ("mass_kg: [1, 2", load_multicopter_params, "is not valid YAML"),
+    ],
+)
+def test_bad_parameters_raise_naming_the_field(text, loader, message):
+    with pytest.raises(ParameterError) as info:
+        loader(data=text)
+    assert message in str(info.value)
+
+
+def test_missing_file_is_named(tmp_path: Path):
+    with pytest.raises(ParameterError, match="cannot read .*nope.yaml"):
+        load_fixed_wing_params(tmp_path / "nope.yaml")
