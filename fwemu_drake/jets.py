@@ -4,103 +4,94 @@ This module owns the arithmetic that turns the plants' own scalar-generic
 model code into a generator of exact time derivatives (SPEC §5). A
 :class:`Jet` holds the Taylor coefficients ``c_k = x⁽ᵏ⁾(t₀)/k!`` of one
 scalar, ``k = 0 … n−1``. Sums, products, quotients, square roots and the
-trigonometric functions the models use are propagated by the standard
-recurrences, so ``f(jet)`` returns the Taylor coefficients of ``f(x(t))``
-with no truncation error beyond floating point. numpy's ufuncs on object
-arrays dispatch to the methods of the same names (``np.sqrt(jet)`` calls
-``jet.sqrt()``), which is what lets the generic model code run on jets.
+elementary functions the models use are propagated by the standard
+recurrences, so ``f(jet)`` gives the Taylor coefficients of ``f(x(t))`` with
+no truncation error: derivatives exact to floating point.
 
-:func:`taylor_coefficients_of_flow` integrates an autonomous ODE in jets:
-the coefficients of ``x(t)`` follow from ``x_{k+1} = [f(x)]_k / (k+1)``.
+numpy's ufuncs on object arrays dispatch to the methods of the same names
+(``np.sqrt(jet)`` calls ``jet.sqrt()``), which is what lets the generic model
+code run on jets. The coefficients are plain Python lists of any Drake
+scalar (float, AutoDiffXd, Expression), so jets are scalar-generic too.
+
+:func:`taylor_coefficients_of_flow` expands the solution of an autonomous ODE:
+its coefficients follow from ``x_{k+1} = [f(x)]_k / (k+1)``.
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
-
-
-def _as_coefficients(value: object, order_count: int) -> np.ndarray:
-    if isinstance(value, Jet):
-        return value.c
-    out = np.zeros(order_count)
-    out[0] = value
-    return out
+import pydrake.math as dm
 
 
 class Jet:
     """A truncated Taylor series in time of one scalar.
 
     Attributes:
-        c: float array of length ``n``; ``c[k]`` is the k-th Taylor coefficient
-            (``k!`` times the k-th time derivative).
+        c: list of length ``n``; ``c[k]`` is the k-th Taylor coefficient
+            (the k-th time derivative divided by ``k!``).
     """
 
     __slots__ = ("c",)
     __array_priority__ = 1000
 
-    def __init__(self, coefficients: np.ndarray):
-        self.c = np.asarray(coefficients, dtype=float)
+    def __init__(self, coefficients: Sequence[object]):
+        self.c = list(coefficients)
 
     @classmethod
-    def constant(cls, value: float, order_count: int) -> "Jet":
+    def constant(cls, value: object, order_count: int) -> "Jet":
         """Returns the jet of a constant ``value`` with ``order_count`` coefficients."""
-        return cls(_as_coefficients(value, order_count))
-
-    def derivative(self, k: int) -> float:
-        """Returns the k-th time derivative ``k! c_k``."""
-        return float(np.prod(np.arange(1, k + 1)) * self.c[k])
+        return cls([value] + [0.0 * value] * (order_count - 1))
 
     def __repr__(self) -> str:
-        return f"Jet({self.c.tolist()})"
+        return f"Jet({self.c})"
+
+    def _lift(self, other: object) -> "Jet":
+        return other if isinstance(other, Jet) else Jet.constant(other, len(self.c))
 
     # Arithmetic -----------------------------------------------------------
     def __add__(self, other: object) -> "Jet":
         if isinstance(other, Jet):
-            return Jet(self.c + other.c)
-        out = self.c.copy()
-        out[0] += other
-        return Jet(out)
+            return Jet([a + b for a, b in zip(self.c, other.c)])
+        return Jet([self.c[0] + other] + self.c[1:])
 
     __radd__ = __add__
 
     def __neg__(self) -> "Jet":
-        return Jet(-self.c)
+        return Jet([-a for a in self.c])
 
     def __pos__(self) -> "Jet":
         return self
 
     def __sub__(self, other: object) -> "Jet":
         if isinstance(other, Jet):
-            return Jet(self.c - other.c)
-        out = self.c.copy()
-        out[0] -= other
-        return Jet(out)
+            return Jet([a - b for a, b in zip(self.c, other.c)])
+        return Jet([self.c[0] - other] + self.c[1:])
 
     def __rsub__(self, other: object) -> "Jet":
-        out = -self.c
-        out[0] += other
-        return Jet(out)
+        return Jet([other - self.c[0]] + [-a for a in self.c[1:]])
 
     def __mul__(self, other: object) -> "Jet":
-        if isinstance(other, Jet):
-            return Jet(np.convolve(self.c, other.c)[: len(self.c)])
-        return Jet(self.c * other)
+        a = self.c
+        if not isinstance(other, Jet):
+            return Jet([x * other for x in a])
+        b = other.c
+        return Jet([sum(a[i] * b[k - i] for i in range(1, k + 1)) + a[0] * b[k] for k in range(len(a))])
 
     __rmul__ = __mul__
 
     def __truediv__(self, other: object) -> "Jet":
         if not isinstance(other, Jet):
-            return Jet(self.c / other)
+            inverse = 1.0 / other
+            return Jet([x * inverse for x in self.c])
         a, b = self.c, other.c
-        n = len(a)
-        out = np.empty(n)
         inverse_b0 = 1.0 / b[0]
-        for k in range(n):
-            out[k] = (a[k] - np.dot(b[1 : k + 1], out[k - 1 :: -1][:k])) * inverse_b0 if k else a[0] * inverse_b0
+        out = [a[0] * inverse_b0]
+        for k in range(1, len(a)):
+            out.append((a[k] - sum(b[j] * out[k - j] for j in range(1, k + 1))) * inverse_b0)
         return Jet(out)
 
     def __rtruediv__(self, other: object) -> "Jet":
-        return Jet.constant(other, len(self.c)) / self
+        return self._lift(other) / self
 
     def __pow__(self, exponent: int) -> "Jet":
         if exponent != int(exponent) or exponent < 0:
@@ -111,28 +102,35 @@ class Jet:
         return out
 
     # Calculus helpers -----------------------------------------------------
-    def _time_derivative(self) -> "Jet":
-        """Returns the jet of dx/dt, one coefficient shorter."""
-        return Jet(self.c[1:] * np.arange(1, len(self.c)))
+    def time_derivative(self) -> "Jet":
+        """Returns the jet of ``dx/dt``, one coefficient shorter."""
+        return Jet([k * self.c[k] for k in range(1, len(self.c))])
 
-    def _truncated(self, n: int) -> "Jet":
+    def truncated(self, n: int) -> "Jet":
+        """Returns the first ``n`` coefficients."""
         return Jet(self.c[:n])
 
     @staticmethod
-    def _integrate(value0: float, rate: "Jet") -> "Jet":
-        """Returns the jet whose value is ``value0`` and whose time derivative is ``rate``."""
-        return Jet(np.concatenate(([value0], rate.c / np.arange(1, len(rate.c) + 1))))
+    def integral(value0: object, rate: "Jet") -> "Jet":
+        """Returns the jet with value ``value0`` whose time derivative is ``rate``."""
+        return Jet([value0] + [r / (k + 1) for k, r in enumerate(rate.c)])
 
     # Elementary functions (numpy ufunc protocol for object arrays) --------
     def sqrt(self) -> "Jet":
         a = self.c
-        n = len(a)
-        out = np.empty(n)
-        out[0] = np.sqrt(a[0])
+        out = [dm.sqrt(a[0])]
         inverse = 0.5 / out[0]
-        for k in range(1, n):
-            out[k] = (a[k] - np.dot(out[1:k], out[k - 1 : 0 : -1])) * inverse
+        for k in range(1, len(a)):
+            out.append((a[k] - sum(out[j] * out[k - j] for j in range(1, k))) * inverse)
         return Jet(out)
+
+    def _sin_cos(self) -> tuple["Jet", "Jet"]:
+        a = self.c
+        s, c = [dm.sin(a[0])], [dm.cos(a[0])]
+        for k in range(1, len(a)):
+            s.append(sum(j * a[j] * c[k - j] for j in range(1, k + 1)) / k)
+            c.append(-sum(j * a[j] * s[k - j] for j in range(1, k + 1)) / k)
+        return Jet(s), Jet(c)
 
     def sin(self) -> "Jet":
         return self._sin_cos()[0]
@@ -140,85 +138,65 @@ class Jet:
     def cos(self) -> "Jet":
         return self._sin_cos()[1]
 
-    def _sin_cos(self) -> tuple["Jet", "Jet"]:
+    def exp(self) -> "Jet":
         a = self.c
-        n = len(a)
-        s = np.empty(n)
-        c = np.empty(n)
-        s[0], c[0] = np.sin(a[0]), np.cos(a[0])
-        weighted = a * np.arange(n)  # j a_j
-        for k in range(1, n):
-            s[k] = np.dot(weighted[1 : k + 1], c[k - 1 :: -1][:k]) / k
-            c[k] = -np.dot(weighted[1 : k + 1], s[k - 1 :: -1][:k]) / k
-        return Jet(s), Jet(c)
+        out = [dm.exp(a[0])]
+        for k in range(1, len(a)):
+            out.append(sum(j * a[j] * out[k - j] for j in range(1, k + 1)) / k)
+        return Jet(out)
 
     def arctan2(self, x: object) -> "Jet":
-        """``atan2(self, x)``: the angle whose sine is along ``self``."""
-        y = self
-        x = x if isinstance(x, Jet) else Jet.constant(x, len(y.c))
+        """``atan2(self, x)`` (rad): the angle of the point ``(x, self)``."""
+        y, x = self, self._lift(x)
         n = len(y.c)
-        value0 = np.arctan2(y.c[0], x.c[0])
+        value0 = dm.atan2(y.c[0], x.c[0])
         if n == 1:
             return Jet([value0])
-        xs, ys = x._truncated(n - 1), y._truncated(n - 1)
-        rate = (xs * y._time_derivative() - ys * x._time_derivative()) / (xs * xs + ys * ys)
-        return Jet._integrate(value0, rate)
+        xs, ys = x.truncated(n - 1), y.truncated(n - 1)
+        rate = (xs * y.time_derivative() - ys * x.time_derivative()) / (xs * xs + ys * ys)
+        return Jet.integral(value0, rate)
 
     def arcsin(self) -> "Jet":
         n = len(self.c)
-        value0 = np.arcsin(self.c[0])
+        value0 = dm.asin(self.c[0])
         if n == 1:
             return Jet([value0])
-        xs = self._truncated(n - 1)
-        rate = self._time_derivative() / (1.0 - xs * xs).sqrt()
-        return Jet._integrate(value0, rate)
-
-    def exp(self) -> "Jet":
-        a = self.c
-        n = len(a)
-        out = np.empty(n)
-        out[0] = np.exp(a[0])
-        weighted = a * np.arange(n)
-        for k in range(1, n):
-            out[k] = np.dot(weighted[1 : k + 1], out[k - 1 :: -1][:k]) / k
-        return Jet(out)
+        xs = self.truncated(n - 1)
+        return Jet.integral(value0, self.time_derivative() / (1.0 - xs * xs).sqrt())
 
 
-def jet_array(values: np.ndarray, coefficients: np.ndarray | None = None) -> np.ndarray:
-    """Returns an object array of jets.
-
-    Args:
-        values: shape (m,) values at t₀ (used when ``coefficients`` is None), or
-        coefficients: shape (m, n) Taylor coefficients.
-    """
-    if coefficients is None:
-        coefficients = np.asarray(values, dtype=float)[:, None]
-    return np.array([Jet(row) for row in coefficients], dtype=object)
+def jets_from_coefficients(coefficients: Sequence[Sequence[object]]) -> np.ndarray:
+    """Returns an object array of jets, one per row of Taylor coefficients."""
+    return np.array([Jet(row) for row in coefficients] + [None], dtype=object)[:-1]
 
 
-def coefficients_of(jets: np.ndarray, order_count: int) -> np.ndarray:
-    """Returns the (m, order_count) coefficient matrix of an array of jets or floats."""
-    return np.array([_as_coefficients(j, order_count)[:order_count] for j in jets])
+def coefficient_rows(values: Sequence[object], order_count: int) -> list[list[object]]:
+    """Returns the first ``order_count`` coefficients of each jet (or constant) in ``values``."""
+    rows = []
+    for v in values:
+        if isinstance(v, Jet):
+            rows.append(v.c[:order_count])
+        else:
+            rows.append([v] + [0.0 * v] * (order_count - 1))
+    return rows
 
 
 def taylor_coefficients_of_flow(
-    vector_field: Callable[[np.ndarray], np.ndarray], x0: np.ndarray, order: int
-) -> np.ndarray:
+    vector_field: Callable[[np.ndarray], np.ndarray], x0: Sequence[object], order: int
+) -> list[list[object]]:
     """Returns the Taylor coefficients of the solution of ``ẋ = f(x)``, ``x(0) = x0``.
 
     Args:
         vector_field: scalar-generic ``f``, called with object arrays of jets.
-        x0: initial state, shape (m,).
+        x0: initial state (m entries, any Drake scalar).
         order: highest coefficient wanted (``x⁽ᵒʳᵈᵉʳ⁾/order!``).
 
     Returns:
-        Array of shape (m, order + 1); row i holds ``x_i``'s coefficients.
+        m rows of ``order + 1`` coefficients.
     """
-    x0 = np.asarray(x0, dtype=float)
-    coefficients = np.zeros((len(x0), order + 1))
-    coefficients[:, 0] = x0
+    rows = [[value] for value in x0]
     for k in range(order):
-        jets = jet_array(None, coefficients[:, : k + 1])
-        rate = coefficients_of(vector_field(jets), k + 1)
-        coefficients[:, k + 1] = rate[:, k] / (k + 1)
-    return coefficients
+        rate = coefficient_rows(vector_field(jets_from_coefficients(rows)), k + 1)
+        for row, rate_row in zip(rows, rate):
+            row.append(rate_row[k] / (k + 1))
+    return rows

@@ -40,3 +40,22 @@ FIXED_WING_STATE_SIZE = 13
 MULTICOPTER_STATE_SIZE = 15
 COMPENSATOR_STATE_SIZE = 2
 CAMERA_POSE_SIZE = 7
+
+CameraReference = namedview(
+    "CameraReference",
+    [f"{name}_{axis}" for name in ("p", "v", "a", "j", "s") for axis in "xyz"]
+    + ["qw", "qx", "qy", "qz", "wx", "wy", "wz", "dwx", "dwy", "dwz"],
+)
+"""The reference ``v_MC`` (25): camera position ``p_AC`` (m, W) and its first four
+time derivatives (m/s … m/s⁴, W), the camera attitude ``q_WA``, its angular
+velocity ``ω_A`` (rad/s, body) and angular acceleration ``ω̇_A`` (rad/s², body)."""
+
+REF_POSITION = slice(0, 3)
+REF_VELOCITY = slice(3, 6)
+REF_ACCELERATION = slice(6, 9)
+REF_JERK = slice(9, 12)
+REF_SNAP = slice(12, 15)
+REF_QUATERNION = slice(15, 19)
+REF_ANGULAR_VELOCITY = slice(19, 22)
+REF_ANGULAR_ACCELERATION = slice(22, 25)
+CAMERA_REFERENCE_SIZE = 25

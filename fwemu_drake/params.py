@@ -145,6 +145,10 @@ def check_yaml_keys(raw: object, schema: type, where: str) -> None:
         field_type = hints[key]
         if dataclasses.is_dataclass(field_type):
             check_yaml_keys(value, field_type, path)
+        elif typing.get_origin(field_type) is list and isinstance(value, list):
+            (item_type,) = typing.get_args(field_type)
+            for i, item in enumerate(value):
+                check_yaml_keys(item, item_type, f"{path}[{i}]")
 
 
 def load_typed(schema: type, *, filename: str | Path | None = None, data: str | None = None):

@@ -1,0 +1,454 @@
+"""The dynamic feedback linearising controller of the extended multicopter (SPEC §6).
+
+This module owns the control law (:func:`dfl_control`), the controller gains
+(:class:`ControllerGains`), the start-on-the-reference state
+(:func:`initial_state_on_reference`, SPEC §7) and the Drake system
+:class:`DflController`.
+
+Linearising outputs of the extended system ``f̂_M`` (state ``x̂ = [x_M, χ]``,
+inputs ``û = [T̈, τ_φ, τ_θ, τ_ψ, φ̇_G, θ̇_G]``), with vector relative degree
+``r̂ = [4, 4, 4, 2, 1, 1]`` and ``Σ r̂ = 16 = N̂``:
+
+- the multicopter position ``p_WM`` (target ``p_AC − R_WM t_G``), order 4;
+- the heading output ``h = b1 · c2`` (target 0): the body x axis stays
+  orthogonal to the aircraft camera's y axis, which is exactly the condition
+  for the relative attitude ``R_WMᵀ R_WA`` to be reachable by a roll–pitch
+  gimbal. It is regular through any tilt (a loop passes 180°); its second
+  derivative holds ``τ_ψ`` with coefficient ``b2 · c2 = cos φ_G``; order 2;
+- the gimbal angles ``φ_G, θ_G`` (targets from ``R_WMᵀ R_WA``), order 1.
+
+``û = α(x̂) + β(x̂) v``, with ``v`` = reference highest derivatives plus linear
+error feedback (:class:`ControllerGains`). The decoupling matrix is
+``Δ̂ = [[b3/m, −T b2/(m Jxx), T b1/(m Jyy), 0, 0, 0], [0, 0, −b3·c2/Jyy,
+b2·c2/Jzz, 0, 0], [0₄ | I₂]]``, ``det Δ̂ = T² (b2·c2)/(m³ Jxx Jyy Jzz)``:
+singular where ``T = 0`` or ``cos φ_G = 0`` (on ``h = 0``).
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from .layouts import (
+    ANGULAR_VELOCITY,
+    CAMERA_REFERENCE_SIZE,
+    COMPENSATOR_STATE_SIZE,
+    MULTICOPTER_STATE_SIZE,
+    POSITION,
+    QUATERNION,
+    REF_ACCELERATION,
+    REF_ANGULAR_ACCELERATION,
+    REF_ANGULAR_VELOCITY,
+    REF_JERK,
+    REF_POSITION,
+    REF_QUATERNION,
+    REF_SNAP,
+    REF_VELOCITY,
+    VELOCITY,
+)
+from .params import MulticopterParams, ParameterError, load_multicopter_params, validate_multicopter_params
+from .rotation import (
+    cross,
+    dot,
+    gimbal_rotation,
+    matTvec,
+    matvec,
+    quaternion_from_rotation_matrix,
+    rotation_matrix_from_quaternion,
+)
+
+_E2 = np.array([0.0, 1.0, 0.0])
+
+
+@dataclasses.dataclass
+class ControllerGains:
+    """Closed-loop poles of each linearised channel (1/s; real, negative).
+
+    Each channel's error obeys ``∏ (s − λ_i) e = 0``. The defaults are those of
+    SPEC §6.1: −8 (×4) for position, ``k_d = 40, k_p = 400`` for heading and
+    ``k_g = 30 s⁻¹`` for the gimbal.
+    """
+
+    position_x_poles: list[float] = dataclasses.field(default_factory=lambda: [-8.0] * 4)
+    position_y_poles: list[float] = dataclasses.field(default_factory=lambda: [-8.0] * 4)
+    position_z_poles: list[float] = dataclasses.field(default_factory=lambda: [-8.0] * 4)
+    heading_poles: list[float] = dataclasses.field(default_factory=lambda: [-20.0, -20.0])
+    gimbal_roll_pole: float = -30.0
+    gimbal_pitch_pole: float = -30.0
+
+
+def feedback_coefficients(poles: list[float], order: int, channel: str) -> np.ndarray:
+    """Returns ``[k_0, …, k_{n−1}]`` of ``sⁿ + k_{n−1} sⁿ⁻¹ + … + k_0 = ∏ (s − λ_i)``.
+
+    Raises:
+        ParameterError: wrong count, or a pole that is not real and negative.
+    """
+    poles = list(np.atleast_1d(np.asarray(poles, dtype=float)))
+    if len(poles) != order:
+        raise ParameterError(f"controller '{channel}' needs {order} poles (1/s), got {len(poles)}: {poles}")
+    for pole in poles:
+        if not np.isfinite(pole) or pole >= 0.0:
+            raise ParameterError(
+                f"controller '{channel}' pole {pole} is not Hurwitz: poles must be real and negative (1/s)"
+            )
+    return np.poly(poles)[::-1][:-1].copy()
+
+
+@dataclasses.dataclass(frozen=True)
+class _Coefficients:
+    position: np.ndarray  # (4, 3): k_0 … k_3 for x, y, z
+    heading: np.ndarray  # (2,): k_p, k_d
+    gimbal: np.ndarray  # (2,): k_φ, k_θ
+
+
+def _coefficients(gains: ControllerGains) -> _Coefficients:
+    position = np.column_stack(
+        [
+            feedback_coefficients(gains.position_x_poles, 4, "position_x_poles"),
+            feedback_coefficients(gains.position_y_poles, 4, "position_y_poles"),
+            feedback_coefficients(gains.position_z_poles, 4, "position_z_poles"),
+        ]
+    )
+    heading = feedback_coefficients(gains.heading_poles, 2, "heading_poles")
+    gimbal = np.concatenate(
+        [
+            feedback_coefficients([gains.gimbal_roll_pole], 1, "gimbal_roll_pole"),
+            feedback_coefficients([gains.gimbal_pitch_pole], 1, "gimbal_pitch_pole"),
+        ]
+    )
+    return _Coefficients(position, heading, gimbal)
+
+
+def _wrap(angle: object) -> object:
+    """Wraps an angle (rad) to (−π, π] without branching."""
+    return np.arctan2(np.sin(angle), np.cos(angle))
+
+
+def dfl_control(
+    x_M: np.ndarray,
+    chi: np.ndarray,
+    reference: np.ndarray,
+    params: MulticopterParams,
+    coefficients: _Coefficients,
+    camera_lever_arm_M: np.ndarray,
+    external_v: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Returns ``(û, v, Δ_n)`` of the linearising control law. Scalar-generic.
+
+    Args:
+        x_M: multicopter state (15), see :class:`MulticopterGimbalPlant`.
+        chi: compensator state ``[T (N), Ṫ (N/s)]``.
+        reference: camera reference ``v_MC`` (25), see ``CameraReference``.
+        params: the multicopter.
+        coefficients: feedback coefficients (from :class:`ControllerGains`).
+        camera_lever_arm_M: gimbal camera lever arm ``t_G`` (m, body).
+        external_v: if given, the new input ``v`` (6) used instead of the
+            tracking law: ``[p⁽⁴⁾* (m/s⁴, W), ḧ* (1/s²), φ̇_G*, θ̇_G* (rad/s)]``.
+
+    Returns:
+        ``û = [T̈ (N/s²), τ (N·m, body), φ̇_G, θ̇_G (rad/s)]``; the commanded
+        ``v`` (6, units as ``external_v``); and the decoupling matrix with
+        scaled inputs, ``Δ_n = Δ̂ diag(m, Jxx/g, Jyy/g, Jzz, 1, 1)``, 6×6
+        flattened row-major (dimensionless at hover: ``det Δ_n =
+        (T/(m g))² b2·c2``).
+    """
+    m, g = params.mass_kg, params.gravity_m_s2
+    J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
+    p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
+    roll, pitch = x_M[13], x_M[14]
+    thrust, thrust_rate = chi[0], chi[1]
+    R = rotation_matrix_from_quaternion(x_M[QUATERNION])
+    b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
+    # ω × e3 and ω × (ω × e3) in body axes.
+    w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
+    w_x_w_x_e3 = cross(w, w_x_e3)
+    inverse_mass = 1.0 / m
+    acceleration = b3 * (thrust * inverse_mass) - np.array([0.0, 0.0, g])
+    jerk = (b3 * thrust_rate + matvec(R, w_x_e3) * thrust) * inverse_mass
+
+    # Position targets with the lever-arm compensation p_M* = p_AC − R t_G, its
+    # first two derivatives from the current state (higher ones need ω̈: neglected).
+    lever_W = matvec(R, camera_lever_arm_M)
+    w_x_lever = cross(w, camera_lever_arm_M)
+    p_target = reference[REF_POSITION] - lever_W
+    v_target = reference[REF_VELOCITY] - matvec(R, w_x_lever)
+    a_target = reference[REF_ACCELERATION] - matvec(R, cross(w, w_x_lever))
+
+    # Heading output h = b1 · c2 with the aircraft camera axes c_i = R_WA e_i.
+    R_WA = rotation_matrix_from_quaternion(reference[REF_QUATERNION])
+    w_A, wdot_A = reference[REF_ANGULAR_VELOCITY], reference[REF_ANGULAR_ACCELERATION]
+    c2 = R_WA[:, 1]
+    c2_dot = matvec(R_WA, cross(w_A, _E2))
+    c2_ddot = matvec(R_WA, cross(wdot_A, _E2) + cross(w_A, cross(w_A, _E2)))
+    R_w_x_e1 = b2 * w[2] - b3 * w[1]
+    R_w_x_w_x_e1 = matvec(R, cross(w, np.array([0.0 * w[0], w[2], -w[1]])))
+    heading = dot(b1, c2)
+    heading_rate = dot(R_w_x_e1, c2) + dot(b1, c2_dot)
+
+    # Gimbal targets from the relative attitude R_G* = R_WMᵀ R_WA (with h = 0, R_G* = Rx Ry).
+    R_G_target = R.T @ R_WA
+    roll_target = np.arctan2(R_G_target[2][1], R_G_target[1][1])
+    pitch_target = np.arctan2(R_G_target[0][2], R_G_target[0][0])
+    R_G = gimbal_rotation(roll, pitch)
+    w_relative = w_A - matTvec(R_G, w)
+
+    if external_v is None:
+        k = coefficients.position
+        snap_cmd = (
+            reference[REF_SNAP]
+            + k[3] * (reference[REF_JERK] - jerk)
+            + k[2] * (a_target - acceleration)
+            + k[1] * (v_target - v_W)
+            + k[0] * (p_target - p)
+        )
+        heading_cmd = -coefficients.heading[1] * heading_rate - coefficients.heading[0] * heading
+        roll_rate_cmd = (
+            w_relative[0] * np.cos(pitch) + w_relative[2] * np.sin(pitch)
+            + coefficients.gimbal[0] * _wrap(roll_target - roll)
+        )
+        pitch_rate_cmd = w_relative[1] + coefficients.gimbal[1] * _wrap(pitch_target - pitch)
+        v_cmd = np.concatenate([snap_cmd, [heading_cmd, roll_rate_cmd, pitch_rate_cmd]])
+    else:
+        v_cmd = np.asarray(external_v)
+        snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]
+        roll_rate_cmd, pitch_rate_cmd = v_cmd[4], v_cmd[5]
+
+    # m Rᵀ s* − 2Ṫ (ω×e3) − T ω×(ω×e3) = (T ω̇_y, −T ω̇_x, T̈).
+    body = matTvec(R, snap_cmd) * m - w_x_e3 * (2.0 * thrust_rate) - w_x_w_x_e3 * thrust
+    inverse_thrust = 1.0 / thrust
+    wdot_y = body[0] * inverse_thrust
+    wdot_x = -body[1] * inverse_thrust
+    thrust_accel = body[2]
+    # ḧ = R(ω×(ω×e1))·c2 + 2R(ω×e1)·ċ2 + b1·c̈2 + ω̇_z (b2·c2) − ω̇_y (b3·c2).
+    b2_c2, b3_c2 = dot(b2, c2), dot(b3, c2)
+    drift = dot(R_w_x_w_x_e1, c2) + 2.0 * dot(R_w_x_e1, c2_dot) + dot(b1, c2_ddot)
+    wdot_z = (heading_cmd - drift + wdot_y * b3_c2) / b2_c2
+    wdot = np.array([wdot_x, wdot_y, wdot_z])
+    gyroscopic = cross(w, w * J)
+    torque = wdot * J + gyroscopic
+    u_hat = np.concatenate([[thrust_accel], torque, [roll_rate_cmd, pitch_rate_cmd]])
+
+    # Scaled decoupling matrix Δ_n (see the docstring).
+    zero = 0.0 * thrust
+    scale = thrust * (1.0 / (m * g))
+    decoupling = np.array(
+        [
+            [b3[i], -scale * b2[i], scale * b1[i], zero, zero, zero] for i in range(3)
+        ]
+        + [
+            [zero, zero, -b3_c2 * (1.0 / g), b2_c2, zero, zero],
+            [zero, zero, zero, zero, 1.0 + zero, zero],
+            [zero, zero, zero, zero, zero, 1.0 + zero],
+        ]
+    )
+    return u_hat, v_cmd, decoupling.reshape(-1)
+
+
+@dataclasses.dataclass
+class InitialState:
+    """The extended multicopter state that starts exactly on the reference."""
+
+    multicopter: np.ndarray
+    """``x_M`` (15)."""
+    compensator: np.ndarray
+    """``χ = [T, Ṫ]`` (N, N/s)."""
+
+
+def initial_state_on_reference(
+    reference: np.ndarray,
+    params: MulticopterParams,
+    camera_lever_arm_M: np.ndarray = np.zeros(3),
+    position_offset_W: np.ndarray = np.zeros(3),
+) -> InitialState:
+    """Returns the multicopter state whose camera matches the reference (SPEC §7).
+
+    Camera pose, velocity, acceleration and jerk equal the reference's at t₀
+    (exactly for ``t_G = 0``; with a lever arm the acceleration and jerk
+    ignore its rotation terms): ``T = m|a + g e3|``, ``b3`` along ``a + g e3``,
+    ``b1 ∝ c2 × b3`` with ``b1·c1 > 0``; ``m Rᵀ j = (T ω_y, −T ω_x, Ṫ)``;
+    ``ω_z`` from ``ḣ = 0``; gimbal angles from ``R_WMᵀ R_WA``.
+
+    Args:
+        reference: the camera reference ``v_MC`` (25) at t₀.
+        params: the multicopter.
+        camera_lever_arm_M: ``t_G`` (m, body).
+        position_offset_W: added to the multicopter position (m, W).
+
+    Raises:
+        ParameterError: the reference needs zero thrust (free fall) or puts the
+            gimbal at its singularity, so no regular start exists.
+    """
+    ref = np.asarray(reference, dtype=float)
+    m, g = params.mass_kg, params.gravity_m_s2
+    specific_force = ref[REF_ACCELERATION] + np.array([0.0, 0.0, g])
+    thrust = m * np.linalg.norm(specific_force)
+    if thrust <= 1e-9 * m * g:
+        raise ParameterError("the reference starts in free fall: the multicopter would need zero thrust")
+    b3 = specific_force * (m / thrust)
+    R_WA = rotation_matrix_from_quaternion(ref[REF_QUATERNION])
+    c1, c2 = R_WA[:, 0], R_WA[:, 1]
+    b1 = np.cross(c2, b3)
+    if np.linalg.norm(b1) < 1e-9:
+        raise ParameterError("the reference puts the gimbal at its singularity (camera y axis along thrust)")
+    b1 /= np.linalg.norm(b1)
+    if b1 @ c1 < 0:
+        b1 = -b1
+    b2 = np.cross(b3, b1)
+    R = np.column_stack([b1, b2, b3])
+    body_jerk = m * R.T @ ref[REF_JERK]
+    w_y, w_x, thrust_rate = body_jerk[0] / thrust, -body_jerk[1] / thrust, body_jerk[2]
+    w_A = ref[REF_ANGULAR_VELOCITY]
+    c2_dot = R_WA @ np.cross(w_A, _E2)
+    w_z = (w_y * (b3 @ c2) - b1 @ c2_dot) / (b2 @ c2)
+    w = np.array([w_x, w_y, w_z])
+    R_G = R.T @ R_WA
+    roll, pitch = np.arctan2(R_G[2, 1], R_G[1, 1]), np.arctan2(R_G[0, 2], R_G[0, 0])
+    lever = np.asarray(camera_lever_arm_M, dtype=float)
+    x = np.concatenate([
+        ref[REF_POSITION] - R @ lever + np.asarray(position_offset_W, dtype=float),
+        quaternion_from_rotation_matrix(R),
+        ref[REF_VELOCITY] - R @ np.cross(w, lever),
+        w,
+        [roll, pitch],
+    ])
+    return InitialState(x, np.array([thrust, thrust_rate]))
+
+
+_CONTROL_SIZES = {"thrust_second_derivative": 1, "torque": 3, "gimbal_rate": 2, "commanded_v": 6,
+                  "decoupling_matrix": 36}
+
+
+@TemplateSystem.define("DflController_")
+def DflController_(T):
+    class Impl(LeafSystem_[T]):
+        """Dynamic feedback linearisation of the extended multicopter (SPEC §6).
+
+        .. pydrake_system::
+
+            name: DflController
+            input_ports:
+            - reference
+            - multicopter_state
+            - compensator_state
+            - v (only with external_v=True)
+            output_ports:
+            - thrust_second_derivative
+            - torque
+            - gimbal_rate
+            - commanded_v
+            - decoupling_matrix
+
+        - ``reference`` (25): ``v_MC`` from :class:`ReferenceCameraExtractor`.
+        - ``multicopter_state`` (15): the multicopter plant's ``state``.
+        - ``compensator_state`` (2): ``χ = [T (N), Ṫ (N/s)]``.
+        - ``v`` (6): with ``external_v=True``, the new input of the linearised
+          system, ``[p⁽⁴⁾ (m/s⁴, W), ḧ (1/s²), φ̇_G, θ̇_G (rad/s)]``, replacing
+          the tracking law (for Brunovsky-form analysis).
+        - ``thrust_second_derivative`` (1): ``T̈`` (N/s²), to the compensator.
+        - ``torque`` (3): ``τ`` (N·m, body FLU).
+        - ``gimbal_rate`` (2): ``[φ̇_G, θ̇_G]`` (rad/s).
+        - ``commanded_v`` (6): the ``v`` realised (units as the ``v`` input).
+        - ``decoupling_matrix`` (36): ``Δ̂`` with scaled inputs, row-major
+          (see :func:`dfl_control`); its smallest singular value is the
+          singularity margin.
+
+        All outputs come from one cached evaluation per context.
+        """
+
+        def _construct(self, params: MulticopterParams | None = None, gains: ControllerGains | None = None,
+                       camera_lever_arm_m=(0.0, 0.0, 0.0), external_v: bool = False, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.params = validate_multicopter_params(params or load_multicopter_params())
+            self.gains = gains or ControllerGains()
+            self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
+            self.external_v = bool(external_v)
+            self._coefficients = _coefficients(self.gains)
+            self._reference_port = self.DeclareVectorInputPort("reference", CAMERA_REFERENCE_SIZE)
+            self._state_port = self.DeclareVectorInputPort("multicopter_state", MULTICOPTER_STATE_SIZE)
+            self._compensator_port = self.DeclareVectorInputPort("compensator_state", COMPENSATOR_STATE_SIZE)
+            self._v_port = self.DeclareVectorInputPort("v", 6) if self.external_v else None
+            self._cache = self.DeclareCacheEntry(
+                "dfl_control", _value_producer(self._calc_control), {self.all_input_ports_ticket()}
+            )
+            self._outputs = {}
+            offset = 0
+            for name, size in _CONTROL_SIZES.items():
+                self._outputs[name] = self.DeclareVectorOutputPort(
+                    name, size, _slice_copier(self._cache, offset, size), {self._cache.ticket()}
+                )
+                offset += size
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.params, other.gains, other.camera_lever_arm_m, other.external_v,
+                            converter=converter)
+
+        def get_reference_input_port(self):
+            """Returns the ``reference`` input port."""
+            return self._reference_port
+
+        def get_multicopter_state_input_port(self):
+            """Returns the ``multicopter_state`` input port."""
+            return self._state_port
+
+        def get_compensator_state_input_port(self):
+            """Returns the ``compensator_state`` input port."""
+            return self._compensator_port
+
+        def get_v_input_port(self):
+            """Returns the ``v`` input port (``external_v=True`` only)."""
+            return self._v_port
+
+        def get_thrust_second_derivative_output_port(self):
+            """Returns the ``thrust_second_derivative`` output port."""
+            return self._outputs["thrust_second_derivative"]
+
+        def get_torque_output_port(self):
+            """Returns the ``torque`` output port."""
+            return self._outputs["torque"]
+
+        def get_gimbal_rate_output_port(self):
+            """Returns the ``gimbal_rate`` output port."""
+            return self._outputs["gimbal_rate"]
+
+        def get_commanded_v_output_port(self):
+            """Returns the ``commanded_v`` output port."""
+            return self._outputs["commanded_v"]
+
+        def get_decoupling_matrix_output_port(self):
+            """Returns the ``decoupling_matrix`` output port."""
+            return self._outputs["decoupling_matrix"]
+
+        def _calc_control(self, context) -> np.ndarray:
+            u_hat, v_cmd, decoupling = dfl_control(
+                self._state_port.Eval(context),
+                self._compensator_port.Eval(context),
+                self._reference_port.Eval(context),
+                self.params,
+                self._coefficients,
+                self.camera_lever_arm_m,
+                self._v_port.Eval(context) if self.external_v else None,
+            )
+            return np.concatenate([u_hat, v_cmd, decoupling])
+
+    return Impl
+
+
+def _value_producer(calc):
+    from pydrake.systems.framework import ValueProducer
+
+    def store(context, abstract_value):
+        abstract_value.set_value(calc(context))
+
+    return ValueProducer(allocate=lambda: Value[object](None), calc=store)
+
+
+def _slice_copier(cache_entry, offset: int, size: int):
+    def copy(context, output):
+        output.SetFromVector(cache_entry.Eval(context)[offset : offset + size])
+
+    return copy
+
+
+DflController = DflController_[None]

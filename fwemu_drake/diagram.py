@@ -1,0 +1,168 @@
+"""Builders that wire the five blocks into Drake Diagrams (SPEC §6–§8).
+
+This module owns :func:`build_emulation_diagram`, the pilot's input schedule
+(:func:`pilot_schedule`), the aircraft's start (:func:`aircraft_initial_state`)
+and the start on the reference (:func:`set_initial_conditions`). Users who
+build their own diagrams can reuse the last three with their own wiring.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
+
+from .compensator import DynamicCompensator
+from .dfl_controller import DflController, InitialState, initial_state_on_reference
+from .fixed_wing import FixedWingPlant, TrimPoint, trim_level_flight
+from .multicopter_gimbal import MulticopterGimbalPlant
+from .params import FixedWingParams, MulticopterParams
+from .reference import ReferenceCameraExtractor, camera_reference
+from .scenario import Scenario, aircraft_params, multicopter_params
+
+
+def aircraft_initial_state(scenario: Scenario, params: FixedWingParams) -> tuple[np.ndarray, TrimPoint]:
+    """Returns the aircraft's initial state (13) and the trim it comes from (SPEC §8).
+
+    Trimmed wings level for ``aircraft.trim_elevator_rad``, heading +x, at
+    ``aircraft.initial_position_m``; ``initial_speed_m_s`` (if set) rescales
+    the velocity and keeps the attitude.
+    """
+    trim = trim_level_flight(params, elevator_rad=scenario.aircraft.trim_elevator_rad)
+    x = trim.state.copy()
+    x[0:3] = scenario.aircraft.initial_position_m
+    if scenario.aircraft.initial_speed_m_s is not None:
+        x[7:10] *= scenario.aircraft.initial_speed_m_s / trim.speed_m_s
+    return x, trim
+
+
+def pilot_schedule(scenario: Scenario, trim: TrimPoint) -> tuple[np.ndarray, np.ndarray]:
+    """Returns the pilot's piecewise-constant input ``u_A(t)`` as (times (k,), inputs (4, k)).
+
+    Starts from the trim input; each step replaces the inputs it names from its
+    ``time_s`` on. The last column holds until ``duration_s``.
+    """
+    times, inputs = [0.0], [trim.control.copy()]
+    for step in scenario.pilot:
+        u = inputs[-1].copy()
+        for i, field in enumerate(("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")):
+            value = getattr(step, field)
+            if value is not None:
+                u[i] = value
+        if step.time_s <= times[-1]:
+            inputs[-1] = u
+        else:
+            times.append(step.time_s)
+            inputs.append(u)
+    times.append(max(scenario.duration_s, times[-1] + 1e-9))
+    inputs.append(inputs[-1])
+    return np.array(times), np.column_stack(inputs)
+
+
+@dataclasses.dataclass
+class EmulationDiagram:
+    """A built emulation: the Diagram, its named blocks and loggers, and what it was built from."""
+
+    diagram: Diagram
+    fixed_wing: FixedWingPlant
+    reference_extractor: ReferenceCameraExtractor
+    controller: DflController
+    compensator: DynamicCompensator
+    multicopter: MulticopterGimbalPlant
+    loggers: dict[str, VectorLogSink]
+    """Named loggers: ``aircraft_state``, ``aircraft_control``, ``air_data``,
+    ``reference``, ``multicopter_state``, ``camera_pose``, ``compensator_state``,
+    ``thrust_second_derivative``, ``torque``, ``gimbal_rate``, ``commanded_v``,
+    ``decoupling_matrix`` (all sampled every ``log_period_s``)."""
+    scenario: Scenario
+    aircraft_params: FixedWingParams
+    multicopter_params: MulticopterParams
+    trim: TrimPoint
+    aircraft_initial_state: np.ndarray
+
+
+def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
+    """Builds the closed-loop emulation Diagram of a scenario.
+
+    Subsystems (by name): ``pilot`` (u_A schedule), ``wind``, ``fixed_wing``,
+    ``reference_extractor``, ``controller``, ``compensator``, ``multicopter``,
+    and one ``VectorLogSink`` per entry of :attr:`EmulationDiagram.loggers`
+    (named ``<signal>_log``).
+    """
+    fw_params, mc_params = aircraft_params(scenario), multicopter_params(scenario)
+    x_A0, trim = aircraft_initial_state(scenario, fw_params)
+    times, inputs = pilot_schedule(scenario, trim)
+
+    builder = DiagramBuilder()
+    pilot = builder.AddNamedSystem("pilot", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, inputs)))
+    wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.asarray(scenario.aircraft.wind_velocity_m_s)))
+    fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(fw_params))
+    extractor = builder.AddNamedSystem(
+        "reference_extractor", ReferenceCameraExtractor(fw_params, scenario.aircraft.camera_lever_arm_m))
+    controller = builder.AddNamedSystem(
+        "controller", DflController(mc_params, scenario.controller, scenario.multicopter.camera_lever_arm_m))
+    compensator = builder.AddNamedSystem("compensator", DynamicCompensator())
+    multicopter = builder.AddNamedSystem(
+        "multicopter", MulticopterGimbalPlant(mc_params, scenario.multicopter.camera_lever_arm_m))
+
+    builder.Connect(pilot.get_output_port(), fixed_wing.get_control_input_port())
+    builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())
+    builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
+    builder.Connect(pilot.get_output_port(), extractor.get_aircraft_control_input_port())
+    builder.Connect(wind.get_output_port(), extractor.get_wind_velocity_input_port())
+    builder.Connect(extractor.get_reference_output_port(), controller.get_reference_input_port())
+    builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
+    builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
+    builder.Connect(controller.get_thrust_second_derivative_output_port(),
+                    compensator.get_thrust_second_derivative_input_port())
+    builder.Connect(compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
+    builder.Connect(controller.get_torque_output_port(), multicopter.get_torque_input_port())
+    builder.Connect(controller.get_gimbal_rate_output_port(), multicopter.get_gimbal_rate_input_port())
+
+    signals = {
+        "aircraft_state": fixed_wing.get_state_output_port(),
+        "aircraft_control": pilot.get_output_port(),
+        "air_data": fixed_wing.get_air_data_output_port(),
+        "reference": extractor.get_reference_output_port(),
+        "multicopter_state": multicopter.get_state_output_port(),
+        "camera_pose": multicopter.get_camera_pose_output_port(),
+        "compensator_state": compensator.get_state_output_port(),
+        "thrust_second_derivative": controller.get_thrust_second_derivative_output_port(),
+        "torque": controller.get_torque_output_port(),
+        "gimbal_rate": controller.get_gimbal_rate_output_port(),
+        "commanded_v": controller.get_commanded_v_output_port(),
+        "decoupling_matrix": controller.get_decoupling_matrix_output_port(),
+    }
+    loggers = {}
+    for name, port in signals.items():
+        logger = LogVectorOutput(port, builder, publish_period=scenario.log_period_s)
+        logger.set_name(f"{name}_log")
+        loggers[name] = logger
+    diagram = builder.Build()
+    diagram.set_name(f"emulation_{scenario.name}")
+    return EmulationDiagram(diagram, fixed_wing, extractor, controller, compensator, multicopter, loggers,
+                            scenario, fw_params, mc_params, trim, x_A0)
+
+
+def set_initial_conditions(emulation: EmulationDiagram, context: Context) -> InitialState:
+    """Starts the aircraft trimmed and the multicopter on its camera reference (SPEC §7).
+
+    The multicopter's position gets the scenario's ``initial_position_offset_m``.
+
+    Returns:
+        The extended multicopter state that was set.
+    """
+    scenario = emulation.scenario
+    _, inputs = pilot_schedule(scenario, emulation.trim)
+    x_A0 = emulation.aircraft_initial_state
+    reference = camera_reference(x_A0, inputs[:, 0], np.asarray(scenario.aircraft.wind_velocity_m_s),
+                                 emulation.aircraft_params, np.asarray(scenario.aircraft.camera_lever_arm_m))
+    start = initial_state_on_reference(reference, emulation.multicopter_params,
+                                       np.asarray(scenario.multicopter.camera_lever_arm_m),
+                                       np.asarray(scenario.multicopter.initial_position_offset_m))
+    diagram = emulation.diagram
+    diagram.GetMutableSubsystemContext(emulation.fixed_wing, context).SetContinuousState(x_A0)
+    diagram.GetMutableSubsystemContext(emulation.multicopter, context).SetContinuousState(start.multicopter)
+    diagram.GetMutableSubsystemContext(emulation.compensator, context).SetContinuousState(start.compensator)
+    return start

@@ -1,0 +1,18 @@
+# SPEC §8: from trimmed level flight, at t = 0 the elevator steps to −0.25 rad and
+# the thrust to 2000 N (full power, as a pilot enters a loop): one inside loop in 12 s.
+name: loop
+description: Edge 540 inside loop (δe −0.25 rad, 2000 N from t = 0), 12 s.
+duration_s: 12.0
+aircraft:
+  initial_position_m: [0.0, 0.0, 200.0]
+  trim_elevator_rad: -0.05
+  camera_lever_arm_m: [1.0, 0.0, 0.3]
+multicopter:
+  camera_lever_arm_m: [0.0, 0.0, 0.0]
+  initial_position_offset_m: [0.0, 0.0, 0.0]
+pilot:
+  - {time_s: 0.0, elevator_rad: -0.25, thrust_N: 2000.0}
+simulator_config:
+  integration_scheme: runge_kutta5
+  accuracy: 1.0e-8
+  max_step_size: 0.1
