@@ -1,4 +1,4 @@
-"""The ``fwemu`` command line: trim and fly the aircraft alone.
+"""The ``fwemu`` command line: run scenarios, trim and fly the aircraft alone.
 
 This module owns argument parsing and the terminal output of the tool.
 """
@@ -38,10 +38,42 @@ def _cmd_trim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .scenario import load_scenario
+    from .simulation import SimulationStopped, run_scenario
+
+    scenario = load_scenario(args.scenario, overrides=args.set)
+    out_dir = Path(args.out) if args.out else Path("results") / scenario.name
+    print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated) into {out_dir}/", file=sys.stderr)
+    try:
+        result = run_scenario(scenario, out_dir, progress=not args.quiet, figures=not args.no_figures)
+    except SimulationStopped as stopped:
+        print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
+        print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
+        return 3
+    m = result.metrics
+    print(f"{scenario.name}: camera error max {m['camera_position_error_max_m']:.3e} m, "
+          f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
+          f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.1f} s (real-time factor "
+          f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of ``fwemu``."""
     parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario; write metrics.json, trajectory.csv and figures")
+    run.add_argument("scenario", help="scenario YAML file (see scenarios/)")
+    run.add_argument("--out", default=None, help="output folder (default: results/<scenario name>/)")
+    run.add_argument("--set", action="append", default=[], metavar="YAML",
+                     help="YAML mapping merged over the scenario, e.g. "
+                          "--set 'multicopter: {initial_position_offset_m: [1, 0, 0.5]}' (repeatable)")
+    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.set_defaults(func=_cmd_run)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
     trim.add_argument("--elevator", type=float, default=-0.05, help="elevator δe (rad)")
     trim.add_argument("--duration", type=float, default=20.0, help="seconds to fly from trim (0: none)")

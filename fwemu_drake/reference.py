@@ -15,6 +15,7 @@ the reference cannot drift from the dynamics it differentiates.
 """
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -66,7 +67,7 @@ def camera_reference(
     return np.array(position_derivatives + attitude + rates + accelerations)
 
 
-@TemplateSystem.define("ReferenceCameraExtractor_")
+@TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))
 def ReferenceCameraExtractor_(T):
     class Impl(LeafSystem_[T]):
         """Exact camera-pose derivatives of the aircraft along its own dynamics.
@@ -89,10 +90,14 @@ def ReferenceCameraExtractor_(T):
           ``q_WA`` (unit), ``ω_A`` (rad/s, body), ``ω̇_A`` (rad/s², body).
           Direct feedthrough from all three inputs.
 
-        Scalar-generic: the Taylor arithmetic works on any Drake scalar, so the
-        AutoDiffXd and symbolic versions exist (at a numeric context the
-        symbolic version folds to constants; with symbolic states its
-        expressions grow with the derivative order, as SPEC §5 warns).
+        Scalar types: float and AutoDiffXd. :func:`camera_reference` itself runs
+        on symbolic scalars too (the Taylor arithmetic is generic), but the
+        system offers no Expression version on purpose: with symbolic inputs
+        the fourth-order Lie derivatives of the full aerodynamic model are
+        expression trees of impractical size (SPEC §5), and Drake's
+        direct-feedthrough analysis in ``DiagramBuilder.Build`` would build them
+        (minutes). Without it Drake takes the outputs as feedthrough, which
+        they are.
         """
 
         def _construct(self, params: FixedWingParams | None = None,
