@@ -23,6 +23,37 @@ import numpy as np
 import pydrake.math as dm
 
 
+def _product1(a, b):
+    return [a[0] * b[0]]
+
+
+def _product2(a, b):
+    return [a[0] * b[0], a[0] * b[1] + a[1] * b[0]]
+
+
+def _product3(a, b):
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return [a0 * b0, a0 * b1 + a1 * b0, a0 * b2 + a1 * b1 + a2 * b0]
+
+
+def _product4(a, b):
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return [a0 * b0, a0 * b1 + a1 * b0, a0 * b2 + a1 * b1 + a2 * b0, a0 * b3 + a1 * b2 + a2 * b1 + a3 * b0]
+
+
+def _product5(a, b):
+    a0, a1, a2, a3, a4 = a
+    b0, b1, b2, b3, b4 = b
+    return [a0 * b0, a0 * b1 + a1 * b0, a0 * b2 + a1 * b1 + a2 * b0, a0 * b3 + a1 * b2 + a2 * b1 + a3 * b0,
+            a0 * b4 + a1 * b3 + a2 * b2 + a3 * b1 + a4 * b0]
+
+
+# Unrolled Cauchy products for the lengths the extractor uses (orders ≤ 4): the hot loop.
+_CAUCHY_PRODUCTS = {1: _product1, 2: _product2, 3: _product3, 4: _product4, 5: _product5}
+
+
 class Jet:
     """A truncated Taylor series in time of one scalar.
 
@@ -75,7 +106,10 @@ class Jet:
         if not isinstance(other, Jet):
             return Jet([x * other for x in a])
         b = other.c
-        return Jet([sum(a[i] * b[k - i] for i in range(1, k + 1)) + a[0] * b[k] for k in range(len(a))])
+        n = len(a)
+        if n <= 5:
+            return Jet(_CAUCHY_PRODUCTS[n](a, b))
+        return Jet([sum(a[i] * b[k - i] for i in range(1, k + 1)) + a[0] * b[k] for k in range(n)])
 
     __rmul__ = __mul__
 

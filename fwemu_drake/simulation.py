@@ -98,7 +98,7 @@ def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
         if not (np.all(np.isfinite(x_A)) and np.all(np.isfinite(x_M)) and np.all(np.isfinite(chi))):
             return fail("diverged: a state became non-finite", t)
         if chi[0] / (m * g) < limits.min_thrust_to_weight:
-            return fail(f"singular: thrust fell to {chi[0]:.4g} N (T/W = {chi[0] / (m * g):.4g} < "
+            return fail(f"singular: thrust fell to {chi[0]:.4g} N (T/W = {chi[0] / (m * g):.4f} < "
                         f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)", t)
         cos_roll = abs(np.cos(x_M[13]))
         if cos_roll < limits.min_abs_cos_gimbal_roll:
@@ -239,7 +239,9 @@ def trajectory_table(log: RunLog, sample_period_s: float = 0.01) -> np.ndarray:
         log["camera_pose"], log["multicopter_state"][13:15], log["compensator_state"][0:1], log["torque"],
         log["gimbal_rate"], log.camera_position_error_m()[None, :], log.camera_attitude_error_deg()[None, :],
     ]).T
-    stride = max(1, int(round(sample_period_s / np.median(np.diff(log.t))))) if len(log.t) > 1 else 1
+    if len(log.t) < 2:
+        return columns.reshape(len(log.t), len(TRAJECTORY_COLUMNS))
+    stride = max(1, int(round(sample_period_s / np.median(np.diff(log.t)))))
     return columns[::stride]
 
 
@@ -255,7 +257,7 @@ def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> 
     np.savetxt(csv_path, trajectory_table(result.log), delimiter=",", header=",".join(TRAJECTORY_COLUMNS),
                comments="", fmt="%.10g")
     written.append(csv_path)
-    if figures:
+    if figures and len(result.log.t) > 1:
         from .plotting import save_figures
 
         written += save_figures(result, out_dir)
@@ -271,7 +273,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, progress: bool = True, fi
     try:
         result = simulate(scenario, progress=progress)
     except SimulationStopped as stopped:
-        if stopped.result is not None and len(stopped.result.log.t) > 1:
+        if stopped.result is not None:
             write_outputs(stopped.result, out_dir, figures=figures)
         raise
     write_outputs(result, out_dir, figures=figures)

@@ -1,6 +1,6 @@
 # SPEC §8: level flight, δe = −0.05 at trim thrust, trimmed: quasi-steady.
 name: level_flight
-description: Trimmed level flight of the Edge 540 (δe = −0.05 rad, trim thrust), 20 s.
+description: "Trimmed level flight of the Edge 540 (δe = −0.05 rad, trim thrust), 20 s."
 duration_s: 20.0
 aircraft:
   initial_position_m: [0.0, 0.0, 200.0]

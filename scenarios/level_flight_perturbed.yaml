@@ -1,6 +1,6 @@
 # SPEC §8: δe = −0.05 at trim thrust, started at 45 m/s with the trimmed attitude: a phugoid.
 name: level_flight_perturbed
-description: Edge 540 at trim elevator and thrust, started slow (45 m/s): phugoid, 20 s.
+description: "Edge 540 at trim elevator and thrust, started slow (45 m/s): a phugoid, 20 s."
 duration_s: 20.0
 aircraft:
   initial_position_m: [0.0, 0.0, 200.0]

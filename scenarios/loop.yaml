@@ -1,7 +1,7 @@
 # SPEC §8: from trimmed level flight, at t = 0 the elevator steps to −0.25 rad and
 # the thrust to 2000 N (full power, as a pilot enters a loop): one inside loop in 12 s.
 name: loop
-description: Edge 540 inside loop (δe −0.25 rad, 2000 N from t = 0), 12 s.
+description: "Edge 540 inside loop (δe −0.25 rad, 2000 N from t = 0), 12 s."
 duration_s: 12.0
 aircraft:
   initial_position_m: [0.0, 0.0, 200.0]

@@ -1,0 +1,171 @@
+"""DFL controller: linearisation exactness, start on the reference, decoupling, gains."""
+
+import numpy as np
+import pytest
+
+from fwemu_drake.dfl_controller import (
+    ControllerGains,
+    DflController,
+    _coefficients,
+    dfl_control,
+    feedback_coefficients,
+    initial_state_on_reference,
+)
+from fwemu_drake.fixed_wing import fixed_wing_state_derivative
+from fwemu_drake.jets import jets_from_coefficients, taylor_coefficients_of_flow
+from fwemu_drake.multicopter_gimbal import camera_pose, multicopter_state_derivative
+from fwemu_drake.params import ParameterError
+from fwemu_drake.reference import camera_reference
+from fwemu_drake.rotation import gimbal_rotation, rotation_matrix_from_quaternion
+
+LEVER_A = np.array([1.0, 0.0, 0.3])
+
+
+def _random_unit(rng, n=4):
+    q = rng.normal(size=n)
+    return q / np.linalg.norm(q)
+
+
+def _random_aircraft(rng):
+    x = np.concatenate([rng.normal(size=3) * 100, _random_unit(rng), [45 + 10 * rng.random(), rng.normal(), rng.normal()],
+                        rng.normal(size=3) * 0.5])
+    u = np.array([500 + 1500 * rng.random(), 0.1 * rng.normal(), -0.1 - 0.1 * rng.random(), 0.05 * rng.normal()])
+    return x, u
+
+
+def _random_multicopter(rng):
+    x = np.concatenate([rng.normal(size=3) * 10, _random_unit(rng), rng.normal(size=3) * 5, rng.normal(size=3),
+                        rng.uniform(-1.0, 1.0, size=2)])
+    chi = np.array([50 + 300 * rng.random(), 100 * rng.normal()])
+    return x, chi
+
+
+def _extended_flow(u_hat, params):
+    """Vector field of the extended system [x_M, χ] with û held constant."""
+
+    def flow(X):
+        x_M, chi = X[:15], X[15:17]
+        xdot = multicopter_state_derivative(x_M, chi[0], u_hat[1:4], u_hat[4:6], params)
+        return np.concatenate([xdot, [chi[1], u_hat[0] + 0.0 * chi[0]]])
+
+    return flow
+
+
+def test_output_derivatives_of_order_r_equal_the_commanded_v(edge540, alta_x):
+    """Relative degrees [4, 4, 4, 2, 1, 1]: p⁽⁴⁾, ḧ, φ̇, θ̇ of the extended plant under û equal v (≤ 1e-8 rel)."""
+    rng = np.random.default_rng(7)
+    coefficients = _coefficients(ControllerGains())
+    for _ in range(50):
+        x_A, u_A = _random_aircraft(rng)
+        reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+        x_M, chi = _random_multicopter(rng)
+        u_hat, v, _ = dfl_control(x_M, chi, reference, alta_x, coefficients, np.zeros(3))
+        rows = taylor_coefficients_of_flow(_extended_flow(u_hat, alta_x), np.concatenate([x_M, chi]), 4)
+        multicopter = jets_from_coefficients(rows)
+        aircraft = jets_from_coefficients(taylor_coefficients_of_flow(
+            lambda x: fixed_wing_state_derivative(x, u_A, np.zeros(3), edge540), x_A, 2))
+        snap = np.array([24.0 * multicopter[i].c[4] for i in range(3)])
+        b1 = rotation_matrix_from_quaternion(jets_from_coefficients([row[:3] for row in rows[3:7]]))[:, 0]
+        c2 = rotation_matrix_from_quaternion(aircraft[3:7])[:, 1]
+        heading = b1[0] * c2[0] + b1[1] * c2[1] + b1[2] * c2[2]
+        heading_ddot = 2.0 * heading.c[2]
+        realised = np.concatenate([snap, [heading_ddot, multicopter[13].c[1], multicopter[14].c[1]]])
+        np.testing.assert_allclose(realised, v, rtol=1e-8, atol=1e-8 * np.abs(v).max())
+
+
+def test_decoupling_matrix_determinant_in_closed_form(edge540, alta_x):
+    """det Δ_n = (T/(m g))² (b2·c2), the scaled form of det Δ̂ = T² (b2·c2)/(m³ Jxx Jyy Jzz)."""
+    rng = np.random.default_rng(8)
+    coefficients = _coefficients(ControllerGains())
+    weight = alta_x.mass_kg * alta_x.gravity_m_s2
+    for _ in range(20):
+        x_A, u_A = _random_aircraft(rng)
+        reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+        x_M, chi = _random_multicopter(rng)
+        _, _, decoupling = dfl_control(x_M, chi, reference, alta_x, coefficients, np.zeros(3))
+        R, R_WA = rotation_matrix_from_quaternion(x_M[3:7]), rotation_matrix_from_quaternion(reference[15:19])
+        expected = (chi[0] / weight) ** 2 * (R[:, 1] @ R_WA[:, 1])
+        assert np.linalg.det(decoupling.reshape(6, 6)) == pytest.approx(expected, rel=1e-10)
+
+
+def test_start_on_reference_matches_camera_pose_and_derivatives(edge540, alta_x):
+    rng = np.random.default_rng(9)
+    coefficients = _coefficients(ControllerGains())
+    for _ in range(10):
+        x_A, u_A = _random_aircraft(rng)
+        reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+        start = initial_state_on_reference(reference, alta_x)
+        pose = camera_pose(start.multicopter, np.zeros(3))
+        np.testing.assert_allclose(pose[0:3], reference[0:3], rtol=1e-14)
+        R_WC = rotation_matrix_from_quaternion(pose[3:7])
+        np.testing.assert_allclose(R_WC, rotation_matrix_from_quaternion(reference[15:19]), atol=1e-12)
+        # On the reference the controller commands exactly the reference's snap, and h = ḣ = 0.
+        u_hat, v, _ = dfl_control(start.multicopter, start.compensator, reference, alta_x, coefficients, np.zeros(3))
+        np.testing.assert_allclose(v[0:3], reference[12:15], rtol=1e-9, atol=1e-9)
+        assert abs(v[3]) < 1e-9
+        # Velocity, acceleration and jerk of the multicopter equal the reference's.
+        rows = taylor_coefficients_of_flow(_extended_flow(u_hat, alta_x),
+                                           np.concatenate([start.multicopter, start.compensator]), 3)
+        for order, factorial in ((1, 1.0), (2, 2.0), (3, 6.0)):
+            got = np.array([rows[i][order] * factorial for i in range(3)])
+            np.testing.assert_allclose(got, reference[3 * order:3 * order + 3], rtol=1e-10, atol=1e-9)
+        # Gimbal angles reproduce the relative attitude.
+        R = rotation_matrix_from_quaternion(start.multicopter[3:7])
+        np.testing.assert_allclose(gimbal_rotation(*start.multicopter[13:15]),
+                                   R.T @ rotation_matrix_from_quaternion(reference[15:19]), atol=1e-12)
+
+
+def test_start_on_reference_refuses_free_fall(alta_x):
+    reference = np.zeros(25)
+    reference[8] = -alta_x.gravity_m_s2
+    reference[15] = 1.0
+    with pytest.raises(ParameterError, match="free fall"):
+        initial_state_on_reference(reference, alta_x)
+
+
+def test_feedback_coefficients_and_validation():
+    np.testing.assert_allclose(feedback_coefficients([-8] * 4, 4, "p"), [4096, 2048, 384, 32])
+    np.testing.assert_allclose(feedback_coefficients([-20, -20], 2, "h"), [400, 40])
+    with pytest.raises(ParameterError, match="'position_x_poles' needs 4 poles"):
+        _coefficients(ControllerGains(position_x_poles=[-1, -2]))
+    with pytest.raises(ParameterError, match="'heading_poles' pole 1.0 is not Hurwitz"):
+        _coefficients(ControllerGains(heading_poles=[-1, 1]))
+    with pytest.raises(ParameterError, match="'gimbal_pitch_pole' pole 0.0 is not Hurwitz"):
+        _coefficients(ControllerGains(gimbal_pitch_pole=0.0))
+
+
+def test_system_outputs_and_scalar_conversion(edge540, alta_x):
+    rng = np.random.default_rng(10)
+    gains = ControllerGains(position_z_poles=[-3, -4, -5, -6], heading_poles=[-10, -12], gimbal_roll_pole=-7)
+    controller = DflController(alta_x, gains, camera_lever_arm_m=[0.05, 0.0, -0.1])
+    x_A, u_A = _random_aircraft(rng)
+    reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+    x_M, chi = _random_multicopter(rng)
+    u_hat, v, decoupling = dfl_control(x_M, chi, reference, alta_x, _coefficients(gains), np.array([0.05, 0, -0.1]))
+    for system in (controller, controller.ToAutoDiffXd(), controller.ToSymbolic()):
+        context = system.CreateDefaultContext()
+        system.get_reference_input_port().FixValue(context, reference)
+        system.get_multicopter_state_input_port().FixValue(context, x_M)
+        system.get_compensator_state_input_port().FixValue(context, chi)
+        to_float = np.vectorize(lambda z: float(z.Evaluate()) if hasattr(z, "Evaluate") else float(
+            z.value() if hasattr(z, "value") else z))
+        got = np.concatenate([to_float(system.GetOutputPort(name).Eval(context)) for name in
+                              ("thrust_second_derivative", "torque", "gimbal_rate", "commanded_v",
+                               "decoupling_matrix")])
+        np.testing.assert_allclose(got, np.concatenate([u_hat, v, decoupling]), rtol=1e-12, atol=1e-12)
+
+
+def test_external_v_input_realises_v(edge540, alta_x):
+    rng = np.random.default_rng(11)
+    controller = DflController(alta_x, external_v=True)
+    x_A, u_A = _random_aircraft(rng)
+    reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+    x_M, chi = _random_multicopter(rng)
+    v = rng.normal(size=6)
+    context = controller.CreateDefaultContext()
+    controller.get_reference_input_port().FixValue(context, reference)
+    controller.get_multicopter_state_input_port().FixValue(context, x_M)
+    controller.get_compensator_state_input_port().FixValue(context, chi)
+    controller.get_v_input_port().FixValue(context, v)
+    np.testing.assert_array_equal(controller.get_commanded_v_output_port().Eval(context), v)
+    np.testing.assert_allclose(controller.get_gimbal_rate_output_port().Eval(context), v[4:6])

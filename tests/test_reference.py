@@ -1,0 +1,99 @@
+"""Reference extractor: exact derivatives against high-order finite differences of a fine simulation."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from fwemu_drake.fixed_wing import FixedWingPlant, trim_level_flight
+from fwemu_drake.reference import ReferenceCameraExtractor, camera_reference
+from fwemu_drake.rotation import rotation_matrix_from_quaternion
+
+LEVER = np.array([1.0, 0.0, 0.3])
+
+
+def fornberg_weights(offsets: np.ndarray, order: int) -> np.ndarray:
+    """Finite-difference weights for the ``order``-th derivative at 0 on the given offsets (Taylor system)."""
+    n = len(offsets)
+    A = np.array([offsets**k / np.prod(np.arange(1, k + 1)) for k in range(n)])
+    rhs = np.zeros(n)
+    rhs[order] = 1.0
+    return np.linalg.solve(A, rhs)
+
+
+@pytest.fixture(scope="module")
+def fine_loop(edge540):
+    """The loop's aircraft, integrated at accuracy 1e-13 and sampled at t0 + k h."""
+    trim = trim_level_flight(edge540, elevator_rad=-0.05)
+    control = np.array([2000.0, 0.0, -0.25, 0.0])
+    plant = FixedWingPlant(edge540)
+    context = plant.CreateDefaultContext()
+    x0 = trim.state.copy()
+    x0[2] = 200.0
+    context.SetContinuousState(x0)
+    plant.get_control_input_port().FixValue(context, control)
+    simulator = Simulator(plant, context)
+    integrator = simulator.get_mutable_integrator()
+    integrator.set_target_accuracy(1e-13)
+    t0, h, half_width = 3.0, 0.04, 6
+    times = t0 + h * np.arange(-half_width, half_width + 1)
+    states = []
+    for t in times:
+        simulator.AdvanceTo(t)
+        states.append(context.get_continuous_state_vector().CopyToVector())
+    return dict(control=control, times=times, states=np.array(states), h=h, centre=half_width)
+
+
+def test_derivatives_match_finite_differences(edge540, fine_loop):
+    """Step choice: h = 0.04 s on 13 points gives stencils of order ≥ 9 (h⁹ ≈ 3e-13 truncation); the
+    trajectory's integration noise (~1e-11 m) divided by h⁴ ≈ 2.6e-6 s⁴ stays ~1e-5 m/s⁴ for the snap."""
+    states, h, c = fine_loop["states"], fine_loop["h"], fine_loop["centre"]
+    p_AC = np.array([x[0:3] + rotation_matrix_from_quaternion(x[3:7]) @ LEVER for x in states])
+    offsets = (fine_loop["times"] - fine_loop["times"][c]) / h
+    reference = camera_reference(states[c], fine_loop["control"], np.zeros(3), edge540, LEVER)
+    np.testing.assert_allclose(reference[0:3], p_AC[c], rtol=1e-15)
+    tolerances = {1: 1e-6, 2: 1e-6, 3: 1e-5, 4: 1e-3}
+    for order, tolerance in tolerances.items():
+        fd = fornberg_weights(offsets, order) @ p_AC / h**order
+        exact = reference[3 * order: 3 * order + 3]
+        relative = np.linalg.norm(exact - fd) / np.linalg.norm(exact)
+        assert relative < tolerance, (order, exact, fd, relative)
+    # Angular velocity and acceleration.
+    omega = states[:, 10:13]
+    np.testing.assert_allclose(reference[19:22], omega[c], rtol=1e-15)
+    fd_wdot = fornberg_weights(offsets, 1) @ omega / h
+    assert np.linalg.norm(reference[22:25] - fd_wdot) / np.linalg.norm(fd_wdot) < 1e-6
+    np.testing.assert_allclose(reference[15:19], states[c, 3:7] / np.linalg.norm(states[c, 3:7]), rtol=1e-15)
+
+
+def test_first_derivatives_in_closed_form(edge540):
+    """ṗ_AC = R (v + ω × t_AC) and ω̇ = J⁻¹(M − ω × J ω) from the plant itself."""
+    rng = np.random.default_rng(3)
+    plant = FixedWingPlant(edge540)
+    for _ in range(5):
+        q = rng.normal(size=4)
+        x = np.concatenate([rng.normal(size=3) * 50, q / np.linalg.norm(q), [50, 3, -2], rng.normal(size=3) * 0.5])
+        u = np.array([800.0, 0.05, -0.1, 0.02])
+        wind = rng.normal(size=3)
+        reference = camera_reference(x, u, wind, edge540, LEVER)
+        R = rotation_matrix_from_quaternion(x[3:7])
+        np.testing.assert_allclose(reference[3:6], R @ (x[7:10] + np.cross(x[10:13], LEVER)), rtol=1e-13)
+        context = plant.CreateDefaultContext()
+        context.SetContinuousState(x)
+        plant.get_control_input_port().FixValue(context, u)
+        plant.get_wind_velocity_input_port().FixValue(context, wind)
+        np.testing.assert_allclose(reference[22:25], plant.EvalTimeDerivatives(context).CopyToVector()[10:13],
+                                   rtol=1e-13)
+
+
+def test_system_matches_function_and_autodiff_version(edge540, fine_loop):
+    extractor = ReferenceCameraExtractor(edge540, LEVER)
+    x = fine_loop["states"][fine_loop["centre"]]
+    expected = camera_reference(x, fine_loop["control"], np.zeros(3), edge540, LEVER)
+    for system in (extractor, extractor.ToAutoDiffXd()):
+        context = system.CreateDefaultContext()
+        system.get_aircraft_state_input_port().FixValue(context, x)
+        system.get_aircraft_control_input_port().FixValue(context, fine_loop["control"])
+        got = system.get_reference_output_port().Eval(context)
+        got = np.array([v.value() if hasattr(v, "value") else v for v in got])
+        np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-14)
+    assert np.array_equal(extractor.ToAutoDiffXd().camera_lever_arm_m, LEVER)
