@@ -6,14 +6,20 @@ Multicopter* on Drake's systems framework. Its blocks are scalar-convertible
 
 - :mod:`fwemu_drake.fixed_wing` — aircraft plant and trim solver;
 - :mod:`fwemu_drake.multicopter_gimbal` — multicopter with roll–pitch gimbal;
-- :mod:`fwemu_drake.compensator` — the thrust double integrator.
+- :mod:`fwemu_drake.compensator` — the thrust double integrator;
+- :mod:`fwemu_drake.reference` — exact camera derivatives of the aircraft;
+- :mod:`fwemu_drake.dfl_controller` — the linearising controller.
 
-Parameters live in :mod:`fwemu_drake.params`, layouts in :mod:`fwemu_drake.layouts`.
+:mod:`fwemu_drake.diagram` wires them; :mod:`fwemu_drake.scenario` and
+:mod:`fwemu_drake.simulation` run scenario files; parameters live in
+:mod:`fwemu_drake.params`, layouts in :mod:`fwemu_drake.layouts`.
 """
 
 from .compensator import DynamicCompensator, DynamicCompensator_
+from .dfl_controller import ControllerGains, DflController, DflController_
 from .fixed_wing import FixedWingPlant, FixedWingPlant_, TrimPoint, trim_level_flight
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
+from .reference import ReferenceCameraExtractor, ReferenceCameraExtractor_
 from .params import (
     FixedWingParams,
     MulticopterParams,
@@ -23,6 +29,11 @@ from .params import (
 )
 
 __all__ = [
+    "ControllerGains",
+    "DflController",
+    "DflController_",
+    "ReferenceCameraExtractor",
+    "ReferenceCameraExtractor_",
     "DynamicCompensator",
     "DynamicCompensator_",
     "FixedWingParams",

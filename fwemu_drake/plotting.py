@@ -78,7 +78,7 @@ def plot_tracking(log, axes=None):
         series = positions if k < 3 else attitudes
         for data, label, (color, ls, lw) in zip(series, labels, styles):
             axes[k].plot(log.t, data[k % 3], color=color, ls=ls, lw=lw, label=label)
-        axes[k].set_ylabel(name)
+        axes[k].set_ylabel(name if k != 4 else "pitch (deg; FLU: nose up < 0)")
         axes[k].grid(alpha=0.3)
     for ax in axes[3:]:
         ax.set_xlabel("time (s)")

@@ -1,0 +1,21 @@
+"""The README's promises: its two commands, and its custom-diagram example runs."""
+
+import re
+from pathlib import Path
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def test_readme_opens_with_the_two_commands():
+    blocks = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
+    assert blocks[0].endswith("fwemu run scenarios/loop.yaml")
+    assert "pip install -e '.[test]'" in blocks[1] and blocks[1].endswith("python -m pytest -q")
+
+
+def test_custom_diagram_example_runs_and_tracks(capsys):
+    example = README.split("<!-- custom-diagram-example -->", 1)[1]
+    code = re.search(r"```python\n(.*?)\n```", example, flags=re.S).group(1)
+    exec(compile(code, "README example", "exec"), {})
+    printed = capsys.readouterr().out
+    error = float(re.search(r"error after 1 s: (\S+) m", printed).group(1))
+    assert error < 1e-6

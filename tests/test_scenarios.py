@@ -1,0 +1,159 @@
+"""Scenario files and the closed loop: the issue's accuracy bars, convergence, stops, bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwemu_drake.params import ParameterError
+from fwemu_drake.scenario import load_scenario
+from fwemu_drake.simulation import TRAJECTORY_COLUMNS, SimulationStopped, run_scenario, simulate
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+REQUIRED_METRICS = [
+    "camera_position_error_max_m", "camera_position_error_rms_m", "camera_attitude_error_max_deg",
+    "camera_attitude_error_rms_deg", "thrust_to_weight_min", "thrust_to_weight_max", "multicopter_tilt_max_deg",
+    "gimbal_rate_max_deg_s", "min_abs_cos_gimbal_roll", "decoupling_min_singular_value", "wall_time_s",
+    "realtime_factor", "integrator_steps",
+]
+
+
+def test_scenario_files_are_spec_section_8():
+    level = load_scenario(SCENARIOS / "level_flight.yaml")
+    perturbed = load_scenario(SCENARIOS / "level_flight_perturbed.yaml")
+    loop = load_scenario(SCENARIOS / "loop.yaml")
+    for s in (level, perturbed, loop):
+        assert s.aircraft.initial_position_m == [0.0, 0.0, 200.0]
+        assert s.aircraft.trim_elevator_rad == -0.05
+        assert s.aircraft.camera_lever_arm_m == [1.0, 0.0, 0.3]
+        assert s.multicopter.camera_lever_arm_m == [0.0, 0.0, 0.0]
+        assert s.multicopter.initial_position_offset_m == [0.0, 0.0, 0.0]
+    assert (level.duration_s, perturbed.duration_s, loop.duration_s) == (20.0, 20.0, 12.0)
+    assert level.pilot == [] and perturbed.pilot == [] and perturbed.aircraft.initial_speed_m_s == 45.0
+    assert len(loop.pilot) == 1 and loop.pilot[0].time_s == 0.0
+    assert (loop.pilot[0].elevator_rad, loop.pilot[0].thrust_N) == (-0.25, 2000.0)
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("controler: {}", "unknown key 'controler' (did you mean 'controller'?)"),
+        ("aircraft: {camera_lever_arm: [1, 0, 0]}", "unknown key 'aircraft.camera_lever_arm'"),
+        ("pilot: [{time_s: 1.0, elevatr_rad: 0.1}]", "unknown key 'pilot[0].elevatr_rad'"),
+        ("duration_s: -1", "'duration_s' must be a positive"),
+        ("duration_s: twelve", "could not convert"),
+        ("controller: {position_z_poles: [-1, -2, 3, -4]}", "'position_z_poles' pole 3.0 is not Hurwitz"),
+        ("pilot: [{time_s: 0.0, thrust_N: -5}]", "'pilot[0].thrust_N' must be a non-negative"),
+        ("pilot: [{time_s: 2.0}, {time_s: 1.0}]", "'pilot[1].time_s' (1.0) is earlier"),
+        ("aircraft: {initial_speed_m_s: 0}", "'aircraft.initial_speed_m_s' must be positive"),
+        ("multicopter: {camera_lever_arm_m: [1, 0]}", "'multicopter.camera_lever_arm_m' needs 3"),
+        ("simulator_config: {integration_scheme: rk45}", "'simulator_config.integration_scheme'"),
+        ("simulation_mode: turbo", "'simulation_mode'"),
+        ("multicopter: {params_file: /nonexistent.yaml}", "cannot read /nonexistent.yaml"),
+        ("[1, 2", "is not valid YAML"),
+    ],
+)
+def test_bad_scenarios_are_refused_naming_the_field(override, message):
+    with pytest.raises(ParameterError) as info:
+        load_scenario(SCENARIOS / "loop.yaml", overrides=[override])
+    assert message in str(info.value)
+
+
+def test_bad_scenario_stops_the_cli_before_simulation(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((SCENARIOS / "loop.yaml").read_text().replace("duration_s: 12.0", "duration_s: 12.0\nspeed: 3"))
+    run = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "run", str(bad), "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True)
+    assert run.returncode == 2
+    assert "unknown key 'speed'" in run.stderr
+    assert "Traceback" not in run.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_singular_start_stops_with_named_reason_and_writes_what_it_has(tmp_path):
+    scenario = load_scenario(SCENARIOS / "level_flight.yaml",
+                             overrides=["duration_s: 1.0", "limits: {min_thrust_to_weight: 1.5}"])
+    with pytest.raises(SimulationStopped, match=r"singular: thrust fell to 104 N \(T/W = 1.0000") as info:
+        run_scenario(scenario, tmp_path, progress=False)
+    assert info.value.time_s == 0.0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"].startswith("stopped: singular: thrust fell")
+
+
+def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
+    run = subprocess.run(
+        [sys.executable, "-m", "fwemu_drake.cli", "run", str(SCENARIOS / "loop.yaml"), "--out", str(tmp_path),
+         "--set", "duration_s: 0.5", "--quiet"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    for key in REQUIRED_METRICS:
+        assert key in metrics and np.isfinite(metrics[key]), key
+    assert metrics["camera_position_error_max_m"] < 1e-6
+    table = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    assert list(table.dtype.names) == TRAJECTORY_COLUMNS
+    np.testing.assert_allclose(np.diff(table["t"]), 0.01, atol=1e-9)  # 100 Hz
+    assert table["t"][-1] == pytest.approx(0.5)
+    for name in ("trajectory_3d.png", "tracking.png", "errors.png", "actuation.png"):
+        assert (tmp_path / name).stat().st_size > 20_000, name
+
+
+@pytest.fixture(scope="module")
+def loop_result():
+    return simulate(load_scenario(SCENARIOS / "loop.yaml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["level_flight", "level_flight_perturbed"])
+def test_level_scenarios_meet_the_bars(name):
+    metrics = simulate(load_scenario(SCENARIOS / f"{name}.yaml")).metrics
+    assert metrics["status"] == "completed"
+    assert metrics["camera_position_error_max_m"] <= 1e-3
+    assert metrics["camera_attitude_error_max_deg"] <= 1e-2
+
+
+@pytest.mark.slow
+def test_loop_meets_the_bars_and_flies_spec_section_8(loop_result):
+    m, log = loop_result.metrics, loop_result.log
+    assert m["camera_position_error_max_m"] <= 1e-3
+    assert m["camera_attitude_error_max_deg"] <= 1e-2
+    # SPEC §6 and §8, measured independently: speed 31…76 m/s, T/W 0.86…6.5, full loop near 11.8 s.
+    assert m["aircraft_speed_range_m_s"][0] == pytest.approx(31, abs=1.0)
+    assert m["aircraft_speed_range_m_s"][1] == pytest.approx(76, abs=1.0)
+    assert m["thrust_to_weight_min"] == pytest.approx(0.86, abs=0.02)
+    assert m["thrust_to_weight_max"] == pytest.approx(6.5, abs=0.1)
+    assert m["thrust_exceeds_published_max"] is True
+    assert m["multicopter_tilt_max_deg"] > 170.0  # inverted at the top
+    R_x = log["aircraft_state"]
+    nose = np.array([1 - 2 * (R_x[5] ** 2 + R_x[6] ** 2), 2 * (R_x[4] * R_x[6] - R_x[3] * R_x[5])])  # x, z of b1
+    loop_angle = np.unwrap(np.arctan2(nose[1], nose[0]))
+    t = log.t
+    assert np.interp(np.pi / 2, loop_angle, t) == pytest.approx(3.6, abs=0.15)
+    assert np.interp(np.pi, loop_angle, t) == pytest.approx(6.8, abs=0.15)
+    assert np.interp(2 * np.pi, loop_angle, t) == pytest.approx(11.8, abs=0.15)
+
+
+@pytest.mark.slow
+def test_loop_from_an_offset_converges_within_three_seconds():
+    scenario = load_scenario(SCENARIOS / "loop.yaml",
+                             overrides=["multicopter: {initial_position_offset_m: [1.0, 0.0, 0.5]}"])
+    result = simulate(scenario)
+    error = result.log.camera_position_error_m()
+    assert error[0] == pytest.approx(np.hypot(1.0, 0.5), rel=1e-9)
+    assert error[result.log.t >= 3.0].max() < 1e-3
+
+
+@pytest.mark.slow
+def test_loop_at_trim_thrust_stops_at_the_thrust_singularity(tmp_path):
+    """SPEC §6.1's stress case: at trim thrust the loop's specific force passes near zero."""
+    scenario = load_scenario(SCENARIOS / "loop.yaml", overrides=["pilot: [{time_s: 0.0, elevator_rad: -0.25}]"])
+    with pytest.raises(SimulationStopped, match=r"singular: thrust fell to .* N \(T/W = 0.01") as info:
+        run_scenario(scenario, tmp_path, progress=False, figures=False)
+    assert 8.0 < info.value.time_s < 11.0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"].startswith("stopped: singular: thrust fell")
+    assert metrics["camera_position_error_max_m"] < 1e-3  # tracked exactly until the stop
+    table = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    assert table["t"][-1] == pytest.approx(info.value.time_s, abs=0.011)
