@@ -61,6 +61,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    import json
+
+    from .analysis import analyse, format_report
+
+    result = analyse(samples=args.samples, seed=args.seed)
+    print(format_report(result))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+            f.write("\n")
+        print(f"wrote {args.json}")
+    checks = (result["extended_relative_degree"] == [4, 4, 4, 2, 1, 1], result["extended_decoupling_rank"] == 6,
+              result["brunovsky_check_passed"], result["controllability_rank"] == 16)
+    return 0 if all(checks) else 1
+
+
+def _cmd_diagrams(args: argparse.Namespace) -> int:
+    from .diagram import write_diagram_files
+
+    for path in write_diagram_files(args.out):
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of ``fwemu``."""
     parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
@@ -74,6 +99,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.set_defaults(func=_cmd_run)
+    analyse = sub.add_parser("analyse", help="relative degrees, decoupling, Brunovsky form, controllability")
+    analyse.add_argument("--json", default=None, help="also write the results as JSON to this file")
+    analyse.add_argument("--samples", type=int, default=50, help="random states for the rank checks")
+    analyse.add_argument("--seed", type=int, default=0, help="random seed")
+    analyse.set_defaults(func=_cmd_analyse)
+    diagrams = sub.add_parser("diagrams", help="render the closed-loop Diagram (.dot, and .svg/.png with Graphviz)")
+    diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams/)")
+    diagrams.set_defaults(func=_cmd_diagrams)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
     trim.add_argument("--elevator", type=float, default=-0.05, help="elevator δe (rad)")
     trim.add_argument("--duration", type=float, default=20.0, help="seconds to fly from trim (0: none)")

@@ -452,3 +452,15 @@ def _slice_copier(cache_entry, offset: int, size: int):
 
 
 DflController = DflController_[None]
+
+
+def linearising_outputs(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Returns the linearising outputs ``y = [p_WM (m), h = b1·c2, φ_G, θ_G (rad)]``. Scalar-generic.
+
+    Args:
+        x_M: multicopter state (15).
+        reference: camera reference ``v_MC`` (25); only ``q_WA`` is used.
+    """
+    R = rotation_matrix_from_quaternion(x_M[QUATERNION])
+    c2 = rotation_matrix_from_quaternion(reference[REF_QUATERNION])[:, 1]
+    return np.concatenate([x_M[POSITION], [dot(R[:, 0], c2), x_M[13], x_M[14]]])

@@ -7,6 +7,10 @@ build their own diagrams can reuse the last three with their own wiring.
 """
 
 import dataclasses
+import re
+import shutil
+import subprocess
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
@@ -166,3 +170,57 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context) -> Ini
     diagram.GetMutableSubsystemContext(emulation.multicopter, context).SetContinuousState(start.multicopter)
     diagram.GetMutableSubsystemContext(emulation.compensator, context).SetContinuousState(start.compensator)
     return start
+
+
+def canonical_graphviz(text: str) -> str:
+    """Returns Graphviz text with Drake's per-process system ids renumbered in order of appearance.
+
+    ``GetGraphvizString`` names nodes by system id (``s12``, ``cluster7diagram``),
+    which depend on how many systems the process built before; renumbering
+    makes the text a stable description of the diagram's structure. Edges come
+    out in an order that varies between processes, so each run of edge lines is
+    sorted.
+    """
+    numbers: dict[str, str] = {}
+
+    def renumber(match: re.Match) -> str:
+        number = numbers.setdefault(match.group(2), str(len(numbers)))
+        return match.group(1) + number
+
+    lines = re.sub(r"(?<![A-Za-z0-9])(s|_|cluster)(\d+)", renumber, text).split("\n")
+    out: list[str] = []
+    edges: list[str] = []
+    for line in lines + [""]:
+        if " -> " in line:
+            edges.append(line)
+            continue
+        out += sorted(edges)
+        edges = []
+        out.append(line)
+    return "\n".join(out[:-1])
+
+
+def emulation_graphviz(scenario: Scenario | None = None) -> str:
+    """The closed-loop emulation Diagram of ``scenario`` (default: SPEC §8's loop) as canonical Graphviz."""
+    if scenario is None:
+        from .scenario import PilotStep
+
+        scenario = Scenario(name="loop", duration_s=12.0,
+                            pilot=[PilotStep(time_s=0.0, thrust_N=2000.0, elevator_rad=-0.25)])
+    return canonical_graphviz(build_emulation_diagram(scenario).diagram.GetGraphvizString(max_depth=1))
+
+
+def write_diagram_files(out_dir: str | Path = "diagrams") -> list[Path]:
+    """Writes ``emulation.dot`` and, where Graphviz's ``dot`` is installed, ``emulation.svg`` and ``.png``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    dot_path = out_dir / "emulation.dot"
+    dot_path.write_text(emulation_graphviz())
+    written = [dot_path]
+    dot = shutil.which("dot")
+    if dot:
+        for fmt in ("svg", "png"):
+            path = out_dir / f"emulation.{fmt}"
+            subprocess.run([dot, f"-T{fmt}", str(dot_path), "-o", str(path)], check=True)
+            written.append(path)
+    return written

@@ -1,0 +1,121 @@
+"""Analysis API: relative degrees, decoupling, rotational map, Brunovsky form, controllability, diagrams."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.symbolic import Evaluate, Expression
+
+from fwemu_drake import analysis
+from fwemu_drake.diagram import emulation_graphviz
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def samples(alta_x):
+    rng = np.random.default_rng(2024)
+    return [analysis.random_extended_state(rng, alta_x) for _ in range(50)]
+
+
+def test_static_system_decoupling_is_singular_everywhere(alta_x, samples):
+    result = analysis.relative_degree_analysis(analysis.symbolic_static_model(alta_x),
+                                               [x[:15] for x, _ in samples], [c for _, c in samples])
+    assert result.relative_degree == [2, 2, 2, 2, 1, 1]
+    assert result.state_dimension == 15 and result.degrees_of_freedom == 14
+    assert result.decoupling_ranks == [4] * 50
+    for D, (x, c2) in zip(result.decoupling, samples):
+        # The position rows are (1/m) b3 in the thrust column only: rank one among them.
+        R = analysis.rotation_matrix_from_quaternion(x[3:7])
+        np.testing.assert_allclose(D[0:3, 0], R[:, 2] / alta_x.mass_kg, rtol=1e-12)
+        np.testing.assert_allclose(D[0:3, 1:], 0.0, atol=1e-12)
+
+
+def test_extended_system_relative_degree_and_decoupling(alta_x, samples):
+    model = analysis.symbolic_extended_model(alta_x)
+    result = analysis.relative_degree_analysis(model, [x for x, _ in samples], [c for _, c in samples])
+    assert result.relative_degree == [4, 4, 4, 2, 1, 1]
+    assert sum(result.relative_degree) == 16 == result.degrees_of_freedom
+    assert result.state_dimension == 17
+    assert result.decoupling_ranks == [6] * 50
+    for D, (x, c2) in zip(result.decoupling, samples):
+        assert np.linalg.det(D) == pytest.approx(analysis.extended_decoupling_determinant(x, c2, alta_x), rel=1e-10)
+
+
+def test_decoupling_rank_drops_on_the_singular_set(alta_x):
+    model = analysis.symbolic_extended_model(alta_x)
+    states = analysis.constructed_singular_states(alta_x, np.random.default_rng(5))
+    ranks = {name: analysis.relative_degree_analysis(model, [x], [c]).decoupling_ranks[0]
+             for name, (x, c) in states.items()}
+    assert ranks == {"T = 0": 4, "cos φ_G = 0 (c2 = b3)": 5}
+
+
+def test_rotational_map_and_its_determinant():
+    result = analysis.rotational_input_map()
+    assert result.determinant.EqualTo(Expression(analysis.Variable("cos_phi_G"))) or str(result.determinant) == "cos_phi_G"
+    assert result.determinant_text == "cos(phi_G)"
+    # Against the hand derivation ω_C = R_Gᵀ (0, 0, ω_z) + (φ̇ cos θ, θ̇, φ̇ sin θ), at random angles.
+    rng = np.random.default_rng(6)
+    variables = {str(v): v for row in result.matrix for e in row for v in e.GetVariables()}
+    for _ in range(10):
+        roll, pitch = rng.uniform(-1.5, 1.5, size=2)
+        env = {variables[name]: value for name, value in
+               (("cos_phi_G", np.cos(roll)), ("sin_phi_G", np.sin(roll)),
+                ("cos_theta_G", np.cos(pitch)), ("sin_theta_G", np.sin(pitch))) if name in variables}
+        S = Evaluate(result.matrix, env)
+        R_G = analysis.gimbal_rotation(roll, pitch)
+        expected = np.column_stack([[np.cos(pitch), 0, np.sin(pitch)], [0, 1, 0], R_G.T @ [0, 0, 1]])
+        np.testing.assert_allclose(S, expected, atol=1e-14)
+        assert np.linalg.det(S) == pytest.approx(np.cos(roll), rel=1e-12)
+        assert np.linalg.matrix_rank(analysis.camera_output_map(roll, pitch)) == 6
+    assert np.linalg.matrix_rank(analysis.camera_output_map(np.pi / 2, 0.4)) == 5
+    assert np.linalg.matrix_rank(analysis.camera_output_map(0.2, np.pi / 2)) == 6  # pitch is never singular here
+
+
+@pytest.mark.parametrize("point", ["hover", "loop"])
+def test_closed_loop_linearisation_is_brunovsky(point):
+    result = analysis.brunovsky_check(point)
+    assert result.passed, result.max_deviation
+    markov = result.markov_parameters
+    np.testing.assert_allclose(markov[3][0:3], np.eye(6)[0:3], atol=1e-8)   # p⁽⁴⁾ = v_p
+    np.testing.assert_allclose(markov[1][3], np.eye(6)[3], atol=1e-8)       # ḧ = v_h
+    np.testing.assert_allclose(markov[0][4:6], np.eye(6)[4:6], atol=1e-12)  # φ̇, θ̇ = v_g
+    np.testing.assert_allclose(markov[0][0:4], 0.0, atol=1e-12)
+    np.testing.assert_allclose(markov[1][0:3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(markov[2][0:3], 0.0, atol=1e-10)
+
+
+@pytest.mark.parametrize("point", ["hover", "level_flight"])
+def test_extended_plant_controllability(point):
+    result = analysis.controllability_analysis(point)
+    assert result.state_dimension == 17 and result.minimal_dimension == 16
+    assert result.controllability_rank == 16
+    assert result.pbh_rank_min == 16
+    assert result.full_coordinates_rank == 16  # the quaternion's norm direction is not controllable
+    assert result.singular_values[-1] > 1e-6 * result.singular_values[0]
+
+
+def test_fwemu_analyse_command(tmp_path):
+    out = tmp_path / "analysis.json"
+    run = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "analyse", "--json", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "Brunovsky form" in run.stdout and "controllability rank" in run.stdout
+    result = json.loads(out.read_text())
+    assert result["static_relative_degree"] == [2, 2, 2, 2, 1, 1]
+    assert result["extended_relative_degree"] == [4, 4, 4, 2, 1, 1]
+    assert result["extended_state_dimension"] == 17
+    assert result["static_decoupling_rank"] == 4
+    assert result["extended_decoupling_rank"] == 6
+    assert result["controllability_rank"] == 16
+    assert result["brunovsky_check_passed"] is True
+    assert result["rotational_map_determinant"] == "cos(phi_G)"
+    assert result["analysis_time_s"] < 60.0
+
+
+def test_committed_diagram_matches_the_builder():
+    committed = (ROOT / "diagrams" / "emulation.dot").read_text()
+    assert committed == emulation_graphviz(), "diagrams/emulation.dot is stale: run `fwemu diagrams`"
