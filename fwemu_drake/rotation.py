@@ -13,13 +13,9 @@ import numpy as np
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Returns the cross product ``a × b`` of two 3-vectors of any scalar type."""
-    return np.array(
-        [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ]
-    )
+    a0, a1, a2 = a[0], a[1], a[2]
+    b0, b1, b2 = b[0], b[1], b[2]
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> object:
@@ -27,13 +23,23 @@ def dot(a: np.ndarray, b: np.ndarray) -> object:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
+# The float branches below are the integrator's hot path; the generic branches serve
+# AutoDiffXd, Expression and Taylor jets (object arrays) with the same arithmetic.
+
+
 def matvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Returns ``R v`` for a 3×3 matrix and a 3-vector of any scalar type."""
+    R, v = np.asarray(R), np.asarray(v)
+    if R.dtype == float and v.dtype == float:
+        return R @ v
     return np.array([dot(R[i], v) for i in range(3)])
 
 
 def matTvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Returns ``Rᵀ v`` for a 3×3 matrix and a 3-vector of any scalar type."""
+    R, v = np.asarray(R), np.asarray(v)
+    if R.dtype == float and v.dtype == float:
+        return v @ R
     return np.array(
         [R[0][i] * v[0] + R[1][i] * v[1] + R[2][i] * v[2] for i in range(3)]
     )

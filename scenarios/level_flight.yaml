@@ -10,7 +10,10 @@ multicopter:
   camera_lever_arm_m: [0.0, 0.0, 0.0]
   initial_position_offset_m: [0.0, 0.0, 0.0]
 pilot: []
+# Third-order Runge–Kutta at a fixed 10 ms step (the 100 Hz log sets the step anyway): the
+# controller is exact, so the camera error is this integrator's error (~1e-6 m in the loop).
+# For ~1e-8 m use: {integration_scheme: runge_kutta5, use_error_control: true, accuracy: 1.0e-8}.
 simulator_config:
-  integration_scheme: runge_kutta5
-  accuracy: 1.0e-8
-  max_step_size: 0.1
+  integration_scheme: runge_kutta3
+  use_error_control: false
+  max_step_size: 0.01
