@@ -137,6 +137,11 @@ def dfl_control(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Returns ``(û, v, Δ_n)`` of the linearising control law. Scalar-generic.
 
+    Three stages, each a function of the previous ones' results, so that the
+    fast mode can evaluate them as separate compiled systems (sharing the
+    common subexpressions): :func:`dfl_rotations`, :func:`dfl_intermediates`,
+    :func:`dfl_outputs`.
+
     Args:
         x_M: multicopter state (15), see :class:`MulticopterGimbalPlant`.
         chi: compensator state ``[T (N), Ṫ (N/s)]``.
@@ -154,30 +159,55 @@ def dfl_control(
         flattened row-major (dimensionless at hover: ``det Δ_n =
         (T/(m g))² b2·c2``).
     """
-    m, g = params.mass_kg, params.gravity_m_s2
-    J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
+    rotations = dfl_rotations(x_M, reference)
+    intermediates = dfl_intermediates(x_M, chi, reference, rotations, params, coefficients, camera_lever_arm_M,
+                                      external_v)
+    return dfl_outputs(x_M, chi, rotations, intermediates, params)
+
+
+def dfl_rotations(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Stage 1: ``[R_WM, R_WA]`` (18, each row-major) from the two quaternions. Scalar-generic."""
+    R = rotation_matrix_from_quaternion(x_M[QUATERNION])
+    R_WA = rotation_matrix_from_quaternion(reference[REF_QUATERNION])
+    return np.concatenate([R.reshape(-1), R_WA.reshape(-1)])
+
+
+DFL_INTERMEDIATE_NAMES = ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate", "pitch_rate",
+                          "heading_drift", "b2_c2", "b3_c2"]
+"""Stage-2 results: commanded snap ``p⁽⁴⁾*`` (m/s⁴, W), ``ḧ*`` (1/s²), gimbal rates
+(rad/s), the input-free part of ``ḧ`` (1/s²), and ``b2·c2``, ``b3·c2``."""
+
+
+def dfl_intermediates(
+    x_M: np.ndarray,
+    chi: np.ndarray,
+    reference: np.ndarray,
+    rotations: np.ndarray,
+    params: MulticopterParams,
+    coefficients: _Coefficients,
+    camera_lever_arm_M: np.ndarray,
+    external_v: np.ndarray | None = None,
+) -> np.ndarray:
+    """Stage 2: the commanded ``v`` and the heading terms (see DFL_INTERMEDIATE_NAMES). Scalar-generic."""
+    g = params.gravity_m_s2
     p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
     roll, pitch = x_M[13], x_M[14]
     thrust, thrust_rate = chi[0], chi[1]
-    R = rotation_matrix_from_quaternion(x_M[QUATERNION])
+    R, R_WA = rotations[0:9].reshape(3, 3), rotations[9:18].reshape(3, 3)
     b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
-    # ω × e3 and ω × (ω × e3) in body axes.
+    inverse_mass = 1.0 / params.mass_kg
     w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
-    w_x_w_x_e3 = cross(w, w_x_e3)
-    inverse_mass = 1.0 / m
     acceleration = b3 * (thrust * inverse_mass) - np.array([0.0, 0.0, g])
     jerk = (b3 * thrust_rate + matvec(R, w_x_e3) * thrust) * inverse_mass
 
     # Position targets with the lever-arm compensation p_M* = p_AC − R t_G, its
     # first two derivatives from the current state (higher ones need ω̈: neglected).
-    lever_W = matvec(R, camera_lever_arm_M)
     w_x_lever = cross(w, camera_lever_arm_M)
-    p_target = reference[REF_POSITION] - lever_W
+    p_target = reference[REF_POSITION] - matvec(R, camera_lever_arm_M)
     v_target = reference[REF_VELOCITY] - matvec(R, w_x_lever)
     a_target = reference[REF_ACCELERATION] - matvec(R, cross(w, w_x_lever))
 
     # Heading output h = b1 · c2 with the aircraft camera axes c_i = R_WA e_i.
-    R_WA = rotation_matrix_from_quaternion(reference[REF_QUATERNION])
     w_A, wdot_A = reference[REF_ANGULAR_VELOCITY], reference[REF_ANGULAR_ACCELERATION]
     c2 = R_WA[:, 1]
     c2_dot = matvec(R_WA, cross(w_A, _E2))
@@ -186,15 +216,17 @@ def dfl_control(
     R_w_x_w_x_e1 = matvec(R, cross(w, np.array([0.0 * w[0], w[2], -w[1]])))
     heading = dot(b1, c2)
     heading_rate = dot(R_w_x_e1, c2) + dot(b1, c2_dot)
+    # ḧ = R(ω×(ω×e1))·c2 + 2R(ω×e1)·ċ2 + b1·c̈2 + ω̇_z (b2·c2) − ω̇_y (b3·c2).
+    drift = dot(R_w_x_w_x_e1, c2) + 2.0 * dot(R_w_x_e1, c2_dot) + dot(b1, c2_ddot)
 
-    # Gimbal targets from the relative attitude R_G* = R_WMᵀ R_WA (with h = 0, R_G* = Rx Ry).
-    R_G_target = R.T @ R_WA
-    roll_target = np.arctan2(R_G_target[2][1], R_G_target[1][1])
-    pitch_target = np.arctan2(R_G_target[0][2], R_G_target[0][0])
-    R_G = gimbal_rotation(roll, pitch)
-    w_relative = w_A - matTvec(R_G, w)
-
-    if external_v is None:
+    if external_v is not None:
+        v_cmd = np.asarray(external_v)
+    else:
+        # Gimbal targets from the relative attitude R_G* = R_WMᵀ R_WA (with h = 0, R_G* = Rx Ry).
+        R_G_target = R.T @ R_WA
+        roll_target = np.arctan2(R_G_target[2][1], R_G_target[1][1])
+        pitch_target = np.arctan2(R_G_target[0][2], R_G_target[0][0])
+        w_relative = w_A - matTvec(gimbal_rotation(roll, pitch), w)
         k = coefficients.position
         snap_cmd = (
             reference[REF_SNAP]
@@ -210,40 +242,45 @@ def dfl_control(
         )
         pitch_rate_cmd = w_relative[1] + coefficients.gimbal[1] * _wrap(pitch_target - pitch)
         v_cmd = np.concatenate([snap_cmd, [heading_cmd, roll_rate_cmd, pitch_rate_cmd]])
-    else:
-        v_cmd = np.asarray(external_v)
-        snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]
-        roll_rate_cmd, pitch_rate_cmd = v_cmd[4], v_cmd[5]
+    return np.concatenate([v_cmd, [drift, dot(b2, c2), dot(b3, c2)]])
 
+
+def dfl_outputs(
+    x_M: np.ndarray, chi: np.ndarray, rotations: np.ndarray, intermediates: np.ndarray, params: MulticopterParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage 3: ``(û, v, Δ_n)`` from the state and stages 1–2 (see :func:`dfl_control`). Scalar-generic."""
+    m, g = params.mass_kg, params.gravity_m_s2
+    J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
+    w = x_M[ANGULAR_VELOCITY]
+    thrust, thrust_rate = chi[0], chi[1]
+    R = rotations[0:9].reshape(3, 3)
+    b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
+    v_cmd = intermediates[0:6]
+    snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]
+    drift, b2_c2, b3_c2 = intermediates[6], intermediates[7], intermediates[8]
     # m Rᵀ s* − 2Ṫ (ω×e3) − T ω×(ω×e3) = (T ω̇_y, −T ω̇_x, T̈).
-    body = matTvec(R, snap_cmd) * m - w_x_e3 * (2.0 * thrust_rate) - w_x_w_x_e3 * thrust
+    w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
+    body = matTvec(R, snap_cmd) * m - w_x_e3 * (2.0 * thrust_rate) - cross(w, w_x_e3) * thrust
     inverse_thrust = 1.0 / thrust
     wdot_y = body[0] * inverse_thrust
     wdot_x = -body[1] * inverse_thrust
-    thrust_accel = body[2]
-    # ḧ = R(ω×(ω×e1))·c2 + 2R(ω×e1)·ċ2 + b1·c̈2 + ω̇_z (b2·c2) − ω̇_y (b3·c2).
-    b2_c2, b3_c2 = dot(b2, c2), dot(b3, c2)
-    drift = dot(R_w_x_w_x_e1, c2) + 2.0 * dot(R_w_x_e1, c2_dot) + dot(b1, c2_ddot)
     wdot_z = (heading_cmd - drift + wdot_y * b3_c2) / b2_c2
     wdot = np.array([wdot_x, wdot_y, wdot_z])
-    gyroscopic = cross(w, w * J)
-    torque = wdot * J + gyroscopic
-    u_hat = np.concatenate([[thrust_accel], torque, [roll_rate_cmd, pitch_rate_cmd]])
+    torque = wdot * J + cross(w, w * J)
+    u_hat = np.concatenate([[body[2]], torque, v_cmd[4:6]])
 
-    # Scaled decoupling matrix Δ_n (see the docstring).
+    # Scaled decoupling matrix Δ_n (see dfl_control).
     zero = 0.0 * thrust
     scale = thrust * (1.0 / (m * g))
     decoupling = np.array(
-        [
-            [b3[i], -scale * b2[i], scale * b1[i], zero, zero, zero] for i in range(3)
-        ]
+        [[b3[i], -scale * b2[i], scale * b1[i], zero, zero, zero] for i in range(3)]
         + [
             [zero, zero, -b3_c2 * (1.0 / g), b2_c2, zero, zero],
             [zero, zero, zero, zero, 1.0 + zero, zero],
             [zero, zero, zero, zero, zero, 1.0 + zero],
         ]
     )
-    return u_hat, v_cmd, decoupling.reshape(-1)
+    return u_hat, np.asarray(v_cmd), decoupling.reshape(-1)
 
 
 @dataclasses.dataclass

@@ -165,6 +165,10 @@ class FastCameraReference:
 
     def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
         """Returns the reference ``v_MC`` (25), as :func:`camera_reference`."""
+        return self.taylor_data(x_A, control, wind_W)[0]
+
+    def taylor_data(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Returns the reference (25) and the Taylor coefficients (3, 4) of ``ω_A`` (rad/s, body)."""
         q = x_A[3:7] / np.linalg.norm(x_A[3:7])
         R = rotation_matrix_from_quaternion(q)
         z = np.zeros((12, 4))
@@ -181,7 +185,7 @@ class FastCameraReference:
             if y.shape[1] > 1:
                 y = vderivative(y) + vcross(w[:, : y.shape[1] - 1], y[:, :-1])
         position = x_A[0:3] + R @ self.lever
-        return np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]])
+        return np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]]), z[3:6].copy()
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))

@@ -103,7 +103,8 @@ class Scenario:
     )
     limits: RunLimits = dataclasses.field(default_factory=RunLimits)
     simulation_mode: str = "python"
-    """``python``: the five blocks as Python systems."""
+    """``python``: the five blocks as Python systems; ``fast``: the same model compiled
+    (SymbolicVectorSystems, the reference as polynomials: see :mod:`fwemu_drake.fast`)."""
 
     source_dir: str = ""
     """Set by the loader: the scenario file's folder (for relative params files)."""
@@ -211,8 +212,8 @@ def validate_scenario(scenario: Scenario) -> Scenario:
             f"'simulator_config.integration_scheme' {config.integration_scheme!r} is not one of {sorted(_INTEGRATORS)}")
     if not (config.accuracy > 0 and config.max_step_size > 0):
         raise ParameterError("'simulator_config.accuracy' and 'max_step_size' must be positive")
-    if scenario.simulation_mode not in ("python",):
-        raise ParameterError(f"'simulation_mode' must be 'python', got {scenario.simulation_mode!r}")
+    if scenario.simulation_mode not in ("python", "fast"):
+        raise ParameterError(f"'simulation_mode' must be 'python' or 'fast', got {scenario.simulation_mode!r}")
     limits = scenario.limits
     for field in dataclasses.fields(RunLimits):
         value = getattr(limits, field.name)

@@ -74,11 +74,41 @@ class RunResult:
     """None for a complete run; otherwise why and when it stopped."""
 
 
+def stop_reason(limits, params, x_M: np.ndarray, chi: np.ndarray, camera_position: np.ndarray,
+                p_AC: np.ndarray, airspeed: float | None) -> str | None:
+    """Returns why a run must stop (singular or divergent), or None. Shared by both modes.
+
+    Args:
+        limits: the scenario's ``RunLimits``.
+        params: the multicopter (mass and gravity for the thrust-to-weight ratio).
+        x_M, chi: multicopter and compensator states.
+        camera_position: ``p_MC`` (m); ``p_AC``: the aircraft camera's (m).
+        airspeed: the aircraft's (m/s), or None where the aircraft is not simulated alongside.
+    """
+    weight = params.mass_kg * params.gravity_m_s2
+    if not (np.all(np.isfinite(x_M)) and np.all(np.isfinite(chi))):
+        return "diverged: a state became non-finite"
+    if chi[0] / weight < limits.min_thrust_to_weight:
+        return (f"singular: thrust fell to {chi[0]:.4g} N (T/W = {chi[0] / weight:.4f} < "
+                f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)")
+    cos_roll = abs(np.cos(x_M[13]))
+    if cos_roll < limits.min_abs_cos_gimbal_roll:
+        return (f"singular: gimbal roll reached {np.degrees(x_M[13]):.2f}° (|cos φ_G| = {cos_roll:.4g} < "
+                f"limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})")
+    if airspeed is not None and airspeed < limits.min_airspeed_m_s:
+        return (f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
+                f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
+    error = np.linalg.norm(camera_position - p_AC)
+    if error > limits.max_camera_position_error_m:
+        return (f"diverged: camera position error {error:.4g} m > limits.max_camera_position_error_m = "
+                f"{limits.max_camera_position_error_m}")
+    return None
+
+
 def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
     """Returns the per-step monitor: singularity and divergence checks, and progress."""
     scenario, diagram = emulation.scenario, emulation.diagram
     limits = scenario.limits
-    m, g = emulation.multicopter_params.mass_kg, emulation.multicopter_params.gravity_m_s2
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m)
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s)
     duration = scenario.duration_s
@@ -95,27 +125,16 @@ def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
         x_A = diagram.GetSubsystemContext(emulation.fixed_wing, context).get_continuous_state_vector().CopyToVector()
         x_M = diagram.GetSubsystemContext(emulation.multicopter, context).get_continuous_state_vector().CopyToVector()
         chi = diagram.GetSubsystemContext(emulation.compensator, context).get_continuous_state_vector().CopyToVector()
-        if not (np.all(np.isfinite(x_A)) and np.all(np.isfinite(x_M)) and np.all(np.isfinite(chi))):
-            return fail("diverged: a state became non-finite", t)
-        if chi[0] / (m * g) < limits.min_thrust_to_weight:
-            return fail(f"singular: thrust fell to {chi[0]:.4g} N (T/W = {chi[0] / (m * g):.4f} < "
-                        f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)", t)
-        cos_roll = abs(np.cos(x_M[13]))
-        if cos_roll < limits.min_abs_cos_gimbal_roll:
-            return fail(f"singular: gimbal roll reached {np.degrees(x_M[13]):.2f}° (|cos φ_G| = {cos_roll:.4g} < "
-                        f"limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})", t)
+        if not np.all(np.isfinite(x_A)):
+            return fail("diverged: the aircraft state became non-finite", t)
         R_WA = rotation_matrix_from_quaternion(x_A[3:7])
         airspeed = air_data(x_A[7:10] - matTvec(R_WA, wind))[0]
-        if airspeed < limits.min_airspeed_m_s:
-            return fail(f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
-                        f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)", t)
-        p_AC = x_A[0:3] + R_WA @ lever_A
-        p_MC = diagram.GetSubsystemContext(emulation.multicopter, context)
-        camera = emulation.multicopter.get_camera_pose_output_port().Eval(p_MC)
-        error = np.linalg.norm(camera[0:3] - p_AC)
-        if error > limits.max_camera_position_error_m:
-            return fail(f"diverged: camera position error {error:.4g} m > limits.max_camera_position_error_m = "
-                        f"{limits.max_camera_position_error_m}", t)
+        camera = emulation.multicopter.get_camera_pose_output_port().Eval(
+            diagram.GetSubsystemContext(emulation.multicopter, context))
+        reason = stop_reason(limits, emulation.multicopter_params, x_M, chi, camera[0:3], x_A[0:3] + R_WA @ lever_A,
+                             airspeed)
+        if reason:
+            return fail(reason, t)
         if progress and t >= next_report[0] * duration:
             wall = time.perf_counter() - start
             print(f"  {scenario.name}: t = {t:6.2f} / {duration:g} s ({100 * t / duration:3.0f} %), "
@@ -138,6 +157,10 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
         SimulationStopped: a singularity or divergence stopped the run; its
             ``result`` holds what was logged up to then.
     """
+    if scenario.simulation_mode == "fast":
+        from .fast import simulate_fast
+
+        return simulate_fast(scenario, progress=progress)
     emulation = build_emulation_diagram(scenario)
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -161,7 +184,7 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
     simulated = context.get_time()
     cost = {"wall_time_s": wall, "simulated_time_s": simulated,
             "realtime_factor": simulated / wall if wall > 0 else float("inf"),
-            "integrator_steps": int(simulator.get_num_steps_taken())}
+            "integrator_steps": int(simulator.get_num_steps_taken()), "simulation_mode": "python"}
     metrics = compute_metrics(emulation, log, cost)
     metrics["status"] = "completed" if "reason" not in state else f"stopped: {state['reason']}"
     result = RunResult(scenario, emulation, log, metrics, state.get("reason"))
