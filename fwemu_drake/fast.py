@@ -21,7 +21,7 @@ import time
 import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.symbolic import Expression, MakeVectorVariable
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, SymbolicVectorSystem, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -41,14 +41,20 @@ HERMITE_ORDER = 4
 
 
 def _hermite_matrix(h: float) -> np.ndarray:
-    """Maps the Taylor coefficients at both ends of a segment of length h to the monomial coefficients."""
+    """Maps the Taylor coefficients at both ends of a segment of length h to the monomial coefficients.
+
+    Solved in the scaled time ``s/h`` (a well-conditioned 10×10 system), then rescaled.
+    """
     n = 2 * (HERMITE_ORDER + 1)
     A = np.zeros((n, n))
     for k in range(HERMITE_ORDER + 1):
         A[k, k] = 1.0  # P⁽ᵏ⁾(0)/k! = c_k
-        for j in range(k, n):  # P⁽ᵏ⁾(h)/k! = Σ_j C(j, k) c_j h^{j−k}
-            A[HERMITE_ORDER + 1 + k, j] = math.comb(j, k) * h ** (j - k)
-    return np.linalg.inv(A)
+        for j in range(k, n):  # P⁽ᵏ⁾(1)/k! = Σ_j C(j, k) c_j in the scaled time
+            A[HERMITE_ORDER + 1 + k, j] = math.comb(j, k)
+    # Scaled data: the k-th Taylor coefficient times h^k; scaled result: c_j times h^j.
+    powers = h ** np.arange(HERMITE_ORDER + 1)
+    data_scale = np.concatenate([powers, powers])
+    return np.diag(h ** -np.arange(n)) @ np.linalg.inv(A) @ np.diag(data_scale)
 
 
 @dataclasses.dataclass
@@ -178,12 +184,17 @@ def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tup
     return compensator_system, multicopter_system
 
 
-def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) -> ReferencePolynomials:
-    """Simulates the aircraft alone (compiled, the scenario's integrator) and fits the camera polynomials.
+def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
+                                aircraft_accuracy: float = 1e-11) -> ReferencePolynomials:
+    """Simulates the aircraft alone (compiled) and fits the camera polynomials.
 
-    Knots every ``knot_period_s`` (a multiple of ``log_period_s``) carry the exact
-    Taylor data of ``p_AC`` and ``q_WA`` to fourth order (the reference
-    extractor's arithmetic); degree-9 Hermite segments join them.
+    The aircraft is integrated by RK5 at ``aircraft_accuracy``, not by the
+    scenario's integrator: Hermite data must lie on one smooth trajectory, and
+    a fixed-step low-order trajectory's errors, divided by ``h⁴`` in the snap,
+    would dominate. Knots every ``knot_period_s`` (a multiple of
+    ``log_period_s``) carry the exact Taylor data of ``p_AC`` and ``q_WA`` to
+    fourth order (the reference extractor's arithmetic); degree-9 Hermite
+    segments join them.
     """
     start = time.perf_counter()
     params = aircraft_params(scenario)
@@ -197,7 +208,8 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) 
     logger = LogVectorOutput(aircraft.get_output_port(), builder, publish_period=scenario.log_period_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
+                                         max_step_size=scenario.log_period_s), simulator)
     aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context()).SetContinuousState(x_A0)
     simulator.AdvanceTo(scenario.duration_s)
     log = logger.FindLog(simulator.get_context())
@@ -250,7 +262,8 @@ class FastEmulation:
     polynomials: ReferencePolynomials
 
 
-def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None) -> FastEmulation:
+def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None,
+                       knot_period_s: float = 0.1) -> FastEmulation:
     """Wires reference sources, controller stages, compensator and multicopter, all compiled.
 
     Args:
@@ -258,7 +271,7 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
         polynomials: the aircraft camera polynomials (built when omitted); pass
             the same object to every run of a sweep over multicopter settings.
     """
-    polynomials = polynomials or build_reference_polynomials(scenario)
+    polynomials = polynomials or build_reference_polynomials(scenario, knot_period_s)
     params = multicopter_params(scenario)
     builder = DiagramBuilder()
     position = builder.AddNamedSystem("reference_position", TrajectorySource(polynomials.position, 4))
