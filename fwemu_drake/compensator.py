@@ -30,14 +30,17 @@ def DynamicCompensator_(T):
         - ``thrust_second_derivative`` (1): ``T̈`` (N/s²).
         - ``thrust`` (1): ``T = χ₁`` (N); no direct feedthrough.
         - ``state`` (2): ``χ = [T (N), Ṫ (N/s)]``.
+
+        A default context starts at ``[initial_thrust_N, initial_thrust_rate_N_s]``.
         """
 
-        def _construct(self, initial_thrust_N: float = 0.0, converter=None):
+        def _construct(self, initial_thrust_N: float = 0.0, initial_thrust_rate_N_s: float = 0.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.initial_thrust_N = float(initial_thrust_N)
+            self.initial_thrust_rate_N_s = float(initial_thrust_rate_N_s)
             self._input_port = self.DeclareVectorInputPort("thrust_second_derivative", 1)
             state_index = self.DeclareContinuousState(
-                BasicVector_[T](np.array([self.initial_thrust_N, 0.0])), 1, 1, 0
+                BasicVector_[T](np.array([self.initial_thrust_N, self.initial_thrust_rate_N_s])), 1, 1, 0
             )
             self._thrust_port = self.DeclareVectorOutputPort(
                 "thrust", 1, self._calc_thrust, prerequisites_of_calc={self.all_state_ticket()}
@@ -45,7 +48,7 @@ def DynamicCompensator_(T):
             self._state_port = self.DeclareStateOutputPort("state", state_index)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.initial_thrust_N, converter=converter)
+            Impl._construct(self, other.initial_thrust_N, other.initial_thrust_rate_N_s, converter=converter)
 
         def get_thrust_second_derivative_input_port(self):
             """Returns the ``thrust_second_derivative`` input port."""

@@ -97,18 +97,19 @@ def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
     fw_params, mc_params = aircraft_params(scenario), multicopter_params(scenario)
     x_A0, trim = aircraft_initial_state(scenario, fw_params)
     times, inputs = pilot_schedule(scenario, trim)
+    start = start_on_reference(scenario, fw_params, mc_params, x_A0, inputs[:, 0])
 
     builder = DiagramBuilder()
     pilot = builder.AddNamedSystem("pilot", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, inputs)))
     wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.asarray(scenario.aircraft.wind_velocity_m_s)))
-    fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(fw_params))
+    fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(fw_params, default_state=x_A0))
     extractor = builder.AddNamedSystem(
         "reference_extractor", ReferenceCameraExtractor(fw_params, scenario.aircraft.camera_lever_arm_m))
     controller = builder.AddNamedSystem(
         "controller", DflController(mc_params, scenario.controller, scenario.multicopter.camera_lever_arm_m))
-    compensator = builder.AddNamedSystem("compensator", DynamicCompensator())
-    multicopter = builder.AddNamedSystem(
-        "multicopter", MulticopterGimbalPlant(mc_params, scenario.multicopter.camera_lever_arm_m))
+    compensator = builder.AddNamedSystem("compensator", DynamicCompensator(*start.compensator))
+    multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(
+        mc_params, scenario.multicopter.camera_lever_arm_m, default_state=start.multicopter))
 
     builder.Connect(pilot.get_output_port(), fixed_wing.get_control_input_port())
     builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())
@@ -149,10 +150,21 @@ def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
                             scenario, fw_params, mc_params, trim, x_A0)
 
 
+def start_on_reference(scenario: Scenario, fw_params: FixedWingParams, mc_params: MulticopterParams,
+                       x_A0: np.ndarray, control0: np.ndarray) -> InitialState:
+    """The extended multicopter state on the aircraft camera's reference at t = 0, plus the scenario's offset."""
+    reference = camera_reference(x_A0, control0, np.asarray(scenario.aircraft.wind_velocity_m_s),
+                                 fw_params, np.asarray(scenario.aircraft.camera_lever_arm_m))
+    return initial_state_on_reference(reference, mc_params, np.asarray(scenario.multicopter.camera_lever_arm_m),
+                                      np.asarray(scenario.multicopter.initial_position_offset_m))
+
+
 def set_initial_conditions(emulation: EmulationDiagram, context: Context) -> InitialState:
     """Starts the aircraft trimmed and the multicopter on its camera reference (SPEC §7).
 
-    The multicopter's position gets the scenario's ``initial_position_offset_m``.
+    The blocks' default states already are this start, so a default context
+    needs no call; use it on a context whose state was changed. The
+    multicopter's position gets the scenario's ``initial_position_offset_m``.
 
     Returns:
         The extended multicopter state that was set.
@@ -160,11 +172,7 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context) -> Ini
     scenario = emulation.scenario
     _, inputs = pilot_schedule(scenario, emulation.trim)
     x_A0 = emulation.aircraft_initial_state
-    reference = camera_reference(x_A0, inputs[:, 0], np.asarray(scenario.aircraft.wind_velocity_m_s),
-                                 emulation.aircraft_params, np.asarray(scenario.aircraft.camera_lever_arm_m))
-    start = initial_state_on_reference(reference, emulation.multicopter_params,
-                                       np.asarray(scenario.multicopter.camera_lever_arm_m),
-                                       np.asarray(scenario.multicopter.initial_position_offset_m))
+    start = start_on_reference(scenario, emulation.aircraft_params, emulation.multicopter_params, x_A0, inputs[:, 0])
     diagram = emulation.diagram
     diagram.GetMutableSubsystemContext(emulation.fixed_wing, context).SetContinuousState(x_A0)
     diagram.GetMutableSubsystemContext(emulation.multicopter, context).SetContinuousState(start.multicopter)

@@ -26,7 +26,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, SymbolicVectorSystem, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from .dfl_controller import _coefficients, dfl_control, initial_state_on_reference
+from .dfl_controller import _coefficients, dfl_control
 from .diagram import aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data
 from .layouts import CAMERA_REFERENCE_SIZE
@@ -330,6 +330,33 @@ def _Selector(size: int, ranges: list[tuple[int, int]]):
     return MatrixGain(D)
 
 
+def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None = None):
+    """Returns ``(Simulator, FastEmulation)`` for fast mode, started on the reference (SPEC §7).
+
+    For sweeps (e.g. Drake's ``RandomSimulation``): build ``polynomials`` once with
+    :func:`build_reference_polynomials` and pass them to every call.
+    """
+    from .diagram import start_on_reference
+
+    emulation = build_fast_diagram(scenario, polynomials)
+    fw_params, mc_params = emulation.aircraft_params, emulation.multicopter_params
+    x_A0, trim = aircraft_initial_state(scenario, fw_params)
+    _, inputs = pilot_schedule(scenario, trim)
+    start = start_on_reference(scenario, fw_params, mc_params, x_A0, inputs[:, 0])
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
+    emulation.compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)
+    return simulator, emulation
+
+
+def camera_position_error_m(emulation: "FastEmulation", context) -> float:
+    """``|p_MC − p_AC|`` (m) at the root ``context``'s time (``p_AC`` from the polynomial)."""
+    output = emulation.multicopter.get_output_port().Eval(emulation.multicopter.GetMyContextFromRoot(context))
+    return float(np.linalg.norm(output[15:18] - emulation.polynomials.position.value(context.get_time()).ravel()))
+
+
 def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: ReferencePolynomials | None = None):
     """Runs a scenario in fast mode; returns the same :class:`~fwemu_drake.simulation.RunResult` as python mode.
 
@@ -340,25 +367,16 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
         SimulationStopped: as python mode, with the same limits.
     """
     from .diagram import pilot_schedule as schedule
-    from .reference import camera_reference
     from .simulation import RunLog, RunResult, SimulationStopped, compute_metrics, stop_reason
 
     wall_start = time.perf_counter()
-    emulation = build_fast_diagram(scenario, polynomials)
+    simulator, emulation = fast_simulator(scenario, polynomials)
     polynomials = emulation.polynomials
     fw_params, mc_params = emulation.aircraft_params, emulation.multicopter_params
-    x_A0, trim = aircraft_initial_state(scenario, fw_params)
-    times, inputs = schedule(scenario, trim)
+    times, inputs = schedule(scenario, aircraft_initial_state(scenario, fw_params)[1])
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
-    start = initial_state_on_reference(
-        camera_reference(x_A0, inputs[:, 0], wind, fw_params, lever_A), mc_params,
-        np.asarray(scenario.multicopter.camera_lever_arm_m), np.asarray(scenario.multicopter.initial_position_offset_m))
-    simulator = Simulator(emulation.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
-    emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
-    emulation.compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)
     state: dict = {}
     duration = scenario.duration_s
     next_report = [0.1]
@@ -385,7 +403,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     except RuntimeError as e:
         if "reason" not in state:
             state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
-    wall = time.perf_counter() - wall_start + (0.0 if polynomials is None else 0.0)
+    wall = time.perf_counter() - wall_start
     logs = {name: logger.FindLog(context) for name, logger in emulation.loggers.items()}
     t = logs["multicopter"].sample_times().copy()
     k = len(t)

@@ -158,22 +158,29 @@ def FixedWingPlant_(T):
         - ``state`` (13): ``p_WA`` (m, W), ``q_WA`` (scalar first, unit norm on
           output), ``v_A`` (m/s, body FLU), ``ω_A`` (rad/s, body FLU).
         - ``air_data`` (3): airspeed V (m/s), angle of attack α, sideslip β (rad).
+
+        ``default_state`` (13) is the state of a default context; by default the
+        wings-level trim for δe = −0.05 rad at the origin, heading +x.
         """
 
-        def _construct(self, params: FixedWingParams | None = None, converter=None):
+        def _construct(self, params: FixedWingParams | None = None, default_state=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
             self._constants = _rigid_body_constants(self.params)
+            if default_state is None:
+                default_state = trim_level_flight(self.params, elevator_rad=-0.05).state
+            self.default_state = np.array(default_state, dtype=float).reshape(FIXED_WING_STATE_SIZE)
             self._control_port = self.DeclareVectorInputPort("control", 4)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
-            state_index = self.DeclareContinuousState(FIXED_WING_STATE_SIZE)
+            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0,
+                                                      FIXED_WING_STATE_SIZE)
             self._state_port = self.DeclareStateOutputPort("state", state_index)
             self._air_data_port = self.DeclareVectorOutputPort(
                 "air_data", 3, self._calc_air_data, prerequisites_of_calc={self.all_state_ticket()}
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, converter=converter)
+            Impl._construct(self, other.params, other.default_state, converter=converter)
 
         def get_control_input_port(self):
             """Returns the ``control`` input port."""

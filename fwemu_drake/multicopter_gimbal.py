@@ -105,17 +105,25 @@ def MulticopterGimbalPlant_(T):
           gimbal roll ``φ_G`` and pitch ``θ_G`` (rad).
         - ``camera_pose`` (7): ``p_MC`` (m, W) and ``q_WC`` (unit, scalar
           first) of the camera at lever arm ``t_G`` (m, body axes).
+
+        ``default_state`` (15) is the state of a default context (default: level
+        at the origin, at rest).
         """
 
         def _construct(self, params: MulticopterParams | None = None, camera_lever_arm_m=(0.0, 0.0, 0.0),
-                       converter=None):
+                       default_state=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_multicopter_params(params or load_multicopter_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
+            if default_state is None:
+                default_state = np.zeros(MULTICOPTER_STATE_SIZE)
+                default_state[3] = 1.0  # level at the origin
+            self.default_state = np.array(default_state, dtype=float).reshape(MULTICOPTER_STATE_SIZE)
             self._thrust_port = self.DeclareVectorInputPort("thrust", 1)
             self._torque_port = self.DeclareVectorInputPort("torque", 3)
             self._gimbal_rate_port = self.DeclareVectorInputPort("gimbal_rate", 2)
-            state_index = self.DeclareContinuousState(MULTICOPTER_STATE_SIZE)
+            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0,
+                                                      MULTICOPTER_STATE_SIZE)
             self._state_port = self.DeclareStateOutputPort("state", state_index)
             self._camera_pose_port = self.DeclareVectorOutputPort(
                 "camera_pose", CAMERA_POSE_SIZE, self._calc_camera_pose,
@@ -123,7 +131,7 @@ def MulticopterGimbalPlant_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, other.camera_lever_arm_m, converter=converter)
+            Impl._construct(self, other.params, other.camera_lever_arm_m, other.default_state, converter=converter)
 
         def get_thrust_input_port(self):
             """Returns the ``thrust`` input port."""

@@ -1,0 +1,219 @@
+"""Closed-loop benchmark: python mode against fast mode, measured side by side in one run.
+
+Plain Python, no timing asserts (the machines are shared; compare the ratios of
+one run). Prints, for the `loop` scenario: the real-time factor of each mode
+and their ratio; the cost of one controller and one reference-extractor
+evaluation; how far the two modes drift apart; and a sweep of N loop
+emulations with random initial offsets, serial and then parallel on all cores
+(Drake's RandomSimulation in multiprocessing workers). The last line is the
+summary ``rtf_python=… rtf_fast=… speedup=…``.
+
+Run: ``python benchmarks/bench_closed_loop.py [--sweep N]``.
+"""
+
+import argparse
+import multiprocessing
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
+
+
+def _per_call_us(fn, repeats: int = 2000) -> float:
+    fn()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    return (time.perf_counter() - start) / repeats * 1e6
+
+
+def controller_costs() -> dict:
+    """µs per evaluation: python controller, fast (compiled) controller stages, both extractors."""
+    from fwemu_drake.diagram import build_emulation_diagram, set_initial_conditions
+    from fwemu_drake.fast import build_fast_diagram
+    from fwemu_drake.reference import camera_reference
+    from fwemu_drake.scenario import load_scenario
+
+    scenario = load_scenario(LOOP)
+    emulation = build_emulation_diagram(scenario)
+    context = emulation.diagram.CreateDefaultContext()
+    set_initial_conditions(emulation, context)
+    controller, extractor = emulation.controller, emulation.reference_extractor
+    controller_context = controller.GetMyContextFromRoot(context)
+    extractor_context = extractor.GetMyContextFromRoot(context)
+    state_context = emulation.multicopter.GetMyMutableContextFromRoot(context)
+    x_M = state_context.get_continuous_state_vector().CopyToVector()
+
+    def python_controller():  # a state change invalidates the controller, not the reference
+        state_context.SetContinuousState(x_M)
+        controller.get_torque_output_port().Eval(controller_context)
+
+    aircraft_context = emulation.fixed_wing.GetMyMutableContextFromRoot(context)
+    x_A = aircraft_context.get_continuous_state_vector().CopyToVector()
+
+    def python_extractor():
+        aircraft_context.SetContinuousState(x_A)
+        extractor.get_reference_output_port().Eval(extractor_context)
+
+    u_A = np.array([2000.0, 0.0, -0.25, 0.0])
+
+    def generic_extractor():
+        camera_reference(x_A, u_A, np.zeros(3), emulation.aircraft_params, np.array([1.0, 0.0, 0.3]))
+
+    fast = build_fast_diagram(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    fast_context = fast.diagram.CreateDefaultContext()
+    fast_state = fast.multicopter.GetMyMutableContextFromRoot(fast_context)
+    fast_state.SetContinuousState(x_M)
+    fast.compensator.GetMyMutableContextFromRoot(fast_context).SetContinuousState(
+        emulation.compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector())
+    fast_controller_context = fast.controller_outputs.GetMyContextFromRoot(fast_context)
+
+    def fast_controller():
+        fast_state.SetContinuousState(x_M)
+        fast.controller_outputs.get_output_port().Eval(fast_controller_context)
+
+    def state_write_only():  # the cost of the invalidation itself, subtracted below
+        fast_state.SetContinuousState(x_M)
+
+    overhead = _per_call_us(state_write_only)
+    return {
+        "controller_python_us": _per_call_us(python_controller) - overhead,
+        "controller_fast_us": _per_call_us(fast_controller) - overhead,
+        "extractor_python_us": _per_call_us(python_extractor) - overhead,
+        "extractor_generic_jets_us": _per_call_us(generic_extractor, 300),
+    }
+
+
+def both_modes() -> dict:
+    """Full `loop` in each mode (fast includes building its reference); their largest camera gap."""
+    from fwemu_drake.scenario import load_scenario
+    from fwemu_drake.simulation import simulate
+
+    python = simulate(load_scenario(LOOP))
+    fast = simulate(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
+    return {
+        "rtf_python": python.metrics["realtime_factor"], "rtf_fast": fast.metrics["realtime_factor"],
+        "wall_python_s": python.metrics["wall_time_s"], "wall_fast_s": fast.metrics["wall_time_s"],
+        "reference_build_s": fast.metrics["reference_build_time_s"],
+        "error_python_m": python.metrics["camera_position_error_max_m"],
+        "error_fast_m": fast.metrics["camera_position_error_max_m"],
+        "mode_gap_m": float(gap),
+    }
+
+
+_WORKER: dict = {}
+
+
+def _offset(generator) -> list[float]:
+    """A random initial offset, uniform in ±0.5 m per axis, from Drake's RandomGenerator."""
+    return [float(generator()) / 2**32 - 0.5 for _ in range(3)]
+
+
+def _python_emulation(seed: int) -> float:
+    """One python-mode loop emulation from a random offset by Drake's RandomSimulation.
+
+    The blocks' default states are the start on the reference, so the
+    ``SetRandomContext`` that RandomSimulation applies keeps it. Returns the
+    final camera position error (m).
+    """
+    from pydrake.common import RandomGenerator
+    from pydrake.systems.analysis import ApplySimulatorConfig, RandomSimulation, Simulator
+
+    from fwemu_drake.diagram import build_emulation_diagram
+    from fwemu_drake.scenario import load_scenario
+
+    built = {}
+
+    def make_simulator(generator):
+        scenario = load_scenario(LOOP, overrides=[f"multicopter: {{initial_position_offset_m: {_offset(generator)}}}"])
+        built["emulation"] = build_emulation_diagram(scenario)
+        simulator = Simulator(built["emulation"].diagram)
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
+        return simulator
+
+    def output(system, context):
+        emulation = built["emulation"]
+        camera = emulation.multicopter.get_camera_pose_output_port().Eval(
+            emulation.multicopter.GetMyContextFromRoot(context))
+        target = emulation.reference_extractor.get_reference_output_port().Eval(
+            emulation.reference_extractor.GetMyContextFromRoot(context))
+        return float(np.linalg.norm(camera[0:3] - target[0:3]))
+
+    return RandomSimulation(make_simulator, output, 12.0, RandomGenerator(seed))
+
+
+def _fast_worker_init() -> None:
+    """Each worker builds the loop's reference polynomials once and shares them over its runs."""
+    from fwemu_drake.fast import build_reference_polynomials
+    from fwemu_drake.scenario import load_scenario
+
+    _WORKER["polynomials"] = build_reference_polynomials(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+
+
+def _fast_emulation(seed: int) -> float:
+    """One fast-mode loop emulation from a random offset, sharing the worker's polynomials.
+
+    Not through RandomSimulation: Drake's SymbolicVectorSystem has no default
+    state, so RandomSimulation's SetRandomContext would zero its start. Same
+    offsets as the python sweep (same generator and seed).
+    """
+    from pydrake.common import RandomGenerator
+
+    from fwemu_drake.fast import camera_position_error_m, fast_simulator
+    from fwemu_drake.scenario import load_scenario
+
+    if "polynomials" not in _WORKER:
+        _fast_worker_init()
+    offset = _offset(RandomGenerator(seed))
+    scenario = load_scenario(LOOP, overrides=["simulation_mode: fast",
+                                              f"multicopter: {{initial_position_offset_m: {offset}}}"])
+    simulator, emulation = fast_simulator(scenario, _WORKER["polynomials"])
+    simulator.AdvanceTo(12.0)
+    return camera_position_error_m(emulation, simulator.get_context())
+
+
+def sweep(runs: int, worker, initializer=None) -> dict:
+    """Runs per minute of ``runs`` loop emulations, serial and then on all cores."""
+    start = time.perf_counter()
+    if initializer:
+        initializer()
+    serial = [worker(seed) for seed in range(runs)]
+    serial_s = time.perf_counter() - start
+    cores = os.cpu_count() or 1
+    start = time.perf_counter()
+    with multiprocessing.get_context("spawn").Pool(cores, initializer=initializer) as pool:
+        parallel = pool.map(worker, range(runs))
+    parallel_s = time.perf_counter() - start
+    assert np.allclose(serial, parallel, rtol=1e-9, atol=1e-12), "serial and parallel runs differ"
+    return {"serial_runs_per_min": 60 * runs / serial_s, "parallel_runs_per_min": 60 * runs / parallel_s,
+            "max_final_error_m": float(max(serial))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sweep", type=int, default=32, help="emulations in the sweep (0: skip)")
+    args = parser.parse_args()
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    costs = controller_costs()
+    for key, value in costs.items():
+        print(f"{key:28s} {value:9.1f}")
+    modes = both_modes()
+    for key, value in modes.items():
+        print(f"{key:28s} {value:9.3g}")
+    if args.sweep:
+        print(f"sweep: {args.sweep} loop emulations, offsets uniform in ±0.5 m, {os.cpu_count()} cores")
+        for mode, worker, initializer in (("python", _python_emulation, None),
+                                          ("fast", _fast_emulation, _fast_worker_init)):
+            for key, value in sweep(args.sweep, worker, initializer).items():
+                print(f"  {mode:6s} {key:26s} {value:9.4g}")
+    print(f"rtf_python={modes['rtf_python']:.2f} rtf_fast={modes['rtf_fast']:.2f} "
+          f"speedup={modes['rtf_fast'] / modes['rtf_python']:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""Fast mode: same trajectory as python mode, exact Hermite machinery, fast extractor = generic."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwemu_drake.fast import _hermite_matrix, build_fast_diagram, reference_from_polynomial_outputs
+from fwemu_drake.reference import FastCameraReference, camera_reference
+from fwemu_drake.scenario import load_scenario
+from fwemu_drake.simulation import simulate
+
+LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
+
+
+def test_fast_extractor_equals_the_generic_jets(edge540):
+    rng = np.random.default_rng(12)
+    lever = np.array([1.0, 0.0, 0.3])
+    fast = FastCameraReference(edge540, lever)
+    for _ in range(20):
+        q = rng.normal(size=4)
+        x = np.concatenate([rng.normal(size=3) * 50, q / np.linalg.norm(q), [40 + 30 * rng.random(), 4 * rng.normal(),
+                            4 * rng.normal()], rng.normal(size=3)])
+        u = np.array([2000 * rng.random(), 0.1 * rng.normal(), 0.1 * rng.normal(), 0.1 * rng.normal()])
+        wind = 3 * rng.normal(size=3)
+        np.testing.assert_allclose(fast(x, u, wind), camera_reference(x, u, wind, edge540, lever),
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
+    """Values and derivatives up to the fourth inside the segment, to 1e-8 relative (the solve is
+    done in scaled time; what is left is the rounding of the h⁻⁹-scaled top coefficients)."""
+    h = 0.1
+    coefficients = np.arange(1.0, 11.0)  # P(s) = Σ c_j s^j
+    at_zero = coefficients[:5]
+    at_h = np.array([sum(math.comb(j, k) * coefficients[j] * h ** (j - k) for j in range(k, 10)) for k in range(5)])
+    fitted = _hermite_matrix(h) @ np.concatenate([at_zero, at_h])
+    for s in np.linspace(0.0, h, 7):
+        for k in range(5):
+            def derivative(c):
+                return sum(math.perm(j, k) * c[j] * s ** (j - k) for j in range(k, 10))
+            assert derivative(fitted) == pytest.approx(derivative(coefficients), rel=1e-8)
+
+
+def test_angular_velocity_from_quaternion_derivatives():
+    w = np.array([0.3, -0.2, 0.5])
+    q = np.array([0.9, 0.1, -0.3, 0.2])
+    q /= np.linalg.norm(q)
+    from fwemu_drake.rotation import quaternion_product
+
+    q_dot = 0.5 * quaternion_product(q, np.r_[0.0, w])
+    values = np.concatenate([np.zeros(15), 2.0 * q, 2.0 * q_dot, np.zeros(4)])  # scale does not matter
+    reference = reference_from_polynomial_outputs(values)
+    np.testing.assert_allclose(reference[15:19], q, rtol=1e-14)
+    np.testing.assert_allclose(reference[19:22], w, rtol=1e-14)
+
+
+@pytest.mark.parametrize("integrator, tolerance_m", [
+    ("runge_kutta5", 1e-8),  # both modes integrate exactly the same maths: agreement to 1e-8 m
+    ("runge_kutta3", 1e-5),  # the shipped setting: the gap is RK3's own error (~2e-6 m after 0.5 s)
+])
+def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, tolerance_m):
+    """0.5 s of the loop in both modes, same fixed 10 ms step. Fast mode integrates the aircraft at 1e-11 and
+    python mode with the scenario's integrator, so the gap is the scenario integrator's error; every logged
+    signal has the same layout."""
+    overrides = ["duration_s: 0.5", f"simulator_config: {{integration_scheme: {integrator}, "
+                 "use_error_control: false, max_step_size: 0.01}"]
+    python = simulate(load_scenario(LOOP, overrides=overrides))
+    fast = simulate(load_scenario(LOOP, overrides=overrides + ["simulation_mode: fast"]))
+    assert fast.metrics["simulation_mode"] == "fast" and python.metrics["simulation_mode"] == "python"
+    np.testing.assert_array_equal(python.log.t, fast.log.t)
+    for name, values in python.log.signals.items():
+        assert fast.log[name].shape == values.shape, name
+    gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
+    assert gap < tolerance_m
+    np.testing.assert_allclose(fast.log["multicopter_state"], python.log["multicopter_state"], atol=100 * tolerance_m)
+    assert set(fast.metrics) >= set(python.metrics) - {"reference_build_time_s"}
+
+
+def test_fast_diagram_has_the_blocks_by_name():
+    names = {system.get_name() for system in
+             build_fast_diagram(load_scenario(LOOP, overrides=["simulation_mode: fast"])).diagram.GetSystems()}
+    assert {"reference_extractor", "controller", "compensator", "multicopter"} <= names
