@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, SymbolicVectorSystem, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -96,7 +96,8 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> Sym
     context.SetContinuousState(np.array([Expression(v) for v in x]))
     plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
     plant.get_wind_velocity_input_port().FixValue(context, np.asarray(wind_W, dtype=float))
-    dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
+    with _quiet_symbolic():
+        dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
     return SymbolicVectorSystem(state=x, input=u, dynamics=dynamics, output=np.array([Expression(v) for v in x]))
 
 
@@ -126,6 +127,11 @@ def _variables(n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
     return variables, np.array([Expression(v) for v in variables])
 
 
+def _quiet_symbolic():
+    """numpy's object ufuncs on Expressions leave the FPU 'invalid' flag set (no value is invalid)."""
+    return np.errstate(invalid="ignore")
+
+
 def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
     """The controller as three stateless SymbolicVectorSystems (:func:`dfl_rotations`,
     :func:`dfl_intermediates`, :func:`dfl_outputs`).
@@ -144,10 +150,12 @@ def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) ->
     ref, eref = _variables(CAMERA_REFERENCE_SIZE, "ref")
     rot, erot = _variables(18, "R")
     mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
-    rotations = _stateless(np.concatenate([x, ref]), dfl_rotations(ex, eref))
-    intermediates = _stateless(np.concatenate([x, chi, ref, rot]),
-                               dfl_intermediates(ex, echi, eref, erot, params, coefficients, lever))
-    outputs = _stateless(np.concatenate([x, chi, rot, mid]), np.concatenate(dfl_outputs(ex, echi, erot, emid, params)))
+    with _quiet_symbolic():
+        rotations = _stateless(np.concatenate([x, ref]), dfl_rotations(ex, eref))
+        intermediates = _stateless(np.concatenate([x, chi, ref, rot]),
+                                   dfl_intermediates(ex, echi, eref, erot, params, coefficients, lever))
+        outputs = _stateless(np.concatenate([x, chi, rot, mid]),
+                             np.concatenate(dfl_outputs(ex, echi, erot, emid, params)))
     return [rotations, intermediates, outputs]
 
 
@@ -178,9 +186,10 @@ def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tup
     plant.get_thrust_input_port().FixValue(context, einputs[0:1])
     plant.get_torque_input_port().FixValue(context, einputs[1:4])
     plant.get_gimbal_rate_input_port().FixValue(context, einputs[4:6])
-    multicopter_system = SymbolicVectorSystem(
-        state=x, input=inputs, dynamics=plant.EvalTimeDerivatives(context).CopyToVector(),
-        output=np.concatenate([ex, plant.get_camera_pose_output_port().Eval(context)]))
+    with _quiet_symbolic():
+        multicopter_system = SymbolicVectorSystem(
+            state=x, input=inputs, dynamics=plant.EvalTimeDerivatives(context).CopyToVector(),
+            output=np.concatenate([ex, plant.get_camera_pose_output_port().Eval(context)]))
     return compensator_system, multicopter_system
 
 
@@ -250,7 +259,7 @@ def _hermite_piecewise(knots: np.ndarray, taylor: list[np.ndarray]) -> Piecewise
 class FastEmulation:
     """The fast-mode Diagram with its parts (what :func:`simulate_fast` needs)."""
 
-    diagram: object
+    diagram: Diagram
     multicopter: SymbolicVectorSystem
     compensator: SymbolicVectorSystem
     controller_outputs: SymbolicVectorSystem
@@ -280,7 +289,9 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     builder.Connect(position.get_output_port(), polynomial_mux.get_input_port(0))
     builder.Connect(attitude.get_output_port(), polynomial_mux.get_input_port(1))
     r, er = _variables(27, "r")
-    reference = builder.AddNamedSystem("reference_extractor", _stateless(r, reference_from_polynomial_outputs(er)))
+    with _quiet_symbolic():
+        reference = builder.AddNamedSystem("reference_extractor",
+                                           _stateless(r, reference_from_polynomial_outputs(er)))
     builder.Connect(polynomial_mux.get_output_port(), reference.get_input_port())
     rotations, intermediates, outputs = (builder.AddNamedSystem(name, system) for name, system in zip(
         ("controller_rotations", "controller_intermediates", "controller"),

@@ -262,61 +262,6 @@ def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return vmul(a[_NEXT], b[..., _PREVIOUS, :]) - vmul(a[_PREVIOUS], b[..., _NEXT, :])
 
 
-def vdiv(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Quotient of jets along the last axis (any leading shape, same length)."""
-    out = np.empty_like(a)
-    inverse = 1.0 / b[..., 0]
-    out[..., 0] = a[..., 0] * inverse
-    for k in range(1, a.shape[-1]):
-        out[..., k] = (a[..., k] - (b[..., 1:k + 1] * out[..., k - 1::-1][..., :k]).sum(axis=-1)) * inverse
-    return out
-
-
-def vsqrt(a: np.ndarray) -> np.ndarray:
-    """Square root of jets along the last axis (any leading shape)."""
-    out = np.empty_like(a)
-    out[..., 0] = np.sqrt(a[..., 0])
-    inverse = 0.5 / out[..., 0]
-    for k in range(1, a.shape[-1]):
-        out[..., k] = (a[..., k] - (out[..., 1:k] * out[..., k - 1:0:-1]).sum(axis=-1)) * inverse
-    return out
-
-
-def vintegral(value0: np.ndarray, rate: np.ndarray) -> np.ndarray:
-    """Jets with values ``value0`` whose time derivatives are ``rate`` (one coefficient shorter)."""
-    out = np.empty(rate.shape[:-1] + (rate.shape[-1] + 1,))
-    out[..., 0] = value0
-    out[..., 1:] = rate / np.arange(1, rate.shape[-1] + 1)
-    return out
-
-
 def vderivative(a: np.ndarray) -> np.ndarray:
     """Time derivative of jets along the last axis (one coefficient shorter)."""
     return a[..., 1:] * np.arange(1, a.shape[-1])
-
-
-def vatan2(y: np.ndarray, x: np.ndarray, radius2: np.ndarray | None = None) -> np.ndarray:
-    """``atan2(y, x)`` of jets along the last axis (any leading shape).
-
-    ``radius2`` may give the jets of ``x² + y²`` when the caller has them.
-    """
-    value0 = np.arctan2(y[..., 0], x[..., 0])
-    if y.shape[-1] == 1:
-        return value0[..., None]
-    if radius2 is None:
-        radius2 = vmul(x, x) + vmul(y, y)
-    xs, ys = x[..., :-1], y[..., :-1]
-    rate = vdiv(vmul(xs, vderivative(y)) - vmul(ys, vderivative(x)), radius2[..., :-1])
-    return vintegral(value0, rate)
-
-
-def vsin_cos(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sine and cosine of a scalar jet."""
-    n = len(a)
-    s, c = np.empty(n), np.empty(n)
-    s[0], c[0] = np.sin(a[0]), np.cos(a[0])
-    weighted = a * np.arange(n)
-    for k in range(1, n):
-        s[k] = np.dot(weighted[1:k + 1], c[k - 1::-1][:k]) / k
-        c[k] = -np.dot(weighted[1:k + 1], s[k - 1::-1][:k]) / k
-    return s, c

@@ -20,17 +20,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .fixed_wing import _rigid_body_constants, fixed_wing_state_derivative
-from .jets import (
-    jets_from_coefficients,
-    taylor_coefficients_of_flow,
-    vatan2,
-    vcross,
-    vderivative,
-    vdiv,
-    vmul,
-    vsin_cos,
-    vsqrt,
-)
+from .jets import jets_from_coefficients, taylor_coefficients_of_flow, vcross, vderivative
 from .layouts import CAMERA_REFERENCE_SIZE, FIXED_WING_STATE_SIZE, QUATERNION
 from .params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
 from .rotation import matvec, rotation_matrix_from_quaternion
@@ -121,47 +111,95 @@ class FastCameraReference:
         self.inverse_mass = 1.0 / params.mass_kg
         self.gravity_W = np.array([0.0, 0.0, -params.gravity_m_s2])
 
-    def _rates(self, z: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """Jets of ż for jets z (12, n) of ``(v, ω, g, w)`` in body FLU axes."""
-        n = z.shape[1]
-        v, w, gravity, wind = z[0:3], z[3:6], z[6:9], z[9:12]
-        v_rel = v - wind
-        u, side, down = v_rel[0], -v_rel[1], -v_rel[2]  # FRD
-        squares = vmul(v_rel, v_rel)
-        V2 = squares.sum(axis=0)
-        longitudinal2 = squares[0] + squares[2]  # u² + w²
-        V, longitudinal = vsqrt(np.array([V2, longitudinal2]))
-        # α = atan2(w, u); β = asin(v/V) = atan2(v, √(u² + w²)); both radii² known.
-        alpha, beta = vatan2(np.array([down, side]), np.array([u, longitudinal]), np.array([longitudinal2, V2]))
-        half = np.zeros(n)
-        half[0] = 0.5
-        features = np.empty((6, n))
-        features[0] = 0.0
+    def _expand(self, z0: np.ndarray, control: np.ndarray, order: int = 3) -> np.ndarray:
+        """Taylor coefficients (12, order + 1) of ``z = (v, ω, g, w)`` from ``z0`` (body FLU axes).
+
+        Incremental Taylor arithmetic: pass k computes only the k-th coefficient
+        of every intermediate from the stored lower ones (each product is one
+        dot over the coefficients), so every pass costs about the same.
+        """
+        n = order + 1
+        Z = np.zeros((12, n))
+        Z[:, 0] = z0
+        # Intermediates, filled one coefficient per pass.
+        v_rel, squares = np.zeros((3, n)), np.zeros((3, n))
+        V2, longitudinal2 = np.zeros(n), np.zeros(n)
+        radii = np.zeros((2, n))  # V, √(u² + w²)
+        angles = np.zeros((2, n))  # α, β
+        angle_rates = np.zeros((2, n))  # α', β' (coefficients of the time derivatives)
+        sin_alpha, cos_alpha = np.zeros(n), np.zeros(n)
+        half_over_V = np.zeros(n)
+        features = np.zeros((6, n))
         features[0, 0] = 1.0
-        features[1], features[2] = alpha, beta
-        features[3:6] = vmul(w * self.rate_signs, vdiv(half, V)[None, :])
-        C = self.coefficients @ features
-        C[:, 0] += self.control_coefficients @ control[1:4]
-        loads = vmul((self.half_rho_S * V2)[None, :], C)  # lift, drag, Y, ℓ, m, n (FRD)
-        sin_alpha, cos_alpha = vsin_cos(alpha)
-        lift, drag = loads[0], loads[1]
-        # [sin α, cos α] × [lift, drag] in one product: f_x = sα L − cα D, f_z(FLU) = sα D + cα L.
-        products = vmul(np.array([sin_alpha, cos_alpha])[:, None, :], loads[None, 0:2, :])
-        force = np.empty((3, n))
-        force[0] = products[0, 0] - products[1, 1]
-        force[1] = -loads[2]
-        force[2] = products[0, 1] + products[1, 0]
-        force[0, 0] += control[0]
-        loads[4:6] *= -1.0  # moments to FLU
-        stacked = np.empty((4, 3, n))
-        stacked[0], stacked[1], stacked[2], stacked[3] = v, self.inertia @ w, gravity, wind
-        crosses = vcross(w, stacked)
-        out = np.empty((12, n))
-        out[0:3] = force * self.inverse_mass + gravity - crosses[0]
-        out[3:6] = self.inverse_inertia @ (loads[3:6] - crosses[1])
-        out[6:9] = -crosses[2]
-        out[9:12] = -crosses[3]
-        return out
+        loads = np.zeros((6, n))
+        J_w = np.zeros((3, n))
+        crosses = np.zeros((4, 3, n))
+        C = np.zeros((6, n))
+        qbar_S = np.zeros(n)
+        nxt, prv = np.array([1, 2, 0]), np.array([2, 0, 1])
+        control_loads = self.control_coefficients @ control[1:4]
+        for k in range(order):
+            r = slice(k, None, -1) if k else slice(0, 1)  # reversed lower coefficients k … 0
+            v, w, gravity, wind = Z[0:3], Z[3:6], Z[6:9], Z[9:12]
+            v_rel[:, k] = v[:, k] - wind[:, k]
+            squares[:, k] = (v_rel[:, : k + 1] * v_rel[:, r]).sum(axis=1)
+            V2[k] = squares[:, k].sum()
+            longitudinal2[k] = squares[0, k] + squares[2, k]
+            for i, target in enumerate((V2, longitudinal2)):
+                if k == 0:
+                    radii[i, 0] = np.sqrt(target[0])
+                else:
+                    radii[i, k] = (target[k] - np.dot(radii[i, 1:k], radii[i, k - 1:0:-1])) / (2.0 * radii[i, 0])
+            # α = atan2(w, u), β = atan2(v, √(u²+w²)) in FRD (w = −v_z, v = −v_y); rates via
+            # θ' = (x y' − y x') / (x² + y²), one coefficient behind.
+            ys = (-v_rel[2], -v_rel[1])
+            xs = (v_rel[0], radii[1])
+            radius2 = (longitudinal2, V2)
+            for i in range(2):
+                if k == 0:
+                    angles[i, 0] = np.arctan2(ys[i][0], xs[i][0])
+                    continue
+                m = k - 1  # coefficient of the rate to complete
+                y_rate = ys[i][1: m + 2] * np.arange(1, m + 2)
+                x_rate = xs[i][1: m + 2] * np.arange(1, m + 2)
+                numerator = np.dot(xs[i][: m + 1], y_rate[::-1]) - np.dot(ys[i][: m + 1], x_rate[::-1])
+                angle_rates[i, m] = (numerator - np.dot(radius2[i][1: m + 1], angle_rates[i, m - 1::-1][:m])
+                                     if m else numerator) / radius2[i][0]
+                angles[i, k] = angle_rates[i, m] / k
+            alpha = angles[0]
+            if k == 0:
+                sin_alpha[0], cos_alpha[0] = np.sin(alpha[0]), np.cos(alpha[0])
+                half_over_V[0] = 0.5 / radii[0, 0]
+            else:
+                weighted = alpha[1: k + 1] * np.arange(1, k + 1)
+                sin_alpha[k] = np.dot(weighted, cos_alpha[k - 1::-1][:k]) / k
+                cos_alpha[k] = -np.dot(weighted, sin_alpha[k - 1::-1][:k]) / k
+                half_over_V[k] = -np.dot(radii[0, 1: k + 1], half_over_V[k - 1::-1][:k]) / radii[0, 0]
+            features[1:3, k] = angles[:, k]
+            features[3:6, k] = ((w[:, : k + 1] * self.rate_signs) * half_over_V[r]).sum(axis=1)
+            C[:, k] = self.coefficients @ features[:, k]
+            if k == 0:
+                C[:, 0] += control_loads
+            qbar_S[k] = self.half_rho_S * V2[k]
+            loads[:, k] = (C[:, : k + 1] * qbar_S[r]).sum(axis=1)
+            lift, drag = loads[0, : k + 1], loads[1, : k + 1]
+            s_a, c_a = sin_alpha[r], cos_alpha[r]
+            force = np.array([np.dot(lift, s_a) - np.dot(drag, c_a), -loads[2, k], np.dot(drag, s_a) + np.dot(lift, c_a)])
+            if k == 0:
+                force[0] += control[0]
+            moment = loads[3:6, k] * np.array([1.0, -1.0, -1.0])
+            J_w[:, k] = self.inertia @ w[:, k]
+            stacked = np.stack([v[:, : k + 1], J_w[:, : k + 1], gravity[:, : k + 1], wind[:, : k + 1]])
+            w_lower = w[:, r]
+            crosses[:, :, k] = (w_lower[nxt] * stacked[:, prv] - w_lower[prv] * stacked[:, nxt]).sum(axis=2)
+            rate = np.concatenate([
+                force * self.inverse_mass + gravity[:, k] - crosses[0, :, k],
+                self.inverse_inertia @ (moment - crosses[1, :, k]),
+                -crosses[2, :, k],
+                -crosses[3, :, k],
+            ])
+            Z[:, k + 1] = rate / (k + 1)
+        return Z
 
     def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
         """Returns the reference ``v_MC`` (25), as :func:`camera_reference`."""
@@ -171,10 +209,7 @@ class FastCameraReference:
         """Returns the reference (25) and the Taylor coefficients (3, 4) of ``ω_A`` (rad/s, body)."""
         q = x_A[3:7] / np.linalg.norm(x_A[3:7])
         R = rotation_matrix_from_quaternion(q)
-        z = np.zeros((12, 4))
-        z[:, 0] = np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W])
-        for k in range(3):
-            z[:, k + 1] = self._rates(z[:, : k + 1], control)[:, k] / (k + 1)
+        z = self._expand(np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W]), control)
         w = z[3:6]
         lever = np.zeros((3, 4))
         lever[:, 0] = self.lever
