@@ -32,6 +32,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .compensator import DynamicCompensator
 from .dfl_controller import DflController, initial_state_on_reference, linearising_outputs
+from .diagram import connect_multicopter_side
 from .fixed_wing import FixedWingPlant, trim_level_flight
 from .layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE
 from .multicopter_gimbal import MulticopterGimbalPlant
@@ -376,16 +377,9 @@ def _closed_loop_for_linearisation(params: MulticopterParams, reference_source: 
     else:
         fixed_wing = None
         reference = builder.AddNamedSystem("reference", ConstantVectorSource(reference_value)).get_output_port()
-    builder.Connect(reference, controller.get_reference_input_port())
+    connect_multicopter_side(builder, reference, controller, compensator, multicopter)
     builder.Connect(reference, outputs.GetInputPort("reference"))
-    builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
     builder.Connect(multicopter.get_state_output_port(), outputs.GetInputPort("multicopter_state"))
-    builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
-    builder.Connect(controller.get_thrust_second_derivative_output_port(),
-                    compensator.get_thrust_second_derivative_input_port())
-    builder.Connect(compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
-    builder.Connect(controller.get_torque_output_port(), multicopter.get_torque_input_port())
-    builder.Connect(controller.get_gimbal_rate_output_port(), multicopter.get_gimbal_rate_input_port())
     builder.ExportInput(controller.get_v_input_port(), "v")
     builder.ExportOutput(outputs.GetOutputPort("y"), "y")
     diagram = builder.Build()

@@ -10,7 +10,6 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .layouts import COMPENSATOR_STATE_SIZE
 
 
 @TemplateSystem.define("DynamicCompensator_")

@@ -86,6 +86,24 @@ class EmulationDiagram:
     aircraft_initial_state: np.ndarray
 
 
+def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller: DflController,
+                             compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant) -> None:
+    """Wires the closed loop: reference → controller → compensator and multicopter, states back.
+
+    Args:
+        builder: the builder holding the three systems.
+        reference_port: an output port carrying the camera reference ``v_MC`` (25).
+    """
+    builder.Connect(reference_port, controller.get_reference_input_port())
+    builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
+    builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
+    builder.Connect(controller.get_thrust_second_derivative_output_port(),
+                    compensator.get_thrust_second_derivative_input_port())
+    builder.Connect(compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
+    builder.Connect(controller.get_torque_output_port(), multicopter.get_torque_input_port())
+    builder.Connect(controller.get_gimbal_rate_output_port(), multicopter.get_gimbal_rate_input_port())
+
+
 def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
     """Builds the closed-loop emulation Diagram of a scenario.
 
@@ -116,14 +134,7 @@ def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     builder.Connect(pilot.get_output_port(), extractor.get_aircraft_control_input_port())
     builder.Connect(wind.get_output_port(), extractor.get_wind_velocity_input_port())
-    builder.Connect(extractor.get_reference_output_port(), controller.get_reference_input_port())
-    builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
-    builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
-    builder.Connect(controller.get_thrust_second_derivative_output_port(),
-                    compensator.get_thrust_second_derivative_input_port())
-    builder.Connect(compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
-    builder.Connect(controller.get_torque_output_port(), multicopter.get_torque_input_port())
-    builder.Connect(controller.get_gimbal_rate_output_port(), multicopter.get_gimbal_rate_input_port())
+    connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter)
 
     signals = {
         "aircraft_state": fixed_wing.get_state_output_port(),

@@ -26,11 +26,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, SymbolicVectorSystem, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from .dfl_controller import _coefficients, dfl_control
+from .dfl_controller import _coefficients
 from .diagram import aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data
 from .layouts import CAMERA_REFERENCE_SIZE
-from .multicopter_gimbal import camera_pose, multicopter_state_derivative
 from .params import FixedWingParams, MulticopterParams
 from .reference import FastCameraReference
 from .rotation import matTvec, quaternion_product, rotation_matrix_from_quaternion
@@ -378,7 +377,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
         SimulationStopped: as python mode, with the same limits.
     """
     from .diagram import pilot_schedule as schedule
-    from .simulation import RunLog, RunResult, SimulationStopped, compute_metrics, stop_reason
+    from .simulation import RunLog, finish_run, stop_reason
 
     wall_start = time.perf_counter()
     simulator, emulation = fast_simulator(scenario, polynomials)
@@ -442,15 +441,5 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
         "commanded_v": controller[6:12].copy(),
         "decoupling_matrix": controller[12:48].copy(),
     }
-    log = RunLog(t, signals)
-    simulated = context.get_time()
-    cost = {"wall_time_s": wall, "simulated_time_s": simulated,
-            "realtime_factor": simulated / wall if wall > 0 else float("inf"),
-            "integrator_steps": int(simulator.get_num_steps_taken()),
-            "reference_build_time_s": polynomials.build_time_s, "simulation_mode": "fast"}
-    metrics = compute_metrics(emulation, log, cost)
-    metrics["status"] = "completed" if "reason" not in state else f"stopped: {state['reason']}"
-    result = RunResult(scenario, emulation, log, metrics, state.get("reason"))
-    if "reason" in state:
-        raise SimulationStopped(state["reason"], state["time"], result)
-    return result
+    return finish_run(emulation, RunLog(t, signals), simulator, wall, state,
+                      {"reference_build_time_s": polynomials.build_time_s, "simulation_mode": "fast"})

@@ -13,18 +13,15 @@ way. The aerodynamic model is singular at zero airspeed.
 import dataclasses
 
 import numpy as np
-from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .layouts import (
     ANGULAR_VELOCITY,
     FIXED_WING_STATE_SIZE,
-    POSITION,
     QUATERNION,
     VELOCITY,
-    AirData,
-    FixedWingControl,
 )
 from .params import FixedWingParams, ParameterError, load_fixed_wing_params, validate_fixed_wing_params
 from .rotation import cross, matTvec, matvec, quaternion_about_y, quaternion_rate, rotation_matrix_from_quaternion

@@ -17,7 +17,6 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from .layouts import (
     ANGULAR_VELOCITY,
     CAMERA_POSE_SIZE,
-    GIMBAL_ANGLES,
     MULTICOPTER_STATE_SIZE,
     POSITION,
     QUATERNION,

@@ -181,13 +181,24 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
         t=emulation.loggers["camera_pose"].FindLog(context).sample_times().copy(),
         signals={name: logger.FindLog(context).data().copy() for name, logger in emulation.loggers.items()},
     )
-    simulated = context.get_time()
-    cost = {"wall_time_s": wall, "simulated_time_s": simulated,
-            "realtime_factor": simulated / wall if wall > 0 else float("inf"),
-            "integrator_steps": int(simulator.get_num_steps_taken()), "simulation_mode": "python"}
+    return finish_run(emulation, log, simulator, wall, state, {"simulation_mode": "python"})
+
+
+def finish_run(emulation, log: RunLog, simulator: Simulator, wall_s: float, state: dict, extra: dict) -> RunResult:
+    """Computes the cost and metrics of a run of either mode; raises SimulationStopped if it stopped.
+
+    Args:
+        emulation: the built emulation (its ``scenario`` and ``multicopter_params`` are used).
+        state: the monitor's record (``reason`` and ``time`` if it stopped the run).
+        extra: more entries for the metrics (e.g. the mode).
+    """
+    simulated = simulator.get_context().get_time()
+    cost = {"wall_time_s": wall_s, "simulated_time_s": simulated,
+            "realtime_factor": simulated / wall_s if wall_s > 0 else float("inf"),
+            "integrator_steps": int(simulator.get_num_steps_taken()), **extra}
     metrics = compute_metrics(emulation, log, cost)
     metrics["status"] = "completed" if "reason" not in state else f"stopped: {state['reason']}"
-    result = RunResult(scenario, emulation, log, metrics, state.get("reason"))
+    result = RunResult(emulation.scenario, emulation, log, metrics, state.get("reason"))
     if "reason" in state:
         raise SimulationStopped(state["reason"], state["time"], result)
     return result
