@@ -52,7 +52,7 @@ from .params import MulticopterParams, ParameterError, load_multicopter_params, 
 from .rotation import (
     cross,
     dot,
-    gimbal_rotation,
+    gimbal_rotation_from_cos_sin,
     matTvec,
     matvec,
     quaternion_from_rotation_matrix,
@@ -121,9 +121,13 @@ def _coefficients(gains: ControllerGains) -> _Coefficients:
     return _Coefficients(position, heading, gimbal)
 
 
-def _wrap(angle: object) -> object:
-    """Wraps an angle (rad) to (−π, π] without branching."""
-    return np.arctan2(np.sin(angle), np.cos(angle))
+def _angle_error(y: object, x: object, cos_angle: object, sin_angle: object) -> object:
+    """Returns ``atan2(y, x) − angle`` wrapped to (−π, π], without branching (rad).
+
+    ``atan2(y cos a − x sin a, x cos a + y sin a)``: the difference of the two
+    angles as one atan2, which needs no sine or cosine of the first.
+    """
+    return np.arctan2(y * cos_angle - x * sin_angle, x * cos_angle + y * sin_angle)
 
 
 def dfl_control(
@@ -224,9 +228,10 @@ def dfl_intermediates(
     else:
         # Gimbal targets from the relative attitude R_G* = R_WMᵀ R_WA (with h = 0, R_G* = Rx Ry).
         R_G_target = R.T @ R_WA
-        roll_target = np.arctan2(R_G_target[2][1], R_G_target[1][1])
-        pitch_target = np.arctan2(R_G_target[0][2], R_G_target[0][0])
-        w_relative = w_A - matTvec(gimbal_rotation(roll, pitch), w)
+        cos_roll, sin_roll, cos_pitch, sin_pitch = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        w_relative = w_A - matTvec(gimbal_rotation_from_cos_sin(cos_roll, sin_roll, cos_pitch, sin_pitch), w)
+        roll_error = _angle_error(R_G_target[2][1], R_G_target[1][1], cos_roll, sin_roll)
+        pitch_error = _angle_error(R_G_target[0][2], R_G_target[0][0], cos_pitch, sin_pitch)
         k = coefficients.position
         snap_cmd = (
             reference[REF_SNAP]
@@ -237,10 +242,10 @@ def dfl_intermediates(
         )
         heading_cmd = -coefficients.heading[1] * heading_rate - coefficients.heading[0] * heading
         roll_rate_cmd = (
-            w_relative[0] * np.cos(pitch) + w_relative[2] * np.sin(pitch)
-            + coefficients.gimbal[0] * _wrap(roll_target - roll)
+            w_relative[0] * cos_pitch + w_relative[2] * sin_pitch
+            + coefficients.gimbal[0] * roll_error
         )
-        pitch_rate_cmd = w_relative[1] + coefficients.gimbal[1] * _wrap(pitch_target - pitch)
+        pitch_rate_cmd = w_relative[1] + coefficients.gimbal[1] * pitch_error
         v_cmd = np.concatenate([snap_cmd, [heading_cmd, roll_rate_cmd, pitch_rate_cmd]])
     return np.concatenate([v_cmd, [drift, dot(b2, c2), dot(b3, c2)]])
 

@@ -133,28 +133,37 @@ def _quiet_symbolic():
 
 def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
     """The controller as three stateless SymbolicVectorSystems (:func:`dfl_rotations`,
-    :func:`dfl_intermediates`, :func:`dfl_outputs`).
+    :func:`dfl_intermediates`, :func:`dfl_outputs`), each given only what it reads.
 
-    Inputs: rotations ← ``[x_M, ref]``; intermediates ← ``[x_M, χ, ref, rotations]``;
-    outputs ← ``[x_M, χ, rotations, intermediates]``; the last outputs ``[û, v, Δ_n]``
-    (48). Splitting at the stage boundaries shares their results, where one
-    expression tree would repeat them.
+    Inputs: rotations ← ``[q_WM, q_WA]`` (8); intermediates ← ``[x_M, χ, ref, R_WM, R_WA]``
+    (60); outputs ← ``[ω_M, χ, R_WM, intermediates]`` (23); the last outputs
+    ``[û, v, Δ_n]`` (48). Splitting at the stage boundaries shares their results,
+    where one expression tree would repeat them. The rotations take the
+    quaternions as unit (the plants keep their norms at one to ~1e-12; the
+    reference's is normalised), which removes the ``1/|q|²`` terms.
     """
-    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs, dfl_rotations
+    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
+    from .rotation import rotation_matrix_from_unit_quaternion
 
     coefficients = _coefficients(scenario.controller)
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
+    quaternions, equaternions = _variables(8, "q")
     x, ex = _variables(15, "x")
     chi, echi = _variables(2, "chi")
     ref, eref = _variables(CAMERA_REFERENCE_SIZE, "ref")
     rot, erot = _variables(18, "R")
+    w, ew = _variables(3, "w")
     mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
+    x_for_outputs = np.concatenate([np.zeros(10) * ew[0], ew, np.zeros(2) * ew[0]])
+    rotations_for_outputs = np.concatenate([erot[0:9], np.zeros(9) * erot[0]])
     with _quiet_symbolic():
-        rotations = _stateless(np.concatenate([x, ref]), dfl_rotations(ex, eref))
+        rotations = _stateless(quaternions, np.concatenate([
+            rotation_matrix_from_unit_quaternion(equaternions[0:4]).reshape(-1),
+            rotation_matrix_from_unit_quaternion(equaternions[4:8]).reshape(-1)]))
         intermediates = _stateless(np.concatenate([x, chi, ref, rot]),
                                    dfl_intermediates(ex, echi, eref, erot, params, coefficients, lever))
-        outputs = _stateless(np.concatenate([x, chi, rot, mid]),
-                             np.concatenate(dfl_outputs(ex, echi, erot, emid, params)))
+        outputs = _stateless(np.concatenate([w, chi, rot[0:9], mid]),
+                             np.concatenate(dfl_outputs(x_for_outputs, echi, rotations_for_outputs, emid, params)))
     return [rotations, intermediates, outputs]
 
 
@@ -306,11 +315,20 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
             builder.Connect(source, m.get_input_port(i))
         builder.Connect(m.get_output_port(), sink)
 
-    mux([state.get_output_port(), reference.get_output_port()], [15, 25], rotations.get_input_port())
+    body_quaternion = builder.AddSystem(_Selector(22, [(3, 7)]))
+    body_rates = builder.AddSystem(_Selector(22, [(10, 13)]))
+    aircraft_quaternion = builder.AddSystem(_Selector(CAMERA_REFERENCE_SIZE, [(15, 19)]))
+    body_rotation = builder.AddSystem(_Selector(18, [(0, 9)]))
+    builder.Connect(multicopter.get_output_port(), body_quaternion.get_input_port())
+    builder.Connect(multicopter.get_output_port(), body_rates.get_input_port())
+    builder.Connect(reference.get_output_port(), aircraft_quaternion.get_input_port())
+    builder.Connect(rotations.get_output_port(), body_rotation.get_input_port())
+    mux([body_quaternion.get_output_port(), aircraft_quaternion.get_output_port()], [4, 4],
+        rotations.get_input_port())
     mux([state.get_output_port(), compensator.get_output_port(), reference.get_output_port(),
          rotations.get_output_port()], [15, 2, 25, 18], intermediates.get_input_port())
-    mux([state.get_output_port(), compensator.get_output_port(), rotations.get_output_port(),
-         intermediates.get_output_port()], [15, 2, 18, 9], outputs.get_input_port())
+    mux([body_rates.get_output_port(), compensator.get_output_port(), body_rotation.get_output_port(),
+         intermediates.get_output_port()], [3, 2, 9, 9], outputs.get_input_port())
     # û = [T̈, τ, φ̇, θ̇]: T̈ to the compensator; [T, τ, φ̇, θ̇] to the multicopter.
     thrust_accel = builder.AddSystem(_Selector(48, [(0, 1)]))
     builder.Connect(outputs.get_output_port(), thrust_accel.get_input_port())

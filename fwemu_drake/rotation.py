@@ -68,6 +68,23 @@ def rotation_matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
     )
 
 
+def rotation_matrix_from_unit_quaternion(q: np.ndarray) -> np.ndarray:
+    """Returns the rotation matrix of a quaternion taken to be of unit norm (no normalisation).
+
+    Equal to :func:`rotation_matrix_from_quaternion` on the unit sphere; about a
+    third of its arithmetic, for compiled evaluation where the state's norm is
+    held at one.
+    """
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
+
+
 def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Returns the Hamilton product ``a ⊗ b`` of two scalar-first quaternions."""
     aw, ax, ay, az = a[0], a[1], a[2], a[3]
@@ -127,8 +144,11 @@ def rotation_about_y(angle: object) -> np.ndarray:
 
 def gimbal_rotation(roll: object, pitch: object) -> np.ndarray:
     """Returns ``R_MC = Rx(φ_G) Ry(θ_G)``, the camera-to-body rotation (SPEC §1)."""
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
+    return gimbal_rotation_from_cos_sin(np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch))
+
+
+def gimbal_rotation_from_cos_sin(cr: object, sr: object, cp: object, sp: object) -> np.ndarray:
+    """Returns ``Rx(φ) Ry(θ)`` from ``cos φ, sin φ, cos θ, sin θ``."""
     zero = 0.0 * cr
     return np.array(
         [[cp, zero, sp], [sr * sp, cr, -sr * cp], [-cr * sp, sr, cr * cp]]
