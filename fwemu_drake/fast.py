@@ -154,9 +154,10 @@ def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) ->
     rot, erot = _variables(18, "R")
     w, ew = _variables(3, "w")
     mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
-    x_for_outputs = np.concatenate([np.zeros(10) * ew[0], ew, np.zeros(2) * ew[0]])
-    rotations_for_outputs = np.concatenate([erot[0:9], np.zeros(9) * erot[0]])
     with _quiet_symbolic():
+        # Stage 3 reads only ω_M of the state and R_WM of the rotations: zeros elsewhere.
+        x_for_outputs = np.concatenate([np.zeros(10) * ew[0], ew, np.zeros(2) * ew[0]])
+        rotations_for_outputs = np.concatenate([erot[0:9], np.zeros(9) * erot[0]])
         rotations = _stateless(quaternions, np.concatenate([
             rotation_matrix_from_unit_quaternion(equaternions[0:4]).reshape(-1),
             rotation_matrix_from_unit_quaternion(equaternions[4:8]).reshape(-1)]))
