@@ -234,34 +234,3 @@ def taylor_coefficients_of_flow(
         for row, rate_row in zip(rows, rate):
             row.append(rate_row[k] / (k + 1))
     return rows
-
-
-# ---------------------------------------------------------------------------
-# Vectorised float jets: arrays whose last axis holds the Taylor coefficients.
-# The extractor's hot path (float only) uses these; tests check them against Jet.
-# ---------------------------------------------------------------------------
-
-
-def vmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cauchy product of float jet arrays along the last axis (numpy broadcasting on the others)."""
-    n = a.shape[-1]
-    out = a[..., :1] * b
-    if n == 1:
-        return out
-    out[..., 1:] += a[..., 1:2] * b[..., : n - 1]
-    for i in range(2, n):
-        out[..., i:] += a[..., i:i + 1] * b[..., : n - i]
-    return out
-
-
-_NEXT, _PREVIOUS = np.array([1, 2, 0]), np.array([2, 0, 1])
-
-
-def vcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of 3-vector jets, shapes (3, n) and (..., 3, n)."""
-    return vmul(a[_NEXT], b[..., _PREVIOUS, :]) - vmul(a[_PREVIOUS], b[..., _NEXT, :])
-
-
-def vderivative(a: np.ndarray) -> np.ndarray:
-    """Time derivative of jets along the last axis (one coefficient shorter)."""
-    return a[..., 1:] * np.arange(1, a.shape[-1])

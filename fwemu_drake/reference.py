@@ -20,7 +20,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .fixed_wing import _rigid_body_constants, fixed_wing_state_derivative
-from .jets import jets_from_coefficients, taylor_coefficients_of_flow, vcross, vderivative
+from .jets import jets_from_coefficients, taylor_coefficients_of_flow
 from .layouts import CAMERA_REFERENCE_SIZE, FIXED_WING_STATE_SIZE, QUATERNION
 from .params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
 from .rotation import matvec, rotation_matrix_from_quaternion
@@ -73,8 +73,9 @@ class FastCameraReference:
     The same model written once more in vectorised jets, on the closed
     body-axes subsystem ``z = (v_A, ω_A, g_A, w_A)`` (gravity and wind in body
     axes obey ``ġ = −ω × g``), so the quaternion never enters the series:
-    three Taylor passes give ``v, ω`` to third order, and
-    ``p_AC⁽ᵏ⁺¹⁾ = R_WA Dᵏ(v + ω × t_AC)`` with ``D y = ẏ + ω × y``. The
+    three Taylor passes give ``v, ω`` to third order; ``Ṙ_WA = R_WA [ω]×`` gives
+    the coefficients of ``R_WA(t)``, and ``ṗ_AC = R_WA (v + ω × t_AC)`` those of
+    the camera's velocity. The
     aerodynamic coefficients are linear in ``(1, α, β, p̂, q̂, r̂)`` and the
     controls, so they are one matrix product. Tests hold it to the generic
     :func:`camera_reference` at 1e-12.
@@ -211,14 +212,19 @@ class FastCameraReference:
         R = rotation_matrix_from_quaternion(q)
         z = self._expand(np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W]), control)
         w = z[3:6]
-        lever = np.zeros((3, 4))
-        lever[:, 0] = self.lever
-        y = z[0:3] + vcross(w, lever)  # body velocity of the camera point
-        derivatives = []
-        for _ in range(4):
-            derivatives.append(R @ y[:, 0])
-            if y.shape[1] > 1:
-                y = vderivative(y) + vcross(w[:, : y.shape[1] - 1], y[:, :-1])
+        # Taylor coefficients of R_WA(t) from Ṙ = R [ω]×, and of the camera's body velocity
+        # y = v + ω × t_AC; the camera's world velocity ṗ_AC = R y has coefficients Σ R_i y_{k−i}.
+        skews = np.zeros((4, 3, 3))
+        skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -w[2], w[1], -w[0]
+        skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = w[2], -w[1], w[0]
+        rotations = np.empty((4, 3, 3))
+        rotations[0] = R
+        for k in range(3):
+            rotations[k + 1] = np.einsum("iab,ibc->ac", rotations[: k + 1], skews[k::-1]) / (k + 1)
+        y = z[0:3] + np.cross(w.T, self.lever).T
+        products = np.einsum("iab,bj->ija", rotations, y)  # products[i, j] = R_i y_j
+        factorials = (1.0, 1.0, 2.0, 6.0)
+        derivatives = [factorials[k] * sum(products[i, k - i] for i in range(k + 1)) for k in range(4)]
         position = x_A[0:3] + R @ self.lever
         return np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]]), z[3:6].copy()
 
