@@ -26,6 +26,7 @@ from .params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing
 from .rotation import matvec, rotation_matrix_from_quaternion
 
 _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0)
+_NEXT, _PREVIOUS = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a × b)_i = a_{i+1} b_{i+2} − a_{i+2} b_{i+1}
 
 
 def camera_reference(
@@ -137,7 +138,6 @@ class FastCameraReference:
         crosses = np.zeros((4, 3, n))
         C = np.zeros((6, n))
         qbar_S = np.zeros(n)
-        nxt, prv = np.array([1, 2, 0]), np.array([2, 0, 1])
         control_loads = self.control_coefficients @ control[1:4]
         for k in range(order):
             r = slice(k, None, -1) if k else slice(0, 1)  # reversed lower coefficients k … 0
@@ -192,7 +192,7 @@ class FastCameraReference:
             J_w[:, k] = self.inertia @ w[:, k]
             stacked = np.stack([v[:, : k + 1], J_w[:, : k + 1], gravity[:, : k + 1], wind[:, : k + 1]])
             w_lower = w[:, r]
-            crosses[:, :, k] = (w_lower[nxt] * stacked[:, prv] - w_lower[prv] * stacked[:, nxt]).sum(axis=2)
+            crosses[:, :, k] = (w_lower[_NEXT] * stacked[:, _PREVIOUS] - w_lower[_PREVIOUS] * stacked[:, _NEXT]).sum(axis=2)
             rate = np.concatenate([
                 force * self.inverse_mass + gravity[:, k] - crosses[0, :, k],
                 self.inverse_inertia @ (moment - crosses[1, :, k]),

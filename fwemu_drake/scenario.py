@@ -106,8 +106,6 @@ class Scenario:
     """``python``: the five blocks as Python systems; ``fast``: the same model compiled
     (SymbolicVectorSystems, the reference as polynomials: see :mod:`fwemu_drake.fast`)."""
 
-    source_dir: str = ""
-    """Set by the loader: the scenario file's folder (for relative params files)."""
 
 
 _INTEGRATORS = {"runge_kutta2", "runge_kutta3", "runge_kutta5", "bogacki_shampine3", "radau1", "radau3",
@@ -157,6 +155,7 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     check_yaml_keys(raw, Scenario, "")
     scenario = load_typed(Scenario, data=yaml.safe_dump(raw))
     if filename is not None:
+        # Not a schema field (a file cannot set it): where relative params files are found.
         scenario.source_dir = str(Path(filename).resolve().parent)
         if not scenario.name:
             scenario.name = Path(filename).stem
@@ -226,8 +225,9 @@ def validate_scenario(scenario: Scenario) -> Scenario:
 
 def _resolve(scenario: Scenario, path: str) -> Path:
     candidate = Path(path)
-    if not candidate.is_absolute() and scenario.source_dir:
-        candidate = Path(scenario.source_dir) / candidate
+    source_dir = getattr(scenario, "source_dir", "")
+    if not candidate.is_absolute() and source_dir:
+        candidate = Path(source_dir) / candidate
     return candidate
 
 
