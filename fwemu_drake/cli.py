@@ -51,7 +51,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         result = run_scenario(scenario, out_dir, progress=not args.quiet, figures=not args.no_figures)
     except SimulationStopped as stopped:
         print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
-        print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
+        if stopped.result is not None:
+            print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
         return 3
     m = result.metrics
     print(f"{scenario.name}: camera error max {m['camera_position_error_max_m']:.3e} m, "

@@ -229,7 +229,27 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
     ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
                                          max_step_size=scenario.log_period_s), simulator)
     aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context()).SetContinuousState(x_A0)
-    simulator.AdvanceTo(scenario.duration_s)
+    min_airspeed = scenario.limits.min_airspeed_m_s
+    stop: dict = {}
+
+    def monitor(context):
+        x = aircraft.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        airspeed = air_data(x[7:10] - matTvec(rotation_matrix_from_quaternion(x[3:7]), wind))[0]
+        if not np.all(np.isfinite(x)) or airspeed < min_airspeed:
+            stop["reason"] = (f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
+                              f"{min_airspeed}; the aerodynamic model is singular at V = 0) at t = "
+                              f"{context.get_time():.4f} s, while building the fast-mode reference")
+            return EventStatus.Failed(diagram, stop["reason"])
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    try:
+        simulator.AdvanceTo(scenario.duration_s)
+    except RuntimeError as e:
+        from .simulation import SimulationStopped
+
+        t = simulator.get_context().get_time()
+        raise SimulationStopped(stop.get("reason", f"the aircraft integrator failed at t = {t:.4f} s: {e}"), t) from None
     log = logger.FindLog(simulator.get_context())
     log_times, states = log.sample_times().copy(), log.data().copy()
     stride = max(1, int(round(knot_period_s / scenario.log_period_s)))

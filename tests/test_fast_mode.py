@@ -82,3 +82,14 @@ def test_fast_diagram_has_the_blocks_by_name():
     names = {system.get_name() for system in
              build_fast_diagram(load_scenario(LOOP, overrides=["simulation_mode: fast"])).diagram.GetSystems()}
     assert {"reference_extractor", "controller", "compensator", "multicopter"} <= names
+
+
+def test_fast_mode_stops_at_the_aircraft_airspeed_singularity():
+    """A loop flown without thrust stalls: the reference build stops with the named reason, as python mode does."""
+    from fwemu_drake.simulation import SimulationStopped
+
+    scenario = load_scenario(LOOP, overrides=["simulation_mode: fast",
+                                              "pilot: [{time_s: 0.0, elevator_rad: -0.25, thrust_N: 0.0}]"])
+    with pytest.raises(SimulationStopped, match=r"singular: aircraft airspeed fell to .* m/s") as info:
+        simulate(scenario)
+    assert 6.0 < info.value.time_s < 7.0
