@@ -74,12 +74,12 @@ class ReferencePolynomials:
 
 def _quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray) -> np.ndarray:
     """Taylor coefficients (4, 5) of q(t) from q̇ = ½ q ⊗ ω with ω's coefficients (3, 4)."""
-    from .jets import Jet
+    from .jets import jets_from_coefficients
 
     coefficients = [[value] for value in q]
     for k in range(HERMITE_ORDER):
-        jets_q = np.array([Jet(row) for row in coefficients] + [None], dtype=object)[:-1]
-        jets_w = np.array([Jet(w_coefficients[i, : k + 1]) for i in range(3)] + [None], dtype=object)[:-1]
+        jets_q = jets_from_coefficients(coefficients)
+        jets_w = jets_from_coefficients(w_coefficients[:, : k + 1])
         rate = quaternion_product(jets_q, np.array([0.0 * jets_w[0], jets_w[0], jets_w[1], jets_w[2]]))
         for i in range(4):
             coefficients[i].append(0.5 * rate[i].c[k] / (k + 1))

@@ -130,18 +130,6 @@ def quaternion_about_y(angle: object) -> np.ndarray:
     return np.array([np.cos(0.5 * angle), 0.0 * angle, np.sin(0.5 * angle), 0.0 * angle])
 
 
-def rotation_about_x(angle: object) -> np.ndarray:
-    """Returns ``Rx(angle)`` (angle in rad)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0 + 0.0 * c, 0.0 * c, 0.0 * c], [0.0 * c, c, -s], [0.0 * c, s, c]])
-
-
-def rotation_about_y(angle: object) -> np.ndarray:
-    """Returns ``Ry(angle)`` (angle in rad)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0.0 * c, s], [0.0 * c, 1.0 + 0.0 * c, 0.0 * c], [-s, 0.0 * c, c]])
-
-
 def gimbal_rotation(roll: object, pitch: object) -> np.ndarray:
     """Returns ``R_MC = Rx(φ_G) Ry(θ_G)``, the camera-to-body rotation (SPEC §1)."""
     return gimbal_rotation_from_cos_sin(np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch))
