@@ -170,10 +170,15 @@ def dfl_control(
 
 
 def dfl_rotations(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Stage 1: ``[R_WM, R_WA]`` (18, each row-major) from the two quaternions. Scalar-generic."""
+    """Stage 1: ``[R_WM, R_MA]`` (18, each row-major) from the two quaternions. Scalar-generic.
+
+    ``R_MA = R_WMᵀ R_WA`` is the aircraft camera's attitude seen from the
+    multicopter body: the gimbal target and, through its columns, every heading
+    term (``c_i`` in body axes).
+    """
     R = rotation_matrix_from_quaternion(x_M[QUATERNION])
     R_WA = rotation_matrix_from_quaternion(reference[REF_QUATERNION])
-    return np.concatenate([R.reshape(-1), R_WA.reshape(-1)])
+    return np.concatenate([R.reshape(-1), (R.T @ R_WA).reshape(-1)])
 
 
 DFL_INTERMEDIATE_NAMES = ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate", "pitch_rate",
@@ -197,8 +202,8 @@ def dfl_intermediates(
     p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
     roll, pitch = x_M[13], x_M[14]
     thrust, thrust_rate = chi[0], chi[1]
-    R, R_WA = rotations[0:9].reshape(3, 3), rotations[9:18].reshape(3, 3)
-    b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
+    R, R_MA = rotations[0:9].reshape(3, 3), rotations[9:18].reshape(3, 3)
+    b3 = R[:, 2]
     inverse_mass = 1.0 / params.mass_kg
     w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
     acceleration = b3 * (thrust * inverse_mass) - np.array([0.0, 0.0, g])
@@ -211,23 +216,23 @@ def dfl_intermediates(
     v_target = reference[REF_VELOCITY] - matvec(R, w_x_lever)
     a_target = reference[REF_ACCELERATION] - matvec(R, cross(w, w_x_lever))
 
-    # Heading output h = b1 · c2 with the aircraft camera axes c_i = R_WA e_i.
+    # Heading output h = b1 · c2 with the aircraft camera axes c_i = R_WA e_i, all in body axes:
+    # Rᵀ c2 = R_MA e2, Rᵀ ċ2 = R_MA (ω_A × e2), Rᵀ c̈2 = R_MA (ω̇_A × e2 + ω_A × (ω_A × e2)).
     w_A, wdot_A = reference[REF_ANGULAR_VELOCITY], reference[REF_ANGULAR_ACCELERATION]
-    c2 = R_WA[:, 1]
-    c2_dot = matvec(R_WA, cross(w_A, _E2))
-    c2_ddot = matvec(R_WA, cross(wdot_A, _E2) + cross(w_A, cross(w_A, _E2)))
-    R_w_x_e1 = b2 * w[2] - b3 * w[1]
-    R_w_x_w_x_e1 = matvec(R, cross(w, np.array([0.0 * w[0], w[2], -w[1]])))
-    heading = dot(b1, c2)
-    heading_rate = dot(R_w_x_e1, c2) + dot(b1, c2_dot)
-    # ḧ = R(ω×(ω×e1))·c2 + 2R(ω×e1)·ċ2 + b1·c̈2 + ω̇_z (b2·c2) − ω̇_y (b3·c2).
-    drift = dot(R_w_x_w_x_e1, c2) + 2.0 * dot(R_w_x_e1, c2_dot) + dot(b1, c2_ddot)
+    c2 = R_MA[:, 1]
+    c2_dot = matvec(R_MA, cross(w_A, _E2))
+    c2_ddot = matvec(R_MA, cross(wdot_A, _E2) + cross(w_A, cross(w_A, _E2)))
+    w_x_e1 = np.array([0.0 * w[0], w[2], -w[1]])
+    heading = c2[0]
+    heading_rate = dot(w_x_e1, c2) + c2_dot[0]
+    # ḧ = (ω×(ω×e1))·c2 + 2(ω×e1)·ċ2 + e1·c̈2 + ω̇_z (b2·c2) − ω̇_y (b3·c2), in body axes.
+    drift = dot(cross(w, w_x_e1), c2) + 2.0 * dot(w_x_e1, c2_dot) + c2_ddot[0]
 
     if external_v is not None:
         v_cmd = np.asarray(external_v)
     else:
-        # Gimbal targets from the relative attitude R_G* = R_WMᵀ R_WA (with h = 0, R_G* = Rx Ry).
-        R_G_target = R.T @ R_WA
+        # Gimbal targets from the relative attitude R_G* = R_MA (with h = 0, R_G* = Rx Ry).
+        R_G_target = R_MA
         cos_roll, sin_roll, cos_pitch, sin_pitch = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
         w_relative = w_A - matTvec(gimbal_rotation_from_cos_sin(cos_roll, sin_roll, cos_pitch, sin_pitch), w)
         roll_error = _angle_error(R_G_target[2][1], R_G_target[1][1], cos_roll, sin_roll)
@@ -247,7 +252,7 @@ def dfl_intermediates(
         )
         pitch_rate_cmd = w_relative[1] + coefficients.gimbal[1] * pitch_error
         v_cmd = np.concatenate([snap_cmd, [heading_cmd, roll_rate_cmd, pitch_rate_cmd]])
-    return np.concatenate([v_cmd, [drift, dot(b2, c2), dot(b3, c2)]])
+    return np.concatenate([v_cmd, [drift, c2[1], c2[2]]])
 
 
 def dfl_outputs(

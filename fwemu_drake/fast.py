@@ -3,15 +3,17 @@
 This module owns ``simulation_mode: fast``. The aircraft and the multicopter
 side (controller, compensator, plant) are turned into Drake
 ``SymbolicVectorSystem`` s from the blocks' own scalar-generic code
-(``ToSymbolic`` of the plants, :func:`dfl_control` on Expressions), which
-Drake evaluates in C++. The reference does not depend on the multicopter, so
-it is computed once: the aircraft is simulated alone with the scenario's
-integrator, the exact Taylor data of the camera (position to fourth order,
-attitude quaternion to fourth order) is taken at knots every
-``knot_period_s``, and degree-9 Hermite polynomials through them become Drake
-``PiecewisePolynomial`` s that ``TrajectorySource`` s feed to the multicopter
-side with their derivatives (:class:`ReferencePolynomials`, shareable across
-a sweep). The state layout, metrics and files are those of python mode.
+(``ToSymbolic`` of the plants, the :func:`dfl_control` stages on
+Expressions), which Drake evaluates in C++. The reference does not depend on
+the multicopter, so it is computed once: the aircraft is simulated alone
+with the scenario's own integrator (so both modes fly the same aircraft), the
+exact Taylor data of the camera (position to fourth order; attitude
+quaternion, rotation matrix and angular velocity to third) is taken at knots
+every ``knot_period_s``, and Hermite polynomials through them (degree 9 and 7)
+become Drake ``PiecewisePolynomial`` s that ``TrajectorySource`` s feed to
+the multicopter side with their derivatives (:class:`ReferencePolynomials`,
+shareable across a sweep). The state layout, metrics and files are those of
+python mode.
 """
 
 import dataclasses
@@ -21,37 +23,47 @@ import time
 import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.symbolic import Expression, MakeVectorVariable
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import LogVectorOutput, Multiplexer, SymbolicVectorSystem, TrajectorySource
+from pydrake.systems.primitives import (
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    SymbolicVectorSystem,
+    TrajectorySource,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
 from .dfl_controller import _coefficients
 from .diagram import aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data
-from .layouts import CAMERA_REFERENCE_SIZE
+from .layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE
+from .multicopter_gimbal import camera_pose
 from .params import FixedWingParams, MulticopterParams
 from .reference import FastCameraReference
-from .rotation import matTvec, quaternion_product, rotation_matrix_from_quaternion
+from .rotation import rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
 from .scenario import Scenario, aircraft_params, multicopter_params
 
-HERMITE_ORDER = 4
-"""Derivatives matched at both ends of every segment (degree 2·4 + 1 = 9)."""
+POSITION_ORDER = 4
+"""Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
+ATTITUDE_ORDER = 3
+"""Derivatives of ``q_WA``, ``ω_A`` and ``R_WA`` matched at both ends (degree 7)."""
 
 
-def _hermite_matrix(h: float) -> np.ndarray:
-    """Maps the Taylor coefficients at both ends of a segment of length h to the monomial coefficients.
+def _hermite_matrix(h: float, order: int = POSITION_ORDER) -> np.ndarray:
+    """Maps the Taylor coefficients (orders 0…order) at both ends of a segment of length h to the
+    monomial coefficients of the Hermite polynomial (degree 2·order + 1).
 
-    Solved in the scaled time ``s/h`` (a well-conditioned 10×10 system), then rescaled.
+    Solved in the scaled time ``s/h`` (a well-conditioned system), then rescaled.
     """
-    n = 2 * (HERMITE_ORDER + 1)
+    n = 2 * (order + 1)
     A = np.zeros((n, n))
-    for k in range(HERMITE_ORDER + 1):
+    for k in range(order + 1):
         A[k, k] = 1.0  # P⁽ᵏ⁾(0)/k! = c_k
         for j in range(k, n):  # P⁽ᵏ⁾(1)/k! = Σ_j C(j, k) c_j in the scaled time
-            A[HERMITE_ORDER + 1 + k, j] = math.comb(j, k)
+            A[order + 1 + k, j] = math.comb(j, k)
     # Scaled data: the k-th Taylor coefficient times h^k; scaled result: c_j times h^j.
-    powers = h ** np.arange(HERMITE_ORDER + 1)
+    powers = h ** np.arange(order + 1)
     data_scale = np.concatenate([powers, powers])
     return np.diag(h ** -np.arange(n)) @ np.linalg.inv(A) @ np.diag(data_scale)
 
@@ -61,9 +73,11 @@ class ReferencePolynomials:
     """The aircraft camera's trajectory as piecewise polynomials (build once, share across a sweep)."""
 
     position: PiecewisePolynomial
-    """``p_AC(t)`` (3), degree 9; its derivatives are exact up to the Hermite error."""
-    quaternion: PiecewisePolynomial
-    """``q_WA(t)`` (4), degree 9 (normalised by its consumers)."""
+    """``p_AC(t)`` (3, m, W), degree 9; its derivatives are exact up to the Hermite error."""
+    angular_velocity: PiecewisePolynomial
+    """``ω_A(t)`` (3, rad/s, body), degree 7 (its derivative is ``ω̇_A``)."""
+    orientation: PiecewisePolynomial
+    """``[q_WA, R_WA]`` (4 + 9 row-major), degree 7 (``q_WA`` normalised by its consumers)."""
     knot_times: np.ndarray
     aircraft_times: np.ndarray
     """Times of the logged aircraft states (the scenario's log period)."""
@@ -72,18 +86,23 @@ class ReferencePolynomials:
     build_time_s: float
 
 
-def _quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray) -> np.ndarray:
-    """Taylor coefficients (4, 5) of q(t) from q̇ = ½ q ⊗ ω with ω's coefficients (3, 4)."""
-    from .jets import jets_from_coefficients
+def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
+    """Taylor coefficients (4, order + 1) of ``q(t)`` from ``q̇ = ½ q ⊗ (0, ω)``.
 
-    coefficients = [[value] for value in q]
-    for k in range(HERMITE_ORDER):
-        jets_q = jets_from_coefficients(coefficients)
-        jets_w = jets_from_coefficients(w_coefficients[:, : k + 1])
-        rate = quaternion_product(jets_q, np.array([0.0 * jets_w[0], jets_w[0], jets_w[1], jets_w[2]]))
-        for i in range(4):
-            coefficients[i].append(0.5 * rate[i].c[k] / (k + 1))
-    return np.array(coefficients)
+    Args:
+        q: the unit quaternion at the expansion point.
+        w_coefficients: Taylor coefficients of ``ω(t)`` (rad/s, body), at least
+            ``order`` columns.
+    """
+    coefficients = [np.asarray(q, dtype=float)]
+    for k in range(order):
+        rate = np.zeros(4)
+        for i in range(k + 1):  # (q_i ⊗ (0, ω_{k−i})) summed: the Cauchy product of the series
+            w, x, y, z = coefficients[i]
+            left = np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
+            rate += left @ w_coefficients[:, k - i]
+        coefficients.append(0.5 * rate / (k + 1))
+    return np.array(coefficients).T
 
 
 def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> SymbolicVectorSystem:
@@ -98,19 +117,6 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> Sym
     with _quiet_symbolic():
         dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
     return SymbolicVectorSystem(state=x, input=u, dynamics=dynamics, output=np.array([Expression(v) for v in x]))
-
-
-def reference_from_polynomial_outputs(values: np.ndarray) -> np.ndarray:
-    """Turns ``[p, ṗ, p̈, p⃛, p⁗, q, q̇, q̈]`` (27) into the reference ``v_MC`` (25). Scalar-generic.
-
-    ``ω_A = 2 Im(q̄ ⊗ q̇)/|q|²`` and ``ω̇_A = 2 Im(q̄ ⊗ q̈)/|q|²`` (body axes).
-    """
-    q, q_dot, q_ddot = values[15:19], values[19:23], values[23:27]
-    norm2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
-    conjugate = np.array([q[0], -q[1], -q[2], -q[3]])
-    w = quaternion_product(conjugate, q_dot)[1:4] * (2.0 / norm2)
-    w_dot = quaternion_product(conjugate, q_ddot)[1:4] * (2.0 / norm2)
-    return np.concatenate([values[0:15], q * (1.0 / np.sqrt(norm2)), w, w_dot])
 
 
 def _stateless(input: np.ndarray, output: np.ndarray) -> SymbolicVectorSystem:
@@ -131,49 +137,53 @@ def _quiet_symbolic():
     return np.errstate(invalid="ignore")
 
 
-def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
-    """The controller as three stateless SymbolicVectorSystems (:func:`dfl_rotations`,
-    :func:`dfl_intermediates`, :func:`dfl_outputs`), each given only what it reads.
+MULTICOPTER_OUTPUT_SIZE = MULTICOPTER_STATE_SIZE + 9
+"""The compiled multicopter's output: its state (15) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
-    Inputs: rotations ← ``[q_WM, q_WA]`` (8); intermediates ← ``[x_M, χ, ref, R_WM, R_WA]``
-    (60); outputs ← ``[ω_M, χ, R_WM, intermediates]`` (23); the last outputs
-    ``[û, v, Δ_n]`` (48). Splitting at the stage boundaries shares their results,
-    where one expression tree would repeat them. The rotations take the
-    quaternions as unit (the plants keep their norms at one to ~1e-12; the
-    reference's is normalised), which removes the ``1/|q|²`` terms.
+
+def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
+    """The controller as two stateless SymbolicVectorSystems, at the stage boundaries of :func:`dfl_control`.
+
+    - ``controller_intermediates`` (:func:`dfl_rotations` and
+      :func:`dfl_intermediates`): ``[x_M, R_WM, χ, v_MC, R_WA]`` (60) → the
+      commanded ``v`` and heading terms (9). ``R_WM`` comes with the
+      multicopter's output and ``R_WA`` from the reference polynomial, so no
+      stage converts a quaternion; ``R_MA = R_WMᵀ R_WA`` is written out inline
+      (measured: cheaper than a stage of its own).
+    - ``controller`` (:func:`dfl_outputs`): ``[x_M, R_WM, χ, intermediates]``
+      (35) → ``[û, v, Δ_n]`` (48).
+
+    Splitting at the stage boundary shares the intermediates through Drake's
+    cached ports, where one expression tree would repeat them (Drake's
+    evaluator walks a tree without memoising shared nodes).
     """
     from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
-    from .rotation import rotation_matrix_from_unit_quaternion
 
     coefficients = _coefficients(scenario.controller)
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
-    quaternions, equaternions = _variables(8, "q")
-    x, ex = _variables(15, "x")
-    chi, echi = _variables(2, "chi")
+    side, eside = _variables(MULTICOPTER_OUTPUT_SIZE + 2, "x")  # [x_M, R_WM, χ]
     ref, eref = _variables(CAMERA_REFERENCE_SIZE, "ref")
-    rot, erot = _variables(18, "R")
-    w, ew = _variables(3, "w")
+    aircraft_rotation, eaircraft = _variables(9, "R_WA")
     mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
+    ex, eR, echi = eside[0:15], eside[15:24], eside[24:26]
     with _quiet_symbolic():
-        # Stage 3 reads only ω_M of the state and R_WM of the rotations: zeros elsewhere.
-        x_for_outputs = np.concatenate([np.zeros(10) * ew[0], ew, np.zeros(2) * ew[0]])
-        rotations_for_outputs = np.concatenate([erot[0:9], np.zeros(9) * erot[0]])
-        rotations = _stateless(quaternions, np.concatenate([
-            rotation_matrix_from_unit_quaternion(equaternions[0:4]).reshape(-1),
-            rotation_matrix_from_unit_quaternion(equaternions[4:8]).reshape(-1)]))
-        intermediates = _stateless(np.concatenate([x, chi, ref, rot]),
-                                   dfl_intermediates(ex, echi, eref, erot, params, coefficients, lever))
-        outputs = _stateless(np.concatenate([w, chi, rot[0:9], mid]),
-                             np.concatenate(dfl_outputs(x_for_outputs, echi, rotations_for_outputs, emid, params)))
-    return [rotations, intermediates, outputs]
+        rotations = np.concatenate([eR, (eR.reshape(3, 3).T @ eaircraft.reshape(3, 3)).reshape(-1)])
+        intermediates = _stateless(np.concatenate([side, ref, aircraft_rotation]),
+                                   dfl_intermediates(ex, echi, eref, rotations, params, coefficients, lever))
+        outputs = _stateless(np.concatenate([side, mid]),
+                             np.concatenate(dfl_outputs(ex, echi, np.concatenate([eR, np.zeros(9) * eR[0]]), emid,
+                                                        params)))
+    return [intermediates, outputs]
 
 
 def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tuple:
-    """The compensator and the multicopter (with its camera pose) as SymbolicVectorSystems.
+    """The compensator and the multicopter as SymbolicVectorSystems, from the blocks' ``ToSymbolic()``.
 
     Compensator: input ``T̈``, state and output ``χ``. Multicopter: input
-    ``[T, τ, φ̇_G, θ̇_G]`` (6), state ``x_M``, output ``[x_M, camera pose]`` (22).
-    Both from the blocks' own ``ToSymbolic()`` forms.
+    ``[T, τ, φ̇_G, θ̇_G]`` (6), state ``x_M``, output ``[x_M, R_WM]``
+    (:data:`MULTICOPTER_OUTPUT_SIZE`; ``R_WM`` for the controller, which then
+    needs no quaternion of its own). The camera pose is computed from the
+    logged states after the run (:func:`~fwemu_drake.multicopter_gimbal.camera_pose`).
     """
     from .compensator import DynamicCompensator
     from .multicopter_gimbal import MulticopterGimbalPlant
@@ -187,7 +197,7 @@ def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tup
     compensator.get_thrust_second_derivative_input_port().FixValue(context, eu)
     compensator_system = SymbolicVectorSystem(
         state=chi, input=u, dynamics=compensator.EvalTimeDerivatives(context).CopyToVector(), output=echi)
-    x, ex = _variables(15, "x")
+    x, ex = _variables(MULTICOPTER_STATE_SIZE, "x")
     inputs, einputs = _variables(6, "uM")
     plant = MulticopterGimbalPlant(params, camera_lever_arm_m=lever).ToSymbolic()
     context = plant.CreateDefaultContext()
@@ -198,88 +208,101 @@ def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tup
     with _quiet_symbolic():
         multicopter_system = SymbolicVectorSystem(
             state=x, input=inputs, dynamics=plant.EvalTimeDerivatives(context).CopyToVector(),
-            output=np.concatenate([ex, plant.get_camera_pose_output_port().Eval(context)]))
+            output=np.concatenate([ex, rotation_matrix_from_unit_quaternion(ex[3:7]).reshape(-1)]))
     return compensator_system, multicopter_system
 
 
-def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
-                                aircraft_accuracy: float = 1e-11) -> ReferencePolynomials:
+def aircraft_air_data(states: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
+    """``[V, α, β]`` (3, k; m/s, rad) of aircraft states in columns (13, k), as
+    :func:`~fwemu_drake.fixed_wing.air_data` of ``v − R_WAᵀ w``."""
+    R = rotation_matrix_from_quaternion(states[3:7])  # (3, 3, k)
+    wind_body = (R * np.asarray(wind_W, dtype=float)[:, None, None]).sum(axis=0)  # Rᵀ w per column
+    return np.array(air_data(states[7:10] - wind_body))
+
+
+def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) -> ReferencePolynomials:
     """Simulates the aircraft alone (compiled) and fits the camera polynomials.
 
-    The aircraft is integrated by RK5 at ``aircraft_accuracy``, not by the
-    scenario's integrator: Hermite data must lie on one smooth trajectory, and
-    a fixed-step low-order trajectory's errors, divided by ``h⁴`` in the snap,
-    would dominate. Knots every ``knot_period_s`` (a multiple of
-    ``log_period_s``) carry the exact Taylor data of ``p_AC`` and ``q_WA`` to
-    fourth order (the reference extractor's arithmetic); degree-9 Hermite
-    segments join them.
+    The aircraft is integrated with the scenario's own ``simulator_config``, so
+    that its trajectory is python mode's (with a fixed step, to rounding).
+    Knots every ``knot_period_s`` (a multiple of ``log_period_s``) carry the
+    exact Taylor data of ``p_AC`` (to fourth order) and of ``q_WA``, ``ω_A``
+    and ``R_WA`` (to third), the reference extractor's arithmetic; Hermite
+    segments of degree 9 and 7 join them.
+
+    Raises:
+        SimulationStopped: the aircraft's airspeed fell below
+            ``limits.min_airspeed_m_s`` (or its state became non-finite): the
+            aerodynamic model is singular there.
     """
+    from .simulation import SimulationStopped
+
     start = time.perf_counter()
     params = aircraft_params(scenario)
     x_A0, trim = aircraft_initial_state(scenario, params)
     times, inputs = pilot_schedule(scenario, trim)
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
+    control = PiecewisePolynomial.ZeroOrderHold(times, inputs)
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, inputs)))
+    pilot = builder.AddNamedSystem("pilot", TrajectorySource(control))
     aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(params, wind))
     builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
     logger = LogVectorOutput(aircraft.get_output_port(), builder, publish_period=scenario.log_period_s)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
-                                         max_step_size=scenario.log_period_s), simulator)
+    simulator = Simulator(builder.Build())
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
     aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context()).SetContinuousState(x_A0)
-    min_airspeed = scenario.limits.min_airspeed_m_s
-    stop: dict = {}
-
-    def monitor(context):
-        x = aircraft.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
-        airspeed = air_data(x[7:10] - matTvec(rotation_matrix_from_quaternion(x[3:7]), wind))[0]
-        if not np.all(np.isfinite(x)) or airspeed < min_airspeed:
-            stop["reason"] = (f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
-                              f"{min_airspeed}; the aerodynamic model is singular at V = 0) at t = "
-                              f"{context.get_time():.4f} s, while building the fast-mode reference")
-            return EventStatus.Failed(diagram, stop["reason"])
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
+    failure = ""
     try:
         simulator.AdvanceTo(scenario.duration_s)
     except RuntimeError as e:
-        from .simulation import SimulationStopped
-
-        t = simulator.get_context().get_time()
-        raise SimulationStopped(stop.get("reason", f"the aircraft integrator failed at t = {t:.4f} s: {e}"), t) from None
+        failure = f"the aircraft integrator failed at t = {simulator.get_context().get_time():.4f} s: {e}"
     log = logger.FindLog(simulator.get_context())
     log_times, states = log.sample_times().copy(), log.data().copy()
+    # The singularity check runs on the log at once (a per-step monitor would cost as much as the
+    # aircraft): the first sample that is non-finite or below the airspeed limit stops the build.
+    with np.errstate(invalid="ignore"):
+        airspeeds = aircraft_air_data(states, wind)[0]
+        bad = ~np.isfinite(states).all(axis=0) | ~(airspeeds >= scenario.limits.min_airspeed_m_s)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SimulationStopped(
+            f"singular: aircraft airspeed fell to {airspeeds[i]:.3g} m/s (< limits.min_airspeed_m_s = "
+            f"{scenario.limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0) at t = "
+            f"{log_times[i]:.4f} s, while building the fast-mode reference", float(log_times[i]))
+    if failure:
+        raise SimulationStopped(failure, float(simulator.get_context().get_time()))
     stride = max(1, int(round(knot_period_s / scenario.log_period_s)))
-    knot_index = np.r_[np.arange(0, len(log_times), stride), len(log_times) - 1]
-    knot_index = np.unique(knot_index)
+    knot_index = np.unique(np.r_[np.arange(0, len(log_times), stride), len(log_times) - 1])
     extractor = FastCameraReference(params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
-    control = PiecewisePolynomial.ZeroOrderHold(times, inputs)
-    position_data, quaternion_data = [], []
+    position_data, angular_data, orientation_data = [], [], []
+    factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
     for i in knot_index:
-        x = states[:, i]
-        u = control.value(log_times[i]).ravel()
-        reference, w_coefficients = extractor.taylor_data(x, u, wind)
-        factorials = np.array([1.0, 1.0, 2.0, 6.0, 24.0])
-        position_data.append(reference[0:15].reshape(5, 3).T / factorials)
-        quaternion_data.append(_quaternion_taylor(reference[15:19], w_coefficients))
+        reference, w_coefficients, rotation_coefficients = extractor.taylor_data(
+            states[:, i], control.value(log_times[i]).ravel(), wind)
+        position_data.append(reference[0:15].reshape(POSITION_ORDER + 1, 3).T / factorials)
+        angular_data.append(w_coefficients[:, : ATTITUDE_ORDER + 1])
+        orientation_data.append(np.vstack([
+            quaternion_taylor(reference[15:19], w_coefficients, ATTITUDE_ORDER),
+            rotation_coefficients[: ATTITUDE_ORDER + 1].reshape(ATTITUDE_ORDER + 1, 9).T,
+        ]))
     knots = log_times[knot_index]
-    position = _hermite_piecewise(knots, position_data)
-    quaternion = _hermite_piecewise(knots, quaternion_data)
-    return ReferencePolynomials(position, quaternion, knots, log_times, states, time.perf_counter() - start)
+    return ReferencePolynomials(_hermite_piecewise(knots, position_data, POSITION_ORDER),
+                                _hermite_piecewise(knots, angular_data, ATTITUDE_ORDER),
+                                _hermite_piecewise(knots, orientation_data, ATTITUDE_ORDER),
+                                knots, log_times, states, time.perf_counter() - start)
 
 
-def _hermite_piecewise(knots: np.ndarray, taylor: list[np.ndarray]) -> PiecewisePolynomial:
-    """Degree-9 Hermite segments matching the Taylor coefficients (rows × 5) at every knot."""
+def _hermite_piecewise(knots: np.ndarray, taylor: list[np.ndarray], order: int) -> PiecewisePolynomial:
+    """Hermite segments (degree 2·order + 1) matching the Taylor coefficients (rows × order + 1) at every knot."""
     segments = []
     cache: dict[float, np.ndarray] = {}
     for k in range(len(knots) - 1):
         h = float(knots[k + 1] - knots[k])
-        inverse = cache.setdefault(round(h, 12), _hermite_matrix(h))
-        data = np.hstack([taylor[k], taylor[k + 1]])  # rows × 10
-        coefficients = data @ inverse.T
+        key = round(h, 12)
+        if key not in cache:
+            cache[key] = _hermite_matrix(h, order)
+        inverse = cache[key]
+        coefficients = np.hstack([taylor[k], taylor[k + 1]]) @ inverse.T
         segments.append(np.array([[Polynomial(row)] for row in coefficients]))
     return PiecewisePolynomial(segments, list(knots))
 
@@ -290,14 +313,25 @@ class FastEmulation:
 
     diagram: Diagram
     multicopter: SymbolicVectorSystem
+    """Output ``[x_M, R_WM]`` (:data:`MULTICOPTER_OUTPUT_SIZE`)."""
     compensator: SymbolicVectorSystem
     controller_outputs: SymbolicVectorSystem
-    reference: SymbolicVectorSystem
+    """Output ``[û (6), v (6), Δ_n (36)]``."""
+    reference: MatrixGain
+    """Output ``v_MC`` (25), assembled from the polynomial sources."""
     loggers: dict
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
     polynomials: ReferencePolynomials
+
+
+def _selector(size: int, indices) -> MatrixGain:
+    """A MatrixGain that picks ``indices`` of a vector of ``size`` (compiled, no Python per call)."""
+    rows = list(indices)
+    D = np.zeros((len(rows), size))
+    D[np.arange(len(rows)), rows] = 1.0
+    return MatrixGain(D)
 
 
 def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None,
@@ -308,75 +342,57 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
         scenario: the scenario.
         polynomials: the aircraft camera polynomials (built when omitted); pass
             the same object to every run of a sweep over multicopter settings.
+        knot_period_s: knot spacing (s) when the polynomials are built here.
     """
     polynomials = polynomials or build_reference_polynomials(scenario, knot_period_s)
     params = multicopter_params(scenario)
     builder = DiagramBuilder()
-    position = builder.AddNamedSystem("reference_position", TrajectorySource(polynomials.position, 4))
-    attitude = builder.AddNamedSystem("reference_attitude", TrajectorySource(polynomials.quaternion, 2))
-    polynomial_mux = builder.AddSystem(Multiplexer([15, 12]))
-    builder.Connect(position.get_output_port(), polynomial_mux.get_input_port(0))
-    builder.Connect(attitude.get_output_port(), polynomial_mux.get_input_port(1))
-    r, er = _variables(27, "r")
-    with _quiet_symbolic():
-        reference = builder.AddNamedSystem("reference_extractor",
-                                           _stateless(r, reference_from_polynomial_outputs(er)))
-    builder.Connect(polynomial_mux.get_output_port(), reference.get_input_port())
-    rotations, intermediates, outputs = (builder.AddNamedSystem(name, system) for name, system in zip(
-        ("controller_rotations", "controller_intermediates", "controller"),
-        symbolic_controller_stages(params, scenario)))
-    compensator, multicopter = (builder.AddNamedSystem(name, system) for name, system in zip(
-        ("compensator", "multicopter"), symbolic_plant_systems(params, scenario)))
-    state = builder.AddSystem(_Selector(22, [(0, 15)]))
-    builder.Connect(multicopter.get_output_port(), state.get_input_port())
 
-    def mux(sources, sizes, sink):
-        m = builder.AddSystem(Multiplexer(sizes))
+    def mux(sources, sink):
+        m = builder.AddSystem(Multiplexer([source.size() for source in sources]))
         for i, source in enumerate(sources):
             builder.Connect(source, m.get_input_port(i))
         builder.Connect(m.get_output_port(), sink)
 
-    body_quaternion = builder.AddSystem(_Selector(22, [(3, 7)]))
-    body_rates = builder.AddSystem(_Selector(22, [(10, 13)]))
-    aircraft_quaternion = builder.AddSystem(_Selector(CAMERA_REFERENCE_SIZE, [(15, 19)]))
-    body_rotation = builder.AddSystem(_Selector(18, [(0, 9)]))
-    builder.Connect(multicopter.get_output_port(), body_quaternion.get_input_port())
-    builder.Connect(multicopter.get_output_port(), body_rates.get_input_port())
-    builder.Connect(reference.get_output_port(), aircraft_quaternion.get_input_port())
-    builder.Connect(rotations.get_output_port(), body_rotation.get_input_port())
-    mux([body_quaternion.get_output_port(), aircraft_quaternion.get_output_port()], [4, 4],
-        rotations.get_input_port())
-    mux([state.get_output_port(), compensator.get_output_port(), reference.get_output_port(),
-         rotations.get_output_port()], [15, 2, 25, 18], intermediates.get_input_port())
-    mux([body_rates.get_output_port(), compensator.get_output_port(), body_rotation.get_output_port(),
-         intermediates.get_output_port()], [3, 2, 9, 9], outputs.get_input_port())
+    def select(source, indices, name=None):
+        system = _selector(source.size(), indices)
+        system = builder.AddNamedSystem(name, system) if name else builder.AddSystem(system)
+        builder.Connect(source, system.get_input_port())
+        return system.get_output_port()
+
+    position = builder.AddNamedSystem("reference_position", TrajectorySource(polynomials.position, POSITION_ORDER))
+    angular = builder.AddNamedSystem("reference_angular_velocity",
+                                     TrajectorySource(polynomials.angular_velocity, 1))
+    orientation = builder.AddNamedSystem("reference_orientation", TrajectorySource(polynomials.orientation))
+    # [p … p⁗ (15), ω_A, ω̇_A (6), q_WA, R_WA (13)]: v_MC takes all but R_WA, which goes to the controller.
+    polynomial_mux = builder.AddSystem(Multiplexer([15, 6, 13]))
+    for i, source in enumerate((position, angular, orientation)):
+        builder.Connect(source.get_output_port(), polynomial_mux.get_input_port(i))
+    polynomial_values = polynomial_mux.get_output_port()
+    reference_port = select(polynomial_values, [*range(0, 15), *range(21, 25), *range(15, 21)],
+                            "reference_extractor")
+    aircraft_rotation = select(polynomial_values, range(25, 34))
+
+    intermediates, outputs = (builder.AddNamedSystem(name, system) for name, system in zip(
+        ("controller_intermediates", "controller"), symbolic_controller_stages(params, scenario)))
+    compensator, multicopter = (builder.AddNamedSystem(name, system) for name, system in zip(
+        ("compensator", "multicopter"), symbolic_plant_systems(params, scenario)))
+    side = [multicopter.get_output_port(), compensator.get_output_port()]
+    mux([*side, reference_port, aircraft_rotation], intermediates.get_input_port())
+    mux([*side, intermediates.get_output_port()], outputs.get_input_port())
     # û = [T̈, τ, φ̇, θ̇]: T̈ to the compensator; [T, τ, φ̇, θ̇] to the multicopter.
-    thrust_accel = builder.AddSystem(_Selector(48, [(0, 1)]))
-    builder.Connect(outputs.get_output_port(), thrust_accel.get_input_port())
-    builder.Connect(thrust_accel.get_output_port(), compensator.get_input_port())
-    thrust = builder.AddSystem(_Selector(2, [(0, 1)]))
-    builder.Connect(compensator.get_output_port(), thrust.get_input_port())
-    body_inputs = builder.AddSystem(_Selector(48, [(1, 6)]))
-    builder.Connect(outputs.get_output_port(), body_inputs.get_input_port())
-    mux([thrust.get_output_port(), body_inputs.get_output_port()], [1, 5], multicopter.get_input_port())
+    builder.Connect(select(outputs.get_output_port(), [0]), compensator.get_input_port())
+    mux([select(compensator.get_output_port(), [0]), select(outputs.get_output_port(), range(1, 6))],
+        multicopter.get_input_port())
     period = scenario.log_period_s
     loggers = {name: LogVectorOutput(port, builder, publish_period=period) for name, port in (
         ("multicopter", multicopter.get_output_port()), ("compensator_state", compensator.get_output_port()),
-        ("controller", outputs.get_output_port()), ("reference", reference.get_output_port()))}
+        ("controller", outputs.get_output_port()), ("reference", reference_port))}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
+    reference = diagram.GetSubsystemByName("reference_extractor")
     return FastEmulation(diagram, multicopter, compensator, outputs, reference, loggers, scenario, params,
                          aircraft_params(scenario), polynomials)
-
-
-def _Selector(size: int, ranges: list[tuple[int, int]]):
-    """A MatrixGain that picks index ranges ``[start, stop)`` of a vector (compiled, no feedthrough cost)."""
-    from pydrake.systems.primitives import MatrixGain
-
-    rows = [i for start, stop in ranges for i in range(start, stop)]
-    D = np.zeros((len(rows), size))
-    D[np.arange(len(rows)), rows] = 1.0
-    return MatrixGain(D)
 
 
 def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None = None):
@@ -402,21 +418,44 @@ def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None 
 
 def camera_position_error_m(emulation: "FastEmulation", context) -> float:
     """``|p_MC − p_AC|`` (m) at the root ``context``'s time (``p_AC`` from the polynomial)."""
-    output = emulation.multicopter.get_output_port().Eval(emulation.multicopter.GetMyContextFromRoot(context))
-    return float(np.linalg.norm(output[15:18] - emulation.polynomials.position.value(context.get_time()).ravel()))
+    x_M = emulation.multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+    p_MC = camera_pose(x_M, emulation.scenario.multicopter.camera_lever_arm_m)[0:3]
+    return float(np.linalg.norm(p_MC - emulation.polynomials.position.value(context.get_time()).ravel()))
+
+
+def _progress_monitor(emulation: FastEmulation):
+    """A monitor that prints progress every 10 % of the run (and checks nothing: fast mode checks its log)."""
+    scenario = emulation.scenario
+    duration = scenario.duration_s
+    next_report = [0.1]
+
+    def monitor(root_context):
+        t = root_context.get_time()
+        if t >= next_report[0] * duration:
+            print(f"  {scenario.name} (fast): t = {t:6.2f} / {duration:g} s", flush=True)
+            while next_report[0] * duration <= t:
+                next_report[0] += 0.1
+        return EventStatus.Succeeded()
+
+    return monitor
 
 
 def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: ReferencePolynomials | None = None):
     """Runs a scenario in fast mode; returns the same :class:`~fwemu_drake.simulation.RunResult` as python mode.
 
     The cost reported includes building the reference polynomials (unless
-    ``polynomials`` is given, as in a sweep that shares them).
+    ``polynomials`` is given, as in a sweep that shares them). The singularity
+    and divergence checks of python mode (:func:`~fwemu_drake.simulation.first_stop`)
+    run on the whole log after the integration, not at every step (a Python
+    monitor per step would cost a fifth of the run): the run is cut at the
+    first logged sample that fails, and its reason and time are reported as
+    python mode reports them (to within a log period).
 
     Raises:
         SimulationStopped: as python mode, with the same limits.
     """
     from .diagram import pilot_schedule as schedule
-    from .simulation import RunLog, finish_run, stop_reason
+    from .simulation import RunLog, finish_run, first_stop
 
     wall_start = time.perf_counter()
     simulator, emulation = fast_simulator(scenario, polynomials)
@@ -427,58 +466,47 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
     context = simulator.get_mutable_context()
     state: dict = {}
-    duration = scenario.duration_s
-    next_report = [0.1]
-
-    def monitor(root_context):
-        t = root_context.get_time()
-        output = emulation.multicopter.get_output_port().Eval(emulation.multicopter.GetMyContextFromRoot(root_context))
-        chi = emulation.compensator.GetMyContextFromRoot(root_context).get_continuous_state_vector().CopyToVector()
-        p_AC = polynomials.position.value(t).ravel()
-        reason = stop_reason(scenario.limits, mc_params, output[:15], chi, output[15:18], p_AC, airspeed=None)
-        if reason:
-            state["reason"], state["time"] = f"{reason} at t = {t:.4f} s", t
-            return EventStatus.Failed(emulation.diagram, state["reason"])
-        if progress and t >= next_report[0] * duration:
-            print(f"  {scenario.name} (fast): t = {t:6.2f} / {duration:g} s", flush=True)
-            while next_report[0] * duration <= t:
-                next_report[0] += 0.1
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
+    if progress:
+        simulator.set_monitor(_progress_monitor(emulation))
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(duration)
+        simulator.AdvanceTo(scenario.duration_s)
     except RuntimeError as e:
-        if "reason" not in state:
-            state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
-    wall = time.perf_counter() - wall_start
+        state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
     logs = {name: logger.FindLog(context) for name, logger in emulation.loggers.items()}
     t = logs["multicopter"].sample_times().copy()
+    x_M = logs["multicopter"].data()[0:MULTICOPTER_STATE_SIZE].copy()
+    chi = logs["compensator_state"].data().copy()
     k = len(t)
-    controller = logs["controller"].data()
     x_A = polynomials.aircraft_states[:, :k]
-    reference = logs["reference"].data().copy()
     # The camera error is measured against the aircraft itself, not its polynomial.
-    for i in range(k):
-        R_WA = rotation_matrix_from_quaternion(x_A[3:7, i])
-        reference[0:3, i] = x_A[0:3, i] + R_WA @ lever_A
-        reference[15:19, i] = x_A[3:7, i] / np.linalg.norm(x_A[3:7, i])
-    control = PiecewisePolynomial.ZeroOrderHold(times, inputs)
+    R_WA = rotation_matrix_from_quaternion(x_A[3:7])
+    reference = logs["reference"].data().copy()
+    reference[0:3] = x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1)
+    reference[15:19] = x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0)
+    camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
+    stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])
+    if stop:
+        i = stop[0]
+        state = {"reason": f"{stop[1]} at t = {t[i]:.4f} s", "time": float(t[i])}
+        k = i + 1
+        t, x_M, chi, x_A, reference, camera = t[:k], x_M[:, :k], chi[:, :k], x_A[:, :k], reference[:, :k], camera[:, :k]
+        context.SetTime(float(t[-1]))  # the run ends, as in python mode, where it stopped
+    controller = logs["controller"].data()[:, :k]
     signals = {
         "aircraft_state": x_A,
-        "aircraft_control": np.column_stack([control.value(ti).ravel() for ti in t]),
-        "air_data": np.column_stack([np.array(air_data(x_A[7:10, i] - matTvec(
-            rotation_matrix_from_quaternion(x_A[3:7, i]), wind))) for i in range(k)]),
+        "aircraft_control": inputs[:, np.searchsorted(times, t, side="right") - 1],
+        "air_data": aircraft_air_data(x_A, wind),
         "reference": reference,
-        "multicopter_state": logs["multicopter"].data()[0:15].copy(),
-        "camera_pose": logs["multicopter"].data()[15:22].copy(),
-        "compensator_state": logs["compensator_state"].data().copy(),
+        "multicopter_state": x_M,
+        "camera_pose": camera,
+        "compensator_state": chi,
         "thrust_second_derivative": controller[0:1].copy(),
         "torque": controller[1:4].copy(),
         "gimbal_rate": controller[4:6].copy(),
         "commanded_v": controller[6:12].copy(),
         "decoupling_matrix": controller[12:48].copy(),
     }
+    wall = time.perf_counter() - wall_start  # the whole of fast mode's work, its post-processing included
     return finish_run(emulation, RunLog(t, signals), simulator, wall, state,
                       {"reference_build_time_s": polynomials.build_time_s, "simulation_mode": "fast"})

@@ -71,13 +71,16 @@ def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray) -> np.ndarray:
     """Returns the gimbal camera pose ``[p_MC (3), q_WC (4)]``. Scalar-generic.
 
     ``p_MC = p_WM + R_WM t_G`` (m, W) and ``q_WC = q̂_WM ⊗ q_x(φ_G) ⊗ q_y(θ_G)``
-    with ``q̂_WM`` the normalised body quaternion.
+    with ``q̂_WM`` the normalised body quaternion. ``x`` may also hold samples
+    in its columns (15, k): the result is then (7, k).
     """
     q = x[QUATERNION]
     R_WM = rotation_matrix_from_quaternion(q)
     inverse_norm = 1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     q_WC = quaternion_product(q * inverse_norm, gimbal_quaternion(x[13], x[14]))
-    return np.concatenate([x[POSITION] + matvec(R_WM, lever_arm_M), q_WC])
+    lever = np.asarray(lever_arm_M, dtype=float)
+    position = x[POSITION] + R_WM[:, 0] * lever[0] + R_WM[:, 1] * lever[1] + R_WM[:, 2] * lever[2]
+    return np.concatenate([position, q_WC])
 
 
 @TemplateSystem.define("MulticopterGimbalPlant_")

@@ -206,8 +206,16 @@ class FastCameraReference:
         """Returns the reference ``v_MC`` (25), as :func:`camera_reference`."""
         return self.taylor_data(x_A, control, wind_W)[0]
 
-    def taylor_data(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Returns the reference (25) and the Taylor coefficients (3, 4) of ``ω_A`` (rad/s, body)."""
+    def taylor_data(self, x_A: np.ndarray, control: np.ndarray,
+                    wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Returns the reference (25) with the Taylor coefficients of the attitude.
+
+        Returns:
+            ``(reference, w_coefficients, rotation_coefficients)``: ``v_MC`` as
+            :meth:`__call__`; the Taylor coefficients ``ω_k`` (3, 4) of ``ω_A(t)``
+            (rad/s, body); and those ``R_k`` (4, 3, 3) of ``R_WA(t)``, so that
+            ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
+        """
         q = x_A[3:7] / np.linalg.norm(x_A[3:7])
         R = rotation_matrix_from_quaternion(q)
         z = self._expand(np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W]), control)
@@ -226,7 +234,8 @@ class FastCameraReference:
         factorials = (1.0, 1.0, 2.0, 6.0)
         derivatives = [factorials[k] * sum(products[i, k - i] for i in range(k + 1)) for k in range(4)]
         position = x_A[0:3] + R @ self.lever
-        return np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]]), z[3:6].copy()
+        reference = np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]])
+        return reference, z[3:6].copy(), rotations
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))

@@ -74,35 +74,52 @@ class RunResult:
     """None for a complete run; otherwise why and when it stopped."""
 
 
-def stop_reason(limits, params, x_M: np.ndarray, chi: np.ndarray, camera_position: np.ndarray,
-                p_AC: np.ndarray, airspeed: float | None) -> str | None:
-    """Returns why a run must stop (singular or divergent), or None. Shared by both modes.
+def first_stop(limits, params, x_M: np.ndarray, chi: np.ndarray, camera_position: np.ndarray,
+               p_AC: np.ndarray, airspeed: np.ndarray | None = None) -> tuple[int, str] | None:
+    """Returns ``(index, why)`` of the first sample at which a run must stop, or None. Shared by both modes.
+
+    Every array holds samples in its columns (one sample: a plain vector):
+    python mode checks each integrator step, fast mode its whole log at once.
 
     Args:
         limits: the scenario's ``RunLimits``.
         params: the multicopter (mass and gravity for the thrust-to-weight ratio).
-        x_M, chi: multicopter and compensator states.
-        camera_position: ``p_MC`` (m); ``p_AC``: the aircraft camera's (m).
-        airspeed: the aircraft's (m/s), or None where the aircraft is not simulated alongside.
+        x_M, chi: multicopter (15, k) and compensator (2, k) states.
+        camera_position: ``p_MC`` (3, k, m); ``p_AC``: the aircraft camera's (3, k, m).
+        airspeed: the aircraft's (k, m/s), or None where it is checked elsewhere.
     """
+    x_M, chi = np.asarray(x_M, dtype=float), np.asarray(chi, dtype=float)
+    single = x_M.ndim == 1
+    if single:
+        x_M, chi = x_M[:, None], chi[:, None]
+        camera_position, p_AC = np.asarray(camera_position)[:, None], np.asarray(p_AC)[:, None]
+        airspeed = None if airspeed is None else np.atleast_1d(airspeed)
     weight = params.mass_kg * params.gravity_m_s2
-    if not (np.all(np.isfinite(x_M)) and np.all(np.isfinite(chi))):
-        return "diverged: a state became non-finite"
-    if chi[0] / weight < limits.min_thrust_to_weight:
-        return (f"singular: thrust fell to {chi[0]:.4g} N (T/W = {chi[0] / weight:.4f} < "
-                f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)")
-    cos_roll = abs(np.cos(x_M[13]))
-    if cos_roll < limits.min_abs_cos_gimbal_roll:
-        return (f"singular: gimbal roll reached {np.degrees(x_M[13]):.2f}° (|cos φ_G| = {cos_roll:.4g} < "
-                f"limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})")
-    if airspeed is not None and airspeed < limits.min_airspeed_m_s:
-        return (f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
-                f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
-    error = np.linalg.norm(camera_position - p_AC)
-    if error > limits.max_camera_position_error_m:
-        return (f"diverged: camera position error {error:.4g} m > limits.max_camera_position_error_m = "
-                f"{limits.max_camera_position_error_m}")
-    return None
+    with np.errstate(invalid="ignore"):
+        thrust_to_weight = chi[0] / weight
+        cos_roll = np.abs(np.cos(x_M[13]))
+        error = np.linalg.norm(camera_position - p_AC, axis=0)
+        checks = [
+            (~(np.isfinite(x_M).all(axis=0) & np.isfinite(chi).all(axis=0)),
+             lambda i: "diverged: a state became non-finite"),
+            (thrust_to_weight < limits.min_thrust_to_weight,
+             lambda i: f"singular: thrust fell to {chi[0, i]:.4g} N (T/W = {thrust_to_weight[i]:.4f} < "
+                       f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)"),
+            (cos_roll < limits.min_abs_cos_gimbal_roll,
+             lambda i: f"singular: gimbal roll reached {np.degrees(x_M[13, i]):.2f}° (|cos φ_G| = {cos_roll[i]:.4g} "
+                       f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})"),
+            (np.zeros(x_M.shape[1], dtype=bool) if airspeed is None else airspeed < limits.min_airspeed_m_s,
+             lambda i: f"singular: aircraft airspeed fell to {airspeed[i]:.3g} m/s (< limits.min_airspeed_m_s = "
+                       f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)"),
+            (error > limits.max_camera_position_error_m,
+             lambda i: f"diverged: camera position error {error[i]:.4g} m > limits.max_camera_position_error_m = "
+                       f"{limits.max_camera_position_error_m}"),
+        ]
+    failing = np.logical_or.reduce([mask for mask, _ in checks])
+    if not failing.any():
+        return None
+    index = int(np.argmax(failing))
+    return index, next(message(index) for mask, message in checks if mask[index])
 
 
 def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
@@ -131,10 +148,10 @@ def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
         airspeed = air_data(x_A[7:10] - matTvec(R_WA, wind))[0]
         camera = emulation.multicopter.get_camera_pose_output_port().Eval(
             diagram.GetSubsystemContext(emulation.multicopter, context))
-        reason = stop_reason(limits, emulation.multicopter_params, x_M, chi, camera[0:3], x_A[0:3] + R_WA @ lever_A,
-                             airspeed)
-        if reason:
-            return fail(reason, t)
+        stop = first_stop(limits, emulation.multicopter_params, x_M, chi, camera[0:3], x_A[0:3] + R_WA @ lever_A,
+                          airspeed)
+        if stop:
+            return fail(stop[1], t)
         if progress and t >= next_report[0] * duration:
             wall = time.perf_counter() - start
             print(f"  {scenario.name}: t = {t:6.2f} / {duration:g} s ({100 * t / duration:3.0f} %), "

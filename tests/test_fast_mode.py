@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwemu_drake.fast import _hermite_matrix, build_fast_diagram, reference_from_polynomial_outputs
+from fwemu_drake.fast import _hermite_matrix, build_fast_diagram
 from fwemu_drake.reference import FastCameraReference, camera_reference
 from fwemu_drake.scenario import load_scenario
 from fwemu_drake.simulation import simulate
@@ -43,17 +43,22 @@ def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
             assert derivative(fitted) == pytest.approx(derivative(coefficients), rel=1e-8)
 
 
-def test_angular_velocity_from_quaternion_derivatives():
-    w = np.array([0.3, -0.2, 0.5])
-    q = np.array([0.9, 0.1, -0.3, 0.2])
-    q /= np.linalg.norm(q)
+def test_quaternion_taylor_series_follows_the_kinematics():
+    """q(t) from the Taylor coefficients equals the exact rotation about a fixed axis (ω constant)."""
+    from fwemu_drake.fast import quaternion_taylor
     from fwemu_drake.rotation import quaternion_product
 
-    q_dot = 0.5 * quaternion_product(q, np.r_[0.0, w])
-    values = np.concatenate([np.zeros(15), 2.0 * q, 2.0 * q_dot, np.zeros(4)])  # scale does not matter
-    reference = reference_from_polynomial_outputs(values)
-    np.testing.assert_allclose(reference[15:19], q, rtol=1e-14)
-    np.testing.assert_allclose(reference[19:22], w, rtol=1e-14)
+    axis = np.array([0.3, -0.2, 0.5])
+    rate = np.linalg.norm(axis)
+    q0 = np.array([0.9, 0.1, -0.3, 0.2])
+    q0 /= np.linalg.norm(q0)
+    w_coefficients = np.column_stack([axis, np.zeros((3, 3))])
+    coefficients = quaternion_taylor(q0, w_coefficients, 3)
+    for s in (0.01, 0.05):
+        exact = quaternion_product(q0, np.r_[np.cos(rate * s / 2), np.sin(rate * s / 2) * axis / rate])
+        series = coefficients @ s ** np.arange(4)
+        # Truncation after s³: the s⁴ term, (rate/2)⁴ s⁴ / 4!, bounds the difference.
+        assert np.abs(series - exact).max() < 1.1 * (rate / 2) ** 4 * s**4 / 24 + 1e-15
 
 
 @pytest.mark.parametrize("integrator, tolerance_m", [
