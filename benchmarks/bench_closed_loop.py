@@ -90,11 +90,16 @@ def controller_costs() -> dict:
 
 def both_modes() -> dict:
     """Full `loop` in each mode (fast includes building its reference); their largest camera gap."""
+    from fwemu_drake.params import clear_load_cache
     from fwemu_drake.scenario import load_scenario
     from fwemu_drake.simulation import simulate
 
-    python = simulate(load_scenario(LOOP))
-    fast = simulate(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    def cold(scenario):  # each mode starts as a fresh process would: no parsed parameter file kept
+        clear_load_cache()
+        return simulate(scenario)
+
+    python = cold(load_scenario(LOOP))
+    fast = cold(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
     gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
     return {
         "rtf_python": python.metrics["realtime_factor"], "rtf_fast": fast.metrics["realtime_factor"],

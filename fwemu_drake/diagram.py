@@ -22,7 +22,7 @@ from .dfl_controller import DflController, InitialState, initial_state_on_refere
 from .fixed_wing import FixedWingPlant, TrimPoint, trim_level_flight
 from .multicopter_gimbal import MulticopterGimbalPlant
 from .params import FixedWingParams, MulticopterParams
-from .reference import ReferenceCameraExtractor, camera_reference
+from .reference import FastCameraReference, ReferenceCameraExtractor
 from .scenario import Scenario, aircraft_params, multicopter_params
 
 
@@ -164,8 +164,9 @@ def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
 def start_on_reference(scenario: Scenario, fw_params: FixedWingParams, mc_params: MulticopterParams,
                        x_A0: np.ndarray, control0: np.ndarray) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at t = 0, plus the scenario's offset."""
-    reference = camera_reference(x_A0, control0, np.asarray(scenario.aircraft.wind_velocity_m_s),
-                                 fw_params, np.asarray(scenario.aircraft.camera_lever_arm_m))
+    extractor = FastCameraReference(fw_params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
+    reference = extractor(np.asarray(x_A0, dtype=float), np.asarray(control0, dtype=float),
+                          np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float))
     return initial_state_on_reference(reference, mc_params, np.asarray(scenario.multicopter.camera_lever_arm_m),
                                       np.asarray(scenario.multicopter.initial_position_offset_m))
 

@@ -83,6 +83,9 @@ class ReferencePolynomials:
     """Times of the logged aircraft states (the scenario's log period)."""
     aircraft_states: np.ndarray
     """Aircraft states (13, k) from the same simulation."""
+    pilot_times: np.ndarray
+    pilot_inputs: np.ndarray
+    """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
     build_time_s: float
 
 
@@ -289,7 +292,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) 
     return ReferencePolynomials(_hermite_piecewise(knots, position_data, POSITION_ORDER),
                                 _hermite_piecewise(knots, angular_data, ATTITUDE_ORDER),
                                 _hermite_piecewise(knots, orientation_data, ATTITUDE_ORDER),
-                                knots, log_times, states, time.perf_counter() - start)
+                                knots, log_times, states, times, inputs, time.perf_counter() - start)
 
 
 def _hermite_piecewise(knots: np.ndarray, taylor: list[np.ndarray], order: int) -> PiecewisePolynomial:
@@ -404,10 +407,9 @@ def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None 
     from .diagram import start_on_reference
 
     emulation = build_fast_diagram(scenario, polynomials)
-    fw_params, mc_params = emulation.aircraft_params, emulation.multicopter_params
-    x_A0, trim = aircraft_initial_state(scenario, fw_params)
-    _, inputs = pilot_schedule(scenario, trim)
-    start = start_on_reference(scenario, fw_params, mc_params, x_A0, inputs[:, 0])
+    polynomials = emulation.polynomials
+    start = start_on_reference(scenario, emulation.aircraft_params, emulation.multicopter_params,
+                               polynomials.aircraft_states[:, 0], polynomials.pilot_inputs[:, 0])
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
@@ -454,14 +456,13 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     Raises:
         SimulationStopped: as python mode, with the same limits.
     """
-    from .diagram import pilot_schedule as schedule
     from .simulation import RunLog, finish_run, first_stop
 
     wall_start = time.perf_counter()
     simulator, emulation = fast_simulator(scenario, polynomials)
     polynomials = emulation.polynomials
-    fw_params, mc_params = emulation.aircraft_params, emulation.multicopter_params
-    times, inputs = schedule(scenario, aircraft_initial_state(scenario, fw_params)[1])
+    mc_params = emulation.multicopter_params
+    times, inputs = polynomials.pilot_times, polynomials.pilot_inputs
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
     context = simulator.get_mutable_context()

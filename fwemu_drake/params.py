@@ -12,6 +12,7 @@ The packaged files are ``data/edge540.yaml`` (Zivko Edge 540, the paper's
 table) and ``data/alta_x.yaml`` (Freefly Alta X).
 """
 
+import copy
 import dataclasses
 import difflib
 import math
@@ -170,6 +171,23 @@ def load_typed(schema: type, *, filename: str | Path | None = None, data: str | 
         text = Path(filename).read_text() if filename is not None else data
     except OSError as e:
         raise ParameterError(f"cannot read {source}: {e.strerror}") from None
+    # Parsing costs ~5 ms a file and every run reads the same few files several times:
+    # results are kept per (schema, text) and handed out as copies.
+    key = (schema, text)
+    if key not in _LOADED:
+        _LOADED[key] = _parse_typed(schema, source, text)
+    return copy.deepcopy(_LOADED[key])
+
+
+_LOADED: dict = {}
+
+
+def clear_load_cache() -> None:
+    """Forgets the parsed files (:func:`load_typed` keeps them), e.g. to time a cold start."""
+    _LOADED.clear()
+
+
+def _parse_typed(schema: type, source: str, text: str):
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as e:

@@ -134,7 +134,8 @@ class FastCameraReference:
         features = np.zeros((6, n))
         features[0, 0] = 1.0
         loads = np.zeros((6, n))
-        J_w = np.zeros((3, n))
+        blocks = Z.reshape(4, 3, n)  # a view: v, ω, g, w
+        crossed = np.zeros((4, 3, n))
         crosses = np.zeros((4, 3, n))
         C = np.zeros((6, n))
         qbar_S = np.zeros(n)
@@ -189,17 +190,16 @@ class FastCameraReference:
             if k == 0:
                 force[0] += control[0]
             moment = loads[3:6, k] * np.array([1.0, -1.0, -1.0])
-            J_w[:, k] = self.inertia @ w[:, k]
-            stacked = np.stack([v[:, : k + 1], J_w[:, : k + 1], gravity[:, : k + 1], wind[:, : k + 1]])
+            # The series crossed with ω: v, Jω, g and w, stored side by side as they are filled.
+            crossed[:, :, k] = blocks[:, :, k]
+            crossed[1, :, k] = self.inertia @ w[:, k]
+            lower = crossed[:, :, : k + 1]
             w_lower = w[:, r]
-            crosses[:, :, k] = (w_lower[_NEXT] * stacked[:, _PREVIOUS] - w_lower[_PREVIOUS] * stacked[:, _NEXT]).sum(axis=2)
-            rate = np.concatenate([
-                force * self.inverse_mass + gravity[:, k] - crosses[0, :, k],
-                self.inverse_inertia @ (moment - crosses[1, :, k]),
-                -crosses[2, :, k],
-                -crosses[3, :, k],
-            ])
-            Z[:, k + 1] = rate / (k + 1)
+            crosses[:, :, k] = (w_lower[_NEXT] * lower[:, _PREVIOUS] - w_lower[_PREVIOUS] * lower[:, _NEXT]).sum(axis=2)
+            scale = 1.0 / (k + 1)
+            Z[0:3, k + 1] = (force * self.inverse_mass + gravity[:, k] - crosses[0, :, k]) * scale
+            Z[3:6, k + 1] = self.inverse_inertia @ (moment - crosses[1, :, k]) * scale
+            Z[6:12, k + 1] = crosses[2:4, :, k].reshape(6) * -scale
         return Z
 
     def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
@@ -228,11 +228,13 @@ class FastCameraReference:
         rotations = np.empty((4, 3, 3))
         rotations[0] = R
         for k in range(3):
-            rotations[k + 1] = np.einsum("iab,ibc->ac", rotations[: k + 1], skews[k::-1]) / (k + 1)
-        y = z[0:3] + np.cross(w.T, self.lever).T
-        products = np.einsum("iab,bj->ija", rotations, y)  # products[i, j] = R_i y_j
+            rotations[k + 1] = sum(rotations[i] @ skews[k - i] for i in range(k + 1)) / (k + 1)
+        lever = self.lever
+        y = z[0:3] + np.array([w[1] * lever[2] - w[2] * lever[1], w[2] * lever[0] - w[0] * lever[2],
+                               w[0] * lever[1] - w[1] * lever[0]])
+        products = rotations @ y  # products[i, :, j] = R_i y_j
         factorials = (1.0, 1.0, 2.0, 6.0)
-        derivatives = [factorials[k] * sum(products[i, k - i] for i in range(k + 1)) for k in range(4)]
+        derivatives = [factorials[k] * sum(products[i, :, k - i] for i in range(k + 1)) for k in range(4)]
         position = x_A[0:3] + R @ self.lever
         reference = np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]])
         return reference, z[3:6].copy(), rotations

@@ -95,31 +95,30 @@ def first_stop(limits, params, x_M: np.ndarray, chi: np.ndarray, camera_position
         camera_position, p_AC = np.asarray(camera_position)[:, None], np.asarray(p_AC)[:, None]
         airspeed = None if airspeed is None else np.atleast_1d(airspeed)
     weight = params.mass_kg * params.gravity_m_s2
-    with np.errstate(invalid="ignore"):
+    finite = np.isfinite(x_M).all(axis=0) & np.isfinite(chi).all(axis=0)
+    with np.errstate(invalid="ignore"):  # non-finite samples fail the first check anyway
         thrust_to_weight = chi[0] / weight
         cos_roll = np.abs(np.cos(x_M[13]))
-        error = np.linalg.norm(camera_position - p_AC, axis=0)
-        checks = [
-            (~(np.isfinite(x_M).all(axis=0) & np.isfinite(chi).all(axis=0)),
-             lambda i: "diverged: a state became non-finite"),
-            (thrust_to_weight < limits.min_thrust_to_weight,
-             lambda i: f"singular: thrust fell to {chi[0, i]:.4g} N (T/W = {thrust_to_weight[i]:.4f} < "
-                       f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)"),
-            (cos_roll < limits.min_abs_cos_gimbal_roll,
-             lambda i: f"singular: gimbal roll reached {np.degrees(x_M[13, i]):.2f}° (|cos φ_G| = {cos_roll[i]:.4g} "
-                       f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})"),
-            (np.zeros(x_M.shape[1], dtype=bool) if airspeed is None else airspeed < limits.min_airspeed_m_s,
-             lambda i: f"singular: aircraft airspeed fell to {airspeed[i]:.3g} m/s (< limits.min_airspeed_m_s = "
-                       f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)"),
-            (error > limits.max_camera_position_error_m,
-             lambda i: f"diverged: camera position error {error[i]:.4g} m > limits.max_camera_position_error_m = "
-                       f"{limits.max_camera_position_error_m}"),
-        ]
-    failing = np.logical_or.reduce([mask for mask, _ in checks])
+        error = np.sqrt(((np.asarray(camera_position) - np.asarray(p_AC)) ** 2).sum(axis=0))
+    masks = [~finite, thrust_to_weight < limits.min_thrust_to_weight, cos_roll < limits.min_abs_cos_gimbal_roll,
+             np.zeros(finite.shape, dtype=bool) if airspeed is None else airspeed < limits.min_airspeed_m_s,
+             error > limits.max_camera_position_error_m]
+    failing = masks[0] | masks[1] | masks[2] | masks[3] | masks[4]
     if not failing.any():
         return None
-    index = int(np.argmax(failing))
-    return index, next(message(index) for mask, message in checks if mask[index])
+    i = int(np.argmax(failing))
+    messages = [
+        lambda: "diverged: a state became non-finite",
+        lambda: (f"singular: thrust fell to {chi[0, i]:.4g} N (T/W = {thrust_to_weight[i]:.4f} < "
+                 f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)"),
+        lambda: (f"singular: gimbal roll reached {np.degrees(x_M[13, i]):.2f}° (|cos φ_G| = {cos_roll[i]:.4g} "
+                 f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})"),
+        lambda: (f"singular: aircraft airspeed fell to {airspeed[i]:.3g} m/s (< limits.min_airspeed_m_s = "
+                 f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)"),
+        lambda: (f"diverged: camera position error {error[i]:.4g} m > limits.max_camera_position_error_m = "
+                 f"{limits.max_camera_position_error_m}"),
+    ]
+    return i, next(message() for mask, message in zip(masks, messages) if mask[i])
 
 
 def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
