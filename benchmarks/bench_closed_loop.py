@@ -23,12 +23,16 @@ import numpy as np
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
 
 
-def _per_call_us(fn, repeats: int = 2000) -> float:
+def _per_call_us(fn, repeats: int = 2000, rounds: int = 5) -> float:
+    """µs per call of ``fn``: the best of ``rounds`` rounds (the least disturbed by other load)."""
     fn()
-    start = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - start) / repeats * 1e6
+    best = float("inf")
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        best = min(best, (time.perf_counter() - start) / repeats * 1e6)
+    return best
 
 
 def controller_costs() -> dict:
@@ -84,7 +88,7 @@ def controller_costs() -> dict:
         "controller_python_us": _per_call_us(python_controller) - overhead,
         "controller_fast_us": _per_call_us(fast_controller) - overhead,
         "extractor_python_us": _per_call_us(python_extractor) - overhead,
-        "extractor_generic_jets_us": _per_call_us(generic_extractor, 300),
+        "extractor_generic_jets_us": _per_call_us(generic_extractor, 300, 2),
     }
 
 

@@ -41,7 +41,7 @@ from .layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE
 from .multicopter_gimbal import camera_pose
 from .params import FixedWingParams, MulticopterParams
 from .reference import FastCameraReference
-from .rotation import rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
+from .rotation import quaternion_product, rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
 from .scenario import Scenario, aircraft_params, multicopter_params
 
 POSITION_ORDER = 4
@@ -93,19 +93,21 @@ def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> 
     """Taylor coefficients (4, order + 1) of ``q(t)`` from ``q̇ = ½ q ⊗ (0, ω)``.
 
     Args:
-        q: the unit quaternion at the expansion point.
-        w_coefficients: Taylor coefficients of ``ω(t)`` (rad/s, body), at least
-            ``order`` columns.
+        q: the unit quaternion at the expansion point (4), or several in columns (4, B).
+        w_coefficients: Taylor coefficients of ``ω(t)`` (rad/s, body), (3, ≥ order)
+            or (3, ≥ order, B).
+
+    Returns:
+        (4, order + 1), or (4, order + 1, B) for several points.
     """
     coefficients = [np.asarray(q, dtype=float)]
+    zero = np.zeros_like(coefficients[0][0])
     for k in range(order):
-        rate = np.zeros(4)
-        for i in range(k + 1):  # (q_i ⊗ (0, ω_{k−i})) summed: the Cauchy product of the series
-            w, x, y, z = coefficients[i]
-            left = np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
-            rate += left @ w_coefficients[:, k - i]
+        # (q ⊗ (0, ω))_k: the Cauchy product of the two series.
+        rate = sum(quaternion_product(coefficients[i], np.array([zero, *w_coefficients[:, k - i]]))
+                   for i in range(k + 1))
         coefficients.append(0.5 * rate / (k + 1))
-    return np.array(coefficients).T
+    return np.stack(coefficients, axis=1)
 
 
 def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> SymbolicVectorSystem:
@@ -277,17 +279,20 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) 
     stride = max(1, int(round(knot_period_s / scenario.log_period_s)))
     knot_index = np.unique(np.r_[np.arange(0, len(log_times), stride), len(log_times) - 1])
     extractor = FastCameraReference(params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
-    position_data, angular_data, orientation_data = [], [], []
+    knot_controls = inputs[:, np.searchsorted(times, log_times[knot_index], side="right") - 1]
+    # All knots in one vectorised expansion (the trailing axis of the extractor's arrays).
+    reference, w_coefficients, rotation_coefficients = extractor.taylor_data(states[:, knot_index], knot_controls,
+                                                                             wind)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
-    for i in knot_index:
-        reference, w_coefficients, rotation_coefficients = extractor.taylor_data(
-            states[:, i], control.value(log_times[i]).ravel(), wind)
-        position_data.append(reference[0:15].reshape(POSITION_ORDER + 1, 3).T / factorials)
-        angular_data.append(w_coefficients[:, : ATTITUDE_ORDER + 1])
-        orientation_data.append(np.vstack([
-            quaternion_taylor(reference[15:19], w_coefficients, ATTITUDE_ORDER),
-            rotation_coefficients[: ATTITUDE_ORDER + 1].reshape(ATTITUDE_ORDER + 1, 9).T,
-        ]))
+    position = reference[0:15].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2) / factorials[:, None]
+    angular = w_coefficients[:, : ATTITUDE_ORDER + 1]
+    orientation = np.concatenate([
+        quaternion_taylor(reference[15:19], w_coefficients, ATTITUDE_ORDER),
+        rotation_coefficients[: ATTITUDE_ORDER + 1].reshape(ATTITUDE_ORDER + 1, 9, -1).transpose(1, 0, 2),
+    ])
+    position_data = [position[..., i] for i in range(len(knot_index))]
+    angular_data = [angular[..., i] for i in range(len(knot_index))]
+    orientation_data = [orientation[..., i] for i in range(len(knot_index))]
     knots = log_times[knot_index]
     return ReferencePolynomials(_hermite_piecewise(knots, position_data, POSITION_ORDER),
                                 _hermite_piecewise(knots, angular_data, ATTITUDE_ORDER),

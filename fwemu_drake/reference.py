@@ -114,44 +114,55 @@ class FastCameraReference:
         self.gravity_W = np.array([0.0, 0.0, -params.gravity_m_s2])
 
     def _expand(self, z0: np.ndarray, control: np.ndarray, order: int = 3) -> np.ndarray:
-        """Taylor coefficients (12, order + 1) of ``z = (v, ω, g, w)`` from ``z0`` (body FLU axes).
+        """Taylor coefficients (12, order + 1) of ``z = (v, ω, g, w)`` from ``z0`` (12) (body FLU axes).
 
         Incremental Taylor arithmetic: pass k computes only the k-th coefficient
         of every intermediate from the stored lower ones (each product is one
-        dot over the coefficients), so every pass costs about the same.
+        dot over the coefficients), so every pass costs about the same. With
+        ``z0`` (12, B) and ``control`` (4, B), a trailing axis holds B
+        independent expansions (12, order + 1, B), which cost about as much as one.
         """
-        n = order + 1
-        Z = np.zeros((12, n))
+        n, tail = order + 1, z0.shape[1:]
+        ones = (1,) * len(tail)
+        if tail:
+            def dot(a, b):  # over the coefficient axis, per expansion
+                return (a * b).sum(axis=0)
+        else:
+            dot = np.dot
+        Z = np.zeros((12, n, *tail))
         Z[:, 0] = z0
         # Intermediates, filled one coefficient per pass.
-        v_rel, squares = np.zeros((3, n)), np.zeros((3, n))
-        V2, longitudinal2 = np.zeros(n), np.zeros(n)
-        radii = np.zeros((2, n))  # V, √(u² + w²)
-        angles = np.zeros((2, n))  # α, β
-        angle_rates = np.zeros((2, n))  # α', β' (coefficients of the time derivatives)
-        sin_alpha, cos_alpha = np.zeros(n), np.zeros(n)
-        half_over_V = np.zeros(n)
-        features = np.zeros((6, n))
+        v_rel, squares = np.zeros((3, n, *tail)), np.zeros((3, n, *tail))
+        V2, longitudinal2 = np.zeros((n, *tail)), np.zeros((n, *tail))
+        radii = np.zeros((2, n, *tail))  # V, √(u² + w²)
+        angles = np.zeros((2, n, *tail))  # α, β
+        angle_rates = np.zeros((2, n, *tail))  # α', β' (coefficients of the time derivatives)
+        sin_alpha, cos_alpha = np.zeros((n, *tail)), np.zeros((n, *tail))
+        half_over_V = np.zeros((n, *tail))
+        features = np.zeros((6, n, *tail))
         features[0, 0] = 1.0
-        loads = np.zeros((6, n))
-        blocks = Z.reshape(4, 3, n)  # a view: v, ω, g, w
-        crossed = np.zeros((4, 3, n))
-        crosses = np.zeros((4, 3, n))
-        C = np.zeros((6, n))
-        qbar_S = np.zeros(n)
+        loads = np.zeros((6, n, *tail))
+        blocks = Z.reshape(4, 3, n, *tail)  # a view: v, ω, g, w
+        crossed = np.zeros((4, 3, n, *tail))
+        crosses = np.zeros((4, 3, n, *tail))
+        C = np.zeros((6, n, *tail))
+        qbar_S = np.zeros((n, *tail))
         control_loads = self.control_coefficients @ control[1:4]
+        ramp = np.arange(1, n + 1, dtype=float).reshape(n, *ones)  # 1, 2, … (derivative weights)
+        rate_signs = self.rate_signs.reshape(3, 1, *ones)
+        moment_signs = np.array([1.0, -1.0, -1.0]).reshape(3, *ones)
         for k in range(order):
             r = slice(k, None, -1) if k else slice(0, 1)  # reversed lower coefficients k … 0
             v, w, gravity, wind = Z[0:3], Z[3:6], Z[6:9], Z[9:12]
             v_rel[:, k] = v[:, k] - wind[:, k]
             squares[:, k] = (v_rel[:, : k + 1] * v_rel[:, r]).sum(axis=1)
-            V2[k] = squares[:, k].sum()
+            V2[k] = squares[:, k].sum(axis=0)
             longitudinal2[k] = squares[0, k] + squares[2, k]
             for i, target in enumerate((V2, longitudinal2)):
                 if k == 0:
                     radii[i, 0] = np.sqrt(target[0])
                 else:
-                    radii[i, k] = (target[k] - np.dot(radii[i, 1:k], radii[i, k - 1:0:-1])) / (2.0 * radii[i, 0])
+                    radii[i, k] = (target[k] - dot(radii[i, 1:k], radii[i, k - 1:0:-1])) / (2.0 * radii[i, 0])
             # α = atan2(w, u), β = atan2(v, √(u²+w²)) in FRD (w = −v_z, v = −v_y); rates via
             # θ' = (x y' − y x') / (x² + y²), one coefficient behind.
             ys = (-v_rel[2], -v_rel[1])
@@ -162,23 +173,24 @@ class FastCameraReference:
                     angles[i, 0] = np.arctan2(ys[i][0], xs[i][0])
                     continue
                 m = k - 1  # coefficient of the rate to complete
-                y_rate = ys[i][1: m + 2] * np.arange(1, m + 2)
-                x_rate = xs[i][1: m + 2] * np.arange(1, m + 2)
-                numerator = np.dot(xs[i][: m + 1], y_rate[::-1]) - np.dot(ys[i][: m + 1], x_rate[::-1])
-                angle_rates[i, m] = (numerator - np.dot(radius2[i][1: m + 1], angle_rates[i, m - 1::-1][:m])
-                                     if m else numerator) / radius2[i][0]
+                y_rate = ys[i][1: m + 2] * ramp[: m + 1]
+                x_rate = xs[i][1: m + 2] * ramp[: m + 1]
+                numerator = dot(xs[i][: m + 1], y_rate[::-1]) - dot(ys[i][: m + 1], x_rate[::-1])
+                if m:
+                    numerator = numerator - dot(radius2[i][1: m + 1], angle_rates[i, m - 1::-1][:m])
+                angle_rates[i, m] = numerator / radius2[i][0]
                 angles[i, k] = angle_rates[i, m] / k
             alpha = angles[0]
             if k == 0:
                 sin_alpha[0], cos_alpha[0] = np.sin(alpha[0]), np.cos(alpha[0])
                 half_over_V[0] = 0.5 / radii[0, 0]
             else:
-                weighted = alpha[1: k + 1] * np.arange(1, k + 1)
-                sin_alpha[k] = np.dot(weighted, cos_alpha[k - 1::-1][:k]) / k
-                cos_alpha[k] = -np.dot(weighted, sin_alpha[k - 1::-1][:k]) / k
-                half_over_V[k] = -np.dot(radii[0, 1: k + 1], half_over_V[k - 1::-1][:k]) / radii[0, 0]
+                weighted = alpha[1: k + 1] * ramp[:k]
+                sin_alpha[k] = dot(weighted, cos_alpha[k - 1::-1][:k]) / k
+                cos_alpha[k] = -dot(weighted, sin_alpha[k - 1::-1][:k]) / k
+                half_over_V[k] = -dot(radii[0, 1: k + 1], half_over_V[k - 1::-1][:k]) / radii[0, 0]
             features[1:3, k] = angles[:, k]
-            features[3:6, k] = ((w[:, : k + 1] * self.rate_signs) * half_over_V[r]).sum(axis=1)
+            features[3:6, k] = ((w[:, : k + 1] * rate_signs) * half_over_V[r]).sum(axis=1)
             C[:, k] = self.coefficients @ features[:, k]
             if k == 0:
                 C[:, 0] += control_loads
@@ -186,10 +198,10 @@ class FastCameraReference:
             loads[:, k] = (C[:, : k + 1] * qbar_S[r]).sum(axis=1)
             lift, drag = loads[0, : k + 1], loads[1, : k + 1]
             s_a, c_a = sin_alpha[r], cos_alpha[r]
-            force = np.array([np.dot(lift, s_a) - np.dot(drag, c_a), -loads[2, k], np.dot(drag, s_a) + np.dot(lift, c_a)])
+            force = np.array([dot(lift, s_a) - dot(drag, c_a), -loads[2, k], dot(drag, s_a) + dot(lift, c_a)])
             if k == 0:
                 force[0] += control[0]
-            moment = loads[3:6, k] * np.array([1.0, -1.0, -1.0])
+            moment = loads[3:6, k] * moment_signs
             # The series crossed with ω: v, Jω, g and w, stored side by side as they are filled.
             crossed[:, :, k] = blocks[:, :, k]
             crossed[1, :, k] = self.inertia @ w[:, k]
@@ -199,7 +211,7 @@ class FastCameraReference:
             scale = 1.0 / (k + 1)
             Z[0:3, k + 1] = (force * self.inverse_mass + gravity[:, k] - crosses[0, :, k]) * scale
             Z[3:6, k + 1] = self.inverse_inertia @ (moment - crosses[1, :, k]) * scale
-            Z[6:12, k + 1] = crosses[2:4, :, k].reshape(6) * -scale
+            Z[6:12, k + 1] = crosses[2:4, :, k].reshape(6, *tail) * -scale
         return Z
 
     def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
@@ -208,36 +220,52 @@ class FastCameraReference:
 
     def taylor_data(self, x_A: np.ndarray, control: np.ndarray,
                     wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Returns the reference (25) with the Taylor coefficients of the attitude.
+        """Returns the reference with the Taylor coefficients of the attitude.
+
+        ``x_A`` (13) and ``control`` (4) give one expansion; with samples in
+        columns, (13, B) and (4, B), every result gets a trailing axis B and
+        the B expansions run together (fast mode's knots).
 
         Returns:
-            ``(reference, w_coefficients, rotation_coefficients)``: ``v_MC`` as
-            :meth:`__call__`; the Taylor coefficients ``ω_k`` (3, 4) of ``ω_A(t)``
-            (rad/s, body); and those ``R_k`` (4, 3, 3) of ``R_WA(t)``, so that
-            ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
+            ``(reference, w_coefficients, rotation_coefficients)``: ``v_MC`` (25)
+            as :meth:`__call__`; the Taylor coefficients ``ω_k`` (3, 4) of
+            ``ω_A(t)`` (rad/s, body); and those ``R_k`` (4, 3, 3) of ``R_WA(t)``,
+            so that ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
         """
-        q = x_A[3:7] / np.linalg.norm(x_A[3:7])
-        R = rotation_matrix_from_quaternion(q)
-        z = self._expand(np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W]), control)
-        w = z[3:6]
+        x_A, control = np.asarray(x_A, dtype=float), np.asarray(control, dtype=float)
+        single = x_A.ndim == 1
+        if single:
+            x_A, control = x_A[:, None], control[:, None]
+        batch = x_A.shape[1]
+        q = x_A[3:7] / np.sqrt((x_A[3:7] ** 2).sum(axis=0))
+        R = rotation_matrix_from_quaternion(q[:, 0])[None] if single else np.moveaxis(
+            rotation_matrix_from_quaternion(q), 2, 0)  # (B, 3, 3)
+        RT = R.transpose(0, 2, 1)
+        body = np.concatenate([x_A[7:10], x_A[10:13], (RT @ self.gravity_W).T, (RT @ np.asarray(wind_W, dtype=float)).T])
+        z = self._expand(body[:, 0], control[:, 0])[..., None] if single else self._expand(body, control)
+        w = z[3:6]  # (3, 4, B)
         # Taylor coefficients of R_WA(t) from Ṙ = R [ω]×, and of the camera's body velocity
         # y = v + ω × t_AC; the camera's world velocity ṗ_AC = R y has coefficients Σ R_i y_{k−i}.
-        skews = np.zeros((4, 3, 3))
-        skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -w[2], w[1], -w[0]
-        skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = w[2], -w[1], w[0]
-        rotations = np.empty((4, 3, 3))
+        skews = np.zeros((4, batch, 3, 3))
+        skews[..., 0, 1], skews[..., 0, 2], skews[..., 1, 2] = -w[2], w[1], -w[0]
+        skews[..., 1, 0], skews[..., 2, 0], skews[..., 2, 1] = w[2], -w[1], w[0]
+        rotations = np.empty((4, batch, 3, 3))
         rotations[0] = R
         for k in range(3):
             rotations[k + 1] = sum(rotations[i] @ skews[k - i] for i in range(k + 1)) / (k + 1)
         lever = self.lever
         y = z[0:3] + np.array([w[1] * lever[2] - w[2] * lever[1], w[2] * lever[0] - w[0] * lever[2],
-                               w[0] * lever[1] - w[1] * lever[0]])
-        products = rotations @ y  # products[i, :, j] = R_i y_j
+                               w[0] * lever[1] - w[1] * lever[0]])  # (3, 4, B)
+        products = rotations @ np.moveaxis(y, 2, 0)  # (4, B, 3, 4): products[i, b, :, j] = R_i y_j
         factorials = (1.0, 1.0, 2.0, 6.0)
-        derivatives = [factorials[k] * sum(products[i, :, k - i] for i in range(k + 1)) for k in range(4)]
-        position = x_A[0:3] + R @ self.lever
-        reference = np.concatenate([position, *derivatives, q, z[3:6, 0], z[3:6, 1]])
-        return reference, z[3:6].copy(), rotations
+        derivatives = [factorials[k] * sum(products[i, :, :, k - i] for i in range(k + 1)).T for k in range(4)]
+        position = x_A[0:3] + (R @ lever).T
+        reference = np.concatenate([position, *derivatives, q, w[:, 0], w[:, 1]])
+        rotations = np.moveaxis(rotations, 1, -1)  # (4, 3, 3, B)
+        w = w.copy()
+        if single:
+            return reference[:, 0], w[..., 0], rotations[..., 0]
+        return reference, w, rotations
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))

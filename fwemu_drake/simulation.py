@@ -177,6 +177,7 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
         from .fast import simulate_fast
 
         return simulate_fast(scenario, progress=progress)
+    wall_start = time.perf_counter()  # both modes time the whole run: build, simulate, collect the logs
     emulation = build_emulation_diagram(scenario)
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -184,7 +185,6 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
     set_initial_conditions(emulation, context)
     state: dict = {}
     simulator.set_monitor(_monitor(emulation, progress, state))
-    wall_start = time.perf_counter()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(scenario.duration_s)
@@ -192,11 +192,11 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
         if "reason" not in state:
             state["reason"] = f"the integrator failed: {e}"
             state["time"] = context.get_time()
-    wall = time.perf_counter() - wall_start
     log = RunLog(
         t=emulation.loggers["camera_pose"].FindLog(context).sample_times().copy(),
         signals={name: logger.FindLog(context).data().copy() for name, logger in emulation.loggers.items()},
     )
+    wall = time.perf_counter() - wall_start
     return finish_run(emulation, log, simulator, wall, state, {"simulation_mode": "python"})
 
 
