@@ -141,10 +141,10 @@ def dfl_control(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Returns ``(û, v, Δ_n)`` of the linearising control law. Scalar-generic.
 
-    Three stages, each a function of the previous ones' results, so that the
-    fast mode can evaluate them as separate compiled systems (sharing the
-    common subexpressions): :func:`dfl_rotations`, :func:`dfl_intermediates`,
-    :func:`dfl_outputs`.
+    Stages, each a function of the previous ones' results, so that the fast
+    mode can evaluate them as separate compiled systems (sharing the common
+    subexpressions): the body attitude ``R_WM``, the aircraft camera's axes
+    (:func:`aircraft_camera_axes`), :func:`dfl_intermediates`, :func:`dfl_outputs`.
 
     Args:
         x_M: multicopter state (15), see :class:`MulticopterGimbalPlant`.
@@ -163,22 +163,31 @@ def dfl_control(
         flattened row-major (dimensionless at hover: ``det Δ_n =
         (T/(m g))² b2·c2``).
     """
-    rotations = dfl_rotations(x_M, reference)
-    intermediates = dfl_intermediates(x_M, chi, reference, rotations, params, coefficients, camera_lever_arm_M,
+    R_WM = rotation_matrix_from_quaternion(x_M[QUATERNION]).reshape(-1)
+    axes = aircraft_camera_axes(reference)
+    intermediates = dfl_intermediates(x_M, chi, reference, R_WM, axes, params, coefficients, camera_lever_arm_M,
                                       external_v)
-    return dfl_outputs(x_M, chi, rotations, intermediates, params)
+    return dfl_outputs(x_M, chi, R_WM, intermediates, params)
 
 
-def dfl_rotations(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Stage 1: ``[R_WM, R_MA]`` (18, each row-major) from the two quaternions. Scalar-generic.
+CAMERA_AXES_SIZE = 15
+"""Size of :func:`aircraft_camera_axes`: ``R_WA`` (9, row-major), ``ċ2`` (3), ``c̈2`` (3)."""
 
-    ``R_MA = R_WMᵀ R_WA`` is the aircraft camera's attitude seen from the
-    multicopter body: the gimbal target and, through its columns, every heading
-    term (``c_i`` in body axes).
+
+def aircraft_camera_axes(reference: np.ndarray) -> np.ndarray:
+    """The aircraft camera's axes ``c_i = R_WA e_i`` and the derivatives of ``c2`` the heading needs. Scalar-generic.
+
+    Returns ``[R_WA (row-major), ċ2, c̈2]`` (15, all in W) from ``q_WA``, ``ω_A``
+    and ``ω̇_A`` of the reference: ``ċ2 = R_WA (ω_A × e2)``,
+    ``c̈2 = R_WA (ω̇_A × e2 + ω_A × (ω_A × e2))``. Fast mode takes the same
+    quantities from the derivatives of its ``R_WA`` polynomial instead.
     """
-    R = rotation_matrix_from_quaternion(x_M[QUATERNION])
     R_WA = rotation_matrix_from_quaternion(reference[REF_QUATERNION])
-    return np.concatenate([R.reshape(-1), (R.T @ R_WA).reshape(-1)])
+    w_A, wdot_A = reference[REF_ANGULAR_VELOCITY], reference[REF_ANGULAR_ACCELERATION]
+    w_x_e2 = cross(w_A, _E2)
+    c2_dot = matvec(R_WA, w_x_e2)
+    c2_ddot = matvec(R_WA, cross(wdot_A, _E2) + cross(w_A, w_x_e2))
+    return np.concatenate([R_WA.reshape(-1), c2_dot, c2_ddot])
 
 
 DFL_INTERMEDIATE_NAMES = ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate", "pitch_rate",
@@ -191,19 +200,25 @@ def dfl_intermediates(
     x_M: np.ndarray,
     chi: np.ndarray,
     reference: np.ndarray,
-    rotations: np.ndarray,
+    R_WM: np.ndarray,
+    camera_axes: np.ndarray,
     params: MulticopterParams,
     coefficients: _Coefficients,
     camera_lever_arm_M: np.ndarray,
     external_v: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Stage 2: the commanded ``v`` and the heading terms (see DFL_INTERMEDIATE_NAMES). Scalar-generic."""
+    """The commanded ``v`` and the heading terms (see DFL_INTERMEDIATE_NAMES). Scalar-generic.
+
+    Reads the reference's camera position and its derivatives and ``ω_A``;
+    the attitude comes as ``R_WM`` (9, row-major) and ``camera_axes``
+    (:func:`aircraft_camera_axes`).
+    """
     g = params.gravity_m_s2
     p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
     roll, pitch = x_M[13], x_M[14]
     thrust, thrust_rate = chi[0], chi[1]
-    R, R_MA = rotations[0:9].reshape(3, 3), rotations[9:18].reshape(3, 3)
-    b3 = R[:, 2]
+    R, R_WA = R_WM.reshape(3, 3), camera_axes[0:9].reshape(3, 3)
+    b1, b3 = R[:, 0], R[:, 2]
     inverse_mass = 1.0 / params.mass_kg
     w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
     acceleration = b3 * (thrust * inverse_mass) - np.array([0.0, 0.0, g])
@@ -216,27 +231,27 @@ def dfl_intermediates(
     v_target = reference[REF_VELOCITY] - matvec(R, w_x_lever)
     a_target = reference[REF_ACCELERATION] - matvec(R, cross(w, w_x_lever))
 
-    # Heading output h = b1 · c2 with the aircraft camera axes c_i = R_WA e_i, all in body axes:
-    # Rᵀ c2 = R_MA e2, Rᵀ ċ2 = R_MA (ω_A × e2), Rᵀ c̈2 = R_MA (ω̇_A × e2 + ω_A × (ω_A × e2)).
-    w_A, wdot_A = reference[REF_ANGULAR_VELOCITY], reference[REF_ANGULAR_ACCELERATION]
-    c2 = R_MA[:, 1]
-    c2_dot = matvec(R_MA, cross(w_A, _E2))
-    c2_ddot = matvec(R_MA, cross(wdot_A, _E2) + cross(w_A, cross(w_A, _E2)))
+    # Heading output h = b1 · c2 with the aircraft camera axes c_i = R_WA e_i, in body axes:
+    # c2_M = Rᵀ c2, ċ2_M = Rᵀ ċ2, and of c̈2 only b1 · c̈2.
+    w_A = reference[REF_ANGULAR_VELOCITY]
+    c2 = matTvec(R, R_WA[:, 1])
+    c2_dot = matTvec(R, camera_axes[9:12])
+    b1_c2_ddot = dot(b1, camera_axes[12:15])
     w_x_e1 = np.array([0.0 * w[0], w[2], -w[1]])
     heading = c2[0]
     heading_rate = dot(w_x_e1, c2) + c2_dot[0]
     # ḧ = (ω×(ω×e1))·c2 + 2(ω×e1)·ċ2 + e1·c̈2 + ω̇_z (b2·c2) − ω̇_y (b3·c2), in body axes.
-    drift = dot(cross(w, w_x_e1), c2) + 2.0 * dot(w_x_e1, c2_dot) + c2_ddot[0]
+    drift = dot(cross(w, w_x_e1), c2) + 2.0 * dot(w_x_e1, c2_dot) + b1_c2_ddot
 
     if external_v is not None:
         v_cmd = np.asarray(external_v)
     else:
-        # Gimbal targets from the relative attitude R_G* = R_MA (with h = 0, R_G* = Rx Ry).
-        R_G_target = R_MA
+        # Gimbal targets from the relative attitude R_G* = R_WMᵀ R_WA (with h = 0, R_G* = Rx Ry):
+        # its entries [2][1], [1][1] are c2_M[2], c2_M[1]; [0][2], [0][0] are b1·c3, b1·c1.
         cos_roll, sin_roll, cos_pitch, sin_pitch = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
         w_relative = w_A - matTvec(gimbal_rotation_from_cos_sin(cos_roll, sin_roll, cos_pitch, sin_pitch), w)
-        roll_error = _angle_error(R_G_target[2][1], R_G_target[1][1], cos_roll, sin_roll)
-        pitch_error = _angle_error(R_G_target[0][2], R_G_target[0][0], cos_pitch, sin_pitch)
+        roll_error = _angle_error(c2[2], c2[1], cos_roll, sin_roll)
+        pitch_error = _angle_error(dot(b1, R_WA[:, 2]), dot(b1, R_WA[:, 0]), cos_pitch, sin_pitch)
         k = coefficients.position
         snap_cmd = (
             reference[REF_SNAP]
@@ -256,14 +271,15 @@ def dfl_intermediates(
 
 
 def dfl_outputs(
-    x_M: np.ndarray, chi: np.ndarray, rotations: np.ndarray, intermediates: np.ndarray, params: MulticopterParams
+    x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, intermediates: np.ndarray, params: MulticopterParams
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stage 3: ``(û, v, Δ_n)`` from the state and stages 1–2 (see :func:`dfl_control`). Scalar-generic."""
+    """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`).
+    Scalar-generic."""
     m, g = params.mass_kg, params.gravity_m_s2
     J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
     w = x_M[ANGULAR_VELOCITY]
     thrust, thrust_rate = chi[0], chi[1]
-    R = rotations[0:9].reshape(3, 3)
+    R = R_WM.reshape(3, 3)
     b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
     v_cmd = intermediates[0:6]
     snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]

@@ -7,9 +7,9 @@ side (controller, compensator, plant) are turned into Drake
 Expressions), which Drake evaluates in C++. The reference does not depend on
 the multicopter, so it is computed once: the aircraft is simulated alone
 with the scenario's own integrator (so both modes fly the same aircraft), the
-exact Taylor data of the camera (position to fourth order; attitude
-quaternion, rotation matrix and angular velocity to third) is taken at knots
-every ``knot_period_s``, and Hermite polynomials through them (degree 9 and 7)
+exact Taylor data of the camera (position to fourth order; its rotation
+matrix ``R_WA`` and angular velocity to third) is taken at knots every
+``knot_period_s``, and Hermite polynomials through them (degree 9 and 7)
 become Drake ``PiecewisePolynomial`` s that ``TrajectorySource`` s feed to
 the multicopter side with their derivatives (:class:`ReferencePolynomials`,
 shareable across a sweep). The state layout, metrics and files are those of
@@ -23,7 +23,7 @@ import time
 import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.symbolic import Expression, MakeVectorVariable
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (
     LogVectorOutput,
@@ -47,7 +47,7 @@ from .scenario import Scenario, aircraft_params, multicopter_params
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
 ATTITUDE_ORDER = 3
-"""Derivatives of ``q_WA``, ``ω_A`` and ``R_WA`` matched at both ends (degree 7)."""
+"""Derivatives of ``ω_A`` and ``R_WA`` matched at both ends (degree 7)."""
 
 
 def _hermite_matrix(h: float, order: int = POSITION_ORDER) -> np.ndarray:
@@ -70,19 +70,20 @@ def _hermite_matrix(h: float, order: int = POSITION_ORDER) -> np.ndarray:
 
 @dataclasses.dataclass
 class ReferencePolynomials:
-    """The aircraft camera's trajectory as piecewise polynomials (build once, share across a sweep)."""
+    """The aircraft and its camera as piecewise polynomials (build once, share across a sweep)."""
 
     position: PiecewisePolynomial
     """``p_AC(t)`` (3, m, W), degree 9; its derivatives are exact up to the Hermite error."""
     angular_velocity: PiecewisePolynomial
     """``ω_A(t)`` (3, rad/s, body), degree 7 (its derivative is ``ω̇_A``)."""
-    orientation: PiecewisePolynomial
-    """``[q_WA, R_WA]`` (4 + 9 row-major), degree 7 (``q_WA`` normalised by its consumers)."""
+    camera_axes: PiecewisePolynomial
+    """``R_WA(t)`` (9, row-major; its columns are the camera axes ``c_i``), degree 7; its
+    derivatives give ``ċ2`` and ``c̈2`` for the heading."""
+    aircraft_state: PiecewisePolynomial
+    """The aircraft state ``x_A(t)`` (13, :class:`~fwemu_drake.fixed_wing.FixedWingPlant`'s layout),
+    degree 7: what fast mode logs for the aircraft."""
     knot_times: np.ndarray
-    aircraft_times: np.ndarray
-    """Times of the logged aircraft states (the scenario's log period)."""
-    aircraft_states: np.ndarray
-    """Aircraft states (13, k) from the same simulation."""
+    """Segment boundaries (s): every ``knot_period_s`` and at every pilot step."""
     pilot_times: np.ndarray
     pilot_inputs: np.ndarray
     """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
@@ -146,15 +147,19 @@ MULTICOPTER_OUTPUT_SIZE = MULTICOPTER_STATE_SIZE + 9
 """The compiled multicopter's output: its state (15) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
 
+REFERENCE_DERIVATIVES_SIZE = 18
+"""What fast mode's ``reference_extractor`` outputs: ``p_AC`` and its four derivatives (15, W) and ``ω_A`` (3)."""
+
+
 def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
     """The controller as two stateless SymbolicVectorSystems, at the stage boundaries of :func:`dfl_control`.
 
-    - ``controller_intermediates`` (:func:`dfl_rotations` and
-      :func:`dfl_intermediates`): ``[x_M, R_WM, χ, v_MC, R_WA]`` (60) → the
-      commanded ``v`` and heading terms (9). ``R_WM`` comes with the
-      multicopter's output and ``R_WA`` from the reference polynomial, so no
-      stage converts a quaternion; ``R_MA = R_WMᵀ R_WA`` is written out inline
-      (measured: cheaper than a stage of its own).
+    - ``controller_intermediates`` (:func:`dfl_intermediates`): ``[x_M, R_WM, χ,
+      p_AC … p⁗_AC, ω_A, R_WA, ċ2, c̈2]`` (59) → the commanded ``v`` and the
+      heading terms (9). ``R_WM`` comes with the multicopter's output, and the
+      aircraft camera's axes with their derivatives from the ``R_WA``
+      polynomial (:func:`~fwemu_drake.dfl_controller.aircraft_camera_axes`
+      in python mode), so no stage converts a quaternion.
     - ``controller`` (:func:`dfl_outputs`): ``[x_M, R_WM, χ, intermediates]``
       (35) → ``[û, v, Δ_n]`` (48).
 
@@ -162,22 +167,21 @@ def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) ->
     cached ports, where one expression tree would repeat them (Drake's
     evaluator walks a tree without memoising shared nodes).
     """
-    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
+    from .dfl_controller import CAMERA_AXES_SIZE, DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
 
     coefficients = _coefficients(scenario.controller)
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
     side, eside = _variables(MULTICOPTER_OUTPUT_SIZE + 2, "x")  # [x_M, R_WM, χ]
-    ref, eref = _variables(CAMERA_REFERENCE_SIZE, "ref")
-    aircraft_rotation, eaircraft = _variables(9, "R_WA")
+    ref, eref = _variables(REFERENCE_DERIVATIVES_SIZE, "ref")
+    axes, eaxes = _variables(CAMERA_AXES_SIZE, "axes")
     mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
     ex, eR, echi = eside[0:15], eside[15:24], eside[24:26]
     with _quiet_symbolic():
-        rotations = np.concatenate([eR, (eR.reshape(3, 3).T @ eaircraft.reshape(3, 3)).reshape(-1)])
-        intermediates = _stateless(np.concatenate([side, ref, aircraft_rotation]),
-                                   dfl_intermediates(ex, echi, eref, rotations, params, coefficients, lever))
-        outputs = _stateless(np.concatenate([side, mid]),
-                             np.concatenate(dfl_outputs(ex, echi, np.concatenate([eR, np.zeros(9) * eR[0]]), emid,
-                                                        params)))
+        # The reference in its usual layout; the attitude slots are not read (the axes replace them).
+        reference = np.concatenate([eref[0:15], np.zeros(4) * eref[0], eref[15:18], np.zeros(3) * eref[0]])
+        intermediates = _stateless(np.concatenate([side, ref, axes]),
+                                   dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever))
+        outputs = _stateless(np.concatenate([side, mid]), np.concatenate(dfl_outputs(ex, echi, eR, emid, params)))
     return [intermediates, outputs]
 
 
@@ -225,15 +229,28 @@ def aircraft_air_data(states: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
     return np.array(air_data(states[7:10] - wind_body))
 
 
-def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) -> ReferencePolynomials:
-    """Simulates the aircraft alone (compiled) and fits the camera polynomials.
+def knot_times(scenario: Scenario, pilot_times: np.ndarray, knot_period_s: float) -> np.ndarray:
+    """Segment boundaries (s): every ``knot_period_s``, every pilot step and the end."""
+    duration = scenario.duration_s
+    candidates = np.concatenate([np.arange(0.0, duration, knot_period_s), pilot_times[pilot_times < duration],
+                                 [duration]])
+    candidates = np.unique(candidates)
+    keep = np.r_[True, np.diff(candidates) > 1e-9 * max(1.0, duration)]
+    return candidates[keep]
 
-    The aircraft is integrated with the scenario's own ``simulator_config``, so
-    that its trajectory is python mode's (with a fixed step, to rounding).
-    Knots every ``knot_period_s`` (a multiple of ``log_period_s``) carry the
-    exact Taylor data of ``p_AC`` (to fourth order) and of ``q_WA``, ``ω_A``
-    and ``R_WA`` (to third), the reference extractor's arithmetic; Hermite
-    segments of degree 9 and 7 join them.
+
+def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
+                                aircraft_accuracy: float = 1e-9) -> ReferencePolynomials:
+    """Simulates the aircraft alone (compiled) and fits its polynomials.
+
+    The aircraft is integrated by error-controlled RK5 at ``aircraft_accuracy``
+    (not by the scenario's integrator: Hermite data must lie on one smooth
+    trajectory, and a low-order trajectory's local errors, divided by ``h⁴``
+    in the snap, would dominate it), stopping at every knot. Each segment's
+    input is constant (knots sit at the pilot's steps), so the exact Taylor
+    data of both its ends, taken with that input by the reference extractor's
+    arithmetic, fixes its Hermite polynomials: ``p_AC`` to fourth order
+    (degree 9); ``ω_A``, ``R_WA`` and the state to third (degree 7).
 
     Raises:
         SimulationStopped: the aircraft's airspeed fell below
@@ -247,71 +264,85 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1) 
     x_A0, trim = aircraft_initial_state(scenario, params)
     times, inputs = pilot_schedule(scenario, trim)
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
-    control = PiecewisePolynomial.ZeroOrderHold(times, inputs)
+    knots = knot_times(scenario, times, knot_period_s)
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", TrajectorySource(control))
+    pilot = builder.AddNamedSystem("pilot", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, inputs)))
     aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(params, wind))
     builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
-    logger = LogVectorOutput(aircraft.get_output_port(), builder, publish_period=scenario.log_period_s)
     simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
-    aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context()).SetContinuousState(x_A0)
-    failure = ""
-    try:
-        simulator.AdvanceTo(scenario.duration_s)
-    except RuntimeError as e:
-        failure = f"the aircraft integrator failed at t = {simulator.get_context().get_time():.4f} s: {e}"
-    log = logger.FindLog(simulator.get_context())
-    log_times, states = log.sample_times().copy(), log.data().copy()
-    # The singularity check runs on the log at once (a per-step monitor would cost as much as the
-    # aircraft): the first sample that is non-finite or below the airspeed limit stops the build.
-    with np.errstate(invalid="ignore"):
-        airspeeds = aircraft_air_data(states, wind)[0]
-        bad = ~np.isfinite(states).all(axis=0) | ~(airspeeds >= scenario.limits.min_airspeed_m_s)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise SimulationStopped(
-            f"singular: aircraft airspeed fell to {airspeeds[i]:.3g} m/s (< limits.min_airspeed_m_s = "
-            f"{scenario.limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0) at t = "
-            f"{log_times[i]:.4f} s, while building the fast-mode reference", float(log_times[i]))
-    if failure:
-        raise SimulationStopped(failure, float(simulator.get_context().get_time()))
-    stride = max(1, int(round(knot_period_s / scenario.log_period_s)))
-    knot_index = np.unique(np.r_[np.arange(0, len(log_times), stride), len(log_times) - 1])
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
+                                         max_step_size=knot_period_s), simulator)
+    aircraft_context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    aircraft_context.SetContinuousState(x_A0)
+    states = [x_A0]
+    min_airspeed = scenario.limits.min_airspeed_m_s
+
+    def stopped(t: float, why: str) -> SimulationStopped:
+        return SimulationStopped(f"{why} at t = {t:.4f} s, while building the fast-mode reference", t)
+
+    for t in knots[1:]:
+        try:
+            simulator.AdvanceTo(t)
+        except RuntimeError as e:
+            raise stopped(simulator.get_context().get_time(), f"the aircraft integrator failed ({e})") from None
+        states.append(aircraft_context.get_continuous_state_vector().CopyToVector())
+        with np.errstate(invalid="ignore"):
+            airspeed = float(aircraft_air_data(states[-1][:, None], wind)[0, 0])
+        if not (np.all(np.isfinite(states[-1])) and airspeed >= min_airspeed):
+            break  # located to the log period below, from the polynomial
+    states = np.column_stack(states)
+    segments = states.shape[1] - 1
+    knots = knots[: segments + 1]
     extractor = FastCameraReference(params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
-    knot_controls = inputs[:, np.searchsorted(times, log_times[knot_index], side="right") - 1]
-    # All knots in one vectorised expansion (the trailing axis of the extractor's arrays).
-    reference, w_coefficients, rotation_coefficients = extractor.taylor_data(states[:, knot_index], knot_controls,
-                                                                             wind)
+    segment_inputs = inputs[:, np.searchsorted(times, knots[:-1], side="right") - 1]  # constant on each segment
+    ends = []
+    with np.errstate(invalid="ignore"):
+        for columns in (slice(0, segments), slice(1, segments + 1)):  # both ends, with the segment's input
+            ends.append(_knot_data(extractor, states[:, columns], segment_inputs, wind))
+    polynomials = [_hermite_piecewise(knots, left, right, order) for (left, right, order) in zip(*ends, (
+        POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER))]
+    result = ReferencePolynomials(*polynomials, knots, times, inputs, time.perf_counter() - start)
+    # The airspeed singularity, located to the log period (as python mode's per-step check).
+    samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
+    with np.errstate(invalid="ignore"):
+        sampled = result.aircraft_state.vector_values(samples)
+        airspeeds = aircraft_air_data(sampled, wind)[0]
+        bad = ~np.isfinite(sampled).all(axis=0) | ~(airspeeds >= min_airspeed)
+    if bad.any() or knots[-1] < scenario.duration_s - 1e-9:
+        i = int(np.argmax(bad)) if bad.any() else len(samples) - 1
+        if not np.isfinite(sampled[:, i]).all():
+            raise stopped(float(samples[i]), "diverged: the aircraft state became non-finite")
+        raise stopped(float(samples[i]), f"singular: aircraft airspeed fell to {airspeeds[i]:.3g} m/s "
+                      f"(< limits.min_airspeed_m_s = {min_airspeed}; the aerodynamic model is singular at V = 0)")
+    return result
+
+
+def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
+               wind: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Taylor coefficients at many points (columns) with their inputs: camera position (3, 5, B),
+    ``ω_A``, ``R_WA`` and the state (3, 9, 13 rows × 4 × B)."""
+    reference, body, rotations = extractor.taylor_data(states, controls, wind)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
     position = reference[0:15].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2) / factorials[:, None]
-    angular = w_coefficients[:, : ATTITUDE_ORDER + 1]
-    orientation = np.concatenate([
-        quaternion_taylor(reference[15:19], w_coefficients, ATTITUDE_ORDER),
-        rotation_coefficients[: ATTITUDE_ORDER + 1].reshape(ATTITUDE_ORDER + 1, 9, -1).transpose(1, 0, 2),
-    ])
-    position_data = [position[..., i] for i in range(len(knot_index))]
-    angular_data = [angular[..., i] for i in range(len(knot_index))]
-    orientation_data = [orientation[..., i] for i in range(len(knot_index))]
-    knots = log_times[knot_index]
-    return ReferencePolynomials(_hermite_piecewise(knots, position_data, POSITION_ORDER),
-                                _hermite_piecewise(knots, angular_data, ATTITUDE_ORDER),
-                                _hermite_piecewise(knots, orientation_data, ATTITUDE_ORDER),
-                                knots, log_times, states, times, inputs, time.perf_counter() - start)
+    order = ATTITUDE_ORDER + 1
+    axes = rotations[:order].reshape(order, 9, -1).transpose(1, 0, 2)
+    # p_A = p_AC − R_WA t_AC, term by term; q from q̇ = ½ q ⊗ (0, ω); v and ω as expanded.
+    lever_terms = np.einsum("kabn,b->akn", rotations[:order], extractor.lever)
+    q = states[3:7] / np.sqrt((states[3:7] ** 2).sum(axis=0))
+    state = np.concatenate([position[:, :order] - lever_terms, quaternion_taylor(q, body[3:6], ATTITUDE_ORDER),
+                            body[0:3, :order], body[3:6, :order]])
+    return position, body[3:6, :order], axes, state
 
 
-def _hermite_piecewise(knots: np.ndarray, taylor: list[np.ndarray], order: int) -> PiecewisePolynomial:
-    """Hermite segments (degree 2·order + 1) matching the Taylor coefficients (rows × order + 1) at every knot."""
-    segments = []
-    cache: dict[float, np.ndarray] = {}
-    for k in range(len(knots) - 1):
-        h = float(knots[k + 1] - knots[k])
-        key = round(h, 12)
-        if key not in cache:
-            cache[key] = _hermite_matrix(h, order)
-        inverse = cache[key]
-        coefficients = np.hstack([taylor[k], taylor[k + 1]]) @ inverse.T
-        segments.append(np.array([[Polynomial(row)] for row in coefficients]))
+def _hermite_piecewise(knots: np.ndarray, left: np.ndarray, right: np.ndarray, order: int) -> PiecewisePolynomial:
+    """Hermite segments (degree 2·order + 1) matching Taylor coefficients (rows, order + 1, segments)
+    at the start (``left``) and the end (``right``) of every segment."""
+    lengths = np.diff(knots)
+    data = np.concatenate([left, right], axis=1)  # (rows, 2·(order + 1), segments)
+    unique, which = np.unique(np.round(lengths, 12), return_inverse=True)
+    maps = np.stack([_hermite_matrix(h, order) for h in unique])  # one solve per distinct length
+    coefficients = np.einsum("sjd,rds->srj", maps[which], data)  # (segments, rows, degree + 1)
+    segments = [np.array([[Polynomial(row)] for row in segment]) for segment in coefficients]
     return PiecewisePolynomial(segments, list(knots))
 
 
@@ -326,7 +357,7 @@ class FastEmulation:
     controller_outputs: SymbolicVectorSystem
     """Output ``[û (6), v (6), Δ_n (36)]``."""
     reference: MatrixGain
-    """Output ``v_MC`` (25), assembled from the polynomial sources."""
+    """Output: what the controller reads of ``v_MC`` (:data:`REFERENCE_DERIVATIVES_SIZE`), from the polynomials."""
     loggers: dict
     scenario: Scenario
     multicopter_params: MulticopterParams
@@ -369,24 +400,24 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
         return system.get_output_port()
 
     position = builder.AddNamedSystem("reference_position", TrajectorySource(polynomials.position, POSITION_ORDER))
-    angular = builder.AddNamedSystem("reference_angular_velocity",
-                                     TrajectorySource(polynomials.angular_velocity, 1))
-    orientation = builder.AddNamedSystem("reference_orientation", TrajectorySource(polynomials.orientation))
-    # [p … p⁗ (15), ω_A, ω̇_A (6), q_WA, R_WA (13)]: v_MC takes all but R_WA, which goes to the controller.
-    polynomial_mux = builder.AddSystem(Multiplexer([15, 6, 13]))
-    for i, source in enumerate((position, angular, orientation)):
+    angular = builder.AddNamedSystem("reference_angular_velocity", TrajectorySource(polynomials.angular_velocity))
+    axes = builder.AddNamedSystem("reference_camera_axes", TrajectorySource(polynomials.camera_axes, 2))
+    # [p … p⁗ (15), ω_A (3), R_WA, Ṙ_WA, R̈_WA (27)]: the controller reads all of the first two, the
+    # axes R_WA and, of their derivatives, the second columns ċ2 and c̈2.
+    polynomial_mux = builder.AddSystem(Multiplexer([15, 3, 27]))
+    for i, source in enumerate((position, angular, axes)):
         builder.Connect(source.get_output_port(), polynomial_mux.get_input_port(i))
     polynomial_values = polynomial_mux.get_output_port()
-    reference_port = select(polynomial_values, [*range(0, 15), *range(21, 25), *range(15, 21)],
-                            "reference_extractor")
-    aircraft_rotation = select(polynomial_values, range(25, 34))
+    reference_port = select(polynomial_values, range(REFERENCE_DERIVATIVES_SIZE), "reference_extractor")
+    axes_port = select(polynomial_values, [*range(18, 27), *(27 + 3 * i + 1 for i in range(3)),
+                                           *(36 + 3 * i + 1 for i in range(3))])
 
     intermediates, outputs = (builder.AddNamedSystem(name, system) for name, system in zip(
         ("controller_intermediates", "controller"), symbolic_controller_stages(params, scenario)))
     compensator, multicopter = (builder.AddNamedSystem(name, system) for name, system in zip(
         ("compensator", "multicopter"), symbolic_plant_systems(params, scenario)))
     side = [multicopter.get_output_port(), compensator.get_output_port()]
-    mux([*side, reference_port, aircraft_rotation], intermediates.get_input_port())
+    mux([*side, reference_port, axes_port], intermediates.get_input_port())
     mux([*side, intermediates.get_output_port()], outputs.get_input_port())
     # û = [T̈, τ, φ̇, θ̇]: T̈ to the compensator; [T, τ, φ̇, θ̇] to the multicopter.
     builder.Connect(select(outputs.get_output_port(), [0]), compensator.get_input_port())
@@ -414,7 +445,7 @@ def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None 
     emulation = build_fast_diagram(scenario, polynomials)
     polynomials = emulation.polynomials
     start = start_on_reference(scenario, emulation.aircraft_params, emulation.multicopter_params,
-                               polynomials.aircraft_states[:, 0], polynomials.pilot_inputs[:, 0])
+                               polynomials.aircraft_state.value(0.0).ravel(), polynomials.pilot_inputs[:, 0])
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
@@ -484,12 +515,15 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     x_M = logs["multicopter"].data()[0:MULTICOPTER_STATE_SIZE].copy()
     chi = logs["compensator_state"].data().copy()
     k = len(t)
-    x_A = polynomials.aircraft_states[:, :k]
+    x_A = polynomials.aircraft_state.vector_values(t)
     # The camera error is measured against the aircraft itself, not its polynomial.
     R_WA = rotation_matrix_from_quaternion(x_A[3:7])
-    reference = logs["reference"].data().copy()
-    reference[0:3] = x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1)
-    reference[15:19] = x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0)
+    # v_MC in its 25-row layout: the pose from the aircraft itself, the derivatives as the controller read them.
+    derivatives = logs["reference"].data()
+    reference = np.concatenate([
+        x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
+        x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
+        polynomials.angular_velocity.derivative(1).vector_values(t)])
     camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
     stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])
     if stop:

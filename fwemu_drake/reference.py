@@ -227,10 +227,10 @@ class FastCameraReference:
         the B expansions run together (fast mode's knots).
 
         Returns:
-            ``(reference, w_coefficients, rotation_coefficients)``: ``v_MC`` (25)
-            as :meth:`__call__`; the Taylor coefficients ``ω_k`` (3, 4) of
-            ``ω_A(t)`` (rad/s, body); and those ``R_k`` (4, 3, 3) of ``R_WA(t)``,
-            so that ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
+            ``(reference, body_coefficients, rotation_coefficients)``: ``v_MC`` (25)
+            as :meth:`__call__`; the Taylor coefficients (12, 4) of ``z = (v_A,
+            ω_A, g_A, w_A)`` (body axes: m/s, rad/s, m/s², m/s); and those
+            ``R_k`` (4, 3, 3) of ``R_WA(t)``, so that ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
         """
         x_A, control = np.asarray(x_A, dtype=float), np.asarray(control, dtype=float)
         single = x_A.ndim == 1
@@ -262,10 +262,9 @@ class FastCameraReference:
         position = x_A[0:3] + (R @ lever).T
         reference = np.concatenate([position, *derivatives, q, w[:, 0], w[:, 1]])
         rotations = np.moveaxis(rotations, 1, -1)  # (4, 3, 3, B)
-        w = w.copy()
         if single:
-            return reference[:, 0], w[..., 0], rotations[..., 0]
-        return reference, w, rotations
+            return reference[:, 0], z[..., 0], rotations[..., 0]
+        return reference, z, rotations
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))

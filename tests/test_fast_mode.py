@@ -43,24 +43,6 @@ def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
             assert derivative(fitted) == pytest.approx(derivative(coefficients), rel=1e-8)
 
 
-def test_quaternion_taylor_series_follows_the_kinematics():
-    """q(t) from the Taylor coefficients equals the exact rotation about a fixed axis (ω constant)."""
-    from fwemu_drake.fast import quaternion_taylor
-    from fwemu_drake.rotation import quaternion_product
-
-    axis = np.array([0.3, -0.2, 0.5])
-    rate = np.linalg.norm(axis)
-    q0 = np.array([0.9, 0.1, -0.3, 0.2])
-    q0 /= np.linalg.norm(q0)
-    w_coefficients = np.column_stack([axis, np.zeros((3, 3))])
-    coefficients = quaternion_taylor(q0, w_coefficients, 3)
-    for s in (0.01, 0.05):
-        exact = quaternion_product(q0, np.r_[np.cos(rate * s / 2), np.sin(rate * s / 2) * axis / rate])
-        series = coefficients @ s ** np.arange(4)
-        # Truncation after s³: the s⁴ term, (rate/2)⁴ s⁴ / 4!, bounds the difference.
-        assert np.abs(series - exact).max() < 1.1 * (rate / 2) ** 4 * s**4 / 24 + 1e-15
-
-
 @pytest.mark.parametrize("integrator, tolerance_m", [
     ("runge_kutta5", 1e-8),  # both modes integrate exactly the same maths: agreement to 1e-8 m
     ("runge_kutta3", 1e-5),  # the shipped setting: the gap is RK3's own error (~2e-6 m after 0.5 s)
