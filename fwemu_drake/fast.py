@@ -31,6 +31,7 @@ from pydrake.systems.primitives import (
     Multiplexer,
     SymbolicVectorSystem,
     TrajectorySource,
+    VectorLogSink,
 )
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -188,8 +189,10 @@ def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) ->
 def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tuple:
     """The compensator and the multicopter as SymbolicVectorSystems, from the blocks' ``ToSymbolic()``.
 
-    Compensator: input ``T̈``, state and output ``χ``. Multicopter: input
-    ``[T, τ, φ̇_G, θ̇_G]`` (6), state ``x_M``, output ``[x_M, R_WM]``
+    Both read the controller's ``û = [T̈, τ, φ̇_G, θ̇_G]`` (6) as it comes, with no
+    selector between. Compensator: input ``û`` (of which ``T̈``), state and
+    output ``χ``. Multicopter: input ``[χ, û]`` (8; ``T = χ₀`` and ``τ, φ̇_G, θ̇_G``),
+    state ``x_M``, output ``[x_M, R_WM]``
     (:data:`MULTICOPTER_OUTPUT_SIZE`; ``R_WM`` for the controller, which then
     needs no quaternion of its own). The camera pose is computed from the
     logged states after the run (:func:`~fwemu_drake.multicopter_gimbal.camera_pose`).
@@ -199,21 +202,21 @@ def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tup
 
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
     chi, echi = _variables(2, "chi")
-    u, eu = _variables(1, "Tddot")
+    u, eu = _variables(6, "u_hat")
     compensator = DynamicCompensator().ToSymbolic()
     context = compensator.CreateDefaultContext()
     context.SetContinuousState(echi)
-    compensator.get_thrust_second_derivative_input_port().FixValue(context, eu)
+    compensator.get_thrust_second_derivative_input_port().FixValue(context, eu[0:1])
     compensator_system = SymbolicVectorSystem(
         state=chi, input=u, dynamics=compensator.EvalTimeDerivatives(context).CopyToVector(), output=echi)
     x, ex = _variables(MULTICOPTER_STATE_SIZE, "x")
-    inputs, einputs = _variables(6, "uM")
+    inputs, einputs = _variables(8, "uM")  # [χ, û]
     plant = MulticopterGimbalPlant(params, camera_lever_arm_m=lever).ToSymbolic()
     context = plant.CreateDefaultContext()
     context.SetContinuousState(ex)
     plant.get_thrust_input_port().FixValue(context, einputs[0:1])
-    plant.get_torque_input_port().FixValue(context, einputs[1:4])
-    plant.get_gimbal_rate_input_port().FixValue(context, einputs[4:6])
+    plant.get_torque_input_port().FixValue(context, einputs[3:6])
+    plant.get_gimbal_rate_input_port().FixValue(context, einputs[6:8])
     with _quiet_symbolic():
         multicopter_system = SymbolicVectorSystem(
             state=x, input=inputs, dynamics=plant.EvalTimeDerivatives(context).CopyToVector(),
@@ -358,7 +361,10 @@ class FastEmulation:
     """Output ``[û (6), v (6), Δ_n (36)]``."""
     reference: MatrixGain
     """Output: what the controller reads of ``v_MC`` (:data:`REFERENCE_DERIVATIVES_SIZE`), from the polynomials."""
-    loggers: dict
+    logger: VectorLogSink
+    """Logs ``[multicopter output, χ, controller output, reference]`` every ``log_period_s``."""
+    log_rows: dict
+    """Rows of each of them in the log: name → slice."""
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
@@ -419,18 +425,23 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     side = [multicopter.get_output_port(), compensator.get_output_port()]
     mux([*side, reference_port, axes_port], intermediates.get_input_port())
     mux([*side, intermediates.get_output_port()], outputs.get_input_port())
-    # û = [T̈, τ, φ̇, θ̇]: T̈ to the compensator; [T, τ, φ̇, θ̇] to the multicopter.
-    builder.Connect(select(outputs.get_output_port(), [0]), compensator.get_input_port())
-    mux([select(compensator.get_output_port(), [0]), select(outputs.get_output_port(), range(1, 6))],
-        multicopter.get_input_port())
-    period = scenario.log_period_s
-    loggers = {name: LogVectorOutput(port, builder, publish_period=period) for name, port in (
-        ("multicopter", multicopter.get_output_port()), ("compensator_state", compensator.get_output_port()),
-        ("controller", outputs.get_output_port()), ("reference", reference_port))}
+    # û = [T̈, τ, φ̇, θ̇] to the compensator (which reads T̈) and, after χ = [T, Ṫ], to the multicopter.
+    u_hat = select(outputs.get_output_port(), range(6))
+    builder.Connect(u_hat, compensator.get_input_port())
+    mux([compensator.get_output_port(), u_hat], multicopter.get_input_port())
+    # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
+    logged = [("multicopter", multicopter.get_output_port()), ("compensator_state", compensator.get_output_port()),
+              ("controller", outputs.get_output_port()), ("reference", reference_port)]
+    log_mux = builder.AddSystem(Multiplexer([port.size() for _, port in logged]))
+    for i, (_, port) in enumerate(logged):
+        builder.Connect(port, log_mux.get_input_port(i))
+    logger = LogVectorOutput(log_mux.get_output_port(), builder, publish_period=scenario.log_period_s)
+    offsets = np.cumsum([0] + [port.size() for _, port in logged])
+    log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
     reference = diagram.GetSubsystemByName("reference_extractor")
-    return FastEmulation(diagram, multicopter, compensator, outputs, reference, loggers, scenario, params,
+    return FastEmulation(diagram, multicopter, compensator, outputs, reference, logger, log_rows, scenario, params,
                          aircraft_params(scenario), polynomials)
 
 
@@ -510,16 +521,17 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
         simulator.AdvanceTo(scenario.duration_s)
     except RuntimeError as e:
         state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
-    logs = {name: logger.FindLog(context) for name, logger in emulation.loggers.items()}
-    t = logs["multicopter"].sample_times().copy()
-    x_M = logs["multicopter"].data()[0:MULTICOPTER_STATE_SIZE].copy()
-    chi = logs["compensator_state"].data().copy()
+    log = emulation.logger.FindLog(context)
+    t, data = log.sample_times().copy(), log.data()
+    logs = {name: data[rows] for name, rows in emulation.log_rows.items()}
+    x_M = logs["multicopter"][0:MULTICOPTER_STATE_SIZE].copy()
+    chi = logs["compensator_state"].copy()
     k = len(t)
     x_A = polynomials.aircraft_state.vector_values(t)
     # The camera error is measured against the aircraft itself, not its polynomial.
     R_WA = rotation_matrix_from_quaternion(x_A[3:7])
     # v_MC in its 25-row layout: the pose from the aircraft itself, the derivatives as the controller read them.
-    derivatives = logs["reference"].data()
+    derivatives = logs["reference"]
     reference = np.concatenate([
         x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
         x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
@@ -532,7 +544,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
         k = i + 1
         t, x_M, chi, x_A, reference, camera = t[:k], x_M[:, :k], chi[:, :k], x_A[:, :k], reference[:, :k], camera[:, :k]
         context.SetTime(float(t[-1]))  # the run ends, as in python mode, where it stopped
-    controller = logs["controller"].data()[:, :k]
+    controller = logs["controller"][:, :k]
     signals = {
         "aircraft_state": x_A,
         "aircraft_control": inputs[:, np.searchsorted(times, t, side="right") - 1],
