@@ -157,32 +157,35 @@ def _python_emulation(seed: int) -> float:
 
 
 def _fast_worker_init() -> None:
-    """Each worker builds the loop's reference polynomials once and shares them over its runs."""
-    from fwemu_drake.fast import build_reference_polynomials
+    """Each worker builds the loop's reference polynomials and its fast simulator once, for all its runs."""
+    from fwemu_drake.fast import build_reference_polynomials, fast_simulator
     from fwemu_drake.scenario import load_scenario
 
-    _WORKER["polynomials"] = build_reference_polynomials(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    scenario = load_scenario(LOOP, overrides=["simulation_mode: fast"])
+    _WORKER["simulator"], _WORKER["emulation"] = fast_simulator(scenario, build_reference_polynomials(scenario))
 
 
 def _fast_emulation(seed: int) -> float:
-    """One fast-mode loop emulation from a random offset, sharing the worker's polynomials.
+    """One fast-mode loop emulation from a random offset, on the worker's simulator.
 
     Not through RandomSimulation: Drake's SymbolicVectorSystem has no default
     state, so RandomSimulation's SetRandomContext would zero its start. Same
-    offsets as the python sweep (same generator and seed).
+    offsets as the python sweep (same generator and seed); only the start
+    changes between runs (``restart_fast_run``), so nothing is rebuilt.
     """
     from pydrake.common import RandomGenerator
 
-    from fwemu_drake.fast import camera_position_error_m, fast_simulator
+    from fwemu_drake.fast import advance_fast, camera_position_error_m, restart_fast_run
     from fwemu_drake.scenario import load_scenario
 
-    if "polynomials" not in _WORKER:
+    if "simulator" not in _WORKER:
         _fast_worker_init()
+    simulator, emulation = _WORKER["simulator"], _WORKER["emulation"]
     offset = _offset(RandomGenerator(seed))
     scenario = load_scenario(LOOP, overrides=["simulation_mode: fast",
                                               f"multicopter: {{initial_position_offset_m: {offset}}}"])
-    simulator, emulation = fast_simulator(scenario, _WORKER["polynomials"])
-    simulator.AdvanceTo(12.0)
+    restart_fast_run(simulator, emulation, scenario)
+    advance_fast(simulator, emulation, 12.0)
     return camera_position_error_m(emulation, simulator.get_context())
 
 

@@ -13,9 +13,8 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource, VectorLogSink
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from .compensator import DynamicCompensator
 from .dfl_controller import DflController, InitialState, initial_state_on_reference
@@ -62,6 +61,43 @@ def pilot_schedule(scenario: Scenario, trim: TrimPoint) -> tuple[np.ndarray, np.
     times.append(max(scenario.duration_s, times[-1] + 1e-9))
     inputs.append(inputs[-1])
     return np.array(times), np.column_stack(inputs)
+
+
+class PilotSchedule(LeafSystem):
+    """The pilot's piecewise-constant input ``u_A(t)`` as a held discrete state, changed exactly at its steps.
+
+    .. pydrake_system::
+
+        name: PilotSchedule
+        output_ports:
+        - aircraft_control
+
+    ``aircraft_control`` (4): ``[F (N), δa, δe, δr (rad)]``. Unlike a
+    ``TrajectorySource`` of a zero-order-hold trajectory, whose value at a
+    step's own time is already the new one, the held state makes the
+    simulator stop at every step and gives every integrator stage up to it
+    the old input, so the flight is integrated to the integrator's order
+    across the step (a source read at a stage on the step would cost the
+    whole step a first-order error). One timed update per step time.
+
+    Args:
+        times: step times (s), first 0 (from :func:`pilot_schedule`; a last
+            entry at or beyond the end of the run is ignored as a step).
+        inputs: the inputs (4, k) from each time on.
+    """
+
+    def __init__(self, times: np.ndarray, inputs: np.ndarray):
+        LeafSystem.__init__(self)
+        self.times, self.inputs = np.asarray(times, dtype=float), np.asarray(inputs, dtype=float)
+        state = self.DeclareDiscreteState(self.inputs[:, 0])
+        self.DeclareStateOutputPort("aircraft_control", state)
+        for k in range(1, len(self.times) - 1):  # each step fires once: offset at its time, period beyond the run
+            self.DeclarePeriodicDiscreteUpdateEvent(1e12, float(self.times[k]), self._updater(k))
+
+    def _updater(self, k: int):
+        def update(context, discrete_state):
+            discrete_state.set_value(self.inputs[:, k])
+        return update
 
 
 @dataclasses.dataclass
@@ -118,7 +154,7 @@ def build_emulation_diagram(scenario: Scenario) -> EmulationDiagram:
     start = start_on_reference(scenario, fw_params, mc_params, x_A0, inputs[:, 0])
 
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, inputs)))
+    pilot = builder.AddNamedSystem("pilot", PilotSchedule(times, inputs))
     wind = builder.AddNamedSystem("wind", ConstantVectorSource(np.asarray(scenario.aircraft.wind_velocity_m_s)))
     fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(fw_params, default_state=x_A0))
     extractor = builder.AddNamedSystem(

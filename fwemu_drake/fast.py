@@ -36,7 +36,7 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from .dfl_controller import _coefficients
-from .diagram import aircraft_initial_state, pilot_schedule
+from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data
 from .layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE
 from .multicopter_gimbal import camera_pose
@@ -89,6 +89,23 @@ class ReferencePolynomials:
     pilot_inputs: np.ndarray
     """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
     build_time_s: float
+
+    def step_times(self) -> np.ndarray:
+        """The pilot's steps inside the run (s): where the reference's derivatives jump."""
+        end = self.knot_times[-1]
+        return self.pilot_times[(self.pilot_times > 0.0) & (self.pilot_times < end)]
+
+    def piece(self, t: float) -> tuple[PiecewisePolynomial, PiecewisePolynomial, PiecewisePolynomial, float]:
+        """The camera polynomials between the pilot's steps around ``t``: ``(position, angular_velocity,
+        camera_axes, end time)``. Each piece ends at a step, so that an integrator stage at the step sees
+        the values before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
+        steps = self.step_times()
+        i = int(np.searchsorted(steps, t, side="right"))
+        bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
+        first, last = np.searchsorted(self.knot_times, bounds[i]), np.searchsorted(self.knot_times, bounds[i + 1])
+        pieces = [poly.slice(int(first), int(last - first))
+                  for poly in (self.position, self.angular_velocity, self.camera_axes)]
+        return (*pieces, float(bounds[i + 1]))
 
 
 def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
@@ -233,13 +250,18 @@ def aircraft_air_data(states: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
 
 
 def knot_times(scenario: Scenario, pilot_times: np.ndarray, knot_period_s: float) -> np.ndarray:
-    """Segment boundaries (s): every ``knot_period_s``, every pilot step and the end."""
+    """Segment boundaries (s): every pilot step, the end, and the ``knot_period_s`` grid between them.
+
+    Grid points closer than half a period to a step or to the end are left
+    out: a short segment would divide the aircraft's integration error by its
+    length to the fourth power in the snap.
+    """
     duration = scenario.duration_s
-    candidates = np.concatenate([np.arange(0.0, duration, knot_period_s), pilot_times[pilot_times < duration],
-                                 [duration]])
-    candidates = np.unique(candidates)
-    keep = np.r_[True, np.diff(candidates) > 1e-9 * max(1.0, duration)]
-    return candidates[keep]
+    fixed = np.unique(np.concatenate([[0.0], pilot_times[(pilot_times > 0.0) & (pilot_times < duration)],
+                                      [duration]]))
+    grid = np.arange(0.0, duration, knot_period_s)
+    far = np.abs(grid[:, None] - fixed[None, :]).min(axis=1) >= 0.5 * knot_period_s
+    return np.unique(np.concatenate([fixed, grid[far]]))
 
 
 def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
@@ -269,7 +291,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
     knots = knot_times(scenario, times, knot_period_s)
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, inputs)))
+    pilot = builder.AddNamedSystem("pilot", PilotSchedule(times, inputs))
     aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(params, wind))
     builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
     simulator = Simulator(builder.Build())
@@ -365,6 +387,8 @@ class FastEmulation:
     """Logs ``[multicopter output, χ, controller output, reference]`` every ``log_period_s``."""
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
+    sources: tuple
+    """The ``TrajectorySource`` s of position, angular velocity and camera axes (fed one piece at a time)."""
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
@@ -405,9 +429,10 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
         builder.Connect(source, system.get_input_port())
         return system.get_output_port()
 
-    position = builder.AddNamedSystem("reference_position", TrajectorySource(polynomials.position, POSITION_ORDER))
-    angular = builder.AddNamedSystem("reference_angular_velocity", TrajectorySource(polynomials.angular_velocity))
-    axes = builder.AddNamedSystem("reference_camera_axes", TrajectorySource(polynomials.camera_axes, 2))
+    first_position, first_angular, first_axes, _ = polynomials.piece(0.0)
+    position = builder.AddNamedSystem("reference_position", TrajectorySource(first_position, POSITION_ORDER))
+    angular = builder.AddNamedSystem("reference_angular_velocity", TrajectorySource(first_angular))
+    axes = builder.AddNamedSystem("reference_camera_axes", TrajectorySource(first_axes, 2))
     # [p … p⁗ (15), ω_A (3), R_WA, Ṙ_WA, R̈_WA (27)]: the controller reads all of the first two, the
     # axes R_WA and, of their derivatives, the second columns ċ2 and c̈2.
     polynomial_mux = builder.AddSystem(Multiplexer([15, 3, 27]))
@@ -441,28 +466,68 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
     reference = diagram.GetSubsystemByName("reference_extractor")
-    return FastEmulation(diagram, multicopter, compensator, outputs, reference, logger, log_rows, scenario, params,
+    return FastEmulation(diagram, multicopter, compensator, outputs, reference, logger, log_rows,
+                         (position, angular, axes), scenario, params,
                          aircraft_params(scenario), polynomials)
 
 
 def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None = None):
     """Returns ``(Simulator, FastEmulation)`` for fast mode, started on the reference (SPEC §7).
 
-    For sweeps (e.g. Drake's ``RandomSimulation``): build ``polynomials`` once with
-    :func:`build_reference_polynomials` and pass them to every call.
+    For sweeps: build ``polynomials`` once with :func:`build_reference_polynomials`
+    and pass them to every call, or build one simulator and :func:`restart_fast_run`
+    it for each run that changes only the multicopter's initial offset.
+    """
+    emulation = build_fast_diagram(scenario, polynomials)
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    restart_fast_run(simulator, emulation, scenario)
+    return simulator, emulation
+
+
+def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: Scenario) -> None:
+    """Puts a fast-mode simulator back at t = 0, on the reference with ``scenario``'s initial offset.
+
+    ``scenario`` must describe the same aircraft flight, multicopter and gains
+    as the one ``emulation`` was built for; only
+    ``multicopter.initial_position_offset_m`` may differ (what a sweep over
+    initial offsets varies). The log is cleared.
     """
     from .diagram import start_on_reference
 
-    emulation = build_fast_diagram(scenario, polynomials)
     polynomials = emulation.polynomials
     start = start_on_reference(scenario, emulation.aircraft_params, emulation.multicopter_params,
                                polynomials.aircraft_state.value(0.0).ravel(), polynomials.pilot_inputs[:, 0])
-    simulator = Simulator(emulation.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
+    context.SetTime(0.0)
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
     emulation.compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)
-    return simulator, emulation
+    emulation.logger.FindMutableLog(context).Clear()
+    _feed_piece(emulation, 0.0)
+    simulator.Initialize()
+
+
+def _feed_piece(emulation: FastEmulation, t: float) -> float:
+    """Gives the sources the polynomial piece that starts at or before ``t``; returns where it ends (s)."""
+    *pieces, end = emulation.polynomials.piece(t)
+    for source, piece in zip(emulation.sources, pieces):
+        source.UpdateTrajectory(piece)
+    return end
+
+
+def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float) -> None:
+    """``simulator.AdvanceTo(t_final)`` for a fast-mode simulator, one piece of the reference at a time.
+
+    Stops at each pilot step and hands the sources the next piece there, so
+    every integrator step sees one smooth reference (python mode's pilot block
+    does the same with a held input). Without steps inside the run it is one
+    ``AdvanceTo``.
+    """
+    context = simulator.get_mutable_context()
+    while context.get_time() < t_final:
+        end = _feed_piece(emulation, context.get_time())
+        context.SetTime(context.get_time())  # the sources' cached values belonged to the last piece
+        simulator.AdvanceTo(min(end, t_final))
 
 
 def camera_position_error_m(emulation: "FastEmulation", context) -> float:
@@ -470,6 +535,20 @@ def camera_position_error_m(emulation: "FastEmulation", context) -> float:
     x_M = emulation.multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
     p_MC = camera_pose(x_M, emulation.scenario.multicopter.camera_lever_arm_m)[0:3]
     return float(np.linalg.norm(p_MC - emulation.polynomials.position.value(context.get_time()).ravel()))
+
+
+def _left_values(polynomials: ReferencePolynomials, t: np.ndarray) -> np.ndarray:
+    """``ω̇_A`` (3, k) at the sample times, from the piece ending at a step for a sample on it (as logged)."""
+    values = np.empty((3, len(t)))
+    start = 0.0
+    while True:
+        _, angular, _, end = polynomials.piece(start)
+        inside = ((t > start) | (start == 0.0)) & (t <= end)  # a sample on a step belongs to the piece before
+        if inside.any():
+            values[:, inside] = angular.derivative(1).vector_values(t[inside])
+        if end >= polynomials.knot_times[-1] or end >= t[-1]:
+            return values
+        start = end
 
 
 def _progress_monitor(emulation: FastEmulation):
@@ -517,8 +596,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     if progress:
         simulator.set_monitor(_progress_monitor(emulation))
     try:
-        simulator.Initialize()
-        simulator.AdvanceTo(scenario.duration_s)
+        advance_fast(simulator, emulation, scenario.duration_s)  # fast_simulator has initialised it
     except RuntimeError as e:
         state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
     log = emulation.logger.FindLog(context)
@@ -535,7 +613,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     reference = np.concatenate([
         x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
         x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
-        polynomials.angular_velocity.derivative(1).vector_values(t)])
+        _left_values(polynomials, t)])
     camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
     stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])
     if stop:
@@ -547,7 +625,8 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
     controller = logs["controller"][:, :k]
     signals = {
         "aircraft_state": x_A,
-        "aircraft_control": inputs[:, np.searchsorted(times, t, side="right") - 1],
+        # At a step's own time the log holds the input before it, as python mode's held pilot input.
+        "aircraft_control": inputs[:, np.maximum(np.searchsorted(times, t, side="left") - 1, 0)],
         "air_data": aircraft_air_data(x_A, wind),
         "reference": reference,
         "multicopter_state": x_M,

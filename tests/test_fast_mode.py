@@ -80,3 +80,45 @@ def test_fast_mode_stops_at_the_aircraft_airspeed_singularity():
     with pytest.raises(SimulationStopped, match=r"singular: aircraft airspeed fell to .* m/s") as info:
         simulate(scenario)
     assert 6.0 < info.value.time_s < 7.0
+
+
+def test_knots_fall_on_every_pilot_step_and_the_end():
+    """Each Hermite segment has one constant input: steps off the 0.1 s grid become knots."""
+    from fwemu_drake.fast import knot_times
+
+    scenario = load_scenario(LOOP, overrides=["duration_s: 1.0"])
+    knots = knot_times(scenario, np.array([0.0, 0.23, 0.5, 1.0 + 1e-9]), 0.1)
+    # 0.2 is dropped: 0.03 s from the step at 0.23 (short segments amplify integration error in the snap).
+    np.testing.assert_allclose(knots, [0.0, 0.1, 0.23, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0], atol=1e-12)
+
+
+def test_a_pilot_step_between_knots_keeps_the_modes_together():
+    """A second elevator step at 0.23 s (on the 10 ms grid, off the 0.1 s knots): with RK5 in both modes
+    the camera trajectories agree to 1e-7 m, which needs the knot at the step and the segment's own input
+    at both of its ends (a step inside a segment would put the Hermite snap off by orders of magnitude)."""
+    overrides = ["duration_s: 1.0", "simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, "
+                 "max_step_size: 0.01}",
+                 "pilot: [{time_s: 0.0, elevator_rad: -0.25, thrust_N: 2000.0}, {time_s: 0.23, elevator_rad: -0.1}]"]
+    python = simulate(load_scenario(LOOP, overrides=overrides))
+    fast = simulate(load_scenario(LOOP, overrides=overrides + ["simulation_mode: fast"]))
+    np.testing.assert_array_equal(python.log["aircraft_control"], fast.log["aircraft_control"])
+    assert np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max() < 1e-7
+
+
+def test_restart_fast_run_equals_a_fresh_simulator():
+    """A sweep reuses one simulator: restarting it with another offset gives what a new one gives."""
+    from fwemu_drake.fast import fast_simulator, restart_fast_run
+
+    def scenario(offset):
+        return load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 1.0",
+                                              f"multicopter: {{initial_position_offset_m: {offset}}}"])
+
+    simulator, emulation = fast_simulator(scenario([0.3, -0.2, 0.1]))
+    simulator.AdvanceTo(1.0)
+    restart_fast_run(simulator, emulation, scenario([0.0, 0.0, 0.0]))
+    simulator.AdvanceTo(1.0)
+    fresh, _ = fast_simulator(scenario([0.0, 0.0, 0.0]))
+    fresh.AdvanceTo(1.0)
+    np.testing.assert_array_equal(simulator.get_context().get_continuous_state_vector().CopyToVector(),
+                                  fresh.get_context().get_continuous_state_vector().CopyToVector())
+    assert emulation.logger.FindLog(simulator.get_context()).num_samples() == 101  # the first run's log is gone
