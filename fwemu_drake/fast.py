@@ -614,7 +614,8 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: Re
         x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
         x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
         _left_values(polynomials, t)])
-    camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
+    with np.errstate(all="ignore"):  # a run that went singular logged garbage after it; it is cut below
+        camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
     stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])
     if stop:
         i = stop[0]

@@ -122,3 +122,16 @@ def test_restart_fast_run_equals_a_fresh_simulator():
     np.testing.assert_array_equal(simulator.get_context().get_continuous_state_vector().CopyToVector(),
                                   fresh.get_context().get_continuous_state_vector().CopyToVector())
     assert emulation.logger.FindLog(simulator.get_context()).num_samples() == 101  # the first run's log is gone
+
+
+def test_fast_mode_stops_where_python_mode_stops():
+    """The loop at trim thrust: fast mode checks its log after the run and reports the same reason at the
+    same time as python mode's per-step monitor (SPEC §6: the thrust passes near zero at the top)."""
+    from fwemu_drake.simulation import SimulationStopped
+
+    scenario = load_scenario(LOOP, overrides=["simulation_mode: fast", "pilot: [{time_s: 0.0, elevator_rad: -0.25}]"])
+    with pytest.raises(SimulationStopped, match=r"singular: thrust fell to 2\.047 N .* at t = 10\.1200 s") as info:
+        simulate(scenario)
+    result = info.value.result
+    assert result.log.t[-1] == pytest.approx(10.12) and result.metrics["simulated_time_s"] == pytest.approx(10.12)
+    assert np.isfinite(result.log["camera_pose"]).all()
