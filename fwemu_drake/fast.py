@@ -319,12 +319,21 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
     segments = states.shape[1] - 1
     knots = knots[: segments + 1]
     extractor = FastCameraReference(params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
-    segment_inputs = inputs[:, np.searchsorted(times, knots[:-1], side="right") - 1]  # constant on each segment
-    ends = []
+    # Each segment's input is constant, so both of its ends are expanded with it: the data at a knot
+    # serves the segments on either side of it, except at a pilot step, where the segment ending
+    # there gets its own expansion with the input before the step.
+    segment_inputs = inputs[:, np.searchsorted(times, knots[:-1], side="right") - 1]
+    knot_inputs = np.column_stack([segment_inputs, segment_inputs[:, -1:]])
+    steps = [k for k in range(1, segments) if np.any(segment_inputs[:, k] != segment_inputs[:, k - 1])]
     with np.errstate(invalid="ignore"):
-        for columns in (slice(0, segments), slice(1, segments + 1)):  # both ends, with the segment's input
-            ends.append(_knot_data(extractor, states[:, columns], segment_inputs, wind))
-    polynomials = [_hermite_piecewise(knots, left, right, order) for (left, right, order) in zip(*ends, (
+        at_knots = _knot_data(extractor, states, knot_inputs, wind)
+        before_steps = _knot_data(extractor, states[:, steps], segment_inputs[:, [k - 1 for k in steps]],
+                                  wind) if steps else ()
+    lefts = [data[..., :-1] for data in at_knots]
+    rights = [data[..., 1:].copy() for data in at_knots]
+    for right, before in zip(rights, before_steps):
+        right[..., [k - 1 for k in steps]] = before
+    polynomials = [_hermite_piecewise(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
         POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER))]
     result = ReferencePolynomials(*polynomials, knots, times, inputs, time.perf_counter() - start)
     # The airspeed singularity, located to the log period (as python mode's per-step check).

@@ -233,38 +233,45 @@ class FastCameraReference:
             ``R_k`` (4, 3, 3) of ``R_WA(t)``, so that ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
         """
         x_A, control = np.asarray(x_A, dtype=float), np.asarray(control, dtype=float)
-        single = x_A.ndim == 1
-        if single:
-            x_A, control = x_A[:, None], control[:, None]
-        batch = x_A.shape[1]
-        q = x_A[3:7] / np.sqrt((x_A[3:7] ** 2).sum(axis=0))
-        R = rotation_matrix_from_quaternion(q[:, 0])[None] if single else np.moveaxis(
-            rotation_matrix_from_quaternion(q), 2, 0)  # (B, 3, 3)
-        RT = R.transpose(0, 2, 1)
-        body = np.concatenate([x_A[7:10], x_A[10:13], (RT @ self.gravity_W).T, (RT @ np.asarray(wind_W, dtype=float)).T])
-        z = self._expand(body[:, 0], control[:, 0])[..., None] if single else self._expand(body, control)
-        w = z[3:6]  # (3, 4, B)
+        wind_W = np.asarray(wind_W, dtype=float)
+        if x_A.ndim == 1:
+            q = x_A[3:7] / np.linalg.norm(x_A[3:7])
+            R = rotation_matrix_from_quaternion(q)
+            return self._single(x_A, q, R, self._expand(self._body_axes(x_A, R, wind_W), control))
+        # Many points: the series expansion runs on all at once (its cost is per pass, not per point);
+        # the camera's series from it, per point.
+        q = x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0)
+        R = [rotation_matrix_from_quaternion(q[:, b]) for b in range(x_A.shape[1])]
+        body = np.column_stack([self._body_axes(x_A[:, b], R[b], wind_W) for b in range(x_A.shape[1])])
+        Z = self._expand(body, control)
+        results = [self._single(x_A[:, b], q[:, b], R[b], Z[..., b]) for b in range(x_A.shape[1])]
+        return tuple(np.stack(parts, axis=-1) for parts in zip(*results))
+
+    def _body_axes(self, x_A: np.ndarray, R: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
+        """``z₀ = (v_A, ω_A, g_A, w_A)`` (12): the state's body-axes part with gravity and wind in body axes."""
+        return np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W])
+
+    def _single(self, x_A: np.ndarray, q: np.ndarray, R: np.ndarray,
+                z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's series at one point from the body-axes series ``z`` (12, 4): see :meth:`taylor_data`."""
+        w = z[3:6]
         # Taylor coefficients of R_WA(t) from Ṙ = R [ω]×, and of the camera's body velocity
         # y = v + ω × t_AC; the camera's world velocity ṗ_AC = R y has coefficients Σ R_i y_{k−i}.
-        skews = np.zeros((4, batch, 3, 3))
-        skews[..., 0, 1], skews[..., 0, 2], skews[..., 1, 2] = -w[2], w[1], -w[0]
-        skews[..., 1, 0], skews[..., 2, 0], skews[..., 2, 1] = w[2], -w[1], w[0]
-        rotations = np.empty((4, batch, 3, 3))
+        skews = np.zeros((4, 3, 3))
+        skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -w[2], w[1], -w[0]
+        skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = w[2], -w[1], w[0]
+        rotations = np.empty((4, 3, 3))
         rotations[0] = R
         for k in range(3):
             rotations[k + 1] = sum(rotations[i] @ skews[k - i] for i in range(k + 1)) / (k + 1)
         lever = self.lever
         y = z[0:3] + np.array([w[1] * lever[2] - w[2] * lever[1], w[2] * lever[0] - w[0] * lever[2],
-                               w[0] * lever[1] - w[1] * lever[0]])  # (3, 4, B)
-        products = rotations @ np.moveaxis(y, 2, 0)  # (4, B, 3, 4): products[i, b, :, j] = R_i y_j
+                               w[0] * lever[1] - w[1] * lever[0]])
+        products = rotations @ y  # products[i, :, j] = R_i y_j
         factorials = (1.0, 1.0, 2.0, 6.0)
-        derivatives = [factorials[k] * sum(products[i, :, :, k - i] for i in range(k + 1)).T for k in range(4)]
-        position = x_A[0:3] + (R @ lever).T
-        reference = np.concatenate([position, *derivatives, q, w[:, 0], w[:, 1]])
-        rotations = np.moveaxis(rotations, 1, -1)  # (4, 3, 3, B)
-        if single:
-            return reference[:, 0], z[..., 0], rotations[..., 0]
-        return reference, z, rotations
+        derivatives = [factorials[k] * sum(products[i, :, k - i] for i in range(k + 1)) for k in range(4)]
+        position = x_A[0:3] + R @ lever
+        return np.concatenate([position, *derivatives, q, w[:, 0], w[:, 1]]), z, rotations
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))
