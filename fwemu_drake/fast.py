@@ -257,11 +257,17 @@ def knot_times(scenario: Scenario, pilot_times: np.ndarray, knot_period_s: float
     length to the fourth power in the snap.
     """
     duration = scenario.duration_s
-    fixed = np.unique(np.concatenate([[0.0], pilot_times[(pilot_times > 0.0) & (pilot_times < duration)],
-                                      [duration]]))
+    fixed = _sorted_distinct(np.concatenate([[0.0], pilot_times[(pilot_times > 0.0) & (pilot_times < duration)],
+                                             [duration]]))
     grid = np.arange(0.0, duration, knot_period_s)
     far = np.abs(grid[:, None] - fixed[None, :]).min(axis=1) >= 0.5 * knot_period_s
-    return np.unique(np.concatenate([fixed, grid[far]]))
+    return _sorted_distinct(np.concatenate([fixed, grid[far]]))
+
+
+def _sorted_distinct(values: np.ndarray) -> np.ndarray:
+    """Sorted, repeats removed (``np.unique`` without the ~15 ms it costs on its first call)."""
+    values = np.sort(values)
+    return values[np.r_[True, np.diff(values) > 0.0]]
 
 
 def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
@@ -373,9 +379,13 @@ def _hermite_piecewise(knots: np.ndarray, left: np.ndarray, right: np.ndarray, o
     at the start (``left``) and the end (``right``) of every segment."""
     lengths = np.diff(knots)
     data = np.concatenate([left, right], axis=1)  # (rows, 2·(order + 1), segments)
-    unique, which = np.unique(np.round(lengths, 12), return_inverse=True)
-    maps = np.stack([_hermite_matrix(h, order) for h in unique])  # one solve per distinct length
-    coefficients = np.einsum("sjd,rds->srj", maps[which], data)  # (segments, rows, degree + 1)
+    cache: dict[float, np.ndarray] = {}  # one solve per distinct length
+    for h in lengths:
+        cache.setdefault(round(float(h), 12), None)
+    for key in cache:
+        cache[key] = _hermite_matrix(key, order)
+    maps = np.stack([cache[round(float(h), 12)] for h in lengths])
+    coefficients = np.einsum("sjd,rds->srj", maps, data)  # (segments, rows, degree + 1)
     segments = [np.array([[Polynomial(row)] for row in segment]) for segment in coefficients]
     return PiecewisePolynomial(segments, list(knots))
 
