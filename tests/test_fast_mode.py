@@ -48,9 +48,9 @@ def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
     ("runge_kutta3", 1e-5),  # the shipped setting: the gap is RK3's own error (~2e-6 m after 0.5 s)
 ])
 def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, tolerance_m):
-    """0.5 s of the loop in both modes, same fixed 10 ms step. Fast mode integrates the aircraft at 1e-11 and
-    python mode with the scenario's integrator, so the gap is the scenario integrator's error; every logged
-    signal has the same layout."""
+    """0.5 s of the loop in both modes, same fixed 10 ms step. Fast mode integrates the aircraft alone by RK5 at
+    1e-9 and python mode with the scenario's integrator, so the gap is the scenario integrator's error; every
+    logged signal has the same layout."""
     overrides = ["duration_s: 0.5", f"simulator_config: {{integration_scheme: {integrator}, "
                  "use_error_control: false, max_step_size: 0.01}"]
     python = simulate(load_scenario(LOOP, overrides=overrides))
