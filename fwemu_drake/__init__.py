@@ -11,7 +11,9 @@ Multicopter* on Drake's systems framework. Its blocks are scalar-convertible
 - :mod:`fwemu_drake.dfl_controller` — the linearising controller.
 
 :mod:`fwemu_drake.diagram` wires them; :mod:`fwemu_drake.scenario` and
-:mod:`fwemu_drake.simulation` run scenario files; parameters live in
+:mod:`fwemu_drake.simulation` run scenario files, :mod:`fwemu_drake.fast` in
+compiled code (``simulation_mode: fast``); :mod:`fwemu_drake.analysis` checks
+relative degree, decoupling and controllability; parameters live in
 :mod:`fwemu_drake.params`, layouts in :mod:`fwemu_drake.layouts`.
 """
 

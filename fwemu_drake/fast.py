@@ -5,16 +5,15 @@ side (controller, compensator, plant) are turned into Drake
 ``SymbolicVectorSystem`` s from the blocks' own scalar-generic code
 (``ToSymbolic`` of the plants, the :func:`dfl_control` stages on
 Expressions), which Drake evaluates in C++. The reference does not depend on
-the multicopter, so it is computed once: the aircraft is simulated alone
-with the scenario's own integrator (so both modes fly the same aircraft), the
-exact Taylor data of the camera (position to fourth order; its rotation
-matrix ``R_WA`` and angular velocity to third) is taken at knots every
-``knot_period_s``, and Hermite polynomials through them (degree 9 and 7)
-become Drake ``PiecewisePolynomial`` s that ``TrajectorySource`` s feed to
-the multicopter side with their derivatives (:class:`ReferencePolynomials`,
-shareable across a sweep). The state layout, metrics and files are those of
-python mode.
-"""
+the multicopter, so it is computed once: the aircraft is simulated alone by
+error-controlled RK5, stopping at knots every ``knot_period_s`` and at every
+pilot step; the exact Taylor data at the knots (the camera position to fourth
+order; ``R_WA``, ``ω_A`` and the state to third) fixes Hermite polynomials
+(degree 9 and 7), Drake ``PiecewisePolynomial`` s that ``TrajectorySource`` s
+feed to the multicopter side with their derivatives, one piece between pilot
+steps at a time (:class:`ReferencePolynomials`, shareable across a sweep;
+:func:`advance_fast`). The state layout, metrics and files are those of
+python mode."""
 
 import dataclasses
 import math
