@@ -3,9 +3,11 @@
 Plain Python, no timing asserts (the machines are shared; compare the ratios of
 one run). Prints, for the `loop` scenario: the real-time factor of each mode
 and their ratio; the cost of one controller and one reference-extractor
-evaluation; how far the two modes drift apart; and a sweep of N loop
-emulations with random initial offsets, serial and then parallel on all cores
-(Drake's RandomSimulation in multiprocessing workers). The last line is the
+evaluation; how far the two modes drift apart (with the scenario's RK3, and
+with RK5 in both); and a sweep of N loop emulations with random initial
+offsets, serial and then parallel on all cores in multiprocessing workers
+(python mode through Drake's RandomSimulation; fast mode restarting one
+simulator per worker). The last line is the
 summary ``rtf_python=… rtf_fast=… speedup=…``.
 
 Run: ``python benchmarks/bench_closed_loop.py [--sweep N]``.
@@ -93,7 +95,8 @@ def controller_costs() -> dict:
 
 
 def both_modes() -> dict:
-    """Full `loop` in each mode (fast includes building its reference); their largest camera gap."""
+    """Full `loop` in each mode (fast includes building its reference); their largest camera gap, with the
+    scenario's RK3 and with RK5 in both."""
     from fwemu_drake.params import clear_load_cache
     from fwemu_drake.scenario import load_scenario
     from fwemu_drake.simulation import simulate
@@ -105,6 +108,11 @@ def both_modes() -> dict:
     python = cold(load_scenario(LOOP))
     fast = cold(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
     gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
+    # The same comparison with an accurate integrator in both modes: what is left is the implementations'.
+    accurate = ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, max_step_size: 0.01}"]
+    python5 = simulate(load_scenario(LOOP, overrides=accurate))
+    fast5 = simulate(load_scenario(LOOP, overrides=accurate + ["simulation_mode: fast"]))
+    gap5 = np.abs(python5.log["camera_pose"][0:3] - fast5.log["camera_pose"][0:3]).max()
     return {
         "rtf_python": python.metrics["realtime_factor"], "rtf_fast": fast.metrics["realtime_factor"],
         "wall_python_s": python.metrics["wall_time_s"], "wall_fast_s": fast.metrics["wall_time_s"],
@@ -112,6 +120,7 @@ def both_modes() -> dict:
         "error_python_m": python.metrics["camera_position_error_max_m"],
         "error_fast_m": fast.metrics["camera_position_error_max_m"],
         "mode_gap_m": float(gap),
+        "mode_gap_rk5_both_m": float(gap5),
     }
 
 
