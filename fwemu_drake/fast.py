@@ -269,7 +269,7 @@ def _sorted_distinct(values: np.ndarray) -> np.ndarray:
     return values[np.r_[True, np.diff(values) > 0.0]]
 
 
-def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.1,
+def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
                                 aircraft_accuracy: float = 1e-9) -> ReferencePolynomials:
     """Simulates the aircraft alone (compiled) and fits its polynomials.
 
@@ -422,7 +422,7 @@ def _selector(size: int, indices) -> MatrixGain:
 
 
 def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None,
-                       knot_period_s: float = 0.1) -> FastEmulation:
+                       knot_period_s: float = 0.2) -> FastEmulation:
     """Wires reference sources, controller stages, compensator and multicopter, all compiled.
 
     Args:
