@@ -133,8 +133,12 @@ class FastCameraReference:
         Z[:, 0] = z0
         # Intermediates, filled one coefficient per pass.
         v_rel, squares = np.zeros((3, n, *tail)), np.zeros((3, n, *tail))
-        V2, longitudinal2 = np.zeros((n, *tail)), np.zeros((n, *tail))
+        squared_radii = np.zeros((2, n, *tail))  # V², u² + w²
+        V2 = squared_radii[0]
         radii = np.zeros((2, n, *tail))  # V, √(u² + w²)
+        # α = atan2(w, u), β = atan2(v, √(u²+w²)) in FRD (w = −v_z, v = −v_y): the two as rows.
+        ys, xs = np.zeros((2, n, *tail)), np.zeros((2, n, *tail))
+        angle_radii2 = squared_radii[::-1]  # x² + y² of each: u² + w², V²
         angles = np.zeros((2, n, *tail))  # α, β
         angle_rates = np.zeros((2, n, *tail))  # α', β' (coefficients of the time derivatives)
         sin_alpha, cos_alpha = np.zeros((n, *tail)), np.zeros((n, *tail))
@@ -156,30 +160,26 @@ class FastCameraReference:
             v, w, gravity, wind = Z[0:3], Z[3:6], Z[6:9], Z[9:12]
             v_rel[:, k] = v[:, k] - wind[:, k]
             squares[:, k] = (v_rel[:, : k + 1] * v_rel[:, r]).sum(axis=1)
-            V2[k] = squares[:, k].sum(axis=0)
-            longitudinal2[k] = squares[0, k] + squares[2, k]
-            for i, target in enumerate((V2, longitudinal2)):
-                if k == 0:
-                    radii[i, 0] = np.sqrt(target[0])
-                else:
-                    radii[i, k] = (target[k] - dot(radii[i, 1:k], radii[i, k - 1:0:-1])) / (2.0 * radii[i, 0])
-            # α = atan2(w, u), β = atan2(v, √(u²+w²)) in FRD (w = −v_z, v = −v_y); rates via
-            # θ' = (x y' − y x') / (x² + y²), one coefficient behind.
-            ys = (-v_rel[2], -v_rel[1])
-            xs = (v_rel[0], radii[1])
-            radius2 = (longitudinal2, V2)
-            for i in range(2):
-                if k == 0:
-                    angles[i, 0] = np.arctan2(ys[i][0], xs[i][0])
-                    continue
+            squared_radii[0, k] = squares[:, k].sum(axis=0)
+            squared_radii[1, k] = squares[0, k] + squares[2, k]
+            if k == 0:
+                radii[:, 0] = np.sqrt(squared_radii[:, 0])
+            else:
+                radii[:, k] = (squared_radii[:, k] - (radii[:, 1:k] * radii[:, k - 1:0:-1]).sum(axis=1)) / (
+                    2.0 * radii[:, 0])
+            ys[0, k], ys[1, k] = -v_rel[2, k], -v_rel[1, k]
+            xs[0, k], xs[1, k] = v_rel[0, k], radii[1, k]
+            if k == 0:
+                angles[:, 0] = np.arctan2(ys[:, 0], xs[:, 0])
+            else:  # θ' = (x y' − y x') / (x² + y²), one coefficient behind
                 m = k - 1  # coefficient of the rate to complete
-                y_rate = ys[i][1: m + 2] * ramp[: m + 1]
-                x_rate = xs[i][1: m + 2] * ramp[: m + 1]
-                numerator = dot(xs[i][: m + 1], y_rate[::-1]) - dot(ys[i][: m + 1], x_rate[::-1])
+                y_rate = ys[:, 1: m + 2] * ramp[: m + 1]
+                x_rate = xs[:, 1: m + 2] * ramp[: m + 1]
+                numerator = (xs[:, : m + 1] * y_rate[:, ::-1]).sum(axis=1) - (ys[:, : m + 1] * x_rate[:, ::-1]).sum(axis=1)
                 if m:
-                    numerator = numerator - dot(radius2[i][1: m + 1], angle_rates[i, m - 1::-1][:m])
-                angle_rates[i, m] = numerator / radius2[i][0]
-                angles[i, k] = angle_rates[i, m] / k
+                    numerator -= (angle_radii2[:, 1: m + 1] * angle_rates[:, m - 1::-1][:, :m]).sum(axis=1)
+                angle_rates[:, m] = numerator / angle_radii2[:, 0]
+                angles[:, k] = angle_rates[:, m] / k
             alpha = angles[0]
             if k == 0:
                 sin_alpha[0], cos_alpha[0] = np.sin(alpha[0]), np.cos(alpha[0])
