@@ -18,6 +18,7 @@ python mode."""
 import dataclasses
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.polynomial import Polynomial
@@ -37,12 +38,15 @@ from pydrake.trajectories import PiecewisePolynomial
 from .dfl_controller import _coefficients
 from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data
-from .layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE
+from .layouts import MULTICOPTER_STATE_SIZE
 from .multicopter_gimbal import camera_pose
 from .params import FixedWingParams, MulticopterParams
 from .reference import FastCameraReference
 from .rotation import quaternion_product, rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
 from .scenario import Scenario, aircraft_params, multicopter_params
+
+if TYPE_CHECKING:
+    from .simulation import RunResult
 
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
@@ -489,7 +493,8 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
                          aircraft_params(scenario), polynomials)
 
 
-def fast_simulator(scenario: Scenario, polynomials: ReferencePolynomials | None = None):
+def fast_simulator(scenario: Scenario,
+                   polynomials: ReferencePolynomials | None = None) -> tuple[Simulator, "FastEmulation"]:
     """Returns ``(Simulator, FastEmulation)`` for fast mode, started on the reference (SPEC §7).
 
     For sweeps: build ``polynomials`` once with :func:`build_reference_polynomials`
@@ -586,7 +591,8 @@ def _progress_monitor(emulation: FastEmulation):
     return monitor
 
 
-def simulate_fast(scenario: Scenario, *, progress: bool = False, polynomials: ReferencePolynomials | None = None):
+def simulate_fast(scenario: Scenario, *, progress: bool = False,
+                  polynomials: ReferencePolynomials | None = None) -> "RunResult":
     """Runs a scenario in fast mode; returns the same :class:`~fwemu_drake.simulation.RunResult` as python mode.
 
     The cost reported includes building the reference polynomials (unless
