@@ -11,20 +11,20 @@ linearisation, symbolic analysis and Taylor-series reference extraction.
 import numpy as np
 
 
-def _is_float_vector(v: object) -> bool:
-    """True for a 1-D float ndarray: the integrator's hot path, computed on Python floats (``tolist``),
-    which are several times faster than numpy scalars one at a time."""
-    return isinstance(v, np.ndarray) and v.dtype == float and v.ndim == 1
+def _components(v: np.ndarray, n: int):
+    """The first ``n`` entries of ``v``. A 1-D float ndarray (the integrator's hot path) gives Python
+    floats, several times faster in arithmetic than numpy scalars; anything else (object arrays of
+    AutoDiffXd, Expression or jets, or columns of samples) gives its entries as they are."""
+    if isinstance(v, np.ndarray) and v.dtype == float and v.ndim == 1:
+        values = v.tolist()
+        return values if len(values) == n else values[:n]
+    return [v[i] for i in range(n)]
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Returns the cross product ``a × b`` of two 3-vectors of any scalar type."""
-    if _is_float_vector(a) and _is_float_vector(b):
-        a0, a1, a2 = a.tolist()
-        b0, b1, b2 = b.tolist()
-        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-    a0, a1, a2 = a[0], a[1], a[2]
-    b0, b1, b2 = b[0], b[1], b[2]
+    a0, a1, a2 = _components(a, 3)
+    b0, b1, b2 = _components(b, 3)
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
@@ -67,13 +67,7 @@ def rotation_matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
         3×3 array ``R`` such that ``R v`` maps a vector from the quaternion's
         body frame to its parent frame.
     """
-    if _is_float_vector(q):  # the hot path: Python floats, one array at the end
-        w, x, y, z = q.tolist()
-        s = 2.0 / (w * w + x * x + y * y + z * z)
-        return np.array([1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y),
-                         s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x),
-                         s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)]).reshape(3, 3)
-    w, x, y, z = q[0], q[1], q[2], q[3]
+    w, x, y, z = _components(q, 4)
     s = 2.0 / (w * w + x * x + y * y + z * z)
     return np.array(
         [
@@ -91,7 +85,7 @@ def rotation_matrix_from_unit_quaternion(q: np.ndarray) -> np.ndarray:
     third of its arithmetic, for compiled evaluation where the state's norm is
     held at one.
     """
-    w, x, y, z = q[0], q[1], q[2], q[3]
+    w, x, y, z = _components(q, 4)
     return np.array(
         [
             [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
@@ -103,12 +97,8 @@ def rotation_matrix_from_unit_quaternion(q: np.ndarray) -> np.ndarray:
 
 def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Returns the Hamilton product ``a ⊗ b`` of two scalar-first quaternions."""
-    if _is_float_vector(a) and _is_float_vector(b):
-        aw, ax, ay, az = a.tolist()
-        bw, bx, by, bz = b.tolist()
-    else:
-        aw, ax, ay, az = a[0], a[1], a[2], a[3]
-        bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    aw, ax, ay, az = _components(a, 4)
+    bw, bx, by, bz = _components(b, 4)
     return np.array(
         [
             aw * bw - ax * bx - ay * by - az * bz,
