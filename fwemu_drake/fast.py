@@ -37,7 +37,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from .dfl_controller import _coefficients
 from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
-from .fixed_wing import FixedWingPlant, air_data
+from .fixed_wing import FixedWingPlant, air_data_of_state
 from .layouts import MULTICOPTER_STATE_SIZE
 from .multicopter_gimbal import camera_pose
 from .params import FixedWingParams, MulticopterParams
@@ -244,14 +244,6 @@ def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tup
     return compensator_system, multicopter_system
 
 
-def aircraft_air_data(states: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
-    """``[V, α, β]`` (3, k; m/s, rad) of aircraft states in columns (13, k), as
-    :func:`~fwemu_drake.fixed_wing.air_data` of ``v − R_WAᵀ w``."""
-    R = rotation_matrix_from_quaternion(states[3:7])  # (3, 3, k)
-    wind_body = (R * np.asarray(wind_W, dtype=float)[:, None, None]).sum(axis=0)  # Rᵀ w per column
-    return np.array(air_data(states[7:10] - wind_body))
-
-
 def knot_times(scenario: Scenario, pilot_times: np.ndarray, knot_period_s: float) -> np.ndarray:
     """Segment boundaries (s): every pilot step, the end, and the ``knot_period_s`` grid between them.
 
@@ -321,7 +313,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
             raise stopped(simulator.get_context().get_time(), f"the aircraft integrator failed ({e})") from None
         states.append(aircraft_context.get_continuous_state_vector().CopyToVector())
         with np.errstate(invalid="ignore"):
-            airspeed = float(aircraft_air_data(states[-1][:, None], wind)[0, 0])
+            airspeed = float(air_data_of_state(states[-1], wind)[0])
         if not (np.all(np.isfinite(states[-1])) and airspeed >= min_airspeed):
             break  # located to the log period below, from the polynomial
     states = np.column_stack(states)
@@ -349,7 +341,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
     samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
     with np.errstate(invalid="ignore"):
         sampled = result.aircraft_state.vector_values(samples)
-        airspeeds = aircraft_air_data(sampled, wind)[0]
+        airspeeds = air_data_of_state(sampled, wind)[0]
         bad = ~np.isfinite(sampled).all(axis=0) | ~(airspeeds >= min_airspeed)
     if bad.any() or knots[-1] < scenario.duration_s - 1e-9:
         i = int(np.argmax(bad)) if bad.any() else len(samples) - 1
@@ -652,7 +644,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
         "aircraft_state": x_A,
         # At a step's own time the log holds the input before it, as python mode's held pilot input.
         "aircraft_control": inputs[:, np.maximum(np.searchsorted(times, t, side="left") - 1, 0)],
-        "air_data": aircraft_air_data(x_A, wind),
+        "air_data": air_data_of_state(x_A, wind),
         "reference": reference,
         "multicopter_state": x_M,
         "camera_pose": camera,

@@ -40,6 +40,17 @@ def air_data(v_rel_A: np.ndarray) -> tuple[object, object, object]:
     return airspeed, alpha, beta
 
 
+def air_data_of_state(x_A: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
+    """Returns ``[V (m/s), α, β (rad)]`` of an aircraft state (13) in a wind ``wind_W`` (m/s, W).
+
+    :func:`air_data` of ``v_A − R_WAᵀ w``. Scalar-generic; states in columns
+    (13, k) give (3, k).
+    """
+    R_WA = rotation_matrix_from_quaternion(x_A[QUATERNION])
+    wind_A = R_WA[0] * wind_W[0] + R_WA[1] * wind_W[1] + R_WA[2] * wind_W[2]  # R_WAᵀ w, row by row
+    return np.array(air_data(x_A[VELOCITY] - wind_A))
+
+
 def aerodynamic_force_moment(
     v_rel_A: np.ndarray, w_A: np.ndarray, control: np.ndarray, params: FixedWingParams
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -202,9 +213,7 @@ def FixedWingPlant_(T):
 
         def _calc_air_data(self, context, output: BasicVector_[T]):
             x = context.get_continuous_state_vector().CopyToVector()
-            R_WA = rotation_matrix_from_quaternion(x[QUATERNION])
-            v_rel = x[VELOCITY] - matTvec(R_WA, self._wind(context))
-            output.SetFromVector(np.array(air_data(v_rel)))
+            output.SetFromVector(air_data_of_state(x, self._wind(context)))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()

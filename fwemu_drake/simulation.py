@@ -17,9 +17,9 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from .diagram import EmulationDiagram, build_emulation_diagram, set_initial_conditions
-from .fixed_wing import air_data
+from .fixed_wing import air_data_of_state
 from .layouts import REF_POSITION, REF_QUATERNION
-from .rotation import matTvec, rotation_angle_between_deg, rotation_matrix_from_quaternion
+from .rotation import rotation_angle_between_deg, rotation_matrix_from_quaternion
 from .scenario import Scenario
 
 
@@ -144,7 +144,7 @@ def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
         if not np.all(np.isfinite(x_A)):
             return fail("diverged: the aircraft state became non-finite", t)
         R_WA = rotation_matrix_from_quaternion(x_A[3:7])
-        airspeed = air_data(x_A[7:10] - matTvec(R_WA, wind))[0]
+        airspeed = air_data_of_state(x_A, wind)[0]
         camera = emulation.multicopter.get_camera_pose_output_port().Eval(
             diagram.GetSubsystemContext(emulation.multicopter, context))
         stop = first_stop(limits, emulation.multicopter_params, x_M, chi, camera[0:3], x_A[0:3] + R_WA @ lever_A,
