@@ -437,6 +437,14 @@ def loop_aircraft_state(t: float, params: FixedWingParams | None = None) -> tupl
 
     Trimmed at δe = −0.05 at (0, 0, 200) m, then δe = −0.25 rad and F = 2000 N.
     """
+    states, control = loop_aircraft_states([t], params)
+    return states[0], control
+
+
+def loop_aircraft_states(times, params: FixedWingParams | None = None,
+                         accuracy: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+    """The loop's aircraft states (k, 13) at increasing ``times`` (s) of one integration at
+    ``accuracy``, and its constant input (see :func:`loop_aircraft_state`)."""
     from pydrake.systems.analysis import Simulator
 
     params = params or load_fixed_wing_params()
@@ -449,9 +457,12 @@ def loop_aircraft_state(t: float, params: FixedWingParams | None = None) -> tupl
     context.SetContinuousState(x0)
     plant.get_control_input_port().FixValue(context, control)
     simulator = Simulator(plant, context)
-    simulator.get_mutable_integrator().set_target_accuracy(1e-10)
-    simulator.AdvanceTo(t)
-    return context.get_continuous_state_vector().CopyToVector(), control
+    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    states = []
+    for t in times:
+        simulator.AdvanceTo(t)
+        states.append(context.get_continuous_state_vector().CopyToVector())
+    return np.array(states), control
 
 
 def _markov_check(point: str, linear: LinearSystem, tolerance: float) -> BrunovskyResult:

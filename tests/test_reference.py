@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
-from fwemu_drake.fixed_wing import FixedWingPlant, trim_level_flight
+from fwemu_drake.analysis import loop_aircraft_states
+from fwemu_drake.fixed_wing import FixedWingPlant
 from fwemu_drake.reference import ReferenceCameraExtractor, camera_reference
 from fwemu_drake.rotation import rotation_matrix_from_quaternion
 
@@ -23,24 +23,10 @@ def fornberg_weights(offsets: np.ndarray, order: int) -> np.ndarray:
 @pytest.fixture(scope="module")
 def fine_loop(edge540):
     """The loop's aircraft, integrated at accuracy 1e-13 and sampled at t0 + k h."""
-    trim = trim_level_flight(edge540, elevator_rad=-0.05)
-    control = np.array([2000.0, 0.0, -0.25, 0.0])
-    plant = FixedWingPlant(edge540)
-    context = plant.CreateDefaultContext()
-    x0 = trim.state.copy()
-    x0[2] = 200.0
-    context.SetContinuousState(x0)
-    plant.get_control_input_port().FixValue(context, control)
-    simulator = Simulator(plant, context)
-    integrator = simulator.get_mutable_integrator()
-    integrator.set_target_accuracy(1e-13)
     t0, h, half_width = 3.0, 0.04, 6
     times = t0 + h * np.arange(-half_width, half_width + 1)
-    states = []
-    for t in times:
-        simulator.AdvanceTo(t)
-        states.append(context.get_continuous_state_vector().CopyToVector())
-    return dict(control=control, times=times, states=np.array(states), h=h, centre=half_width)
+    states, control = loop_aircraft_states(times, edge540, accuracy=1e-13)
+    return dict(control=control, times=times, states=states, h=h, centre=half_width)
 
 
 def test_derivatives_match_finite_differences(edge540, fine_loop):
