@@ -275,12 +275,11 @@ def dfl_outputs(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`).
     Scalar-generic."""
-    m, g = params.mass_kg, params.gravity_m_s2
+    m = params.mass_kg
     J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
     w = x_M[ANGULAR_VELOCITY]
     thrust, thrust_rate = chi[0], chi[1]
     R = R_WM.reshape(3, 3)
-    b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
     v_cmd = intermediates[0:6]
     snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]
     drift, b2_c2, b3_c2 = intermediates[6], intermediates[7], intermediates[8]
@@ -294,8 +293,24 @@ def dfl_outputs(
     wdot = np.array([wdot_x, wdot_y, wdot_z])
     torque = wdot * J + cross(w, w * J)
     u_hat = np.concatenate([[body[2]], torque, v_cmd[4:6]])
+    return u_hat, np.asarray(v_cmd), scaled_decoupling_matrix(R_WM, thrust, b2_c2, b3_c2, params)
 
-    # Scaled decoupling matrix Δ_n (see dfl_control).
+
+def scaled_decoupling_matrix(R_WM: np.ndarray, thrust: object, b2_c2: object, b3_c2: object,
+                             params: MulticopterParams) -> np.ndarray:
+    """The decoupling matrix with scaled inputs ``Δ_n`` (36, row-major; see :func:`dfl_control`). Scalar-generic.
+
+    Args:
+        R_WM: the body attitude (9, row-major), or k of them in columns (9, k).
+        thrust: ``T`` (N), a scalar or (k,).
+        b2_c2, b3_c2: ``b2·c2``, ``b3·c2`` (:data:`DFL_INTERMEDIATE_NAMES`), scalars or (k,).
+
+    Returns:
+        (36,), or (36, k) for k samples (fast mode computes it from its log after the run).
+    """
+    m, g = params.mass_kg, params.gravity_m_s2
+    R = np.asarray(R_WM).reshape(3, 3, *np.shape(thrust))
+    b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
     zero = 0.0 * thrust
     scale = thrust * (1.0 / (m * g))
     decoupling = np.array(
@@ -306,7 +321,7 @@ def dfl_outputs(
             [zero, zero, zero, zero, zero, 1.0 + zero],
         ]
     )
-    return u_hat, np.asarray(v_cmd), decoupling.reshape(-1)
+    return decoupling.reshape(36, *np.shape(thrust))
 
 
 @dataclasses.dataclass

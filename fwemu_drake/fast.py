@@ -27,7 +27,6 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (
     LogVectorOutput,
-    MatrixGain,
     Multiplexer,
     SymbolicVectorSystem,
     TrajectorySource,
@@ -35,10 +34,10 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from .dfl_controller import _coefficients
+from .dfl_controller import _coefficients, scaled_decoupling_matrix
 from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data_of_state
-from .layouts import MULTICOPTER_STATE_SIZE
+from .layouts import FIXED_WING_STATE_SIZE, MULTICOPTER_STATE_SIZE
 from .multicopter_gimbal import camera_pose
 from .params import FixedWingParams, MulticopterParams
 from .reference import FastCameraReference
@@ -98,17 +97,24 @@ class ReferencePolynomials:
         end = self.knot_times[-1]
         return self.pilot_times[(self.pilot_times > 0.0) & (self.pilot_times < end)]
 
+    def piece_bounds(self, t: float) -> tuple[float, float]:
+        """``(start, end)`` (s) of the stretch between the pilot's steps that holds ``t`` (a step
+        starts the stretch after it)."""
+        steps = self.step_times()
+        i = int(np.searchsorted(steps, t, side="right"))
+        bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
+        return float(bounds[i]), float(bounds[i + 1])
+
     def piece(self, t: float) -> tuple[PiecewisePolynomial, PiecewisePolynomial, PiecewisePolynomial, float]:
         """The camera polynomials between the pilot's steps around ``t``: ``(position, angular_velocity,
         camera_axes, end time)``. Each piece ends at a step, so that an integrator stage at the step sees
         the values before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
-        steps = self.step_times()
-        i = int(np.searchsorted(steps, t, side="right"))
-        bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
-        first, last = np.searchsorted(self.knot_times, bounds[i]), np.searchsorted(self.knot_times, bounds[i + 1])
-        pieces = [poly.slice(int(first), int(last - first))
-                  for poly in (self.position, self.angular_velocity, self.camera_axes)]
-        return (*pieces, float(bounds[i + 1]))
+        start, end = self.piece_bounds(t)
+        whole = (self.position, self.angular_velocity, self.camera_axes)
+        if start == self.knot_times[0] and end == self.knot_times[-1]:
+            return (*whole, end)  # no step inside the run
+        first, last = np.searchsorted(self.knot_times, start), np.searchsorted(self.knot_times, end)
+        return (*(poly.slice(int(first), int(last - first)) for poly in whole), end)
 
 
 def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
@@ -136,7 +142,8 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> Sym
     """The aircraft plant as a SymbolicVectorSystem (input ``u_A``, output the state)."""
     x = MakeVectorVariable(13, "xA")
     u = MakeVectorVariable(4, "uA")
-    plant = FixedWingPlant(params).ToSymbolic()
+    # Any default state will do (the variables replace it); giving one spares the plant its trim solve.
+    plant = FixedWingPlant(params, default_state=np.eye(1, FIXED_WING_STATE_SIZE, 3).ravel()).ToSymbolic()
     context = plant.CreateDefaultContext()
     context.SetContinuousState(np.array([Expression(v) for v in x]))
     plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
@@ -168,41 +175,46 @@ MULTICOPTER_OUTPUT_SIZE = MULTICOPTER_STATE_SIZE + 9
 """The compiled multicopter's output: its state (15) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
 
-REFERENCE_DERIVATIVES_SIZE = 18
-"""What fast mode's ``reference_extractor`` outputs: ``p_AC`` and its four derivatives (15, W) and ``ω_A`` (3)."""
+REFERENCE_VALUES_SIZE = 45
+"""What fast mode's ``reference_extractor`` outputs, from the polynomials: ``p_AC`` and its four
+derivatives (15, W), ``ω_A`` (3, body), ``R_WA`` (9, row-major) and its first two derivatives (9 + 9)."""
 
 
 def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
     """The controller as two stateless SymbolicVectorSystems, at the stage boundaries of :func:`dfl_control`.
 
     - ``controller_intermediates`` (:func:`dfl_intermediates`): ``[x_M, R_WM, χ,
-      p_AC … p⁗_AC, ω_A, R_WA, ċ2, c̈2]`` (59) → the commanded ``v`` and the
-      heading terms (9). ``R_WM`` comes with the multicopter's output, and the
-      aircraft camera's axes with their derivatives from the ``R_WA``
-      polynomial (:func:`~fwemu_drake.dfl_controller.aircraft_camera_axes`
-      in python mode), so no stage converts a quaternion.
+      reference values]`` (71; the values as :data:`REFERENCE_VALUES_SIZE`) →
+      the commanded ``v`` and the heading terms (9). ``R_WM`` comes with the
+      multicopter's output, and the aircraft camera's axes with the
+      derivatives of ``c2`` from the ``R_WA`` polynomial
+      (:func:`~fwemu_drake.dfl_controller.aircraft_camera_axes` in python
+      mode), so no stage converts a quaternion.
     - ``controller`` (:func:`dfl_outputs`): ``[x_M, R_WM, χ, intermediates]``
-      (35) → ``[û, v, Δ_n]`` (48).
+      (35) → ``û`` (6). ``v`` is the intermediates' first six entries, and the
+      decoupling matrix ``Δ_n`` only feeds the metrics: fast mode computes it
+      from its log after the run (:func:`~fwemu_drake.dfl_controller.scaled_decoupling_matrix`).
 
     Splitting at the stage boundary shares the intermediates through Drake's
     cached ports, where one expression tree would repeat them (Drake's
     evaluator walks a tree without memoising shared nodes).
     """
-    from .dfl_controller import CAMERA_AXES_SIZE, DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
+    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
 
     coefficients = _coefficients(scenario.controller)
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
     side, eside = _variables(MULTICOPTER_OUTPUT_SIZE + 2, "x")  # [x_M, R_WM, χ]
-    ref, eref = _variables(REFERENCE_DERIVATIVES_SIZE, "ref")
-    axes, eaxes = _variables(CAMERA_AXES_SIZE, "axes")
+    ref, eref = _variables(REFERENCE_VALUES_SIZE, "ref")
     mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
     ex, eR, echi = eside[0:15], eside[15:24], eside[24:26]
+    # R_WA, and the second columns of its derivatives: ċ2, c̈2.
+    eaxes = eref[[*range(18, 27), *(27 + 3 * i + 1 for i in range(3)), *(36 + 3 * i + 1 for i in range(3))]]
     with _quiet_symbolic():
         # The reference in its usual layout; the attitude slots are not read (the axes replace them).
         reference = np.concatenate([eref[0:15], np.zeros(4) * eref[0], eref[15:18], np.zeros(3) * eref[0]])
-        intermediates = _stateless(np.concatenate([side, ref, axes]),
+        intermediates = _stateless(np.concatenate([side, ref]),
                                    dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever))
-        outputs = _stateless(np.concatenate([side, mid]), np.concatenate(dfl_outputs(ex, echi, eR, emid, params)))
+        outputs = _stateless(np.concatenate([side, mid]), dfl_outputs(ex, echi, eR, emid, params)[0])
     return [intermediates, outputs]
 
 
@@ -393,12 +405,14 @@ class FastEmulation:
     multicopter: SymbolicVectorSystem
     """Output ``[x_M, R_WM]`` (:data:`MULTICOPTER_OUTPUT_SIZE`)."""
     compensator: SymbolicVectorSystem
+    controller_intermediates: SymbolicVectorSystem
+    """Output: the commanded ``v`` (6) and the heading terms (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`)."""
     controller_outputs: SymbolicVectorSystem
-    """Output ``[û (6), v (6), Δ_n (36)]``."""
-    reference: MatrixGain
-    """Output: what the controller reads of ``v_MC`` (:data:`REFERENCE_DERIVATIVES_SIZE`), from the polynomials."""
+    """Output ``û = [T̈, τ, φ̇_G, θ̇_G]`` (6)."""
+    reference: Multiplexer
+    """Output: the reference values the controller reads (:data:`REFERENCE_VALUES_SIZE`), from the polynomials."""
     logger: VectorLogSink
-    """Logs ``[multicopter output, χ, controller output, reference]`` every ``log_period_s``."""
+    """Logs ``[multicopter output, χ, intermediates, û, reference values]`` every ``log_period_s``."""
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
     sources: tuple
@@ -407,14 +421,8 @@ class FastEmulation:
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
     polynomials: ReferencePolynomials
-
-
-def _selector(size: int, indices) -> MatrixGain:
-    """A MatrixGain that picks ``indices`` of a vector of ``size`` (compiled, no Python per call)."""
-    rows = list(indices)
-    D = np.zeros((len(rows), size))
-    D[np.arange(len(rows)), rows] = 1.0
-    return MatrixGain(D)
+    fed_piece: tuple = ()
+    """``(start, end)`` (s) of the reference piece the sources hold."""
 
 
 def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None,
@@ -431,58 +439,48 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     params = multicopter_params(scenario)
     builder = DiagramBuilder()
 
-    def mux(sources, sink):
-        m = builder.AddSystem(Multiplexer([source.size() for source in sources]))
+    def mux(sources, sink=None, name=None):
+        m = Multiplexer([source.size() for source in sources])
+        m = builder.AddNamedSystem(name, m) if name else builder.AddSystem(m)
         for i, source in enumerate(sources):
             builder.Connect(source, m.get_input_port(i))
-        builder.Connect(m.get_output_port(), sink)
+        if sink is not None:
+            builder.Connect(m.get_output_port(), sink)
+        return m.get_output_port()
 
-    def select(source, indices, name=None):
-        system = _selector(source.size(), indices)
-        system = builder.AddNamedSystem(name, system) if name else builder.AddSystem(system)
-        builder.Connect(source, system.get_input_port())
-        return system.get_output_port()
-
-    first_position, first_angular, first_axes, _ = polynomials.piece(0.0)
+    first_position, first_angular, first_axes, first_end = polynomials.piece(0.0)
     position = builder.AddNamedSystem("reference_position", TrajectorySource(first_position, POSITION_ORDER))
     angular = builder.AddNamedSystem("reference_angular_velocity", TrajectorySource(first_angular))
     axes = builder.AddNamedSystem("reference_camera_axes", TrajectorySource(first_axes, 2))
-    # [p … p⁗ (15), ω_A (3), R_WA, Ṙ_WA, R̈_WA (27)]: the controller reads all of the first two, the
-    # axes R_WA and, of their derivatives, the second columns ċ2 and c̈2.
-    polynomial_mux = builder.AddSystem(Multiplexer([15, 3, 27]))
-    for i, source in enumerate((position, angular, axes)):
-        builder.Connect(source.get_output_port(), polynomial_mux.get_input_port(i))
-    polynomial_values = polynomial_mux.get_output_port()
-    reference_port = select(polynomial_values, range(REFERENCE_DERIVATIVES_SIZE), "reference_extractor")
-    axes_port = select(polynomial_values, [*range(18, 27), *(27 + 3 * i + 1 for i in range(3)),
-                                           *(36 + 3 * i + 1 for i in range(3))])
+    # [p … p⁗ (15), ω_A (3), R_WA, Ṙ_WA, R̈_WA (27)] (REFERENCE_VALUES_SIZE): the controller reads all of
+    # the first two, R_WA and, of its derivatives, the second columns ċ2 and c̈2.
+    reference_values = mux([source.get_output_port() for source in (position, angular, axes)],
+                           name="reference_extractor")
 
     intermediates, outputs = (builder.AddNamedSystem(name, system) for name, system in zip(
         ("controller_intermediates", "controller"), symbolic_controller_stages(params, scenario)))
     compensator, multicopter = (builder.AddNamedSystem(name, system) for name, system in zip(
         ("compensator", "multicopter"), symbolic_plant_systems(params, scenario)))
     side = [multicopter.get_output_port(), compensator.get_output_port()]
-    mux([*side, reference_port, axes_port], intermediates.get_input_port())
+    mux([*side, reference_values], intermediates.get_input_port())
     mux([*side, intermediates.get_output_port()], outputs.get_input_port())
     # û = [T̈, τ, φ̇, θ̇] to the compensator (which reads T̈) and, after χ = [T, Ṫ], to the multicopter.
-    u_hat = select(outputs.get_output_port(), range(6))
+    u_hat = outputs.get_output_port()
     builder.Connect(u_hat, compensator.get_input_port())
     mux([compensator.get_output_port(), u_hat], multicopter.get_input_port())
     # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
     logged = [("multicopter", multicopter.get_output_port()), ("compensator_state", compensator.get_output_port()),
-              ("controller", outputs.get_output_port()), ("reference", reference_port)]
-    log_mux = builder.AddSystem(Multiplexer([port.size() for _, port in logged]))
-    for i, (_, port) in enumerate(logged):
-        builder.Connect(port, log_mux.get_input_port(i))
-    logger = LogVectorOutput(log_mux.get_output_port(), builder, publish_period=scenario.log_period_s)
+              ("intermediates", intermediates.get_output_port()), ("control", u_hat),
+              ("reference", reference_values)]
+    logger = LogVectorOutput(mux([port for _, port in logged]), builder, publish_period=scenario.log_period_s)
     offsets = np.cumsum([0] + [port.size() for _, port in logged])
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
     reference = diagram.GetSubsystemByName("reference_extractor")
-    return FastEmulation(diagram, multicopter, compensator, outputs, reference, logger, log_rows,
-                         (position, angular, axes), scenario, params,
-                         aircraft_params(scenario), polynomials)
+    return FastEmulation(diagram, multicopter, compensator, intermediates, outputs, reference, logger, log_rows,
+                         (position, angular, axes), scenario, params, aircraft_params(scenario), polynomials,
+                         (0.0, first_end))
 
 
 def fast_simulator(scenario: Scenario,
@@ -522,12 +520,17 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
     simulator.Initialize()
 
 
-def _feed_piece(emulation: FastEmulation, t: float) -> float:
-    """Gives the sources the polynomial piece that starts at or before ``t``; returns where it ends (s)."""
+def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
+    """Gives the sources the polynomial piece that starts at or before ``t`` unless they hold it already;
+    returns where it ends (s) and whether the sources changed."""
+    bounds = emulation.polynomials.piece_bounds(t)
+    if bounds == emulation.fed_piece:
+        return bounds[1], False
     *pieces, end = emulation.polynomials.piece(t)
     for source, piece in zip(emulation.sources, pieces):
         source.UpdateTrajectory(piece)
-    return end
+    emulation.fed_piece = bounds
+    return end, True
 
 
 def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float) -> None:
@@ -540,8 +543,9 @@ def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float)
     """
     context = simulator.get_mutable_context()
     while context.get_time() < t_final:
-        end = _feed_piece(emulation, context.get_time())
-        context.SetTime(context.get_time())  # the sources' cached values belonged to the last piece
+        end, changed = _feed_piece(emulation, context.get_time())
+        if changed:
+            context.SetTime(context.get_time())  # the sources' cached values belonged to the last piece
         simulator.AdvanceTo(min(end, t_final))
 
 
@@ -639,7 +643,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
         k = i + 1
         t, x_M, chi, x_A, reference, camera = t[:k], x_M[:, :k], chi[:, :k], x_A[:, :k], reference[:, :k], camera[:, :k]
         context.SetTime(float(t[-1]))  # the run ends, as in python mode, where it stopped
-    controller = logs["controller"][:, :k]
+    control, intermediates = logs["control"][:, :k], logs["intermediates"][:, :k]
     signals = {
         "aircraft_state": x_A,
         # At a step's own time the log holds the input before it, as python mode's held pilot input.
@@ -649,11 +653,12 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
         "multicopter_state": x_M,
         "camera_pose": camera,
         "compensator_state": chi,
-        "thrust_second_derivative": controller[0:1].copy(),
-        "torque": controller[1:4].copy(),
-        "gimbal_rate": controller[4:6].copy(),
-        "commanded_v": controller[6:12].copy(),
-        "decoupling_matrix": controller[12:48].copy(),
+        "thrust_second_derivative": control[0:1].copy(),
+        "torque": control[1:4].copy(),
+        "gimbal_rate": control[4:6].copy(),
+        "commanded_v": intermediates[0:6].copy(),
+        "decoupling_matrix": scaled_decoupling_matrix(logs["multicopter"][MULTICOPTER_STATE_SIZE:, :k], chi[0],
+                                                      intermediates[7], intermediates[8], mc_params),
     }
     wall = time.perf_counter() - wall_start  # the whole of fast mode's work, its post-processing included
     return finish_run(emulation, RunLog(t, signals), simulator, wall, state,

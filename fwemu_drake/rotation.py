@@ -59,13 +59,14 @@ def rotation_matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
     """Returns the rotation matrix of a quaternion, normalising it on the way.
 
     Args:
-        q: quaternion ``(w, x, y, z)``, any non-zero norm. The result is the
-            rotation of ``q / |q|``: dividing the quadratic form by ``|q|²``
-            makes it exact without a square root.
+        q: quaternion ``(w, x, y, z)``, any non-zero norm, or k of them in
+            columns (4, k). The result is the rotation of ``q / |q|``:
+            dividing the quadratic form by ``|q|²`` makes it exact without a
+            square root.
 
     Returns:
         3×3 array ``R`` such that ``R v`` maps a vector from the quaternion's
-        body frame to its parent frame.
+        body frame to its parent frame; (3, 3, k) for k quaternions.
     """
     w, x, y, z = _components(q, 4)
     s = 2.0 / (w * w + x * x + y * y + z * z)
@@ -170,9 +171,18 @@ def quaternion_from_rotation_matrix(R: np.ndarray) -> np.ndarray:
     return out if out[0] >= 0 else -out
 
 
-def rotation_angle_between_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Returns the geodesic angle ``∠(R_aᵀ R_b)`` in degrees (float only)."""
-    R = np.asarray(R_a, dtype=float).T @ np.asarray(R_b, dtype=float)
+def rotation_angle_between_deg(R_a: np.ndarray, R_b: np.ndarray) -> float | np.ndarray:
+    """Returns the geodesic angle ``∠(R_aᵀ R_b)`` in degrees (float only).
+
+    ``R_a``, ``R_b``: 3×3, or (3, 3, k) for k pairs at once (then an array of k angles).
+    """
+    R_a, R_b = np.asarray(R_a, dtype=float), np.asarray(R_b, dtype=float)
+
+    def entry(i: int, j: int) -> np.ndarray:  # (R_aᵀ R_b)[i, j]
+        return (R_a[:, i] * R_b[:, j]).sum(axis=0)
+
     # atan2 of (|sin|, cos) stays accurate near zero, where acos loses digits.
-    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return float(np.degrees(np.arctan2(0.5 * np.linalg.norm(skew), 0.5 * (np.trace(R) - 1.0))))
+    skew = np.array([entry(2, 1) - entry(1, 2), entry(0, 2) - entry(2, 0), entry(1, 0) - entry(0, 1)])
+    trace = entry(0, 0) + entry(1, 1) + entry(2, 2)
+    angle = np.degrees(np.arctan2(0.5 * np.sqrt((skew * skew).sum(axis=0)), 0.5 * (trace - 1.0)))
+    return float(angle) if angle.ndim == 0 else angle

@@ -55,11 +55,8 @@ class RunLog:
     def camera_attitude_error_deg(self) -> np.ndarray:
         """Geodesic ``∠(R_WCᵀ R_WA)`` (deg) per sample."""
         cam, ref = self["camera_pose"][3:7], self["reference"][REF_QUATERNION]
-        return np.array([
-            rotation_angle_between_deg(rotation_matrix_from_quaternion(cam[:, i]),
-                                       rotation_matrix_from_quaternion(ref[:, i]))
-            for i in range(len(self.t))
-        ])
+        return np.asarray(rotation_angle_between_deg(rotation_matrix_from_quaternion(cam),
+                                                     rotation_matrix_from_quaternion(ref))).reshape(len(self.t))
 
 
 @dataclasses.dataclass
@@ -236,8 +233,8 @@ def compute_metrics(emulation: EmulationDiagram, log: RunLog, cost: dict) -> dic
     after = log.t >= scenario.transient_s - 1e-12
     thrust = log["compensator_state"][0]
     x_M = log["multicopter_state"]
-    tilt = np.array([np.degrees(np.arctan2(np.hypot(R[0, 2], R[1, 2]), R[2, 2]))
-                     for R in (rotation_matrix_from_quaternion(x_M[3:7, i]) for i in range(len(log.t)))])
+    R_WM = rotation_matrix_from_quaternion(x_M[3:7])  # (3, 3, samples)
+    tilt = np.degrees(np.arctan2(np.hypot(R_WM[0, 2], R_WM[1, 2]), R_WM[2, 2]))
     decoupling = log["decoupling_matrix"].T.reshape(-1, 6, 6)
     singular_values = np.linalg.svd(decoupling, compute_uv=False)
     gimbal_rate = np.degrees(np.abs(log["gimbal_rate"]))

@@ -62,6 +62,12 @@ def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, toler
     gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
     assert gap < tolerance_m
     np.testing.assert_allclose(fast.log["multicopter_state"], python.log["multicopter_state"], atol=100 * tolerance_m)
+    if integrator == "runge_kutta5":
+        # The controller's signals: fast mode logs û and v from its compiled stages and computes Δ_n after
+        # the run; python mode's controller outputs all three. They read the reference's snap, whose
+        # Hermite error (~1e-6 relative) is what is left (T̈ ~ 700 N/s² differs by ~3e-4, τ by ~2e-6 N·m).
+        for name in ("decoupling_matrix", "commanded_v", "torque", "thrust_second_derivative", "gimbal_rate"):
+            np.testing.assert_allclose(fast.log[name], python.log[name], rtol=1e-5, atol=1e-5, err_msg=name)
     assert set(fast.metrics) >= set(python.metrics) - {"reference_build_time_s"}
 
 
