@@ -91,6 +91,18 @@ class ReferencePolynomials:
     pilot_inputs: np.ndarray
     """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
     build_time_s: float
+    log_samples: tuple = ()
+    """``(times, states)``: the aircraft state (13, k) at the log times (every ``log_period_s``), sampled
+    once for the airspeed check and reused for the logs (:meth:`aircraft_states_at`)."""
+
+    def aircraft_states_at(self, t: np.ndarray) -> np.ndarray:
+        """The aircraft state (13, len(t)) at the times ``t`` (s), from the samples taken at the log
+        times when ``t`` is a prefix of them."""
+        if self.log_samples:
+            times, states = self.log_samples
+            if len(t) <= len(times) and np.array_equal(t, times[: len(t)]):
+                return states[:, : len(t)].copy()
+        return self.aircraft_state.vector_values(t)
 
     def step_times(self) -> np.ndarray:
         """The pilot's steps inside the run (s): where the reference's derivatives jump."""
@@ -278,7 +290,7 @@ def _sorted_distinct(values: np.ndarray) -> np.ndarray:
 
 
 def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
-                                aircraft_accuracy: float = 1e-9) -> ReferencePolynomials:
+                                aircraft_accuracy: float = 1e-8) -> ReferencePolynomials:
     """Simulates the aircraft alone (compiled) and fits its polynomials.
 
     The aircraft is integrated by error-controlled RK5 at ``aircraft_accuracy``
@@ -353,6 +365,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
     samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
     with np.errstate(invalid="ignore"):
         sampled = result.aircraft_state.vector_values(samples)
+        result.log_samples = (samples, sampled)
         airspeeds = air_data_of_state(sampled, wind)[0]
         bad = ~np.isfinite(sampled).all(axis=0) | ~(airspeeds >= min_airspeed)
     if bad.any() or knots[-1] < scenario.duration_s - 1e-9:
@@ -625,7 +638,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     x_M = logs["multicopter"][0:MULTICOPTER_STATE_SIZE].copy()
     chi = logs["compensator_state"].copy()
     k = len(t)
-    x_A = polynomials.aircraft_state.vector_values(t)
+    x_A = polynomials.aircraft_states_at(t)
     # The camera error is measured against the aircraft itself, not its polynomial.
     R_WA = rotation_matrix_from_quaternion(x_A[3:7])
     # v_MC in its 25-row layout: the pose from the aircraft itself, the derivatives as the controller read them.
