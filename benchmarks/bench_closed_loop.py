@@ -70,28 +70,57 @@ def controller_costs() -> dict:
     def generic_extractor():
         camera_reference(x_A, u_A, np.zeros(3), emulation.aircraft_params, np.array([1.0, 0.0, 0.3]))
 
-    fast = build_fast_diagram(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    fast_scenario = load_scenario(LOOP, overrides=["simulation_mode: fast"])
+    fast = build_fast_diagram(fast_scenario)
     fast_context = fast.diagram.CreateDefaultContext()
+    x_hat = np.concatenate([x_M, emulation.compensator.GetMyContextFromRoot(context).get_continuous_state_vector()
+                            .CopyToVector()])
     fast_state = fast.multicopter.GetMyMutableContextFromRoot(fast_context)
-    fast_state.SetContinuousState(x_M)
-    fast.compensator.GetMyMutableContextFromRoot(fast_context).SetContinuousState(
-        emulation.compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector())
-    fast_controller_context = fast.controller_outputs.GetMyContextFromRoot(fast_context)
+    fast_state.SetContinuousState(x_hat)
+    fast_law_context = fast.controller.GetMyContextFromRoot(fast_context)
 
-    def fast_controller():
-        fast_state.SetContinuousState(x_M)
-        fast.controller_outputs.get_output_port().Eval(fast_controller_context)
+    def fast_law():  # the state's output (R_WM) and the law's stage, as in the loop
+        fast_state.SetContinuousState(x_hat)
+        fast.controller.get_output_port().Eval(fast_law_context)
+
+    # The input map û = α + β v is fused into the extended multicopter's dynamics in the loop; timed here
+    # as a compiled system of its own (an upper bound of its share).
+    input_map = _input_map_system(fast_scenario)
+    input_map_context = input_map.CreateDefaultContext()
+    law = fast.controller.get_output_port().Eval(fast_law_context)
+    R_WM = fast.multicopter.get_output_port().Eval(fast.multicopter.GetMyContextFromRoot(fast_context))[17:26]
+    input_map.get_input_port().FixValue(input_map_context, np.concatenate([x_hat, R_WM, law]))
+    dummy = input_map_context.get_continuous_state_vector().CopyToVector()
+
+    def fast_input_map():
+        input_map_context.SetContinuousState(dummy)
+        input_map.get_output_port().Eval(input_map_context)
 
     def state_write_only():  # the cost of the invalidation itself, subtracted below
-        fast_state.SetContinuousState(x_M)
+        fast_state.SetContinuousState(x_hat)
 
     overhead = _per_call_us(state_write_only)
+    law_us, input_map_us = _per_call_us(fast_law) - overhead, _per_call_us(fast_input_map) - overhead
     return {
         "controller_python_us": _per_call_us(python_controller) - overhead,
-        "controller_fast_us": _per_call_us(fast_controller) - overhead,
+        "controller_fast_us": law_us + input_map_us,
+        "controller_fast_law_us": law_us,
+        "controller_fast_input_map_us": input_map_us,
         "extractor_python_us": _per_call_us(python_extractor) - overhead,
         "extractor_generic_jets_us": _per_call_us(generic_extractor, 300, 2),
     }
+
+
+def _input_map_system(scenario):
+    """The law's input map ``û = dfl_outputs(x_M, χ, R_WM, v …)`` as a stateless compiled system
+    (input ``[x_M, χ, R_WM, law output]``, 35), for timing only."""
+    from fwemu_drake.dfl_controller import dfl_outputs
+    from fwemu_drake.fast import _quiet_symbolic, _stateless, _variables
+    from fwemu_drake.scenario import multicopter_params
+
+    inputs, e = _variables(35, "in")
+    with _quiet_symbolic():
+        return _stateless(inputs, dfl_outputs(e[0:15], e[15:17], e[17:26], e[26:35], multicopter_params(scenario))[0])
 
 
 def both_modes() -> dict:

@@ -274,12 +274,14 @@ def dfl_outputs(
     x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, intermediates: np.ndarray, params: MulticopterParams
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`).
-    Scalar-generic."""
+    Scalar-generic; float arguments may hold k samples in columns (``x_M`` (15, k), ``R_WM`` (9, k), …),
+    which fast mode uses on its log."""
     m = params.mass_kg
-    J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
     w = x_M[ANGULAR_VELOCITY]
     thrust, thrust_rate = chi[0], chi[1]
-    R = R_WM.reshape(3, 3)
+    samples = np.shape(thrust)  # () for one state, (k,) for k in columns
+    J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float).reshape(3, *(1,) * len(samples))
+    R = np.asarray(R_WM).reshape(3, 3, *samples)
     v_cmd = intermediates[0:6]
     snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]
     drift, b2_c2, b3_c2 = intermediates[6], intermediates[7], intermediates[8]

@@ -4,16 +4,21 @@ This module owns ``simulation_mode: fast``. The aircraft and the multicopter
 side (controller, compensator, plant) are turned into Drake
 ``SymbolicVectorSystem`` s from the blocks' own scalar-generic code
 (``ToSymbolic`` of the plants, the :func:`dfl_control` stages on
-Expressions), which Drake evaluates in C++. The reference does not depend on
-the multicopter, so it is computed once: the aircraft is simulated alone by
-error-controlled RK5, stopping at knots every ``knot_period_s`` and at every
-pilot step; the exact Taylor data at the knots (the camera position to fourth
-order; ``R_WA``, ``ω_A`` and the state to third) fixes Hermite polynomials
-(degree 9 and 7), Drake ``PiecewisePolynomial`` s that ``TrajectorySource`` s
-feed to the multicopter side with their derivatives, one piece between pilot
-steps at a time (:class:`ReferencePolynomials`, shareable across a sweep;
-:func:`advance_fast`). The state layout, metrics and files are those of
-python mode."""
+Expressions), which Drake evaluates in C++: the controller's law up to the
+new input ``v`` (:func:`symbolic_controller_law`) and the extended
+multicopter — the plant, the compensator and the law's input map
+``û = α + β v`` (:func:`symbolic_extended_multicopter`). The reference does
+not depend on the multicopter, so it is computed once: the aircraft is
+simulated alone by error-controlled RK5, stopping at knots every
+``knot_period_s`` and at every pilot step; the exact Taylor data at the knots
+(the camera position to fourth order; ``ω_A``, ``R_WA`` and the state to
+third) fixes Hermite polynomials (degree 9 and 7), Drake
+``PiecewisePolynomial`` s that ``TrajectorySource`` s feed to the controller
+with their derivatives, one piece between pilot steps at a time
+(:class:`ReferencePolynomials`, shareable across a sweep;
+:func:`advance_fast`). The metrics and files are those of python mode; the
+signals the loop does not carry as ports (``û``, ``Δ_n``) are computed from
+the log after the run by the controller's own functions."""
 
 import dataclasses
 import math
@@ -34,7 +39,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from .dfl_controller import _coefficients, scaled_decoupling_matrix
+from .dfl_controller import _coefficients, dfl_outputs
 from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data_of_state
 from .layouts import FIXED_WING_STATE_SIZE, MULTICOPTER_STATE_SIZE
@@ -77,11 +82,12 @@ class ReferencePolynomials:
 
     position: PiecewisePolynomial
     """``p_AC(t)`` (3, m, W), degree 9; its derivatives are exact up to the Hermite error."""
-    angular_velocity: PiecewisePolynomial
-    """``ω_A(t)`` (3, rad/s, body), degree 7 (its derivative is ``ω̇_A``)."""
-    camera_axes: PiecewisePolynomial
-    """``R_WA(t)`` (9, row-major; its columns are the camera axes ``c_i``), degree 7; its
-    derivatives give ``ċ2`` and ``c̈2`` for the heading."""
+    attitude: PiecewisePolynomial
+    """``[ω_A(t) (3, rad/s, body), R_WA(t) (9, row-major; its columns are the camera axes c_i)]``,
+    degree 7 (the derivative of the first three is ``ω̇_A``)."""
+    camera_y_axis: PiecewisePolynomial
+    """``c2(t) = R_WA(t) e2`` (3, W), degree 7 (the same data as ``R_WA`` 's second column): its
+    first two derivatives ``ċ2``, ``c̈2`` are what the heading needs."""
     aircraft_state: PiecewisePolynomial
     """The aircraft state ``x_A(t)`` (13, :class:`~fwemu_drake.fixed_wing.FixedWingPlant`'s layout),
     degree 7: what fast mode logs for the aircraft."""
@@ -118,11 +124,11 @@ class ReferencePolynomials:
         return float(bounds[i]), float(bounds[i + 1])
 
     def piece(self, t: float) -> tuple[PiecewisePolynomial, PiecewisePolynomial, PiecewisePolynomial, float]:
-        """The camera polynomials between the pilot's steps around ``t``: ``(position, angular_velocity,
-        camera_axes, end time)``. Each piece ends at a step, so that an integrator stage at the step sees
-        the values before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
+        """The camera polynomials between the pilot's steps around ``t``: ``(position, attitude,
+        camera_y_axis, end time)``. Each piece ends at a step, so that an integrator stage at the step
+        sees the values before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
         start, end = self.piece_bounds(t)
-        whole = (self.position, self.angular_velocity, self.camera_axes)
+        whole = (self.position, self.attitude, self.camera_y_axis)
         if start == self.knot_times[0] and end == self.knot_times[-1]:
             return (*whole, end)  # no step inside the run
         first, last = np.searchsorted(self.knot_times, start), np.searchsorted(self.knot_times, end)
@@ -183,89 +189,85 @@ def _quiet_symbolic():
     return np.errstate(invalid="ignore")
 
 
-MULTICOPTER_OUTPUT_SIZE = MULTICOPTER_STATE_SIZE + 9
-"""The compiled multicopter's output: its state (15) and ``R_WM`` (9, row-major, from the unit quaternion)."""
+EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + 2
+"""The extended multicopter's state ``[x_M (15), χ (2)]`` (SPEC §6's ``x̂``)."""
+
+MULTICOPTER_OUTPUT_SIZE = EXTENDED_STATE_SIZE + 9
+"""The extended multicopter's output: ``[x_M, χ]`` (17) and ``R_WM`` (9, row-major, from the unit quaternion)."""
+
+REFERENCE_VALUES_SIZE = 36
+"""What the reference sources give the controller: ``p_AC`` and its four derivatives (15, W; the
+``reference_position`` source), ``[ω_A (3, body), R_WA (9, row-major)]`` (``reference_attitude``),
+and ``c2, ċ2, c̈2`` (9, W; ``reference_camera_y_axis``)."""
 
 
-REFERENCE_VALUES_SIZE = 45
-"""What fast mode's ``reference_extractor`` outputs, from the polynomials: ``p_AC`` and its four
-derivatives (15, W), ``ω_A`` (3, body), ``R_WA`` (9, row-major) and its first two derivatives (9 + 9)."""
+def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
+    """The controller's law up to the new input: :func:`~fwemu_drake.dfl_controller.dfl_intermediates` as a
+    stateless SymbolicVectorSystem.
 
-
-def symbolic_controller_stages(params: MulticopterParams, scenario: Scenario) -> list[SymbolicVectorSystem]:
-    """The controller as two stateless SymbolicVectorSystems, at the stage boundaries of :func:`dfl_control`.
-
-    - ``controller_intermediates`` (:func:`dfl_intermediates`): ``[x_M, R_WM, χ,
-      reference values]`` (71; the values as :data:`REFERENCE_VALUES_SIZE`) →
-      the commanded ``v`` and the heading terms (9). ``R_WM`` comes with the
-      multicopter's output, and the aircraft camera's axes with the
-      derivatives of ``c2`` from the ``R_WA`` polynomial
-      (:func:`~fwemu_drake.dfl_controller.aircraft_camera_axes` in python
-      mode), so no stage converts a quaternion.
-    - ``controller`` (:func:`dfl_outputs`): ``[x_M, R_WM, χ, intermediates]``
-      (35) → ``û`` (6). ``v`` is the intermediates' first six entries, and the
-      decoupling matrix ``Δ_n`` only feeds the metrics: fast mode computes it
-      from its log after the run (:func:`~fwemu_drake.dfl_controller.scaled_decoupling_matrix`).
-
-    Splitting at the stage boundary shares the intermediates through Drake's
-    cached ports, where one expression tree would repeat them (Drake's
-    evaluator walks a tree without memoising shared nodes).
+    Input ``[x_M, χ, R_WM, reference values]`` (:data:`MULTICOPTER_OUTPUT_SIZE` +
+    :data:`REFERENCE_VALUES_SIZE`: the extended multicopter's output, then the
+    three reference sources'); output the commanded ``v`` and the heading terms
+    (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`). ``R_WM`` comes
+    with the multicopter's output and the aircraft camera's axes with the
+    derivatives of ``c2`` from the polynomials (python mode computes the same
+    from ``q_WA, ω_A, ω̇_A``,
+    :func:`~fwemu_drake.dfl_controller.aircraft_camera_axes`), so the law
+    converts no quaternion.
     """
-    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_intermediates, dfl_outputs
+    from .dfl_controller import dfl_intermediates
 
     coefficients = _coefficients(scenario.controller)
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
-    side, eside = _variables(MULTICOPTER_OUTPUT_SIZE + 2, "x")  # [x_M, R_WM, χ]
+    side, eside = _variables(MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
     ref, eref = _variables(REFERENCE_VALUES_SIZE, "ref")
-    mid, emid = _variables(len(DFL_INTERMEDIATE_NAMES), "m")
-    ex, eR, echi = eside[0:15], eside[15:24], eside[24:26]
-    # R_WA, and the second columns of its derivatives: ċ2, c̈2.
-    eaxes = eref[[*range(18, 27), *(27 + 3 * i + 1 for i in range(3)), *(36 + 3 * i + 1 for i in range(3))]]
+    ex, echi, eR = eside[0:15], eside[15:17], eside[17:26]
+    # R_WA, ċ2, c̈2: aircraft_camera_axes's layout (c2 itself is R_WA's second column).
+    eaxes = np.concatenate([eref[18:27], eref[30:36]])
     with _quiet_symbolic():
         # The reference in its usual layout; the attitude slots are not read (the axes replace them).
         reference = np.concatenate([eref[0:15], np.zeros(4) * eref[0], eref[15:18], np.zeros(3) * eref[0]])
-        intermediates = _stateless(np.concatenate([side, ref]),
-                                   dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever))
-        outputs = _stateless(np.concatenate([side, mid]), dfl_outputs(ex, echi, eR, emid, params)[0])
-    return [intermediates, outputs]
+        return _stateless(np.concatenate([side, ref]),
+                          dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever))
 
 
-def symbolic_plant_systems(params: MulticopterParams, scenario: Scenario) -> tuple:
-    """The compensator and the multicopter as SymbolicVectorSystems, from the blocks' ``ToSymbolic()``.
+def symbolic_extended_multicopter(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
+    """The multicopter, the compensator and the law's input map, as one SymbolicVectorSystem.
 
-    Both read the controller's ``û = [T̈, τ, φ̇_G, θ̇_G]`` (6) as it comes, with no
-    selector between. Compensator: input ``û`` (of which ``T̈``), state and
-    output ``χ``. Multicopter: input ``[χ, û]`` (8; ``T = χ₀`` and ``τ, φ̇_G, θ̇_G``),
-    state ``x_M``, output ``[x_M, R_WM]``
-    (:data:`MULTICOPTER_OUTPUT_SIZE`; ``R_WM`` for the controller, which then
-    needs no quaternion of its own). The camera pose is computed from the
-    logged states after the run (:func:`~fwemu_drake.multicopter_gimbal.camera_pose`).
+    State ``[x_M, χ]`` (:data:`EXTENDED_STATE_SIZE`); input the controller law's
+    output (``v`` and the heading terms, 9); dynamics those of the
+    multicopter's and the compensator's ``ToSymbolic()`` forms, driven by
+    ``T = χ₀`` and by ``û = [T̈, τ, φ̇_G, θ̇_G]`` from
+    :func:`~fwemu_drake.dfl_controller.dfl_outputs` at the system's own state
+    (the input map ``û = α(x̂) + β(x̂) v`` needs nothing else, so it costs no
+    system of its own); output ``[x_M, χ, R_WM]``
+    (:data:`MULTICOPTER_OUTPUT_SIZE`), a function of the state alone.
     """
     from .compensator import DynamicCompensator
+    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_outputs
     from .multicopter_gimbal import MulticopterGimbalPlant
 
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
-    chi, echi = _variables(2, "chi")
-    u, eu = _variables(6, "u_hat")
-    compensator = DynamicCompensator().ToSymbolic()
-    context = compensator.CreateDefaultContext()
-    context.SetContinuousState(echi)
-    compensator.get_thrust_second_derivative_input_port().FixValue(context, eu[0:1])
-    compensator_system = SymbolicVectorSystem(
-        state=chi, input=u, dynamics=compensator.EvalTimeDerivatives(context).CopyToVector(), output=echi)
-    x, ex = _variables(MULTICOPTER_STATE_SIZE, "x")
-    inputs, einputs = _variables(8, "uM")  # [χ, û]
-    plant = MulticopterGimbalPlant(params, camera_lever_arm_m=lever).ToSymbolic()
-    context = plant.CreateDefaultContext()
-    context.SetContinuousState(ex)
-    plant.get_thrust_input_port().FixValue(context, einputs[0:1])
-    plant.get_torque_input_port().FixValue(context, einputs[3:6])
-    plant.get_gimbal_rate_input_port().FixValue(context, einputs[6:8])
+    state, estate = _variables(EXTENDED_STATE_SIZE, "x")
+    law, elaw = _variables(len(DFL_INTERMEDIATE_NAMES), "v")
+    ex, echi = estate[0:MULTICOPTER_STATE_SIZE], estate[MULTICOPTER_STATE_SIZE:]
     with _quiet_symbolic():
-        multicopter_system = SymbolicVectorSystem(
-            state=x, input=inputs, dynamics=plant.EvalTimeDerivatives(context).CopyToVector(),
-            output=np.concatenate([ex, rotation_matrix_from_unit_quaternion(ex[3:7]).reshape(-1)]))
-    return compensator_system, multicopter_system
+        R_WM = rotation_matrix_from_unit_quaternion(ex[3:7]).reshape(-1)
+        u_hat = dfl_outputs(ex, echi, R_WM, elaw, params)[0]
+        plant = MulticopterGimbalPlant(params, camera_lever_arm_m=lever).ToSymbolic()
+        context = plant.CreateDefaultContext()
+        context.SetContinuousState(ex)
+        plant.get_thrust_input_port().FixValue(context, echi[0:1])
+        plant.get_torque_input_port().FixValue(context, u_hat[1:4])
+        plant.get_gimbal_rate_input_port().FixValue(context, u_hat[4:6])
+        compensator = DynamicCompensator().ToSymbolic()
+        compensator_context = compensator.CreateDefaultContext()
+        compensator_context.SetContinuousState(echi)
+        compensator.get_thrust_second_derivative_input_port().FixValue(compensator_context, u_hat[0:1])
+        dynamics = np.concatenate([plant.EvalTimeDerivatives(context).CopyToVector(),
+                                   compensator.EvalTimeDerivatives(compensator_context).CopyToVector()])
+        return SymbolicVectorSystem(state=state, input=law, dynamics=dynamics,
+                                    output=np.concatenate([estate, R_WM]))
 
 
 def knot_times(scenario: Scenario, pilot_times: np.ndarray, knot_period_s: float) -> np.ndarray:
@@ -380,7 +382,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
 def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
                wind: np.ndarray) -> tuple[np.ndarray, ...]:
     """Taylor coefficients at many points (columns) with their inputs: camera position (3, 5, B),
-    ``ω_A``, ``R_WA`` and the state (3, 9, 13 rows × 4 × B)."""
+    ``[ω_A, R_WA]`` (12, 4, B), ``c2`` (3, 4, B) and the state (13, 4, B)."""
     reference, body, rotations = extractor.taylor_data(states, controls, wind)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
     position = reference[0:15].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2) / factorials[:, None]
@@ -391,7 +393,7 @@ def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.
     q = states[3:7] / np.sqrt((states[3:7] ** 2).sum(axis=0))
     state = np.concatenate([position[:, :order] - lever_terms, quaternion_taylor(q, body[3:6], ATTITUDE_ORDER),
                             body[0:3, :order], body[3:6, :order]])
-    return position, body[3:6, :order], axes, state
+    return position, np.concatenate([body[3:6, :order], axes]), axes[[1, 4, 7]], state
 
 
 def _hermite_piecewise(knots: np.ndarray, left: np.ndarray, right: np.ndarray, order: int) -> PiecewisePolynomial:
@@ -416,20 +418,17 @@ class FastEmulation:
 
     diagram: Diagram
     multicopter: SymbolicVectorSystem
-    """Output ``[x_M, R_WM]`` (:data:`MULTICOPTER_OUTPUT_SIZE`)."""
-    compensator: SymbolicVectorSystem
-    controller_intermediates: SymbolicVectorSystem
-    """Output: the commanded ``v`` (6) and the heading terms (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`)."""
-    controller_outputs: SymbolicVectorSystem
-    """Output ``û = [T̈, τ, φ̇_G, θ̇_G]`` (6)."""
-    reference: Multiplexer
-    """Output: the reference values the controller reads (:data:`REFERENCE_VALUES_SIZE`), from the polynomials."""
+    """The extended multicopter (:func:`symbolic_extended_multicopter`): state ``[x_M, χ]``, output
+    ``[x_M, χ, R_WM]`` (:data:`MULTICOPTER_OUTPUT_SIZE`)."""
+    controller: SymbolicVectorSystem
+    """The law (:func:`symbolic_controller_law`): output ``v`` (6) and the heading terms
+    (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`)."""
     logger: VectorLogSink
-    """Logs ``[multicopter output, χ, intermediates, û, reference values]`` every ``log_period_s``."""
+    """Logs ``[multicopter output, controller output, reference values]`` every ``log_period_s``."""
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
     sources: tuple
-    """The ``TrajectorySource`` s of position, angular velocity and camera axes (fed one piece at a time)."""
+    """The ``TrajectorySource`` s of position, attitude and camera y axis (fed one piece at a time)."""
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
@@ -440,7 +439,7 @@ class FastEmulation:
 
 def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None,
                        knot_period_s: float = 0.2) -> FastEmulation:
-    """Wires reference sources, controller stages, compensator and multicopter, all compiled.
+    """Wires the reference sources, the controller's law and the extended multicopter, all compiled.
 
     Args:
         scenario: the scenario.
@@ -452,48 +451,32 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     params = multicopter_params(scenario)
     builder = DiagramBuilder()
 
-    def mux(sources, sink=None, name=None):
-        m = Multiplexer([source.size() for source in sources])
-        m = builder.AddNamedSystem(name, m) if name else builder.AddSystem(m)
+    def mux(sources):
+        m = builder.AddSystem(Multiplexer([source.size() for source in sources]))
         for i, source in enumerate(sources):
             builder.Connect(source, m.get_input_port(i))
-        if sink is not None:
-            builder.Connect(m.get_output_port(), sink)
         return m.get_output_port()
 
-    first_position, first_angular, first_axes, first_end = polynomials.piece(0.0)
-    position = builder.AddNamedSystem("reference_position", TrajectorySource(first_position, POSITION_ORDER))
-    angular = builder.AddNamedSystem("reference_angular_velocity", TrajectorySource(first_angular))
-    axes = builder.AddNamedSystem("reference_camera_axes", TrajectorySource(first_axes, 2))
-    # [p … p⁗ (15), ω_A (3), R_WA, Ṙ_WA, R̈_WA (27)] (REFERENCE_VALUES_SIZE): the controller reads all of
-    # the first two, R_WA and, of its derivatives, the second columns ċ2 and c̈2.
-    reference_values = mux([source.get_output_port() for source in (position, angular, axes)],
-                           name="reference_extractor")
-
-    intermediates, outputs = (builder.AddNamedSystem(name, system) for name, system in zip(
-        ("controller_intermediates", "controller"), symbolic_controller_stages(params, scenario)))
-    compensator, multicopter = (builder.AddNamedSystem(name, system) for name, system in zip(
-        ("compensator", "multicopter"), symbolic_plant_systems(params, scenario)))
-    side = [multicopter.get_output_port(), compensator.get_output_port()]
-    mux([*side, reference_values], intermediates.get_input_port())
-    mux([*side, intermediates.get_output_port()], outputs.get_input_port())
-    # û = [T̈, τ, φ̇, θ̇] to the compensator (which reads T̈) and, after χ = [T, Ṫ], to the multicopter.
-    u_hat = outputs.get_output_port()
-    builder.Connect(u_hat, compensator.get_input_port())
-    mux([compensator.get_output_port(), u_hat], multicopter.get_input_port())
+    first_position, first_attitude, first_y_axis, first_end = polynomials.piece(0.0)
+    # p … p⁗ (15), [ω_A, R_WA] (12), c2, ċ2, c̈2 (9): REFERENCE_VALUES_SIZE.
+    sources = (builder.AddNamedSystem("reference_position", TrajectorySource(first_position, POSITION_ORDER)),
+               builder.AddNamedSystem("reference_attitude", TrajectorySource(first_attitude)),
+               builder.AddNamedSystem("reference_camera_y_axis", TrajectorySource(first_y_axis, 2)))
+    reference_ports = [source.get_output_port() for source in sources]
+    controller = builder.AddNamedSystem("controller", symbolic_controller_law(params, scenario))
+    multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(params, scenario))
+    builder.Connect(mux([multicopter.get_output_port(), *reference_ports]), controller.get_input_port())
+    builder.Connect(controller.get_output_port(), multicopter.get_input_port())
     # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
-    logged = [("multicopter", multicopter.get_output_port()), ("compensator_state", compensator.get_output_port()),
-              ("intermediates", intermediates.get_output_port()), ("control", u_hat),
-              ("reference", reference_values)]
+    logged = [("multicopter", multicopter.get_output_port()), ("controller", controller.get_output_port()),
+              ("reference", mux(reference_ports))]
     logger = LogVectorOutput(mux([port for _, port in logged]), builder, publish_period=scenario.log_period_s)
     offsets = np.cumsum([0] + [port.size() for _, port in logged])
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
-    reference = diagram.GetSubsystemByName("reference_extractor")
-    return FastEmulation(diagram, multicopter, compensator, intermediates, outputs, reference, logger, log_rows,
-                         (position, angular, axes), scenario, params, aircraft_params(scenario), polynomials,
-                         (0.0, first_end))
+    return FastEmulation(diagram, multicopter, controller, logger, log_rows, sources, scenario, params,
+                         aircraft_params(scenario), polynomials, (0.0, first_end))
 
 
 def fast_simulator(scenario: Scenario,
@@ -526,8 +509,8 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
                                polynomials.aircraft_state.value(0.0).ravel(), polynomials.pilot_inputs[:, 0])
     context = simulator.get_mutable_context()
     context.SetTime(0.0)
-    emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
-    emulation.compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)
+    emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(
+        np.concatenate([start.multicopter, start.compensator]))
     emulation.logger.FindMutableLog(context).Clear()
     _feed_piece(emulation, 0.0)
     simulator.Initialize()
@@ -564,7 +547,8 @@ def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float)
 
 def camera_position_error_m(emulation: "FastEmulation", context) -> float:
     """``|p_MC − p_AC|`` (m) at the root ``context``'s time (``p_AC`` from the polynomial)."""
-    x_M = emulation.multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+    x_M = emulation.multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()[
+        :MULTICOPTER_STATE_SIZE]
     p_MC = camera_pose(x_M, emulation.scenario.multicopter.camera_lever_arm_m)[0:3]
     return float(np.linalg.norm(p_MC - emulation.polynomials.position.value(context.get_time()).ravel()))
 
@@ -574,10 +558,10 @@ def _left_values(polynomials: ReferencePolynomials, t: np.ndarray) -> np.ndarray
     values = np.empty((3, len(t)))
     start = 0.0
     while True:
-        _, angular, _, end = polynomials.piece(start)
+        _, attitude, _, end = polynomials.piece(start)
         inside = ((t > start) | (start == 0.0)) & (t <= end)  # a sample on a step belongs to the piece before
         if inside.any():
-            values[:, inside] = angular.derivative(1).vector_values(t[inside])
+            values[:, inside] = attitude.derivative(1).vector_values(t[inside])[0:3]
         if end >= polynomials.knot_times[-1] or end >= t[-1]:
             return values
         start = end
@@ -636,7 +620,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     t, data = log.sample_times().copy(), log.data()
     logs = {name: data[rows] for name, rows in emulation.log_rows.items()}
     x_M = logs["multicopter"][0:MULTICOPTER_STATE_SIZE].copy()
-    chi = logs["compensator_state"].copy()
+    chi = logs["multicopter"][MULTICOPTER_STATE_SIZE:EXTENDED_STATE_SIZE].copy()
     k = len(t)
     x_A = polynomials.aircraft_states_at(t)
     # The camera error is measured against the aircraft itself, not its polynomial.
@@ -656,7 +640,10 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
         k = i + 1
         t, x_M, chi, x_A, reference, camera = t[:k], x_M[:, :k], chi[:, :k], x_A[:, :k], reference[:, :k], camera[:, :k]
         context.SetTime(float(t[-1]))  # the run ends, as in python mode, where it stopped
-    control, intermediates = logs["control"][:, :k], logs["intermediates"][:, :k]
+    # û and Δ_n from the logged states and law outputs, by the controller's own functions (vectorised).
+    R_WM, law = logs["multicopter"][EXTENDED_STATE_SIZE:, :k], logs["controller"][:, :k]
+    with np.errstate(all="ignore"):
+        control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, mc_params)
     signals = {
         "aircraft_state": x_A,
         # At a step's own time the log holds the input before it, as python mode's held pilot input.
@@ -669,9 +656,8 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
         "thrust_second_derivative": control[0:1].copy(),
         "torque": control[1:4].copy(),
         "gimbal_rate": control[4:6].copy(),
-        "commanded_v": intermediates[0:6].copy(),
-        "decoupling_matrix": scaled_decoupling_matrix(logs["multicopter"][MULTICOPTER_STATE_SIZE:, :k], chi[0],
-                                                      intermediates[7], intermediates[8], mc_params),
+        "commanded_v": law[0:6].copy(),
+        "decoupling_matrix": decoupling,
     }
     wall = time.perf_counter() - wall_start  # the whole of fast mode's work, its post-processing included
     return finish_run(emulation, RunLog(t, signals), simulator, wall, state,

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwemu_drake.fast import _hermite_matrix, build_fast_diagram
+from fwemu_drake.fast import _hermite_matrix
 from fwemu_drake.reference import FastCameraReference, camera_reference
 from fwemu_drake.scenario import load_scenario
 from fwemu_drake.simulation import simulate
@@ -71,10 +71,26 @@ def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, toler
     assert set(fast.metrics) >= set(python.metrics) - {"reference_build_time_s"}
 
 
-def test_fast_diagram_has_the_blocks_by_name():
-    names = {system.get_name() for system in
-             build_fast_diagram(load_scenario(LOOP, overrides=["simulation_mode: fast"])).diagram.GetSystems()}
-    assert {"reference_extractor", "controller", "compensator", "multicopter"} <= names
+def test_fast_diagram_compiles_the_blocks_into_named_systems_started_on_the_reference():
+    """The reference sources, the controller's law and the extended multicopter, whose state is
+    ``[x_M, χ]``: at t = 0 python mode's multicopter and compensator states (the start on the reference
+    from the aircraft's polynomial instead of its state: the same to rounding)."""
+    from fwemu_drake.diagram import build_emulation_diagram, set_initial_conditions
+    from fwemu_drake.fast import EXTENDED_STATE_SIZE, fast_simulator
+
+    simulator, emulation = fast_simulator(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    names = {system.get_name() for system in emulation.diagram.GetSystems()}
+    assert {"reference_position", "reference_attitude", "reference_camera_y_axis", "controller",
+            "multicopter"} <= names
+    python = build_emulation_diagram(load_scenario(LOOP))
+    context = python.diagram.CreateDefaultContext()
+    set_initial_conditions(python, context)
+    expected = np.concatenate([
+        system.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        for system in (python.multicopter, python.compensator)])
+    extended = emulation.multicopter.GetMyContextFromRoot(simulator.get_context()).get_continuous_state_vector()
+    assert extended.size() == EXTENDED_STATE_SIZE
+    np.testing.assert_allclose(extended.CopyToVector(), expected, rtol=1e-12, atol=1e-9)
 
 
 def test_fast_mode_stops_at_the_aircraft_airspeed_singularity():
