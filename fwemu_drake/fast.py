@@ -21,6 +21,7 @@ signals the loop does not carry as ports (``û``, ``Δ_n``) are computed from
 the log after the run by the controller's own functions."""
 
 import dataclasses
+import functools
 import math
 import time
 from typing import TYPE_CHECKING
@@ -76,6 +77,43 @@ def _hermite_matrix(h: float, order: int = POSITION_ORDER) -> np.ndarray:
     return np.diag(h ** -np.arange(n)) @ np.linalg.inv(A) @ np.diag(data_scale)
 
 
+@dataclasses.dataclass(frozen=True)
+class HermiteSegments:
+    """Piecewise polynomials as arrays: each segment's monomial coefficients in its local time, evaluated
+    by numpy at many times at once (fast mode's post-processing; Drake's ``PiecewisePolynomial`` of the
+    same data is :meth:`polynomial`)."""
+
+    knots: np.ndarray
+    """Segment boundaries (s), (n + 1,)."""
+    coefficients: np.ndarray
+    """(n, rows, degree + 1): segment i is ``Σ_j c[i, :, j] (t − knots[i])^j``."""
+
+    def values(self, t: np.ndarray, derivative: int = 0, from_left: bool = False) -> np.ndarray:
+        """Values (rows, len(t)) of the polynomials or their ``derivative``-th derivative at the times ``t`` (s).
+
+        On a break, the segment that starts there (as Drake's ``PiecewisePolynomial``), or with
+        ``from_left`` the one that ends there.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        segment = np.searchsorted(self.knots, t, side="left" if from_left else "right") - 1
+        segment = np.clip(segment, 0, len(self.knots) - 2)
+        c = self.coefficients[segment]  # (k, rows, degree + 1)
+        if derivative:
+            powers = np.arange(derivative, c.shape[-1])
+            weights = np.array([math.perm(int(j), derivative) for j in powers], dtype=float)
+            c = c[..., derivative:] * weights
+        s = (t - self.knots[segment])[:, None]
+        result = c[..., -1]
+        for j in range(c.shape[-1] - 2, -1, -1):  # Horner
+            result = result * s + c[..., j]
+        return result.T
+
+    def polynomial(self) -> PiecewisePolynomial:
+        """The same segments as a Drake ``PiecewisePolynomial``."""
+        segments = [np.array([[Polynomial(row)] for row in segment]) for segment in self.coefficients]
+        return PiecewisePolynomial(segments, list(self.knots))
+
+
 @dataclasses.dataclass
 class ReferencePolynomials:
     """The aircraft and its camera as piecewise polynomials (build once, share across a sweep)."""
@@ -88,27 +126,27 @@ class ReferencePolynomials:
     camera_y_axis: PiecewisePolynomial
     """``c2(t) = R_WA(t) e2`` (3, W), degree 7 (the same data as ``R_WA`` 's second column): its
     first two derivatives ``ċ2``, ``c̈2`` are what the heading needs."""
-    aircraft_state: PiecewisePolynomial
+    attitude_segments: HermiteSegments
+    """``attitude`` 's data, for numpy evaluation (``ω̇_A`` at the log times)."""
+    state_segments: HermiteSegments
     """The aircraft state ``x_A(t)`` (13, :class:`~fwemu_drake.fixed_wing.FixedWingPlant`'s layout),
-    degree 7: what fast mode logs for the aircraft."""
+    degree 7: what fast mode logs for the aircraft (:meth:`aircraft_states_at`; as a Drake
+    ``PiecewisePolynomial``, :attr:`aircraft_state`)."""
     knot_times: np.ndarray
     """Segment boundaries (s): every ``knot_period_s`` and at every pilot step."""
     pilot_times: np.ndarray
     pilot_inputs: np.ndarray
     """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
     build_time_s: float
-    log_samples: tuple = ()
-    """``(times, states)``: the aircraft state (13, k) at the log times (every ``log_period_s``), sampled
-    once for the airspeed check and reused for the logs (:meth:`aircraft_states_at`)."""
+
+    @functools.cached_property
+    def aircraft_state(self) -> PiecewisePolynomial:
+        """The aircraft state ``x_A(t)`` (13) as a Drake ``PiecewisePolynomial`` (built on first use)."""
+        return self.state_segments.polynomial()
 
     def aircraft_states_at(self, t: np.ndarray) -> np.ndarray:
-        """The aircraft state (13, len(t)) at the times ``t`` (s), from the samples taken at the log
-        times when ``t`` is a prefix of them."""
-        if self.log_samples:
-            times, states = self.log_samples
-            if len(t) <= len(times) and np.array_equal(t, times[: len(t)]):
-                return states[:, : len(t)].copy()
-        return self.aircraft_state.vector_values(t)
+        """The aircraft state (13, len(t)) at the times ``t`` (s)."""
+        return self.state_segments.values(t)
 
     def step_times(self) -> np.ndarray:
         """The pilot's steps inside the run (s): where the reference's derivatives jump."""
@@ -360,14 +398,17 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
     rights = [data[..., 1:].copy() for data in at_knots]
     for right, before in zip(rights, before_steps):
         right[..., [k - 1 for k in steps]] = before
-    polynomials = [_hermite_piecewise(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
-        POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER))]
-    result = ReferencePolynomials(*polynomials, knots, times, inputs, time.perf_counter() - start)
+    position, attitude, y_axis, state = (
+        _hermite_segments(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
+            POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
+    result = ReferencePolynomials(
+        position=position.polynomial(), attitude=attitude.polynomial(), camera_y_axis=y_axis.polynomial(),
+        attitude_segments=attitude, state_segments=state, knot_times=knots, pilot_times=times,
+        pilot_inputs=inputs, build_time_s=0.0)
     # The airspeed singularity, located to the log period (as python mode's per-step check).
     samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
     with np.errstate(invalid="ignore"):
-        sampled = result.aircraft_state.vector_values(samples)
-        result.log_samples = (samples, sampled)
+        sampled = result.aircraft_states_at(samples)
         airspeeds = air_data_of_state(sampled, wind)[0]
         bad = ~np.isfinite(sampled).all(axis=0) | ~(airspeeds >= min_airspeed)
     if bad.any() or knots[-1] < scenario.duration_s - 1e-9:
@@ -376,6 +417,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
             raise stopped(float(samples[i]), "diverged: the aircraft state became non-finite")
         raise stopped(float(samples[i]), f"singular: aircraft airspeed fell to {airspeeds[i]:.3g} m/s "
                       f"(< limits.min_airspeed_m_s = {min_airspeed}; the aerodynamic model is singular at V = 0)")
+    result.build_time_s = time.perf_counter() - start
     return result
 
 
@@ -396,7 +438,7 @@ def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.
     return position, np.concatenate([body[3:6, :order], axes]), axes[[1, 4, 7]], state
 
 
-def _hermite_piecewise(knots: np.ndarray, left: np.ndarray, right: np.ndarray, order: int) -> PiecewisePolynomial:
+def _hermite_segments(knots: np.ndarray, left: np.ndarray, right: np.ndarray, order: int) -> HermiteSegments:
     """Hermite segments (degree 2·order + 1) matching Taylor coefficients (rows, order + 1, segments)
     at the start (``left``) and the end (``right``) of every segment."""
     lengths = np.diff(knots)
@@ -407,9 +449,7 @@ def _hermite_piecewise(knots: np.ndarray, left: np.ndarray, right: np.ndarray, o
     for key in cache:
         cache[key] = _hermite_matrix(key, order)
     maps = np.stack([cache[round(float(h), 12)] for h in lengths])
-    coefficients = np.einsum("sjd,rds->srj", maps, data)  # (segments, rows, degree + 1)
-    segments = [np.array([[Polynomial(row)] for row in segment]) for segment in coefficients]
-    return PiecewisePolynomial(segments, list(knots))
+    return HermiteSegments(knots, np.einsum("sjd,rds->srj", maps, data))  # (segments, rows, degree + 1)
 
 
 @dataclasses.dataclass
@@ -506,7 +546,7 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
 
     polynomials = emulation.polynomials
     start = start_on_reference(scenario, emulation.aircraft_params, emulation.multicopter_params,
-                               polynomials.aircraft_state.value(0.0).ravel(), polynomials.pilot_inputs[:, 0])
+                               polynomials.aircraft_states_at(0.0)[:, 0], polynomials.pilot_inputs[:, 0])
     context = simulator.get_mutable_context()
     context.SetTime(0.0)
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(
@@ -551,20 +591,6 @@ def camera_position_error_m(emulation: "FastEmulation", context) -> float:
         :MULTICOPTER_STATE_SIZE]
     p_MC = camera_pose(x_M, emulation.scenario.multicopter.camera_lever_arm_m)[0:3]
     return float(np.linalg.norm(p_MC - emulation.polynomials.position.value(context.get_time()).ravel()))
-
-
-def _left_values(polynomials: ReferencePolynomials, t: np.ndarray) -> np.ndarray:
-    """``ω̇_A`` (3, k) at the sample times, from the piece ending at a step for a sample on it (as logged)."""
-    values = np.empty((3, len(t)))
-    start = 0.0
-    while True:
-        _, attitude, _, end = polynomials.piece(start)
-        inside = ((t > start) | (start == 0.0)) & (t <= end)  # a sample on a step belongs to the piece before
-        if inside.any():
-            values[:, inside] = attitude.derivative(1).vector_values(t[inside])[0:3]
-        if end >= polynomials.knot_times[-1] or end >= t[-1]:
-            return values
-        start = end
 
 
 def _progress_monitor(emulation: FastEmulation):
@@ -630,7 +656,8 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     reference = np.concatenate([
         x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
         x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
-        _left_values(polynomials, t)])
+        # ω̇_A; a sample on a pilot step belongs to the piece before it (the one the sources held).
+        polynomials.attitude_segments.values(t, 1, from_left=True)[0:3]])
     with np.errstate(all="ignore"):  # a run that went singular logged garbage after it; it is cut below
         camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
     stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])

@@ -43,6 +43,24 @@ def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
             assert derivative(fitted) == pytest.approx(derivative(coefficients), rel=1e-8)
 
 
+def test_hermite_segments_evaluate_as_drakes_piecewise_polynomial():
+    """numpy's evaluation of the segments (values and derivatives, many times at once) against Drake's
+    ``PiecewisePolynomial`` of the same coefficients, to rounding (1e-12 relative); on a break, the
+    segment after it, or with ``from_left`` the one before it."""
+    from fwemu_drake.fast import HermiteSegments
+
+    rng = np.random.default_rng(3)
+    segments = HermiteSegments(np.array([0.0, 0.2, 0.35, 0.6]), rng.normal(size=(3, 2, 8)))
+    drake = segments.polynomial()
+    t = np.concatenate([np.linspace(0.0, 0.6, 37), [0.2, 0.35]])
+    for derivative in range(4):
+        expected = drake.derivative(derivative).vector_values(t) if derivative else drake.vector_values(t)
+        np.testing.assert_allclose(segments.values(t, derivative), expected, rtol=1e-12, atol=1e-12)
+    c = segments.coefficients[0]  # the first segment at its end, from the left
+    np.testing.assert_allclose(segments.values(0.2, 0, from_left=True)[:, 0], c @ 0.2 ** np.arange(8), rtol=1e-14)
+    np.testing.assert_allclose(segments.values(0.2)[:, 0], segments.coefficients[1][:, 0], rtol=1e-14)
+
+
 @pytest.mark.parametrize("integrator, tolerance_m", [
     ("runge_kutta5", 1e-8),  # both modes integrate exactly the same maths: agreement to 1e-8 m
     ("runge_kutta3", 1e-5),  # the shipped setting: the gap is RK3's own error (~2e-6 m after 0.5 s)
