@@ -237,41 +237,43 @@ class FastCameraReference:
         if x_A.ndim == 1:
             q = x_A[3:7] / np.linalg.norm(x_A[3:7])
             R = rotation_matrix_from_quaternion(q)
-            return self._single(x_A, q, R, self._expand(self._body_axes(x_A, R, wind_W), control))
-        # Many points: the series expansion runs on all at once (its cost is per pass, not per point);
-        # the camera's series from it, per point.
+            body = np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W])
+            return self._camera_series(x_A, q, R, self._expand(body, control))
+        # Many points: the series expansion runs on all at once (its cost is per pass, not per point), and
+        # so does the camera's series (on leading batch axes).
         q = x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0)
-        R = [rotation_matrix_from_quaternion(q[:, b]) for b in range(x_A.shape[1])]
-        body = np.column_stack([self._body_axes(x_A[:, b], R[b], wind_W) for b in range(x_A.shape[1])])
+        R = rotation_matrix_from_quaternion(q)  # (3, 3, B)
+        body = np.concatenate([x_A[7:10], x_A[10:13], np.einsum("abn,a->bn", R, self.gravity_W),
+                               np.einsum("abn,a->bn", R, wind_W)])
         Z = self._expand(body, control)
-        results = [self._single(x_A[:, b], q[:, b], R[b], Z[..., b]) for b in range(x_A.shape[1])]
-        return tuple(np.stack(parts, axis=-1) for parts in zip(*results))
+        reference, _, rotations = self._camera_series(x_A.T, q.T, R.transpose(2, 0, 1), Z.transpose(2, 0, 1))
+        return reference.T, Z, rotations.transpose(1, 2, 3, 0)
 
-    def _body_axes(self, x_A: np.ndarray, R: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
-        """``z₀ = (v_A, ω_A, g_A, w_A)`` (12): the state's body-axes part with gravity and wind in body axes."""
-        return np.concatenate([x_A[7:10], x_A[10:13], R.T @ self.gravity_W, R.T @ wind_W])
-
-    def _single(self, x_A: np.ndarray, q: np.ndarray, R: np.ndarray,
-                z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The camera's series at one point from the body-axes series ``z`` (12, 4): see :meth:`taylor_data`."""
-        w = z[3:6]
+    def _camera_series(self, x_A: np.ndarray, q: np.ndarray, R: np.ndarray,
+                       z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's series from the body-axes series ``z`` (12, 4) at one point (see
+        :meth:`taylor_data`), or at many on leading axes: ``x_A`` (…, 13), ``q`` (…, 4), ``R`` (…, 3, 3),
+        ``z`` (…, 12, 4) give (…, 25), ``z`` and (…, 4, 3, 3)."""
+        w = z[..., 3:6, :]
         # Taylor coefficients of R_WA(t) from Ṙ = R [ω]×, and of the camera's body velocity
         # y = v + ω × t_AC; the camera's world velocity ṗ_AC = R y has coefficients Σ R_i y_{k−i}.
-        skews = np.zeros((4, 3, 3))
-        skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -w[2], w[1], -w[0]
-        skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = w[2], -w[1], w[0]
-        rotations = np.empty((4, 3, 3))
-        rotations[0] = R
+        skews = np.zeros((*z.shape[:-2], 4, 3, 3))
+        skews[..., 0, 1], skews[..., 0, 2], skews[..., 1, 2] = -w[..., 2, :], w[..., 1, :], -w[..., 0, :]
+        skews[..., 1, 0], skews[..., 2, 0], skews[..., 2, 1] = w[..., 2, :], -w[..., 1, :], w[..., 0, :]
+        rotations = np.empty((*z.shape[:-2], 4, 3, 3))
+        rotations[..., 0, :, :] = R
         for k in range(3):
-            rotations[k + 1] = sum(rotations[i] @ skews[k - i] for i in range(k + 1)) / (k + 1)
+            rotations[..., k + 1, :, :] = sum(rotations[..., i, :, :] @ skews[..., k - i, :, :]
+                                              for i in range(k + 1)) / (k + 1)
         lever = self.lever
-        y = z[0:3] + np.array([w[1] * lever[2] - w[2] * lever[1], w[2] * lever[0] - w[0] * lever[2],
-                               w[0] * lever[1] - w[1] * lever[0]])
-        products = rotations @ y  # products[i, :, j] = R_i y_j
+        wx, wy, wz = w[..., 0, :], w[..., 1, :], w[..., 2, :]
+        y = z[..., 0:3, :] + np.stack([wy * lever[2] - wz * lever[1], wz * lever[0] - wx * lever[2],
+                                       wx * lever[1] - wy * lever[0]], axis=-2)
+        products = rotations @ y[..., None, :, :]  # products[…, i, :, j] = R_i y_j
         factorials = (1.0, 1.0, 2.0, 6.0)
-        derivatives = [factorials[k] * sum(products[i, :, k - i] for i in range(k + 1)) for k in range(4)]
-        position = x_A[0:3] + R @ lever
-        return np.concatenate([position, *derivatives, q, w[:, 0], w[:, 1]]), z, rotations
+        derivatives = [factorials[k] * sum(products[..., i, :, k - i] for i in range(k + 1)) for k in range(4)]
+        position = x_A[..., 0:3] + R @ lever
+        return np.concatenate([position, *derivatives, q, w[..., :, 0], w[..., :, 1]], axis=-1), z, rotations
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))

@@ -28,6 +28,21 @@ def test_fast_extractor_equals_the_generic_jets(edge540):
                                    rtol=1e-12, atol=1e-12)
 
 
+def test_fast_extractor_expands_many_points_as_it_expands_each(edge540):
+    """Fast mode's knots go through one batched expansion (samples in columns): every result equals the
+    single-point one to rounding."""
+    rng = np.random.default_rng(5)
+    fast = FastCameraReference(edge540, np.array([1.0, 0.0, 0.3]))
+    q = rng.normal(size=(4, 6))
+    x = np.concatenate([rng.normal(size=(3, 6)) * 50, q, 40 + 30 * rng.random((1, 6)), rng.normal(size=(5, 6))])
+    u = np.vstack([2000 * rng.random(6), 0.1 * rng.normal(size=(3, 6))])
+    wind = 3 * rng.normal(size=3)
+    batched = fast.taylor_data(x, u, wind)
+    for b in range(6):
+        for many, one in zip(batched, fast.taylor_data(x[:, b], u[:, b], wind)):
+            np.testing.assert_allclose(many[..., b], one, rtol=1e-13, atol=1e-12)
+
+
 def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
     """Values and derivatives up to the fourth inside the segment, to 1e-8 relative (the solve is
     done in scaled time; what is left is the rounding of the h⁻⁹-scaled top coefficients)."""
