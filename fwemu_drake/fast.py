@@ -87,6 +87,29 @@ class HermiteSegments:
     """Segment boundaries (s), (n + 1,)."""
     coefficients: np.ndarray
     """(n, rows, degree + 1): segment i is ``Σ_j c[i, :, j] (t − knots[i])^j``."""
+    degrees: tuple = ()
+    """Each row's degree (rows stacked from polynomials of lower degree are zero-padded); empty: all
+    ``degree``."""
+
+    def row_degrees(self) -> tuple:
+        """Each row's degree."""
+        return self.degrees or (self.coefficients.shape[-1] - 1,) * self.coefficients.shape[1]
+
+    def derivative(self, order: int = 1) -> "HermiteSegments":
+        """The segments of the ``order``-th derivative (degrees lowered by ``order``)."""
+        powers = np.arange(order, self.coefficients.shape[-1])
+        weights = np.array([math.perm(int(j), order) for j in powers], dtype=float)
+        return HermiteSegments(self.knots, self.coefficients[..., order:] * weights,
+                               tuple(max(d - order, 0) for d in self.row_degrees()))
+
+    @staticmethod
+    def stack(parts: list) -> "HermiteSegments":
+        """The rows of several segment sets on the same knots, one above the other."""
+        width = max(part.coefficients.shape[-1] for part in parts)
+        padded = [np.pad(part.coefficients, ((0, 0), (0, 0), (0, width - part.coefficients.shape[-1])))
+                  for part in parts]
+        return HermiteSegments(parts[0].knots, np.concatenate(padded, axis=1),
+                               tuple(d for part in parts for d in part.row_degrees()))
 
     def values(self, t: np.ndarray, derivative: int = 0, from_left: bool = False) -> np.ndarray:
         """Values (rows, len(t)) of the polynomials or their ``derivative``-th derivative at the times ``t`` (s).
@@ -97,11 +120,7 @@ class HermiteSegments:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         segment = np.searchsorted(self.knots, t, side="left" if from_left else "right") - 1
         segment = np.clip(segment, 0, len(self.knots) - 2)
-        c = self.coefficients[segment]  # (k, rows, degree + 1)
-        if derivative:
-            powers = np.arange(derivative, c.shape[-1])
-            weights = np.array([math.perm(int(j), derivative) for j in powers], dtype=float)
-            c = c[..., derivative:] * weights
+        c = (self.derivative(derivative) if derivative else self).coefficients[segment]  # (k, rows, degree + 1)
         s = (t - self.knots[segment])[:, None]
         result = c[..., -1]
         for j in range(c.shape[-1] - 2, -1, -1):  # Horner
@@ -109,8 +128,10 @@ class HermiteSegments:
         return result.T
 
     def polynomial(self) -> PiecewisePolynomial:
-        """The same segments as a Drake ``PiecewisePolynomial``."""
-        segments = [np.array([[Polynomial(row)] for row in segment]) for segment in self.coefficients]
+        """The same segments as a Drake ``PiecewisePolynomial`` (each row with its own degree's terms)."""
+        ends = [d + 1 for d in self.row_degrees()]
+        segments = [np.array([[Polynomial(row[:end])] for row, end in zip(segment, ends)])
+                    for segment in self.coefficients]
         return PiecewisePolynomial(segments, list(self.knots))
 
 
@@ -118,16 +139,14 @@ class HermiteSegments:
 class ReferencePolynomials:
     """The aircraft and its camera as piecewise polynomials (build once, share across a sweep)."""
 
-    position: PiecewisePolynomial
-    """``p_AC(t)`` (3, m, W), degree 9; its derivatives are exact up to the Hermite error."""
-    attitude: PiecewisePolynomial
-    """``[ω_A(t) (3, rad/s, body), R_WA(t) (9, row-major; its columns are the camera axes c_i)]``,
-    degree 7 (the derivative of the first three is ``ω̇_A``)."""
-    camera_y_axis: PiecewisePolynomial
-    """``c2(t) = R_WA(t) e2`` (3, W), degree 7 (the same data as ``R_WA`` 's second column): its
-    first two derivatives ``ċ2``, ``c̈2`` are what the heading needs."""
-    attitude_segments: HermiteSegments
-    """``attitude`` 's data, for numpy evaluation (``ω̇_A`` at the log times)."""
+    values: HermiteSegments
+    """What the controller reads of the aircraft camera (:data:`REFERENCE_VALUES_SIZE` rows): ``p_AC``
+    (m, W; degree 9) and its four derivatives, ``ω_A`` (rad/s, body) and ``R_WA`` (row-major; its
+    columns are the camera axes ``c_i``) (degree 7), and ``c2 = R_WA e2`` with its first two
+    derivatives (what the heading needs). Each row is its own polynomial, so that one evaluation
+    gives them all; derivatives are exact up to the Hermite error."""
+    source: PiecewisePolynomial
+    """``values`` as a Drake ``PiecewisePolynomial``: what the ``reference`` source feeds."""
     state_segments: HermiteSegments
     """The aircraft state ``x_A(t)`` (13, :class:`~fwemu_drake.fixed_wing.FixedWingPlant`'s layout),
     degree 7: what fast mode logs for the aircraft (:meth:`aircraft_states_at`; as a Drake
@@ -161,16 +180,15 @@ class ReferencePolynomials:
         bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
         return float(bounds[i]), float(bounds[i + 1])
 
-    def piece(self, t: float) -> tuple[PiecewisePolynomial, PiecewisePolynomial, PiecewisePolynomial, float]:
-        """The camera polynomials between the pilot's steps around ``t``: ``(position, attitude,
-        camera_y_axis, end time)``. Each piece ends at a step, so that an integrator stage at the step
-        sees the values before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
+    def piece(self, t: float) -> tuple[PiecewisePolynomial, float]:
+        """``source`` between the pilot's steps around ``t``, and where it ends (s). Each piece ends at
+        a step, so that an integrator stage at the step sees the values before it (a
+        ``PiecewisePolynomial`` read at a break gives the next segment's)."""
         start, end = self.piece_bounds(t)
-        whole = (self.position, self.attitude, self.camera_y_axis)
         if start == self.knot_times[0] and end == self.knot_times[-1]:
-            return (*whole, end)  # no step inside the run
+            return self.source, end  # no step inside the run
         first, last = np.searchsorted(self.knot_times, start), np.searchsorted(self.knot_times, end)
-        return (*(poly.slice(int(first), int(last - first)) for poly in whole), end)
+        return self.source.slice(int(first), int(last - first)), end
 
 
 def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
@@ -234,9 +252,8 @@ MULTICOPTER_OUTPUT_SIZE = EXTENDED_STATE_SIZE + 9
 """The extended multicopter's output: ``[x_M, χ]`` (17) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
 REFERENCE_VALUES_SIZE = 36
-"""What the reference sources give the controller: ``p_AC`` and its four derivatives (15, W; the
-``reference_position`` source), ``[ω_A (3, body), R_WA (9, row-major)]`` (``reference_attitude``),
-and ``c2, ċ2, c̈2`` (9, W; ``reference_camera_y_axis``)."""
+"""What the ``reference`` source gives the controller (:attr:`ReferencePolynomials.values`): ``p_AC`` and
+its four derivatives (15, W), ``ω_A`` (3, body), ``R_WA`` (9, row-major), and ``c2, ċ2, c̈2`` (9, W)."""
 
 
 def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
@@ -245,7 +262,7 @@ def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> Sy
 
     Input ``[x_M, χ, R_WM, reference values]`` (:data:`MULTICOPTER_OUTPUT_SIZE` +
     :data:`REFERENCE_VALUES_SIZE`: the extended multicopter's output, then the
-    three reference sources'); output the commanded ``v`` and the heading terms
+    reference source's); output the commanded ``v`` and the heading terms
     (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`). ``R_WM`` comes
     with the multicopter's output and the aircraft camera's axes with the
     derivatives of ``c2`` from the polynomials (python mode computes the same
@@ -401,10 +418,10 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
     position, attitude, y_axis, state = (
         _hermite_segments(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
             POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
-    result = ReferencePolynomials(
-        position=position.polynomial(), attitude=attitude.polynomial(), camera_y_axis=y_axis.polynomial(),
-        attitude_segments=attitude, state_segments=state, knot_times=knots, pilot_times=times,
-        pilot_inputs=inputs, build_time_s=0.0)
+    values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
+                                    attitude, y_axis, y_axis.derivative(1), y_axis.derivative(2)])
+    result = ReferencePolynomials(values=values, source=values.polynomial(), state_segments=state, knot_times=knots,
+                                  pilot_times=times, pilot_inputs=inputs, build_time_s=0.0)
     # The airspeed singularity, located to the log period (as python mode's per-step check).
     samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
     with np.errstate(invalid="ignore"):
@@ -464,22 +481,23 @@ class FastEmulation:
     """The law (:func:`symbolic_controller_law`): output ``v`` (6) and the heading terms
     (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`)."""
     logger: VectorLogSink
-    """Logs ``[multicopter output, controller output, reference values]`` every ``log_period_s``."""
+    """Logs ``[multicopter output, controller output]`` every ``log_period_s`` (the reference's values
+    at the log times come from ``polynomials.values``)."""
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
-    sources: tuple
-    """The ``TrajectorySource`` s of position, attitude and camera y axis (fed one piece at a time)."""
+    source: TrajectorySource
+    """The ``reference`` source of the values the law reads (fed one piece at a time)."""
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
     polynomials: ReferencePolynomials
     fed_piece: tuple = ()
-    """``(start, end)`` (s) of the reference piece the sources hold."""
+    """``(start, end)`` (s) of the reference piece the source holds."""
 
 
 def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None = None,
                        knot_period_s: float = 0.2) -> FastEmulation:
-    """Wires the reference sources, the controller's law and the extended multicopter, all compiled.
+    """Wires the reference source, the controller's law and the extended multicopter, all compiled.
 
     Args:
         scenario: the scenario.
@@ -497,25 +515,20 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
             builder.Connect(source, m.get_input_port(i))
         return m.get_output_port()
 
-    first_position, first_attitude, first_y_axis, first_end = polynomials.piece(0.0)
-    # p … p⁗ (15), [ω_A, R_WA] (12), c2, ċ2, c̈2 (9): REFERENCE_VALUES_SIZE.
-    sources = (builder.AddNamedSystem("reference_position", TrajectorySource(first_position, POSITION_ORDER)),
-               builder.AddNamedSystem("reference_attitude", TrajectorySource(first_attitude)),
-               builder.AddNamedSystem("reference_camera_y_axis", TrajectorySource(first_y_axis, 2)))
-    reference_ports = [source.get_output_port() for source in sources]
+    first_piece, first_end = polynomials.piece(0.0)
+    source = builder.AddNamedSystem("reference", TrajectorySource(first_piece))  # REFERENCE_VALUES_SIZE
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(params, scenario))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(params, scenario))
-    builder.Connect(mux([multicopter.get_output_port(), *reference_ports]), controller.get_input_port())
+    builder.Connect(mux([multicopter.get_output_port(), source.get_output_port()]), controller.get_input_port())
     builder.Connect(controller.get_output_port(), multicopter.get_input_port())
     # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
-    logged = [("multicopter", multicopter.get_output_port()), ("controller", controller.get_output_port()),
-              ("reference", mux(reference_ports))]
+    logged = [("multicopter", multicopter.get_output_port()), ("controller", controller.get_output_port())]
     logger = LogVectorOutput(mux([port for _, port in logged]), builder, publish_period=scenario.log_period_s)
     offsets = np.cumsum([0] + [port.size() for _, port in logged])
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
-    return FastEmulation(diagram, multicopter, controller, logger, log_rows, sources, scenario, params,
+    return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, scenario, params,
                          aircraft_params(scenario), polynomials, (0.0, first_end))
 
 
@@ -557,14 +570,13 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
 
 
 def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
-    """Gives the sources the polynomial piece that starts at or before ``t`` unless they hold it already;
-    returns where it ends (s) and whether the sources changed."""
+    """Gives the source the polynomial piece that starts at or before ``t`` unless they hold it already;
+    returns where it ends (s) and whether the source changed."""
     bounds = emulation.polynomials.piece_bounds(t)
     if bounds == emulation.fed_piece:
         return bounds[1], False
-    *pieces, end = emulation.polynomials.piece(t)
-    for source, piece in zip(emulation.sources, pieces):
-        source.UpdateTrajectory(piece)
+    piece, end = emulation.polynomials.piece(t)
+    emulation.source.UpdateTrajectory(piece)
     emulation.fed_piece = bounds
     return end, True
 
@@ -572,7 +584,7 @@ def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
 def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float) -> None:
     """``simulator.AdvanceTo(t_final)`` for a fast-mode simulator, one piece of the reference at a time.
 
-    Stops at each pilot step and hands the sources the next piece there, so
+    Stops at each pilot step and hands the source the next piece there, so
     every integrator step sees one smooth reference (python mode's pilot block
     does the same with a held input). Without steps inside the run it is one
     ``AdvanceTo``.
@@ -581,7 +593,7 @@ def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float)
     while context.get_time() < t_final:
         end, changed = _feed_piece(emulation, context.get_time())
         if changed:
-            context.SetTime(context.get_time())  # the sources' cached values belonged to the last piece
+            context.SetTime(context.get_time())  # the source's cached values belonged to the last piece
         simulator.AdvanceTo(min(end, t_final))
 
 
@@ -590,7 +602,7 @@ def camera_position_error_m(emulation: "FastEmulation", context) -> float:
     x_M = emulation.multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()[
         :MULTICOPTER_STATE_SIZE]
     p_MC = camera_pose(x_M, emulation.scenario.multicopter.camera_lever_arm_m)[0:3]
-    return float(np.linalg.norm(p_MC - emulation.polynomials.position.value(context.get_time()).ravel()))
+    return float(np.linalg.norm(p_MC - emulation.polynomials.values.values(context.get_time())[0:3, 0]))
 
 
 def _progress_monitor(emulation: FastEmulation):
@@ -651,13 +663,13 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     x_A = polynomials.aircraft_states_at(t)
     # The camera error is measured against the aircraft itself, not its polynomial.
     R_WA = rotation_matrix_from_quaternion(x_A[3:7])
-    # v_MC in its 25-row layout: the pose from the aircraft itself, the derivatives as the controller read them.
-    derivatives = logs["reference"]
+    # v_MC in its 25-row layout: the pose from the aircraft itself, the derivatives as the controller read
+    # them (a sample on a pilot step from the piece before it, which the source held), and ω̇_A.
+    derivatives = polynomials.values.values(t, from_left=True)
     reference = np.concatenate([
         x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
         x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
-        # ω̇_A; a sample on a pilot step belongs to the piece before it (the one the sources held).
-        polynomials.attitude_segments.values(t, 1, from_left=True)[0:3]])
+        polynomials.values.values(t, 1, from_left=True)[15:18]])
     with np.errstate(all="ignore"):  # a run that went singular logged garbage after it; it is cut below
         camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
     stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])

@@ -105,7 +105,7 @@ def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, toler
 
 
 def test_fast_diagram_compiles_the_blocks_into_named_systems_started_on_the_reference():
-    """The reference sources, the controller's law and the extended multicopter, whose state is
+    """The reference source, the controller's law and the extended multicopter, whose state is
     ``[x_M, χ]``: at t = 0 python mode's multicopter and compensator states (the start on the reference
     from the aircraft's polynomial instead of its state: the same to rounding)."""
     from fwemu_drake.diagram import build_emulation_diagram, set_initial_conditions
@@ -113,8 +113,7 @@ def test_fast_diagram_compiles_the_blocks_into_named_systems_started_on_the_refe
 
     simulator, emulation = fast_simulator(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
     names = {system.get_name() for system in emulation.diagram.GetSystems()}
-    assert {"reference_position", "reference_attitude", "reference_camera_y_axis", "controller",
-            "multicopter"} <= names
+    assert {"reference", "controller", "multicopter"} <= names
     python = build_emulation_diagram(load_scenario(LOOP))
     context = python.diagram.CreateDefaultContext()
     set_initial_conditions(python, context)
