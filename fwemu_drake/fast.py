@@ -142,8 +142,8 @@ class ReferencePolynomials:
     values: HermiteSegments
     """What the controller reads of the aircraft camera (:data:`REFERENCE_VALUES_SIZE` rows): ``p_AC``
     (m, W; degree 9) and its four derivatives, ``ω_A`` (rad/s, body) and ``R_WA`` (row-major; its
-    columns are the camera axes ``c_i``) (degree 7), and ``c2 = R_WA e2`` with its first two
-    derivatives (what the heading needs). Each row is its own polynomial, so that one evaluation
+    columns are the camera axes ``c_i``) (degree 7), and the first two derivatives of its second
+    column ``c2 = R_WA e2`` (what the heading needs). Each row is its own polynomial, so that one evaluation
     gives them all; derivatives are exact up to the Hermite error."""
     source: PiecewisePolynomial
     """``values`` as a Drake ``PiecewisePolynomial``: what the ``reference`` source feeds."""
@@ -251,9 +251,10 @@ EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + 2
 MULTICOPTER_OUTPUT_SIZE = EXTENDED_STATE_SIZE + 9
 """The extended multicopter's output: ``[x_M, χ]`` (17) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
-REFERENCE_VALUES_SIZE = 36
+REFERENCE_VALUES_SIZE = 33
 """What the ``reference`` source gives the controller (:attr:`ReferencePolynomials.values`): ``p_AC`` and
-its four derivatives (15, W), ``ω_A`` (3, body), ``R_WA`` (9, row-major), and ``c2, ċ2, c̈2`` (9, W)."""
+its four derivatives (15, W), ``ω_A`` (3, body), ``R_WA`` (9, row-major), and ``ċ2, c̈2`` (6, W; ``c2`` itself
+is ``R_WA`` 's second column)."""
 
 
 def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
@@ -277,8 +278,7 @@ def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> Sy
     side, eside = _variables(MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
     ref, eref = _variables(REFERENCE_VALUES_SIZE, "ref")
     ex, echi, eR = eside[0:15], eside[15:17], eside[17:26]
-    # R_WA, ċ2, c̈2: aircraft_camera_axes's layout (c2 itself is R_WA's second column).
-    eaxes = np.concatenate([eref[18:27], eref[30:36]])
+    eaxes = eref[18:33]  # R_WA, ċ2, c̈2: aircraft_camera_axes's layout
     with _quiet_symbolic():
         # The reference in its usual layout; the attitude slots are not read (the axes replace them).
         reference = np.concatenate([eref[0:15], np.zeros(4) * eref[0], eref[15:18], np.zeros(3) * eref[0]])
@@ -419,7 +419,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
         _hermite_segments(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
             POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
     values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
-                                    attitude, y_axis, y_axis.derivative(1), y_axis.derivative(2)])
+                                    attitude, y_axis.derivative(1), y_axis.derivative(2)])
     result = ReferencePolynomials(values=values, source=values.polynomial(), state_segments=state, knot_times=knots,
                                   pilot_times=times, pilot_inputs=inputs, build_time_s=0.0)
     # The airspeed singularity, located to the log period (as python mode's per-step check).
