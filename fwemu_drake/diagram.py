@@ -256,27 +256,46 @@ def canonical_graphviz(text: str) -> str:
     return "\n".join(out[:-1])
 
 
-def emulation_graphviz(scenario: Scenario | None = None) -> str:
-    """The closed-loop emulation Diagram of ``scenario`` (default: SPEC §8's loop) as canonical Graphviz."""
+def emulation_graphviz(scenario: Scenario | None = None, mode: str = "python") -> str:
+    """The closed-loop emulation Diagram of ``scenario`` (default: SPEC §8's loop) as canonical Graphviz.
+
+    ``mode``: ``"python"`` (:func:`build_emulation_diagram`) or ``"fast"``
+    (:func:`~fwemu_drake.fast.build_fast_diagram`, which builds the reference on the way).
+    """
     if scenario is None:
         from .scenario import PilotStep
 
         scenario = Scenario(name="loop", duration_s=12.0,
                             pilot=[PilotStep(time_s=0.0, thrust_N=2000.0, elevator_rad=-0.25)])
-    return canonical_graphviz(build_emulation_diagram(scenario).diagram.GetGraphvizString(max_depth=1))
+    if mode == "fast":
+        from .fast import build_fast_diagram
+
+        diagram = build_fast_diagram(scenario).diagram
+    elif mode == "python":
+        diagram = build_emulation_diagram(scenario).diagram
+    else:
+        raise ValueError(f"mode must be 'python' or 'fast', got {mode!r}")
+    return canonical_graphviz(diagram.GetGraphvizString(max_depth=1))
+
+
+DIAGRAM_FILES = {"python": "emulation", "fast": "emulation_fast"}
+"""File stem of each mode's rendered Diagram in ``diagrams/``."""
 
 
 def write_diagram_files(out_dir: str | Path = "diagrams") -> list[Path]:
-    """Writes ``emulation.dot`` and, where Graphviz's ``dot`` is installed, ``emulation.svg`` and ``.png``."""
+    """Writes each mode's Diagram as ``.dot`` (:data:`DIAGRAM_FILES`) and, where Graphviz's ``dot`` is
+    installed, as ``.svg`` and ``.png``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    dot_path = out_dir / "emulation.dot"
-    dot_path.write_text(emulation_graphviz())
-    written = [dot_path]
+    written = []
     dot = shutil.which("dot")
-    if dot:
-        for fmt in ("svg", "png"):
-            path = out_dir / f"emulation.{fmt}"
-            subprocess.run([dot, f"-T{fmt}", str(dot_path), "-o", str(path)], check=True)
-            written.append(path)
+    for mode, stem in DIAGRAM_FILES.items():
+        dot_path = out_dir / f"{stem}.dot"
+        dot_path.write_text(emulation_graphviz(mode=mode))
+        written.append(dot_path)
+        if dot:
+            for fmt in ("svg", "png"):
+                path = out_dir / f"{stem}.{fmt}"
+                subprocess.run([dot, f"-T{fmt}", str(dot_path), "-o", str(path)], check=True)
+                written.append(path)
     return written

@@ -10,7 +10,7 @@ import pytest
 from pydrake.symbolic import Evaluate, Expression
 
 from fwemu_drake import analysis
-from fwemu_drake.diagram import emulation_graphviz
+from fwemu_drake.diagram import DIAGRAM_FILES, emulation_graphviz
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -116,6 +116,8 @@ def test_fwemu_analyse_command(tmp_path):
     assert result["analysis_time_s"] < 60.0
 
 
-def test_committed_diagram_matches_the_builder():
-    committed = (ROOT / "diagrams" / "emulation.dot").read_text()
-    assert committed == emulation_graphviz(), "diagrams/emulation.dot is stale: run `fwemu diagrams`"
+@pytest.mark.parametrize("mode", ["python", "fast"])
+def test_committed_diagram_matches_the_builder(mode):
+    name = DIAGRAM_FILES[mode] + ".dot"
+    committed = (ROOT / "diagrams" / name).read_text()
+    assert committed == emulation_graphviz(mode=mode), f"diagrams/{name} is stale: run `fwemu diagrams`"
