@@ -2,7 +2,8 @@
 
 Plain Python, no timing asserts (the machines are shared; compare the ratios of
 one run). Prints, for the `loop` scenario: the real-time factor of each mode
-and their ratio; the cost of one controller and one reference-extractor
+(the fastest of three whole runs each, reference building included in fast
+mode) and their ratio; the cost of one controller and one reference-extractor
 evaluation; how far the two modes drift apart (with the scenario's RK3, and
 with RK5 in both); and a sweep of N loop emulations with random initial
 offsets, serial and then parallel on all cores in multiprocessing workers
@@ -23,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
+WALL_RUNS = 3
+"""Runs of each mode whose fastest gives its wall time and real-time factor."""
 
 
 def _per_call_us(fn, repeats: int = 2000, rounds: int = 5) -> float:
@@ -130,9 +133,14 @@ def both_modes() -> dict:
     from fwemu_drake.scenario import load_scenario
     from fwemu_drake.simulation import simulate
 
-    def cold(scenario):  # each mode starts as a fresh process would: no parsed parameter file kept
-        clear_load_cache()
-        return simulate(scenario)
+    def cold(scenario, runs: int = WALL_RUNS):
+        """The fastest of ``runs`` runs (the least disturbed by the shared machine's other load), each
+        started as a fresh process would: no parsed parameter file kept."""
+        results = []
+        for _ in range(runs):
+            clear_load_cache()
+            results.append(simulate(scenario))
+        return min(results, key=lambda result: result.metrics["wall_time_s"])
 
     python = cold(load_scenario(LOOP))
     fast = cold(load_scenario(LOOP, overrides=["simulation_mode: fast"]))

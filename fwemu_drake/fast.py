@@ -140,13 +140,11 @@ class ReferencePolynomials:
     """The aircraft and its camera as piecewise polynomials (build once, share across a sweep)."""
 
     values: HermiteSegments
-    """What the controller reads of the aircraft camera (:data:`REFERENCE_VALUES_SIZE` rows): ``p_AC``
-    (m, W; degree 9) and its four derivatives, ``ω_A`` (rad/s, body) and ``R_WA`` (row-major; its
-    columns are the camera axes ``c_i``) (degree 7), and the first two derivatives of its second
-    column ``c2 = R_WA e2`` (what the heading needs). Each row is its own polynomial, so that one evaluation
-    gives them all; derivatives are exact up to the Hermite error."""
-    source: PiecewisePolynomial
-    """``values`` as a Drake ``PiecewisePolynomial``: what the ``reference`` source feeds."""
+    """The aircraft camera's reference (:data:`REFERENCE_VALUES_SIZE` rows): ``p_AC`` (m, W; degree 9)
+    and its four derivatives, ``ω_A`` (rad/s, body) and ``R_WA`` (row-major; its columns are the
+    camera axes ``c_i``) (degree 7), and the first two derivatives of its second column
+    ``c2 = R_WA e2`` (what the heading needs); derivatives exact up to the Hermite error. The law
+    reads them combined (:func:`law_reference`)."""
     state_segments: HermiteSegments
     """The aircraft state ``x_A(t)`` (13, :class:`~fwemu_drake.fixed_wing.FixedWingPlant`'s layout),
     degree 7: what fast mode logs for the aircraft (:meth:`aircraft_states_at`; as a Drake
@@ -180,15 +178,15 @@ class ReferencePolynomials:
         bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
         return float(bounds[i]), float(bounds[i + 1])
 
-    def piece(self, t: float) -> tuple[PiecewisePolynomial, float]:
-        """``source`` between the pilot's steps around ``t``, and where it ends (s). Each piece ends at
-        a step, so that an integrator stage at the step sees the values before it (a
-        ``PiecewisePolynomial`` read at a break gives the next segment's)."""
+    def piece(self, polynomial: PiecewisePolynomial, t: float) -> tuple[PiecewisePolynomial, float]:
+        """``polynomial`` (on :attr:`knot_times`) between the pilot's steps around ``t``, and where it
+        ends (s). Each piece ends at a step, so that an integrator stage at the step sees the values
+        before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
         start, end = self.piece_bounds(t)
         if start == self.knot_times[0] and end == self.knot_times[-1]:
-            return self.source, end  # no step inside the run
+            return polynomial, end  # no step inside the run
         first, last = np.searchsorted(self.knot_times, start), np.searchsorted(self.knot_times, end)
-        return self.source.slice(int(first), int(last - first)), end
+        return polynomial.slice(int(first), int(last - first)), end
 
 
 def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
@@ -252,18 +250,39 @@ MULTICOPTER_OUTPUT_SIZE = EXTENDED_STATE_SIZE + 9
 """The extended multicopter's output: ``[x_M, χ]`` (17) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
 REFERENCE_VALUES_SIZE = 33
-"""What the ``reference`` source gives the controller (:attr:`ReferencePolynomials.values`): ``p_AC`` and
-its four derivatives (15, W), ``ω_A`` (3, body), ``R_WA`` (9, row-major), and ``ċ2, c̈2`` (6, W; ``c2`` itself
-is ``R_WA`` 's second column)."""
+"""Rows of :attr:`ReferencePolynomials.values`: ``p_AC`` and its four derivatives (15, W), ``ω_A`` (3, body),
+``R_WA`` (9, row-major), and ``ċ2, c̈2`` (6, W; ``c2`` itself is ``R_WA`` 's second column)."""
+
+LAW_REFERENCE_SIZE = 21
+"""What the ``reference`` source gives the controller's law (:func:`law_reference`): the position
+feedforward ``p⁗ + k₃ p‴ + k₂ p̈ + k₁ ṗ + k₀ p`` of ``p_AC`` (3, m/s⁴, W), then ``ω_A``, ``R_WA``,
+``ċ2, c̈2`` as in :attr:`ReferencePolynomials.values` (18)."""
+
+
+def law_reference(values: HermiteSegments, gains) -> HermiteSegments:
+    """The reference as the law reads it: :attr:`ReferencePolynomials.values` with the camera position's
+    five rows folded into the one combination the law takes of them (:data:`LAW_REFERENCE_SIZE`).
+
+    The position channel's command is ``p⁗* + Σ_k k_k (p⁽ᵏ⁾* − p⁽ᵏ⁾)``, and the targets ``p⁽ᵏ⁾*`` are
+    the reference's minus lever-arm terms of the multicopter's own state, so the reference enters it
+    only as ``p⁗ + Σ_k k_k p⁽ᵏ⁾``: one polynomial (degree 9) instead of fifteen rows, which the
+    compiled law then neither reads nor sums. ``gains``: the scenario's ``controller``.
+    """
+    k = _coefficients(gains).position  # (4, 3): k_0 … k_3 of each axis
+    c = values.coefficients
+    feedforward = c[:, 12:15] + sum(k[i][:, None] * c[:, 3 * i: 3 * i + 3] for i in range(POSITION_ORDER))
+    rows = HermiteSegments(values.knots, feedforward, values.row_degrees()[0:3])
+    rest = HermiteSegments(values.knots, c[:, 15:], values.row_degrees()[15:])
+    return HermiteSegments.stack([rows, rest])
 
 
 def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
     """The controller's law up to the new input: :func:`~fwemu_drake.dfl_controller.dfl_intermediates` as a
     stateless SymbolicVectorSystem.
 
-    Input ``[x_M, χ, R_WM, reference values]`` (:data:`MULTICOPTER_OUTPUT_SIZE` +
-    :data:`REFERENCE_VALUES_SIZE`: the extended multicopter's output, then the
-    reference source's); output the commanded ``v`` and the heading terms
+    Input ``[x_M, χ, R_WM, law reference]`` (:data:`MULTICOPTER_OUTPUT_SIZE` +
+    :data:`LAW_REFERENCE_SIZE`: the extended multicopter's output, then the
+    reference source's, :func:`law_reference`); output the commanded ``v`` and the heading terms
     (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`). ``R_WM`` comes
     with the multicopter's output and the aircraft camera's axes with the
     derivatives of ``c2`` from the polynomials (python mode computes the same
@@ -276,12 +295,15 @@ def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> Sy
     coefficients = _coefficients(scenario.controller)
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
     side, eside = _variables(MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
-    ref, eref = _variables(REFERENCE_VALUES_SIZE, "ref")
+    ref, eref = _variables(LAW_REFERENCE_SIZE, "ref")
     ex, echi, eR = eside[0:15], eside[15:17], eside[17:26]
-    eaxes = eref[18:33]  # R_WA, ċ2, c̈2: aircraft_camera_axes's layout
+    eaxes = eref[6:21]  # R_WA, ċ2, c̈2: aircraft_camera_axes's layout
     with _quiet_symbolic():
-        # The reference in its usual layout; the attitude slots are not read (the axes replace them).
-        reference = np.concatenate([eref[0:15], np.zeros(4) * eref[0], eref[15:18], np.zeros(3) * eref[0]])
+        # The reference in its usual layout: the position and its first three derivatives zero and the
+        # feedforward in the snap's slot give dfl_intermediates' command its exact value (law_reference);
+        # the attitude slots are not read (the axes replace them).
+        zero = 0.0 * eref[0]
+        reference = np.concatenate([np.full(12, zero), eref[0:3], np.full(4, zero), eref[3:6], np.full(3, zero)])
         return _stateless(np.concatenate([side, ref]),
                           dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever))
 
@@ -420,8 +442,8 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
             POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
     values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
                                     attitude, y_axis.derivative(1), y_axis.derivative(2)])
-    result = ReferencePolynomials(values=values, source=values.polynomial(), state_segments=state, knot_times=knots,
-                                  pilot_times=times, pilot_inputs=inputs, build_time_s=0.0)
+    result = ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot_times=times,
+                                  pilot_inputs=inputs, build_time_s=0.0)
     # The airspeed singularity, located to the log period (as python mode's per-step check).
     samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
     with np.errstate(invalid="ignore"):
@@ -486,7 +508,9 @@ class FastEmulation:
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
     source: TrajectorySource
-    """The ``reference`` source of the values the law reads (fed one piece at a time)."""
+    """The ``reference`` source of what the law reads (fed one piece at a time)."""
+    law_polynomial: PiecewisePolynomial
+    """:func:`law_reference` of the polynomials for this Diagram's gains, over the whole run."""
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
@@ -515,8 +539,9 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
             builder.Connect(source, m.get_input_port(i))
         return m.get_output_port()
 
-    first_piece, first_end = polynomials.piece(0.0)
-    source = builder.AddNamedSystem("reference", TrajectorySource(first_piece))  # REFERENCE_VALUES_SIZE
+    law_polynomial = law_reference(polynomials.values, scenario.controller).polynomial()
+    first_piece, first_end = polynomials.piece(law_polynomial, 0.0)
+    source = builder.AddNamedSystem("reference", TrajectorySource(first_piece))  # LAW_REFERENCE_SIZE
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(params, scenario))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(params, scenario))
     builder.Connect(mux([multicopter.get_output_port(), source.get_output_port()]), controller.get_input_port())
@@ -528,8 +553,8 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
-    return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, scenario, params,
-                         aircraft_params(scenario), polynomials, (0.0, first_end))
+    return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, law_polynomial, scenario,
+                         params, aircraft_params(scenario), polynomials, (0.0, first_end))
 
 
 def fast_simulator(scenario: Scenario,
@@ -575,7 +600,7 @@ def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
     bounds = emulation.polynomials.piece_bounds(t)
     if bounds == emulation.fed_piece:
         return bounds[1], False
-    piece, end = emulation.polynomials.piece(t)
+    piece, end = emulation.polynomials.piece(emulation.law_polynomial, t)
     emulation.source.UpdateTrajectory(piece)
     emulation.fed_piece = bounds
     return end, True
