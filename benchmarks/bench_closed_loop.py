@@ -2,8 +2,8 @@
 
 Plain Python, no timing asserts (the machines are shared; compare the ratios of
 one run). Prints, for the `loop` scenario: the real-time factor of each mode
-(the fastest of three whole runs each, reference building included in fast
-mode) and their ratio; the cost of one controller and one reference-extractor
+(the fastest of three whole runs each, the modes interleaved; reference
+building included in fast mode) and their ratio; the cost of one controller and one reference-extractor
 evaluation; how far the two modes drift apart (with the scenario's RK3, and
 with RK5 in both); and a sweep of N loop emulations with random initial
 offsets, serial and then parallel on all cores in multiprocessing workers
@@ -25,7 +25,8 @@ import numpy as np
 
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
 WALL_RUNS = 3
-"""Runs of each mode whose fastest gives its wall time and real-time factor."""
+"""Runs of each mode, interleaved (python, fast, python, …); each mode's fastest gives its wall time
+and real-time factor."""
 
 
 def _per_call_us(fn, repeats: int = 2000, rounds: int = 5) -> float:
@@ -133,17 +134,18 @@ def both_modes() -> dict:
     from fwemu_drake.scenario import load_scenario
     from fwemu_drake.simulation import simulate
 
-    def cold(scenario, runs: int = WALL_RUNS):
-        """The fastest of ``runs`` runs (the least disturbed by the shared machine's other load), each
-        started as a fresh process would: no parsed parameter file kept."""
-        results = []
-        for _ in range(runs):
-            clear_load_cache()
-            results.append(simulate(scenario))
-        return min(results, key=lambda result: result.metrics["wall_time_s"])
+    def cold(scenario):  # each run starts as a fresh process would: no parsed parameter file kept
+        clear_load_cache()
+        return simulate(scenario)
 
-    python = cold(load_scenario(LOOP))
-    fast = cold(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    # The modes' runs interleaved, so that both meet the shared machine in the same states; each mode's
+    # fastest run (the least disturbed by other load) gives its wall time and real-time factor.
+    python_scenario, fast_scenario = load_scenario(LOOP), load_scenario(LOOP, overrides=["simulation_mode: fast"])
+    pythons, fasts = [], []
+    for _ in range(WALL_RUNS):
+        pythons.append(cold(python_scenario))
+        fasts.append(cold(fast_scenario))
+    python, fast = (min(runs, key=lambda result: result.metrics["wall_time_s"]) for runs in (pythons, fasts))
     gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
     # The same comparison with an accurate integrator in both modes: what is left is the implementations'.
     accurate = ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, max_step_size: 0.01}"]

@@ -12,11 +12,10 @@ not depend on the multicopter, so it is computed once: the aircraft is
 simulated alone by error-controlled RK5, stopping at knots every
 ``knot_period_s`` and at every pilot step; the exact Taylor data at the knots
 (the camera position to fourth order; ``ω_A``, ``R_WA`` and the state to
-third) fixes Hermite polynomials (degree 9 and 7), Drake
-``PiecewisePolynomial`` s that ``TrajectorySource`` s feed to the controller
-with their derivatives, one piece between pilot steps at a time
-(:class:`ReferencePolynomials`, shareable across a sweep;
-:func:`advance_fast`). The metrics and files are those of python mode; the
+third) fixes Hermite polynomials (degree 9 and 7) (:class:`ReferencePolynomials`,
+shareable across a sweep). One ``TrajectorySource`` feeds the law what it
+reads of them (:func:`law_reference`), one piece between pilot steps at a time
+(:func:`advance_fast`). The metrics and files are those of python mode; the
 signals the loop does not carry as ports (``û``, ``Δ_n``) are computed from
 the log after the run by the controller's own functions."""
 
