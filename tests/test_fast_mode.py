@@ -76,6 +76,29 @@ def test_hermite_segments_evaluate_as_drakes_piecewise_polynomial():
     np.testing.assert_allclose(segments.values(0.2)[:, 0], segments.coefficients[1][:, 0], rtol=1e-14)
 
 
+def test_law_reference_folds_the_position_rows_into_the_feedforward():
+    """``law_reference``: its first three rows are p⁗ + Σ_k k_k p⁽ᵏ⁾ of the reference's position rows
+    with each axis's own gains, the other 18 rows the reference's attitude rows, to rounding."""
+    from fwemu_drake.dfl_controller import ControllerGains, _coefficients
+    from fwemu_drake.fast import HermiteSegments, law_reference
+
+    rng = np.random.default_rng(4)
+    knots = np.array([0.0, 0.2, 0.4])
+    position = HermiteSegments(knots, rng.normal(size=(2, 3, 10)))
+    attitude = HermiteSegments(knots, rng.normal(size=(2, 18, 8)))
+    values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, 5)), attitude])
+    gains = ControllerGains(position_x_poles=[-6, -7, -8, -9], position_y_poles=[-5, -6, -7, -8])
+    k = _coefficients(gains).position
+    folded = law_reference(values, gains)
+    assert folded.row_degrees() == (9, 9, 9) + (7,) * 18
+    t = np.linspace(0.0, 0.4, 9)
+    rows = values.values(t)
+    expected = rows[12:15] + sum(k[i][:, None] * rows[3 * i: 3 * i + 3] for i in range(4))
+    np.testing.assert_allclose(folded.values(t)[0:3], expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(folded.values(t)[3:], rows[15:], rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(folded.polynomial().vector_values(t), folded.values(t), rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("integrator, tolerance_m", [
     ("runge_kutta5", 1e-8),  # both modes integrate exactly the same maths: agreement to 1e-8 m
     ("runge_kutta3", 1e-5),  # the shipped setting: the gap is RK3's own error (~2e-6 m after 0.5 s)
@@ -102,6 +125,24 @@ def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, toler
         for name in ("decoupling_matrix", "commanded_v", "torque", "thrust_second_derivative", "gimbal_rate"):
             np.testing.assert_allclose(fast.log[name], python.log[name], rtol=1e-5, atol=1e-5, err_msg=name)
     assert set(fast.metrics) >= set(python.metrics) - {"reference_build_time_s"}
+
+
+def test_modes_agree_with_a_gimbal_lever_arm_per_axis_gains_wind_and_an_offset():
+    """Fast mode folds the position reference into the feedforward its gains take of it, and leaves
+    the lever-arm terms to the multicopter's state: with t_G ≠ 0, different poles per axis, wind and an
+    initial offset, both modes (RK5) still agree to 1e-8 m, and the controller's signals to 1e-5
+    relative of their size (T̈ reaches 7.8e3 N/s²)."""
+    overrides = ["duration_s: 1.0", "simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, "
+                 "max_step_size: 0.01}",
+                 "multicopter: {camera_lever_arm_m: [0.1, -0.05, 0.2], initial_position_offset_m: [0.3, -0.2, 0.1]}",
+                 "controller: {position_x_poles: [-6, -7, -8, -9], position_y_poles: [-5, -6, -7, -8], "
+                 "position_z_poles: [-8, -8, -10, -10], heading_poles: [-15, -25]}",
+                 "aircraft: {wind_velocity_m_s: [2.0, -1.0, 0.5]}"]
+    python = simulate(load_scenario(LOOP, overrides=overrides))
+    fast = simulate(load_scenario(LOOP, overrides=overrides + ["simulation_mode: fast"]))
+    assert np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max() < 1e-8
+    for name in ("commanded_v", "torque", "thrust_second_derivative", "gimbal_rate", "decoupling_matrix", "reference"):
+        assert np.abs(python.log[name] - fast.log[name]).max() < 1e-5 * np.abs(python.log[name]).max(), name
 
 
 def test_fast_diagram_compiles_the_blocks_into_named_systems_started_on_the_reference():
