@@ -42,9 +42,9 @@ def _per_call_us(fn, repeats: int = 2000, rounds: int = 5) -> float:
 
 
 def controller_costs() -> dict:
-    """µs per evaluation: python controller, fast (compiled) controller stages, both extractors."""
+    """µs per evaluation: python controller, fast (compiled) controller (law + input map), both extractors."""
     from fwemu_drake.diagram import build_emulation_diagram, set_initial_conditions
-    from fwemu_drake.fast import build_fast_diagram
+    from fwemu_drake.fast import EXTENDED_STATE_SIZE, MULTICOPTER_OUTPUT_SIZE, build_fast_diagram
     from fwemu_drake.reference import camera_reference
     from fwemu_drake.scenario import load_scenario
 
@@ -92,7 +92,8 @@ def controller_costs() -> dict:
     input_map = _input_map_system(fast_scenario)
     input_map_context = input_map.CreateDefaultContext()
     law = fast.controller.get_output_port().Eval(fast_law_context)
-    R_WM = fast.multicopter.get_output_port().Eval(fast.multicopter.GetMyContextFromRoot(fast_context))[17:26]
+    R_WM = fast.multicopter.get_output_port().Eval(fast.multicopter.GetMyContextFromRoot(fast_context))[
+        EXTENDED_STATE_SIZE:MULTICOPTER_OUTPUT_SIZE]
     input_map.get_input_port().FixValue(input_map_context, np.concatenate([x_hat, R_WM, law]))
     dummy = input_map_context.get_continuous_state_vector().CopyToVector()
 
@@ -118,13 +119,17 @@ def controller_costs() -> dict:
 def _input_map_system(scenario):
     """The law's input map ``û = dfl_outputs(x_M, χ, R_WM, v …)`` as a stateless compiled system
     (input ``[x_M, χ, R_WM, law output]``, 35), for timing only."""
-    from fwemu_drake.dfl_controller import dfl_outputs
-    from fwemu_drake.fast import _quiet_symbolic, _stateless, _variables
+    from fwemu_drake.dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_outputs
+    from fwemu_drake.fast import (EXTENDED_STATE_SIZE, MULTICOPTER_OUTPUT_SIZE, _quiet_symbolic, _stateless,
+                                  _variables)
+    from fwemu_drake.layouts import MULTICOPTER_STATE_SIZE
     from fwemu_drake.scenario import multicopter_params
 
-    inputs, e = _variables(35, "in")
+    inputs, e = _variables(MULTICOPTER_OUTPUT_SIZE + len(DFL_INTERMEDIATE_NAMES), "in")
+    x_M, chi = e[0:MULTICOPTER_STATE_SIZE], e[MULTICOPTER_STATE_SIZE:EXTENDED_STATE_SIZE]
+    R_WM, law = e[EXTENDED_STATE_SIZE:MULTICOPTER_OUTPUT_SIZE], e[MULTICOPTER_OUTPUT_SIZE:]
     with _quiet_symbolic():
-        return _stateless(inputs, dfl_outputs(e[0:15], e[15:17], e[17:26], e[26:35], multicopter_params(scenario))[0])
+        return _stateless(inputs, dfl_outputs(x_M, chi, R_WM, law, multicopter_params(scenario))[0])
 
 
 def both_modes() -> dict:

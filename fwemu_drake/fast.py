@@ -95,7 +95,10 @@ class HermiteSegments:
         return self.degrees or (self.coefficients.shape[-1] - 1,) * self.coefficients.shape[1]
 
     def derivative(self, order: int = 1) -> "HermiteSegments":
-        """The segments of the ``order``-th derivative (degrees lowered by ``order``)."""
+        """The segments of the ``order``-th derivative (degrees lowered by ``order``; zero beyond the degree)."""
+        if order >= self.coefficients.shape[-1]:
+            return HermiteSegments(self.knots, np.zeros((*self.coefficients.shape[:2], 1)),
+                                   (0,) * self.coefficients.shape[1])
         powers = np.arange(order, self.coefficients.shape[-1])
         weights = np.array([math.perm(int(j), order) for j in powers], dtype=float)
         return HermiteSegments(self.knots, self.coefficients[..., order:] * weights,
@@ -104,6 +107,8 @@ class HermiteSegments:
     @staticmethod
     def stack(parts: list) -> "HermiteSegments":
         """The rows of several segment sets on the same knots, one above the other."""
+        if any(not np.array_equal(part.knots, parts[0].knots) for part in parts):
+            raise ValueError("HermiteSegments.stack needs segments on the same knots")
         width = max(part.coefficients.shape[-1] for part in parts)
         padded = [np.pad(part.coefficients, ((0, 0), (0, 0), (0, width - part.coefficients.shape[-1])))
                   for part in parts]
@@ -539,8 +544,7 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
         return m.get_output_port()
 
     law_polynomial = law_reference(polynomials.values, scenario.controller).polynomial()
-    first_piece, first_end = polynomials.piece(law_polynomial, 0.0)
-    source = builder.AddNamedSystem("reference", TrajectorySource(first_piece))  # LAW_REFERENCE_SIZE
+    source = builder.AddNamedSystem("reference", TrajectorySource(law_polynomial))  # LAW_REFERENCE_SIZE
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(params, scenario))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(params, scenario))
     builder.Connect(mux([multicopter.get_output_port(), source.get_output_port()]), controller.get_input_port())
@@ -552,17 +556,20 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
+    whole_run = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
     return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, law_polynomial, scenario,
-                         params, aircraft_params(scenario), polynomials, (0.0, first_end))
+                         params, aircraft_params(scenario), polynomials, whole_run)
 
 
 def fast_simulator(scenario: Scenario,
                    polynomials: ReferencePolynomials | None = None) -> tuple[Simulator, "FastEmulation"]:
     """Returns ``(Simulator, FastEmulation)`` for fast mode, started on the reference (SPEC §7).
 
-    For sweeps: build ``polynomials`` once with :func:`build_reference_polynomials`
-    and pass them to every call, or build one simulator and :func:`restart_fast_run`
-    it for each run that changes only the multicopter's initial offset.
+    Advance it with :func:`advance_fast` (see there why not a plain ``AdvanceTo``
+    when the pilot steps during the run). For sweeps: build ``polynomials`` once
+    with :func:`build_reference_polynomials` and pass them to every call, or build
+    one simulator and :func:`restart_fast_run` it for each run that changes only
+    the multicopter's initial offset.
     """
     emulation = build_fast_diagram(scenario, polynomials)
     simulator = Simulator(emulation.diagram)
@@ -577,7 +584,7 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
     ``scenario`` must describe the same aircraft flight, multicopter and gains
     as the one ``emulation`` was built for; only
     ``multicopter.initial_position_offset_m`` may differ (what a sweep over
-    initial offsets varies). The log is cleared.
+    initial offsets varies). The log is cleared; advance it with :func:`advance_fast`.
     """
     from .diagram import start_on_reference
 
@@ -585,16 +592,16 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
     start = start_on_reference(scenario, emulation.aircraft_params, emulation.multicopter_params,
                                polynomials.aircraft_states_at(0.0)[:, 0], polynomials.pilot_inputs[:, 0])
     context = simulator.get_mutable_context()
-    context.SetTime(0.0)
+    _feed_whole_run(emulation)
+    context.SetTime(0.0)  # after the feed: the source's cached values belonged to the last piece
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(
         np.concatenate([start.multicopter, start.compensator]))
     emulation.logger.FindMutableLog(context).Clear()
-    _feed_piece(emulation, 0.0)
     simulator.Initialize()
 
 
 def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
-    """Gives the source the polynomial piece that starts at or before ``t`` unless they hold it already;
+    """Gives the source the polynomial piece that starts at or before ``t`` unless it holds it already;
     returns where it ends (s) and whether the source changed."""
     bounds = emulation.polynomials.piece_bounds(t)
     if bounds == emulation.fed_piece:
@@ -605,13 +612,30 @@ def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
     return end, True
 
 
+def _feed_whole_run(emulation: FastEmulation) -> bool:
+    """Gives the source the whole run's polynomial unless it holds it already; returns whether it changed.
+
+    What a plain ``Simulator.AdvanceTo`` should meet: the whole reference, whose only flaw is at a
+    pilot step (a stage exactly at the step reads the segment after it), where a piece would end and
+    be extrapolated past its end."""
+    whole = (float(emulation.polynomials.knot_times[0]), float(emulation.polynomials.knot_times[-1]))
+    if emulation.fed_piece == whole:
+        return False
+    emulation.source.UpdateTrajectory(emulation.law_polynomial)
+    emulation.fed_piece = whole
+    return True
+
+
 def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float) -> None:
     """``simulator.AdvanceTo(t_final)`` for a fast-mode simulator, one piece of the reference at a time.
 
     Stops at each pilot step and hands the source the next piece there, so
     every integrator step sees one smooth reference (python mode's pilot block
     does the same with a held input). Without steps inside the run it is one
-    ``AdvanceTo``.
+    ``AdvanceTo``. Use it rather than ``simulator.AdvanceTo`` whenever the
+    pilot steps after t = 0: a plain ``AdvanceTo`` integrates the stages at a
+    step with the input after it (a first-order error at each step). It leaves
+    the source with the whole run's polynomial.
     """
     context = simulator.get_mutable_context()
     while context.get_time() < t_final:
@@ -619,6 +643,8 @@ def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float)
         if changed:
             context.SetTime(context.get_time())  # the source's cached values belonged to the last piece
         simulator.AdvanceTo(min(end, t_final))
+    if _feed_whole_run(emulation):
+        context.SetTime(context.get_time())
 
 
 def camera_position_error_m(emulation: "FastEmulation", context) -> float:

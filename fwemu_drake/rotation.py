@@ -38,9 +38,9 @@ def dot(a: np.ndarray, b: np.ndarray) -> object:
 
 
 def matvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Returns ``R v`` for a 3×3 matrix and a 3-vector of any scalar type."""
+    """Returns ``R v`` for a 3×3 matrix and a 3-vector of any scalar type (or k of each: (3, 3, k), (3, k))."""
     R, v = np.asarray(R), np.asarray(v)
-    if R.dtype == float and v.dtype == float:
+    if R.dtype == float and v.dtype == float and R.ndim == 2 and v.ndim == 1:
         return R @ v
     return np.array([dot(R[i], v) for i in range(3)])
 
@@ -48,7 +48,7 @@ def matvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 def matTvec(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Returns ``Rᵀ v`` for a 3×3 matrix and a 3-vector of any scalar type (or k of each: (3, 3, k), (3, k))."""
     R, v = np.asarray(R), np.asarray(v)
-    if R.dtype == float and v.dtype == float and R.ndim == 2:
+    if R.dtype == float and v.dtype == float and R.ndim == 2 and v.ndim == 1:
         return v @ R
     return np.array(
         [R[0][i] * v[0] + R[1][i] * v[1] + R[2][i] * v[2] for i in range(3)]

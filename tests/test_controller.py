@@ -169,3 +169,39 @@ def test_external_v_input_realises_v(edge540, alta_x):
     controller.get_v_input_port().FixValue(context, v)
     np.testing.assert_array_equal(controller.get_commanded_v_output_port().Eval(context), v)
     np.testing.assert_allclose(controller.get_gimbal_rate_output_port().Eval(context), v[4:6])
+
+
+def test_input_map_and_rotation_helpers_on_samples_in_columns_equal_one_sample_calls(edge540, alta_x):
+    """Fast mode computes û and Δ_n from its log with samples in columns: ``dfl_outputs`` (and the rotation
+    helpers under it) on (n, k) arrays give exactly the one-sample results, for k = 1 and 3 (3 also being
+    a matrix size, where a shape slip would go unnoticed)."""
+    from fwemu_drake.dfl_controller import aircraft_camera_axes, dfl_intermediates, dfl_outputs
+    from fwemu_drake.rotation import matTvec, matvec, rotation_angle_between_deg
+
+    rng = np.random.default_rng(11)
+    coefficients = _coefficients(ControllerGains())
+    for k in (1, 3):
+        samples = []
+        for _ in range(k):
+            x_A, u_A = _random_aircraft(rng)
+            reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+            x_M, chi = _random_multicopter(rng)
+            R_WM = rotation_matrix_from_quaternion(x_M[3:7]).reshape(-1)
+            law = dfl_intermediates(x_M, chi, reference, R_WM, aircraft_camera_axes(reference), alta_x,
+                                    coefficients, np.zeros(3))
+            samples.append((x_M, chi, R_WM, law))
+        columns = [np.column_stack(parts) for parts in zip(*samples)]
+        batched = dfl_outputs(*columns, alta_x)
+        for i, sample in enumerate(samples):
+            for many, one in zip(batched, dfl_outputs(*sample, alta_x)):
+                np.testing.assert_array_equal(many[:, i], one)
+        q = columns[0][3:7]
+        R = rotation_matrix_from_quaternion(q)  # (3, 3, k)
+        v = rng.normal(size=(3, k))
+        angles = rotation_angle_between_deg(R, np.roll(R, 1, axis=2))
+        for i in range(k):
+            R_i = rotation_matrix_from_quaternion(q[:, i])
+            np.testing.assert_array_equal(R[:, :, i], R_i)
+            np.testing.assert_allclose(matTvec(R, v)[:, i], R_i.T @ v[:, i], rtol=1e-14, atol=1e-14)
+            np.testing.assert_allclose(matvec(R, v)[:, i], R_i @ v[:, i], rtol=1e-14, atol=1e-14)
+            assert angles[i] == pytest.approx(rotation_angle_between_deg(R_i, R[:, :, i - 1]), abs=1e-12)

@@ -119,8 +119,8 @@ def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, toler
     assert gap < tolerance_m
     np.testing.assert_allclose(fast.log["multicopter_state"], python.log["multicopter_state"], atol=100 * tolerance_m)
     if integrator == "runge_kutta5":
-        # The controller's signals: fast mode logs û and v from its compiled stages and computes Δ_n after
-        # the run; python mode's controller outputs all three. They read the reference's snap, whose
+        # The controller's signals: fast mode logs v from its compiled law and computes û and Δ_n from the
+        # log after the run; python mode's controller outputs all three. They read the reference's snap, whose
         # Hermite error (~1e-6 relative) is what is left (T̈ ~ 700 N/s² differs by ~3e-4, τ by ~2e-6 N·m).
         for name in ("decoupling_matrix", "commanded_v", "torque", "thrust_second_derivative", "gimbal_rate"):
             np.testing.assert_allclose(fast.log[name], python.log[name], rtol=1e-5, atol=1e-5, err_msg=name)
@@ -198,25 +198,34 @@ def test_a_pilot_step_between_knots_keeps_the_modes_together():
     fast = simulate(load_scenario(LOOP, overrides=overrides + ["simulation_mode: fast"]))
     np.testing.assert_array_equal(python.log["aircraft_control"], fast.log["aircraft_control"])
     assert np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max() < 1e-7
+    # The sample on the step holds, in both modes, what the integrator used up to it (the piece before).
+    for name in ("reference", "commanded_v", "torque", "thrust_second_derivative"):
+        assert np.abs(python.log[name] - fast.log[name]).max() < 1e-5 * np.abs(python.log[name]).max(), name
 
 
-def test_restart_fast_run_equals_a_fresh_simulator():
-    """A sweep reuses one simulator: restarting it with another offset gives what a new one gives."""
-    from fwemu_drake.fast import fast_simulator, restart_fast_run
+@pytest.mark.parametrize("first_run_s", [1.0, 0.4])  # to the end, or stopped inside a piece
+def test_restart_fast_run_equals_a_fresh_simulator(first_run_s):
+    """A sweep reuses one simulator: restarting it with another offset gives what a new one gives, bit for
+    bit, with pilot steps during the run (the source's pieces) and after a first run stopped anywhere."""
+    from fwemu_drake.fast import advance_fast, fast_simulator, restart_fast_run
 
     def scenario(offset):
-        return load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 1.0",
-                                              f"multicopter: {{initial_position_offset_m: {offset}}}"])
+        return load_scenario(LOOP, overrides=[
+            "simulation_mode: fast", "duration_s: 1.0", f"multicopter: {{initial_position_offset_m: {offset}}}",
+            "pilot: [{time_s: 0.0, elevator_rad: -0.25, thrust_N: 2000.0}, {time_s: 0.23, elevator_rad: -0.1}, "
+            "{time_s: 0.57, elevator_rad: -0.2}]"])
 
     simulator, emulation = fast_simulator(scenario([0.3, -0.2, 0.1]))
-    simulator.AdvanceTo(1.0)
+    advance_fast(simulator, emulation, first_run_s)
     restart_fast_run(simulator, emulation, scenario([0.0, 0.0, 0.0]))
-    simulator.AdvanceTo(1.0)
-    fresh, _ = fast_simulator(scenario([0.0, 0.0, 0.0]))
-    fresh.AdvanceTo(1.0)
+    advance_fast(simulator, emulation, 1.0)
+    fresh, fresh_emulation = fast_simulator(scenario([0.0, 0.0, 0.0]))
+    advance_fast(fresh, fresh_emulation, 1.0)
     np.testing.assert_array_equal(simulator.get_context().get_continuous_state_vector().CopyToVector(),
                                   fresh.get_context().get_continuous_state_vector().CopyToVector())
-    assert emulation.logger.FindLog(simulator.get_context()).num_samples() == 101  # the first run's log is gone
+    log = emulation.logger.FindLog(simulator.get_context())
+    assert log.num_samples() == 101  # the first run's log is gone
+    np.testing.assert_array_equal(log.data(), fresh_emulation.logger.FindLog(fresh.get_context()).data())
 
 
 def test_fast_mode_stops_where_python_mode_stops():
