@@ -11,7 +11,10 @@ offsets, serial and then parallel on all cores in multiprocessing workers
 simulator per worker). The last line is the
 summary ``rtf_python=… rtf_fast=… speedup=…``.
 
-Run: ``python benchmarks/bench_closed_loop.py [--sweep N]``.
+With ``--integrators`` it also weighs other integrator settings of the loop
+against the modes' agreement (each mode's real-time factor and their gap).
+
+Run: ``python benchmarks/bench_closed_loop.py [--sweep N] [--integrators]``.
 """
 
 import argparse
@@ -168,6 +171,35 @@ def both_modes() -> dict:
     }
 
 
+INTEGRATOR_SETTINGS = {
+    "rk3_10ms (the scenarios')": ["simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, "
+                                  "max_step_size: 0.01}"],
+    "rk5_10ms": ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, max_step_size: 0.01}"],
+    "rk3_5ms": ["simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, max_step_size: 0.005}"],
+    "rk5_20ms_log_50hz": ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, "
+                          "max_step_size: 0.02}", "log_period_s: 0.02"],
+}
+"""Integrator settings of the loop weighed against the modes' agreement (``--integrators``)."""
+
+
+def integrator_study() -> list[tuple[str, float, float, float]]:
+    """For each of INTEGRATOR_SETTINGS: ``(name, rtf_python, rtf_fast, gap_m)``, each mode's faster of two
+    runs, and the largest camera position gap between the modes."""
+    from fwemu_drake.scenario import load_scenario
+    from fwemu_drake.simulation import simulate
+
+    rows = []
+    for name, overrides in INTEGRATOR_SETTINGS.items():
+        def fastest(extra):
+            runs = [simulate(load_scenario(LOOP, overrides=overrides + extra)) for _ in range(2)]
+            return min(runs, key=lambda result: result.metrics["wall_time_s"])
+
+        python, fast = fastest([]), fastest(["simulation_mode: fast"])
+        gap = float(np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max())
+        rows.append((name, python.metrics["realtime_factor"], fast.metrics["realtime_factor"], gap))
+    return rows
+
+
 _WORKER: dict = {}
 
 
@@ -262,6 +294,8 @@ def sweep(runs: int, worker, initializer=None) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sweep", type=int, default=32, help="emulations in the sweep (0: skip)")
+    parser.add_argument("--integrators", action="store_true",
+                        help="also weigh other integrator settings against the modes' agreement")
     args = parser.parse_args()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     costs = controller_costs()
@@ -276,6 +310,10 @@ def main() -> None:
                                           ("fast", _fast_emulation, _fast_worker_init)):
             for key, value in sweep(args.sweep, worker, initializer).items():
                 print(f"  {mode:6s} {key:26s} {value:9.4g}")
+    if args.integrators:
+        print("integrator settings: rtf_python, rtf_fast, speedup, mode gap (m)")
+        for name, rtf_python, rtf_fast, gap in integrator_study():
+            print(f"  {name:28s} {rtf_python:6.2f} {rtf_fast:7.1f} {rtf_fast / rtf_python:6.2f} {gap:9.3g}")
     print(f"rtf_python={modes['rtf_python']:.2f} rtf_fast={modes['rtf_fast']:.2f} "
           f"speedup={modes['rtf_fast'] / modes['rtf_python']:.2f}")
 
