@@ -22,6 +22,7 @@ the log after the run by the controller's own functions."""
 import dataclasses
 import functools
 import math
+import sys
 import time
 from typing import TYPE_CHECKING
 
@@ -664,7 +665,7 @@ def _progress_monitor(emulation: FastEmulation):
     def monitor(root_context):
         t = root_context.get_time()
         if t >= next_report[0] * duration:
-            print(f"  {scenario.name} (fast): t = {t:6.2f} / {duration:g} s", flush=True)
+            print(f"  {scenario.name} (fast): t = {t:6.2f} / {duration:g} s", file=sys.stderr, flush=True)
             while next_report[0] * duration <= t:
                 next_report[0] += 0.1
         return EventStatus.Succeeded()

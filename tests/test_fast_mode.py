@@ -105,7 +105,7 @@ def test_law_reference_folds_the_position_rows_into_the_feedforward():
 ])
 def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, tolerance_m):
     """0.5 s of the loop in both modes, same fixed 10 ms step. Fast mode integrates the aircraft alone by RK5 at
-    1e-9 and python mode with the scenario's integrator, so the gap is the scenario integrator's error; every
+    1e-8 and python mode with the scenario's integrator, so the gap is the scenario integrator's error; every
     logged signal has the same layout."""
     overrides = ["duration_s: 0.5", f"simulator_config: {{integration_scheme: {integrator}, "
                  "use_error_control: false, max_step_size: 0.01}"]
