@@ -11,7 +11,6 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 
-
 @TemplateSystem.define("DynamicCompensator_")
 def DynamicCompensator_(T):
     class Impl(LeafSystem_[T]):

@@ -442,9 +442,11 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
     rights = [data[..., 1:].copy() for data in at_knots]
     for right, before in zip(rights, before_steps):
         right[..., [k - 1 for k in steps]] = before
-    position, attitude, y_axis, state = (
+    position, attitude, state = (
         _hermite_segments(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
-            POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
+            POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
+    # c2 = R_WA e2: the attitude rows of R_WA's second column (after ω_A's three).
+    y_axis = HermiteSegments(knots, attitude.coefficients[:, [4, 7, 10]], attitude.row_degrees()[4:11:3])
     values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
                                     attitude, y_axis.derivative(1), y_axis.derivative(2)])
     result = ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot_times=times,
@@ -468,7 +470,7 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
 def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
                wind: np.ndarray) -> tuple[np.ndarray, ...]:
     """Taylor coefficients at many points (columns) with their inputs: camera position (3, 5, B),
-    ``[ω_A, R_WA]`` (12, 4, B), ``c2`` (3, 4, B) and the state (13, 4, B)."""
+    ``[ω_A, R_WA]`` (12, 4, B) and the state (13, 4, B)."""
     reference, body, rotations = extractor.taylor_data(states, controls, wind)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
     position = reference[0:15].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2) / factorials[:, None]
@@ -479,7 +481,7 @@ def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.
     q = states[3:7] / np.sqrt((states[3:7] ** 2).sum(axis=0))
     state = np.concatenate([position[:, :order] - lever_terms, quaternion_taylor(q, body[3:6], ATTITUDE_ORDER),
                             body[0:3, :order], body[3:6, :order]])
-    return position, np.concatenate([body[3:6, :order], axes]), axes[[1, 4, 7]], state
+    return position, np.concatenate([body[3:6, :order], axes]), state
 
 
 def _hermite_segments(knots: np.ndarray, left: np.ndarray, right: np.ndarray, order: int) -> HermiteSegments:

@@ -107,7 +107,6 @@ class Scenario:
     (SymbolicVectorSystems, the reference as polynomials: see :mod:`fwemu_drake.fast`)."""
 
 
-
 _INTEGRATORS = {"runge_kutta2", "runge_kutta3", "runge_kutta5", "bogacki_shampine3", "radau1", "radau3",
                 "implicit_euler", "semi_explicit_euler", "explicit_euler", "velocity_implicit_euler"}
 

@@ -14,6 +14,12 @@ from fwemu_drake.simulation import simulate
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
 
 
+def _assert_signals_agree(python, fast, names, relative: float = 1e-5) -> None:
+    """Each logged signal of the two runs agrees to ``relative`` of its largest magnitude."""
+    for name in names:
+        assert np.abs(python.log[name] - fast.log[name]).max() < relative * np.abs(python.log[name]).max(), name
+
+
 def test_fast_extractor_equals_the_generic_jets(edge540):
     rng = np.random.default_rng(12)
     lever = np.array([1.0, 0.0, 0.3])
@@ -141,8 +147,8 @@ def test_modes_agree_with_a_gimbal_lever_arm_per_axis_gains_wind_and_an_offset()
     python = simulate(load_scenario(LOOP, overrides=overrides))
     fast = simulate(load_scenario(LOOP, overrides=overrides + ["simulation_mode: fast"]))
     assert np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max() < 1e-8
-    for name in ("commanded_v", "torque", "thrust_second_derivative", "gimbal_rate", "decoupling_matrix", "reference"):
-        assert np.abs(python.log[name] - fast.log[name]).max() < 1e-5 * np.abs(python.log[name]).max(), name
+    _assert_signals_agree(python, fast, ("commanded_v", "torque", "thrust_second_derivative", "gimbal_rate",
+                                         "decoupling_matrix", "reference"))
 
 
 def test_fast_diagram_compiles_the_blocks_into_named_systems_started_on_the_reference():
@@ -199,8 +205,7 @@ def test_a_pilot_step_between_knots_keeps_the_modes_together():
     np.testing.assert_array_equal(python.log["aircraft_control"], fast.log["aircraft_control"])
     assert np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max() < 1e-7
     # The sample on the step holds, in both modes, what the integrator used up to it (the piece before).
-    for name in ("reference", "commanded_v", "torque", "thrust_second_derivative"):
-        assert np.abs(python.log[name] - fast.log[name]).max() < 1e-5 * np.abs(python.log[name]).max(), name
+    _assert_signals_agree(python, fast, ("reference", "commanded_v", "torque", "thrust_second_derivative"))
 
 
 @pytest.mark.parametrize("first_run_s", [1.0, 0.4])  # to the end, or stopped inside a piece
