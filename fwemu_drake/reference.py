@@ -14,6 +14,8 @@ differences, no symbolic expansion, and one model shared with the plant, so
 the reference cannot drift from the dynamics it differentiates.
 """
 
+import math
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
@@ -27,6 +29,23 @@ from .rotation import matvec, rotation_matrix_from_quaternion
 
 _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0)
 _NEXT, _PREVIOUS = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a × b)_i = a_{i+1} b_{i+2} − a_{i+2} b_{i+1}
+
+
+def _cauchy(a: list, b: list, k: int) -> float:
+    """The k-th coefficient of the product of two series of Python floats."""
+    if k == 0:
+        return a[0] * b[0]
+    if k == 1:
+        return a[0] * b[1] + a[1] * b[0]
+    if k == 2:
+        return a[0] * b[2] + a[1] * b[1] + a[2] * b[0]
+    return sum(a[i] * b[k - i] for i in range(k + 1))
+
+
+def _cross_coefficient(w: tuple, a: tuple, k: int) -> tuple[float, float, float]:
+    """The k-th coefficient of ``w × a`` for 3-vector series given as three coefficient lists each."""
+    return (_cauchy(w[1], a[2], k) - _cauchy(w[2], a[1], k), _cauchy(w[2], a[0], k) - _cauchy(w[0], a[2], k),
+            _cauchy(w[0], a[1], k) - _cauchy(w[1], a[0], k))
 
 
 def camera_reference(
@@ -69,16 +88,18 @@ def camera_reference(
 
 
 class FastCameraReference:
-    """Float-only :func:`camera_reference`, 5–10× faster: the integrator's hot path.
+    """Float-only :func:`camera_reference`, ~15× faster: the integrator's hot path.
 
-    The same model written once more in vectorised jets, on the closed
-    body-axes subsystem ``z = (v_A, ω_A, g_A, w_A)`` (gravity and wind in body
-    axes obey ``ġ = −ω × g``), so the quaternion never enters the series:
-    three Taylor passes give ``v, ω`` to third order; ``Ṙ_WA = R_WA [ω]×`` gives
-    the coefficients of ``R_WA(t)``, and ``ṗ_AC = R_WA (v + ω × t_AC)`` those of
-    the camera's velocity. The
-    aerodynamic coefficients are linear in ``(1, α, β, p̂, q̂, r̂)`` and the
-    controls, so they are one matrix product. Tests hold it to the generic
+    The same model written once more in jets, on the closed body-axes
+    subsystem ``z = (v_A, ω_A, g_A, w_A)`` (gravity and wind in body axes obey
+    ``ġ = −ω × g``), so the quaternion never enters the series: three Taylor
+    passes give ``v, ω`` to third order, and ``ṗ_AC = R_WA (v + ω × t_AC)``
+    gives the camera's derivatives. The aerodynamic coefficients are linear in
+    ``(1, α, β, p̂, q̂, r̂)`` and the controls. Two forms of the same
+    recurrences: :meth:`__call__` on Python floats for one point (python mode,
+    once per integrator stage), and :meth:`taylor_data` on numpy arrays, which
+    also expands many points at once and gives the series of ``R_WA(t)``
+    (fast mode's knots). Tests hold both to the generic
     :func:`camera_reference` at 1e-12.
     """
 
@@ -112,6 +133,13 @@ class FastCameraReference:
         self.half_rho_S = 0.5 * params.air_density_kg_m3 * params.wing_area_m2
         self.inverse_mass = 1.0 / params.mass_kg
         self.gravity_W = np.array([0.0, 0.0, -params.gravity_m_s2])
+        # The same constants as Python floats, for the one-point path (:meth:`__call__`): each load
+        # coefficient as its non-zero terms (feature index, value), the control loads' matrix, the inertia.
+        self._load_terms = tuple(tuple((j, value) for j, value in enumerate(row) if value != 0.0)
+                                 for row in self.coefficients.tolist())
+        self._control_rows = self.control_coefficients.tolist()
+        self._inertia_rows, self._inverse_inertia_rows = self.inertia.tolist(), self.inverse_inertia.tolist()
+        self._rate_scales = self.rate_signs[:, 0].tolist()
 
     def _expand(self, z0: np.ndarray, control: np.ndarray, order: int = 3) -> np.ndarray:
         """Taylor coefficients (12, order + 1) of ``z = (v, ω, g, w)`` from ``z0`` (12) (body FLU axes).
@@ -215,8 +243,105 @@ class FastCameraReference:
         return Z
 
     def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
-        """Returns the reference ``v_MC`` (25), as :func:`camera_reference`."""
-        return self.taylor_data(x_A, control, wind_W)[0]
+        """Returns the reference ``v_MC`` (25) at one point, as :func:`camera_reference`.
+
+        The python mode's hot path: the recurrences of :meth:`_expand` on Python floats (numpy's
+        per-call cost dominates arrays of a few entries), and the camera's derivatives in body axes,
+        ``p⁽ⁿ⁺¹⁾ = R_WA Y_n`` with ``Y_0 = v + ω × t_AC`` and ``Y_{n+1} = Ẏ_n + ω × Y_n``, which needs no
+        series of ``R_WA``. Tests hold it to :meth:`taylor_data` and :func:`camera_reference`.
+
+        Args:
+            x_A: aircraft state (13); its quaternion is normalised first.
+            control: ``u_A = [F, δa, δe, δr]`` (N, rad), held constant.
+            wind_W: wind velocity in W (m/s), held constant.
+        """
+        x = np.asarray(x_A, dtype=float).tolist()
+        thrust, *surfaces = np.asarray(control, dtype=float).tolist()
+        wind_W = np.asarray(wind_W, dtype=float).tolist()
+        qw, qx, qy, qz = x[3:7]
+        scale = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw * scale, qx * scale, qy * scale, qz * scale
+        R = rotation_matrix_from_quaternion(np.array([qw, qx, qy, qz])).tolist()
+        gravity = -self.params.gravity_m_s2
+        # Series of the body-axes state z = (v, ω, g, w): each component a list of Taylor coefficients.
+        v = tuple([x[7 + i]] for i in range(3))
+        w = tuple([x[10 + i]] for i in range(3))
+        g = tuple([R[2][i] * gravity] for i in range(3))
+        a = tuple([R[0][i] * wind_W[0] + R[1][i] * wind_W[1] + R[2][i] * wind_W[2]] for i in range(3))
+        order = 3
+        u_rel, v_rel, w_rel = [], [], []
+        V2, P2, V, P = [], [], [], []  # V², u² + w², V, √(u² + w²)
+        alpha, beta, alpha_rate, beta_rate = [], [], [], []
+        sin_alpha, cos_alpha, half_over_V = [], [], []
+        C = tuple([] for _ in range(6))
+        qbar_S, loads = [], tuple([] for _ in range(6))
+        Jw = ([], [], [])
+        control_loads = [sum(row[j] * surfaces[j] for j in range(3)) for row in self._control_rows]
+        J, J_inverse, (scale_p, scale_q, scale_r) = self._inertia_rows, self._inverse_inertia_rows, self._rate_scales
+        for k in range(order):
+            u_rel.append(v[0][k] - a[0][k])
+            v_rel.append(v[1][k] - a[1][k])
+            w_rel.append(v[2][k] - a[2][k])
+            squares_u, squares_w = _cauchy(u_rel, u_rel, k), _cauchy(w_rel, w_rel, k)
+            P2.append(squares_u + squares_w)
+            V2.append(P2[k] + _cauchy(v_rel, v_rel, k))
+            if k == 0:
+                V.append(math.sqrt(V2[0]))
+                P.append(math.sqrt(P2[0]))
+                alpha.append(math.atan2(-w_rel[0], u_rel[0]))
+                beta.append(math.atan2(-v_rel[0], P[0]))
+                sin_alpha.append(math.sin(alpha[0]))
+                cos_alpha.append(math.cos(alpha[0]))
+                half_over_V.append(0.5 / V[0])
+            else:  # √: r_k = (s_k − Σ_{0<j<k} r_j r_{k−j}) / 2r_0; atan2: θ' = (x y' − y x') / (x² + y²)
+                V.append((V2[k] - sum(V[j] * V[k - j] for j in range(1, k))) / (2.0 * V[0]))
+                P.append((P2[k] - sum(P[j] * P[k - j] for j in range(1, k))) / (2.0 * P[0]))
+                m = k - 1
+                numerator_alpha = sum((m - i + 1) * (w_rel[i] * u_rel[m - i + 1] - u_rel[i] * w_rel[m - i + 1])
+                                      for i in range(m + 1))
+                numerator_beta = sum((m - i + 1) * (v_rel[i] * P[m - i + 1] - P[i] * v_rel[m - i + 1])
+                                     for i in range(m + 1))
+                alpha_rate.append((numerator_alpha - sum(P2[i] * alpha_rate[m - i] for i in range(1, m + 1))) / P2[0])
+                beta_rate.append((numerator_beta - sum(V2[i] * beta_rate[m - i] for i in range(1, m + 1))) / V2[0])
+                alpha.append(alpha_rate[m] / k)
+                beta.append(beta_rate[m] / k)
+                sin_alpha.append(sum(j * alpha[j] * cos_alpha[k - j] for j in range(1, k + 1)) / k)
+                cos_alpha.append(-sum(j * alpha[j] * sin_alpha[k - j] for j in range(1, k + 1)) / k)
+                half_over_V.append(-sum(V[j] * half_over_V[k - j] for j in range(1, k + 1)) / V[0])
+            features = (1.0 if k == 0 else 0.0, alpha[k], beta[k], scale_p * _cauchy(w[0], half_over_V, k),
+                        scale_q * _cauchy(w[1], half_over_V, k), scale_r * _cauchy(w[2], half_over_V, k))
+            for row, terms in enumerate(self._load_terms):
+                C[row].append(sum(value * features[j] for j, value in terms) + (control_loads[row] if k == 0 else 0.0))
+            qbar_S.append(self.half_rho_S * V2[k])
+            for row in range(6):
+                loads[row].append(_cauchy(C[row], qbar_S, k))
+            lift, drag = loads[0], loads[1]
+            force = (_cauchy(lift, sin_alpha, k) - _cauchy(drag, cos_alpha, k) + (thrust if k == 0 else 0.0),
+                     -loads[2][k], _cauchy(drag, sin_alpha, k) + _cauchy(lift, cos_alpha, k))
+            moment = (loads[3][k], -loads[4][k], -loads[5][k])
+            for i in range(3):
+                Jw[i].append(J[i][0] * w[0][k] + J[i][1] * w[1][k] + J[i][2] * w[2][k])
+            w_cross_v, w_cross_Jw = _cross_coefficient(w, v, k), _cross_coefficient(w, Jw, k)
+            w_cross_g, w_cross_a = _cross_coefficient(w, g, k), _cross_coefficient(w, a, k)
+            step = 1.0 / (k + 1)
+            net = [moment[i] - w_cross_Jw[i] for i in range(3)]
+            for i in range(3):
+                v[i].append((force[i] * self.inverse_mass + g[i][k] - w_cross_v[i]) * step)
+                w[i].append((J_inverse[i][0] * net[0] + J_inverse[i][1] * net[1] + J_inverse[i][2] * net[2]) * step)
+                g[i].append(-w_cross_g[i] * step)
+                a[i].append(-w_cross_a[i] * step)
+        # The camera: Y_0 = v + ω × t_AC as a series, then Y_{n+1} = Ẏ_n + ω × Y_n (one coefficient fewer each).
+        tx, ty, tz = self.lever.tolist()
+        Y = ([v[0][j] + w[1][j] * tz - w[2][j] * ty for j in range(order + 1)],
+             [v[1][j] + w[2][j] * tx - w[0][j] * tz for j in range(order + 1)],
+             [v[2][j] + w[0][j] * ty - w[1][j] * tx for j in range(order + 1)])
+        camera = [x[i] + R[i][0] * tx + R[i][1] * ty + R[i][2] * tz for i in range(3)]
+        for n in range(order + 1):
+            camera += [R[i][0] * Y[0][0] + R[i][1] * Y[1][0] + R[i][2] * Y[2][0] for i in range(3)]
+            if n < order:
+                crossed = [_cross_coefficient(w, Y, j) for j in range(order - n)]
+                Y = tuple([(j + 1) * Y[i][j + 1] + crossed[j][i] for j in range(order - n)] for i in range(3))
+        return np.array(camera + [qw, qx, qy, qz, w[0][0], w[1][0], w[2][0], w[0][1], w[1][1], w[2][1]])
 
     def taylor_data(self, x_A: np.ndarray, control: np.ndarray,
                     wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

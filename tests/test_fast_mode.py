@@ -21,6 +21,8 @@ def _assert_signals_agree(python, fast, names, relative: float = 1e-5) -> None:
 
 
 def test_fast_extractor_equals_the_generic_jets(edge540):
+    """Both float paths (one point on Python floats, and the vectorised series of the knots) equal the
+    generic jets through the plant's own model, to rounding."""
     rng = np.random.default_rng(12)
     lever = np.array([1.0, 0.0, 0.3])
     fast = FastCameraReference(edge540, lever)
@@ -30,8 +32,9 @@ def test_fast_extractor_equals_the_generic_jets(edge540):
                             4 * rng.normal()], rng.normal(size=3)])
         u = np.array([2000 * rng.random(), 0.1 * rng.normal(), 0.1 * rng.normal(), 0.1 * rng.normal()])
         wind = 3 * rng.normal(size=3)
-        np.testing.assert_allclose(fast(x, u, wind), camera_reference(x, u, wind, edge540, lever),
-                                   rtol=1e-12, atol=1e-12)
+        generic = camera_reference(x, u, wind, edge540, lever)
+        np.testing.assert_allclose(fast(x, u, wind), generic, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(fast.taylor_data(x, u, wind)[0], generic, rtol=1e-12, atol=1e-12)
 
 
 def test_fast_extractor_expands_many_points_as_it_expands_each(edge540):
