@@ -38,7 +38,7 @@ from pydrake.systems.primitives import (
     TrajectorySource,
     VectorLogSink,
 )
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.trajectories import BezierCurve, CompositeTrajectory, PiecewisePolynomial
 
 from .dfl_controller import _coefficients, dfl_outputs
 from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
@@ -139,6 +139,22 @@ class HermiteSegments:
                     for segment in self.coefficients]
         return PiecewisePolynomial(segments, list(self.knots))
 
+    def bezier_curves(self) -> list[BezierCurve]:
+        """The same segments as Drake ``BezierCurve`` s, one per segment (for a ``CompositeTrajectory``).
+
+        Each segment's monomial coefficients ``a_j`` in ``s = t − t_i ∈ [0, h]`` become its Bernstein
+        control points ``b_k = Σ_{j≤k} C(k, j)/C(n, j) a_j h^j`` (an exact, positive map). Built ~10×
+        faster than :meth:`polynomial` and evaluated ~2× faster, which is why fast mode's source
+        holds them. A curve is not extrapolated: read past its end, it gives its end value.
+        """
+        n = self.coefficients.shape[-1] - 1
+        to_bernstein = np.array([[math.comb(k, j) / math.comb(n, j) if j <= k else 0.0 for j in range(n + 1)]
+                                 for k in range(n + 1)])
+        lengths = np.diff(self.knots)
+        control_points = (self.coefficients * lengths[:, None, None] ** np.arange(n + 1)) @ to_bernstein.T
+        return [BezierCurve(float(self.knots[i]), float(self.knots[i + 1]), control_points[i])
+                for i in range(len(lengths))]
+
 
 @dataclasses.dataclass
 class ReferencePolynomials:
@@ -183,15 +199,13 @@ class ReferencePolynomials:
         bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
         return float(bounds[i]), float(bounds[i + 1])
 
-    def piece(self, polynomial: PiecewisePolynomial, t: float) -> tuple[PiecewisePolynomial, float]:
-        """``polynomial`` (on :attr:`knot_times`) between the pilot's steps around ``t``, and where it
-        ends (s). Each piece ends at a step, so that an integrator stage at the step sees the values
-        before it (a ``PiecewisePolynomial`` read at a break gives the next segment's)."""
+    def piece_segments(self, t: float) -> tuple[int, int, float]:
+        """``(first, count, end)``: the segments (of :attr:`knot_times`) between the pilot's steps around
+        ``t``, and where they end (s). Each piece ends at a step, so that an integrator stage at the step
+        sees the values before it (a piecewise trajectory read at a break gives the next segment's)."""
         start, end = self.piece_bounds(t)
-        if start == self.knot_times[0] and end == self.knot_times[-1]:
-            return polynomial, end  # no step inside the run
         first, last = np.searchsorted(self.knot_times, start), np.searchsorted(self.knot_times, end)
-        return polynomial.slice(int(first), int(last - first)), end
+        return int(first), int(last - first), end
 
 
 def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
@@ -516,8 +530,10 @@ class FastEmulation:
     """Rows of each of them in the log: name → slice."""
     source: TrajectorySource
     """The ``reference`` source of what the law reads (fed one piece at a time)."""
-    law_polynomial: PiecewisePolynomial
-    """:func:`law_reference` of the polynomials for this Diagram's gains, over the whole run."""
+    law_curves: list
+    """:func:`law_reference` of the polynomials for this Diagram's gains, one ``BezierCurve`` per segment."""
+    law_trajectory: CompositeTrajectory
+    """The same over the whole run, as one trajectory."""
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
@@ -546,8 +562,9 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
             builder.Connect(source, m.get_input_port(i))
         return m.get_output_port()
 
-    law_polynomial = law_reference(polynomials.values, scenario.controller).polynomial()
-    source = builder.AddNamedSystem("reference", TrajectorySource(law_polynomial))  # LAW_REFERENCE_SIZE
+    law_curves = law_reference(polynomials.values, scenario.controller).bezier_curves()
+    law_trajectory = CompositeTrajectory(law_curves)
+    source = builder.AddNamedSystem("reference", TrajectorySource(law_trajectory))  # LAW_REFERENCE_SIZE
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(params, scenario))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(params, scenario))
     builder.Connect(mux([multicopter.get_output_port(), source.get_output_port()]), controller.get_input_port())
@@ -560,8 +577,8 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
     whole_run = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
-    return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, law_polynomial, scenario,
-                         params, aircraft_params(scenario), polynomials, whole_run)
+    return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, law_curves, law_trajectory,
+                         scenario, params, aircraft_params(scenario), polynomials, whole_run)
 
 
 def fast_simulator(scenario: Scenario,
@@ -604,27 +621,27 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, scenario: S
 
 
 def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
-    """Gives the source the polynomial piece that starts at or before ``t`` unless it holds it already;
+    """Gives the source the reference piece that starts at or before ``t`` unless it holds it already;
     returns where it ends (s) and whether the source changed."""
     bounds = emulation.polynomials.piece_bounds(t)
     if bounds == emulation.fed_piece:
         return bounds[1], False
-    piece, end = emulation.polynomials.piece(emulation.law_polynomial, t)
-    emulation.source.UpdateTrajectory(piece)
+    first, count, end = emulation.polynomials.piece_segments(t)
+    emulation.source.UpdateTrajectory(CompositeTrajectory(emulation.law_curves[first:first + count]))
     emulation.fed_piece = bounds
     return end, True
 
 
 def _feed_whole_run(emulation: FastEmulation) -> bool:
-    """Gives the source the whole run's polynomial unless it holds it already; returns whether it changed.
+    """Gives the source the whole run's reference unless it holds it already; returns whether it changed.
 
     What a plain ``Simulator.AdvanceTo`` should meet: the whole reference, whose only flaw is at a
     pilot step (a stage exactly at the step reads the segment after it), where a piece would end and
-    be extrapolated past its end."""
+    be held at its end value past it."""
     whole = (float(emulation.polynomials.knot_times[0]), float(emulation.polynomials.knot_times[-1]))
     if emulation.fed_piece == whole:
         return False
-    emulation.source.UpdateTrajectory(emulation.law_polynomial)
+    emulation.source.UpdateTrajectory(emulation.law_trajectory)
     emulation.fed_piece = whole
     return True
 

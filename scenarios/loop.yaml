@@ -12,10 +12,11 @@ multicopter:
   initial_position_offset_m: [0.0, 0.0, 0.0]
 pilot:
   - {time_s: 0.0, elevator_rad: -0.25, thrust_N: 2000.0}
-# Third-order Runge–Kutta at a fixed 10 ms step (the 100 Hz log sets the step anyway): the
-# controller is exact, so the camera error is this integrator's error (~1e-6 m in the loop).
+# Third-order Runge–Kutta at a fixed 5 ms step (two steps per 100 Hz log sample): the controller
+# is exact, so the camera error is this integrator's error (~2e-7 m in the loop; ~2e-6 m at 10 ms,
+# where python and fast mode, which integrate the aircraft differently, differ by ~4e-6 m).
 # For ~1e-8 m use: {integration_scheme: runge_kutta5, use_error_control: true, accuracy: 1.0e-8}.
 simulator_config:
   integration_scheme: runge_kutta3
   use_error_control: false
-  max_step_size: 0.01
+  max_step_size: 0.005

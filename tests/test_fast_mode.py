@@ -69,8 +69,8 @@ def test_hermite_segment_reproduces_a_polynomial_of_degree_nine():
 
 def test_hermite_segments_evaluate_as_drakes_piecewise_polynomial():
     """numpy's evaluation of the segments (values and derivatives, many times at once) against Drake's
-    ``PiecewisePolynomial`` of the same coefficients, to rounding (1e-12 relative); on a break, the
-    segment after it, or with ``from_left`` the one before it."""
+    ``PiecewisePolynomial`` of the same coefficients and against their Bézier curves, to rounding (1e-12
+    relative); on a break, the segment after it, or with ``from_left`` the one before it."""
     from fwemu_drake.fast import HermiteSegments
 
     rng = np.random.default_rng(3)
@@ -80,6 +80,13 @@ def test_hermite_segments_evaluate_as_drakes_piecewise_polynomial():
     for derivative in range(4):
         expected = drake.derivative(derivative).vector_values(t) if derivative else drake.vector_values(t)
         np.testing.assert_allclose(segments.values(t, derivative), expected, rtol=1e-12, atol=1e-12)
+    # The Bézier form the fast loop's source holds: the same values (Bernstein control points of the same
+    # polynomials), the segment after a break on it as well.
+    from pydrake.trajectories import CompositeTrajectory
+
+    bezier = CompositeTrajectory(segments.bezier_curves())
+    np.testing.assert_allclose(np.column_stack([bezier.value(ti)[:, 0] for ti in t]), segments.values(t),
+                               rtol=1e-12, atol=1e-12)
     c = segments.coefficients[0]  # the first segment at its end, from the left
     np.testing.assert_allclose(segments.values(0.2, 0, from_left=True)[:, 0], c @ 0.2 ** np.arange(8), rtol=1e-14)
     np.testing.assert_allclose(segments.values(0.2)[:, 0], segments.coefficients[1][:, 0], rtol=1e-14)
