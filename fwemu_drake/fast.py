@@ -15,7 +15,8 @@ simulated alone by error-controlled RK5, stopping at knots every
 third) fixes Hermite polynomials (degree 9 and 7) (:class:`ReferencePolynomials`,
 shareable across a sweep). One ``TrajectorySource`` feeds the law what it
 reads of them (:func:`law_reference`), one piece between pilot steps at a time
-(:func:`advance_fast`). The metrics and files are those of python mode; the
+(:func:`advance_fast`); a single run overlaps the aircraft's flight, on a
+thread, with the first part of the multicopter's. The metrics and files are those of python mode; the
 signals the loop does not carry as ports (``û``, ``Δ_n``) are computed from
 the log after the run by the controller's own functions."""
 
@@ -23,6 +24,7 @@ import dataclasses
 import functools
 import math
 import sys
+import threading
 import time
 from typing import TYPE_CHECKING
 
@@ -116,6 +118,15 @@ class HermiteSegments:
         return HermiteSegments(parts[0].knots, np.concatenate(padded, axis=1),
                                tuple(d for part in parts for d in part.row_degrees()))
 
+    @staticmethod
+    def concatenate(parts: list) -> "HermiteSegments":
+        """Consecutive segment sets (each starting at the knot where the one before ends) as one."""
+        if any(not np.isclose(a.knots[-1], b.knots[0], rtol=0.0, atol=1e-12) or a.row_degrees() != b.row_degrees()
+               for a, b in zip(parts, parts[1:])):
+            raise ValueError("HermiteSegments.concatenate needs consecutive segments with the same rows")
+        return HermiteSegments(np.concatenate([parts[0].knots] + [part.knots[1:] for part in parts[1:]]),
+                               np.concatenate([part.coefficients for part in parts]), parts[0].degrees)
+
     def values(self, t: np.ndarray, derivative: int = 0, from_left: bool = False) -> np.ndarray:
         """Values (rows, len(t)) of the polynomials or their ``derivative``-th derivative at the times ``t`` (s).
 
@@ -176,6 +187,17 @@ class ReferencePolynomials:
     pilot_inputs: np.ndarray
     """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
     build_time_s: float
+
+    @staticmethod
+    def concatenate(parts: list) -> "ReferencePolynomials":
+        """Consecutive pieces of one flight (each from the knot where the one before ends) as one; its
+        build time is theirs summed."""
+        return ReferencePolynomials(
+            values=HermiteSegments.concatenate([part.values for part in parts]),
+            state_segments=HermiteSegments.concatenate([part.state_segments for part in parts]),
+            knot_times=np.concatenate([parts[0].knot_times] + [part.knot_times[1:] for part in parts[1:]]),
+            pilot_times=parts[0].pilot_times, pilot_inputs=parts[0].pilot_inputs,
+            build_time_s=sum(part.build_time_s for part in parts))
 
     @functools.cached_property
     def aircraft_state(self) -> PiecewisePolynomial:
@@ -387,61 +409,134 @@ def _sorted_distinct(values: np.ndarray) -> np.ndarray:
     return values[np.r_[True, np.diff(values) > 0.0]]
 
 
-def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
-                                aircraft_accuracy: float = 1e-8) -> ReferencePolynomials:
-    """Simulates the aircraft alone (compiled) and fits its polynomials.
+class AircraftFlight:
+    """The aircraft flown alone (compiled), stopping at every knot: what the reference is fitted to.
 
     The aircraft is integrated by error-controlled RK5 at ``aircraft_accuracy``
     (not by the scenario's integrator: Hermite data must lie on one smooth
     trajectory, and a low-order trajectory's local errors, divided by ``h⁴``
-    in the snap, would dominate it), stopping at every knot. Each segment's
-    input is constant (knots sit at the pilot's steps), so the exact Taylor
-    data of both its ends, taken with that input by the reference extractor's
-    arithmetic, fixes its Hermite polynomials: ``p_AC`` to fourth order
-    (degree 9); ``ω_A``, ``R_WA`` and the state to third (degree 7).
+    in the snap, would dominate it), stopping at the :func:`knot_times`. The
+    flight ends early where the airspeed falls below ``limits.min_airspeed_m_s``
+    or the state stops being finite (:func:`fit_reference` then reports it).
+
+    :meth:`fly` may run on a thread of its own (Drake's ``AdvanceTo`` releases
+    the GIL): :func:`simulate_fast` integrates the multicopter on the knots
+    flown so far while the rest of the flight is integrated.
+    """
+
+    def __init__(self, scenario: Scenario, knot_period_s: float = 0.2, aircraft_accuracy: float = 1e-8):
+        self.scenario = scenario
+        self.params = aircraft_params(scenario)
+        x_A0, trim = aircraft_initial_state(scenario, self.params)
+        self.pilot_times, self.pilot_inputs = pilot_schedule(scenario, trim)
+        self.wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
+        self.planned_knots = knot_times(scenario, self.pilot_times, knot_period_s)
+        builder = DiagramBuilder()
+        pilot = builder.AddNamedSystem("pilot", PilotSchedule(self.pilot_times, self.pilot_inputs))
+        aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(self.params, self.wind))
+        builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
+        self._simulator = Simulator(builder.Build())
+        ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
+                                             max_step_size=knot_period_s), self._simulator)
+        self._aircraft_context = aircraft.GetMyMutableContextFromRoot(self._simulator.get_mutable_context())
+        self._aircraft_context.SetContinuousState(x_A0)
+        self.states = [x_A0]
+        """The states (13) at ``planned_knots[:len(states)]``, appended as they are flown."""
+        self.failure = ""
+        """Why the integrator stopped the flight, if it did."""
+        self.finished = False
+        self.flight_time_s = 0.0
+        """Wall time (s) the integration took."""
+        self._condition = threading.Condition()
+
+    def fly(self) -> None:
+        """Integrates knot after knot to the end of the run or to where the flight stops being valid."""
+        start = time.perf_counter()
+        min_airspeed = self.scenario.limits.min_airspeed_m_s
+        try:
+            for t in self.planned_knots[1:]:
+                try:
+                    self._simulator.AdvanceTo(t)
+                except RuntimeError as e:
+                    self.failure = f"the aircraft integrator failed ({e})"
+                    break
+                state = self._aircraft_context.get_continuous_state_vector().CopyToVector()
+                with self._condition:
+                    self.states.append(state)
+                    self._condition.notify_all()
+                with np.errstate(invalid="ignore"):
+                    airspeed = float(air_data_of_state(state, self.wind)[0])
+                if not (np.all(np.isfinite(state)) and airspeed >= min_airspeed):
+                    break  # located to the log period by fit_reference, from the polynomial
+        except Exception as e:  # noqa: BLE001 (on a thread: reported by fit_reference, not lost)
+            self.failure = f"the aircraft flight failed ({e!r})"
+        finally:
+            self.flight_time_s = time.perf_counter() - start
+            with self._condition:
+                self.finished = True
+                self._condition.notify_all()
+
+    def knots_flown_by(self, t: float) -> int:
+        """Waits until the flight has passed the knot at or after ``t`` (s) or has ended; returns how many
+        knot states there are then."""
+        needed = int(np.searchsorted(self.planned_knots, t - 1e-12)) + 1
+        with self._condition:
+            self._condition.wait_for(lambda: self.finished or len(self.states) >= needed)
+            return len(self.states)
+
+    def failure_time_s(self) -> float:
+        """Where the integrator stopped the flight (s)."""
+        return float(self._simulator.get_context().get_time())
+
+
+def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
+                                aircraft_accuracy: float = 1e-8) -> ReferencePolynomials:
+    """Simulates the aircraft alone (compiled, :class:`AircraftFlight`) and fits its polynomials
+    (:func:`fit_reference`): build once, share across a sweep.
+
+    Each segment's input is constant (knots sit at the pilot's steps), so the
+    exact Taylor data of both its ends, taken with that input by the reference
+    extractor's arithmetic, fixes its Hermite polynomials: ``p_AC`` to fourth
+    order (degree 9); ``ω_A``, ``R_WA`` and the state to third (degree 7).
 
     Raises:
         SimulationStopped: the aircraft's airspeed fell below
             ``limits.min_airspeed_m_s`` (or its state became non-finite): the
             aerodynamic model is singular there.
     """
+    start = time.perf_counter()
+    flight = AircraftFlight(scenario, knot_period_s, aircraft_accuracy)
+    flight.fly()
+    result = fit_reference(flight, 0, len(flight.states) - 1, whole=True)
+    result.build_time_s = time.perf_counter() - start
+    return result
+
+
+def fit_reference(flight: AircraftFlight, first: int, last: int, whole: bool) -> ReferencePolynomials:
+    """The reference polynomials on the segments between the knots ``first`` and ``last`` flown.
+
+    The airspeed singularity is located to the log period (as python mode's
+    per-step check) on these segments, and with ``whole`` a flight that ended
+    before the run's end is reported.
+
+    Raises:
+        SimulationStopped: as :func:`build_reference_polynomials`.
+    """
     from .simulation import SimulationStopped
 
-    start = time.perf_counter()
-    params = aircraft_params(scenario)
-    x_A0, trim = aircraft_initial_state(scenario, params)
-    times, inputs = pilot_schedule(scenario, trim)
-    wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
-    knots = knot_times(scenario, times, knot_period_s)
-    builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(times, inputs))
-    aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(params, wind))
-    builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
-    simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
-                                         max_step_size=knot_period_s), simulator)
-    aircraft_context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    aircraft_context.SetContinuousState(x_A0)
-    states = [x_A0]
+    scenario, wind = flight.scenario, flight.wind
+    times, inputs = flight.pilot_times, flight.pilot_inputs
     min_airspeed = scenario.limits.min_airspeed_m_s
 
     def stopped(t: float, why: str) -> SimulationStopped:
         return SimulationStopped(f"{why} at t = {t:.4f} s, while building the fast-mode reference", t)
 
-    for t in knots[1:]:
-        try:
-            simulator.AdvanceTo(t)
-        except RuntimeError as e:
-            raise stopped(simulator.get_context().get_time(), f"the aircraft integrator failed ({e})") from None
-        states.append(aircraft_context.get_continuous_state_vector().CopyToVector())
-        with np.errstate(invalid="ignore"):
-            airspeed = float(air_data_of_state(states[-1], wind)[0])
-        if not (np.all(np.isfinite(states[-1])) and airspeed >= min_airspeed):
-            break  # located to the log period below, from the polynomial
-    states = np.column_stack(states)
-    segments = states.shape[1] - 1
-    knots = knots[: segments + 1]
-    extractor = FastCameraReference(params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
+    if whole and flight.failure:
+        raise stopped(flight.failure_time_s(), flight.failure)
+    states = np.column_stack(flight.states[first:last + 1])
+    knots = flight.planned_knots[first:last + 1]
+    segments = len(knots) - 1
+    extractor = FastCameraReference(flight.params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
     # Each segment's input is constant, so both of its ends are expanded with it: the data at a knot
     # serves the segments on either side of it, except at a pilot step, where the segment ending
     # there gets its own expansion with the input before the step.
@@ -466,18 +561,19 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
     result = ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot_times=times,
                                   pilot_inputs=inputs, build_time_s=0.0)
     # The airspeed singularity, located to the log period (as python mode's per-step check).
-    samples = np.arange(0.0, knots[-1] + 1e-9, scenario.log_period_s)
+    period = scenario.log_period_s
+    samples = np.arange(np.ceil(knots[0] / period - 1e-9) * period, knots[-1] + 1e-9, period)
     with np.errstate(invalid="ignore"):
         sampled = result.aircraft_states_at(samples)
         airspeeds = air_data_of_state(sampled, wind)[0]
         bad = ~np.isfinite(sampled).all(axis=0) | ~(airspeeds >= min_airspeed)
-    if bad.any() or knots[-1] < scenario.duration_s - 1e-9:
+    short = whole and knots[-1] < scenario.duration_s - 1e-9
+    if bad.any() or short:
         i = int(np.argmax(bad)) if bad.any() else len(samples) - 1
         if not np.isfinite(sampled[:, i]).all():
             raise stopped(float(samples[i]), "diverged: the aircraft state became non-finite")
         raise stopped(float(samples[i]), f"singular: aircraft airspeed fell to {airspeeds[i]:.3g} m/s "
                       f"(< limits.min_airspeed_m_s = {min_airspeed}; the aerodynamic model is singular at V = 0)")
-    result.build_time_s = time.perf_counter() - start
     return result
 
 
@@ -553,7 +649,17 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
         knot_period_s: knot spacing (s) when the polynomials are built here.
     """
     polynomials = polynomials or build_reference_polynomials(scenario, knot_period_s)
+    return _wire_fast_diagram(scenario, polynomials, _compiled_systems(scenario))
+
+
+def _compiled_systems(scenario: Scenario) -> tuple[MulticopterParams, SymbolicVectorSystem, SymbolicVectorSystem]:
+    """``(params, law, extended multicopter)`` of a scenario: the compiled systems, which need no reference."""
     params = multicopter_params(scenario)
+    return params, symbolic_controller_law(params, scenario), symbolic_extended_multicopter(params, scenario)
+
+
+def _wire_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials, systems: tuple) -> FastEmulation:
+    params, law, extended = systems
     builder = DiagramBuilder()
 
     def mux(sources):
@@ -565,8 +671,8 @@ def build_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | N
     law_curves = law_reference(polynomials.values, scenario.controller).bezier_curves()
     law_trajectory = CompositeTrajectory(law_curves)
     source = builder.AddNamedSystem("reference", TrajectorySource(law_trajectory))  # LAW_REFERENCE_SIZE
-    controller = builder.AddNamedSystem("controller", symbolic_controller_law(params, scenario))
-    multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(params, scenario))
+    controller = builder.AddNamedSystem("controller", law)
+    multicopter = builder.AddNamedSystem("multicopter", extended)
     builder.Connect(mux([multicopter.get_output_port(), source.get_output_port()]), controller.get_input_port())
     builder.Connect(controller.get_output_port(), multicopter.get_input_port())
     # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
@@ -692,12 +798,74 @@ def _progress_monitor(emulation: FastEmulation):
     return monitor
 
 
+HEAD_FRACTION = 1.0 / 6.0
+"""Share of the run the multicopter first integrates on while the aircraft flies the rest on a thread
+(:func:`_fly_and_emulate`). The compiled aircraft flies ~7× faster than the compiled loop runs, so
+the rest of the flight is done before the multicopter gets there."""
+
+
+def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simulator, FastEmulation]:
+    """Builds the reference while the multicopter is integrated on it: the aircraft flies on a thread
+    (:class:`AircraftFlight`); the multicopter runs through the first :data:`HEAD_FRACTION` of the run
+    as soon as those knots are flown, then, once the flight is done and fitted, through the rest.
+
+    The same results as building the reference first (the head ends on a knot, which is on every
+    log period's grid, so a fixed-step integrator takes the same steps); the cost reported counts
+    the flight and the fits, however they overlapped. Returns the advanced simulator and its
+    emulation (holding the whole run's polynomials).
+
+    Raises:
+        SimulationStopped: as :func:`build_reference_polynomials`, before the rest of the run.
+    """
+    flight = AircraftFlight(scenario)
+    flyer = threading.Thread(target=flight.fly, name="fwemu aircraft flight", daemon=True)
+    flyer.start()
+    try:
+        systems = _compiled_systems(scenario)  # while the aircraft flies
+        flown = flight.knots_flown_by(HEAD_FRACTION * scenario.duration_s)
+        fit_start = time.perf_counter()
+        if flight.finished:  # a short run, or the flight ended early: nothing to overlap
+            flyer.join()
+            head = fit_reference(flight, 0, len(flight.states) - 1, whole=True)
+            rest = None
+        else:
+            head, rest = fit_reference(flight, 0, flown - 1, whole=False), flown - 1
+        head.build_time_s = time.perf_counter() - fit_start
+        emulation = _wire_fast_diagram(scenario, head, systems)
+        simulator = Simulator(emulation.diagram)
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
+        restart_fast_run(simulator, emulation, scenario)
+        if progress:
+            simulator.set_monitor(_progress_monitor(emulation))
+        if not advance(simulator, emulation, float(head.knot_times[-1])) or rest is None:
+            return simulator, emulation
+        flyer.join()
+        fit_start = time.perf_counter()
+        tail = fit_reference(flight, rest, len(flight.states) - 1, whole=True)
+        tail.build_time_s = time.perf_counter() - fit_start + flight.flight_time_s
+        _extend_reference(emulation, ReferencePolynomials.concatenate([head, tail]))
+        advance(simulator, emulation, scenario.duration_s)
+        return simulator, emulation
+    finally:
+        flyer.join()
+
+
+def _extend_reference(emulation: FastEmulation, polynomials: ReferencePolynomials) -> None:
+    """Gives a fast-mode emulation the polynomials of a longer stretch of the same flight."""
+    emulation.polynomials = polynomials
+    emulation.law_curves = law_reference(polynomials.values, emulation.scenario.controller).bezier_curves()
+    emulation.law_trajectory = CompositeTrajectory(emulation.law_curves)
+    emulation.fed_piece = ()  # the source's piece is fed anew, from the new curves
+
+
 def simulate_fast(scenario: Scenario, *, progress: bool = False,
                   polynomials: ReferencePolynomials | None = None) -> "RunResult":
     """Runs a scenario in fast mode; returns the same :class:`~fwemu_drake.simulation.RunResult` as python mode.
 
     The cost reported includes building the reference polynomials (unless
-    ``polynomials`` is given, as in a sweep that shares them). The singularity
+    ``polynomials`` is given, as in a sweep that shares them); built here, the
+    aircraft flies on a second thread while the multicopter runs through the
+    first part of the run (:func:`_fly_and_emulate`). The singularity
     and divergence checks of python mode (:func:`~fwemu_drake.simulation.first_stop`)
     run on the whole log after the integration, not at every step (a Python
     monitor per step would cost a fifth of the run): the run is cut at the
@@ -710,20 +878,30 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     from .simulation import RunLog, finish_run, first_stop
 
     wall_start = time.perf_counter()
-    simulator, emulation = fast_simulator(scenario, polynomials)
+    state: dict = {}
+
+    def advance(simulator: Simulator, emulation: FastEmulation, t_final: float) -> bool:
+        try:
+            advance_fast(simulator, emulation, t_final)
+            return True
+        except RuntimeError as e:
+            context = simulator.get_context()
+            state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
+            return False
+
+    if polynomials is not None:
+        simulator, emulation = fast_simulator(scenario, polynomials)
+        if progress:
+            simulator.set_monitor(_progress_monitor(emulation))
+        advance(simulator, emulation, scenario.duration_s)  # fast_simulator has initialised it
+    else:
+        simulator, emulation = _fly_and_emulate(scenario, progress, advance)
     polynomials = emulation.polynomials
     mc_params = emulation.multicopter_params
     times, inputs = polynomials.pilot_times, polynomials.pilot_inputs
     wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
     context = simulator.get_mutable_context()
-    state: dict = {}
-    if progress:
-        simulator.set_monitor(_progress_monitor(emulation))
-    try:
-        advance_fast(simulator, emulation, scenario.duration_s)  # fast_simulator has initialised it
-    except RuntimeError as e:
-        state["reason"], state["time"] = f"the integrator failed: {e}", context.get_time()
     log = emulation.logger.FindLog(context)
     t, data = log.sample_times().copy(), log.data()
     logs = {name: data[rows] for name, rows in emulation.log_rows.items()}
