@@ -97,7 +97,7 @@ def controller_costs() -> dict:
     law = fast.controller.get_output_port().Eval(fast_law_context)
     R_WM = fast.multicopter.get_output_port().Eval(fast.multicopter.GetMyContextFromRoot(fast_context))[
         EXTENDED_STATE_SIZE:MULTICOPTER_OUTPUT_SIZE]
-    input_map.get_input_port().FixValue(input_map_context, np.concatenate([x_hat, R_WM, law]))
+    input_map.get_input_port().FixValue(input_map_context, np.concatenate([x_hat, R_WM, law[:9]]))
     dummy = input_map_context.get_continuous_state_vector().CopyToVector()
 
     def fast_input_map():
@@ -172,12 +172,10 @@ def both_modes() -> dict:
 
 
 INTEGRATOR_SETTINGS = {
-    "rk3_10ms (the scenarios')": ["simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, "
-                                  "max_step_size: 0.01}"],
+    "rk3_5ms (the loop's)": ["simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, "
+                              "max_step_size: 0.005}"],
+    "rk3_10ms": ["simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, max_step_size: 0.01}"],
     "rk5_10ms": ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, max_step_size: 0.01}"],
-    "rk3_5ms": ["simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, max_step_size: 0.005}"],
-    "rk5_20ms_log_50hz": ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, "
-                          "max_step_size: 0.02}", "log_period_s: 0.02"],
 }
 """Integrator settings of the loop weighed against the modes' agreement (``--integrators``)."""
 

@@ -42,7 +42,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import BezierCurve, CompositeTrajectory, PiecewisePolynomial
 
-from .dfl_controller import _coefficients, dfl_outputs
+from .dfl_controller import DFL_INTERMEDIATE_NAMES, _coefficients, dfl_outputs
 from .diagram import PilotSchedule, aircraft_initial_state, pilot_schedule
 from .fixed_wing import FixedWingPlant, air_data_of_state
 from .layouts import FIXED_WING_STATE_SIZE, MULTICOPTER_STATE_SIZE
@@ -290,6 +290,12 @@ EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + 2
 MULTICOPTER_OUTPUT_SIZE = EXTENDED_STATE_SIZE + 9
 """The extended multicopter's output: ``[x_M, χ]`` (17) and ``R_WM`` (9, row-major, from the unit quaternion)."""
 
+LAW_OUTPUT_SIZE = 18
+"""The compiled law's output: ``v`` and the heading terms (9,
+:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`), then ``R_WM`` (9) passed on from its input, so
+that the extended multicopter's input map reads the attitude's matrix instead of rebuilding it from the
+quaternion at every use (~2 % of a full evaluation)."""
+
 REFERENCE_VALUES_SIZE = 33
 """Rows of :attr:`ReferencePolynomials.values`: ``p_AC`` and its four derivatives (15, W), ``ω_A`` (3, body),
 ``R_WA`` (9, row-major), and ``ċ2, c̈2`` (6, W; ``c2`` itself is ``R_WA`` 's second column)."""
@@ -324,7 +330,8 @@ def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> Sy
     Input ``[x_M, χ, R_WM, law reference]`` (:data:`MULTICOPTER_OUTPUT_SIZE` +
     :data:`LAW_REFERENCE_SIZE`: the extended multicopter's output, then the
     reference source's, :func:`law_reference`); output the commanded ``v`` and the heading terms
-    (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`). ``R_WM`` comes
+    (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`), then ``R_WM`` passed on
+    (:data:`LAW_OUTPUT_SIZE`). ``R_WM`` comes
     with the multicopter's output and the aircraft camera's axes with the
     derivatives of ``c2`` from the polynomials (python mode computes the same
     from ``q_WA, ω_A, ω̇_A``,
@@ -345,15 +352,15 @@ def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> Sy
         # the attitude slots are not read (the axes replace them).
         zero = 0.0 * eref[0]
         reference = np.concatenate([np.full(12, zero), eref[0:3], np.full(4, zero), eref[3:6], np.full(3, zero)])
-        return _stateless(np.concatenate([side, ref]),
-                          dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever))
+        law = dfl_intermediates(ex, echi, reference, eR, eaxes, params, coefficients, lever)
+        return _stateless(np.concatenate([side, ref]), np.concatenate([law, eR]))
 
 
 def symbolic_extended_multicopter(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
     """The multicopter, the compensator and the law's input map, as one SymbolicVectorSystem.
 
     State ``[x_M, χ]`` (:data:`EXTENDED_STATE_SIZE`); input the controller law's
-    output (``v`` and the heading terms, 9); dynamics those of the
+    output (``v``, the heading terms and ``R_WM``, :data:`LAW_OUTPUT_SIZE`); dynamics those of the
     multicopter's and the compensator's ``ToSymbolic()`` forms, driven by
     ``T = χ₀`` and by ``û = [T̈, τ, φ̇_G, θ̇_G]`` from
     :func:`~fwemu_drake.dfl_controller.dfl_outputs` at the system's own state
@@ -362,16 +369,16 @@ def symbolic_extended_multicopter(params: MulticopterParams, scenario: Scenario)
     (:data:`MULTICOPTER_OUTPUT_SIZE`), a function of the state alone.
     """
     from .compensator import DynamicCompensator
-    from .dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_outputs
     from .multicopter_gimbal import MulticopterGimbalPlant
 
     lever = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
     state, estate = _variables(EXTENDED_STATE_SIZE, "x")
-    law, elaw = _variables(len(DFL_INTERMEDIATE_NAMES), "v")
+    law, elaw = _variables(LAW_OUTPUT_SIZE, "v")
+    intermediates = len(DFL_INTERMEDIATE_NAMES)
     ex, echi = estate[0:MULTICOPTER_STATE_SIZE], estate[MULTICOPTER_STATE_SIZE:]
     with _quiet_symbolic():
         R_WM = rotation_matrix_from_unit_quaternion(ex[3:7]).reshape(-1)
-        u_hat = dfl_outputs(ex, echi, R_WM, elaw, params)[0]
+        u_hat = dfl_outputs(ex, echi, elaw[intermediates:], elaw[:intermediates], params)[0]
         plant = MulticopterGimbalPlant(params, camera_lever_arm_m=lever).ToSymbolic()
         context = plant.CreateDefaultContext()
         context.SetContinuousState(ex)
@@ -617,8 +624,8 @@ class FastEmulation:
     """The extended multicopter (:func:`symbolic_extended_multicopter`): state ``[x_M, χ]``, output
     ``[x_M, χ, R_WM]`` (:data:`MULTICOPTER_OUTPUT_SIZE`)."""
     controller: SymbolicVectorSystem
-    """The law (:func:`symbolic_controller_law`): output ``v`` (6) and the heading terms
-    (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`)."""
+    """The law (:func:`symbolic_controller_law`): output ``v`` (6), the heading terms
+    (:data:`~fwemu_drake.dfl_controller.DFL_INTERMEDIATE_NAMES`) and ``R_WM`` passed on (:data:`LAW_OUTPUT_SIZE`)."""
     logger: VectorLogSink
     """Logs ``[multicopter output, controller output]`` every ``log_period_s`` (the reference's values
     at the log times come from ``polynomials.values``)."""
@@ -928,7 +935,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
         t, x_M, chi, x_A, reference, camera = t[:k], x_M[:, :k], chi[:, :k], x_A[:, :k], reference[:, :k], camera[:, :k]
         context.SetTime(float(t[-1]))  # the run ends, as in python mode, where it stopped
     # û and Δ_n from the logged states and law outputs, by the controller's own functions (vectorised).
-    R_WM, law = logs["multicopter"][EXTENDED_STATE_SIZE:, :k], logs["controller"][:, :k]
+    R_WM, law = logs["multicopter"][EXTENDED_STATE_SIZE:, :k], logs["controller"][:len(DFL_INTERMEDIATE_NAMES), :k]
     with np.errstate(all="ignore"):
         control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, mc_params)
     signals = {

@@ -115,16 +115,16 @@ def test_law_reference_folds_the_position_rows_into_the_feedforward():
     np.testing.assert_allclose(folded.polynomial().vector_values(t), folded.values(t), rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("integrator, tolerance_m", [
-    ("runge_kutta5", 1e-8),  # both modes integrate exactly the same maths: agreement to 1e-8 m
-    ("runge_kutta3", 1e-5),  # the shipped setting: the gap is RK3's own error (~2e-6 m after 0.5 s)
+@pytest.mark.parametrize("integrator, step_s, tolerance_m", [
+    ("runge_kutta5", 0.01, 1e-8),  # both modes integrate exactly the same maths: agreement to 1e-8 m
+    ("runge_kutta3", 0.005, 1e-6),  # the loop's setting: the gap is RK3's own error (2.1e-7 m after 0.5 s)
 ])
-def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, tolerance_m):
-    """0.5 s of the loop in both modes, same fixed 10 ms step. Fast mode integrates the aircraft alone by RK5 at
+def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, step_s, tolerance_m):
+    """0.5 s of the loop in both modes, the same fixed step. Fast mode integrates the aircraft alone by RK5 at
     1e-8 and python mode with the scenario's integrator, so the gap is the scenario integrator's error; every
     logged signal has the same layout."""
     overrides = ["duration_s: 0.5", f"simulator_config: {{integration_scheme: {integrator}, "
-                 "use_error_control: false, max_step_size: 0.01}"]
+                 f"use_error_control: false, max_step_size: {step_s}}}"]
     python = simulate(load_scenario(LOOP, overrides=overrides))
     fast = simulate(load_scenario(LOOP, overrides=overrides + ["simulation_mode: fast"]))
     assert fast.metrics["simulation_mode"] == "fast" and python.metrics["simulation_mode"] == "python"
