@@ -107,6 +107,10 @@ class HermiteSegments:
         return HermiteSegments(self.knots, self.coefficients[..., order:] * weights,
                                tuple(max(d - order, 0) for d in self.row_degrees()))
 
+    def rows(self, selection: slice) -> "HermiteSegments":
+        """The segments of some rows only."""
+        return HermiteSegments(self.knots, self.coefficients[:, selection], self.row_degrees()[selection])
+
     @staticmethod
     def stack(parts: list) -> "HermiteSegments":
         """The rows of several segment sets on the same knots, one above the other."""
@@ -640,7 +644,8 @@ class FastEmulation:
     scenario: Scenario
     multicopter_params: MulticopterParams
     aircraft_params: FixedWingParams
-    polynomials: ReferencePolynomials
+    polynomials: ReferencePolynomials | None
+    """The reference (None only while :func:`simulate_fast` waits for the first knots of its flight)."""
     fed_piece: tuple = ()
     """``(start, end)`` (s) of the reference piece the source holds."""
 
@@ -665,7 +670,10 @@ def _compiled_systems(scenario: Scenario) -> tuple[MulticopterParams, SymbolicVe
     return params, symbolic_controller_law(params, scenario), symbolic_extended_multicopter(params, scenario)
 
 
-def _wire_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials, systems: tuple) -> FastEmulation:
+def _wire_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials | None,
+                       systems: tuple) -> FastEmulation:
+    """The fast Diagram around ``systems`` (:func:`_compiled_systems`); with ``polynomials`` None its source
+    holds zeros until :func:`_extend_reference` gives it a reference (which a run needs first)."""
     params, law, extended = systems
     builder = DiagramBuilder()
 
@@ -675,8 +683,12 @@ def _wire_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials, sy
             builder.Connect(source, m.get_input_port(i))
         return m.get_output_port()
 
-    law_curves = law_reference(polynomials.values, scenario.controller).bezier_curves()
-    law_trajectory = CompositeTrajectory(law_curves)
+    if polynomials is None:
+        law_curves = []
+        law_trajectory = CompositeTrajectory([BezierCurve(0.0, scenario.duration_s, np.zeros((LAW_REFERENCE_SIZE, 1)))])
+    else:
+        law_curves = law_reference(polynomials.values, scenario.controller).bezier_curves()
+        law_trajectory = CompositeTrajectory(law_curves)
     source = builder.AddNamedSystem("reference", TrajectorySource(law_trajectory))  # LAW_REFERENCE_SIZE
     controller = builder.AddNamedSystem("controller", law)
     multicopter = builder.AddNamedSystem("multicopter", extended)
@@ -689,7 +701,7 @@ def _wire_fast_diagram(scenario: Scenario, polynomials: ReferencePolynomials, sy
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
     diagram = builder.Build()
     diagram.set_name(f"emulation_{scenario.name}_fast")
-    whole_run = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
+    whole_run = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1])) if polynomials else ()
     return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, law_curves, law_trajectory,
                          scenario, params, aircraft_params(scenario), polynomials, whole_run)
 
@@ -828,7 +840,10 @@ def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simul
     flyer = threading.Thread(target=flight.fly, name="fwemu aircraft flight", daemon=True)
     flyer.start()
     try:
-        systems = _compiled_systems(scenario)  # while the aircraft flies
+        # While the aircraft flies: the compiled systems, their Diagram and its simulator.
+        emulation = _wire_fast_diagram(scenario, None, _compiled_systems(scenario))
+        simulator = Simulator(emulation.diagram)
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
         flown = flight.knots_flown_by(HEAD_FRACTION * scenario.duration_s)
         fit_start = time.perf_counter()
         if flight.finished:  # a short run, or the flight ended early: nothing to overlap
@@ -838,9 +853,7 @@ def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simul
         else:
             head, rest = fit_reference(flight, 0, flown - 1, whole=False), flown - 1
         head.build_time_s = time.perf_counter() - fit_start
-        emulation = _wire_fast_diagram(scenario, head, systems)
-        simulator = Simulator(emulation.diagram)
-        ApplySimulatorConfig(scenario.simulator_config, simulator)
+        _extend_reference(emulation, head)
         restart_fast_run(simulator, emulation, scenario)
         if progress:
             simulator.set_monitor(_progress_monitor(emulation))
@@ -924,7 +937,7 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     reference = np.concatenate([
         x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
         x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
-        polynomials.values.values(t, 1, from_left=True)[15:18]])
+        polynomials.values.rows(slice(15, 18)).values(t, 1, from_left=True)])  # ω̇_A
     with np.errstate(all="ignore"):  # a run that went singular logged garbage after it; it is cut below
         camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
     stop = first_stop(scenario.limits, mc_params, x_M, chi, camera[0:3], reference[0:3])
