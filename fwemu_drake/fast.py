@@ -487,13 +487,12 @@ class AircraftFlight:
                 self.finished = True
                 self._condition.notify_all()
 
-    def knots_flown_by(self, t: float) -> int:
-        """Waits until the flight has passed the knot at or after ``t`` (s) or has ended; returns how many
-        knot states there are then."""
-        needed = int(np.searchsorted(self.planned_knots, t - 1e-12)) + 1
+    def knots_flown_beyond(self, count: int) -> tuple[int, bool]:
+        """Waits until more than ``count`` knot states are flown or the flight has ended; returns how many
+        there are then and whether it has ended (read together)."""
         with self._condition:
-            self._condition.wait_for(lambda: self.finished or len(self.states) >= needed)
-            return len(self.states)
+            self._condition.wait_for(lambda: self.finished or len(self.states) > count)
+            return len(self.states), self.finished
 
     def failure_time_s(self) -> float:
         """Where the integrator stopped the flight (s)."""
@@ -544,6 +543,8 @@ def fit_reference(flight: AircraftFlight, first: int, last: int, whole: bool) ->
 
     if whole and flight.failure:
         raise stopped(flight.failure_time_s(), flight.failure)
+    if last <= first:  # the flight ended on the last knot already fitted (its samples passed the checks)
+        raise stopped(float(flight.planned_knots[last]), "the aircraft flight ended early")
     states = np.column_stack(flight.states[first:last + 1])
     knots = flight.planned_knots[first:last + 1]
     segments = len(knots) - 1
@@ -817,24 +818,19 @@ def _progress_monitor(emulation: FastEmulation):
     return monitor
 
 
-HEAD_FRACTION = 1.0 / 6.0
-"""Share of the run the multicopter first integrates on while the aircraft flies the rest on a thread
-(:func:`_fly_and_emulate`). The compiled aircraft flies ~7× faster than the compiled loop runs, so
-the rest of the flight is done before the multicopter gets there."""
-
-
 def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simulator, FastEmulation]:
     """Builds the reference while the multicopter is integrated on it: the aircraft flies on a thread
-    (:class:`AircraftFlight`); the multicopter runs through the first :data:`HEAD_FRACTION` of the run
-    as soon as those knots are flown, then, once the flight is done and fitted, through the rest.
+    (:class:`AircraftFlight`), and the multicopter runs, stretch by stretch, through the knots flown so
+    far (the compiled aircraft flies ~7× faster than the compiled loop runs, so there are three or
+    four stretches, and the multicopter never waits past the first).
 
-    The same results as building the reference first (the head ends on a knot, which is on every
-    log period's grid, so a fixed-step integrator takes the same steps); the cost reported counts
-    the flight and the fits, however they overlapped. Returns the advanced simulator and its
+    The same results as building the reference first, to rounding (each stretch ends on a knot, which
+    is on every log period's grid, so a fixed-step integrator takes the same steps); the cost reported
+    counts the flight and the fits, however they overlapped. Returns the advanced simulator and its
     emulation (holding the whole run's polynomials).
 
     Raises:
-        SimulationStopped: as :func:`build_reference_polynomials`, before the rest of the run.
+        SimulationStopped: as :func:`build_reference_polynomials`, before the stretch it concerns.
     """
     flight = AircraftFlight(scenario)
     flyer = threading.Thread(target=flight.fly, name="fwemu aircraft flight", daemon=True)
@@ -844,27 +840,26 @@ def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simul
         emulation = _wire_fast_diagram(scenario, None, _compiled_systems(scenario))
         simulator = Simulator(emulation.diagram)
         ApplySimulatorConfig(scenario.simulator_config, simulator)
-        flown = flight.knots_flown_by(HEAD_FRACTION * scenario.duration_s)
-        fit_start = time.perf_counter()
-        if flight.finished:  # a short run, or the flight ended early: nothing to overlap
-            flyer.join()
-            head = fit_reference(flight, 0, len(flight.states) - 1, whole=True)
-            rest = None
-        else:
-            head, rest = fit_reference(flight, 0, flown - 1, whole=False), flown - 1
-        head.build_time_s = time.perf_counter() - fit_start
-        _extend_reference(emulation, head)
-        restart_fast_run(simulator, emulation, scenario)
-        if progress:
-            simulator.set_monitor(_progress_monitor(emulation))
-        if not advance(simulator, emulation, float(head.knot_times[-1])) or rest is None:
-            return simulator, emulation
+        parts: list[ReferencePolynomials] = []
+        fitted = 1  # knot states fitted so far (the first part starts at the first knot)
+        while True:
+            flown, finished = flight.knots_flown_beyond(fitted)
+            finished = finished or flown == len(flight.planned_knots)  # the last knot is in: nothing can follow
+            fit_start = time.perf_counter()
+            part = fit_reference(flight, fitted - 1, flown - 1, whole=finished)
+            part.build_time_s = time.perf_counter() - fit_start
+            parts.append(part)
+            _extend_reference(emulation, ReferencePolynomials.concatenate(parts))
+            if len(parts) == 1:
+                restart_fast_run(simulator, emulation, scenario)
+                if progress:
+                    simulator.set_monitor(_progress_monitor(emulation))
+            end = scenario.duration_s if finished else float(part.knot_times[-1])
+            if not advance(simulator, emulation, end) or finished:
+                break
+            fitted = flown
         flyer.join()
-        fit_start = time.perf_counter()
-        tail = fit_reference(flight, rest, len(flight.states) - 1, whole=True)
-        tail.build_time_s = time.perf_counter() - fit_start + flight.flight_time_s
-        _extend_reference(emulation, ReferencePolynomials.concatenate([head, tail]))
-        advance(simulator, emulation, scenario.duration_s)
+        emulation.polynomials.build_time_s += flight.flight_time_s
         return simulator, emulation
     finally:
         flyer.join()

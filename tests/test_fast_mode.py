@@ -194,19 +194,31 @@ def test_fast_mode_stops_at_the_aircraft_airspeed_singularity():
 
 
 def test_the_reference_built_while_the_multicopter_runs_gives_what_a_prebuilt_one_gives():
-    """``simulate`` flies the aircraft on a thread while the multicopter runs through the first part of the
-    run: the same reference to the bit, the same trajectory to rounding (1e-9 m; signals 1e-6 relative), and
-    the same stop at a stall after that part, or within it, as when the polynomials are built first."""
-    from fwemu_drake.fast import HEAD_FRACTION, build_reference_polynomials, simulate_fast
+    """``simulate`` flies the aircraft on a thread while the multicopter runs, stretch by stretch, through the
+    knots flown so far: the same reference and trajectory to rounding (a stretch's Hermite solve rounds
+    differently from the whole run's; 1e-9 m, signals 1e-6 relative), and the same stop at a stall late in
+    the flight or early in it, as when the polynomials are built first."""
+    import fwemu_drake.fast as fast_module
+    from fwemu_drake.fast import build_reference_polynomials, simulate_fast
     from fwemu_drake.simulation import SimulationStopped
 
+    stretches = []
+    original = fast_module._extend_reference
+
+    def counting(emulation, polynomials):
+        stretches.append(float(polynomials.knot_times[-1]))
+        original(emulation, polynomials)
+
     scenario = load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 3.0"])
-    overlapped = simulate(scenario)
+    fast_module._extend_reference = counting
+    try:
+        overlapped = simulate(scenario)
+    finally:
+        fast_module._extend_reference = original
+    assert len(stretches) >= 2 and stretches[0] < 3.0 and stretches[-1] == 3.0  # the run went in stretches
     polynomials = build_reference_polynomials(scenario)
     prebuilt = simulate_fast(scenario, polynomials=polynomials)
-    assert HEAD_FRACTION * 3.0 < polynomials.knot_times[-2]  # the run was in two parts
     np.testing.assert_array_equal(overlapped.log.t, prebuilt.log.t)
-    np.testing.assert_array_equal(overlapped.log["reference"], prebuilt.log["reference"])
     assert np.abs(overlapped.log["camera_pose"][0:3] - prebuilt.log["camera_pose"][0:3]).max() < 1e-9
     _assert_signals_agree(prebuilt, overlapped, prebuilt.log.signals, relative=1e-6)
     stall = load_scenario(LOOP, overrides=["simulation_mode: fast",
@@ -216,12 +228,13 @@ def test_the_reference_built_while_the_multicopter_runs_gives_what_a_prebuilt_on
     with pytest.raises(SimulationStopped) as prebuilt_stop:
         build_reference_polynomials(stall)
     assert str(overlapped_stop.value) == str(prebuilt_stop.value)
-    assert overlapped_stop.value.time_s > HEAD_FRACTION * 12.0
-    within_first_part = load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 60.0",
-                                                       "pilot: [{time_s: 0.0, elevator_rad: -0.25, thrust_N: 0.0}]"])
-    with pytest.raises(SimulationStopped) as early_stop:
-        simulate(within_first_part)
-    assert str(early_stop.value) == str(prebuilt_stop.value) and early_stop.value.time_s < HEAD_FRACTION * 60.0
+    early = load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 2.0",
+                                           "limits: {min_airspeed_m_s: 52.6}"])  # 52.5 m/s at t = 0
+    with pytest.raises(SimulationStopped) as overlapped_early:
+        simulate(early)
+    with pytest.raises(SimulationStopped) as prebuilt_early:
+        build_reference_polynomials(early)
+    assert str(overlapped_early.value) == str(prebuilt_early.value) and overlapped_early.value.time_s < 1.0
 
 
 def test_knots_fall_on_every_pilot_step_and_the_end():
