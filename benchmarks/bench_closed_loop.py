@@ -2,7 +2,7 @@
 
 Plain Python, no timing asserts (the machines are shared; compare the ratios of
 one run). Prints, for the `loop` scenario: the real-time factor of each mode
-(the fastest of three whole runs each, the modes interleaved; reference
+(the fastest of five whole runs each, the modes interleaved; reference
 building included in fast mode) and their ratio; the cost of one controller and one reference-extractor
 evaluation; how far the two modes drift apart (with the scenario's RK3, and
 with RK5 in both); and a sweep of N loop emulations with random initial
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
-WALL_RUNS = 3
+WALL_RUNS = 5
 """Runs of each mode, interleaved (python, fast, python, …); each mode's fastest gives its wall time
 and real-time factor."""
 
