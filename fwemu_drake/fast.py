@@ -15,8 +15,8 @@ simulated alone by error-controlled RK5, stopping at knots every
 third) fixes Hermite polynomials (degree 9 and 7) (:class:`ReferencePolynomials`,
 shareable across a sweep). One ``TrajectorySource`` feeds the law what it
 reads of them (:func:`law_reference`), one piece between pilot steps at a time
-(:func:`advance_fast`); a single run overlaps the aircraft's flight, on a
-thread, with the first part of the multicopter's. The metrics and files are those of python mode; the
+(:func:`advance_fast`); a single run flies the aircraft on a thread while the
+multicopter runs through the knots flown so far. The metrics and files are those of python mode; the
 signals the loop does not carry as ports (``û``, ``Δ_n``) are computed from
 the log after the run by the controller's own functions."""
 
@@ -879,8 +879,8 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
 
     The cost reported includes building the reference polynomials (unless
     ``polynomials`` is given, as in a sweep that shares them); built here, the
-    aircraft flies on a second thread while the multicopter runs through the
-    first part of the run (:func:`_fly_and_emulate`). The singularity
+    aircraft flies on a second thread while the multicopter runs, stretch by
+    stretch, through the knots flown so far (:func:`_fly_and_emulate`). The singularity
     and divergence checks of python mode (:func:`~fwemu_drake.simulation.first_stop`)
     run on the whole log after the integration, not at every step (a Python
     monitor per step would cost a fifth of the run): the run is cut at the
