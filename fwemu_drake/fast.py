@@ -26,13 +26,14 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (
     LogVectorOutput,
     Multiplexer,
@@ -53,6 +54,7 @@ from .rotation import quaternion_product, rotation_matrix_from_quaternion, rotat
 from .scenario import Scenario, aircraft_params, multicopter_params
 
 if TYPE_CHECKING:
+    from .dfl_controller import ControllerGains
     from .simulation import RunResult
 
 POSITION_ORDER = 4
@@ -191,6 +193,7 @@ class ReferencePolynomials:
     pilot_inputs: np.ndarray
     """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.diagram.pilot_schedule`)."""
     build_time_s: float
+    """The work (s) of building them: the flight's and the fits' (they may overlap a run's)."""
 
     @staticmethod
     def concatenate(parts: list) -> "ReferencePolynomials":
@@ -310,7 +313,7 @@ feedforward ``p⁗ + k₃ p‴ + k₂ p̈ + k₁ ṗ + k₀ p`` of ``p_AC`` (3, 
 ``ċ2, c̈2`` as in :attr:`ReferencePolynomials.values` (18)."""
 
 
-def law_reference(values: HermiteSegments, gains) -> HermiteSegments:
+def law_reference(values: HermiteSegments, gains: "ControllerGains") -> HermiteSegments:
     """The reference as the law reads it: :attr:`ReferencePolynomials.values` with the camera position's
     five rows folded into the one combination the law takes of them (:data:`LAW_REFERENCE_SIZE`).
 
@@ -436,6 +439,13 @@ class AircraftFlight:
     """
 
     def __init__(self, scenario: Scenario, knot_period_s: float = 0.2, aircraft_accuracy: float = 1e-8):
+        """Trims the aircraft and sets up its compiled simulator (nothing is integrated yet).
+
+        Args:
+            scenario: the scenario (its aircraft, pilot, wind, duration and limits).
+            knot_period_s: knot spacing (s) between the pilot's steps.
+            aircraft_accuracy: the RK5 integrator's target accuracy (relative).
+        """
         self.scenario = scenario
         self.params = aircraft_params(scenario)
         x_A0, trim = aircraft_initial_state(scenario, self.params)
@@ -457,15 +467,22 @@ class AircraftFlight:
         """Why the integrator stopped the flight, if it did."""
         self.finished = False
         self.flight_time_s = 0.0
-        """Wall time (s) the integration took."""
+        """CPU time (s) of the flight's own thread: its work, however it overlapped with another's."""
         self._condition = threading.Condition()
+        self._cancelled = threading.Event()
+
+    def cancel(self) -> None:
+        """Asks :meth:`fly` to stop after the knot it is integrating to (the run that needed it stopped)."""
+        self._cancelled.set()
 
     def fly(self) -> None:
         """Integrates knot after knot to the end of the run or to where the flight stops being valid."""
-        start = time.perf_counter()
+        start = time.thread_time()
         min_airspeed = self.scenario.limits.min_airspeed_m_s
         try:
             for t in self.planned_knots[1:]:
+                if self._cancelled.is_set():
+                    break
                 try:
                     self._simulator.AdvanceTo(t)
                 except RuntimeError as e:
@@ -482,7 +499,7 @@ class AircraftFlight:
         except Exception as e:  # noqa: BLE001 (on a thread: reported by fit_reference, not lost)
             self.failure = f"the aircraft flight failed ({e!r})"
         finally:
-            self.flight_time_s = time.perf_counter() - start
+            self.flight_time_s = time.thread_time() - start
             with self._condition:
                 self.finished = True
                 self._condition.notify_all()
@@ -503,6 +520,11 @@ def build_reference_polynomials(scenario: Scenario, knot_period_s: float = 0.2,
                                 aircraft_accuracy: float = 1e-8) -> ReferencePolynomials:
     """Simulates the aircraft alone (compiled, :class:`AircraftFlight`) and fits its polynomials
     (:func:`fit_reference`): build once, share across a sweep.
+
+    Args:
+        scenario: the scenario whose aircraft flight is fitted.
+        knot_period_s: knot spacing (s) between the pilot's steps.
+        aircraft_accuracy: the aircraft integrator's target accuracy (relative, RK5).
 
     Each segment's input is constant (knots sit at the pilot's steps), so the
     exact Taylor data of both its ends, taken with that input by the reference
@@ -574,7 +596,9 @@ def fit_reference(flight: AircraftFlight, first: int, last: int, whole: bool) ->
                                   pilot_inputs=inputs, build_time_s=0.0)
     # The airspeed singularity, located to the log period (as python mode's per-step check).
     period = scenario.log_period_s
-    samples = np.arange(np.ceil(knots[0] / period - 1e-9) * period, knots[-1] + 1e-9, period)
+    first_sample = np.ceil(knots[0] / period - 1e-9) + 0.0  # + 0.0: never a sample at −0.0 s
+    last_sample = np.floor(knots[-1] / period + 1e-9)
+    samples = np.arange(first_sample, last_sample + 1) * period  # the log's times, k · period, in any stretch
     with np.errstate(invalid="ignore"):
         sampled = result.aircraft_states_at(samples)
         airspeeds = air_data_of_state(sampled, wind)[0]
@@ -759,7 +783,8 @@ def _feed_piece(emulation: FastEmulation, t: float) -> tuple[float, bool]:
 
 
 def _feed_whole_run(emulation: FastEmulation) -> bool:
-    """Gives the source the whole run's reference unless it holds it already; returns whether it changed.
+    """Gives the source the whole run's reference (one trajectory) unless it holds it already; returns
+    whether it changed.
 
     What a plain ``Simulator.AdvanceTo`` should meet: the whole reference, whose only flaw is at a
     pilot step (a stage exactly at the step reads the segment after it), where a piece would end and
@@ -793,7 +818,7 @@ def advance_fast(simulator: Simulator, emulation: FastEmulation, t_final: float)
         context.SetTime(context.get_time())
 
 
-def camera_position_error_m(emulation: "FastEmulation", context) -> float:
+def camera_position_error_m(emulation: "FastEmulation", context: Context) -> float:
     """``|p_MC − p_AC|`` (m) at the root ``context``'s time (``p_AC`` from the polynomial)."""
     x_M = emulation.multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()[
         :MULTICOPTER_STATE_SIZE]
@@ -818,16 +843,33 @@ def _progress_monitor(emulation: FastEmulation):
     return monitor
 
 
-def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simulator, FastEmulation]:
+def _stretch_ends(scenario: Scenario, knots: np.ndarray, pilot_times: np.ndarray) -> np.ndarray:
+    """Where a stretch of :func:`_fly_and_emulate` may end (one flag per knot) without changing the
+    integration: at a pilot step (:func:`advance_fast` stops there anyway), at the end, and, for a
+    fixed-step integrator, at a time on both its step grid and the log period's grid. An
+    error-controlled integrator's steps depend on every stop, so it gets no other."""
+    flags = np.isin(knots, pilot_times) | (knots >= knots[-1])
+    config = scenario.simulator_config
+    if not config.use_error_control:
+        def on_grid(period: float) -> np.ndarray:
+            ratio = knots / period
+            return np.abs(ratio - np.round(ratio)) < 1e-9 * np.maximum(1.0, ratio)
+        flags |= on_grid(config.max_step_size) & on_grid(scenario.log_period_s)
+    return flags
+
+
+def _fly_and_emulate(scenario: Scenario, progress: bool,
+                     advance: Callable[[Simulator, "FastEmulation", float], bool]) -> tuple[Simulator, "FastEmulation"]:
     """Builds the reference while the multicopter is integrated on it: the aircraft flies on a thread
     (:class:`AircraftFlight`), and the multicopter runs, stretch by stretch, through the knots flown so
     far (the compiled aircraft flies ~7× faster than the compiled loop runs, so there are three or
-    four stretches, and the multicopter never waits past the first).
+    four stretches, and the multicopter waits only for the first).
 
-    The same results as building the reference first, to rounding (each stretch ends on a knot, which
-    is on every log period's grid, so a fixed-step integrator takes the same steps); the cost reported
-    counts the flight and the fits, however they overlapped. Returns the advanced simulator and its
-    emulation (holding the whole run's polynomials).
+    The same results as building the reference first, to rounding: a stretch ends only where the
+    integration is not changed by it (:func:`_stretch_ends`), so however the threads are timed the
+    steps are the same. The cost reported counts the flight's and the fits' work, however they
+    overlapped. ``advance(simulator, emulation, t)`` advances and returns False if the run failed.
+    Returns the advanced simulator and its emulation (holding the whole run's polynomials).
 
     Raises:
         SimulationStopped: as :func:`build_reference_polynomials`, before the stretch it concerns.
@@ -840,13 +882,19 @@ def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simul
         emulation = _wire_fast_diagram(scenario, None, _compiled_systems(scenario))
         simulator = Simulator(emulation.diagram)
         ApplySimulatorConfig(scenario.simulator_config, simulator)
+        ends = _stretch_ends(scenario, flight.planned_knots, flight.pilot_times)
         parts: list[ReferencePolynomials] = []
-        fitted = 1  # knot states fitted so far (the first part starts at the first knot)
+        reached, waited_for = 0, 1  # the knot the multicopter has reached; the knot states to wait for
         while True:
-            flown, finished = flight.knots_flown_beyond(fitted)
+            flown, finished = flight.knots_flown_beyond(waited_for - 1)
             finished = finished or flown == len(flight.planned_knots)  # the last knot is in: nothing can follow
+            candidates = np.flatnonzero(ends[reached + 1:flown]) + reached + 1
+            if not finished and candidates.size == 0:
+                waited_for = flown + 1  # no knot to stop at yet
+                continue
+            last = flown - 1 if finished else int(candidates[-1])
             fit_start = time.perf_counter()
-            part = fit_reference(flight, fitted - 1, flown - 1, whole=finished)
+            part = fit_reference(flight, reached, last, whole=finished)
             part.build_time_s = time.perf_counter() - fit_start
             parts.append(part)
             _extend_reference(emulation, ReferencePolynomials.concatenate(parts))
@@ -857,11 +905,12 @@ def _fly_and_emulate(scenario: Scenario, progress: bool, advance) -> tuple[Simul
             end = scenario.duration_s if finished else float(part.knot_times[-1])
             if not advance(simulator, emulation, end) or finished:
                 break
-            fitted = flown
+            reached, waited_for = last, last + 2
         flyer.join()
         emulation.polynomials.build_time_s += flight.flight_time_s
         return simulator, emulation
     finally:
+        flight.cancel()  # a run that stopped early needs no more of the flight
         flyer.join()
 
 

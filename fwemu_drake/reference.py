@@ -104,6 +104,12 @@ class FastCameraReference:
     """
 
     def __init__(self, params: FixedWingParams, camera_lever_arm_A: np.ndarray):
+        """Precomputes the model's constants.
+
+        Args:
+            params: the aircraft.
+            camera_lever_arm_A: ``t_AC``, camera position in the aircraft body (m).
+        """
         c = params.aero
         self.params = params
         self.lever = np.asarray(camera_lever_arm_A, dtype=float)

@@ -193,48 +193,72 @@ def test_fast_mode_stops_at_the_aircraft_airspeed_singularity():
     assert 6.0 < info.value.time_s < 7.0
 
 
-def test_the_reference_built_while_the_multicopter_runs_gives_what_a_prebuilt_one_gives():
+@pytest.fixture
+def flight_in_short_stretches(monkeypatch):
+    """The overlapped run made deterministic: the multicopter is shown the flight's knots three at a time,
+    once the whole flight is in (so no thread timing decides the stretches); returns the stretches' ends."""
+    from fwemu_drake.fast import AircraftFlight, _extend_reference
+
+    ends = []
+    flown_beyond = AircraftFlight.knots_flown_beyond
+
+    def three_at_a_time(self, count):
+        total, _ = flown_beyond(self, len(self.planned_knots))  # waits for the whole flight
+        shown = min(total, count + 3)
+        return shown, shown == total
+
+    def extend(emulation, polynomials):
+        ends.append(float(polynomials.knot_times[-1]))
+        _extend_reference(emulation, polynomials)
+
+    monkeypatch.setattr(AircraftFlight, "knots_flown_beyond", three_at_a_time)
+    monkeypatch.setattr("fwemu_drake.fast._extend_reference", extend)
+    return ends
+
+
+def test_the_reference_built_while_the_multicopter_runs_gives_what_a_prebuilt_one_gives(flight_in_short_stretches):
     """``simulate`` flies the aircraft on a thread while the multicopter runs, stretch by stretch, through the
-    knots flown so far: the same reference and trajectory to rounding (a stretch's Hermite solve rounds
-    differently from the whole run's; 1e-9 m, signals 1e-6 relative), and the same stop at a stall late in
-    the flight or early in it, as when the polynomials are built first."""
-    import fwemu_drake.fast as fast_module
+    knots flown so far: the same steps, the same trajectory to rounding (1e-9 m; a stretch's Hermite solve
+    rounds differently from the whole run's, ~1e-8 relative in the snap, which T̈ and τ read: signals to
+    1e-5 relative), and the same stops — at a stall in a later stretch, at t = 0 — as when the polynomials
+    are built first."""
     from fwemu_drake.fast import build_reference_polynomials, simulate_fast
     from fwemu_drake.simulation import SimulationStopped
 
-    stretches = []
-    original = fast_module._extend_reference
-
-    def counting(emulation, polynomials):
-        stretches.append(float(polynomials.knot_times[-1]))
-        original(emulation, polynomials)
-
     scenario = load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 3.0"])
-    fast_module._extend_reference = counting
-    try:
-        overlapped = simulate(scenario)
-    finally:
-        fast_module._extend_reference = original
-    assert len(stretches) >= 2 and stretches[0] < 3.0 and stretches[-1] == 3.0  # the run went in stretches
+    overlapped = simulate(scenario)
+    assert flight_in_short_stretches == pytest.approx([0.4, 1.0, 1.6, 2.2, 2.8, 3.0])  # knots every 0.2 s
     polynomials = build_reference_polynomials(scenario)
     prebuilt = simulate_fast(scenario, polynomials=polynomials)
     np.testing.assert_array_equal(overlapped.log.t, prebuilt.log.t)
+    assert overlapped.metrics["integrator_steps"] == prebuilt.metrics["integrator_steps"]
     assert np.abs(overlapped.log["camera_pose"][0:3] - prebuilt.log["camera_pose"][0:3]).max() < 1e-9
-    _assert_signals_agree(prebuilt, overlapped, prebuilt.log.signals, relative=1e-6)
-    stall = load_scenario(LOOP, overrides=["simulation_mode: fast",
-                                           "pilot: [{time_s: 0.0, elevator_rad: -0.25, thrust_N: 0.0}]"])
-    with pytest.raises(SimulationStopped) as overlapped_stop:
-        simulate(stall)
-    with pytest.raises(SimulationStopped) as prebuilt_stop:
-        build_reference_polynomials(stall)
-    assert str(overlapped_stop.value) == str(prebuilt_stop.value)
-    early = load_scenario(LOOP, overrides=["simulation_mode: fast", "duration_s: 2.0",
-                                           "limits: {min_airspeed_m_s: 52.6}"])  # 52.5 m/s at t = 0
-    with pytest.raises(SimulationStopped) as overlapped_early:
-        simulate(early)
-    with pytest.raises(SimulationStopped) as prebuilt_early:
-        build_reference_polynomials(early)
-    assert str(overlapped_early.value) == str(prebuilt_early.value) and overlapped_early.value.time_s < 1.0
+    _assert_signals_agree(prebuilt, overlapped, prebuilt.log.signals, relative=1e-5)
+    for overrides in (["pilot: [{time_s: 0.0, elevator_rad: -0.25, thrust_N: 0.0}]"],  # stalls at ~6.6 s
+                      ["duration_s: 2.0", "limits: {min_airspeed_m_s: 52.6}"]):  # 52.5 m/s at t = 0
+        stopping = load_scenario(LOOP, overrides=["simulation_mode: fast", *overrides])
+        with pytest.raises(SimulationStopped) as overlapped_stop:
+            simulate(stopping)
+        with pytest.raises(SimulationStopped) as prebuilt_stop:
+            build_reference_polynomials(stopping)
+        assert str(overlapped_stop.value) == str(prebuilt_stop.value)
+        assert overlapped_stop.value.time_s == prebuilt_stop.value.time_s
+
+
+def test_stretches_end_only_where_the_integration_stops_anyway():
+    """A fixed step of 3 ms and a 30 ms log period share no grid with knots every 0.2 s but at every 0.6 s;
+    an error-controlled integrator gets stretch ends at the pilot's steps and the end only."""
+    from fwemu_drake.fast import _stretch_ends
+
+    knots = np.round(np.arange(0.0, 2.01, 0.2), 12)
+    fixed = load_scenario(LOOP, overrides=["duration_s: 2.0", "log_period_s: 0.03", "simulator_config: "
+                                           "{integration_scheme: runge_kutta3, use_error_control: false, "
+                                           "max_step_size: 0.003}"])
+    np.testing.assert_array_equal(knots[_stretch_ends(fixed, knots, np.array([0.0, 1.4]))],
+                                  [0.0, 0.6, 1.2, 1.4, 1.8, 2.0])
+    adaptive = load_scenario(LOOP, overrides=["duration_s: 2.0", "simulator_config: {integration_scheme: "
+                                              "runge_kutta3, use_error_control: true, accuracy: 1.0e-6}"])
+    np.testing.assert_array_equal(knots[_stretch_ends(adaptive, knots, np.array([0.0, 1.4]))], [0.0, 1.4, 2.0])
 
 
 def test_knots_fall_on_every_pilot_step_and_the_end():
@@ -288,8 +312,9 @@ def test_restart_fast_run_equals_a_fresh_simulator(first_run_s):
 
 
 def test_fast_mode_stops_where_python_mode_stops():
-    """The loop at trim thrust: fast mode checks its log after the run and reports the same reason at the
-    same time as python mode's per-step monitor (SPEC §6: the thrust passes near zero at the top)."""
+    """The loop at trim thrust: fast mode checks its log after the run and reports the reason and time that
+    python mode's per-step monitor reports for this run (the message pinned here, as measured in python
+    mode; SPEC §6: the thrust passes near zero at the top)."""
     from fwemu_drake.simulation import SimulationStopped
 
     scenario = load_scenario(LOOP, overrides=["simulation_mode: fast", "pilot: [{time_s: 0.0, elevator_rad: -0.25}]"])
