@@ -451,6 +451,9 @@ class AircraftFlight:
         x_A0, trim = aircraft_initial_state(scenario, self.params)
         self.pilot_times, self.pilot_inputs = pilot_schedule(scenario, trim)
         self.wind = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
+        self.extractor = FastCameraReference(self.params, np.asarray(scenario.aircraft.camera_lever_arm_m,
+                                                                     dtype=float))
+        """The reference extractor's arithmetic the knots are expanded with."""
         self.planned_knots = knot_times(scenario, self.pilot_times, knot_period_s)
         builder = DiagramBuilder()
         pilot = builder.AddNamedSystem("pilot", PilotSchedule(self.pilot_times, self.pilot_inputs))
@@ -570,7 +573,7 @@ def fit_reference(flight: AircraftFlight, first: int, last: int, whole: bool) ->
     states = np.column_stack(flight.states[first:last + 1])
     knots = flight.planned_knots[first:last + 1]
     segments = len(knots) - 1
-    extractor = FastCameraReference(flight.params, np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float))
+    extractor = flight.extractor
     # Each segment's input is constant, so both of its ends are expanded with it: the data at a knot
     # serves the segments on either side of it, except at a pilot step, where the segment ending
     # there gets its own expansion with the input before the step.
@@ -915,9 +918,13 @@ def _fly_and_emulate(scenario: Scenario, progress: bool,
 
 
 def _extend_reference(emulation: FastEmulation, polynomials: ReferencePolynomials) -> None:
-    """Gives a fast-mode emulation the polynomials of a longer stretch of the same flight."""
+    """Gives a fast-mode emulation the polynomials of a longer stretch of the same flight (the curves of
+    the segments it holds already are kept)."""
+    held = len(emulation.law_curves)
+    new = HermiteSegments(polynomials.values.knots[held:], polynomials.values.coefficients[held:],
+                          polynomials.values.degrees)
     emulation.polynomials = polynomials
-    emulation.law_curves = law_reference(polynomials.values, emulation.scenario.controller).bezier_curves()
+    emulation.law_curves = emulation.law_curves + law_reference(new, emulation.scenario.controller).bezier_curves()
     emulation.law_trajectory = CompositeTrajectory(emulation.law_curves)
     emulation.fed_piece = ()  # the source's piece is fed anew, from the new curves
 
@@ -977,10 +984,10 @@ def simulate_fast(scenario: Scenario, *, progress: bool = False,
     R_WA = rotation_matrix_from_quaternion(x_A[3:7])
     # v_MC in its 25-row layout: the pose from the aircraft itself, the derivatives as the controller read
     # them (a sample on a pilot step from the piece before it, which the source held), and ω̇_A.
-    derivatives = polynomials.values.values(t, from_left=True)
+    derivatives = polynomials.values.rows(slice(3, 18)).values(t, from_left=True)  # ṗ … p⁗, ω_A
     reference = np.concatenate([
-        x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[3:15],
-        x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[15:18],
+        x_A[0:3] + (R_WA * lever_A[None, :, None]).sum(axis=1), derivatives[0:12],
+        x_A[3:7] / np.linalg.norm(x_A[3:7], axis=0), derivatives[12:15],
         polynomials.values.rows(slice(15, 18)).values(t, 1, from_left=True)])  # ω̇_A
     with np.errstate(all="ignore"):  # a run that went singular logged garbage after it; it is cut below
         camera = camera_pose(x_M, scenario.multicopter.camera_lever_arm_m)
