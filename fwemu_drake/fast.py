@@ -199,11 +199,10 @@ class ReferencePolynomials:
     def concatenate(parts: list) -> "ReferencePolynomials":
         """Consecutive pieces of one flight (each from the knot where the one before ends) as one; its
         build time is theirs summed."""
+        values = HermiteSegments.concatenate([part.values for part in parts])
         return ReferencePolynomials(
-            values=HermiteSegments.concatenate([part.values for part in parts]),
-            state_segments=HermiteSegments.concatenate([part.state_segments for part in parts]),
-            knot_times=np.concatenate([parts[0].knot_times] + [part.knot_times[1:] for part in parts[1:]]),
-            pilot_times=parts[0].pilot_times, pilot_inputs=parts[0].pilot_inputs,
+            values=values, state_segments=HermiteSegments.concatenate([part.state_segments for part in parts]),
+            knot_times=values.knots, pilot_times=parts[0].pilot_times, pilot_inputs=parts[0].pilot_inputs,
             build_time_s=sum(part.build_time_s for part in parts))
 
     @functools.cached_property
@@ -326,8 +325,7 @@ def law_reference(values: HermiteSegments, gains: "ControllerGains") -> HermiteS
     c = values.coefficients
     feedforward = c[:, 12:15] + sum(k[i][:, None] * c[:, 3 * i: 3 * i + 3] for i in range(POSITION_ORDER))
     rows = HermiteSegments(values.knots, feedforward, values.row_degrees()[0:3])
-    rest = HermiteSegments(values.knots, c[:, 15:], values.row_degrees()[15:])
-    return HermiteSegments.stack([rows, rest])
+    return HermiteSegments.stack([rows, values.rows(slice(15, None))])
 
 
 def symbolic_controller_law(params: MulticopterParams, scenario: Scenario) -> SymbolicVectorSystem:
@@ -592,7 +590,7 @@ def fit_reference(flight: AircraftFlight, first: int, last: int, whole: bool) ->
         _hermite_segments(knots, left, right, order) for (left, right, order) in zip(lefts, rights, (
             POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
     # c2 = R_WA e2: the attitude rows of R_WA's second column (after ω_A's three).
-    y_axis = HermiteSegments(knots, attitude.coefficients[:, [4, 7, 10]], attitude.row_degrees()[4:11:3])
+    y_axis = attitude.rows(slice(4, 11, 3))
     values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
                                     attitude, y_axis.derivative(1), y_axis.derivative(2)])
     result = ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot_times=times,
@@ -886,7 +884,6 @@ def _fly_and_emulate(scenario: Scenario, progress: bool,
         simulator = Simulator(emulation.diagram)
         ApplySimulatorConfig(scenario.simulator_config, simulator)
         ends = _stretch_ends(scenario, flight.planned_knots, flight.pilot_times)
-        parts: list[ReferencePolynomials] = []
         reached, waited_for = 0, 1  # the knot the multicopter has reached; the knot states to wait for
         while True:
             flown, finished = flight.knots_flown_beyond(waited_for - 1)
@@ -899,9 +896,10 @@ def _fly_and_emulate(scenario: Scenario, progress: bool,
             fit_start = time.perf_counter()
             part = fit_reference(flight, reached, last, whole=finished)
             part.build_time_s = time.perf_counter() - fit_start
-            parts.append(part)
-            _extend_reference(emulation, ReferencePolynomials.concatenate(parts))
-            if len(parts) == 1:
+            first_stretch = emulation.polynomials is None
+            _extend_reference(emulation, part if first_stretch else
+                              ReferencePolynomials.concatenate([emulation.polynomials, part]))
+            if first_stretch:
                 restart_fast_run(simulator, emulation, scenario)
                 if progress:
                     simulator.set_monitor(_progress_monitor(emulation))

@@ -40,13 +40,14 @@ def air_data(v_rel_A: np.ndarray) -> tuple[object, object, object]:
     return airspeed, alpha, beta
 
 
-def air_data_of_state(x_A: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
+def air_data_of_state(x_A: np.ndarray, wind_W: np.ndarray, R_WA: np.ndarray | None = None) -> np.ndarray:
     """Returns ``[V (m/s), α, β (rad)]`` of an aircraft state (13) in a wind ``wind_W`` (m/s, W).
 
     :func:`air_data` of ``v_A − R_WAᵀ w``. Scalar-generic; states in columns
-    (13, k) give (3, k).
+    (13, k) give (3, k). ``R_WA``: the state's attitude matrix, if the caller has it already.
     """
-    R_WA = rotation_matrix_from_quaternion(x_A[QUATERNION])
+    if R_WA is None:
+        R_WA = rotation_matrix_from_quaternion(x_A[QUATERNION])
     wind_A = R_WA[0] * wind_W[0] + R_WA[1] * wind_W[1] + R_WA[2] * wind_W[2]  # R_WAᵀ w, row by row
     return np.array(air_data(x_A[VELOCITY] - wind_A))
 

@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from .diagram import EmulationDiagram, build_emulation_diagram, set_initial_conditions
+from .diagram import EmulationDiagram, build_emulation_diagram
 from .fixed_wing import air_data_of_state
 from .layouts import REF_POSITION, REF_QUATERNION
 from .rotation import rotation_angle_between_deg, rotation_matrix_from_quaternion
@@ -141,7 +141,7 @@ def _monitor(emulation: EmulationDiagram, progress: bool, state: dict):
         if not np.all(np.isfinite(x_A)):
             return fail("diverged: the aircraft state became non-finite", t)
         R_WA = rotation_matrix_from_quaternion(x_A[3:7])
-        airspeed = air_data_of_state(x_A, wind)[0]
+        airspeed = air_data_of_state(x_A, wind, R_WA)[0]
         camera = emulation.multicopter.get_camera_pose_output_port().Eval(
             diagram.GetSubsystemContext(emulation.multicopter, context))
         stop = first_stop(limits, emulation.multicopter_params, x_M, chi, camera[0:3], x_A[0:3] + R_WA @ lever_A,
@@ -178,8 +178,7 @@ def simulate(scenario: Scenario, *, progress: bool = False) -> RunResult:
     emulation = build_emulation_diagram(scenario)
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
-    context = simulator.get_mutable_context()
-    set_initial_conditions(emulation, context)
+    context = simulator.get_mutable_context()  # its default state is the start (set_initial_conditions's)
     state: dict = {}
     simulator.set_monitor(_monitor(emulation, progress, state))
     try:
