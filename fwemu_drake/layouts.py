@@ -1,12 +1,16 @@
-"""Named state and port layouts shared by the blocks (``namedview`` s and slices).
+"""Named state and port layouts shared by the whole package (``namedview`` s, slices and indices).
 
 This module owns the order of every vector the blocks exchange, so that the
-dynamics, the controller, the loggers and the CSV writer agree on one layout.
-Vector groups are read with the slices (``FW_QUATERNION`` …) and single
-entries by name through the namedviews.
+dynamics, the controller, the loggers, fast mode and the CSV writer agree on
+one layout. Nothing else in the package indexes a state, derivative or port
+vector with a bare number (``tests/test_layouts.py`` enforces it). Vector
+groups are read with the slices and single entries with the indices; the
+namedviews name every entry for users.
 """
 
 from pydrake.common.containers import namedview
+
+# --- The aircraft ---------------------------------------------------------------------------
 
 FixedWingState = namedview(
     "FixedWingState",
@@ -14,11 +18,40 @@ FixedWingState = namedview(
 )
 """Aircraft state (13): ``p_WA`` (m, W), ``q_WA``, ``v_A`` (m/s, body FLU), ``ω_A`` (rad/s, body)."""
 
+FW_POSITION = slice(0, 3)
+FW_QUATERNION = slice(3, 7)
+FW_VELOCITY = slice(7, 10)
+FW_ANGULAR_VELOCITY = slice(10, 13)
+FIXED_WING_STATE_SIZE = 13
+
 FixedWingControl = namedview("FixedWingControl", ["thrust", "aileron", "elevator", "rudder"])
 """Aircraft input ``u_A`` (4): thrust F (N), aileron δa, elevator δe, rudder δr (rad)."""
 
+CONTROL_THRUST = 0
+CONTROL_SURFACES = slice(1, 4)
+CONTROL_AILERON, CONTROL_ELEVATOR, CONTROL_RUDDER = 1, 2, 3
+FIXED_WING_CONTROL_SIZE = 4
+
 AirData = namedview("AirData", ["airspeed", "alpha", "beta"])
 """Air data (3): airspeed V (m/s), angle of attack α (rad), sideslip β (rad)."""
+
+AIR_DATA_AIRSPEED = 0
+AIR_DATA_SIZE = 3
+
+BodyAxesState = namedview(
+    "BodyAxesState",
+    ["vx", "vy", "vz", "wx", "wy", "wz", "gx", "gy", "gz", "windx", "windy", "windz"],
+)
+"""The aircraft's closed body-axes subsystem (12) that the camera extractor expands: ``v_A`` (m/s),
+``ω_A`` (rad/s), gravity ``g_A = R_WAᵀ g_W`` (m/s²) and wind ``w_A = R_WAᵀ w_W`` (m/s), all in body FLU."""
+
+BODY_VELOCITY = slice(0, 3)
+BODY_ANGULAR_VELOCITY = slice(3, 6)
+BODY_GRAVITY = slice(6, 9)
+BODY_WIND = slice(9, 12)
+BODY_AXES_STATE_SIZE = 12
+
+# --- The multicopter, its gimbal and the compensator -----------------------------------------
 
 MulticopterState = namedview(
     "MulticopterState",
@@ -27,19 +60,66 @@ MulticopterState = namedview(
 """Multicopter state (15): ``p_WM`` (m), ``q_WM``, ``v_WM`` (m/s, expressed in W),
 ``ω_M`` (rad/s, body), gimbal roll φ_G and pitch θ_G (rad)."""
 
-CompensatorState = namedview("CompensatorState", ["thrust", "thrust_rate"])
-"""Compensator state χ (2): thrust T (N) and its rate Ṫ (N/s)."""
-
 POSITION = slice(0, 3)
 QUATERNION = slice(3, 7)
 VELOCITY = slice(7, 10)
 ANGULAR_VELOCITY = slice(10, 13)
 GIMBAL_ANGLES = slice(13, 15)
-
-FIXED_WING_STATE_SIZE = 13
+GIMBAL_ROLL, GIMBAL_PITCH = 13, 14
 MULTICOPTER_STATE_SIZE = 15
+
+CompensatorState = namedview("CompensatorState", ["thrust", "thrust_rate"])
+"""Compensator state χ (2): thrust T (N) and its rate Ṫ (N/s)."""
+
+COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE = 0, 1
 COMPENSATOR_STATE_SIZE = 2
+
+EXTENDED_MULTICOPTER = slice(0, MULTICOPTER_STATE_SIZE)
+EXTENDED_COMPENSATOR = slice(MULTICOPTER_STATE_SIZE, MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE)
+EXTENDED_THRUST = MULTICOPTER_STATE_SIZE + COMPENSATOR_THRUST
+EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE
+"""The extended multicopter's state ``x̂ = [x_M (15), χ (2)]`` (17 numbers, 16 degrees of freedom)."""
+
+CameraPose = namedview("CameraPose", ["x", "y", "z", "qw", "qx", "qy", "qz"])
+"""Gimbal camera pose (7): ``p_MC`` (m, W) and ``q_WC``."""
+
+CAMERA_POSITION = slice(0, 3)
+CAMERA_QUATERNION = slice(3, 7)
 CAMERA_POSE_SIZE = 7
+
+ExtendedInput = namedview("ExtendedInput", ["thrust_accel", "tau_x", "tau_y", "tau_z", "roll_rate", "pitch_rate"])
+"""The extended multicopter's input ``û`` (6): ``T̈`` (N/s²), ``τ`` (N·m, body), ``φ̇_G, θ̇_G`` (rad/s)."""
+
+INPUT_THRUST_ACCEL = 0
+INPUT_TORQUE = slice(1, 4)
+INPUT_GIMBAL_RATE = slice(4, 6)
+EXTENDED_INPUT_SIZE = 6
+
+LinearisedInput = namedview("LinearisedInput", ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate",
+                                                "pitch_rate"])
+"""The linearised system's new input ``v`` (6): ``p⁽⁴⁾`` (m/s⁴, W), ``ḧ`` (1/s²), ``φ̇_G, θ̇_G`` (rad/s)."""
+
+V_SNAP = slice(0, 3)
+V_HEADING = 3
+V_GIMBAL_RATES = slice(4, 6)
+V_SIZE = 6
+
+LinearisingOutputs = namedview("LinearisingOutputs", ["x", "y", "z", "heading", "gimbal_roll", "gimbal_pitch"])
+"""The linearising outputs ``y`` (6): ``p_WM`` (m), ``h = b1·c2``, ``φ_G, θ_G`` (rad)."""
+
+OUTPUT_POSITION = slice(0, 3)
+OUTPUT_SIZE = 6
+
+DflIntermediates = namedview("DflIntermediates", ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate",
+                                                  "pitch_rate", "heading_drift", "b2_c2", "b3_c2"])
+"""The law's stage-2 results (9): the commanded ``v`` (6), the input-free part of ``ḧ`` (1/s²), and
+``b2·c2``, ``b3·c2``."""
+
+INTERMEDIATE_V = slice(0, V_SIZE)
+INTERMEDIATE_DRIFT, INTERMEDIATE_B2_C2, INTERMEDIATE_B3_C2 = 6, 7, 8
+DFL_INTERMEDIATES_SIZE = 9
+
+# --- The camera reference -------------------------------------------------------------------
 
 CameraReference = namedview(
     "CameraReference",
@@ -55,7 +135,27 @@ REF_VELOCITY = slice(3, 6)
 REF_ACCELERATION = slice(6, 9)
 REF_JERK = slice(9, 12)
 REF_SNAP = slice(12, 15)
+REF_POSITION_DERIVATIVES = slice(0, 15)
+"""``p_AC`` and its four derivatives, order by order (3 each)."""
 REF_QUATERNION = slice(15, 19)
 REF_ANGULAR_VELOCITY = slice(19, 22)
 REF_ANGULAR_ACCELERATION = slice(22, 25)
 CAMERA_REFERENCE_SIZE = 25
+
+
+def ref_position_derivative(order: int) -> slice:
+    """The slice of ``v_MC`` holding the ``order``-th time derivative of ``p_AC`` (0 … 4)."""
+    return slice(3 * order, 3 * order + 3)
+
+
+CameraAxes = namedview("CameraAxes", [f"R{i}{j}" for i in range(3) for j in range(3)]
+                       + ["dc2x", "dc2y", "dc2z", "ddc2x", "ddc2y", "ddc2z"])
+"""The aircraft camera's axes (15): ``R_WA`` (row-major; its columns are ``c_i``), ``ċ2``, ``c̈2`` (W)."""
+
+AXES_ROTATION = slice(0, 9)
+AXES_C2_RATE = slice(9, 12)
+AXES_C2_ACCELERATION = slice(12, 15)
+CAMERA_AXES_SIZE = 15
+
+DECOUPLING_MATRIX_SIZE = 36
+"""The scaled decoupling matrix ``Δ_n`` (6×6, row-major)."""

@@ -1,21 +1,23 @@
-"""Vehicle parameter schemas, their YAML loading and their physical validation.
+"""Vehicle parameter schemas, strict YAML loading, and physical validation.
 
-This module owns every physical parameter of the two vehicles (SPEC §2, §3):
-plain dataclasses with units in the field names, loaded from YAML through
-``pydrake.common.yaml.yaml_load_typed``. Before that, the raw YAML is walked
-against the schema so that a misspelt key is reported with its full dotted
-path and a suggestion, and after it every value is checked for physical sense
-(:func:`validate_fixed_wing_params`, :func:`validate_multicopter_params`). A
-required value left out stays ``nan`` and is reported as missing.
+This module owns every physical parameter of the two vehicles: plain
+dataclasses with units in the field names, loaded from YAML through
+``pydrake.common.yaml.yaml_load_typed``. Before that, the raw YAML is parsed
+strictly (a duplicate key is an error) and walked against the schema, so that
+a misspelt key is reported with its full dotted path and a suggestion; after
+it every value is checked for physical sense (:func:`validate_fixed_wing_params`,
+:func:`validate_multicopter_params`). A required value left out stays ``nan``
+and is reported as missing. The scenario loader uses the same strict YAML
+(:func:`parse_yaml`, :func:`check_yaml_keys`).
 
 The packaged files are ``data/edge540.yaml`` (Zivko Edge 540, the paper's
 table) and ``data/alta_x.yaml`` (Freefly Alta X).
 """
 
-import copy
 import dataclasses
 import difflib
 import math
+import types
 import typing
 from pathlib import Path
 
@@ -23,7 +25,8 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-DATA_DIR = Path(__file__).resolve().parent / "data"
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+"""The packaged parameter files."""
 
 _NAN = math.nan
 
@@ -76,7 +79,7 @@ class AeroCoefficients:
 
 @dataclasses.dataclass
 class FixedWingParams:
-    """Rigid-body and aerodynamic parameters of the fixed-wing aircraft (SPEC §2)."""
+    """Rigid-body and aerodynamic parameters of the fixed-wing aircraft (SI units in the names)."""
 
     name: str = "fixed_wing"
     mass_kg: float = _NAN
@@ -101,7 +104,7 @@ class FixedWingParams:
 
 @dataclasses.dataclass
 class MulticopterParams:
-    """Rigid-body parameters of the multicopter with its gimbal (SPEC §3)."""
+    """Rigid-body parameters of the multicopter with its gimbal (SI units in the names)."""
 
     name: str = "multicopter"
     mass_kg: float = _NAN
@@ -119,16 +122,43 @@ class MulticopterParams:
         return self.max_takeoff_mass_kg * self.gravity_m_s2
 
 
+def _type_name(field_type: object) -> str:
+    return getattr(field_type, "__name__", str(field_type))
+
+
+def _check_value(value: object, field_type: object, path: str) -> None:
+    """Raises ParameterError, naming ``path``, if a YAML value cannot be of ``field_type``."""
+    origin, args = typing.get_origin(field_type), typing.get_args(field_type)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return
+        (field_type,) = [a for a in args if a is not type(None)]
+        origin, args = typing.get_origin(field_type), typing.get_args(field_type)
+    if dataclasses.is_dataclass(field_type):
+        check_yaml_keys(value, field_type, path)
+    elif origin is list:
+        if not isinstance(value, list):
+            raise ParameterError(f"'{path}' must be a list, got {value!r}")
+        for i, item in enumerate(value):
+            _check_value(item, args[0], f"{path}[{i}]")
+    elif field_type is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"'{path}' must be a number, got {value!r}")
+    elif field_type is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"'{path}' must be an integer, got {value!r}")
+    elif field_type in (str, bool) and not isinstance(value, field_type):
+        raise ParameterError(f"'{path}' must be a {_type_name(field_type)}, got {value!r}")
+
+
 def check_yaml_keys(raw: object, schema: type, where: str) -> None:
-    """Raises :class:`ParameterError` for any key of ``raw`` unknown to ``schema``.
+    """Raises :class:`ParameterError` for any key of ``raw`` unknown to ``schema``, or a value of the wrong type.
 
     Args:
         raw: the parsed YAML mapping (nested dicts and lists).
         schema: the dataclass that the mapping must fit.
         where: dotted path of ``raw`` for the error message ("" at the top).
     """
-    if not dataclasses.is_dataclass(schema):
-        return
     if raw is None:
         return
     if not isinstance(raw, dict):
@@ -143,58 +173,72 @@ def check_yaml_keys(raw: object, schema: type, where: str) -> None:
             close = difflib.get_close_matches(str(key), names, n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             raise ParameterError(f"unknown key '{path}'{hint}; known keys: {', '.join(names)}")
-        field_type = hints[key]
-        if dataclasses.is_dataclass(field_type):
-            check_yaml_keys(value, field_type, path)
-        elif typing.get_origin(field_type) is list and isinstance(value, list):
-            (item_type,) = typing.get_args(field_type)
-            for i, item in enumerate(value):
-                check_yaml_keys(item, item_type, f"{path}[{i}]")
+        _check_value(value, hints[key], path)
 
 
-def load_typed(schema: type, *, filename: str | Path | None = None, data: str | None = None):
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key."""
+
+
+def _strict_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: dict = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise ParameterError(f"duplicate key '{key}' (line {key_node.start_mark.line + 1}; first on line "
+                                 f"{seen[key] + 1})")
+        seen[key] = key_node.start_mark.line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _strict_mapping)
+
+
+def parse_yaml(text: str, source: str) -> object:
+    """Parses YAML text strictly (duplicate keys are errors); raises ParameterError naming ``source``."""
+    try:
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
+    except ParameterError as e:
+        raise ParameterError(f"{source}: {e}") from None
+    except yaml.YAMLError as e:
+        raise ParameterError(f"{source} is not valid YAML: {e}") from None
+
+
+def read_text(filename: str | Path, what: str) -> str:
+    """Returns a file's text; raises ParameterError naming ``what`` and the file if it cannot be read."""
+    try:
+        return Path(filename).read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        reason = e.strerror if isinstance(e, OSError) else "not UTF-8 text"
+        raise ParameterError(f"cannot read {what} {filename}: {reason}") from None
+
+
+def load_typed(schema: type, *, filename: str | Path | None = None, data: str | None = None,
+               defaults: object | None = None):
     """Loads YAML into a dataclass with strict keys and errors that name the field.
 
     Args:
         schema: the dataclass type.
         filename: a YAML file to read, or
         data: YAML text.
+        defaults: an instance of ``schema`` that the YAML is merged over
+            (``yaml_load_typed``'s layering); None starts from the schema's defaults.
 
     Returns:
         A ``schema`` instance.
 
     Raises:
-        ParameterError: malformed YAML, unknown key, or a value of the wrong type.
+        ParameterError: unreadable file, malformed YAML, duplicate or unknown key,
+            or a value of the wrong type.
     """
     source = str(filename) if filename is not None else "<yaml text>"
-    try:
-        text = Path(filename).read_text() if filename is not None else data
-    except OSError as e:
-        raise ParameterError(f"cannot read {source}: {e.strerror}") from None
-    # Parsing costs ~5 ms a file and every run reads the same few files several times:
-    # results are kept per (schema, text) and handed out as copies.
-    key = (schema, text)
-    if key not in _LOADED:
-        _LOADED[key] = _parse_typed(schema, source, text)
-    return copy.deepcopy(_LOADED[key])
-
-
-_LOADED: dict = {}
-
-
-def clear_load_cache() -> None:
-    """Forgets the parsed files (:func:`load_typed` keeps them), e.g. to time a cold start."""
-    _LOADED.clear()
-
-
-def _parse_typed(schema: type, source: str, text: str):
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ParameterError(f"{source} is not valid YAML: {e}") from None
+    text = read_text(filename, "file") if filename is not None else data
+    raw = parse_yaml(text, source)
     check_yaml_keys(raw, schema, "")
     try:
-        return yaml_load_typed(schema=schema, data=text)
+        if defaults is None:
+            return yaml_load_typed(schema=schema, data=text)
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
     except Exception as e:  # yaml_load_typed reports type errors without a path.
         raise ParameterError(f"{source}: {e}") from None
 

@@ -1,14 +1,15 @@
 """Scalar-generic rotation and quaternion helpers shared by every block.
 
-This module owns the project's attitude conventions (SPEC §1): quaternions
+This module owns the project's attitude conventions (``docs/model.md``): quaternions
 are scalar first ``(w, x, y, z)`` and ``q_WB`` maps vectors from frame B to
 frame W. Every function works element-wise on ``float``, ``AutoDiffXd``,
-``Expression`` and :class:`fwemu_drake.jets.Jet` scalars (no Python branching
+``Expression`` and :class:`fwemu_drake.numerics.jets.Jet` scalars (no Python branching
 on values, no ``math.*`` calls), so the same code serves simulation,
 linearisation, symbolic analysis and Taylor-series reference extraction.
 """
 
 import numpy as np
+from pydrake.math import RotationMatrix
 
 
 def _components(v: np.ndarray, n: int):
@@ -142,7 +143,7 @@ def quaternion_about_y(angle: object) -> np.ndarray:
 
 
 def gimbal_rotation(roll: object, pitch: object) -> np.ndarray:
-    """Returns ``R_MC = Rx(φ_G) Ry(θ_G)``, the camera-to-body rotation (SPEC §1)."""
+    """Returns ``R_MC = Rx(φ_G) Ry(θ_G)``, the camera-to-body rotation."""
     return gimbal_rotation_from_cos_sin(np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch))
 
 
@@ -155,7 +156,7 @@ def gimbal_rotation_from_cos_sin(cr: object, sr: object, cp: object, sp: object)
 
 
 def gimbal_quaternion(roll: object, pitch: object) -> np.ndarray:
-    """Returns ``q_MC = q_x(φ_G) ⊗ q_y(θ_G)`` (SPEC §1)."""
+    """Returns ``q_MC = q_x(φ_G) ⊗ q_y(θ_G)``."""
     return quaternion_product(quaternion_about_x(roll), quaternion_about_y(pitch))
 
 
@@ -164,8 +165,6 @@ def quaternion_from_rotation_matrix(R: np.ndarray) -> np.ndarray:
 
     Float only (it branches), for initial conditions and post-processing.
     """
-    from pydrake.math import RotationMatrix
-
     q = RotationMatrix(np.asarray(R, dtype=float)).ToQuaternion()
     out = np.array([q.w(), q.x(), q.y(), q.z()])
     return out if out[0] >= 0 else -out

@@ -1,9 +1,10 @@
-"""The dynamic feedback linearising controller of the extended multicopter (SPEC §6).
+"""The dynamic feedback linearising control law of the extended multicopter (pure equations).
 
-This module owns the control law (:func:`dfl_control`), the controller gains
-(:class:`ControllerGains`), the start-on-the-reference state
-(:func:`initial_state_on_reference`, SPEC §7) and the Drake system
-:class:`DflController`.
+This module owns the control law (:func:`dfl_control` and its stages), the
+controller gains (:class:`ControllerGains`) and the start-on-the-reference
+state (:func:`initial_state_on_reference`); the Drake system is
+:class:`~fwemu_drake.systems.dfl_controller.DflController`. The derivation is
+in ``docs/model.md``.
 
 Linearising outputs of the extended system ``f̂_M`` (state ``x̂ = [x_M, χ]``,
 inputs ``û = [T̈, τ_φ, τ_θ, τ_ψ, φ̇_G, θ̇_G]``), with vector relative degree
@@ -27,15 +28,21 @@ singular where ``T = 0`` or ``cos φ_G = 0`` (on ``h = 0``).
 import dataclasses
 
 import numpy as np
-from pydrake.common.value import Value
-from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .layouts import (
+from ..layouts import (
     ANGULAR_VELOCITY,
-    CAMERA_REFERENCE_SIZE,
-    COMPENSATOR_STATE_SIZE,
-    MULTICOPTER_STATE_SIZE,
+    AXES_C2_ACCELERATION,
+    AXES_C2_RATE,
+    AXES_ROTATION,
+    COMPENSATOR_THRUST,
+    COMPENSATOR_THRUST_RATE,
+    DECOUPLING_MATRIX_SIZE,
+    GIMBAL_PITCH,
+    GIMBAL_ROLL,
+    INTERMEDIATE_B2_C2,
+    INTERMEDIATE_B3_C2,
+    INTERMEDIATE_DRIFT,
+    INTERMEDIATE_V,
     POSITION,
     QUATERNION,
     REF_ACCELERATION,
@@ -46,10 +53,12 @@ from .layouts import (
     REF_QUATERNION,
     REF_SNAP,
     REF_VELOCITY,
+    V_GIMBAL_RATES,
+    V_HEADING,
+    V_SNAP,
     VELOCITY,
 )
-from .params import MulticopterParams, ParameterError, load_multicopter_params, validate_multicopter_params
-from .rotation import (
+from ..numerics.rotation import (
     cross,
     dot,
     gimbal_rotation_from_cos_sin,
@@ -58,6 +67,7 @@ from .rotation import (
     quaternion_from_rotation_matrix,
     rotation_matrix_from_quaternion,
 )
+from .params import MulticopterParams, ParameterError
 
 _E2 = np.array([0.0, 1.0, 0.0])
 
@@ -66,9 +76,9 @@ _E2 = np.array([0.0, 1.0, 0.0])
 class ControllerGains:
     """Closed-loop poles of each linearised channel (1/s; real, negative).
 
-    Each channel's error obeys ``∏ (s − λ_i) e = 0``. The defaults are those of
-    SPEC §6.1: −8 (×4) for position, ``k_d = 40, k_p = 400`` for heading and
-    ``k_g = 30 s⁻¹`` for the gimbal.
+    Each channel's error obeys ``∏ (s − λ_i) e = 0``. The defaults: −8 (×4) for
+    position, −20 (×2, i.e. ``k_d = 40, k_p = 400``) for heading and −30 (``k_g = 30 s⁻¹``)
+    for each gimbal angle.
     """
 
     position_x_poles: list[float] = dataclasses.field(default_factory=lambda: [-8.0] * 4)
@@ -97,13 +107,19 @@ def feedback_coefficients(poles: list[float], order: int, channel: str) -> np.nd
 
 
 @dataclasses.dataclass(frozen=True)
-class _Coefficients:
-    position: np.ndarray  # (4, 3): k_0 … k_3 for x, y, z
-    heading: np.ndarray  # (2,): k_p, k_d
-    gimbal: np.ndarray  # (2,): k_φ, k_θ
+class FeedbackCoefficients:
+    """The polynomial coefficients of :class:`ControllerGains` (``∏ (s − λ_i) = sⁿ + Σ k_j s^j``)."""
+
+    position: np.ndarray
+    """(4, 3): ``k_0 … k_3`` for x, y, z (1/s⁴ … 1/s)."""
+    heading: np.ndarray
+    """(2,): ``k_p`` (1/s²), ``k_d`` (1/s)."""
+    gimbal: np.ndarray
+    """(2,): ``k_φ``, ``k_θ`` (1/s)."""
 
 
-def _coefficients(gains: ControllerGains) -> _Coefficients:
+def feedback_coefficients_of(gains: ControllerGains) -> FeedbackCoefficients:
+    """Returns the feedback coefficients of every channel; raises ParameterError naming a bad channel."""
     position = np.column_stack(
         [
             feedback_coefficients(gains.position_x_poles, 4, "position_x_poles"),
@@ -118,7 +134,7 @@ def _coefficients(gains: ControllerGains) -> _Coefficients:
             feedback_coefficients([gains.gimbal_pitch_pole], 1, "gimbal_pitch_pole"),
         ]
     )
-    return _Coefficients(position, heading, gimbal)
+    return FeedbackCoefficients(position, heading, gimbal)
 
 
 def _angle_error(y: object, x: object, cos_angle: object, sin_angle: object) -> object:
@@ -135,7 +151,7 @@ def dfl_control(
     chi: np.ndarray,
     reference: np.ndarray,
     params: MulticopterParams,
-    coefficients: _Coefficients,
+    coefficients: FeedbackCoefficients,
     camera_lever_arm_M: np.ndarray,
     external_v: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,10 +186,6 @@ def dfl_control(
     return dfl_outputs(x_M, chi, R_WM, intermediates, params)
 
 
-CAMERA_AXES_SIZE = 15
-"""Size of :func:`aircraft_camera_axes`: ``R_WA`` (9, row-major), ``ċ2`` (3), ``c̈2`` (3)."""
-
-
 def aircraft_camera_axes(reference: np.ndarray) -> np.ndarray:
     """The aircraft camera's axes ``c_i = R_WA e_i`` and the derivatives of ``c2`` the heading needs. Scalar-generic.
 
@@ -190,12 +202,6 @@ def aircraft_camera_axes(reference: np.ndarray) -> np.ndarray:
     return np.concatenate([R_WA.reshape(-1), c2_dot, c2_ddot])
 
 
-DFL_INTERMEDIATE_NAMES = ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate", "pitch_rate",
-                          "heading_drift", "b2_c2", "b3_c2"]
-"""Stage-2 results: commanded snap ``p⁽⁴⁾*`` (m/s⁴, W), ``ḧ*`` (1/s²), gimbal rates
-(rad/s), the input-free part of ``ḧ`` (1/s²), and ``b2·c2``, ``b3·c2``."""
-
-
 def dfl_intermediates(
     x_M: np.ndarray,
     chi: np.ndarray,
@@ -203,11 +209,11 @@ def dfl_intermediates(
     R_WM: np.ndarray,
     camera_axes: np.ndarray,
     params: MulticopterParams,
-    coefficients: _Coefficients,
+    coefficients: FeedbackCoefficients,
     camera_lever_arm_M: np.ndarray,
     external_v: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The commanded ``v`` and the heading terms (see DFL_INTERMEDIATE_NAMES). Scalar-generic.
+    """The commanded ``v`` and the heading terms (layout :data:`~fwemu_drake.layouts.DflIntermediates`). Scalar-generic.
 
     Reads the reference's camera position and its derivatives and ``ω_A``;
     the attitude comes as ``R_WM`` (9, row-major) and ``camera_axes``
@@ -215,9 +221,9 @@ def dfl_intermediates(
     """
     g = params.gravity_m_s2
     p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
-    roll, pitch = x_M[13], x_M[14]
-    thrust, thrust_rate = chi[0], chi[1]
-    R, R_WA = R_WM.reshape(3, 3), camera_axes[0:9].reshape(3, 3)
+    roll, pitch = x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]
+    thrust, thrust_rate = chi[COMPENSATOR_THRUST], chi[COMPENSATOR_THRUST_RATE]
+    R, R_WA = R_WM.reshape(3, 3), camera_axes[AXES_ROTATION].reshape(3, 3)
     b1, b3 = R[:, 0], R[:, 2]
     inverse_mass = 1.0 / params.mass_kg
     w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
@@ -235,8 +241,8 @@ def dfl_intermediates(
     # c2_M = Rᵀ c2, ċ2_M = Rᵀ ċ2, and of c̈2 only b1 · c̈2.
     w_A = reference[REF_ANGULAR_VELOCITY]
     c2 = matTvec(R, R_WA[:, 1])
-    c2_dot = matTvec(R, camera_axes[9:12])
-    b1_c2_ddot = dot(b1, camera_axes[12:15])
+    c2_dot = matTvec(R, camera_axes[AXES_C2_RATE])
+    b1_c2_ddot = dot(b1, camera_axes[AXES_C2_ACCELERATION])
     w_x_e1 = np.array([0.0 * w[0], w[2], -w[1]])
     heading = c2[0]
     heading_rate = dot(w_x_e1, c2) + c2_dot[0]
@@ -278,13 +284,14 @@ def dfl_outputs(
     which fast mode uses on its log."""
     m = params.mass_kg
     w = x_M[ANGULAR_VELOCITY]
-    thrust, thrust_rate = chi[0], chi[1]
+    thrust, thrust_rate = chi[COMPENSATOR_THRUST], chi[COMPENSATOR_THRUST_RATE]
     samples = np.shape(thrust)  # () for one state, (k,) for k in columns
     J = np.asarray(params.inertia_diagonal_kg_m2, dtype=float).reshape(3, *(1,) * len(samples))
     R = np.asarray(R_WM).reshape(3, 3, *samples)
-    v_cmd = intermediates[0:6]
-    snap_cmd, heading_cmd = v_cmd[0:3], v_cmd[3]
-    drift, b2_c2, b3_c2 = intermediates[6], intermediates[7], intermediates[8]
+    v_cmd = intermediates[INTERMEDIATE_V]
+    snap_cmd, heading_cmd = v_cmd[V_SNAP], v_cmd[V_HEADING]
+    drift = intermediates[INTERMEDIATE_DRIFT]
+    b2_c2, b3_c2 = intermediates[INTERMEDIATE_B2_C2], intermediates[INTERMEDIATE_B3_C2]
     # m Rᵀ s* − 2Ṫ (ω×e3) − T ω×(ω×e3) = (T ω̇_y, −T ω̇_x, T̈).
     w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
     body = matTvec(R, snap_cmd) * m - w_x_e3 * (2.0 * thrust_rate) - cross(w, w_x_e3) * thrust
@@ -294,7 +301,7 @@ def dfl_outputs(
     wdot_z = (heading_cmd - drift + wdot_y * b3_c2) / b2_c2
     wdot = np.array([wdot_x, wdot_y, wdot_z])
     torque = wdot * J + cross(w, w * J)
-    u_hat = np.concatenate([[body[2]], torque, v_cmd[4:6]])
+    u_hat = np.concatenate([[body[2]], torque, v_cmd[V_GIMBAL_RATES]])
     return u_hat, np.asarray(v_cmd), scaled_decoupling_matrix(R_WM, thrust, b2_c2, b3_c2, params)
 
 
@@ -305,7 +312,7 @@ def scaled_decoupling_matrix(R_WM: np.ndarray, thrust: object, b2_c2: object, b3
     Args:
         R_WM: the body attitude (9, row-major), or k of them in columns (9, k).
         thrust: ``T`` (N), a scalar or (k,).
-        b2_c2, b3_c2: ``b2·c2``, ``b3·c2`` (:data:`DFL_INTERMEDIATE_NAMES`), scalars or (k,).
+        b2_c2, b3_c2: ``b2·c2``, ``b3·c2`` (:data:`~fwemu_drake.layouts.DflIntermediates`), scalars or (k,).
 
     Returns:
         (36,), or (36, k) for k samples (fast mode computes it from its log after the run).
@@ -323,7 +330,7 @@ def scaled_decoupling_matrix(R_WM: np.ndarray, thrust: object, b2_c2: object, b3
             [zero, zero, zero, zero, zero, 1.0 + zero],
         ]
     )
-    return decoupling.reshape(36, *np.shape(thrust))
+    return decoupling.reshape(DECOUPLING_MATRIX_SIZE, *np.shape(thrust))
 
 
 @dataclasses.dataclass
@@ -342,7 +349,7 @@ def initial_state_on_reference(
     camera_lever_arm_M: np.ndarray = np.zeros(3),
     position_offset_W: np.ndarray = np.zeros(3),
 ) -> InitialState:
-    """Returns the multicopter state whose camera matches the reference (SPEC §7).
+    """Returns the multicopter state whose camera matches the reference.
 
     Camera pose, velocity, acceleration and jerk equal the reference's at t₀
     (exactly for ``t_G = 0``; with a lever arm the acceleration and jerk
@@ -396,142 +403,6 @@ def initial_state_on_reference(
     return InitialState(x, np.array([thrust, thrust_rate]))
 
 
-_CONTROL_SIZES = {"thrust_second_derivative": 1, "torque": 3, "gimbal_rate": 2, "commanded_v": 6,
-                  "decoupling_matrix": 36}
-
-
-@TemplateSystem.define("DflController_")
-def DflController_(T):
-    class Impl(LeafSystem_[T]):
-        """Dynamic feedback linearisation of the extended multicopter (SPEC §6).
-
-        .. pydrake_system::
-
-            name: DflController
-            input_ports:
-            - reference
-            - multicopter_state
-            - compensator_state
-            - v (only with external_v=True)
-            output_ports:
-            - thrust_second_derivative
-            - torque
-            - gimbal_rate
-            - commanded_v
-            - decoupling_matrix
-
-        - ``reference`` (25): ``v_MC`` from :class:`ReferenceCameraExtractor`.
-        - ``multicopter_state`` (15): the multicopter plant's ``state``.
-        - ``compensator_state`` (2): ``χ = [T (N), Ṫ (N/s)]``.
-        - ``v`` (6): with ``external_v=True``, the new input of the linearised
-          system, ``[p⁽⁴⁾ (m/s⁴, W), ḧ (1/s²), φ̇_G, θ̇_G (rad/s)]``, replacing
-          the tracking law (for Brunovsky-form analysis).
-        - ``thrust_second_derivative`` (1): ``T̈`` (N/s²), to the compensator.
-        - ``torque`` (3): ``τ`` (N·m, body FLU).
-        - ``gimbal_rate`` (2): ``[φ̇_G, θ̇_G]`` (rad/s).
-        - ``commanded_v`` (6): the ``v`` realised (units as the ``v`` input).
-        - ``decoupling_matrix`` (36): ``Δ̂`` with scaled inputs, row-major
-          (see :func:`dfl_control`); its smallest singular value is the
-          singularity margin.
-
-        All outputs come from one cached evaluation per context.
-        """
-
-        def _construct(self, params: MulticopterParams | None = None, gains: ControllerGains | None = None,
-                       camera_lever_arm_m=(0.0, 0.0, 0.0), external_v: bool = False, converter=None):
-            LeafSystem_[T].__init__(self, converter)
-            self.params = validate_multicopter_params(params or load_multicopter_params())
-            self.gains = gains or ControllerGains()
-            self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
-            self.external_v = bool(external_v)
-            self._coefficients = _coefficients(self.gains)
-            self._reference_port = self.DeclareVectorInputPort("reference", CAMERA_REFERENCE_SIZE)
-            self._state_port = self.DeclareVectorInputPort("multicopter_state", MULTICOPTER_STATE_SIZE)
-            self._compensator_port = self.DeclareVectorInputPort("compensator_state", COMPENSATOR_STATE_SIZE)
-            self._v_port = self.DeclareVectorInputPort("v", 6) if self.external_v else None
-            self._cache = self.DeclareCacheEntry(
-                "dfl_control", _value_producer(self._calc_control), {self.all_input_ports_ticket()}
-            )
-            self._outputs = {}
-            offset = 0
-            for name, size in _CONTROL_SIZES.items():
-                self._outputs[name] = self.DeclareVectorOutputPort(
-                    name, size, _slice_copier(self._cache, offset, size), {self._cache.ticket()}
-                )
-                offset += size
-
-        def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, other.gains, other.camera_lever_arm_m, other.external_v,
-                            converter=converter)
-
-        def get_reference_input_port(self):
-            """Returns the ``reference`` input port."""
-            return self._reference_port
-
-        def get_multicopter_state_input_port(self):
-            """Returns the ``multicopter_state`` input port."""
-            return self._state_port
-
-        def get_compensator_state_input_port(self):
-            """Returns the ``compensator_state`` input port."""
-            return self._compensator_port
-
-        def get_v_input_port(self):
-            """Returns the ``v`` input port (``external_v=True`` only)."""
-            return self._v_port
-
-        def get_thrust_second_derivative_output_port(self):
-            """Returns the ``thrust_second_derivative`` output port."""
-            return self._outputs["thrust_second_derivative"]
-
-        def get_torque_output_port(self):
-            """Returns the ``torque`` output port."""
-            return self._outputs["torque"]
-
-        def get_gimbal_rate_output_port(self):
-            """Returns the ``gimbal_rate`` output port."""
-            return self._outputs["gimbal_rate"]
-
-        def get_commanded_v_output_port(self):
-            """Returns the ``commanded_v`` output port."""
-            return self._outputs["commanded_v"]
-
-        def get_decoupling_matrix_output_port(self):
-            """Returns the ``decoupling_matrix`` output port."""
-            return self._outputs["decoupling_matrix"]
-
-        def _calc_control(self, context) -> np.ndarray:
-            u_hat, v_cmd, decoupling = dfl_control(
-                self._state_port.Eval(context),
-                self._compensator_port.Eval(context),
-                self._reference_port.Eval(context),
-                self.params,
-                self._coefficients,
-                self.camera_lever_arm_m,
-                self._v_port.Eval(context) if self.external_v else None,
-            )
-            return np.concatenate([u_hat, v_cmd, decoupling])
-
-    return Impl
-
-
-def _value_producer(calc):
-    from pydrake.systems.framework import ValueProducer
-
-    def store(context, abstract_value):
-        abstract_value.set_value(calc(context))
-
-    return ValueProducer(allocate=lambda: Value[object](None), calc=store)
-
-
-def _slice_copier(cache_entry, offset: int, size: int):
-    def copy(context, output):
-        output.SetFromVector(cache_entry.Eval(context)[offset : offset + size])
-
-    return copy
-
-
-DflController = DflController_[None]
 
 
 def linearising_outputs(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -543,4 +414,4 @@ def linearising_outputs(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """
     R = rotation_matrix_from_quaternion(x_M[QUATERNION])
     c2 = rotation_matrix_from_quaternion(reference[REF_QUATERNION])[:, 1]
-    return np.concatenate([x_M[POSITION], [dot(R[:, 0], c2), x_M[13], x_M[14]]])
+    return np.concatenate([x_M[POSITION], [dot(R[:, 0], c2), x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]]])

@@ -1,7 +1,7 @@
 """Truncated Taylor-series ("jet") arithmetic for exact time derivatives.
 
 This module owns the arithmetic that turns the plants' own scalar-generic
-model code into a generator of exact time derivatives (SPEC §5). A
+model code into a generator of exact time derivatives. A
 :class:`Jet` holds the Taylor coefficients ``c_k = x⁽ᵏ⁾(t₀)/k!`` of one
 scalar, ``k = 0 … n−1``. Sums, products, quotients, square roots and the
 elementary functions the models use are propagated by the standard

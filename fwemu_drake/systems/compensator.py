@@ -1,4 +1,4 @@
-"""The dynamic compensator: a double integrator on the thrust (SPEC §4).
+"""The dynamic compensator: a double integrator on the thrust.
 
 This module owns :class:`DynamicCompensator`, whose state ``χ = [T, Ṫ]`` turns
 the thrust from an input of the multicopter into a state of the extended

@@ -1,0 +1,214 @@
+"""The fixed-wing aircraft's rigid-body model and its trim (pure equations, no Drake system).
+
+This module owns the aircraft's Newton–Euler dynamics around the loads of
+:mod:`fwemu_drake.models.aerodynamics`: :func:`body_axes_rates` (the
+accelerations in body axes, the one place where the loads meet the rigid
+body), :func:`fixed_wing_state_derivative` (``ẋ_A = f_A(x_A, u_A)``, the
+plant's dynamics), :func:`body_axes_flow` (the closed body-axes subsystem the
+camera extractor expands in Taylor series) and :func:`trim_level_flight`. All
+are scalar-generic. The model is documented in ``docs/model.md``.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
+from ..layouts import (
+    BODY_ANGULAR_VELOCITY,
+    BODY_GRAVITY,
+    BODY_VELOCITY,
+    BODY_WIND,
+    CONTROL_THRUST,
+    FW_ANGULAR_VELOCITY,
+    FW_QUATERNION,
+    FW_VELOCITY,
+    FixedWingState,
+)
+from ..numerics.rotation import cross, matTvec, matvec, quaternion_about_y, quaternion_rate, rotation_matrix_from_quaternion
+from .aerodynamics import AeroTables, aero_tables, aerodynamic_force_moment
+from .params import FixedWingParams, ParameterError, load_fixed_wing_params, validate_fixed_wing_params
+
+
+@dataclasses.dataclass(frozen=True)
+class FixedWingConstants:
+    """An aircraft's parameters with the float constants derived from them (computed once per user)."""
+
+    params: FixedWingParams
+    tables: AeroTables
+    """The aerodynamic coefficient tables (:func:`~fwemu_drake.models.aerodynamics.aero_tables`)."""
+    inertia: np.ndarray
+    """``J_A`` (3×3, kg·m², FLU)."""
+    inverse_inertia: np.ndarray
+    """``J_A⁻¹`` (1/(kg·m²))."""
+    inverse_mass: float
+    """``1/m`` (1/kg)."""
+    gravity_W: np.ndarray
+    """``g_W = (0, 0, −g)`` (m/s²)."""
+
+
+def fixed_wing_constants(params: FixedWingParams) -> FixedWingConstants:
+    """Returns the derived constants of an aircraft."""
+    J = params.inertia_matrix_kg_m2()
+    return FixedWingConstants(params, aero_tables(params), J, np.linalg.inv(J), 1.0 / params.mass_kg,
+                              np.array([0.0, 0.0, -params.gravity_m_s2]))
+
+
+def body_axes_rates(v_A: np.ndarray, w_A: np.ndarray, gravity_A: np.ndarray, wind_A: np.ndarray,
+                    control: np.ndarray, constants: FixedWingConstants) -> tuple[np.ndarray, np.ndarray]:
+    """Returns ``(v̇_A, ω̇_A)``: the aircraft's body-axes accelerations. Scalar-generic.
+
+    ``v̇ = −ω × v + (F_aero + F e1)/m + g_A`` and ``ω̇ = J⁻¹(M_aero − ω × J ω)``,
+    with the loads of :func:`~fwemu_drake.models.aerodynamics.aerodynamic_force_moment`
+    at the air-relative velocity ``v − w_A``.
+
+    Args:
+        v_A: velocity, body FLU (m/s).
+        w_A: angular velocity ``ω_A``, body FLU (rad/s).
+        gravity_A: gravity ``R_WAᵀ g_W`` in body axes (m/s²).
+        wind_A: wind ``R_WAᵀ w_W`` in body axes (m/s).
+        control: ``u_A = [F, δa, δe, δr]`` (N, rad).
+        constants: the aircraft (:func:`fixed_wing_constants`).
+    """
+    force, moment = aerodynamic_force_moment(v_A - wind_A, w_A, control, constants.tables)
+    thrust = np.array([control[CONTROL_THRUST], 0.0, 0.0])
+    vdot = (force + thrust) * constants.inverse_mass + gravity_A - cross(w_A, v_A)
+    wdot = matvec(constants.inverse_inertia, moment - cross(w_A, matvec(constants.inertia, w_A)))
+    return vdot, wdot
+
+
+def fixed_wing_state_derivative(x: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
+                                constants: FixedWingConstants) -> np.ndarray:
+    """Returns ``ẋ_A = f_A(x_A, u_A)``: Newton–Euler with quaternion kinematics. Scalar-generic.
+
+    Args:
+        x: aircraft state (13): ``p_WA`` (m), ``q_WA`` (any norm; its rotation is
+            used), ``v_A`` body FLU (m/s), ``ω_A`` body FLU (rad/s).
+        control: ``u_A = [F, δa, δe, δr]`` (N, rad).
+        wind_W: wind velocity in W (m/s), held constant.
+        constants: the aircraft (:func:`fixed_wing_constants`).
+
+    Returns:
+        The 13 state derivatives.
+    """
+    q, v, w = x[FW_QUATERNION], x[FW_VELOCITY], x[FW_ANGULAR_VELOCITY]
+    R_WA = rotation_matrix_from_quaternion(q)
+    vdot, wdot = body_axes_rates(v, w, matTvec(R_WA, constants.gravity_W), matTvec(R_WA, wind_W), control,
+                                 constants)
+    return np.concatenate([matvec(R_WA, v), quaternion_rate(q, w), vdot, wdot])
+
+
+def body_axes_flow(z: np.ndarray, control: np.ndarray, constants: FixedWingConstants) -> np.ndarray:
+    """Returns ``ż`` of the closed body-axes subsystem ``z = (v_A, ω_A, g_A, w_A)`` (12). Scalar-generic.
+
+    Gravity and a constant wind are fixed in W, so in body axes they turn with
+    ``ġ_A = −ω × g_A`` and ``ẇ_A = −ω × w_A``; with :func:`body_axes_rates`
+    the four close on themselves, and the attitude never enters. The camera
+    extractor expands this flow (``docs/model.md``).
+    """
+    w = z[BODY_ANGULAR_VELOCITY]
+    vdot, wdot = body_axes_rates(z[BODY_VELOCITY], w, z[BODY_GRAVITY], z[BODY_WIND], control, constants)
+    return np.concatenate([vdot, wdot, -cross(w, z[BODY_GRAVITY]), -cross(w, z[BODY_WIND])])
+
+
+@dataclasses.dataclass
+class TrimPoint:
+    """A wings-level, steady, straight and level flight condition."""
+
+    speed_m_s: float
+    alpha_rad: float
+    thrust_N: float
+    elevator_rad: float
+    state: np.ndarray
+    """Aircraft state (13) at ``p_WA = 0``, heading +x."""
+    control: np.ndarray
+    """``u_A = [F, 0, δe, 0]``."""
+
+
+def _level_state(speed: object, alpha: object) -> np.ndarray:
+    """Wings level, heading +x, flight path angle zero: pitch θ = α (FLU nose-up is −y)."""
+    q = quaternion_about_y(-alpha)
+    v = np.array([speed * np.cos(alpha), 0.0 * speed, -speed * np.sin(alpha)])
+    return np.concatenate([np.zeros(3) * speed, q, v, np.zeros(3) * speed])
+
+
+def trim_level_flight(
+    params: FixedWingParams | None = None,
+    *,
+    elevator_rad: float | None = None,
+    speed_m_s: float | None = None,
+    tolerance: float = 1e-12,
+    max_iterations: int = 50,
+) -> TrimPoint:
+    """Solves for wings-level steady straight and level flight.
+
+    Give exactly one of ``elevator_rad`` (then speed, α, thrust are solved)
+    or ``speed_m_s`` (then elevator, α, thrust are solved). Newton's method on
+    the plant's own body accelerations ``(u̇, ẇ, q̇)``, with AutoDiffXd
+    Jacobians; the start point comes from the linear pitch-moment balance.
+
+    Returns:
+        The trim point.
+
+    Raises:
+        ParameterError: both or neither given, or no trim exists (e.g. a
+            pitch-moment balance that needs a negative lift or speed).
+    """
+    params = validate_fixed_wing_params(params or load_fixed_wing_params())
+    constants = fixed_wing_constants(params)
+    if (elevator_rad is None) == (speed_m_s is None):
+        raise ParameterError("trim_level_flight needs exactly one of elevator_rad or speed_m_s")
+    c = params.aero
+    g, m, S, rho = params.gravity_m_s2, params.mass_kg, params.wing_area_m2, params.air_density_kg_m3
+
+    def residual(unknowns: np.ndarray) -> np.ndarray:
+        if elevator_rad is not None:
+            speed, alpha, thrust = unknowns
+            elevator = elevator_rad + 0.0 * speed
+        else:
+            elevator, alpha, thrust = unknowns
+            speed = speed_m_s + 0.0 * alpha
+        x = _level_state(speed, alpha)
+        control = np.array([thrust, 0.0 * thrust, elevator, 0.0 * thrust])
+        xdot = fixed_wing_state_derivative(x, control, np.zeros(3), constants)
+        rates = FixedWingState(xdot)  # the body accelerations u̇, ẇ and the pitch acceleration
+        return np.array([rates.vx, rates.vz, rates.wy])
+
+    # Start: pitch moment zero and lift = weight with the linear coefficients; thrust = parasite drag.
+    if elevator_rad is not None:
+        alpha0 = -(c.C_m_0 + c.C_m_delta_e * elevator_rad) / c.C_m_alpha
+        C_L = c.C_L_0 + c.C_L_alpha * alpha0 + c.C_L_delta_e * elevator_rad
+        if C_L <= 0.0:
+            raise ParameterError(f"no level trim for elevator {elevator_rad} rad: lift coefficient {C_L:.4g} ≤ 0")
+        speed0 = np.sqrt(2.0 * m * g / (rho * S * C_L))
+        unknowns = np.array([speed0, alpha0, 0.5 * rho * S * speed0**2 * c.C_D_0])
+    else:
+        C_L = 2.0 * m * g / (rho * S * speed_m_s**2)
+        # Solve C_m = 0 and C_L(α, δe) = C_L for α and δe (linear).
+        A = np.array([[c.C_m_alpha, c.C_m_delta_e], [c.C_L_alpha, c.C_L_delta_e]])
+        alpha0, elevator0 = np.linalg.solve(A, [-c.C_m_0, C_L - c.C_L_0])
+        unknowns = np.array([elevator0, alpha0, 0.5 * rho * S * speed_m_s**2 * c.C_D_0])
+    for _ in range(max_iterations):
+        r_ad = residual(InitializeAutoDiff(unknowns).flatten())
+        r = ExtractValue(r_ad).flatten()
+        if np.max(np.abs(r)) < tolerance:
+            break
+        unknowns = unknowns - np.linalg.solve(ExtractGradient(r_ad), r)
+    else:
+        raise ParameterError(f"trim did not converge (residual {np.max(np.abs(r)):.3g} m/s²)")
+    if elevator_rad is not None:
+        speed, alpha, thrust = unknowns
+        elevator = elevator_rad
+    else:
+        elevator, alpha, thrust = unknowns
+        speed = speed_m_s
+    if speed <= 0.0 or thrust < 0.0:
+        raise ParameterError(f"trim found a non-physical point: speed {speed:.4g} m/s, thrust {thrust:.4g} N")
+    return TrimPoint(
+        speed_m_s=float(speed),
+        alpha_rad=float(alpha),
+        thrust_N=float(thrust),
+        elevator_rad=float(elevator),
+        state=_level_state(float(speed), float(alpha)),
+        control=np.array([thrust, 0.0, elevator, 0.0]),
+    )

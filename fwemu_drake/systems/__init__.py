@@ -1,0 +1,15 @@
+"""The Drake systems: one scalar-convertible ``LeafSystem`` per file (ports, state, caching).
+
+Their equations live in :mod:`fwemu_drake.models`; :mod:`fwemu_drake.run.diagram` wires them.
+"""
+
+from .compensator import DynamicCompensator, DynamicCompensator_
+from .dfl_controller import DflController, DflController_
+from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
+from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
+from .pilot import PilotSchedule, PilotSchedule_
+from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
+
+__all__ = ["DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_", "FixedWingPlant",
+           "FixedWingPlant_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "PilotSchedule",
+           "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_"]

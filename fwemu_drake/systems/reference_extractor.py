@@ -1,0 +1,103 @@
+"""The reference camera extractor as a Drake system: :class:`ReferenceCameraExtractor`.
+
+This module owns the extractor's ports; its equations are
+:func:`~fwemu_drake.models.camera_reference.camera_reference` and, on floats,
+:class:`~fwemu_drake.models.camera_reference.FastCameraReference`.
+"""
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..layouts import CAMERA_REFERENCE_SIZE, FIXED_WING_CONTROL_SIZE, FIXED_WING_STATE_SIZE
+from ..models.camera_reference import FastCameraReference, camera_reference
+from ..models.fixed_wing import fixed_wing_constants
+from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
+
+
+@TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))
+def ReferenceCameraExtractor_(T):
+    class Impl(LeafSystem_[T]):
+        """Exact camera-pose derivatives of the aircraft along its own dynamics.
+
+        .. pydrake_system::
+
+            name: ReferenceCameraExtractor
+            input_ports:
+            - aircraft_state
+            - aircraft_control
+            - wind_velocity (optional)
+            output_ports:
+            - reference
+
+        - ``aircraft_state`` (13): the ``state`` of :class:`FixedWingPlant`.
+        - ``aircraft_control`` (4): ``u_A = [F, δa, δe, δr]`` (N, rad).
+        - ``wind_velocity`` (3, optional): wind in W (m/s); zero when unconnected.
+        - ``reference`` (25): ``v_MC`` — camera position ``p_AC`` and its first
+          four time derivatives (m, m/s, m/s², m/s³, m/s⁴; all in W), then
+          ``q_WA`` (unit), ``ω_A`` (rad/s, body), ``ω̇_A`` (rad/s², body).
+          Direct feedthrough from all three inputs.
+
+        Scalar types: float and AutoDiffXd. :func:`camera_reference` itself runs
+        on symbolic scalars too (the Taylor arithmetic is generic), but the
+        system offers no Expression version on purpose: with symbolic inputs
+        the fourth-order Lie derivatives of the full aerodynamic model are
+        expression trees of impractical size, and Drake's
+        direct-feedthrough analysis in ``DiagramBuilder.Build`` would build them
+        (minutes). Without it Drake takes the outputs as feedthrough, which
+        they are.
+        """
+
+        def _construct(self, params: FixedWingParams | None = None,
+                       camera_lever_arm_m=(1.0, 0.0, 0.3), converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
+            self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
+            self._constants = fixed_wing_constants(self.params)
+            self._fast = FastCameraReference(self._constants, self.camera_lever_arm_m) if T is float else None
+            self._state_port = self.DeclareVectorInputPort("aircraft_state", FIXED_WING_STATE_SIZE)
+            self._control_port = self.DeclareVectorInputPort("aircraft_control", FIXED_WING_CONTROL_SIZE)
+            self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
+            self._reference_port = self.DeclareVectorOutputPort(
+                "reference", CAMERA_REFERENCE_SIZE, self._calc_reference
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.params, other.camera_lever_arm_m, converter=converter)
+
+        def get_aircraft_state_input_port(self):
+            """Returns the ``aircraft_state`` input port."""
+            return self._state_port
+
+        def get_aircraft_control_input_port(self):
+            """Returns the ``aircraft_control`` input port."""
+            return self._control_port
+
+        def get_wind_velocity_input_port(self):
+            """Returns the optional ``wind_velocity`` input port."""
+            return self._wind_port
+
+        def get_reference_output_port(self):
+            """Returns the ``reference`` output port."""
+            return self._reference_port
+
+        def _calc_reference(self, context, output: BasicVector_[T]):
+            wind = self._wind_port.Eval(context) if self._wind_port.HasValue(context) else np.zeros(3)
+            if self._fast is not None:
+                output.SetFromVector(self._fast(self._state_port.Eval(context), self._control_port.Eval(context), wind))
+                return
+            output.SetFromVector(
+                camera_reference(
+                    self._state_port.Eval(context),
+                    self._control_port.Eval(context),
+                    wind,
+                    self._constants,
+                    self.camera_lever_arm_m,
+                )
+            )
+
+    return Impl
+
+
+ReferenceCameraExtractor = ReferenceCameraExtractor_[None]
