@@ -1,111 +1,155 @@
-"""The ``fwemu`` command line: run scenarios, trim and fly the aircraft alone.
+"""The ``fwemu`` command line: run scenarios, analyse them, render their Diagrams, trim the aircraft.
 
-This module owns argument parsing and the terminal output of the tool.
+This module owns argument parsing, the exit codes (0 done, 2 refused input,
+3 a run stopped at a singularity or divergence) and the terminal output.
+Each subcommand imports what it needs when it runs, so ``fwemu --help`` is quick.
 """
 
 import argparse
+import json
+import math
 import sys
+from pathlib import Path
 
-import numpy as np
+from .models.params import ParameterError
 
-from .params import ParameterError
+EXIT_OK, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 2, 3
+
+
+def _positive(value: float, name: str) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(f"argument {name}: must be a positive number, got {value}")
+    return value
+
+
+def _writable_file(path: str, name: str) -> Path:
+    target = Path(path)
+    if target.exists() and target.is_dir():
+        raise ParameterError(f"argument {name}: {path} is a folder")
+    if not target.resolve().parent.is_dir():
+        raise ParameterError(f"argument {name}: the folder of {path} does not exist")
+    return target
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    from .run.outputs import check_output_dir
+    from .run.results import SimulationStopped
+    from .run.simulate import run_scenario
+    from .scenario import load_scenario, resolve
+
+    scenario = load_scenario(args.scenario, overrides=args.set)
+    out_dir = Path(args.out) if args.out else Path("results") / scenario.name
+    check_output_dir(out_dir)
+    resolved = resolve(scenario)
+    matplotlib.use("Agg")  # this process only draws files
+    print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated, {scenario.simulation_mode} mode) "
+          f"into {out_dir}/", file=sys.stderr)
+    try:
+        result = run_scenario(resolved, out_dir, progress=not args.quiet, figures=not args.no_figures)
+    except SimulationStopped as stopped:
+        print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
+        if stopped.result is not None:
+            print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
+        return EXIT_STOPPED
+    m = result.metrics
+    print(f"{scenario.name}: camera error max {m['camera_position_error_max_m']:.3e} m, "
+          f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
+          f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.2f} s (real-time factor "
+          f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
+    return EXIT_OK
+
+
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from .analysis.report import analyse, format_report
+    from .scenario import load_scenario, resolve
+
+    if args.samples < 1:
+        raise ParameterError(f"argument --samples: must be at least 1, got {args.samples}")
+    json_path = _writable_file(args.json, "--json") if args.json else None
+    resolved = resolve(load_scenario(args.scenario, overrides=args.set))
+    at = args.at
+    if at is not None and not (math.isfinite(at) and 0.0 <= at <= resolved.scenario.duration_s):
+        raise ParameterError(f"argument --at: must lie in [0, duration_s = {resolved.scenario.duration_s}], got {at}")
+    result = analyse(resolved, samples=args.samples, seed=args.seed, linearise_at_s=at)
+    print(format_report(result))
+    if json_path:
+        json_path.write_text(json.dumps(result, indent=2) + "\n")
+        print(f"wrote {json_path}")
+    checks = (result["extended_relative_degree"] == [4, 4, 4, 2, 1, 1], result["extended_decoupling_rank"] == 6,
+              result["brunovsky_check_passed"], result["controllability_rank"] == 16)
+    return EXIT_OK if all(checks) else 1
+
+
+def _cmd_diagrams(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario, resolve
+    from .viz.graphviz import write_diagram_files
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"argument --out: {out} exists and is not a folder")
+    for path in write_diagram_files(resolve(load_scenario(args.scenario)), out):
+        print(f"wrote {path}")
+    return EXIT_OK
 
 
 def _cmd_trim(args: argparse.Namespace) -> int:
-    from pydrake.systems.analysis import Simulator
+    import numpy as np
 
-    from .fixed_wing import FixedWingPlant, trim_level_flight
-    from .params import load_fixed_wing_params
+    from .layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION, FW_VELOCITY
+    from .models.fixed_wing import trim_level_flight
+    from .models.params import load_fixed_wing_params
+    from .run.diagram import fly_aircraft
+    from .scenario import load_scenario, resolve
 
+    if not (math.isfinite(args.duration) and args.duration >= 0):
+        raise ParameterError(f"argument --duration: must be a non-negative number of seconds, got {args.duration}")
+    if not math.isfinite(args.elevator):
+        raise ParameterError(f"argument --elevator: must be a number, got {args.elevator}")
     params = load_fixed_wing_params(args.aircraft)
     trim = trim_level_flight(params, elevator_rad=args.elevator)
     print(f"trim ({params.name}, δe = {trim.elevator_rad:+.4f} rad): V = {trim.speed_m_s:.4f} m/s, "
           f"α = {trim.alpha_rad:.6f} rad, F = {trim.thrust_N:.3f} N")
     if args.duration > 0:
-        plant = FixedWingPlant(params)
-        context = plant.CreateDefaultContext()
-        x0 = trim.state.copy()
-        x0[2] = args.altitude
-        context.SetContinuousState(x0)
-        plant.get_control_input_port().FixValue(context, trim.control)
-        simulator = Simulator(plant, context)
-        simulator.get_mutable_integrator().set_target_accuracy(1e-10)
-        simulator.AdvanceTo(args.duration)
-        x = context.get_continuous_state_vector().CopyToVector()
+        aircraft = {"params_file": str(Path(args.aircraft).resolve()) if args.aircraft else "",
+                    "trim_elevator_rad": args.elevator, "initial_position_m": [0.0, 0.0, args.altitude]}
+        resolved = resolve(load_scenario(data=json.dumps({"name": "trim", "duration_s": args.duration,
+                                                           "aircraft": aircraft})))
+        x = fly_aircraft(resolved, [args.duration])[:, 0]
         np.set_printoptions(precision=6, suppress=True)
         print(f"state after {args.duration:g} s of trimmed flight:")
-        print(f"  p_WA = {x[0:3]} m\n  q_WA = {x[3:7]}\n  v_A  = {x[7:10]} m/s\n  ω_A  = {x[10:13]} rad/s")
-    return 0
-
-
-def _cmd_run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .scenario import load_scenario
-    from .simulation import SimulationStopped, run_scenario
-
-    scenario = load_scenario(args.scenario, overrides=args.set)
-    out_dir = Path(args.out) if args.out else Path("results") / scenario.name
-    print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated) into {out_dir}/", file=sys.stderr)
-    try:
-        result = run_scenario(scenario, out_dir, progress=not args.quiet, figures=not args.no_figures)
-    except SimulationStopped as stopped:
-        print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
-        if stopped.result is not None:
-            print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
-        return 3
-    m = result.metrics
-    print(f"{scenario.name}: camera error max {m['camera_position_error_max_m']:.3e} m, "
-          f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
-          f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.1f} s (real-time factor "
-          f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
-    return 0
-
-
-def _cmd_analyse(args: argparse.Namespace) -> int:
-    import json
-
-    from .analysis import analyse, format_report
-
-    result = analyse(samples=args.samples, seed=args.seed)
-    print(format_report(result))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=2)
-            f.write("\n")
-        print(f"wrote {args.json}")
-    checks = (result["extended_relative_degree"] == [4, 4, 4, 2, 1, 1], result["extended_decoupling_rank"] == 6,
-              result["brunovsky_check_passed"], result["controllability_rank"] == 16)
-    return 0 if all(checks) else 1
-
-
-def _cmd_diagrams(args: argparse.Namespace) -> int:
-    from .diagram import write_diagram_files
-
-    for path in write_diagram_files(args.out):
-        print(f"wrote {path}")
-    return 0
+        print(f"  p_WA = {x[FW_POSITION]} m\n  q_WA = {x[FW_QUATERNION]}\n  v_A  = {x[FW_VELOCITY]} m/s\n"
+              f"  ω_A  = {x[FW_ANGULAR_VELOCITY]} rad/s")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of ``fwemu``."""
     parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
+    overrides = {"action": "append", "default": [], "metavar": "YAML",
+                 "help": "YAML mapping merged over the scenario, e.g. "
+                         "--set 'multicopter: {initial_position_offset_m: [1, 0, 0.5]}' (repeatable)"}
     run = sub.add_parser("run", help="run a scenario; write metrics.json, trajectory.csv and figures")
     run.add_argument("scenario", help="scenario YAML file (see scenarios/)")
     run.add_argument("--out", default=None, help="output folder (default: results/<scenario name>/)")
-    run.add_argument("--set", action="append", default=[], metavar="YAML",
-                     help="YAML mapping merged over the scenario, e.g. "
-                          "--set 'multicopter: {initial_position_offset_m: [1, 0, 0.5]}' (repeatable)")
+    run.add_argument("--set", **overrides)
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.set_defaults(func=_cmd_run)
     analyse = sub.add_parser("analyse", help="relative degrees, decoupling, Brunovsky form, controllability")
+    analyse.add_argument("scenario", nargs="?", default="scenarios/loop.yaml",
+                         help="scenario whose multicopter and flight are analysed (default: scenarios/loop.yaml)")
+    analyse.add_argument("--set", **overrides)
+    analyse.add_argument("--at", type=float, default=None, help="time (s) of the flight to linearise the loop at "
+                                                                "(default: half the duration)")
     analyse.add_argument("--json", default=None, help="also write the results as JSON to this file")
     analyse.add_argument("--samples", type=int, default=50, help="random states for the rank checks")
     analyse.add_argument("--seed", type=int, default=0, help="random seed")
     analyse.set_defaults(func=_cmd_analyse)
-    diagrams = sub.add_parser("diagrams", help="render the closed-loop Diagram (.dot, and .svg/.png with Graphviz)")
+    diagrams = sub.add_parser("diagrams", help="render the closed-loop Diagrams (.dot, and .svg/.png with Graphviz)")
+    diagrams.add_argument("--scenario", default="scenarios/loop.yaml", help="scenario (default: scenarios/loop.yaml)")
     diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams/)")
     diagrams.set_defaults(func=_cmd_diagrams)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
@@ -118,13 +162,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Runs ``fwemu``; returns the process exit status."""
+    """Runs ``fwemu``; returns the process exit status (0, 2 refused input, 3 stopped run)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except ParameterError as e:
         print(f"fwemu: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

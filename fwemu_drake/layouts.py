@@ -80,6 +80,11 @@ EXTENDED_THRUST = MULTICOPTER_STATE_SIZE + COMPENSATOR_THRUST
 EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE
 """The extended multicopter's state ``x̂ = [x_M (15), χ (2)]`` (17 numbers, 16 degrees of freedom)."""
 
+GimbalRate = namedview("GimbalRate", ["roll_rate", "pitch_rate"])
+"""The gimbal's joint rates (2): ``φ̇_G, θ̇_G`` (rad/s)."""
+
+GIMBAL_RATE_ROLL, GIMBAL_RATE_PITCH = 0, 1
+
 CameraPose = namedview("CameraPose", ["x", "y", "z", "qw", "qx", "qy", "qz"])
 """Gimbal camera pose (7): ``p_MC`` (m, W) and ``q_WC``."""
 
@@ -159,3 +164,32 @@ CAMERA_AXES_SIZE = 15
 
 DECOUPLING_MATRIX_SIZE = 36
 """The scaled decoupling matrix ``Δ_n`` (6×6, row-major)."""
+
+# --- Fast mode's compiled signals -----------------------------------------------------------
+
+FAST_MULTICOPTER_EXTENDED = slice(0, EXTENDED_STATE_SIZE)
+FAST_MULTICOPTER_ROTATION = slice(EXTENDED_STATE_SIZE, EXTENDED_STATE_SIZE + 9)
+FAST_MULTICOPTER_OUTPUT_SIZE = EXTENDED_STATE_SIZE + 9
+"""The compiled extended multicopter's output: ``[x_M, χ]`` (17) and ``R_WM`` (9, row-major)."""
+
+LAW_REFERENCE_FEEDFORWARD = slice(0, 3)
+LAW_REFERENCE_ANGULAR_VELOCITY = slice(3, 6)
+LAW_REFERENCE_AXES = slice(6, 6 + CAMERA_AXES_SIZE)
+LAW_REFERENCE_SIZE = 6 + CAMERA_AXES_SIZE
+"""What fast mode's reference source gives the compiled law (21): the position feedforward
+``p⁗ + k₃ p‴ + k₂ p̈ + k₁ ṗ + k₀ p`` of ``p_AC`` (m/s⁴, W), ``ω_A`` (rad/s, body), and the camera axes
+(``R_WA``, ``ċ2``, ``c̈2``: :data:`CameraAxes`)."""
+
+LAW_OUTPUT_INTERMEDIATES = slice(0, DFL_INTERMEDIATES_SIZE)
+LAW_OUTPUT_ROTATION = slice(DFL_INTERMEDIATES_SIZE, DFL_INTERMEDIATES_SIZE + 9)
+LAW_OUTPUT_SIZE = DFL_INTERMEDIATES_SIZE + 9
+"""The compiled law's output: :data:`DflIntermediates` (9), then ``R_WM`` (9) passed on."""
+
+REFERENCE_POSITION_DERIVATIVES = slice(0, 15)
+REFERENCE_ANGULAR_VELOCITY = slice(15, 18)
+REFERENCE_ROTATION = slice(18, 27)
+REFERENCE_C2_DERIVATIVES = slice(27, 33)
+REFERENCE_ATTITUDE = slice(15, 33)
+REFERENCE_VALUES_SIZE = 33
+"""Rows of fast mode's reference polynomials: ``p_AC`` and its four derivatives (15, W), ``ω_A`` (3, body),
+``R_WA`` (9, row-major), ``ċ2, c̈2`` (6, W)."""

@@ -134,7 +134,7 @@ def _check_value(value: object, field_type: object, path: str) -> None:
             return
         (field_type,) = [a for a in args if a is not type(None)]
         origin, args = typing.get_origin(field_type), typing.get_args(field_type)
-    if dataclasses.is_dataclass(field_type):
+    if dataclasses.is_dataclass(field_type) or hasattr(field_type, "__fields__"):
         check_yaml_keys(value, field_type, path)
     elif origin is list:
         if not isinstance(value, list):
@@ -165,8 +165,12 @@ def check_yaml_keys(raw: object, schema: type, where: str) -> None:
         raise ParameterError(
             f"'{where or schema.__name__}' must be a mapping of keys to values, got {raw!r}"
         )
-    hints = typing.get_type_hints(schema)
-    names = [f.name for f in dataclasses.fields(schema)]
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        names = [f.name for f in dataclasses.fields(schema)]
+    else:  # a Drake binding with YAML fields, e.g. SimulatorConfig
+        hints = {field.name: field.type for field in schema.__fields__}
+        names = list(hints)
     for key, value in raw.items():
         path = f"{where}.{key}" if where else str(key)
         if key not in names:

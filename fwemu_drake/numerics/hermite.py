@@ -7,8 +7,10 @@ at once and that convert to Drake's ``PiecewisePolynomial`` or to one
 ``BezierCurve`` per segment.
 """
 
+import bisect
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.polynomial import Polynomial
@@ -100,6 +102,29 @@ class HermiteSegments:
         for j in range(c.shape[-1] - 2, -1, -1):  # Horner
             result = result * s + c[..., j]
         return result.T
+
+    def point_evaluator(self, rows: slice) -> Callable[[float], list[float]]:
+        """A function ``t ↦`` the values of some rows at one time ``t`` (s), on Python floats.
+
+        For per-step checks: a bisection for the segment and Horner's rule on
+        lists, without numpy's per-call cost. On a break, the segment that starts there.
+        """
+        knots = self.knots.tolist()
+        segments = [[row[::-1] for row in segment] for segment in self.coefficients[:, rows].tolist()]
+        last = len(segments) - 1
+
+        def evaluate(t: float) -> list[float]:
+            i = min(max(bisect.bisect_right(knots, t) - 1, 0), last)
+            s = t - knots[i]
+            values = []
+            for reversed_row in segments[i]:
+                value = 0.0
+                for c in reversed_row:
+                    value = value * s + c
+                values.append(value)
+            return values
+
+        return evaluate
 
     def polynomial(self) -> PiecewisePolynomial:
         """The same segments as a Drake ``PiecewisePolynomial`` (each row with its own degree's terms)."""

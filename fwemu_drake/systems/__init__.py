@@ -6,10 +6,11 @@ Their equations live in :mod:`fwemu_drake.models`; :mod:`fwemu_drake.run.diagram
 from .compensator import DynamicCompensator, DynamicCompensator_
 from .dfl_controller import DflController, DflController_
 from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
+from .linearising_outputs import LinearisingOutputs, LinearisingOutputs_
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 
 __all__ = ["DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_", "FixedWingPlant",
-           "FixedWingPlant_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "PilotSchedule",
+           "FixedWingPlant_", "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "PilotSchedule",
            "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_"]

@@ -1,7 +1,7 @@
 """The pilot's piecewise-constant input as a Drake system: :class:`PilotSchedule`."""
 
 import numpy as np
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, LeafSystem_, NumericParameterIndex
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import FIXED_WING_CONTROL_SIZE
@@ -23,8 +23,9 @@ def PilotSchedule_(T):
         step's own time is already the new one, the held state makes the
         simulator stop at every step and gives every integrator stage up to it
         the old input, so the flight is integrated to the integrator's order
-        across the step. One timed update per step. Scalar types: float,
-        AutoDiffXd, Expression.
+        across the step. One timed update per step; a schedule without steps
+        holds its input as a numeric parameter instead (no state, so a Diagram
+        around it can be linearised). Scalar types: float, AutoDiffXd, Expression.
 
         Args:
             times: step times (s), increasing, the first 0 (a last entry at or
@@ -36,6 +37,13 @@ def PilotSchedule_(T):
             LeafSystem_[T].__init__(self, converter)
             self.times = np.array(times, dtype=float)
             self.inputs = np.array(inputs, dtype=float).reshape(FIXED_WING_CONTROL_SIZE, -1)
+            if len(self.times) <= 2:  # no step inside the run: the input is a parameter, no state
+                parameter = self.DeclareNumericParameter(BasicVector_[T](self.inputs[:, 0]))
+                self._output_port = self.DeclareVectorOutputPort(
+                    "aircraft_control", FIXED_WING_CONTROL_SIZE,
+                    lambda context, output: output.SetFromVector(context.get_numeric_parameter(parameter).CopyToVector()),
+                    prerequisites_of_calc={self.numeric_parameter_ticket(NumericParameterIndex(parameter))})
+                return
             state = self.DeclareDiscreteState(BasicVector_[T](self.inputs[:, 0]))
             self._output_port = self.DeclareStateOutputPort("aircraft_control", state)
             for k in range(1, len(self.times) - 1):  # each step fires once: offset at its time, period beyond the run

@@ -1,22 +1,38 @@
 """Figures of a run, apart from the simulation: each takes logged data and an optional axis.
 
-This module owns the paper's figures (SPEC §9, issue 3): the 3-D trajectories
-with camera frames, the six-panel position and attitude tracking, the
-tracking errors on a log scale, and the actuation (thrust and torques against
-their limits, gimbal angles and rates). Every function returns its figure.
+This module owns the paper's figures: the 3-D trajectories with camera frames,
+the six-panel position and attitude tracking, the tracking errors on a log
+scale, and the actuation (thrust and torques against their limits, gimbal
+angles and rates). Every function returns its figure; none selects a
+matplotlib backend (the ``fwemu`` command uses Agg; a notebook keeps its own).
+A ``log`` is a :class:`~fwemu_drake.run.results.RunLog` (indexable by signal
+name, with ``t`` and the camera error methods).
 """
 
-from pathlib import Path
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from pydrake.math import RollPitchYaw, RotationMatrix
 
-import matplotlib
+from ..layouts import (
+    CAMERA_POSITION,
+    CAMERA_QUATERNION,
+    COMPENSATOR_THRUST,
+    FW_POSITION,
+    GIMBAL_PITCH,
+    GIMBAL_RATE_PITCH,
+    GIMBAL_RATE_ROLL,
+    GIMBAL_ROLL,
+    POSITION,
+    QUATERNION,
+    REF_POSITION,
+    REF_QUATERNION,
+)
+from ..models.params import MulticopterParams
+from ..numerics.rotation import rotation_matrix_from_quaternion
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from pydrake.math import RollPitchYaw, RotationMatrix  # noqa: E402
-
-from .layouts import REF_POSITION, REF_QUATERNION  # noqa: E402
-from .rotation import rotation_matrix_from_quaternion  # noqa: E402
+FIGURE_FILES = ("trajectory_3d.png", "tracking.png", "errors.png", "actuation.png")
+"""The figures a run writes (:func:`run_figures`)."""
 
 AIRCRAFT, CAMERA, MULTICOPTER = "tab:red", "tab:green", "tab:blue"
 
@@ -36,8 +52,8 @@ def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m:
         fig = plt.figure(figsize=(8, 6.5))
         ax = fig.add_subplot(projection="3d")
     fig = ax.figure
-    aircraft = log["aircraft_state"][0:3]
-    multicopter = log["multicopter_state"][0:3]
+    aircraft = log["aircraft_state"][FW_POSITION]
+    multicopter = log["multicopter_state"][POSITION]
     camera = log["camera_pose"]
     ax.plot(*aircraft, color=AIRCRAFT, lw=2.0, label="aircraft p_A")
     ax.plot(*multicopter, color=MULTICOPTER, lw=1.2, ls="--", label="multicopter p_M")
@@ -45,10 +61,10 @@ def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m:
     length = frame_length_m or 0.06 * max(extent, 1.0)
     step = max(1, int(round(frame_every_s / np.median(np.diff(log.t))))) if len(log.t) > 1 else 1
     for i in range(0, len(log.t), step):
-        R = rotation_matrix_from_quaternion(camera[3:7, i])
+        R = rotation_matrix_from_quaternion(camera[CAMERA_QUATERNION, i])
+        origin = camera[CAMERA_POSITION, i]
         for axis, color in zip(range(3), ("r", "g", "b")):
-            tip = camera[0:3, i] + length * R[:, axis]
-            ax.plot(*np.column_stack([camera[0:3, i], tip]), color=color, lw=1.0)
+            ax.plot(*np.column_stack([origin, origin + length * R[:, axis]]), color=color, lw=1.0)
     ax.plot([], [], color="k", lw=1.0, label="gimbal camera frames (x r, y g, z b)")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -70,8 +86,8 @@ def plot_tracking(log, axes=None):
     fig = np.ravel(axes)[0].figure
     axes = np.ravel(axes)
     ref, cam, body = log["reference"], log["camera_pose"], log["multicopter_state"]
-    positions = (ref[REF_POSITION], cam[0:3], body[0:3])
-    attitudes = (_euler_deg(ref[REF_QUATERNION]), _euler_deg(cam[3:7]), _euler_deg(body[3:7]))
+    positions = (ref[REF_POSITION], cam[CAMERA_POSITION], body[POSITION])
+    attitudes = (_euler_deg(ref[REF_QUATERNION]), _euler_deg(cam[CAMERA_QUATERNION]), _euler_deg(body[QUATERNION]))
     labels = ("aircraft camera", "gimbal camera", "multicopter body")
     styles = ((AIRCRAFT, "-", 2.4), (CAMERA, "--", 1.4), (MULTICOPTER, ":", 1.4))
     for k, name in enumerate(("x (m)", "y (m)", "z (m)", "roll (deg)", "pitch (deg)", "yaw (deg)")):
@@ -106,14 +122,14 @@ def plot_errors(log, axes=None):
     return fig
 
 
-def plot_actuation(log, params, axes=None):
+def plot_actuation(log, params: MulticopterParams, axes=None):
     """Thrust against the hover weight and the published maximum, torques, gimbal angles and rates."""
     if axes is None:
         fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True)
     fig = np.ravel(axes)[0].figure
     a = np.ravel(axes)
     weight = params.mass_kg * params.gravity_m_s2
-    a[0].plot(log.t, log["compensator_state"][0], color=MULTICOPTER, label="thrust T")
+    a[0].plot(log.t, log["compensator_state"][COMPENSATOR_THRUST], color=MULTICOPTER, label="thrust T")
     a[0].axhline(params.max_thrust_N(), color="k", ls="--", lw=1,
                  label=f"published max {params.max_thrust_N():.0f} N")
     a[0].axhline(weight, color="gray", ls=":", lw=1, label=f"weight {weight:.0f} N")
@@ -124,14 +140,14 @@ def plot_actuation(log, params, axes=None):
     a[1].set_ylabel("body torque (N·m)")
     a[1].legend(fontsize=8)
     x_M = log["multicopter_state"]
-    a[2].plot(log.t, np.degrees(x_M[13]), label="roll φ_G")
-    a[2].plot(log.t, np.degrees(x_M[14]), label="pitch θ_G")
+    a[2].plot(log.t, np.degrees(x_M[GIMBAL_ROLL]), label="roll φ_G")
+    a[2].plot(log.t, np.degrees(x_M[GIMBAL_PITCH]), label="pitch θ_G")
     a[2].axhline(90, color="k", ls="--", lw=1, label="roll singularity ±90°")
     a[2].axhline(-90, color="k", ls="--", lw=1)
     a[2].set_ylabel("gimbal angle (deg)")
     a[2].legend(fontsize=8)
-    a[3].plot(log.t, np.degrees(log["gimbal_rate"][0]), label="φ̇_G")
-    a[3].plot(log.t, np.degrees(log["gimbal_rate"][1]), label="θ̇_G")
+    a[3].plot(log.t, np.degrees(log["gimbal_rate"][GIMBAL_RATE_ROLL]), label="φ̇_G")
+    a[3].plot(log.t, np.degrees(log["gimbal_rate"][GIMBAL_RATE_PITCH]), label="θ̇_G")
     a[3].set_ylabel("gimbal rate (deg/s)")
     a[3].legend(fontsize=8)
     for ax in a:
@@ -143,20 +159,11 @@ def plot_actuation(log, params, axes=None):
     return fig
 
 
-def save_figures(result, out_dir: Path) -> list[Path]:
-    """Writes ``trajectory_3d.png``, ``tracking.png``, ``errors.png``, ``actuation.png``."""
-    out_dir = Path(out_dir)
-    log = result.log
-    figures = {
+def run_figures(log, params: MulticopterParams) -> dict[str, Figure]:
+    """The four figures of a run, by file name (:data:`FIGURE_FILES`); ``params``: the multicopter."""
+    return {
         "trajectory_3d.png": plot_trajectory_3d(log),
         "tracking.png": plot_tracking(log),
         "errors.png": plot_errors(log),
-        "actuation.png": plot_actuation(log, result.emulation.multicopter_params),
+        "actuation.png": plot_actuation(log, params),
     }
-    paths = []
-    for name, fig in figures.items():
-        path = out_dir / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths

@@ -1,0 +1,141 @@
+"""Everything at once, for ``fwemu analyse``: :func:`analyse` and :func:`format_report`."""
+
+import time
+
+import numpy as np
+
+from ..layouts import GIMBAL_PITCH, GIMBAL_ROLL
+from ..scenario.resolve import ResolvedScenario
+from .linearisation import (
+    brunovsky_check,
+    brunovsky_check_at_reference,
+    controllability_analysis,
+    hover_reference,
+    scenario_reference,
+)
+from .relative_degree import (
+    camera_output_map,
+    constructed_singular_states,
+    extended_decoupling_determinant,
+    random_extended_state,
+    relative_degree_analysis,
+    rotational_input_map,
+    symbolic_extended_model,
+    symbolic_static_model,
+)
+
+
+def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
+            linearise_at_s: float | None = None) -> dict:
+    """Runs every analysis of a scenario's multicopter and flight; returns a JSON-ready dict (``fwemu analyse``).
+
+    Args:
+        resolved: the scenario (its multicopter for the symbolic checks; its
+            flight for the linearisations).
+        samples: random states for the relative-degree and rank checks.
+        seed: their random seed.
+        linearise_at_s: the time (s) of the flight at which the closed loop is
+            linearised (default: half the duration); controllability is also
+            ranked at the start (t = 0) and at hover.
+    """
+    start = time.perf_counter()
+    params = resolved.multicopter
+    t_linear = resolved.scenario.duration_s / 2 if linearise_at_s is None else linearise_at_s
+    rng = np.random.default_rng(seed)
+    states = [random_extended_state(rng, params) for _ in range(samples)]
+    static = relative_degree_analysis(symbolic_static_model(params), [x[:15] for x, _ in states],
+                                      [c for _, c in states])
+    extended_model = symbolic_extended_model(params)
+    extended = relative_degree_analysis(extended_model, [x for x, _ in states], [c for _, c in states])
+    determinant_errors = [abs(np.linalg.det(D) / extended_decoupling_determinant(x, c, params) - 1.0)
+                          for D, (x, c) in zip(extended.decoupling, states)]
+    singular = constructed_singular_states(params, rng)
+    singular_ranks = {name: relative_degree_analysis(extended_model, [x], [c]).decoupling_ranks[0]
+                      for name, (x, c) in singular.items()}
+    rotational = rotational_input_map()
+    roll_samples = [x[GIMBAL_ROLL] for x, _ in states]
+    camera_ranks = [int(np.linalg.matrix_rank(camera_output_map(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))) for x, _ in states]
+    camera_rank_singular = int(np.linalg.matrix_rank(camera_output_map(np.pi / 2, 0.3)))
+    brunovsky = [brunovsky_check_at_reference(params, hover_reference(), "hover"),
+                 brunovsky_check(resolved, t_linear)]
+    controllability = [controllability_analysis(params, hover_reference(), "hover"),
+                       controllability_analysis(params, scenario_reference(resolved, 0.0),
+                                                f"{resolved.scenario.name} at t = 0 s")]
+    result = {
+        "scenario": resolved.scenario.name,
+        "linearised_at_s": t_linear,
+        "samples": samples,
+        "static_relative_degree": static.relative_degree,
+        "static_relative_degree_sum": int(sum(static.relative_degree)),
+        "static_state_dimension": static.state_dimension,
+        "static_degrees_of_freedom": static.degrees_of_freedom,
+        "static_decoupling_rank": int(max(static.decoupling_ranks)),
+        "static_decoupling_rank_min": int(min(static.decoupling_ranks)),
+        "static_decoupling_singular_why": (
+            "the position rows L_g L_f p = b3/m [1, 0, 0, 0, 0, 0] all lie in the thrust column: thrust "
+            "is the only input in p̈, so the three position rows span one dimension and rank Δ = 4 < 6 "
+            "at every state"),
+        "paper_static_relative_degree": [2, 2, 2, 1, 1, 1],
+        "paper_static_N": 14,
+        "extended_relative_degree": extended.relative_degree,
+        "extended_relative_degree_sum": int(sum(extended.relative_degree)),
+        "extended_state_dimension": extended.state_dimension,
+        "extended_degrees_of_freedom": extended.degrees_of_freedom,
+        "extended_decoupling_rank": int(min(extended.decoupling_ranks)),
+        "extended_decoupling_determinant": "T^2 (b2·c2) / (m^3 Jxx Jyy Jzz); on h = b1·c2 = 0, b2·c2 = cos(phi_G)",
+        "extended_decoupling_determinant_max_relative_error": float(max(determinant_errors)),
+        "extended_singular_set": "T = 0 or b2·c2 = 0 (cos(phi_G) = 0 on h = 0)",
+        "extended_decoupling_rank_on_singular_set": singular_ranks,
+        "rotational_map_determinant": rotational.determinant_text,
+        "rotational_map": str(np.array([[str(e) for e in row] for row in rotational.matrix]).tolist()),
+        "paper_rotational_map": rotational.paper_matrix_text,
+        "paper_rotational_map_determinant": rotational.paper_determinant_text,
+        "camera_output_map_rank": int(min(camera_ranks)),
+        "camera_output_map_rank_at_cos_phi_zero": camera_rank_singular,
+        "gimbal_roll_samples_deg": [float(np.degrees(min(roll_samples))), float(np.degrees(max(roll_samples)))],
+        "brunovsky_check_passed": bool(all(b.passed for b in brunovsky)),
+        "brunovsky": {b.point: {"passed": b.passed, "max_deviation": b.max_deviation} for b in brunovsky},
+        "controllability_rank": int(min(c.controllability_rank for c in controllability)),
+        "controllability": {c.point: {"state_dimension": c.state_dimension, "minimal_dimension": c.minimal_dimension,
+                                      "rank": c.controllability_rank, "pbh_rank_min": c.pbh_rank_min,
+                                      "rank_in_17_plain_coordinates": c.full_coordinates_rank,
+                                      "smallest_scaled_singular_value": float(c.singular_values[-1])}
+                            for c in controllability},
+        "controllability_coordinates": "tangent space: the quaternion replaced by a rotation vector (16 of 17)",
+    }
+    result["analysis_time_s"] = time.perf_counter() - start
+    return result
+
+
+def format_report(result: dict) -> str:
+    """Returns the readable table that ``fwemu analyse`` prints."""
+    def ok(flag: bool) -> str:
+        return "ok" if flag else "FAILED"
+
+    rows = [
+        ("static r (plant alone)", f"{result['static_relative_degree']}, Σ = {result['static_relative_degree_sum']} "
+                                   f"vs {result['static_degrees_of_freedom']} DOF ({result['static_state_dimension']} states)"),
+        ("  paper", f"{result['paper_static_relative_degree']}, N = {result['paper_static_N']}"),
+        ("static decoupling rank", f"{result['static_decoupling_rank']} of 6 at all {result['samples']} states "
+                                   "(singular everywhere)"),
+        ("extended r̂ (with compensator)", f"{result['extended_relative_degree']}, Σ = "
+                                          f"{result['extended_relative_degree_sum']} = N̂ = "
+                                          f"{result['extended_degrees_of_freedom']} DOF "
+                                          f"({result['extended_state_dimension']} states)"),
+        ("extended decoupling rank", f"{result['extended_decoupling_rank']} of 6 at all {result['samples']} states"),
+        ("det Δ̂", result["extended_decoupling_determinant"]),
+        ("  closed form vs numeric", f"max relative error {result['extended_decoupling_determinant_max_relative_error']:.1e}"),
+        ("singular set", result["extended_singular_set"]),
+        ("  rank there", ", ".join(f"{k}: {v}" for k, v in result["extended_decoupling_rank_on_singular_set"].items())),
+        ("rotational map det", f"{result['rotational_map_determinant']} (paper: {result['paper_rotational_map_determinant']})"),
+        ("camera output map J rank", f"{result['camera_output_map_rank']} (at cos φ_G = 0: "
+                                     f"{result['camera_output_map_rank_at_cos_phi_zero']})"),
+        ("Brunovsky form", ", ".join(f"{k}: {ok(v['passed'])} (max dev {v['max_deviation']:.1e})"
+                                     for k, v in result["brunovsky"].items())),
+        ("controllability rank", ", ".join(f"{k}: {v['rank']} of {v['minimal_dimension']} (PBH {v['pbh_rank_min']};"
+                                           f" {v['rank_in_17_plain_coordinates']} of 17 in plain coordinates)"
+                                           for k, v in result["controllability"].items())),
+        ("analysis time", f"{result['analysis_time_s']:.1f} s"),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)

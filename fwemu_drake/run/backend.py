@@ -1,0 +1,57 @@
+"""The interface every simulation backend implements, and the progress lines they share.
+
+This module owns :class:`Backend`: a backend turns a
+:class:`~fwemu_drake.scenario.resolve.ResolvedScenario` into a
+:class:`~fwemu_drake.run.results.RunResult` (or raises
+:class:`~fwemu_drake.run.results.SimulationStopped` holding one), checking the
+scenario's limits at every integrator step. Python mode
+(:mod:`fwemu_drake.run.python_mode`) and fast mode
+(:mod:`fwemu_drake.run.fast.mode`) implement it; a batched or distributed
+backend plugs in the same way (:mod:`fwemu_drake.run.simulate` holds the registry).
+"""
+
+import sys
+import time
+from typing import Protocol
+
+from ..scenario.resolve import ResolvedScenario
+from .results import RunResult
+
+
+class Backend(Protocol):
+    """A simulation backend."""
+
+    name: str
+    """The ``simulation_mode`` that selects it."""
+
+    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False) -> RunResult:
+        """Runs the scenario from its resolved start to ``duration_s``.
+
+        Args:
+            resolved: the resolved scenario.
+            progress: print a progress line to stderr every 10 % of the run.
+
+        Raises:
+            SimulationStopped: a limit was crossed at an integrator step; its
+                ``result`` holds what was logged up to the stop.
+        """
+        ...
+
+
+class ProgressReporter:
+    """Prints ``<name>: t = … / … s (… %), wall … s`` to stderr every 10 % of a run."""
+
+    def __init__(self, name: str, duration_s: float, enabled: bool):
+        self.name, self.duration_s, self.enabled = name, duration_s, enabled
+        self._next = 0.1
+        self._start = time.perf_counter()
+
+    def __call__(self, t: float) -> None:
+        """Reports the simulated time ``t`` (s) if it passed the next 10 % mark."""
+        if not self.enabled or t < self._next * self.duration_s:
+            return
+        wall = time.perf_counter() - self._start
+        print(f"  {self.name}: t = {t:6.2f} / {self.duration_s:g} s ({100 * t / self.duration_s:3.0f} %), "
+              f"wall {wall:6.1f} s", file=sys.stderr, flush=True)
+        while self._next * self.duration_s <= t:
+            self._next += 0.1

@@ -1,0 +1,181 @@
+"""Fast mode: the same model compiled, checked at every integrator step like python mode.
+
+This module owns :class:`FastBackend` (``simulation_mode: fast``): the
+reference polynomials (:mod:`fwemu_drake.run.fast.reference`), the compiled
+Diagram (:mod:`fwemu_drake.run.fast.diagram`), a per-step monitor that
+applies :func:`~fwemu_drake.run.results.first_stop` to the extended
+multicopter's state and the polynomial reference, and the post-processing
+that gives the logs python mode gives (the signals the compiled loop does not
+carry as ports, ``û`` and ``Δ_n``, from the controller's own functions).
+Everything runs on one thread: identical inputs give identical results.
+"""
+
+import math
+import time
+
+import numpy as np
+from pydrake.systems.framework import EventStatus
+
+from ...layouts import (
+    AIR_DATA_AIRSPEED,
+    CAMERA_POSITION,
+    EXTENDED_COMPENSATOR,
+    EXTENDED_MULTICOPTER,
+    FAST_MULTICOPTER_EXTENDED,
+    FAST_MULTICOPTER_ROTATION,
+    FW_POSITION,
+    FW_QUATERNION,
+    FW_VELOCITY,
+    INPUT_GIMBAL_RATE,
+    INPUT_THRUST_ACCEL,
+    INPUT_TORQUE,
+    INTERMEDIATE_V,
+    LAW_OUTPUT_INTERMEDIATES,
+    POSITION,
+    QUATERNION,
+    REF_POSITION,
+    REFERENCE_ANGULAR_VELOCITY,
+    ref_position_derivative,
+)
+from ...models.aerodynamics import air_data_of_state
+from ...models.dfl import dfl_outputs
+from ...models.multicopter import camera_pose
+from ...numerics.rotation import rotation_matrix_from_quaternion
+from ...scenario.resolve import ResolvedScenario
+from ..backend import ProgressReporter
+from ..results import RunLog, RunResult, finish_run, first_stop, run_cost
+from .diagram import FastEmulation, advance_fast, fast_simulator
+from .reference import ReferencePolynomials, build_reference_polynomials
+
+
+def fast_limits_monitor(emulation: FastEmulation, progress: ProgressReporter, stop: dict):
+    """Returns fast mode's per-step monitor: python mode's checks (:func:`first_stop`) and progress.
+
+    The multicopter's state is read from the compiled system's context, the
+    aircraft camera's position from the polynomials (Horner on floats); the
+    airspeed is checked on the segment where the aircraft's flight stopped
+    (it was checked at every step of the flight before). On a crossed limit it
+    records ``stop["reason"]`` and ``stop["time"]`` and fails the step.
+    """
+    resolved, diagram, polynomials = emulation.resolved, emulation.diagram, emulation.polynomials
+    limits, params = resolved.scenario.limits, resolved.multicopter
+    lever = resolved.multicopter_camera_lever_arm_m
+    has_lever = bool(np.any(lever != 0.0))
+    camera_position_at = polynomials.values.point_evaluator(REF_POSITION)
+    aircraft_state_at = polynomials.state_segments.point_evaluator(slice(None))
+    last_segment_start = float(polynomials.knot_times[-2]) if polynomials.flight_stop else math.inf
+    system = emulation.multicopter
+
+    def monitor(root_context):
+        t = root_context.get_time()
+        x = system.GetMyContextFromRoot(root_context).get_continuous_state_vector().CopyToVector()
+        x_M, chi = x[EXTENDED_MULTICOPTER], x[EXTENDED_COMPENSATOR]
+        p_MC = x_M[POSITION]
+        if has_lever:
+            p_MC = p_MC + rotation_matrix_from_quaternion(x_M[QUATERNION]) @ lever
+        airspeed = None
+        if t >= last_segment_start:
+            with np.errstate(invalid="ignore"):
+                airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
+                    AIR_DATA_AIRSPEED])
+        failed = first_stop(limits, params, x_M, chi, p_MC, camera_position_at(t), airspeed)
+        if failed:
+            stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
+            return EventStatus.Failed(diagram, stop["reason"])
+        progress(t)
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> RunLog:
+    """Python mode's log from fast mode's: its samples ``data`` at the times ``t`` (s) and the polynomials.
+
+    The aircraft's state and pose come from its polynomial; the reference's
+    derivatives as the controller read them (a sample on a pilot step from the
+    piece before it, which the source held); ``û`` and ``Δ_n`` from the logged
+    states and law outputs by the controller's own functions (vectorised).
+    """
+    resolved, polynomials = emulation.resolved, emulation.polynomials
+    logs = {name: data[rows] for name, rows in emulation.log_rows.items()}
+    extended = logs["multicopter"][FAST_MULTICOPTER_EXTENDED]
+    x_M, chi = extended[EXTENDED_MULTICOPTER].copy(), extended[EXTENDED_COMPENSATOR].copy()
+    x_A = polynomials.aircraft_states_at(t)
+    R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
+    lever_A = resolved.aircraft_camera_lever_arm_m
+    derivatives = polynomials.values.rows(slice(ref_position_derivative(1).start, REFERENCE_ANGULAR_VELOCITY.stop))
+    values = derivatives.values(t, from_left=True)  # ṗ … p⁗, ω_A
+    angular = polynomials.values.rows(REFERENCE_ANGULAR_VELOCITY).values(t, 1, from_left=True)  # ω̇_A
+    reference = np.concatenate([
+        x_A[FW_POSITION] + (R_WA * lever_A[None, :, None]).sum(axis=1), values[:-3],
+        x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0), values[-3:], angular])
+    with np.errstate(all="ignore"):  # a run that went non-finite logged it; the metrics skip such samples
+        camera = camera_pose(x_M, resolved.multicopter_camera_lever_arm_m)
+        R_WM = logs["multicopter"][FAST_MULTICOPTER_ROTATION]
+        law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
+        control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)
+        air_data = air_data_of_state(x_A, resolved.wind_W)
+    times, inputs = resolved.pilot_times, resolved.pilot_inputs
+    signals = {
+        "aircraft_state": x_A,
+        # At a step's own time the log holds the input before it, as python mode's held pilot input.
+        "aircraft_control": inputs[:, np.maximum(np.searchsorted(times, t, side="left") - 1, 0)],
+        "air_data": air_data,
+        "reference": reference,
+        "multicopter_state": x_M,
+        "camera_pose": camera,
+        "compensator_state": chi,
+        "thrust_second_derivative": control[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1].copy(),
+        "torque": control[INPUT_TORQUE].copy(),
+        "gimbal_rate": control[INPUT_GIMBAL_RATE].copy(),
+        "commanded_v": law[INTERMEDIATE_V].copy(),
+        "decoupling_matrix": decoupling,
+    }
+    return RunLog(t.copy(), signals)
+
+
+class FastBackend:
+    """``simulation_mode: fast``: the compiled loop on polynomial references (see the module).
+
+    Args:
+        knot_period_s: knot spacing (s) of the reference polynomials.
+        aircraft_accuracy: the aircraft's RK5 target accuracy (relative) when building them.
+    """
+
+    name = "fast"
+
+    def __init__(self, knot_period_s: float = 0.2, aircraft_accuracy: float = 1e-8):
+        self.knot_period_s, self.aircraft_accuracy = knot_period_s, aircraft_accuracy
+
+    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False,
+                 polynomials: ReferencePolynomials | None = None) -> RunResult:
+        """Runs a scenario in fast mode (:class:`~fwemu_drake.run.backend.Backend`).
+
+        Args:
+            resolved: the resolved scenario.
+            progress: progress lines on stderr.
+            polynomials: a prebuilt reference of the same aircraft flight (a sweep's); built here
+                when omitted, and then its cost is part of the run's.
+        """
+        wall_start = time.perf_counter()
+        polynomials = polynomials or build_reference_polynomials(resolved, self.knot_period_s,
+                                                                 self.aircraft_accuracy)
+        simulator, emulation = fast_simulator(resolved, polynomials)
+        stop: dict = {}
+        reporter = ProgressReporter(f"{resolved.scenario.name} (fast)", resolved.scenario.duration_s, progress)
+        simulator.set_monitor(fast_limits_monitor(emulation, reporter, stop))
+        context = simulator.get_mutable_context()
+        end = min(resolved.scenario.duration_s, polynomials.end_s)
+        try:
+            advance_fast(simulator, emulation, end)
+        except RuntimeError as e:
+            if "reason" not in stop:
+                stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
+        if "reason" not in stop and polynomials.flight_stop:
+            stop["reason"], stop["time"] = f"{polynomials.flight_stop} at t = {end:.4f} s", end
+        log = emulation.logger.FindLog(context)
+        run_log = fast_run_log(emulation, log.sample_times(), log.data())
+        cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
+                        reference_build_time_s=polynomials.build_time_s, simulation_mode=self.name)
+        return finish_run(resolved, run_log, cost, stop.get("reason"), stop.get("time", context.get_time()),
+                          emulation)

@@ -1,0 +1,304 @@
+"""Fast mode's reference: the aircraft flown alone, its camera as Hermite polynomials.
+
+This module owns :func:`build_reference_polynomials`. The reference does not
+depend on the multicopter, so fast mode computes it once: the aircraft alone
+(compiled) is integrated by error-controlled RK5, stopping at knots every
+``knot_period_s`` and at every pilot step, with its airspeed limit checked at
+every integrator step; the exact Taylor data at the knots (the camera
+extractor's own generated code: the camera position to fourth order,
+``ω_A``, ``R_WA`` and the state to third) fixes Hermite polynomials of degree
+9 and 7 (:class:`ReferencePolynomials`, shareable across a sweep).
+:func:`law_reference` folds them into what the compiled law reads.
+"""
+
+import dataclasses
+import functools
+import math
+import time
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.trajectories import PiecewisePolynomial
+
+from ...layouts import (
+    AIR_DATA_AIRSPEED,
+    BODY_ANGULAR_VELOCITY,
+    BODY_VELOCITY,
+    FW_QUATERNION,
+    REF_POSITION_DERIVATIVES,
+    REFERENCE_ATTITUDE,
+    REFERENCE_POSITION_DERIVATIVES,
+    ref_position_derivative,
+)
+from ...models.aerodynamics import air_data_of_state
+from ...models.camera_reference import FastCameraReference
+from ...models.dfl import FeedbackCoefficients
+from ...numerics.hermite import HermiteSegments, hermite_segments
+from ...numerics.rotation import quaternion_product
+from ...scenario.resolve import ResolvedScenario
+from ...systems import PilotSchedule
+from .compiled import symbolic_aircraft_system
+
+POSITION_ORDER = 4
+"""Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
+ATTITUDE_ORDER = 3
+"""Derivatives of ``ω_A`` and ``R_WA`` matched at both ends (degree 7)."""
+
+
+@dataclasses.dataclass
+class ReferencePolynomials:
+    """The aircraft and its camera as piecewise polynomials (build once, share across a sweep)."""
+
+    values: HermiteSegments
+    """The aircraft camera's reference (:data:`~fwemu_drake.layouts.REFERENCE_VALUES_SIZE` rows): ``p_AC`` (m, W; degree 9)
+    and its four derivatives, ``ω_A`` (rad/s, body) and ``R_WA`` (row-major; its columns are the
+    camera axes ``c_i``) (degree 7), and the first two derivatives of its second column
+    ``c2 = R_WA e2`` (what the heading needs); derivatives exact up to the Hermite error. The law
+    reads them combined (:func:`law_reference`)."""
+    state_segments: HermiteSegments
+    """The aircraft state ``x_A(t)`` (13, :data:`~fwemu_drake.layouts.FixedWingState`),
+    degree 7: what fast mode logs for the aircraft (:meth:`aircraft_states_at`; as a Drake
+    ``PiecewisePolynomial``, :attr:`aircraft_state`)."""
+    knot_times: np.ndarray
+    """Segment boundaries (s): every ``knot_period_s``, at every pilot step, and at the end."""
+    pilot_times: np.ndarray
+    pilot_inputs: np.ndarray
+    """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.scenario.resolve.pilot_schedule`)."""
+    build_time_s: float
+    """The wall time (s) of building them: the aircraft's flight and the fits."""
+    flight_stop: str = ""
+    """Why the aircraft's flight ended before the run's end (its airspeed limit, a non-finite state or
+    its integrator), without the time; empty if it flew to the end. The polynomials then end at
+    :attr:`end_s`, the step where it stopped."""
+
+    @property
+    def end_s(self) -> float:
+        """Where the polynomials end (s): the run's end, or where the aircraft's flight stopped."""
+        return float(self.knot_times[-1])
+
+    @functools.cached_property
+    def aircraft_state(self) -> PiecewisePolynomial:
+        """The aircraft state ``x_A(t)`` (13) as a Drake ``PiecewisePolynomial`` (built on first use)."""
+        return self.state_segments.polynomial()
+
+    def aircraft_states_at(self, t: np.ndarray) -> np.ndarray:
+        """The aircraft state (13, len(t)) at the times ``t`` (s)."""
+        return self.state_segments.values(t)
+
+    def step_times(self) -> np.ndarray:
+        """The pilot's steps inside the run (s): where the reference's derivatives jump."""
+        end = self.knot_times[-1]
+        return self.pilot_times[(self.pilot_times > 0.0) & (self.pilot_times < end)]
+
+    def piece_bounds(self, t: float) -> tuple[float, float]:
+        """``(start, end)`` (s) of the stretch between the pilot's steps that holds ``t`` (a step
+        starts the stretch after it)."""
+        steps = self.step_times()
+        i = int(np.searchsorted(steps, t, side="right"))
+        bounds = np.concatenate([[self.knot_times[0]], steps, [self.knot_times[-1]]])
+        return float(bounds[i]), float(bounds[i + 1])
+
+    def piece_segments(self, t: float) -> tuple[int, int, float]:
+        """``(first, count, end)``: the segments (of :attr:`knot_times`) between the pilot's steps around
+        ``t``, and where they end (s). Each piece ends at a step, so that an integrator stage at the step
+        sees the values before it (a piecewise trajectory read at a break gives the next segment's)."""
+        start, end = self.piece_bounds(t)
+        first, last = np.searchsorted(self.knot_times, start), np.searchsorted(self.knot_times, end)
+        return int(first), int(last - first), end
+
+
+def quaternion_taylor(q: np.ndarray, w_coefficients: np.ndarray, order: int) -> np.ndarray:
+    """Taylor coefficients (4, order + 1) of ``q(t)`` from ``q̇ = ½ q ⊗ (0, ω)``.
+
+    Args:
+        q: the unit quaternion at the expansion point (4), or several in columns (4, B).
+        w_coefficients: Taylor coefficients of ``ω(t)`` (rad/s, body), (3, ≥ order)
+            or (3, ≥ order, B).
+
+    Returns:
+        (4, order + 1), or (4, order + 1, B) for several points.
+    """
+    coefficients = [np.asarray(q, dtype=float)]
+    zero = np.zeros_like(coefficients[0][0])
+    for k in range(order):
+        # (q ⊗ (0, ω))_k: the Cauchy product of the two series.
+        rate = sum(quaternion_product(coefficients[i], np.array([zero, *w_coefficients[:, k - i]]))
+                   for i in range(k + 1))
+        coefficients.append(0.5 * rate / (k + 1))
+    return np.stack(coefficients, axis=1)
+
+
+def law_reference(values: HermiteSegments, feedback: FeedbackCoefficients) -> HermiteSegments:
+    """The reference as the compiled law reads it (:data:`~fwemu_drake.layouts.LAW_REFERENCE_SIZE` rows).
+
+    :attr:`ReferencePolynomials.values` with the camera position's five rows
+    folded into the one combination the law takes of them: the position
+    channel's command is ``p⁗* + Σ_k k_k (p⁽ᵏ⁾* − p⁽ᵏ⁾)``, and the targets ``p⁽ᵏ⁾*``
+    are the reference's minus lever-arm terms of the multicopter's own state, so
+    the reference enters it only as ``p⁗ + Σ_k k_k p⁽ᵏ⁾``: one polynomial (degree
+    9) instead of fifteen rows. ``feedback``: the scenario's (resolved) coefficients.
+    """
+    k = feedback.position  # (4, 3): k_0 … k_3 of each axis
+    c = values.coefficients
+    feedforward = c[:, ref_position_derivative(POSITION_ORDER)] + sum(
+        k[i][:, None] * c[:, ref_position_derivative(i)] for i in range(POSITION_ORDER))
+    rows = HermiteSegments(values.knots, feedforward, values.row_degrees()[ref_position_derivative(0)])
+    return HermiteSegments.stack([rows, values.rows(REFERENCE_ATTITUDE)])
+
+
+def knot_times(duration_s: float, pilot_times: np.ndarray, knot_period_s: float) -> np.ndarray:
+    """Segment boundaries (s): every pilot step, the end, and the ``knot_period_s`` grid between them.
+
+    Grid points closer than half a period to a step or to the end are left
+    out: a short segment would divide the aircraft's integration error by its
+    length to the fourth power in the snap.
+    """
+    duration = duration_s
+    fixed = _sorted_distinct(np.concatenate([[0.0], pilot_times[(pilot_times > 0.0) & (pilot_times < duration)],
+                                             [duration]]))
+    grid = np.arange(0.0, duration, knot_period_s)
+    far = np.abs(grid[:, None] - fixed[None, :]).min(axis=1) >= 0.5 * knot_period_s
+    return _sorted_distinct(np.concatenate([fixed, grid[far]]))
+
+
+def _sorted_distinct(values: np.ndarray) -> np.ndarray:
+    """Sorted, repeats removed (``np.unique`` without the ~15 ms it costs on its first call)."""
+    values = np.sort(values)
+    return values[np.r_[True, np.diff(values) > 0.0]]
+
+
+@dataclasses.dataclass
+class AircraftFlight:
+    """The aircraft's states at the knots it was flown to, and why it stopped early (if it did)."""
+
+    knots: np.ndarray
+    """The knot times flown (s); the last is where the flight stopped if it stopped early."""
+    states: np.ndarray
+    """``x_A`` (13, len(knots)) at the knots."""
+    stop: str = ""
+    """Why the flight stopped before the run's end (no time); empty if it did not."""
+
+
+def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float) -> AircraftFlight:
+    """Flies the aircraft alone (compiled) through ``knots`` (s) by error-controlled RK5 at ``aircraft_accuracy``.
+
+    Not the scenario's integrator: Hermite data must lie on one smooth
+    trajectory, and a low-order trajectory's local errors, divided by ``h⁴`` in
+    the snap, would dominate it. A monitor checks every integrator step for a
+    non-finite state or an airspeed below ``limits.min_airspeed_m_s`` (where
+    the aerodynamic model is singular); the flight then ends at that step.
+    """
+    limits = resolved.scenario.limits
+    builder = DiagramBuilder()
+    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot_times, resolved.pilot_inputs))
+    aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(resolved.aircraft, resolved.wind_W))
+    builder.Connect(pilot.get_aircraft_control_output_port(), aircraft.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    knot_period = float(np.max(np.diff(knots))) if len(knots) > 1 else resolved.scenario.duration_s
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
+                                         max_step_size=knot_period), simulator)
+    context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    context.SetContinuousState(resolved.aircraft_initial_state)
+    stop: dict = {}
+
+    def monitor(root_context):
+        x = context.get_continuous_state_vector().CopyToVector()
+        with np.errstate(invalid="ignore", over="ignore"):
+            airspeed = float(air_data_of_state(x, resolved.wind_W)[AIR_DATA_AIRSPEED])
+        if not np.all(np.isfinite(x)):
+            stop["reason"] = "diverged: the aircraft state became non-finite"
+        elif not airspeed >= limits.min_airspeed_m_s:
+            stop["reason"] = (f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
+                              f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
+        else:
+            return EventStatus.Succeeded()
+        return EventStatus.Failed(diagram, stop["reason"])
+
+    simulator.set_monitor(monitor)
+    flown, states = [float(knots[0])], [resolved.aircraft_initial_state.copy()]
+    for t in knots[1:]:
+        try:
+            simulator.AdvanceTo(float(t))
+        except RuntimeError as e:
+            stop.setdefault("reason", f"the aircraft integrator failed ({e})")
+        x = context.get_continuous_state_vector().CopyToVector()
+        t_now = simulator.get_context().get_time()
+        if stop and (not np.all(np.isfinite(x)) or t_now <= flown[-1]):
+            break  # nothing valid to add beyond the last knot
+        flown.append(t_now)
+        states.append(x)
+        if stop:
+            break
+    return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""))
+
+
+def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float = 0.2,
+                                aircraft_accuracy: float = 1e-8) -> ReferencePolynomials:
+    """Flies the aircraft alone (:func:`fly_to_knots`) and fits its polynomials: build once, share across a sweep.
+
+    Each segment's input is constant (knots sit at the pilot's steps), so the
+    exact Taylor data of both its ends, taken with that input by the reference
+    extractor's generated code, fixes its Hermite polynomials: ``p_AC`` to
+    fourth order (degree 9); ``ω_A``, ``R_WA`` and the state to third (degree 7).
+    A flight that stopped early gives polynomials up to the stop
+    (:attr:`ReferencePolynomials.flight_stop`); the run then stops there too.
+
+    Args:
+        resolved: the resolved scenario whose aircraft flight is fitted.
+        knot_period_s: knot spacing (s) between the pilot's steps.
+        aircraft_accuracy: the aircraft integrator's target accuracy (relative, RK5).
+    """
+    start = time.perf_counter()
+    flight = fly_to_knots(resolved, knot_times(resolved.scenario.duration_s, resolved.pilot_times, knot_period_s),
+                          aircraft_accuracy)
+    times, inputs = resolved.pilot_times, resolved.pilot_inputs
+    knots, states = flight.knots, flight.states
+    if len(knots) < 2:  # stopped within the first step: one segment of zero data cannot be fitted
+        knots, states = np.array([0.0, 1e-9]), np.column_stack([states[:, 0], states[:, 0]])
+    segments = len(knots) - 1
+    extractor = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
+    # Each segment's input is constant, so both of its ends are expanded with it: the data at a knot
+    # serves the segments on either side of it, except at a pilot step, where the segment ending
+    # there gets its own expansion with the input before the step.
+    segment_inputs = inputs[:, np.searchsorted(times, knots[:-1], side="right") - 1]
+    knot_inputs = np.column_stack([segment_inputs, segment_inputs[:, -1:]])
+    steps = [k for k in range(1, segments) if np.any(segment_inputs[:, k] != segment_inputs[:, k - 1])]
+    with np.errstate(invalid="ignore"):
+        at_knots = _knot_data(extractor, states, knot_inputs, resolved.wind_W)
+        before_steps = _knot_data(extractor, states[:, steps], segment_inputs[:, [k - 1 for k in steps]],
+                                  resolved.wind_W) if steps else ()
+    lefts = [data[..., :-1] for data in at_knots]
+    rights = [data[..., 1:].copy() for data in at_knots]
+    for right, before in zip(rights, before_steps):
+        right[..., [k - 1 for k in steps]] = before
+    position, attitude, state = (hermite_segments(knots, left, right, order) for (left, right, order) in zip(
+        lefts, rights, (POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
+    # c2 = R_WA e2: the attitude rows of R_WA's second column (after ω_A's three).
+    y_axis = attitude.rows(slice(4, 11, 3))
+    values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
+                                    attitude, y_axis.derivative(1), y_axis.derivative(2)])
+    return ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot_times=times,
+                                pilot_inputs=inputs, build_time_s=time.perf_counter() - start,
+                                flight_stop=flight.stop)
+
+
+def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
+               wind: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Taylor coefficients at many points (columns) with their inputs: camera position (3, 5, B),
+    ``[ω_A, R_WA]`` (12, 4, B) and the state (13, 4, B)."""
+    reference, body, rotations = extractor.taylor_data(states, controls, wind)
+    factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
+    position = reference[REF_POSITION_DERIVATIVES].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2) / factorials[:, None]
+    order = ATTITUDE_ORDER + 1
+    axes = rotations[:order].reshape(order, 9, -1).transpose(1, 0, 2)
+    # p_A = p_AC − R_WA t_AC, term by term; q from q̇ = ½ q ⊗ (0, ω); v and ω as expanded.
+    lever_terms = np.einsum("kabn,b->akn", rotations[:order], extractor.lever)
+    q = states[FW_QUATERNION] / np.sqrt((states[FW_QUATERNION] ** 2).sum(axis=0))
+    w = body[BODY_ANGULAR_VELOCITY]
+    state = np.concatenate([position[:, :order] - lever_terms, quaternion_taylor(q, w, ATTITUDE_ORDER),
+                            body[BODY_VELOCITY, :order], w[:, :order]])
+    return position, np.concatenate([w[:, :order], axes]), state
+
+

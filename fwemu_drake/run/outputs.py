@@ -1,0 +1,106 @@
+"""The output folder of a run: ``metrics.json``, ``trajectory.csv`` and the figures.
+
+This module owns :func:`write_outputs`, the CSV layout (:data:`TRAJECTORY_COLUMNS`)
+and :func:`check_output_dir`, which refuses, before any simulation, a folder
+that is not a folder or holds files fwemu did not write. A run writes only
+inside its folder: first into a hidden part folder there, then each file
+replaces its predecessor, and outputs of an earlier run that this run does not
+produce (figures after ``--no-figures``) are removed, so the folder never holds
+a mix of two runs.
+"""
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..layouts import COMPENSATOR_THRUST, FW_POSITION, FW_QUATERNION, GIMBAL_ANGLES, POSITION, QUATERNION, REF_POSITION
+from ..models.params import ParameterError
+from ..viz.plotting import FIGURE_FILES, run_figures
+from .results import RunLog, RunResult
+
+TRAJECTORY_COLUMNS = (
+    ["t", "fw_x", "fw_y", "fw_z", "fw_qw", "fw_qx", "fw_qy", "fw_qz", "ref_x", "ref_y", "ref_z",
+     "mc_x", "mc_y", "mc_z", "mc_qw", "mc_qx", "mc_qy", "mc_qz", "cam_x", "cam_y", "cam_z",
+     "cam_qw", "cam_qx", "cam_qy", "cam_qz", "gimbal_roll", "gimbal_pitch", "thrust",
+     "tau_x", "tau_y", "tau_z", "gimbal_roll_rate", "gimbal_pitch_rate", "cam_pos_err_m", "cam_att_err_deg"]
+)
+"""Columns of ``trajectory.csv``: SI units (m, rad, N, N·m, rad/s), errors in m and deg."""
+
+OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES)
+"""Every file a run may write into its folder."""
+
+_PART = ".fwemu-part"
+
+
+def trajectory_table(log: RunLog, sample_period_s: float = 0.01) -> np.ndarray:
+    """Returns the ``trajectory.csv`` table (rows at ``sample_period_s``; columns as TRAJECTORY_COLUMNS)."""
+    columns = np.vstack([
+        log.t[None, :], log["aircraft_state"][FW_POSITION], log["aircraft_state"][FW_QUATERNION],
+        log["reference"][REF_POSITION], log["multicopter_state"][POSITION], log["multicopter_state"][QUATERNION],
+        log["camera_pose"], log["multicopter_state"][GIMBAL_ANGLES],
+        log["compensator_state"][COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1], log["torque"],
+        log["gimbal_rate"], log.camera_position_error_m()[None, :], log.camera_attitude_error_deg()[None, :],
+    ]).T
+    if len(log.t) < 2:
+        return columns.reshape(len(log.t), len(TRAJECTORY_COLUMNS))
+    stride = max(1, int(round(sample_period_s / np.median(np.diff(log.t)))))
+    return columns[::stride]
+
+
+def check_output_dir(out_dir: Path) -> None:
+    """Refuses an output folder that a run must not write into (before any simulation).
+
+    Raises:
+        ParameterError: ``out_dir`` exists and is not a folder, or holds entries
+            other than a run's outputs (:data:`OUTPUT_FILES`), which a run would
+            otherwise mix with or hide.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ParameterError(f"--out {out_dir}: exists and is not a folder")
+    if out_dir.is_dir():
+        foreign = sorted(p.name for p in out_dir.iterdir() if p.name not in OUTPUT_FILES and p.name != _PART)
+        if foreign:
+            raise ParameterError(f"--out {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
+                                 f"{', …' if len(foreign) > 5 else ''}); choose a new or empty folder")
+    for parent in [out_dir, *out_dir.parents]:
+        if parent.exists():
+            if not os.access(parent, os.W_OK):
+                raise ParameterError(f"--out {out_dir}: {parent} is not writable")
+            break
+
+
+def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> list[Path]:
+    """Writes ``metrics.json``, ``trajectory.csv`` and (with ``figures``) the four figures; returns their paths.
+
+    The files are written into a part folder inside ``out_dir`` and then
+    moved over the earlier run's; earlier outputs this run does not write are
+    removed (see the module).
+    """
+    out_dir = Path(out_dir)
+    check_output_dir(out_dir)
+    part = out_dir / _PART
+    if part.exists():
+        shutil.rmtree(part)
+    part.mkdir(parents=True)
+    names = ["metrics.json", "trajectory.csv"]
+    (part / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+    np.savetxt(part / "trajectory.csv", trajectory_table(result.log), delimiter=",",
+               header=",".join(TRAJECTORY_COLUMNS), comments="", fmt="%.10g")
+    if figures and len(result.log.t) > 1:
+        for name, figure in run_figures(result.log, result.resolved.multicopter).items():
+            figure.savefig(part / name, dpi=110)
+            plt.close(figure)
+            names.append(name)
+    for name in OUTPUT_FILES:
+        if name not in names and (out_dir / name).exists():
+            (out_dir / name).unlink()
+    for name in names:
+        os.replace(part / name, out_dir / name)
+    part.rmdir()
+    return [out_dir / name for name in names]
+

@@ -1,0 +1,89 @@
+"""Python mode: the five blocks as Python systems in one Diagram, checked at every integrator step.
+
+This module owns :class:`PythonBackend` (``simulation_mode: python``): it
+builds :func:`~fwemu_drake.run.diagram.build_emulation_diagram`, integrates
+it with the scenario's ``SimulatorConfig`` under a monitor that applies
+:func:`~fwemu_drake.run.results.first_stop` after every step, and collects
+the loggers.
+"""
+
+import time
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import EventStatus
+
+from ..layouts import AIR_DATA_AIRSPEED, CAMERA_POSITION, FW_POSITION, FW_QUATERNION
+from ..models.aerodynamics import air_data_of_state
+from ..numerics.rotation import rotation_matrix_from_quaternion
+from ..scenario.resolve import ResolvedScenario
+from .backend import ProgressReporter
+from .diagram import EmulationDiagram, build_emulation_diagram
+from .results import RunLog, RunResult, finish_run, first_stop, run_cost
+
+
+def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop: dict):
+    """Returns the per-step monitor of python mode: the run limits (:func:`first_stop`) and progress.
+
+    On a crossed limit it records ``stop["reason"]`` (with the time) and
+    ``stop["time"]`` and fails the step, which ends ``AdvanceTo``.
+    """
+    resolved, diagram = emulation.resolved, emulation.diagram
+    limits, lever_A, wind = resolved.scenario.limits, resolved.aircraft_camera_lever_arm_m, resolved.wind_W
+    aircraft, multicopter, compensator = emulation.fixed_wing, emulation.multicopter, emulation.compensator
+    camera_port = multicopter.get_camera_pose_output_port()
+
+    def monitor(context):
+        t = context.get_time()
+        x_A = aircraft.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        multicopter_context = multicopter.GetMyContextFromRoot(context)
+        x_M = multicopter_context.get_continuous_state_vector().CopyToVector()
+        chi = compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        with np.errstate(invalid="ignore", over="ignore"):
+            R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
+            airspeed = air_data_of_state(x_A, wind, R_WA)[AIR_DATA_AIRSPEED]
+            p_AC = x_A[FW_POSITION] + R_WA @ lever_A
+            camera = camera_port.Eval(multicopter_context)[CAMERA_POSITION]
+        failed = first_stop(limits, resolved.multicopter, x_M, chi, camera, p_AC, float(airspeed))
+        if failed:
+            stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
+            return EventStatus.Failed(diagram, stop["reason"])
+        progress(t)
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def collect_log(emulation: EmulationDiagram, context) -> RunLog:
+    """The loggers' samples in a context of ``emulation.diagram``."""
+    loggers = emulation.loggers
+    return RunLog(t=next(iter(loggers.values())).FindLog(context).sample_times().copy(),
+                  signals={name: logger.FindLog(context).data().copy() for name, logger in loggers.items()})
+
+
+class PythonBackend:
+    """``simulation_mode: python``: the Python blocks in one Diagram (see the module)."""
+
+    name = "python"
+
+    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False) -> RunResult:
+        """Builds, integrates and logs the scenario (:class:`~fwemu_drake.run.backend.Backend`)."""
+        wall_start = time.perf_counter()  # both modes time the whole run: build, simulate, collect the logs
+        emulation = build_emulation_diagram(resolved)
+        simulator = Simulator(emulation.diagram)
+        ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
+        context = simulator.get_mutable_context()  # its default state is the start
+        stop: dict = {}
+        simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,
+                                                                         resolved.scenario.duration_s, progress),
+                                             stop))
+        try:
+            simulator.Initialize()
+            simulator.AdvanceTo(resolved.scenario.duration_s)
+        except RuntimeError as e:
+            if "reason" not in stop:
+                stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
+        log = collect_log(emulation, context)
+        cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
+                        simulation_mode=self.name)
+        return finish_run(resolved, log, cost, stop.get("reason"), stop.get("time", context.get_time()), emulation)

@@ -1,0 +1,51 @@
+"""Running a scenario: the backend registry, :func:`simulate` and :func:`run_scenario`.
+
+This module owns :data:`BACKENDS` (``simulation_mode`` → backend) and the two
+entry points every caller uses: :func:`simulate` returns a
+:class:`~fwemu_drake.run.results.RunResult`; :func:`run_scenario` also writes
+the output folder (:mod:`fwemu_drake.run.outputs`).
+"""
+
+from pathlib import Path
+
+from ..scenario.resolve import ResolvedScenario, resolve
+from ..scenario.schema import Scenario
+from .backend import Backend
+from .fast.mode import FastBackend
+from .outputs import write_outputs
+from .python_mode import PythonBackend
+from .results import RunResult, SimulationStopped
+
+BACKENDS: dict[str, Backend] = {"python": PythonBackend(), "fast": FastBackend()}
+"""The backends by ``simulation_mode``; a new backend registers here."""
+
+
+def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -> RunResult:
+    """Runs a scenario with the backend its ``simulation_mode`` names.
+
+    Args:
+        scenario: a scenario (resolved here) or a resolved one.
+        progress: progress lines on stderr every 10 % of the run.
+
+    Raises:
+        SimulationStopped: a limit was crossed; its ``result`` holds what was logged.
+    """
+    resolved = scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario)
+    return BACKENDS[resolved.scenario.simulation_mode].simulate(resolved, progress=progress)
+
+
+def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True,
+                 figures: bool = True) -> RunResult:
+    """Simulates a scenario and writes its outputs to ``out_dir`` (see :func:`~fwemu_drake.run.outputs.write_outputs`).
+
+    Raises:
+        SimulationStopped: after writing what was logged up to the stop.
+    """
+    try:
+        result = simulate(resolved, progress=progress)
+    except SimulationStopped as stopped:
+        if stopped.result is not None:
+            write_outputs(stopped.result, out_dir, figures=figures)
+        raise
+    write_outputs(result, out_dir, figures=figures)
+    return result

@@ -1,0 +1,147 @@
+"""Loading a scenario: layered YAML (schema defaults, the file, each ``--set``), then validation.
+
+This module owns :func:`load_scenario` and :func:`validate_scenario`. The
+layers are merged by Drake's ``yaml_load_typed(..., defaults=...)`` as in its
+``hardware_sim`` example: the schema's defaults, then the file, then each
+override text, each replacing only the keys it names. Every layer is first
+parsed strictly (duplicate keys are errors) and walked against the schema, so
+an unknown key or a value of the wrong type is reported with its dotted path;
+then every value is checked for physical sense, before any simulation starts.
+"""
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import GetIntegrationSchemes
+
+from ..models.dfl import feedback_coefficients_of
+from ..models.params import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
+from .schema import RunLimits, Scenario
+
+SIMULATION_MODES = ("python", "fast")
+"""The backends a scenario may choose (``simulation_mode``)."""
+
+
+def _layer(text: str, source: str, where: str) -> dict:
+    raw = parse_yaml(text, source)
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ParameterError(f"{where} must be a YAML mapping of keys to values, got {raw!r}")
+    check_yaml_keys(raw, Scenario, "")
+    return raw
+
+
+def _absolute_params_files(scenario: Scenario, raw: dict, base: Path) -> None:
+    """Makes the ``params_file`` paths one layer names absolute, taken from ``base``."""
+    for vehicle in ("aircraft", "multicopter"):
+        if "params_file" in (raw.get(vehicle) or {}):
+            setup = getattr(scenario, vehicle)
+            if setup.params_file and not Path(setup.params_file).is_absolute():
+                setup.params_file = str((base / setup.params_file).resolve())
+
+
+def load_scenario(filename: str | Path | None = None, *, data: str | None = None,
+                  overrides: list[str] | None = None) -> Scenario:
+    """Loads, layers overrides over, and validates a scenario.
+
+    Args:
+        filename: the scenario YAML, or
+        data: its text.
+        overrides: YAML mappings merged over it in order (``--set`` text), e.g.
+            ``"multicopter: {initial_position_offset_m: [1, 0, 0.5]}"``.
+
+    Returns:
+        The scenario, with every ``params_file`` made absolute (a path in the
+        file is taken from the file's folder, one in an override from the
+        working folder) and ``name`` defaulting to the file's stem.
+
+    Raises:
+        ParameterError: unreadable file, malformed YAML, duplicate or unknown
+            key, wrong type or a non-physical value, naming the field.
+    """
+    if filename is not None:
+        source, text, base = str(filename), read_text(filename, "scenario"), Path(filename).resolve().parent
+    else:
+        source, text, base = "<scenario text>", data or "", Path.cwd()
+    raw = _layer(text, source, f"scenario {source}")
+    scenario = load_typed(Scenario, data=text if raw else "{}", defaults=Scenario())
+    _absolute_params_files(scenario, raw, base)
+    if filename is not None and not scenario.name:
+        scenario.name = Path(filename).stem
+    for i, override in enumerate(overrides or []):
+        where = f"--set text #{i + 1} ({override!r})"
+        raw = _layer(override, where, where)
+        scenario = load_typed(Scenario, data=override if raw else "{}", defaults=scenario)
+        _absolute_params_files(scenario, raw, Path.cwd())
+    return validate_scenario(scenario)
+
+
+def _vector(values: list[float], name: str, size: int = 3) -> np.ndarray:
+    if len(values) != size or not all(np.isfinite(values)):
+        raise ParameterError(f"'{name}' needs {size} finite numbers, got {values}")
+    return np.asarray(values, dtype=float)
+
+
+def _deflection(value: float | None, name: str) -> None:
+    if value is not None and not (np.isfinite(value) and abs(value) <= 0.6):
+        raise ParameterError(f"'{name}' must be a deflection within ±0.6 rad, got {value}")
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Checks every value of a scenario; returns it or raises ParameterError naming the field.
+
+    The vehicles' parameter files are read and checked by
+    :func:`~fwemu_drake.scenario.resolve.resolve`.
+    """
+    if not scenario.name:
+        raise ParameterError("'name' is required")
+    if not (np.isfinite(scenario.duration_s) and scenario.duration_s > 0):
+        raise ParameterError(f"'duration_s' must be a positive number of seconds, got {scenario.duration_s}")
+    if not (0.0 <= scenario.transient_s < scenario.duration_s):
+        raise ParameterError(f"'transient_s' must lie in [0, duration_s), got {scenario.transient_s}")
+    if not (np.isfinite(scenario.log_period_s) and 0 < scenario.log_period_s <= scenario.duration_s):
+        raise ParameterError(f"'log_period_s' must be positive and at most duration_s, got {scenario.log_period_s}")
+    _vector(scenario.aircraft.camera_lever_arm_m, "aircraft.camera_lever_arm_m")
+    _vector(scenario.aircraft.initial_position_m, "aircraft.initial_position_m")
+    _vector(scenario.aircraft.wind_velocity_m_s, "aircraft.wind_velocity_m_s")
+    _vector(scenario.multicopter.camera_lever_arm_m, "multicopter.camera_lever_arm_m")
+    _vector(scenario.multicopter.initial_position_offset_m, "multicopter.initial_position_offset_m")
+    _deflection(scenario.aircraft.trim_elevator_rad, "aircraft.trim_elevator_rad")
+    speed = scenario.aircraft.initial_speed_m_s
+    if speed is not None and not (np.isfinite(speed) and speed > 0):
+        raise ParameterError(f"'aircraft.initial_speed_m_s' must be positive, got {speed}")
+    previous = -math.inf
+    for i, step in enumerate(scenario.pilot):
+        where = f"pilot[{i}]"
+        if not np.isfinite(step.time_s) or step.time_s < 0 or step.time_s > scenario.duration_s:
+            raise ParameterError(f"'{where}.time_s' must lie in [0, duration_s], got {step.time_s}")
+        if step.time_s < previous:
+            raise ParameterError(f"'{where}.time_s' ({step.time_s}) is earlier than the step before it")
+        previous = step.time_s
+        if step.thrust_N is not None and not (np.isfinite(step.thrust_N) and step.thrust_N >= 0):
+            raise ParameterError(f"'{where}.thrust_N' must be a non-negative thrust (N), got {step.thrust_N}")
+        for field in ("aileron_rad", "elevator_rad", "rudder_rad"):
+            _deflection(getattr(step, field), f"{where}.{field}")
+    feedback_coefficients_of(scenario.controller)  # raises naming the channel
+    config = scenario.simulator_config
+    schemes = GetIntegrationSchemes()
+    if config.integration_scheme not in schemes:
+        raise ParameterError(
+            f"'simulator_config.integration_scheme' {config.integration_scheme!r} is not one of {sorted(schemes)}")
+    for field in ("accuracy", "max_step_size"):
+        value = getattr(config, field)
+        if not (np.isfinite(value) and value > 0):
+            raise ParameterError(f"'simulator_config.{field}' must be positive, got {value}")
+    if config.start_time != 0.0:
+        raise ParameterError(f"'simulator_config.start_time' must be 0 (runs start at t = 0), got {config.start_time}")
+    if scenario.simulation_mode not in SIMULATION_MODES:
+        raise ParameterError(f"'simulation_mode' must be one of {list(SIMULATION_MODES)}, got "
+                             f"{scenario.simulation_mode!r}")
+    for field in dataclasses.fields(RunLimits):
+        value = getattr(scenario.limits, field.name)
+        if not (np.isfinite(value) and value > 0):
+            raise ParameterError(f"'limits.{field.name}' must be positive, got {value}")
+    return scenario
