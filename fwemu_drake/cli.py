@@ -16,11 +16,6 @@ from .models.params import ParameterError
 EXIT_OK, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 2, 3
 
 
-def _positive(value: float, name: str) -> float:
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(f"argument {name}: must be a positive number, got {value}")
-    return value
-
 
 def _writable_file(path: str, name: str) -> Path:
     target = Path(path)

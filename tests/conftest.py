@@ -1,12 +1,46 @@
-"""Shared fixtures: packaged parameters and the Agg backend for figures."""
+"""Shared fixtures and helpers: packaged parameters, float conversion, random states, the loop scenario."""
 
-import matplotlib
+from pathlib import Path
 
-matplotlib.use("Agg")
-
+import numpy as np
 import pytest
 
-from fwemu_drake.params import load_fixed_wing_params, load_multicopter_params
+from fwemu_drake.models.fixed_wing import fixed_wing_constants
+from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_params
+from fwemu_drake.run.diagram import fly_aircraft
+from fwemu_drake.scenario import load_scenario, resolve
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+LOOP = SCENARIOS / "loop.yaml"
+LEVER = np.array([1.0, 0.0, 0.3])
+"""The shipped scenarios' aircraft camera lever arm ``t_AC`` (m)."""
+
+
+def to_float(value) -> float:
+    """A float, AutoDiffXd or Expression (constant) as a float."""
+    if hasattr(value, "Evaluate"):
+        return float(value.Evaluate())
+    if hasattr(value, "value"):
+        return float(value.value())
+    return float(value)
+
+
+def to_floats(values) -> np.ndarray:
+    """:func:`to_float` of every entry."""
+    return np.array([to_float(v) for v in values])
+
+
+def random_aircraft_state(rng: np.random.Generator) -> np.ndarray:
+    """An aircraft state (13) in flight: 40–60 m/s forward, some sideslip and incidence, any attitude."""
+    q = rng.normal(size=4)
+    return np.concatenate([rng.normal(size=3) * 10, q / np.linalg.norm(q),
+                           [40 + 20 * rng.random(), rng.normal() * 3, rng.normal() * 3], rng.normal(size=3)])
+
+
+def random_aircraft_control(rng: np.random.Generator) -> np.ndarray:
+    """An aircraft input ``u_A`` (4): thrust up to 2 kN, deflections of ~0.1 rad."""
+    return np.array([2000 * rng.random(), *(0.1 * rng.normal(size=3))])
 
 
 @pytest.fixture(scope="session")
@@ -15,5 +49,25 @@ def edge540():
 
 
 @pytest.fixture(scope="session")
+def edge540_constants(edge540):
+    return fixed_wing_constants(edge540)
+
+
+@pytest.fixture(scope="session")
 def alta_x():
     return load_multicopter_params()
+
+
+@pytest.fixture(scope="session")
+def loop():
+    """The loop scenario, resolved."""
+    return resolve(load_scenario(LOOP))
+
+
+@pytest.fixture(scope="session")
+def fine_loop(loop):
+    """The loop's aircraft, integrated by RK5 at accuracy 1e-13 and sampled at t0 + k h (k = −6 … 6)."""
+    t0, h, half_width = 3.0, 0.04, 6
+    times = t0 + h * np.arange(-half_width, half_width + 1)
+    states = fly_aircraft(loop, times, accuracy=1e-13).T
+    return dict(control=loop.pilot_input_at(t0), times=times, states=states, h=h, centre=half_width)

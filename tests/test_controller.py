@@ -3,22 +3,31 @@
 import numpy as np
 import pytest
 
-from fwemu_drake.dfl_controller import (
+from conftest import LEVER as LEVER_A
+from conftest import to_floats
+from fwemu_drake.models.camera_reference import camera_reference
+from fwemu_drake.models.dfl import (
     ControllerGains,
-    DflController,
-    _coefficients,
+    aircraft_camera_axes,
     dfl_control,
+    dfl_intermediates,
+    dfl_outputs,
     feedback_coefficients,
+    feedback_coefficients_of,
     initial_state_on_reference,
 )
-from fwemu_drake.fixed_wing import fixed_wing_state_derivative
-from fwemu_drake.jets import jets_from_coefficients, taylor_coefficients_of_flow
-from fwemu_drake.multicopter_gimbal import camera_pose, multicopter_state_derivative
-from fwemu_drake.params import ParameterError
-from fwemu_drake.reference import camera_reference
-from fwemu_drake.rotation import gimbal_rotation, rotation_matrix_from_quaternion
-
-LEVER_A = np.array([1.0, 0.0, 0.3])
+from fwemu_drake.models.fixed_wing import fixed_wing_state_derivative
+from fwemu_drake.models.multicopter import camera_pose, multicopter_state_derivative
+from fwemu_drake.models.params import ParameterError
+from fwemu_drake.numerics.jets import jets_from_coefficients, taylor_coefficients_of_flow
+from fwemu_drake.numerics.rotation import (
+    gimbal_rotation,
+    matTvec,
+    matvec,
+    rotation_angle_between_deg,
+    rotation_matrix_from_quaternion,
+)
+from fwemu_drake.systems import DflController
 
 
 def _random_unit(rng, n=4):
@@ -51,19 +60,19 @@ def _extended_flow(u_hat, params):
     return flow
 
 
-def test_output_derivatives_of_order_r_equal_the_commanded_v(edge540, alta_x):
+def test_output_derivatives_of_order_r_equal_the_commanded_v(edge540_constants, alta_x):
     """Relative degrees [4, 4, 4, 2, 1, 1]: p⁽⁴⁾, ḧ, φ̇, θ̇ of the extended plant under û equal v (≤ 1e-8 rel)."""
     rng = np.random.default_rng(7)
-    coefficients = _coefficients(ControllerGains())
+    coefficients = feedback_coefficients_of(ControllerGains())
     for _ in range(50):
         x_A, u_A = _random_aircraft(rng)
-        reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+        reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
         x_M, chi = _random_multicopter(rng)
         u_hat, v, _ = dfl_control(x_M, chi, reference, alta_x, coefficients, np.zeros(3))
         rows = taylor_coefficients_of_flow(_extended_flow(u_hat, alta_x), np.concatenate([x_M, chi]), 4)
         multicopter = jets_from_coefficients(rows)
         aircraft = jets_from_coefficients(taylor_coefficients_of_flow(
-            lambda x: fixed_wing_state_derivative(x, u_A, np.zeros(3), edge540), x_A, 2))
+            lambda x: fixed_wing_state_derivative(x, u_A, np.zeros(3), edge540_constants), x_A, 2))
         snap = np.array([24.0 * multicopter[i].c[4] for i in range(3)])
         b1 = rotation_matrix_from_quaternion(jets_from_coefficients([row[:3] for row in rows[3:7]]))[:, 0]
         c2 = rotation_matrix_from_quaternion(aircraft[3:7])[:, 1]
@@ -73,14 +82,14 @@ def test_output_derivatives_of_order_r_equal_the_commanded_v(edge540, alta_x):
         np.testing.assert_allclose(realised, v, rtol=1e-8, atol=1e-8 * np.abs(v).max())
 
 
-def test_decoupling_matrix_determinant_in_closed_form(edge540, alta_x):
+def test_decoupling_matrix_determinant_in_closed_form(edge540_constants, alta_x):
     """det Δ_n = (T/(m g))² (b2·c2), the scaled form of det Δ̂ = T² (b2·c2)/(m³ Jxx Jyy Jzz)."""
     rng = np.random.default_rng(8)
-    coefficients = _coefficients(ControllerGains())
+    coefficients = feedback_coefficients_of(ControllerGains())
     weight = alta_x.mass_kg * alta_x.gravity_m_s2
     for _ in range(20):
         x_A, u_A = _random_aircraft(rng)
-        reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+        reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
         x_M, chi = _random_multicopter(rng)
         _, _, decoupling = dfl_control(x_M, chi, reference, alta_x, coefficients, np.zeros(3))
         R, R_WA = rotation_matrix_from_quaternion(x_M[3:7]), rotation_matrix_from_quaternion(reference[15:19])
@@ -88,12 +97,12 @@ def test_decoupling_matrix_determinant_in_closed_form(edge540, alta_x):
         assert np.linalg.det(decoupling.reshape(6, 6)) == pytest.approx(expected, rel=1e-10)
 
 
-def test_start_on_reference_matches_camera_pose_and_derivatives(edge540, alta_x):
+def test_start_on_reference_matches_camera_pose_and_derivatives(edge540_constants, alta_x):
     rng = np.random.default_rng(9)
-    coefficients = _coefficients(ControllerGains())
+    coefficients = feedback_coefficients_of(ControllerGains())
     for _ in range(10):
         x_A, u_A = _random_aircraft(rng)
-        reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+        reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
         start = initial_state_on_reference(reference, alta_x)
         pose = camera_pose(start.multicopter, np.zeros(3))
         np.testing.assert_allclose(pose[0:3], reference[0:3], rtol=1e-14)
@@ -127,39 +136,37 @@ def test_feedback_coefficients_and_validation():
     np.testing.assert_allclose(feedback_coefficients([-8] * 4, 4, "p"), [4096, 2048, 384, 32])
     np.testing.assert_allclose(feedback_coefficients([-20, -20], 2, "h"), [400, 40])
     with pytest.raises(ParameterError, match="'position_x_poles' needs 4 poles"):
-        _coefficients(ControllerGains(position_x_poles=[-1, -2]))
+        feedback_coefficients_of(ControllerGains(position_x_poles=[-1, -2]))
     with pytest.raises(ParameterError, match="'heading_poles' pole 1.0 is not Hurwitz"):
-        _coefficients(ControllerGains(heading_poles=[-1, 1]))
+        feedback_coefficients_of(ControllerGains(heading_poles=[-1, 1]))
     with pytest.raises(ParameterError, match="'gimbal_pitch_pole' pole 0.0 is not Hurwitz"):
-        _coefficients(ControllerGains(gimbal_pitch_pole=0.0))
+        feedback_coefficients_of(ControllerGains(gimbal_pitch_pole=0.0))
 
 
-def test_system_outputs_and_scalar_conversion(edge540, alta_x):
+def test_system_outputs_and_scalar_conversion(edge540_constants, alta_x):
     rng = np.random.default_rng(10)
     gains = ControllerGains(position_z_poles=[-3, -4, -5, -6], heading_poles=[-10, -12], gimbal_roll_pole=-7)
     controller = DflController(alta_x, gains, camera_lever_arm_m=[0.05, 0.0, -0.1])
     x_A, u_A = _random_aircraft(rng)
-    reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+    reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
     x_M, chi = _random_multicopter(rng)
-    u_hat, v, decoupling = dfl_control(x_M, chi, reference, alta_x, _coefficients(gains), np.array([0.05, 0, -0.1]))
+    u_hat, v, decoupling = dfl_control(x_M, chi, reference, alta_x, feedback_coefficients_of(gains), np.array([0.05, 0, -0.1]))
     for system in (controller, controller.ToAutoDiffXd(), controller.ToSymbolic()):
         context = system.CreateDefaultContext()
         system.get_reference_input_port().FixValue(context, reference)
         system.get_multicopter_state_input_port().FixValue(context, x_M)
         system.get_compensator_state_input_port().FixValue(context, chi)
-        to_float = np.vectorize(lambda z: float(z.Evaluate()) if hasattr(z, "Evaluate") else float(
-            z.value() if hasattr(z, "value") else z))
-        got = np.concatenate([to_float(system.GetOutputPort(name).Eval(context)) for name in
+        got = np.concatenate([to_floats(system.GetOutputPort(name).Eval(context)) for name in
                               ("thrust_second_derivative", "torque", "gimbal_rate", "commanded_v",
                                "decoupling_matrix")])
         np.testing.assert_allclose(got, np.concatenate([u_hat, v, decoupling]), rtol=1e-12, atol=1e-12)
 
 
-def test_external_v_input_realises_v(edge540, alta_x):
+def test_external_v_input_realises_v(edge540_constants, alta_x):
     rng = np.random.default_rng(11)
     controller = DflController(alta_x, external_v=True)
     x_A, u_A = _random_aircraft(rng)
-    reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+    reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
     x_M, chi = _random_multicopter(rng)
     v = rng.normal(size=6)
     context = controller.CreateDefaultContext()
@@ -171,20 +178,18 @@ def test_external_v_input_realises_v(edge540, alta_x):
     np.testing.assert_allclose(controller.get_gimbal_rate_output_port().Eval(context), v[4:6])
 
 
-def test_input_map_and_rotation_helpers_on_samples_in_columns_equal_one_sample_calls(edge540, alta_x):
+def test_input_map_and_rotation_helpers_on_samples_in_columns_equal_one_sample_calls(edge540_constants, alta_x):
     """Fast mode computes û and Δ_n from its log with samples in columns: ``dfl_outputs`` (and the rotation
-    helpers under it) on (n, k) arrays give exactly the one-sample results, for k = 1 and 3 (3 also being
-    a matrix size, where a shape slip would go unnoticed)."""
-    from fwemu_drake.dfl_controller import aircraft_camera_axes, dfl_intermediates, dfl_outputs
-    from fwemu_drake.rotation import matTvec, matvec, rotation_angle_between_deg
-
+    helpers under it) on (n, k) arrays give the one-sample results, for k = 1 and 3 (3 also being
+    a matrix size, where a shape slip would go unnoticed), to 1e-13 of each result's largest entry
+    (numpy's batched and single-sample kernels may round differently)."""
     rng = np.random.default_rng(11)
-    coefficients = _coefficients(ControllerGains())
+    coefficients = feedback_coefficients_of(ControllerGains())
     for k in (1, 3):
         samples = []
         for _ in range(k):
             x_A, u_A = _random_aircraft(rng)
-            reference = camera_reference(x_A, u_A, np.zeros(3), edge540, LEVER_A)
+            reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
             x_M, chi = _random_multicopter(rng)
             R_WM = rotation_matrix_from_quaternion(x_M[3:7]).reshape(-1)
             law = dfl_intermediates(x_M, chi, reference, R_WM, aircraft_camera_axes(reference), alta_x,
@@ -194,14 +199,14 @@ def test_input_map_and_rotation_helpers_on_samples_in_columns_equal_one_sample_c
         batched = dfl_outputs(*columns, alta_x)
         for i, sample in enumerate(samples):
             for many, one in zip(batched, dfl_outputs(*sample, alta_x)):
-                np.testing.assert_array_equal(many[:, i], one)
+                np.testing.assert_allclose(many[:, i], one, rtol=0, atol=1e-13 * np.abs(one).max())
         q = columns[0][3:7]
         R = rotation_matrix_from_quaternion(q)  # (3, 3, k)
         v = rng.normal(size=(3, k))
         angles = rotation_angle_between_deg(R, np.roll(R, 1, axis=2))
         for i in range(k):
             R_i = rotation_matrix_from_quaternion(q[:, i])
-            np.testing.assert_array_equal(R[:, :, i], R_i)
+            np.testing.assert_allclose(R[:, :, i], R_i, rtol=0, atol=1e-15)
             np.testing.assert_allclose(matTvec(R, v)[:, i], R_i.T @ v[:, i], rtol=1e-14, atol=1e-14)
             np.testing.assert_allclose(matvec(R, v)[:, i], R_i @ v[:, i], rtol=1e-14, atol=1e-14)
             assert angles[i] == pytest.approx(rotation_angle_between_deg(R_i, R[:, :, i - 1]), abs=1e-12)

@@ -4,17 +4,20 @@ import dataclasses
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.primitives import Linearize
 
-from fwemu_drake.fixed_wing import FixedWingPlant, air_data, fixed_wing_state_derivative, trim_level_flight
+from conftest import random_aircraft_state, to_float
 from fwemu_drake.layouts import FixedWingState
-from fwemu_drake.params import ParameterError
-from fwemu_drake.rotation import rotation_matrix_from_quaternion
+from fwemu_drake.models.aerodynamics import air_data
+from fwemu_drake.models.fixed_wing import fixed_wing_constants, fixed_wing_state_derivative, trim_level_flight
+from fwemu_drake.models.params import ParameterError
+from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
+from fwemu_drake.systems import FixedWingPlant
 
 
 def _hand_trim(p, elevator):
-    """Closed-form trim of SPEC §2: C_m = 0 gives α; wind-axis balance gives q̄ and F."""
+    """Closed-form trim: C_m = 0 gives α; wind-axis balance gives q̄ and F."""
     c = p.aero
     alpha = -(c.C_m_0 + c.C_m_delta_e * elevator) / c.C_m_alpha
     C_L = c.C_L_0 + c.C_L_alpha * alpha + c.C_L_delta_e * elevator
@@ -32,11 +35,11 @@ def test_trim_matches_hand_calculation(edge540):
     assert alpha == pytest.approx(0.0300, abs=1e-15)
     assert trim.speed_m_s == pytest.approx(speed, rel=1e-10)
     assert trim.thrust_N == pytest.approx(thrust, rel=1e-10)
-    # SPEC §2's rounded values.
+    # The rounded values of docs/model.md.
     assert trim.speed_m_s == pytest.approx(52.5, abs=0.05)
     assert trim.thrust_N == pytest.approx(479.0, abs=0.5)
     # It is an equilibrium of the plant (apart from the steady translation).
-    xdot = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), edge540)
+    xdot = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540))
     np.testing.assert_allclose(xdot[3:], 0.0, atol=1e-11)
     np.testing.assert_allclose(xdot[:3], [trim.speed_m_s, 0, 0], rtol=1e-12, atol=1e-11)
 
@@ -60,7 +63,7 @@ def _simulate(plant, x0, control, duration, accuracy=1e-10):
     plant.get_control_input_port().FixValue(context, control)
     context.SetContinuousState(x0)
     simulator = Simulator(plant, context)
-    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=accuracy), simulator)
     simulator.AdvanceTo(duration)
     return context.get_continuous_state_vector().CopyToVector()
 
@@ -96,23 +99,9 @@ def test_control_signs(edge540):
     _, left_wing_up = _pitch_and_left_wing_height(_simulate(plant, trim.state, right_aileron, 0.5))
     assert left_wing_up > 0.01  # left wing up = right wing down
     more_thrust = trim.control + [530.0, 0, 0, 0]
-    xdot0 = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), edge540)
-    xdot1 = fixed_wing_state_derivative(trim.state, more_thrust, np.zeros(3), edge540)
+    xdot0 = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540))
+    xdot1 = fixed_wing_state_derivative(trim.state, more_thrust, np.zeros(3), fixed_wing_constants(edge540))
     np.testing.assert_allclose(xdot1[7:10] - xdot0[7:10], [1.0, 0.0, 0.0], atol=1e-12)
-
-
-def _random_state(rng):
-    q = rng.normal(size=4)
-    return np.concatenate([rng.normal(size=3) * 10, q / np.linalg.norm(q),
-                           [40 + 20 * rng.random(), rng.normal() * 3, rng.normal() * 3], rng.normal(size=3)])
-
-
-def _to_float(value):
-    if hasattr(value, "Evaluate"):
-        return float(value.Evaluate())
-    if hasattr(value, "value"):
-        return float(value.value())
-    return float(value)
 
 
 def test_scalar_conversion_gives_the_same_derivatives(edge540):
@@ -124,7 +113,7 @@ def test_scalar_conversion_gives_the_same_derivatives(edge540):
     plant = FixedWingPlant(params)
     for converted in (plant.ToAutoDiffXd(), plant.ToSymbolic()):
         for _ in range(5):
-            x, u, wind = _random_state(rng), rng.normal(size=4) * [300, 0.1, 0.1, 0.1], rng.normal(size=3)
+            x, u, wind = random_aircraft_state(rng), rng.normal(size=4) * [300, 0.1, 0.1, 0.1], rng.normal(size=3)
             values = []
             for system in (plant, converted):
                 context = system.CreateDefaultContext()
@@ -132,7 +121,7 @@ def test_scalar_conversion_gives_the_same_derivatives(edge540):
                 system.get_control_input_port().FixValue(context, u)
                 system.get_wind_velocity_input_port().FixValue(context, wind)
                 xdot = system.EvalTimeDerivatives(context).CopyToVector()
-                values.append(np.array([_to_float(v) for v in xdot]))
+                values.append(np.array([to_float(v) for v in xdot]))
             np.testing.assert_allclose(values[1], values[0], rtol=1e-12, atol=1e-12)
 
 
@@ -146,7 +135,7 @@ def test_air_data_and_wind(edge540):
     x_slow = trim.state.copy()
     x_slow[7:10] *= 0.5
     wind = -0.5 * rotation_matrix_from_quaternion(trim.state[3:7]) @ trim.state[7:10]
-    with_wind = fixed_wing_state_derivative(x_slow, trim.control, wind, edge540)
+    with_wind = fixed_wing_state_derivative(x_slow, trim.control, wind, fixed_wing_constants(edge540))
     np.testing.assert_allclose(with_wind[7:13], 0.0, atol=1e-10)
 
 
@@ -174,3 +163,22 @@ def test_linearize_at_trim_matches_derived_longitudinal_derivatives(edge540):
     assert B[11, 2] == pytest.approx(-qbar * S * chord * c.C_m_delta_e / Jyy, rel=1e-9)
     # Thrust: ∂u̇/∂F = 1/m.
     assert B[7, 0] == pytest.approx(1.0 / p.mass_kg, rel=1e-12)
+
+
+def test_air_data_follows_the_wind_input(edge540):
+    """The air_data output depends on the wind port: a 20 m/s headwind on a trimmed aircraft raises the
+    airspeed by 20 m/s exactly, and Drake sees the direct feedthrough."""
+    trim = trim_level_flight(edge540, elevator_rad=-0.05)
+    plant = FixedWingPlant(edge540)
+    context = plant.CreateDefaultContext()
+    context.SetContinuousState(trim.state)
+    plant.get_control_input_port().FixValue(context, trim.control)
+    calm = plant.get_air_data_output_port().Eval(context).copy()
+    heading = rotation_matrix_from_quaternion(trim.state[3:7]) @ trim.state[7:10]
+    plant.get_wind_velocity_input_port().FixValue(context, -20.0 * heading / np.linalg.norm(heading))
+    windy = plant.get_air_data_output_port().Eval(context)
+    assert calm[0] == pytest.approx(trim.speed_m_s, rel=1e-12)
+    assert windy[0] == pytest.approx(trim.speed_m_s + 20.0, rel=1e-12)
+    assert windy[1] == pytest.approx(calm[1], abs=1e-12)  # a headwind along the velocity keeps α
+    assert plant.HasDirectFeedthrough(plant.get_wind_velocity_input_port().get_index(),
+                                      plant.get_air_data_output_port().get_index())

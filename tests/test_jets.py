@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd
 
-from fwemu_drake.jets import Jet, taylor_coefficients_of_flow
+from fwemu_drake.numerics.jets import Jet, taylor_coefficients_of_flow
 
 T0 = 0.3
 X = Jet([T0, 1.0, 0.0, 0.0, 0.0])  # the jet of t ↦ T0 + t

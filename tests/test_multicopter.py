@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from pydrake.examples import QuadrotorPlant
 from pydrake.math import RollPitchYaw, RotationMatrix
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Linearize
 
-from fwemu_drake.compensator import DynamicCompensator
-from fwemu_drake.multicopter_gimbal import MulticopterGimbalPlant
-from fwemu_drake.rotation import gimbal_rotation, quaternion_from_rotation_matrix, rotation_matrix_from_quaternion
+from conftest import to_floats
+from fwemu_drake.numerics.rotation import gimbal_rotation, quaternion_from_rotation_matrix, rotation_matrix_from_quaternion
+from fwemu_drake.systems import DynamicCompensator, MulticopterGimbalPlant
 
 
 def _hover_state(z=5.0):
@@ -91,15 +91,14 @@ def test_scalar_conversion_gives_the_same_derivatives(alta_x):
             inputs = (abs(rng.normal()) * 100, rng.normal(size=3), rng.normal(size=2))
             expected = _derivatives(plant, x, *inputs)
             got = _derivatives(converted, x, *inputs)
-            to_float = np.vectorize(lambda v: v.Evaluate() if hasattr(v, "Evaluate") else v.value())
-            np.testing.assert_allclose(to_float(got).astype(float), expected, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(to_floats(got), expected, rtol=1e-12, atol=1e-12)
             context = converted.CreateDefaultContext()
             context.SetContinuousState(x)
             pose = converted.get_camera_pose_output_port().Eval(context)
             context_f = plant.CreateDefaultContext()
             context_f.SetContinuousState(x)
-            np.testing.assert_allclose(to_float(pose).astype(float),
-                                       plant.get_camera_pose_output_port().Eval(context_f), atol=1e-12)
+            np.testing.assert_allclose(to_floats(pose), plant.get_camera_pose_output_port().Eval(context_f),
+                                       atol=1e-12)
 
 
 def test_linearize_at_hover(alta_x):
@@ -212,7 +211,7 @@ def test_agrees_with_drakes_quadrotor_plant(alta_x):
     ):
         simulator = Simulator(diagram)
         simulator.get_mutable_context().SetContinuousState(x0)
-        simulator.get_mutable_integrator().set_target_accuracy(1e-12)
+        ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-12), simulator)
         simulator.AdvanceTo(2.0)
         results.append(simulator.get_context().get_continuous_state_vector().CopyToVector())
     theirs, mine = results

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from fwemu_drake.params import DATA_DIR, ParameterError, load_fixed_wing_params, load_multicopter_params
+from fwemu_drake.models.params import DATA_DIR, ParameterError, load_fixed_wing_params, load_multicopter_params
 
 EDGE = (DATA_DIR / "edge540.yaml").read_text()
 ALTA = (DATA_DIR / "alta_x.yaml").read_text()
@@ -35,7 +35,11 @@ def test_packaged_values_are_the_papers_table(edge540, alta_x):
         (EDGE.replace("inertia_xz_kg_m2: 0.0", "inertia_xz_kg_m2: 5000.0"), load_fixed_wing_params,
          "not positive definite"),
         (EDGE.replace("[2419.0, 2133.0, 4552.0]", "[2419.0, 2133.0]"), load_fixed_wing_params, "needs 3 values"),
-        (EDGE.replace("mass_kg: 530.0", "mass_kg: heavy"), load_fixed_wing_params, "could not convert"),
+        (EDGE.replace("mass_kg: 530.0", "mass_kg: heavy"), load_fixed_wing_params, "'mass_kg' must be a number"),
+        (EDGE.replace("  C_m_q: -3.6\n", "  C_m_q: [1]\n"), load_fixed_wing_params, "'aero.C_m_q' must be a number"),
+        (EDGE + "mass_kg: 531.0\n", load_fixed_wing_params, "duplicate key 'mass_kg'"),
+        (EDGE.replace("  C_L_0: 0.20\n", "  C_L_0: 0.20\n  C_L_0: 0.30\n"), load_fixed_wing_params,
+         "duplicate key 'C_L_0'"),
         (ALTA.replace("[0.48, 0.48, 0.41]", "[0.1, 0.1, 0.41]"), load_multicopter_params, "triangle inequality"),
         (ALTA.replace("mass_kg: 10.6", "mass_kg: 0"), load_multicopter_params, "'mass_kg' must be positive"),
         (ALTA.replace("mass_kg: 10.6", "mass_kg: 50"), load_multicopter_params, "'max_takeoff_mass_kg'"),

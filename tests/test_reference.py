@@ -3,12 +3,10 @@
 import numpy as np
 import pytest
 
-from fwemu_drake.analysis import loop_aircraft_states
-from fwemu_drake.fixed_wing import FixedWingPlant
-from fwemu_drake.reference import ReferenceCameraExtractor, camera_reference
-from fwemu_drake.rotation import rotation_matrix_from_quaternion
-
-LEVER = np.array([1.0, 0.0, 0.3])
+from conftest import LEVER
+from fwemu_drake.models.camera_reference import camera_reference
+from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
+from fwemu_drake.systems import FixedWingPlant, ReferenceCameraExtractor
 
 
 def fornberg_weights(offsets: np.ndarray, order: int) -> np.ndarray:
@@ -20,22 +18,13 @@ def fornberg_weights(offsets: np.ndarray, order: int) -> np.ndarray:
     return np.linalg.solve(A, rhs)
 
 
-@pytest.fixture(scope="module")
-def fine_loop(edge540):
-    """The loop's aircraft, integrated at accuracy 1e-13 and sampled at t0 + k h."""
-    t0, h, half_width = 3.0, 0.04, 6
-    times = t0 + h * np.arange(-half_width, half_width + 1)
-    states, control = loop_aircraft_states(times, edge540, accuracy=1e-13)
-    return dict(control=control, times=times, states=states, h=h, centre=half_width)
-
-
-def test_derivatives_match_finite_differences(edge540, fine_loop):
+def test_derivatives_match_finite_differences(edge540_constants, fine_loop):
     """Step choice: h = 0.04 s on 13 points gives stencils of order ≥ 9 (h⁹ ≈ 3e-13 truncation); the
     trajectory's integration noise (~1e-11 m) divided by h⁴ ≈ 2.6e-6 s⁴ stays ~1e-5 m/s⁴ for the snap."""
     states, h, c = fine_loop["states"], fine_loop["h"], fine_loop["centre"]
     p_AC = np.array([x[0:3] + rotation_matrix_from_quaternion(x[3:7]) @ LEVER for x in states])
     offsets = (fine_loop["times"] - fine_loop["times"][c]) / h
-    reference = camera_reference(states[c], fine_loop["control"], np.zeros(3), edge540, LEVER)
+    reference = camera_reference(states[c], fine_loop["control"], np.zeros(3), edge540_constants, LEVER)
     np.testing.assert_allclose(reference[0:3], p_AC[c], rtol=1e-15)
     tolerances = {1: 1e-6, 2: 1e-6, 3: 1e-5, 4: 1e-3}
     for order, tolerance in tolerances.items():
@@ -51,7 +40,7 @@ def test_derivatives_match_finite_differences(edge540, fine_loop):
     np.testing.assert_allclose(reference[15:19], states[c, 3:7] / np.linalg.norm(states[c, 3:7]), rtol=1e-15)
 
 
-def test_first_derivatives_in_closed_form(edge540):
+def test_first_derivatives_in_closed_form(edge540, edge540_constants):
     """ṗ_AC = R (v + ω × t_AC) and ω̇ = J⁻¹(M − ω × J ω) from the plant itself."""
     rng = np.random.default_rng(3)
     plant = FixedWingPlant(edge540)
@@ -60,7 +49,7 @@ def test_first_derivatives_in_closed_form(edge540):
         x = np.concatenate([rng.normal(size=3) * 50, q / np.linalg.norm(q), [50, 3, -2], rng.normal(size=3) * 0.5])
         u = np.array([800.0, 0.05, -0.1, 0.02])
         wind = rng.normal(size=3)
-        reference = camera_reference(x, u, wind, edge540, LEVER)
+        reference = camera_reference(x, u, wind, edge540_constants, LEVER)
         R = rotation_matrix_from_quaternion(x[3:7])
         np.testing.assert_allclose(reference[3:6], R @ (x[7:10] + np.cross(x[10:13], LEVER)), rtol=1e-13)
         context = plant.CreateDefaultContext()
@@ -71,10 +60,10 @@ def test_first_derivatives_in_closed_form(edge540):
                                    rtol=1e-13)
 
 
-def test_system_matches_function_and_autodiff_version(edge540, fine_loop):
+def test_system_matches_function_and_autodiff_version(edge540, edge540_constants, fine_loop):
     extractor = ReferenceCameraExtractor(edge540, LEVER)
     x = fine_loop["states"][fine_loop["centre"]]
-    expected = camera_reference(x, fine_loop["control"], np.zeros(3), edge540, LEVER)
+    expected = camera_reference(x, fine_loop["control"], np.zeros(3), edge540_constants, LEVER)
     for system in (extractor, extractor.ToAutoDiffXd()):
         context = system.CreateDefaultContext()
         system.get_aircraft_state_input_port().FixValue(context, x)

@@ -1,4 +1,4 @@
-"""Scenario files and the closed loop: the issue's accuracy bars, convergence, stops, bad input."""
+"""Scenario files and the closed loop: accuracy bars, convergence, stops, bad input, output folders."""
 
 import json
 import subprocess
@@ -8,11 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwemu_drake.params import ParameterError
-from fwemu_drake.scenario import load_scenario
-from fwemu_drake.simulation import TRAJECTORY_COLUMNS, SimulationStopped, run_scenario, simulate
-
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+from conftest import SCENARIOS
+from fwemu_drake.cli import main
+from fwemu_drake.models.params import DATA_DIR, ParameterError
+from fwemu_drake.run.outputs import TRAJECTORY_COLUMNS
+from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.simulate import run_scenario, simulate
+from fwemu_drake.scenario import load_scenario, resolve
 REQUIRED_METRICS = [
     "camera_position_error_max_m", "camera_position_error_rms_m", "camera_attitude_error_max_deg",
     "camera_attitude_error_rms_deg", "thrust_to_weight_min", "thrust_to_weight_max", "multicopter_tilt_max_deg",
@@ -21,7 +23,7 @@ REQUIRED_METRICS = [
 ]
 
 
-def test_scenario_files_are_spec_section_8():
+def test_scenario_files_are_the_papers_scenarios():
     level = load_scenario(SCENARIOS / "level_flight.yaml")
     perturbed = load_scenario(SCENARIOS / "level_flight_perturbed.yaml")
     loop = load_scenario(SCENARIOS / "loop.yaml")
@@ -44,7 +46,12 @@ def test_scenario_files_are_spec_section_8():
         ("aircraft: {camera_lever_arm: [1, 0, 0]}", "unknown key 'aircraft.camera_lever_arm'"),
         ("pilot: [{time_s: 1.0, elevatr_rad: 0.1}]", "unknown key 'pilot[0].elevatr_rad'"),
         ("duration_s: -1", "'duration_s' must be a positive"),
-        ("duration_s: twelve", "could not convert"),
+        ("duration_s: twelve", "'duration_s' must be a number"),
+        ("name: a\nname: b", "duplicate key 'name'"),
+        ("simulator_config: {acuracy: 1e-6}", "unknown key 'simulator_config.acuracy' (did you mean 'accuracy'?)"),
+        ("simulator_config: {max_step_size: -1}", "'simulator_config.max_step_size' must be positive"),
+        ("limits: {min_airspeed_m_s: 0}", "'limits.min_airspeed_m_s' must be positive"),
+        ("pilot: [{time_s: 0.0, aileron_rad: 2.0}]", "'pilot[0].aileron_rad' must be a deflection"),
         ("controller: {position_z_poles: [-1, -2, 3, -4]}", "'position_z_poles' pole 3.0 is not Hurwitz"),
         ("pilot: [{time_s: 0.0, thrust_N: -5}]", "'pilot[0].thrust_N' must be a non-negative"),
         ("pilot: [{time_s: 2.0}, {time_s: 1.0}]", "'pilot[1].time_s' (1.0) is earlier"),
@@ -52,7 +59,6 @@ def test_scenario_files_are_spec_section_8():
         ("multicopter: {camera_lever_arm_m: [1, 0]}", "'multicopter.camera_lever_arm_m' needs 3"),
         ("simulator_config: {integration_scheme: rk45}", "'simulator_config.integration_scheme'"),
         ("simulation_mode: turbo", "'simulation_mode'"),
-        ("multicopter: {params_file: /nonexistent.yaml}", "cannot read /nonexistent.yaml"),
         ("[1, 2", "is not valid YAML"),
     ],
 )
@@ -60,6 +66,39 @@ def test_bad_scenarios_are_refused_naming_the_field(override, message):
     with pytest.raises(ParameterError) as info:
         load_scenario(SCENARIOS / "loop.yaml", overrides=[override])
     assert message in str(info.value)
+
+
+def test_bad_parameter_files_are_refused_when_resolving():
+    scenario = load_scenario(SCENARIOS / "loop.yaml", overrides=["multicopter: {params_file: /nonexistent.yaml}"])
+    with pytest.raises(ParameterError, match="cannot read file /nonexistent.yaml"):
+        resolve(scenario)
+
+
+def test_overrides_layer_key_by_key_over_the_file():
+    """``--set`` replaces only the keys it names, nested ones included (Drake's yaml_load_typed defaults)."""
+    scenario = load_scenario(SCENARIOS / "loop.yaml", overrides=["simulator_config: {max_step_size: 0.002}",
+                                                                 "aircraft: {wind_velocity_m_s: [1, 2, 3]}"])
+    assert scenario.simulator_config.max_step_size == 0.002
+    assert scenario.simulator_config.integration_scheme == "runge_kutta3"  # from the file
+    assert scenario.simulator_config.use_error_control is False  # from the file
+    assert scenario.aircraft.wind_velocity_m_s == [1, 2, 3]
+    assert scenario.aircraft.camera_lever_arm_m == [1.0, 0.0, 0.3]  # from the file
+
+
+def test_a_relative_params_file_is_taken_from_the_scenario_folder(tmp_path):
+    """A params_file in a scenario file is relative to that file's folder, wherever the run starts."""
+    (tmp_path / "vehicles").mkdir()
+    heavy = (DATA_DIR / "alta_x.yaml").read_text().replace("mass_kg: 10.6", "mass_kg: 12.0")
+    (tmp_path / "vehicles" / "heavy.yaml").write_text(heavy)
+    scenario_file = tmp_path / "heavy.yaml"
+    scenario_file.write_text((SCENARIOS / "level_flight.yaml").read_text()
+                             + "\nmulticopter: {params_file: vehicles/heavy.yaml}\n"
+                             if "multicopter:" not in (SCENARIOS / "level_flight.yaml").read_text()
+                             else (SCENARIOS / "level_flight.yaml").read_text().replace(
+                                 "multicopter:\n", "multicopter:\n  params_file: vehicles/heavy.yaml\n"))
+    resolved = resolve(load_scenario(scenario_file))
+    assert resolved.multicopter.mass_kg == 12.0
+    assert resolved.start.compensator[0] == pytest.approx(12.0 * 9.81, rel=1e-9)  # hover thrust in level flight
 
 
 def test_bad_scenario_stops_the_cli_before_simulation(tmp_path):
@@ -77,27 +116,59 @@ def test_singular_start_stops_with_named_reason_and_writes_what_it_has(tmp_path)
     scenario = load_scenario(SCENARIOS / "level_flight.yaml",
                              overrides=["duration_s: 1.0", "limits: {min_thrust_to_weight: 1.5}"])
     with pytest.raises(SimulationStopped, match=r"singular: thrust fell to 104 N \(T/W = 1.0000") as info:
-        run_scenario(scenario, tmp_path, progress=False)
+        run_scenario(resolve(scenario), tmp_path, progress=False)
     assert info.value.time_s == 0.0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["status"].startswith("stopped: singular: thrust fell")
 
 
 def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
+    out = tmp_path / "out"
     run = subprocess.run(
-        [sys.executable, "-m", "fwemu_drake.cli", "run", str(SCENARIOS / "loop.yaml"), "--out", str(tmp_path),
+        [sys.executable, "-m", "fwemu_drake.cli", "run", str(SCENARIOS / "loop.yaml"), "--out", str(out),
          "--set", "duration_s: 0.5", "--quiet"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    metrics = json.loads((out / "metrics.json").read_text())
     for key in REQUIRED_METRICS:
         assert key in metrics and np.isfinite(metrics[key]), key
     assert metrics["camera_position_error_max_m"] < 1e-6
-    table = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    table = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     assert list(table.dtype.names) == TRAJECTORY_COLUMNS
     np.testing.assert_allclose(np.diff(table["t"]), 0.01, atol=1e-9)  # 100 Hz
     assert table["t"][-1] == pytest.approx(0.5)
-    for name in ("trajectory_3d.png", "tracking.png", "errors.png", "actuation.png"):
-        assert (tmp_path / name).stat().st_size > 20_000, name
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["metrics.json", "trajectory.csv", "trajectory_3d.png", "tracking.png", "errors.png", "actuation.png"])
+    # A second run without figures replaces the first run's files and leaves none of its figures behind.
+    again = subprocess.run(
+        [sys.executable, "-m", "fwemu_drake.cli", "run", str(SCENARIOS / "loop.yaml"), "--out", str(out),
+         "--set", "duration_s: 0.3", "--quiet", "--no-figures"], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
+    assert json.loads((out / "metrics.json").read_text())["duration_s"] == 0.3
+
+
+@pytest.mark.parametrize("args, message", [
+    (["run", "scenarios/loop.yaml", "--out", "{file}"], "exists and is not a folder"),
+    (["run", "scenarios/loop.yaml", "--out", "{foreign}"], "holds files that fwemu did not write (notes.txt)"),
+    (["run", "nope.yaml"], "cannot read scenario nope.yaml"),
+    (["analyse", "--samples", "0"], "argument --samples: must be at least 1"),
+    (["analyse", "--json", "{missing}/a.json"], "argument --json: the folder of"),
+    (["trim", "--duration", "-1"], "argument --duration: must be a non-negative"),
+    (["run", "scenarios/loop.yaml", "--set", "duration_s: [1"], "is not valid YAML"),
+])
+def test_bad_command_lines_are_refused_by_name_before_any_simulation(tmp_path, monkeypatch, capsys, args, message):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    args = [a.format(file=tmp_path / "file", foreign=tmp_path / "foreign", missing=tmp_path / "missing")
+            for a in args]
+    monkeypatch.chdir(SCENARIOS.parent)
+    assert main(args) == 2
+    stderr = capsys.readouterr().err
+    assert message in stderr
+    assert "Traceback" not in stderr
+    assert (tmp_path / "foreign" / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in (tmp_path / "foreign").iterdir()) == ["notes.txt"]
 
 
 @pytest.fixture(scope="module")
@@ -115,11 +186,12 @@ def test_level_scenarios_meet_the_bars(name):
 
 
 @pytest.mark.slow
-def test_loop_meets_the_bars_and_flies_spec_section_8(loop_result):
+def test_loop_meets_the_bars_and_flies_the_papers_loop(loop_result):
     m, log = loop_result.metrics, loop_result.log
     assert m["camera_position_error_max_m"] <= 1e-3
     assert m["camera_attitude_error_max_deg"] <= 1e-2
-    # SPEC §6 and §8, measured independently: speed 31…76 m/s, T/W 0.86…6.5, full loop near 11.8 s.
+    # Measured with an independent implementation of the aircraft: speed 31…76 m/s, T/W 0.86…6.5,
+    # the full loop near 11.8 s (docs/model.md).
     assert m["aircraft_speed_range_m_s"][0] == pytest.approx(31, abs=1.0)
     assert m["aircraft_speed_range_m_s"][1] == pytest.approx(76, abs=1.0)
     assert m["thrust_to_weight_min"] == pytest.approx(0.86, abs=0.02)
@@ -137,23 +209,47 @@ def test_loop_meets_the_bars_and_flies_spec_section_8(loop_result):
 
 @pytest.mark.slow
 def test_loop_from_an_offset_converges_within_three_seconds():
+    """The transient metrics: over the whole run they hold the initial offset; after transient_s = 3 s
+    the error is below the bar."""
     scenario = load_scenario(SCENARIOS / "loop.yaml",
-                             overrides=["multicopter: {initial_position_offset_m: [1.0, 0.0, 0.5]}"])
+                             overrides=["multicopter: {initial_position_offset_m: [1.0, 0.0, 0.5]}",
+                                        "transient_s: 3.0"])
     result = simulate(scenario)
     error = result.log.camera_position_error_m()
     assert error[0] == pytest.approx(np.hypot(1.0, 0.5), rel=1e-9)
     assert error[result.log.t >= 3.0].max() < 1e-3
+    m = result.metrics
+    assert m["transient_s"] == 3.0
+    assert m["camera_position_error_max_m"] == pytest.approx(np.hypot(1.0, 0.5), rel=1e-9)
+    assert m["camera_position_error_max_after_transient_m"] == pytest.approx(error[result.log.t >= 3.0].max(),
+                                                                              rel=1e-12)
+    assert m["camera_position_error_max_after_transient_m"] < 1e-3
+    assert m["camera_attitude_error_max_after_transient_deg"] < 1e-2
+    assert m["camera_position_error_rms_after_transient_m"] <= m["camera_position_error_max_after_transient_m"]
 
 
 @pytest.mark.slow
 def test_loop_at_trim_thrust_stops_at_the_thrust_singularity(tmp_path):
-    """SPEC §6.1's stress case: at trim thrust the loop's specific force passes near zero."""
+    """The stress case of docs/model.md: at trim thrust the loop's specific force passes near zero."""
     scenario = load_scenario(SCENARIOS / "loop.yaml", overrides=["pilot: [{time_s: 0.0, elevator_rad: -0.25}]"])
     with pytest.raises(SimulationStopped, match=r"singular: thrust fell to .* N \(T/W = 0.01") as info:
-        run_scenario(scenario, tmp_path, progress=False, figures=False)
+        run_scenario(resolve(scenario), tmp_path, progress=False, figures=False)
     assert 8.0 < info.value.time_s < 11.0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["status"].startswith("stopped: singular: thrust fell")
     assert metrics["camera_position_error_max_m"] < 1e-3  # tracked exactly until the stop
     table = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
     assert table["t"][-1] == pytest.approx(info.value.time_s, abs=0.011)
+
+
+@pytest.mark.slow
+def test_loop_in_a_wind_is_tracked_to_the_bars():
+    """A steady 10 m/s crosswind with a 3 m/s updraft changes the aircraft's flight (the extractor
+    differentiates the aircraft in its wind), and the camera still tracks it to the bars."""
+    calm = simulate(load_scenario(SCENARIOS / "loop.yaml", overrides=["duration_s: 4.0"]))
+    windy = simulate(load_scenario(SCENARIOS / "loop.yaml",
+                                   overrides=["duration_s: 4.0", "aircraft: {wind_velocity_m_s: [0.0, 10.0, 3.0]}"]))
+    drift = np.abs(windy.log["aircraft_state"][1] - calm.log["aircraft_state"][1]).max()
+    assert drift > 10.0  # the wind moved the aircraft sideways by metres
+    assert windy.metrics["camera_position_error_max_m"] <= 1e-3
+    assert windy.metrics["camera_attitude_error_max_deg"] <= 1e-2

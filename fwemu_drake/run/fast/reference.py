@@ -28,7 +28,6 @@ from ...layouts import (
     FW_QUATERNION,
     REF_POSITION_DERIVATIVES,
     REFERENCE_ATTITUDE,
-    REFERENCE_POSITION_DERIVATIVES,
     ref_position_derivative,
 )
 from ...models.aerodynamics import air_data_of_state
