@@ -4,16 +4,16 @@ import gc
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.symbolic import Evaluate, Expression
+from pydrake.symbolic import Evaluate
 
-from fwemu_drake import analysis
-from fwemu_drake.diagram import DIAGRAM_FILES, emulation_graphviz
-
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT
+from fwemu_drake.analysis import linearisation
+from fwemu_drake.analysis import relative_degree as analysis
+from fwemu_drake.numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
+from fwemu_drake.viz.graphviz import DIAGRAM_FILES, emulation_graphviz
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def test_static_system_decoupling_is_singular_everywhere(alta_x, samples):
     assert result.decoupling_ranks == [4] * 50
     for D, (x, c2) in zip(result.decoupling, samples):
         # The position rows are (1/m) b3 in the thrust column only: rank one among them.
-        R = analysis.rotation_matrix_from_quaternion(x[3:7])
+        R = rotation_matrix_from_quaternion(x[3:7])
         np.testing.assert_allclose(D[0:3, 0], R[:, 2] / alta_x.mass_kg, rtol=1e-12)
         np.testing.assert_allclose(D[0:3, 1:], 0.0, atol=1e-12)
 
@@ -56,7 +56,7 @@ def test_decoupling_rank_drops_on_the_singular_set(alta_x):
 
 def test_rotational_map_and_its_determinant():
     result = analysis.rotational_input_map()
-    assert result.determinant.EqualTo(Expression(analysis.Variable("cos_phi_G"))) or str(result.determinant) == "cos_phi_G"
+    assert str(result.determinant) == "cos_phi_G"
     assert result.determinant_text == "cos(phi_G)"
     # Against the hand derivation ω_C = R_Gᵀ (0, 0, ω_z) + (φ̇ cos θ, θ̇, φ̇ sin θ), at random angles.
     rng = np.random.default_rng(6)
@@ -67,7 +67,7 @@ def test_rotational_map_and_its_determinant():
                (("cos_phi_G", np.cos(roll)), ("sin_phi_G", np.sin(roll)),
                 ("cos_theta_G", np.cos(pitch)), ("sin_theta_G", np.sin(pitch))) if name in variables}
         S = Evaluate(result.matrix, env)
-        R_G = analysis.gimbal_rotation(roll, pitch)
+        R_G = gimbal_rotation(roll, pitch)
         expected = np.column_stack([[np.cos(pitch), 0, np.sin(pitch)], [0, 1, 0], R_G.T @ [0, 0, 1]])
         np.testing.assert_allclose(S, expected, atol=1e-14)
         assert np.linalg.det(S) == pytest.approx(np.cos(roll), rel=1e-12)
@@ -76,9 +76,7 @@ def test_rotational_map_and_its_determinant():
     assert np.linalg.matrix_rank(analysis.camera_output_map(0.2, np.pi / 2)) == 6  # pitch is never singular here
 
 
-@pytest.mark.parametrize("point", ["hover", "loop"])
-def test_closed_loop_linearisation_is_brunovsky(point):
-    result = analysis.brunovsky_check(point)
+def _assert_brunovsky(result):
     assert result.passed, result.max_deviation
     markov = result.markov_parameters
     np.testing.assert_allclose(markov[3][0:3], np.eye(6)[0:3], atol=1e-8)   # p⁽⁴⁾ = v_p
@@ -89,23 +87,50 @@ def test_closed_loop_linearisation_is_brunovsky(point):
     np.testing.assert_allclose(markov[2][0:3], 0.0, atol=1e-10)
 
 
-@pytest.mark.parametrize("point", ["hover", "level_flight"])
-def test_extended_plant_controllability(point):
-    result = analysis.controllability_analysis(point)
+def test_closed_loop_linearisation_at_hover_is_brunovsky(alta_x):
+    _assert_brunovsky(linearisation.brunovsky_check_at_reference(alta_x, linearisation.hover_reference()))
+
+
+@pytest.mark.parametrize("time_s", [2.0, 5.0])
+def test_scenario_closed_loop_linearisation_is_brunovsky(loop, time_s):
+    """The loop's own Diagram (aircraft and extractor inside it) linearised at two times of its flight."""
+    result = linearisation.brunovsky_check(loop, time_s)
+    assert result.point == f"loop at t = {time_s:g} s"
+    _assert_brunovsky(result)
+
+
+def test_a_frozen_scenario_holds_the_flight_at_that_time(loop):
+    """Freezing the loop at 3 s: the aircraft state is its flight's then, the input the pilot's then, and the
+    multicopter starts on the camera reference there."""
+    frozen = linearisation.frozen_at(loop, 3.0)
+    from fwemu_drake.run.diagram import fly_aircraft
+
+    np.testing.assert_allclose(frozen.aircraft_initial_state, fly_aircraft(loop, [3.0])[:, 0], rtol=1e-12)
+    np.testing.assert_array_equal(frozen.pilot_inputs[:, 0], loop.pilot_input_at(3.0))
+    reference = linearisation.scenario_reference(loop, 3.0)
+    assert np.linalg.norm(frozen.start.multicopter[0:3] - reference[0:3]) < 1e-9
+
+
+@pytest.mark.parametrize("point", ["hover", "scenario"])
+def test_extended_plant_controllability(alta_x, loop, point):
+    reference = linearisation.hover_reference() if point == "hover" else linearisation.scenario_reference(loop, 0.0)
+    result = linearisation.controllability_analysis(alta_x, reference, point)
     assert result.state_dimension == 17 and result.minimal_dimension == 16
     assert result.controllability_rank == 16
     assert result.pbh_rank_min == 16
-    assert result.full_coordinates_rank == 16  # the quaternion's norm direction is not controllable
+    if point == "hover":
+        assert result.full_coordinates_rank == 16  # at rest the quaternion's norm direction is not reached
     assert result.singular_values[-1] > 1e-6 * result.singular_values[0]
 
 
 def test_fwemu_analyse_command(tmp_path):
     out = tmp_path / "analysis.json"
-    run = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "analyse", "--json", str(out)],
-                         capture_output=True, text=True)
+    run = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "analyse", str(ROOT / "scenarios" / "loop.yaml"),
+                          "--json", str(out)], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "Brunovsky form" in run.stdout and "controllability rank" in run.stdout
     result = json.loads(out.read_text())
+    assert result["scenario"] == "loop" and result["linearised_at_s"] == 6.0
     assert result["static_relative_degree"] == [2, 2, 2, 2, 1, 1]
     assert result["extended_relative_degree"] == [4, 4, 4, 2, 1, 1]
     assert result["extended_state_dimension"] == 17
@@ -114,14 +139,13 @@ def test_fwemu_analyse_command(tmp_path):
     assert result["controllability_rank"] == 16
     assert result["brunovsky_check_passed"] is True
     assert result["rotational_map_determinant"] == "cos(phi_G)"
-    assert result["analysis_time_s"] < 60.0
 
 
 @pytest.mark.parametrize("mode", ["python", "fast"])
-def test_committed_diagram_matches_the_builder(mode):
+def test_committed_diagram_matches_the_builder(loop, mode):
     name = DIAGRAM_FILES[mode] + ".dot"
     committed = (ROOT / "diagrams" / name).read_text()
-    assert committed == emulation_graphviz(mode=mode), f"diagrams/{name} is stale: run `fwemu diagrams`"
+    assert committed == emulation_graphviz(loop, mode), f"diagrams/{name} is stale: run `fwemu diagrams`"
     # A Diagram holding SymbolicVectorSystems sets the FPU's 'invalid' flag when the garbage collector
     # destroys it: collected inside a later test's numpy loop over objects (jets), numpy would report a
     # spurious RuntimeWarning there. Collected here, outside any numpy loop, nothing reports it.

@@ -126,6 +126,15 @@ def _type_name(field_type: object) -> str:
     return getattr(field_type, "__name__", str(field_type))
 
 
+def _is_number(value: object) -> bool:
+    """Whether YAML gave a number, or text that reads as one (YAML 1.1 reads ``1e-6`` as text; so does Drake)."""
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
+
+
 def _check_value(value: object, field_type: object, path: str) -> None:
     """Raises ParameterError, naming ``path``, if a YAML value cannot be of ``field_type``."""
     origin, args = typing.get_origin(field_type), typing.get_args(field_type)
@@ -142,7 +151,7 @@ def _check_value(value: object, field_type: object, path: str) -> None:
         for i, item in enumerate(value):
             _check_value(item, args[0], f"{path}[{i}]")
     elif field_type is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)) or not _is_number(value):
             raise ParameterError(f"'{path}' must be a number, got {value!r}")
     elif field_type is int:
         if isinstance(value, bool) or not isinstance(value, int):
