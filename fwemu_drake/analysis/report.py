@@ -4,7 +4,7 @@ import time
 
 import numpy as np
 
-from ..layouts import GIMBAL_PITCH, GIMBAL_ROLL
+from ..layouts import EXTENDED_MULTICOPTER, GIMBAL_PITCH, GIMBAL_ROLL
 from ..scenario.resolve import ResolvedScenario
 from .linearisation import (
     brunovsky_check,
@@ -43,7 +43,7 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
     t_linear = resolved.scenario.duration_s / 2 if linearise_at_s is None else linearise_at_s
     rng = np.random.default_rng(seed)
     states = [random_extended_state(rng, params) for _ in range(samples)]
-    static = relative_degree_analysis(symbolic_static_model(params), [x[:15] for x, _ in states],
+    static = relative_degree_analysis(symbolic_static_model(params), [x[EXTENDED_MULTICOPTER] for x, _ in states],
                                       [c for _, c in states])
     extended_model = symbolic_extended_model(params)
     extended = relative_degree_analysis(extended_model, [x for x, _ in states], [c for _, c in states])

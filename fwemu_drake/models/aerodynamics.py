@@ -20,7 +20,7 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import FW_QUATERNION, FW_VELOCITY
+from ..layouts import CONTROL_AILERON, CONTROL_ELEVATOR, CONTROL_RUDDER, FW_QUATERNION, FW_VELOCITY
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from .params import AeroCoefficients, FixedWingParams
 
@@ -138,7 +138,7 @@ def aerodynamic_force_moment(
     # FRD rates (p, q, r) = (ω_x, −ω_y, −ω_z), made non-dimensional.
     features = (None, alpha, beta, w_A[0] * (b * half_over_V), w_A[1] * (-c * half_over_V),
                 w_A[2] * (-b_yaw * half_over_V))
-    surfaces = (control[1], control[2], control[3])
+    surfaces = (control[CONTROL_AILERON], control[CONTROL_ELEVATOR], control[CONTROL_RUDDER])
     qbar_S = tables.half_rho_S * (v_rel_A[0] * v_rel_A[0] + v_rel_A[1] * v_rel_A[1] + v_rel_A[2] * v_rel_A[2])
     loads = []
     for row in range(len(LOAD_ROWS)):

@@ -10,6 +10,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from ..layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE
+
 
 @TemplateSystem.define("DynamicCompensator_")
 def DynamicCompensator_(T):
@@ -61,12 +63,12 @@ def DynamicCompensator_(T):
             return self._state_port
 
         def _calc_thrust(self, context, output: BasicVector_[T]):
-            output.SetAtIndex(0, context.get_continuous_state_vector().GetAtIndex(0))
+            output.SetAtIndex(0, context.get_continuous_state_vector().GetAtIndex(COMPENSATOR_THRUST))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             chi = context.get_continuous_state_vector().CopyToVector()
-            u = self._input_port.Eval(context)
-            derivatives.get_mutable_vector().SetFromVector(np.array([chi[1], u[0]]))
+            (thrust_accel,) = self._input_port.Eval(context)
+            derivatives.get_mutable_vector().SetFromVector(np.array([chi[COMPENSATOR_THRUST_RATE], thrust_accel]))
 
     return Impl
 

@@ -1,0 +1,144 @@
+"""The package's shape: an import DAG, small files, named layouts, imports at module level."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+PACKAGE = ROOT / "fwemu_drake"
+MODULES = {".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__"): path
+           for path in sorted(PACKAGE.rglob("*.py"))}
+
+VECTOR_NAMES = {
+    "x", "x0", "x_A", "x_A0", "x_M", "x_hat", "xdot", "x_dot", "chi", "state", "states", "start_state", "derivatives",
+    "reference", "ref", "v_MC", "control", "controls", "u_A", "u_hat", "v_cmd", "intermediates", "law",
+    "camera", "pose", "output", "outputs", "extended", "z", "z0", "y", "signals", "data",
+}
+"""Names that hold state, derivative or port vectors in this package (an integer subscript of one is a bare
+layout index)."""
+
+ALLOWED_LITERAL_SUBSCRIPTS = {"layouts"}
+"""Modules that may index vectors by number: the layouts module, which defines the names."""
+
+LAZY_IMPORT_MODULES = {"fwemu_drake.cli"}
+"""Modules whose functions may import: the command line's lazy subcommands."""
+
+
+def _imports(module: str, tree: ast.AST) -> set[str]:
+    """The package modules ``module`` imports, at any depth of its syntax tree."""
+    found = set()
+    package = module if MODULES[module].name == "__init__.py" else module.rsplit(".", 1)[0]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            for alias in node.names:
+                candidate = f"{target}.{alias.name}"
+                found.add(candidate if candidate in MODULES else target)
+        elif isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+    return {name for name in found if name in MODULES and name != module}
+
+
+def _trees():
+    return {module: ast.parse(path.read_text()) for module, path in MODULES.items()}
+
+
+def test_the_import_graph_has_no_cycle():
+    """Function-level imports included; a package's __init__ counts as importing what it imports."""
+    graph = {module: _imports(module, tree) for module, tree in _trees().items()}
+    state: dict[str, int] = {}
+    path: list[str] = []
+
+    def visit(node: str) -> None:
+        state[node] = 1
+        path.append(node)
+        for target in sorted(graph[node]):
+            if state.get(target) == 1:
+                cycle = path[path.index(target):] + [target]
+                pytest.fail("import cycle: " + " → ".join(cycle))
+            if target not in state:
+                visit(target)
+        path.pop()
+        state[node] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module)
+
+
+def test_lower_layers_import_nothing_above_them():
+    layers = ["layouts", "numerics", "models", "systems", "scenario", "run", "viz", "analysis", "cli"]
+    rank = {name: i for i, name in enumerate(layers)}
+
+    def layer(module: str) -> int:
+        parts = module.split(".")
+        return rank.get(parts[1], -1) if len(parts) > 1 else len(layers)
+
+    graph = {module: _imports(module, tree) for module, tree in _trees().items()}
+    upward = [(module, target) for module, targets in graph.items() for target in targets
+              if layer(target) > layer(module) and not (parts := module.split(".")) == ["fwemu_drake"]
+              and not (layer(module) == rank["run"] and layer(target) == rank["viz"]
+                       and target == "fwemu_drake.viz.plotting")]
+    assert not upward, upward
+
+
+def test_no_file_is_over_600_lines():
+    long = {module: n for module, path in MODULES.items() if (n := len(path.read_text().splitlines())) > 600}
+    assert not long, long
+
+
+def test_imports_sit_at_module_level():
+    inside = []
+    for module, tree in _trees().items():
+        if module in LAZY_IMPORT_MODULES:
+            continue
+        for function in ast.walk(tree):
+            if isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                inside += [f"{module}.{function.name}" for node in ast.walk(function)
+                           if isinstance(node, (ast.Import, ast.ImportFrom))]
+    assert not inside, inside
+
+
+def _literal_index(node: ast.expr) -> bool:
+    if isinstance(node, ast.Constant) and isinstance(node.value, int):
+        return True
+    if isinstance(node, ast.UnaryOp) and isinstance(node.operand, ast.Constant):
+        return isinstance(node.operand.value, int)
+    if isinstance(node, ast.Slice):
+        return any(bound is not None and _literal_index(bound) for bound in (node.lower, node.upper))
+    if isinstance(node, ast.Tuple):
+        return _literal_index(node.elts[0]) if node.elts else False
+    return False
+
+
+def test_no_bare_state_or_port_indices_outside_the_layouts_module():
+    """An integer-literal subscript (``x_M[13]``, ``xdot[7:10]``) of a state, derivative or port vector
+    outside the layouts module fails; ``x[FW_VELOCITY]`` passes. Components of 3-vectors and matrices
+    (``w[0]``, ``R[:, 2]``) are not layout vectors and are not checked."""
+    bare = []
+    for module, tree in _trees().items():
+        if module.split(".")[-1] in ALLOWED_LITERAL_SUBSCRIPTS:
+            continue
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
+                    and node.value.id in VECTOR_NAMES and _literal_index(node.slice)):
+                bare.append(f"{MODULES[module].relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
+    assert not bare, "\n".join(bare)
+
+
+def test_the_check_finds_bare_indices():
+    """The checker itself, on code it must flag and code it must pass."""
+    flagged = ast.parse("a = x_M[13] + xdot[7:10][0] + chi[0]")
+    passed = ast.parse("b = x_M[GIMBAL_ROLL] + w[0] + R[:, 2] + x[FW_VELOCITY]")
+    hits = [node for node in ast.walk(flagged) if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
+            and node.value.id in VECTOR_NAMES and _literal_index(node.slice)]
+    misses = [node for node in ast.walk(passed) if isinstance(node, ast.Subscript)
+              and isinstance(node.value, ast.Name) and node.value.id in VECTOR_NAMES and _literal_index(node.slice)]
+    assert len(hits) == 3 and not misses

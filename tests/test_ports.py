@@ -1,0 +1,136 @@
+"""Every block's caching and feedthrough: after any input or state change, each output equals a fresh
+evaluation, it changes exactly where Drake reports direct feedthrough, and the whole Diagram converts."""
+
+import numpy as np
+import pytest
+
+from conftest import LOOP, random_aircraft_control, random_aircraft_state
+from fwemu_drake.models.camera_reference import camera_reference
+from fwemu_drake.models.dfl import initial_state_on_reference
+from fwemu_drake.run.diagram import build_emulation_diagram
+from fwemu_drake.scenario import load_scenario
+from fwemu_drake.systems import (
+    DflController,
+    DynamicCompensator,
+    FixedWingPlant,
+    LinearisingOutputs,
+    MulticopterGimbalPlant,
+    ReferenceCameraExtractor,
+)
+
+RNG_SEED = 31
+
+
+def _reference(rng, edge540_constants):
+    return camera_reference(random_aircraft_state(rng), random_aircraft_control(rng), rng.normal(size=3),
+                            edge540_constants, np.array([1.0, 0.0, 0.3]))
+
+
+def _inputs(name, rng, edge540_constants, alta_x):
+    """Representative values for every input of a block (a fresh draw each call)."""
+    reference = _reference(rng, edge540_constants)
+    start = initial_state_on_reference(reference, alta_x)
+    x_M = start.multicopter + 0.01 * rng.normal(size=15)
+    return {
+        "fixed_wing": {"control": random_aircraft_control(rng), "wind_velocity": rng.normal(size=3)},
+        "extractor": {"aircraft_state": random_aircraft_state(rng), "aircraft_control": random_aircraft_control(rng),
+                      "wind_velocity": rng.normal(size=3)},
+        "controller": {"reference": reference, "multicopter_state": x_M,
+                       "compensator_state": start.compensator + [1.0, 5.0]},
+        "compensator": {"thrust_second_derivative": rng.normal(size=1)},
+        "multicopter": {"thrust": [100 + 50 * rng.random()], "torque": rng.normal(size=3),
+                        "gimbal_rate": rng.normal(size=2)},
+        "outputs": {"multicopter_state": x_M, "reference": reference},
+    }[name]
+
+
+def _blocks(edge540, alta_x):
+    return {
+        "fixed_wing": FixedWingPlant(edge540),
+        "extractor": ReferenceCameraExtractor(edge540, [1.0, 0.0, 0.3]),
+        "controller": DflController(alta_x, camera_lever_arm_m=[0.05, 0.0, -0.1]),
+        "compensator": DynamicCompensator(120.0, 3.0),
+        "multicopter": MulticopterGimbalPlant(alta_x, camera_lever_arm_m=[0.1, 0.0, -0.2]),
+        "outputs": LinearisingOutputs(),
+    }
+
+
+def _evaluate(system, values, state=None):
+    context = system.CreateDefaultContext()
+    if state is not None:
+        context.SetContinuousState(state)
+    for name, value in values.items():
+        system.GetInputPort(name).FixValue(context, np.asarray(value, dtype=float))
+    return context, {system.get_output_port(i).get_name(): system.get_output_port(i).Eval(context).copy()
+                     for i in range(system.num_output_ports())}
+
+
+ALL_CONTROLLER_OUTPUTS = {"thrust_second_derivative", "torque", "gimbal_rate", "commanded_v", "decoupling_matrix"}
+DEPENDS_ON = {
+    "fixed_wing": {"control": set(), "wind_velocity": {"air_data"}},
+    "extractor": {"aircraft_state": {"reference"}, "aircraft_control": {"reference"},
+                  "wind_velocity": {"reference"}},
+    "controller": {"reference": ALL_CONTROLLER_OUTPUTS, "multicopter_state": ALL_CONTROLLER_OUTPUTS,
+                   "compensator_state": ALL_CONTROLLER_OUTPUTS - {"gimbal_rate"}},
+    "compensator": {"thrust_second_derivative": set()},
+    "multicopter": {"thrust": set(), "torque": set(), "gimbal_rate": set()},
+    "outputs": {"multicopter_state": {"y"}, "reference": {"y"}},
+}
+"""Which outputs each input reaches within one evaluation (the model's direct feedthrough; the gimbal rates
+do not read the thrust)."""
+
+
+@pytest.mark.parametrize("name", list(DEPENDS_ON))
+def test_outputs_follow_every_input_and_the_state(name, edge540, edge540_constants, alta_x):
+    """For each input: each output is recomputed (equal to a fresh context's), changes exactly where the
+    model says it depends on the input, and Drake reports direct feedthrough there (it may report more: a
+    cached evaluation shared by all outputs is conservative)."""
+    rng = np.random.default_rng(RNG_SEED)
+    system = _blocks(edge540, alta_x)[name]
+    values = _inputs(name, rng, edge540_constants, alta_x)
+    context, before = _evaluate(system, values)
+    for port_name in values:
+        port = system.GetInputPort(port_name)
+        changed = dict(values, **{port_name: _inputs(name, rng, edge540_constants, alta_x)[port_name]})
+        port.FixValue(context, np.asarray(changed[port_name], dtype=float))  # on the context with warm caches
+        _, fresh = _evaluate(system, changed)
+        for i in range(system.num_output_ports()):
+            output = system.get_output_port(i)
+            cached = output.Eval(context)
+            np.testing.assert_array_equal(cached, fresh[output.get_name()],
+                                          err_msg=f"{output.get_name()} is stale after a new {port_name}")
+            moved = not np.array_equal(cached, before[output.get_name()])
+            expected = output.get_name() in DEPENDS_ON[name][port_name]
+            assert moved == expected, f"{output.get_name()} {'changed' if moved else 'did not change'} with {port_name}"
+            if expected:
+                assert system.HasDirectFeedthrough(port.get_index(), output.get_index()), (
+                    f"Drake reports no feedthrough from {port_name} to {output.get_name()}")
+        port.FixValue(context, np.asarray(values[port_name], dtype=float))
+    if system.num_continuous_states():
+        state = context.get_continuous_state_vector().CopyToVector()
+        moved_state = state * (1.0 + 0.01 * rng.normal(size=state.size)) + 0.01
+        context.SetContinuousState(moved_state)
+        _, fresh = _evaluate(system, values, moved_state)
+        for output_name, value in fresh.items():
+            np.testing.assert_array_equal(system.GetOutputPort(output_name).Eval(context), value,
+                                          err_msg=f"{output_name} is stale after a state change")
+
+
+def test_air_data_is_the_fixed_wing_plants_only_feedthrough(edge540):
+    plant = FixedWingPlant(edge540)
+    wind, control = plant.get_wind_velocity_input_port().get_index(), plant.get_control_input_port().get_index()
+    assert plant.HasDirectFeedthrough(wind, plant.get_air_data_output_port().get_index())
+    assert not plant.HasDirectFeedthrough(control, plant.get_air_data_output_port().get_index())
+    assert not plant.HasDirectFeedthrough(wind, plant.get_state_output_port().get_index())
+
+
+def test_the_whole_emulation_diagram_scalar_converts():
+    """Every subsystem (the pilot and the loggers too) converts: the Diagram's AutoDiffXd form evaluates
+    the same time derivatives as the float one."""
+    emulation = build_emulation_diagram(load_scenario(LOOP))
+    diagram = emulation.diagram
+    converted = diagram.ToAutoDiffXd()
+    xdot = diagram.EvalTimeDerivatives(diagram.CreateDefaultContext()).CopyToVector()
+    context = converted.CreateDefaultContext()
+    got = np.array([v.value() for v in converted.EvalTimeDerivatives(context).CopyToVector()])
+    np.testing.assert_allclose(got, xdot, rtol=1e-12, atol=1e-12)
