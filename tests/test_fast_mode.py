@@ -7,6 +7,7 @@ import pytest
 from pydrake.trajectories import CompositeTrajectory
 
 from conftest import LOOP
+from fwemu_drake.cli import main
 from fwemu_drake.layouts import EXTENDED_STATE_SIZE
 from fwemu_drake.models.camera_reference import FastCameraReference, camera_reference
 from fwemu_drake.models.dfl import ControllerGains, feedback_coefficients_of
@@ -251,7 +252,7 @@ def _stops_in_both_modes(overrides):
     """Runs a scenario in both modes; returns python mode's and fast mode's SimulationStopped."""
     stops = []
     for mode in ("python", "fast"):
-        with pytest.raises(SimulationStopped) as info:
+        with pytest.raises(SimulationStopped) as info, np.errstate(all="ignore"):  # a divergence overflows
             simulate(load_scenario(LOOP, overrides=[*overrides, f"simulation_mode: {mode}"]))
         stops.append(info.value)
     return stops
@@ -296,8 +297,6 @@ def test_a_non_finite_first_failing_state_exits_3_and_keeps_the_log(tmp_path, ca
     python, fast = _stops_in_both_modes(overrides)
     assert str(python).startswith("diverged: a state became non-finite")
     _same_stop(python, fast, 0.005)
-    from fwemu_drake.cli import main
-
     out = tmp_path / "out"
     args = ["run", str(LOOP), "--out", str(out), "--quiet", "--no-figures", "--set", "simulation_mode: fast"]
     with np.errstate(all="ignore"):

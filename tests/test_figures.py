@@ -1,0 +1,95 @@
+"""The figures of a run, checked through their matplotlib objects (axes, labels, lines, legends)."""
+
+import subprocess
+import sys
+
+import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from conftest import LOOP
+from fwemu_drake.run.simulate import simulate
+from fwemu_drake.scenario import load_scenario
+from fwemu_drake.viz.plotting import FIGURE_FILES, plot_errors, run_figures
+
+
+
+@pytest.fixture(scope="module")
+def short_loop():
+    return simulate(load_scenario(LOOP, overrides=["duration_s: 1.5", "simulation_mode: fast",
+                                                   "multicopter: {initial_position_offset_m: [0.2, 0.0, 0.1]}"]))
+
+
+@pytest.fixture(scope="module")
+def figures(short_loop):
+    made = run_figures(short_loop.log, short_loop.resolved.multicopter)
+    yield made
+    for figure in made.values():
+        plt.close(figure)
+
+
+def test_a_run_makes_the_four_figures(figures):
+    assert tuple(figures) == FIGURE_FILES
+
+
+def test_trajectory_figure_shows_both_paths_and_camera_frames(figures, short_loop):
+    (ax,) = figures["trajectory_3d.png"].axes
+    assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x (m)", "y (m)", "z (m)")
+    labels = [text.get_text() for text in ax.get_legend().get_texts()]
+    assert labels == ["aircraft p_A", "multicopter p_M", "gimbal camera frames (x r, y g, z b)"]
+    frames = len(range(0, len(short_loop.log.t), 100))  # one frame a second at 100 Hz
+    assert len(ax.lines) == 2 + 3 * frames + 1
+    aircraft = ax.lines[0].get_data_3d()
+    np.testing.assert_allclose(aircraft[0], short_loop.log["aircraft_state"][0], rtol=1e-12)
+
+
+def test_tracking_figure_has_six_panels_of_three_lines(figures, short_loop):
+    axes = figures["tracking.png"].axes
+    assert [ax.get_ylabel() for ax in axes] == ["x (m)", "y (m)", "z (m)", "roll (deg)",
+                                                "pitch (deg; FLU: nose up < 0)", "yaw (deg)"]
+    assert all(len(ax.lines) == 3 for ax in axes)
+    assert [ax.get_xlabel() for ax in axes[3:]] == ["time (s)"] * 3
+    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == [
+        "aircraft camera", "gimbal camera", "multicopter body"]
+    np.testing.assert_allclose(axes[0].lines[0].get_ydata(), short_loop.log["reference"][0], rtol=1e-12)
+
+
+def test_error_figure_plots_the_logged_errors_on_log_scales(figures, short_loop):
+    position, attitude = figures["errors.png"].axes
+    assert position.get_yscale() == attitude.get_yscale() == "log"
+    assert position.get_ylabel() == "|p_MC − p_AC| (m)" and attitude.get_ylabel() == "∠(R_WCᵀ R_WA) (deg)"
+    np.testing.assert_allclose(position.lines[0].get_ydata()[0], np.hypot(0.2, 0.1), rtol=1e-9)
+    np.testing.assert_allclose(position.lines[0].get_ydata(), np.maximum(short_loop.log.camera_position_error_m(),
+                                                                         1e-16), rtol=1e-12)
+
+
+def test_actuation_figure_shows_limits_and_the_gimbal(figures, short_loop):
+    thrust, torque, angles, rates = figures["actuation.png"].axes
+    assert thrust.get_ylabel() == "thrust (N)"
+    max_thrust = short_loop.resolved.multicopter.max_thrust_N()
+    assert [t.get_text() for t in thrust.get_legend().get_texts()] == [
+        "thrust T", f"published max {max_thrust:.0f} N", "weight 104 N"]
+    assert thrust.lines[1].get_ydata()[0] == pytest.approx(max_thrust)
+    assert [t.get_text() for t in torque.get_legend().get_texts()] == ["τ_φ", "τ_θ", "τ_ψ"]
+    assert [t.get_text() for t in angles.get_legend().get_texts()] == [
+        "roll φ_G", "pitch θ_G", "roll singularity ±90°"]
+    assert [t.get_text() for t in rates.get_legend().get_texts()] == ["φ̇_G", "θ̇_G"]
+    np.testing.assert_allclose(angles.lines[1].get_ydata(), np.degrees(short_loop.log["multicopter_state"][14]),
+                               rtol=1e-12)
+
+
+def test_plot_functions_draw_into_given_axes(short_loop):
+    figure, axes = plt.subplots(2, 1)
+    assert plot_errors(short_loop.log, axes) is figure
+    assert len(axes[0].lines) == 1 and len(axes[1].lines) == 1
+    plt.close(figure)
+
+
+def test_importing_the_package_selects_no_backend():
+    """No ``matplotlib.use`` at import time: a user's notebook keeps its backend."""
+    code = ("import matplotlib; before = matplotlib.rcParams['backend']; import fwemu_drake, fwemu_drake.viz.plotting,"
+            " fwemu_drake.run.simulate; print(before == matplotlib.rcParams['backend'])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={"MPLBACKEND": "svg",
+                                                                                            "PATH": ""})
+    assert out.stdout.strip() == "True", out.stderr
