@@ -25,6 +25,27 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import ApplySimulatorConfig, RandomSimulation, Simulator
+
+from fwemu_drake.layouts import (
+    CAMERA_POSITION,
+    FAST_MULTICOPTER_OUTPUT_SIZE,
+    FAST_MULTICOPTER_ROTATION,
+    LAW_OUTPUT_INTERMEDIATES,
+    EXTENDED_COMPENSATOR,
+    EXTENDED_MULTICOPTER,
+    EXTENDED_STATE_SIZE,
+    DFL_INTERMEDIATES_SIZE,
+    REF_POSITION,
+)
+from fwemu_drake.models.camera_reference import camera_reference
+from fwemu_drake.models.dfl import dfl_outputs
+from fwemu_drake.run.diagram import build_emulation_diagram
+from fwemu_drake.run.fast import advance_fast, build_fast_diagram, build_reference_polynomials, fast_simulator, restart_fast_run
+from fwemu_drake.run.fast.compiled import _quiet_symbolic, _stateless, _variables
+from fwemu_drake.run.simulate import simulate
+from fwemu_drake.scenario import load_scenario, resolve
 
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"
 WALL_RUNS = 5
@@ -46,15 +67,9 @@ def _per_call_us(fn, repeats: int = 2000, rounds: int = 5) -> float:
 
 def controller_costs() -> dict:
     """µs per evaluation: python controller, fast (compiled) controller (law + input map), both extractors."""
-    from fwemu_drake.diagram import build_emulation_diagram, set_initial_conditions
-    from fwemu_drake.fast import EXTENDED_STATE_SIZE, MULTICOPTER_OUTPUT_SIZE, build_fast_diagram
-    from fwemu_drake.reference import camera_reference
-    from fwemu_drake.scenario import load_scenario
-
-    scenario = load_scenario(LOOP)
-    emulation = build_emulation_diagram(scenario)
+    resolved = resolve(load_scenario(LOOP))
+    emulation = build_emulation_diagram(resolved)
     context = emulation.diagram.CreateDefaultContext()
-    set_initial_conditions(emulation, context)
     controller, extractor = emulation.controller, emulation.reference_extractor
     controller_context = controller.GetMyContextFromRoot(context)
     extractor_context = extractor.GetMyContextFromRoot(context)
@@ -72,13 +87,12 @@ def controller_costs() -> dict:
         aircraft_context.SetContinuousState(x_A)
         extractor.get_reference_output_port().Eval(extractor_context)
 
-    u_A = np.array([2000.0, 0.0, -0.25, 0.0])
+    u_A = resolved.pilot_input_at(0.0)
 
     def generic_extractor():
-        camera_reference(x_A, u_A, np.zeros(3), emulation.aircraft_params, np.array([1.0, 0.0, 0.3]))
+        camera_reference(x_A, u_A, resolved.wind_W, resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
 
-    fast_scenario = load_scenario(LOOP, overrides=["simulation_mode: fast"])
-    fast = build_fast_diagram(fast_scenario)
+    fast = build_fast_diagram(resolved)
     fast_context = fast.diagram.CreateDefaultContext()
     x_hat = np.concatenate([x_M, emulation.compensator.GetMyContextFromRoot(context).get_continuous_state_vector()
                             .CopyToVector()])
@@ -92,12 +106,12 @@ def controller_costs() -> dict:
 
     # The input map û = α + β v is fused into the extended multicopter's dynamics in the loop; timed here
     # as a compiled system of its own (an upper bound of its share).
-    input_map = _input_map_system(fast_scenario)
+    input_map = _input_map_system(resolved)
     input_map_context = input_map.CreateDefaultContext()
     law = fast.controller.get_output_port().Eval(fast_law_context)
     R_WM = fast.multicopter.get_output_port().Eval(fast.multicopter.GetMyContextFromRoot(fast_context))[
-        EXTENDED_STATE_SIZE:MULTICOPTER_OUTPUT_SIZE]
-    input_map.get_input_port().FixValue(input_map_context, np.concatenate([x_hat, R_WM, law[:9]]))
+        FAST_MULTICOPTER_ROTATION]
+    input_map.get_input_port().FixValue(input_map_context, np.concatenate([x_hat, R_WM, law[LAW_OUTPUT_INTERMEDIATES]]))
     dummy = input_map_context.get_continuous_state_vector().CopyToVector()
 
     def fast_input_map():
@@ -119,31 +133,21 @@ def controller_costs() -> dict:
     }
 
 
-def _input_map_system(scenario):
+def _input_map_system(resolved):
     """The law's input map ``û = dfl_outputs(x_M, χ, R_WM, v …)`` as a stateless compiled system
     (input ``[x_M, χ, R_WM, law output]``, 35), for timing only."""
-    from fwemu_drake.dfl_controller import DFL_INTERMEDIATE_NAMES, dfl_outputs
-    from fwemu_drake.fast import (EXTENDED_STATE_SIZE, MULTICOPTER_OUTPUT_SIZE, _quiet_symbolic, _stateless,
-                                  _variables)
-    from fwemu_drake.layouts import MULTICOPTER_STATE_SIZE
-    from fwemu_drake.scenario import multicopter_params
-
-    inputs, e = _variables(MULTICOPTER_OUTPUT_SIZE + len(DFL_INTERMEDIATE_NAMES), "in")
-    x_M, chi = e[0:MULTICOPTER_STATE_SIZE], e[MULTICOPTER_STATE_SIZE:EXTENDED_STATE_SIZE]
-    R_WM, law = e[EXTENDED_STATE_SIZE:MULTICOPTER_OUTPUT_SIZE], e[MULTICOPTER_OUTPUT_SIZE:]
+    inputs, e = _variables(FAST_MULTICOPTER_OUTPUT_SIZE + DFL_INTERMEDIATES_SIZE, "in")
+    extended = e[:EXTENDED_STATE_SIZE]
+    x_M, chi = extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR]
+    R_WM, law = e[FAST_MULTICOPTER_ROTATION], e[FAST_MULTICOPTER_OUTPUT_SIZE:]
     with _quiet_symbolic():
-        return _stateless(inputs, dfl_outputs(x_M, chi, R_WM, law, multicopter_params(scenario))[0])
+        return _stateless(inputs, dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)[0])
 
 
 def both_modes() -> dict:
     """Full `loop` in each mode (fast includes building its reference); their largest camera gap, with the
     scenario's RK3 and with RK5 in both."""
-    from fwemu_drake.params import clear_load_cache
-    from fwemu_drake.scenario import load_scenario
-    from fwemu_drake.simulation import simulate
-
-    def cold(scenario):  # each run starts as a fresh process would: no parsed parameter file kept
-        clear_load_cache()
+    def cold(scenario):  # each run resolves its scenario (files, trim, start), as a fresh `fwemu run` does
         return simulate(scenario)
 
     # The modes' runs interleaved, so that both meet the shared machine in the same states; each mode's
@@ -154,12 +158,12 @@ def both_modes() -> dict:
         pythons.append(cold(python_scenario))
         fasts.append(cold(fast_scenario))
     python, fast = (min(runs, key=lambda result: result.metrics["wall_time_s"]) for runs in (pythons, fasts))
-    gap = np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max()
+    gap = np.abs(python.log["camera_pose"][CAMERA_POSITION] - fast.log["camera_pose"][CAMERA_POSITION]).max()
     # The same comparison with an accurate integrator in both modes: what is left is the implementations'.
     accurate = ["simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, max_step_size: 0.01}"]
     python5 = simulate(load_scenario(LOOP, overrides=accurate))
     fast5 = simulate(load_scenario(LOOP, overrides=accurate + ["simulation_mode: fast"]))
-    gap5 = np.abs(python5.log["camera_pose"][0:3] - fast5.log["camera_pose"][0:3]).max()
+    gap5 = np.abs(python5.log["camera_pose"][CAMERA_POSITION] - fast5.log["camera_pose"][CAMERA_POSITION]).max()
     return {
         "rtf_python": python.metrics["realtime_factor"], "rtf_fast": fast.metrics["realtime_factor"],
         "wall_python_s": python.metrics["wall_time_s"], "wall_fast_s": fast.metrics["wall_time_s"],
@@ -183,9 +187,6 @@ INTEGRATOR_SETTINGS = {
 def integrator_study() -> list[tuple[str, float, float, float]]:
     """For each of INTEGRATOR_SETTINGS: ``(name, rtf_python, rtf_fast, gap_m)``, each mode's faster of two
     runs, and the largest camera position gap between the modes."""
-    from fwemu_drake.scenario import load_scenario
-    from fwemu_drake.simulation import simulate
-
     rows = []
     for name, overrides in INTEGRATOR_SETTINGS.items():
         def fastest(extra):
@@ -193,7 +194,7 @@ def integrator_study() -> list[tuple[str, float, float, float]]:
             return min(runs, key=lambda result: result.metrics["wall_time_s"])
 
         python, fast = fastest([]), fastest(["simulation_mode: fast"])
-        gap = float(np.abs(python.log["camera_pose"][0:3] - fast.log["camera_pose"][0:3]).max())
+        gap = float(np.abs(python.log["camera_pose"][CAMERA_POSITION] - fast.log["camera_pose"][CAMERA_POSITION]).max())
         rows.append((name, python.metrics["realtime_factor"], fast.metrics["realtime_factor"], gap))
     return rows
 
@@ -213,12 +214,6 @@ def _python_emulation(seed: int) -> float:
     ``SetRandomContext`` that RandomSimulation applies keeps it. Returns the
     final camera position error (m).
     """
-    from pydrake.common import RandomGenerator
-    from pydrake.systems.analysis import ApplySimulatorConfig, RandomSimulation, Simulator
-
-    from fwemu_drake.diagram import build_emulation_diagram
-    from fwemu_drake.scenario import load_scenario
-
     built = {}
 
     def make_simulator(generator):
@@ -234,18 +229,16 @@ def _python_emulation(seed: int) -> float:
             emulation.multicopter.GetMyContextFromRoot(context))
         target = emulation.reference_extractor.get_reference_output_port().Eval(
             emulation.reference_extractor.GetMyContextFromRoot(context))
-        return float(np.linalg.norm(camera[0:3] - target[0:3]))
+        return float(np.linalg.norm(camera[CAMERA_POSITION] - target[REF_POSITION]))
 
     return RandomSimulation(make_simulator, output, 12.0, RandomGenerator(seed))
 
 
 def _fast_worker_init() -> None:
     """Each worker builds the loop's reference polynomials and its fast simulator once, for all its runs."""
-    from fwemu_drake.fast import build_reference_polynomials, fast_simulator
-    from fwemu_drake.scenario import load_scenario
-
-    scenario = load_scenario(LOOP, overrides=["simulation_mode: fast"])
-    _WORKER["simulator"], _WORKER["emulation"] = fast_simulator(scenario, build_reference_polynomials(scenario))
+    resolved = resolve(load_scenario(LOOP, overrides=["simulation_mode: fast"]))
+    _WORKER["resolved"] = resolved
+    _WORKER["simulator"], _WORKER["emulation"] = fast_simulator(resolved, build_reference_polynomials(resolved))
 
 
 def _fast_emulation(seed: int) -> float:
@@ -256,20 +249,14 @@ def _fast_emulation(seed: int) -> float:
     offsets as the python sweep (same generator and seed); only the start
     changes between runs (``restart_fast_run``), so nothing is rebuilt.
     """
-    from pydrake.common import RandomGenerator
-
-    from fwemu_drake.fast import advance_fast, camera_position_error_m, restart_fast_run
-    from fwemu_drake.scenario import load_scenario
-
     if "simulator" not in _WORKER:
         _fast_worker_init()
     simulator, emulation = _WORKER["simulator"], _WORKER["emulation"]
-    offset = _offset(RandomGenerator(seed))
-    scenario = load_scenario(LOOP, overrides=["simulation_mode: fast",
-                                              f"multicopter: {{initial_position_offset_m: {offset}}}"])
-    restart_fast_run(simulator, emulation, scenario)
+    restart_fast_run(simulator, emulation, _WORKER["resolved"].with_initial_offset(_offset(RandomGenerator(seed))))
     advance_fast(simulator, emulation, 12.0)
-    return camera_position_error_m(emulation, simulator.get_context())
+    x_M = emulation.multicopter.GetMyContextFromRoot(simulator.get_context()).get_continuous_state_vector()
+    p_M = x_M.CopyToVector()[CAMERA_POSITION]  # t_G = 0 in the loop: the camera is at p_M
+    return float(np.linalg.norm(p_M - emulation.polynomials.values.values(12.0)[REF_POSITION, 0]))
 
 
 def sweep(runs: int, worker, initializer=None) -> dict:

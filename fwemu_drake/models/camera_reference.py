@@ -108,8 +108,24 @@ def _rotation_rows(w: float, x: float, y: float, z: float) -> list[list[float]]:
 
 def body_axes_expander(constants: FixedWingConstants) -> FlowExpander:
     """The generated Taylor code of :func:`~fwemu_drake.models.fixed_wing.body_axes_flow` (order
-    :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra results."""
+    :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra results.
 
+    Generating it costs ~10 ms; the code depends only on the aircraft's constants, so it is generated
+    once per distinct set of constants in a process."""
+    tables = constants.tables
+    key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
+           constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
+           constants.gravity_W.tobytes())
+    if key not in _GENERATED:
+        _GENERATED[key] = _generate_expander(constants)
+    return _GENERATED[key]
+
+
+_GENERATED: dict[tuple, FlowExpander] = {}
+"""Generated code by the values it was generated from (compiled code, like a JIT's; never a parsed file)."""
+
+
+def _generate_expander(constants: FixedWingConstants) -> FlowExpander:
     def flow(z: np.ndarray, control: np.ndarray):
         force, moment = aerodynamic_force_moment(z[BODY_VELOCITY] - z[BODY_WIND], z[BODY_ANGULAR_VELOCITY], control,
                                                  constants.tables)
@@ -125,8 +141,11 @@ def camera_velocity_series(camera_lever_arm_A: np.ndarray) -> FlowExpander:
     ``Y_0 = v + ω × t_AC`` as a series, then ``Y_{n+1} = Ẏ_n + ω × Y_n``: the camera's world-frame
     derivatives without a series of ``R_WA``.
     """
+    key = ("camera", *(float(value) for value in camera_lever_arm_A))
+    if key in _GENERATED:
+        return _GENERATED[key]
     order = TAYLOR_ORDER
-    tx, ty, tz = (float(value) for value in camera_lever_arm_A)
+    tx, ty, tz = key[1:]
 
     def derivatives(inputs: np.ndarray) -> list:
         n = order + 1
@@ -144,7 +163,8 @@ def camera_velocity_series(camera_lever_arm_A: np.ndarray) -> FlowExpander:
                 Y = tuple([(j + 1) * Y[i][j + 1] + crossed[j][i] for j in range(order - k)] for i in range(3))
         return out
 
-    return trace_function(derivatives, 6 * (order + 1) + 9)
+    _GENERATED[key] = trace_function(derivatives, 6 * (order + 1) + 9)
+    return _GENERATED[key]
 
 
 class FastCameraReference:

@@ -13,7 +13,14 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from ..layouts import AIR_DATA_AIRSPEED, CAMERA_POSITION, FW_POSITION, FW_QUATERNION
+from ..layouts import (
+    AIR_DATA_AIRSPEED,
+    CAMERA_POSITION,
+    COMPENSATOR_THRUST,
+    FW_POSITION,
+    FW_QUATERNION,
+    GIMBAL_ROLL,
+)
 from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
@@ -30,6 +37,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
     """
     resolved, diagram = emulation.resolved, emulation.diagram
     limits, lever_A, wind = resolved.scenario.limits, resolved.aircraft_camera_lever_arm_m, resolved.wind_W
+    weight = resolved.multicopter.mass_kg * resolved.multicopter.gravity_m_s2
     aircraft, multicopter, compensator = emulation.fixed_wing, emulation.multicopter, emulation.compensator
     camera_port = multicopter.get_camera_pose_output_port()
 
@@ -41,10 +49,13 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         chi = compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
         with np.errstate(invalid="ignore", over="ignore"):
             R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
-            airspeed = air_data_of_state(x_A, wind, R_WA)[AIR_DATA_AIRSPEED]
+            airspeed = float(air_data_of_state(x_A, wind, R_WA)[AIR_DATA_AIRSPEED])
             p_AC = x_A[FW_POSITION] + R_WA @ lever_A
             camera = camera_port.Eval(multicopter_context)[CAMERA_POSITION]
-        failed = first_stop(limits, resolved.multicopter, x_M, chi, camera, p_AC, float(airspeed))
+            error = float(np.linalg.norm(camera - p_AC))
+        finite = bool(np.isfinite(x_A).all() and np.isfinite(x_M).all() and np.isfinite(chi).all())
+        failed = first_stop(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
+                            airspeed)
         if failed:
             stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
             return EventStatus.Failed(diagram, stop["reason"])

@@ -23,7 +23,6 @@ from ..layouts import (
     REF_POSITION,
     REF_QUATERNION,
 )
-from ..models.params import MulticopterParams
 from ..numerics.rotation import rotation_angle_between_deg, rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from ..scenario.schema import RunLimits
@@ -102,44 +101,42 @@ STOP_REASONS = ("diverged: a state became non-finite", "singular: thrust", "sing
 """The stop checks, in the order :func:`first_stop` applies them (each message starts so)."""
 
 
-def first_stop(limits: RunLimits, params: MulticopterParams, x_M: np.ndarray, chi: np.ndarray,
-               camera_position: np.ndarray, p_AC: np.ndarray, airspeed: float | None = None) -> str | None:
-    """Returns why a run must stop at this sample, or None: the checks every backend applies at every step.
+def first_stop(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float, gimbal_roll_rad: float,
+               camera_error_m: float, airspeed_m_s: float | None = None) -> str | None:
+    """Returns why a run must stop at this integrator step, or None: the checks every backend applies.
 
     The checks, in order (:data:`STOP_REASONS`): a non-finite state; ``T/(m g)``
     below ``limits.min_thrust_to_weight``; ``|cos φ_G|`` below
     ``limits.min_abs_cos_gimbal_roll``; the aircraft's airspeed below
     ``limits.min_airspeed_m_s``; the camera position error beyond
-    ``limits.max_camera_position_error_m``. On Python floats (it runs after
-    every integrator step).
+    ``limits.max_camera_position_error_m``. On Python floats: it runs after
+    every step.
 
     Args:
         limits: the scenario's limits.
-        params: the multicopter (mass and gravity for the thrust-to-weight ratio).
-        x_M, chi: multicopter (15) and compensator (2) states.
-        camera_position: ``p_MC`` (3, m); ``p_AC``: the aircraft camera's (3, m).
-        airspeed: the aircraft's (m/s), or None where it is checked elsewhere.
+        weight_N: the multicopter's weight ``m g`` (N).
+        finite: whether every state the step produced is finite.
+        thrust_N: the compensator's thrust ``T`` (N).
+        gimbal_roll_rad: ``φ_G`` (rad).
+        camera_error_m: ``|p_MC − p_AC|`` (m).
+        airspeed_m_s: the aircraft's airspeed (m/s), or None where it is checked elsewhere.
     """
-    x = [float(value) for value in x_M] + [float(value) for value in chi]
-    camera, target = [float(value) for value in camera_position], [float(value) for value in p_AC]
-    if not all(map(math.isfinite, x + camera + target)) or (airspeed is not None and not math.isfinite(airspeed)):
+    if not finite or not math.isfinite(camera_error_m) or (airspeed_m_s is not None
+                                                           and not math.isfinite(airspeed_m_s)):
         return STOP_REASONS[0]
-    thrust = float(chi[COMPENSATOR_THRUST])
-    thrust_to_weight = thrust / (params.mass_kg * params.gravity_m_s2)
+    thrust_to_weight = thrust_N / weight_N
     if thrust_to_weight < limits.min_thrust_to_weight:
-        return (f"{STOP_REASONS[1]} fell to {thrust:.4g} N (T/W = {thrust_to_weight:.4f} < "
+        return (f"{STOP_REASONS[1]} fell to {thrust_N:.4g} N (T/W = {thrust_to_weight:.4f} < "
                 f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)")
-    roll = float(x_M[GIMBAL_ROLL])
-    cos_roll = abs(math.cos(roll))
+    cos_roll = abs(math.cos(gimbal_roll_rad))
     if cos_roll < limits.min_abs_cos_gimbal_roll:
-        return (f"{STOP_REASONS[2]} reached {math.degrees(roll):.2f}° (|cos φ_G| = {cos_roll:.4g} "
+        return (f"{STOP_REASONS[2]} reached {math.degrees(gimbal_roll_rad):.2f}° (|cos φ_G| = {cos_roll:.4g} "
                 f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})")
-    if airspeed is not None and airspeed < limits.min_airspeed_m_s:
-        return (f"{STOP_REASONS[3]} fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
+    if airspeed_m_s is not None and airspeed_m_s < limits.min_airspeed_m_s:
+        return (f"{STOP_REASONS[3]} fell to {airspeed_m_s:.3g} m/s (< limits.min_airspeed_m_s = "
                 f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
-    error = math.dist(camera, target)
-    if error > limits.max_camera_position_error_m:
-        return (f"{STOP_REASONS[4]} {error:.4g} m > limits.max_camera_position_error_m = "
+    if camera_error_m > limits.max_camera_position_error_m:
+        return (f"{STOP_REASONS[4]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
                 f"{limits.max_camera_position_error_m}")
     return None
 

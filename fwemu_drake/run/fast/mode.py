@@ -20,10 +20,12 @@ from ...layouts import (
     AIR_DATA_AIRSPEED,
     EXTENDED_COMPENSATOR,
     EXTENDED_MULTICOPTER,
+    EXTENDED_THRUST,
     FAST_MULTICOPTER_EXTENDED,
     FAST_MULTICOPTER_ROTATION,
     FW_POSITION,
     FW_QUATERNION,
+    GIMBAL_ROLL,
     INPUT_GIMBAL_RATE,
     INPUT_THRUST_ACCEL,
     INPUT_TORQUE,
@@ -57,26 +59,30 @@ def fast_limits_monitor(emulation: FastEmulation, progress: ProgressReporter, st
     """
     resolved, diagram, polynomials = emulation.resolved, emulation.diagram, emulation.polynomials
     limits, params = resolved.scenario.limits, resolved.multicopter
+    weight = params.mass_kg * params.gravity_m_s2
     lever = resolved.multicopter_camera_lever_arm_m
     has_lever = bool(np.any(lever != 0.0))
     camera_position_at = polynomials.values.point_evaluator(REF_POSITION)
     aircraft_state_at = polynomials.state_segments.point_evaluator(slice(None))
     last_segment_start = float(polynomials.knot_times[-2]) if polynomials.flight_stop else math.inf
-    system = emulation.multicopter
+    state = emulation.multicopter.GetMyContextFromRoot  # of the root context, the extended multicopter's
+    thrust, roll = EXTENDED_THRUST, GIMBAL_ROLL
 
     def monitor(root_context):
         t = root_context.get_time()
-        x = system.GetMyContextFromRoot(root_context).get_continuous_state_vector().CopyToVector()
-        x_M, chi = x[EXTENDED_MULTICOPTER], x[EXTENDED_COMPENSATOR]
-        p_MC = x_M[POSITION]
+        x = state(root_context).get_continuous_state_vector().CopyToVector()
+        finite = bool(np.isfinite(x).all())
+        px, py, pz = x[POSITION].tolist()
         if has_lever:
-            p_MC = p_MC + rotation_matrix_from_quaternion(x_M[QUATERNION]) @ lever
+            px, py, pz = (np.array([px, py, pz]) + rotation_matrix_from_quaternion(x[QUATERNION]) @ lever).tolist()
+        tx, ty, tz = camera_position_at(t)
+        error = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2) if finite else math.nan
         airspeed = None
         if t >= last_segment_start:
             with np.errstate(invalid="ignore"):
                 airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
                     AIR_DATA_AIRSPEED])
-        failed = first_stop(limits, params, x_M, chi, p_MC, camera_position_at(t), airspeed)
+        failed = first_stop(limits, weight, finite, float(x[thrust]), float(x[roll]), error, airspeed)
         if failed:
             stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
             return EventStatus.Failed(diagram, stop["reason"])
