@@ -1,4 +1,4 @@
-# SPEC §8: level flight, δe = −0.05 at trim thrust, trimmed: quasi-steady.
+# The paper's level flight: δe = −0.05 at trim thrust, trimmed: quasi-steady.
 name: level_flight
 description: "Trimmed level flight of the Edge 540 (δe = −0.05 rad, trim thrust), 20 s."
 duration_s: 20.0

@@ -1,4 +1,4 @@
-# SPEC §8: δe = −0.05 at trim thrust, started at 45 m/s with the trimmed attitude: a phugoid.
+# The paper's perturbed level flight: δe = −0.05 at trim thrust, started at 45 m/s with the trimmed attitude: a phugoid.
 name: level_flight_perturbed
 description: "Edge 540 at trim elevator and thrust, started slow (45 m/s): a phugoid, 20 s."
 duration_s: 20.0

@@ -1,4 +1,4 @@
-# SPEC §8: from trimmed level flight, at t = 0 the elevator steps to −0.25 rad and
+# The paper's loop: from trimmed level flight, at t = 0 the elevator steps to −0.25 rad and
 # the thrust to 2000 N (full power, as a pilot enters a loop): one inside loop in 12 s.
 name: loop
 description: "Edge 540 inside loop (δe −0.25 rad, 2000 N from t = 0), 12 s."

@@ -189,8 +189,11 @@ def check_yaml_keys(raw: object, schema: type, where: str) -> None:
         _check_value(value, hints[key], path)
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, refusing a mapping that repeats a key."""
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser where PyYAML has it
+
+
+class _StrictLoader(_SAFE_LOADER):
+    """PyYAML's safe loader (libyaml's parser where available), refusing a mapping that repeats a key."""
 
 
 def _strict_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -201,7 +204,7 @@ def _strict_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = 
             raise ParameterError(f"duplicate key '{key}' (line {key_node.start_mark.line + 1}; first on line "
                                  f"{seen[key] + 1})")
         seen[key] = key_node.start_mark.line
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+    return _SAFE_LOADER.construct_mapping(loader, node, deep=deep)
 
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _strict_mapping)

@@ -14,6 +14,8 @@ import sys
 import time
 from typing import Protocol
 
+from pydrake.systems.framework import Diagram, EventStatus
+
 from ..scenario.resolve import ResolvedScenario
 from .results import RunResult
 
@@ -55,3 +57,19 @@ class ProgressReporter:
               f"wall {wall:6.1f} s", file=sys.stderr, flush=True)
         while self._next * self.duration_s <= t:
             self._next += 0.1
+
+
+def step_status(diagram: Diagram, stop: dict, t: float, failed: str | None,
+                progress: ProgressReporter) -> EventStatus:
+    """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time)
+    and ``stop["time"]`` when :func:`~fwemu_drake.run.results.first_stop` gave a reason, else success
+    after reporting progress."""
+    if failed:
+        stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
+        return EventStatus.Failed(diagram, stop["reason"])
+    if progress.enabled:
+        progress(t)
+    return _SUCCEEDED
+
+
+_SUCCEEDED = EventStatus.Succeeded()

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import EventStatus
 
 from ..layouts import (
     AIR_DATA_AIRSPEED,
@@ -24,7 +23,7 @@ from ..layouts import (
 from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
-from .backend import ProgressReporter
+from .backend import ProgressReporter, step_status
 from .diagram import EmulationDiagram, build_emulation_diagram
 from .results import RunLog, RunResult, finish_run, first_stop, run_cost
 
@@ -56,11 +55,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         finite = bool(np.isfinite(x_A).all() and np.isfinite(x_M).all() and np.isfinite(chi).all())
         failed = first_stop(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
                             airspeed)
-        if failed:
-            stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
-            return EventStatus.Failed(diagram, stop["reason"])
-        progress(t)
-        return EventStatus.Succeeded()
+        return step_status(diagram, stop, t, failed, progress)
 
     return monitor
 

@@ -132,13 +132,21 @@ def first_stop(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float
     if cos_roll < limits.min_abs_cos_gimbal_roll:
         return (f"{STOP_REASONS[2]} reached {math.degrees(gimbal_roll_rad):.2f}° (|cos φ_G| = {cos_roll:.4g} "
                 f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})")
-    if airspeed_m_s is not None and airspeed_m_s < limits.min_airspeed_m_s:
-        return (f"{STOP_REASONS[3]} fell to {airspeed_m_s:.3g} m/s (< limits.min_airspeed_m_s = "
-                f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
+    if airspeed_m_s is not None and (reason := airspeed_stop(limits, airspeed_m_s)):
+        return reason
     if camera_error_m > limits.max_camera_position_error_m:
         return (f"{STOP_REASONS[4]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
                 f"{limits.max_camera_position_error_m}")
     return None
+
+
+def airspeed_stop(limits: RunLimits, airspeed_m_s: float) -> str | None:
+    """The airspeed part of :func:`first_stop`: why a run must stop at this aircraft airspeed (m/s), or None.
+    Fast mode applies it at every step of the aircraft's own flight."""
+    if airspeed_m_s >= limits.min_airspeed_m_s:
+        return None
+    return (f"{STOP_REASONS[3]} fell to {airspeed_m_s:.3g} m/s (< limits.min_airspeed_m_s = "
+            f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
 
 
 def _max_rms(values: np.ndarray) -> tuple[float, float]:

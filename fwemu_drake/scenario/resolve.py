@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from ..layouts import FW_POSITION, FW_VELOCITY
-from ..models.camera_reference import camera_reference
+from ..models.camera_reference import FastCameraReference
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, fixed_wing_constants, trim_level_flight
 from ..models.params import FixedWingParams, MulticopterParams, load_fixed_wing_params, load_multicopter_params
@@ -88,8 +88,8 @@ def pilot_schedule(scenario: Scenario, trim: TrimPoint) -> tuple[np.ndarray, np.
 
 
 def _start(resolved: "ResolvedScenario", offset_m: np.ndarray) -> InitialState:
-    reference = camera_reference(resolved.aircraft_initial_state, resolved.pilot_inputs[:, 0], resolved.wind_W,
-                                 resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
+    extractor = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
+    reference = extractor(resolved.aircraft_initial_state, resolved.pilot_inputs[:, 0], resolved.wind_W)
     return initial_state_on_reference(reference, resolved.multicopter, resolved.multicopter_camera_lever_arm_m,
                                       offset_m)
 

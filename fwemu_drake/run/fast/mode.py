@@ -14,7 +14,7 @@ import math
 import time
 
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.analysis import Simulator
 
 from ...layouts import (
     AIR_DATA_AIRSPEED,
@@ -42,20 +42,22 @@ from ...models.dfl import dfl_outputs
 from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ..backend import ProgressReporter
+from ..backend import ProgressReporter, step_status
 from ..results import RunLog, RunResult, finish_run, first_stop, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 
 
-def fast_limits_monitor(emulation: FastEmulation, progress: ProgressReporter, stop: dict):
+def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress: ProgressReporter, stop: dict):
     """Returns fast mode's per-step monitor: python mode's checks (:func:`first_stop`) and progress.
 
-    The multicopter's state is read from the compiled system's context, the
-    aircraft camera's position from the polynomials (Horner on floats); the
-    airspeed is checked on the segment where the aircraft's flight stopped
-    (it was checked at every step of the flight before). On a crossed limit it
-    records ``stop["reason"]`` and ``stop["time"]`` and fails the step.
+    The multicopter's state is read from the compiled system's state vector in
+    ``simulator``'s context, the aircraft camera's position from the
+    polynomials: precomputed on the step grid of a fixed-step integrator,
+    by Horner's rule on floats at any other time. The airspeed is checked on
+    the segment where the aircraft's flight stopped (it was checked at every
+    step of the flight before). On a crossed limit it records
+    ``stop["reason"]`` and ``stop["time"]`` and fails the step.
     """
     resolved, diagram, polynomials = emulation.resolved, emulation.diagram, emulation.polynomials
     limits, params = resolved.scenario.limits, resolved.multicopter
@@ -65,29 +67,42 @@ def fast_limits_monitor(emulation: FastEmulation, progress: ProgressReporter, st
     camera_position_at = polynomials.values.point_evaluator(REF_POSITION)
     aircraft_state_at = polynomials.state_segments.point_evaluator(slice(None))
     last_segment_start = float(polynomials.knot_times[-2]) if polynomials.flight_stop else math.inf
-    state = emulation.multicopter.GetMyContextFromRoot  # of the root context, the extended multicopter's
-    thrust, roll = EXTENDED_THRUST, GIMBAL_ROLL
+    vector = emulation.multicopter.GetMyContextFromRoot(simulator.get_context()).get_continuous_state_vector()
+    config = resolved.scenario.simulator_config
+    step = config.max_step_size if not config.use_error_control else math.nan
+    on_grid = []
+    if math.isfinite(step):
+        grid = np.arange(0, int(polynomials.end_s / step) + 2) * step
+        targets = polynomials.values.rows(REF_POSITION).values(np.minimum(grid, polynomials.end_s))
+        on_grid = [tuple(target) for target in targets.T.tolist()]
+    isfinite, position, thrust, roll = math.isfinite, POSITION, EXTENDED_THRUST, GIMBAL_ROLL
+
+    def camera_target(t: float) -> tuple:
+        if on_grid:
+            k = int(t / step + 0.5)
+            if k < len(on_grid) and abs(t - k * step) <= 1e-9 * max(1.0, t):
+                return on_grid[k]
+        return camera_position_at(t)
 
     def monitor(root_context):
         t = root_context.get_time()
-        x = state(root_context).get_continuous_state_vector().CopyToVector()
-        finite = bool(np.isfinite(x).all())
-        px, py, pz = x[POSITION].tolist()
-        if has_lever:
-            px, py, pz = (np.array([px, py, pz]) + rotation_matrix_from_quaternion(x[QUATERNION]) @ lever).tolist()
-        tx, ty, tz = camera_position_at(t)
-        error = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2) if finite else math.nan
+        x = vector.CopyToVector()
+        values = x.tolist()
+        finite = all(map(isfinite, values))
+        error = math.nan
+        if finite:
+            px, py, pz = values[position]
+            if has_lever:
+                px, py, pz = (np.array([px, py, pz]) + rotation_matrix_from_quaternion(x[QUATERNION]) @ lever).tolist()
+            tx, ty, tz = camera_target(t)
+            error = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2)
         airspeed = None
         if t >= last_segment_start:
             with np.errstate(invalid="ignore"):
                 airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
                     AIR_DATA_AIRSPEED])
-        failed = first_stop(limits, weight, finite, float(x[thrust]), float(x[roll]), error, airspeed)
-        if failed:
-            stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
-            return EventStatus.Failed(diagram, stop["reason"])
-        progress(t)
-        return EventStatus.Succeeded()
+        failed = first_stop(limits, weight, finite, values[thrust], values[roll], error, airspeed)
+        return step_status(diagram, stop, t, failed, progress)
 
     return monitor
 
@@ -167,7 +182,7 @@ class FastBackend:
         simulator, emulation = fast_simulator(resolved, polynomials)
         stop: dict = {}
         reporter = ProgressReporter(f"{resolved.scenario.name} (fast)", resolved.scenario.duration_s, progress)
-        simulator.set_monitor(fast_limits_monitor(emulation, reporter, stop))
+        simulator.set_monitor(fast_limits_monitor(emulation, simulator, reporter, stop))
         context = simulator.get_mutable_context()
         end = min(resolved.scenario.duration_s, polynomials.end_s)
         try:

@@ -26,6 +26,7 @@ from ...layouts import (
     BODY_ANGULAR_VELOCITY,
     BODY_VELOCITY,
     FW_QUATERNION,
+    FW_VELOCITY,
     REF_POSITION_DERIVATIVES,
     REFERENCE_ATTITUDE,
     ref_position_derivative,
@@ -37,6 +38,7 @@ from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
 from ...systems import PilotSchedule
+from ..results import airspeed_stop
 from .compiled import symbolic_aircraft_system
 
 POSITION_ORDER = 4
@@ -202,17 +204,20 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
     context.SetContinuousState(resolved.aircraft_initial_state)
     stop: dict = {}
 
+    state, wind = context.get_continuous_state_vector(), resolved.wind_W
+    calm = not np.any(wind)
+
     def monitor(root_context):
-        x = context.get_continuous_state_vector().CopyToVector()
-        with np.errstate(invalid="ignore", over="ignore"):
-            airspeed = float(air_data_of_state(x, resolved.wind_W)[AIR_DATA_AIRSPEED])
-        if not np.all(np.isfinite(x)):
+        x = state.CopyToVector()
+        if not np.isfinite(x).all():
             stop["reason"] = "diverged: the aircraft state became non-finite"
-        elif not airspeed >= limits.min_airspeed_m_s:
-            stop["reason"] = (f"singular: aircraft airspeed fell to {airspeed:.3g} m/s (< limits.min_airspeed_m_s = "
-                              f"{limits.min_airspeed_m_s}; the aerodynamic model is singular at V = 0)")
         else:
-            return EventStatus.Succeeded()
+            v = x[FW_VELOCITY]  # in a calm, the airspeed is the speed
+            airspeed = math.sqrt(v @ v) if calm else float(air_data_of_state(x, wind)[AIR_DATA_AIRSPEED])
+            stop_reason = airspeed_stop(limits, airspeed)
+            if stop_reason is None:
+                return EventStatus.Succeeded()
+            stop["reason"] = stop_reason
         return EventStatus.Failed(diagram, stop["reason"])
 
     simulator.set_monitor(monitor)
