@@ -122,6 +122,20 @@ def test_singular_start_stops_with_named_reason_and_writes_what_it_has(tmp_path)
     assert metrics["status"].startswith("stopped: singular: thrust fell")
 
 
+@pytest.mark.parametrize("mode", ["python", "fast"])
+def test_a_diverging_camera_stops_the_run_by_name(tmp_path, mode):
+    """A multicopter started 5 m off its reference is beyond a divergence limit of 1 m: both modes stop at the
+    start (checked, as after every step, before the first one), name the error, and write what they logged."""
+    scenario = load_scenario(SCENARIOS / "loop.yaml", overrides=[
+        "duration_s: 1.0", f"simulation_mode: {mode}", "multicopter: {initial_position_offset_m: [3.0, 0.0, 4.0]}",
+        "limits: {max_camera_position_error_m: 1.0}"])
+    with pytest.raises(SimulationStopped, match=r"diverged: camera position error 5 m > "
+                                                r"limits.max_camera_position_error_m = 1.0 at t = 0.0000 s") as info:
+        run_scenario(resolve(scenario), tmp_path, progress=False, figures=False)
+    assert info.value.time_s == 0.0
+    assert json.loads((tmp_path / "metrics.json").read_text())["camera_position_error_max_m"] == pytest.approx(5.0)
+
+
 def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
     out = tmp_path / "out"
     run = subprocess.run(

@@ -182,11 +182,14 @@ class FastBackend:
         simulator, emulation = fast_simulator(resolved, polynomials)
         stop: dict = {}
         reporter = ProgressReporter(f"{resolved.scenario.name} (fast)", resolved.scenario.duration_s, progress)
-        simulator.set_monitor(fast_limits_monitor(emulation, simulator, reporter, stop))
+        monitor = fast_limits_monitor(emulation, simulator, reporter, stop)
+        simulator.set_monitor(monitor)
         context = simulator.get_mutable_context()
         end = min(resolved.scenario.duration_s, polynomials.end_s)
+        monitor(context)  # the start, which python mode's Simulator.Initialize checks too
         try:
-            advance_fast(simulator, emulation, end)
+            if "reason" not in stop:
+                advance_fast(simulator, emulation, end)
         except RuntimeError as e:
             if "reason" not in stop:
                 stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
