@@ -3,7 +3,7 @@
 This module owns the order of every vector the blocks exchange, so that the
 dynamics, the controller, the loggers, fast mode and the CSV writer agree on
 one layout. Nothing else in the package indexes a state, derivative or port
-vector with a bare number (``tests/test_layouts.py`` enforces it). Vector
+vector with a bare number (``tests/test_architecture.py`` enforces it). Vector
 groups are read with the slices and single entries with the indices; the
 namedviews name every entry for users.
 """

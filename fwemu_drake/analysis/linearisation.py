@@ -17,7 +17,7 @@ reference; nothing of a particular manoeuvre is written here.
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource,
     ControllabilityMatrix,
@@ -148,7 +148,7 @@ def brunovsky_check_at_reference(params: MulticopterParams, reference: np.ndarra
     return _markov_check(point, Linearize(diagram, context, equilibrium_check_tolerance=np.inf), tolerance)
 
 
-def extended_plant_diagram(params: MulticopterParams):
+def extended_plant_diagram(params: MulticopterParams) -> tuple[Diagram, MulticopterGimbalPlant, DynamicCompensator]:
     """The extended plant ``f̂_M`` as one Diagram with a single input ``û`` (6) and output ``x̂`` (17).
 
     ``û = [T̈, τ_φ, τ_θ, τ_ψ, φ̇_G, θ̇_G]`` is split by a Demultiplexer; the output

@@ -230,7 +230,7 @@ def read_text(filename: str | Path, what: str) -> str:
 
 
 def load_typed(schema: type, *, filename: str | Path | None = None, data: str | None = None,
-               defaults: object | None = None):
+               defaults: object | None = None) -> object:
     """Loads YAML into a dataclass with strict keys and errors that name the field.
 
     Args:

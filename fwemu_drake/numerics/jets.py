@@ -151,6 +151,7 @@ class Jet:
 
     # Elementary functions (numpy ufunc protocol for object arrays) --------
     def sqrt(self) -> "Jet":
+        """The jet of ``√x``."""
         a = self.c
         out = [dm.sqrt(a[0])]
         inverse = 0.5 / out[0]
@@ -167,12 +168,15 @@ class Jet:
         return Jet(s), Jet(c)
 
     def sin(self) -> "Jet":
+        """The jet of ``sin x``."""
         return self._sin_cos()[0]
 
     def cos(self) -> "Jet":
+        """The jet of ``cos x``."""
         return self._sin_cos()[1]
 
     def exp(self) -> "Jet":
+        """The jet of ``eˣ``."""
         a = self.c
         out = [dm.exp(a[0])]
         for k in range(1, len(a)):
@@ -191,6 +195,7 @@ class Jet:
         return Jet.integral(value0, rate)
 
     def arcsin(self) -> "Jet":
+        """The jet of ``asin x`` (rad)."""
         n = len(self.c)
         value0 = dm.asin(self.c[0])
         if n == 1:

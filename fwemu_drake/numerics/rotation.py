@@ -111,7 +111,7 @@ def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
-def quaternion_rate(q: np.ndarray, w_B: np.ndarray, stabilisation_rate: float = 1.0):
+def quaternion_rate(q: np.ndarray, w_B: np.ndarray, stabilisation_rate: float = 1.0) -> np.ndarray:
     """Returns ``q̇ = ½ q ⊗ (0, ω_B) + k (1 − |q|²) q``.
 
     Args:

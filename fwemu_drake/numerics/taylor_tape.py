@@ -74,19 +74,24 @@ class Tracer:
         return out
 
     # numpy's ufuncs on object arrays dispatch to these.
-    def sqrt(self):
+    def sqrt(self) -> "Tracer":
+        """Records ``√x``."""
         return self.tape.record("sqrt", self)
 
-    def sin(self):
+    def sin(self) -> "Tracer":
+        """Records ``sin x``."""
         return self.tape.record("sin", self)
 
-    def cos(self):
+    def cos(self) -> "Tracer":
+        """Records ``cos x``."""
         return self.tape.record("cos", self)
 
-    def arctan2(self, x):
+    def arctan2(self, x) -> "Tracer":
+        """Records ``atan2(self, x)``."""
         return self.tape.record("atan2", self, x)
 
-    def arcsin(self):
+    def arcsin(self) -> "Tracer":
+        """Records ``asin x``."""
         return self.tape.record("asin", self)
 
 
@@ -349,6 +354,7 @@ class _FlowSource:
         raise ValueError(f"the Taylor tape cannot expand {kind!r}")
 
     def emit(self) -> str:
+        """The source of ``expand``: pass by pass, every node's next coefficient, then the state's."""
         names = [f"c{s}_0" for s in self.states] + [f"p{p}" for p in self.params]
         self.lines.append(f"def expand({', '.join(names)}):")
         for k in range(self.order):

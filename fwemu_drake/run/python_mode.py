@@ -8,9 +8,11 @@ the loggers.
 """
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Context, EventStatus
 
 from ..layouts import (
     AIR_DATA_AIRSPEED,
@@ -28,7 +30,8 @@ from .diagram import EmulationDiagram, build_emulation_diagram
 from .results import RunLog, RunResult, finish_run, first_stop, run_cost
 
 
-def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop: dict):
+def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
+                   stop: dict) -> Callable[[Context], EventStatus]:
     """Returns the per-step monitor of python mode: the run limits (:func:`first_stop`) and progress.
 
     On a crossed limit it records ``stop["reason"]`` (with the time) and

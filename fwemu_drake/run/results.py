@@ -25,7 +25,7 @@ from ..layouts import (
 )
 from ..numerics.rotation import rotation_angle_between_deg, rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
-from ..scenario.schema import RunLimits
+from ..scenario.schema import RunLimits, Scenario
 
 LOGGED_SIGNALS = ("aircraft_state", "aircraft_control", "air_data", "reference", "multicopter_state",
                   "camera_pose", "compensator_state", "thrust_second_derivative", "torque", "gimbal_rate",
@@ -91,7 +91,7 @@ class RunResult:
     ``FastEmulation``), for inspection."""
 
     @property
-    def scenario(self):
+    def scenario(self) -> Scenario:
         """The scenario that was run."""
         return self.resolved.scenario
 

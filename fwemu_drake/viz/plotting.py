@@ -46,7 +46,7 @@ def _euler_deg(quaternions: np.ndarray) -> np.ndarray:
     return np.degrees(np.unwrap(rpy, axis=1))
 
 
-def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m: float | None = None):
+def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m: float | None = None) -> Figure:
     """Aircraft path (red), multicopter path (blue) and camera frames along it (x red, y green, z blue)."""
     if ax is None:
         fig = plt.figure(figsize=(8, 6.5))
@@ -79,7 +79,7 @@ def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m:
     return fig
 
 
-def plot_tracking(log, axes=None):
+def plot_tracking(log, axes=None) -> Figure:
     """Six panels: x, y, z (m) and roll, pitch, yaw (deg) of aircraft camera, gimbal camera, multicopter body."""
     if axes is None:
         fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
@@ -104,7 +104,7 @@ def plot_tracking(log, axes=None):
     return fig
 
 
-def plot_errors(log, axes=None):
+def plot_errors(log, axes=None) -> Figure:
     """Camera position error (m) and attitude error (deg) on log scales."""
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
@@ -122,7 +122,7 @@ def plot_errors(log, axes=None):
     return fig
 
 
-def plot_actuation(log, params: MulticopterParams, axes=None):
+def plot_actuation(log, params: MulticopterParams, axes=None) -> Figure:
     """Thrust against the hover weight and the published maximum, torques, gimbal angles and rates."""
     if axes is None:
         fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True)

@@ -12,9 +12,11 @@ Everything runs on one thread: identical inputs give identical results.
 
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, EventStatus
 
 from ...layouts import (
     AIR_DATA_AIRSPEED,
@@ -48,7 +50,8 @@ from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 
 
-def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress: ProgressReporter, stop: dict):
+def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress: ProgressReporter,
+                        stop: dict) -> Callable[[Context], EventStatus]:
     """Returns fast mode's per-step monitor: python mode's checks (:func:`first_stop`) and progress.
 
     The multicopter's state is read from the compiled system's state vector in
