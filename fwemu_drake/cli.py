@@ -3,6 +3,7 @@
 This module owns argument parsing, the exit codes (0 done, 2 refused input,
 3 a run stopped at a singularity or divergence) and the terminal output.
 Each subcommand imports what it needs when it runs, so ``fwemu --help`` is quick.
+``fwemu analyse`` exits 1 when one of its structural checks fails.
 """
 
 import argparse
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from .models.params import ParameterError
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 2, 3
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
 
 
 
@@ -31,10 +32,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from .run.outputs import check_output_dir
     from .run.results import SimulationStopped
-    from .run.simulate import run_scenario
+    from .run.simulate import check_backend, run_scenario
     from .scenario import load_scenario, resolve
 
     scenario = load_scenario(args.scenario, overrides=args.set)
+    check_backend(scenario)
     out_dir = Path(args.out) if args.out else Path("results") / scenario.name
     check_output_dir(out_dir)
     resolved = resolve(scenario)
@@ -74,7 +76,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         print(f"wrote {json_path}")
     checks = (result["extended_relative_degree"] == [4, 4, 4, 2, 1, 1], result["extended_decoupling_rank"] == 6,
               result["brunovsky_check_passed"], result["controllability_rank"] == 16)
-    return EXIT_OK if all(checks) else 1
+    return EXIT_OK if all(checks) else EXIT_CHECK_FAILED
 
 
 def _cmd_diagrams(args: argparse.Namespace) -> int:
@@ -100,8 +102,9 @@ def _cmd_trim(args: argparse.Namespace) -> int:
 
     if not (math.isfinite(args.duration) and args.duration >= 0):
         raise ParameterError(f"argument --duration: must be a non-negative number of seconds, got {args.duration}")
-    if not math.isfinite(args.elevator):
-        raise ParameterError(f"argument --elevator: must be a number, got {args.elevator}")
+    for name, value in (("--elevator", args.elevator), ("--altitude", args.altitude)):
+        if not math.isfinite(value):
+            raise ParameterError(f"argument {name}: must be a finite number, got {value}")
     params = load_fixed_wing_params(args.aircraft)
     trim = trim_level_flight(params, elevator_rad=args.elevator)
     print(f"trim ({params.name}, δe = {trim.elevator_rad:+.4f} rad): V = {trim.speed_m_s:.4f} m/s, "
@@ -157,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Runs ``fwemu``; returns the process exit status (0, 2 refused input, 3 stopped run)."""
+    """Runs ``fwemu``; returns the process exit status (0; 1 a failed analysis check; 2 refused input; 3 a
+    stopped run)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

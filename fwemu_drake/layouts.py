@@ -80,6 +80,9 @@ EXTENDED_THRUST = MULTICOPTER_STATE_SIZE + COMPENSATOR_THRUST
 EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE
 """The extended multicopter's state ``x̂ = [x_M (15), χ (2)]`` (17 numbers, 16 degrees of freedom)."""
 
+THRUST = 0
+"""The one entry of a thrust port (``thrust``, N)."""
+
 GimbalRate = namedview("GimbalRate", ["roll_rate", "pitch_rate"])
 """The gimbal's joint rates (2): ``φ̇_G, θ̇_G`` (rad/s)."""
 

@@ -10,6 +10,8 @@ import pytest
 from pydrake.symbolic import Evaluate
 
 from conftest import ROOT
+from fwemu_drake.run.diagram import fly_aircraft
+from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.analysis import linearisation
 from fwemu_drake.analysis import relative_degree as analysis
 from fwemu_drake.numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
@@ -87,8 +89,16 @@ def _assert_brunovsky(result):
     np.testing.assert_allclose(markov[2][0:3], 0.0, atol=1e-10)
 
 
-def test_closed_loop_linearisation_at_hover_is_brunovsky(alta_x):
-    _assert_brunovsky(linearisation.brunovsky_check_at_reference(alta_x, linearisation.hover_reference()))
+def test_closed_loop_linearisation_at_hover_is_brunovsky(loop):
+    _assert_brunovsky(linearisation.brunovsky_check_at_reference(loop, linearisation.hover_reference()))
+
+
+def test_brunovsky_form_holds_with_the_scenarios_gimbal_lever_arm_and_gains():
+    """The check takes the multicopter side from the scenario: a lever arm and other poles keep the form."""
+    resolved = resolve(load_scenario(ROOT / "scenarios" / "loop.yaml", overrides=[
+        "multicopter: {camera_lever_arm_m: [0.1, 0.0, -0.2]}", "controller: {heading_poles: [-10, -15]}"]))
+    _assert_brunovsky(linearisation.brunovsky_check_at_reference(resolved, linearisation.hover_reference()))
+    _assert_brunovsky(linearisation.brunovsky_check(resolved, 3.0))
 
 
 @pytest.mark.parametrize("time_s", [2.0, 5.0])
@@ -103,8 +113,6 @@ def test_a_frozen_scenario_holds_the_flight_at_that_time(loop):
     """Freezing the loop at 3 s: the aircraft state is its flight's then, the input the pilot's then, and the
     multicopter starts on the camera reference there."""
     frozen = linearisation.frozen_at(loop, 3.0)
-    from fwemu_drake.run.diagram import fly_aircraft
-
     np.testing.assert_allclose(frozen.aircraft_initial_state, fly_aircraft(loop, [3.0])[:, 0], rtol=1e-12)
     np.testing.assert_array_equal(frozen.pilot_inputs[:, 0], loop.pilot_input_at(3.0))
     reference = linearisation.scenario_reference(loop, 3.0)
@@ -112,9 +120,9 @@ def test_a_frozen_scenario_holds_the_flight_at_that_time(loop):
 
 
 @pytest.mark.parametrize("point", ["hover", "scenario"])
-def test_extended_plant_controllability(alta_x, loop, point):
+def test_extended_plant_controllability(loop, point):
     reference = linearisation.hover_reference() if point == "hover" else linearisation.scenario_reference(loop, 0.0)
-    result = linearisation.controllability_analysis(alta_x, reference, point)
+    result = linearisation.controllability_analysis(loop, reference, point)
     assert result.state_dimension == 17 and result.minimal_dimension == 16
     assert result.controllability_rank == 16
     assert result.pbh_rank_min == 16

@@ -118,27 +118,37 @@ def _literal_index(node: ast.expr) -> bool:
     return False
 
 
+PORT_READS = {"Eval", "CopyToVector", "get_value", "value", "EvalTimeDerivatives", "GetAtIndex"}
+"""Calls that read a port, a state or its derivative: a literal subscript of their result is a bare index."""
+
+
+def _bare_layout_index(node: ast.AST) -> bool:
+    if not (isinstance(node, ast.Subscript) and _literal_index(node.slice)):
+        return False
+    value = node.value
+    if isinstance(value, ast.Name):
+        return value.id in VECTOR_NAMES
+    return (isinstance(value, ast.Call) and isinstance(value.func, ast.Attribute)
+            and value.func.attr in PORT_READS)
+
+
 def test_no_bare_state_or_port_indices_outside_the_layouts_module():
-    """An integer-literal subscript (``x_M[13]``, ``xdot[7:10]``) of a state, derivative or port vector
-    outside the layouts module fails; ``x[FW_VELOCITY]`` passes. Components of 3-vectors and matrices
-    (``w[0]``, ``R[:, 2]``) are not layout vectors and are not checked."""
+    """An integer-literal subscript (``x_M[13]``, ``xdot[7:10]``, ``port.Eval(context)[0]``) of a state,
+    derivative or port vector outside the layouts module fails; ``x[FW_VELOCITY]`` passes. Components of
+    3-vectors and matrices (``w[0]``, ``R[:, 2]``) are not layout vectors and are not checked."""
     bare = []
     for module, tree in _trees().items():
         if module.split(".")[-1] in ALLOWED_LITERAL_SUBSCRIPTS:
             continue
-        for node in ast.walk(tree):
-            if (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
-                    and node.value.id in VECTOR_NAMES and _literal_index(node.slice)):
-                bare.append(f"{MODULES[module].relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
+        bare += [f"{MODULES[module].relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}"
+                 for node in ast.walk(tree) if _bare_layout_index(node)]
     assert not bare, "\n".join(bare)
 
 
 def test_the_check_finds_bare_indices():
     """The checker itself, on code it must flag and code it must pass."""
-    flagged = ast.parse("a = x_M[13] + xdot[7:10][0] + chi[0]")
-    passed = ast.parse("b = x_M[GIMBAL_ROLL] + w[0] + R[:, 2] + x[FW_VELOCITY]")
-    hits = [node for node in ast.walk(flagged) if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
-            and node.value.id in VECTOR_NAMES and _literal_index(node.slice)]
-    misses = [node for node in ast.walk(passed) if isinstance(node, ast.Subscript)
-              and isinstance(node.value, ast.Name) and node.value.id in VECTOR_NAMES and _literal_index(node.slice)]
-    assert len(hits) == 3 and not misses
+    flagged = ast.parse("a = x_M[13] + xdot[7:10][0] + chi[0] + port.Eval(context)[0] + v.CopyToVector()[3:7]")
+    passed = ast.parse("b = x_M[GIMBAL_ROLL] + w[0] + R[:, 2] + x[FW_VELOCITY] + port.Eval(context)[THRUST]")
+    hits = [node for node in ast.walk(flagged) if _bare_layout_index(node)]
+    misses = [node for node in ast.walk(passed) if _bare_layout_index(node)]
+    assert len(hits) == 5 and not misses

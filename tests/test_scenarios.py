@@ -58,7 +58,7 @@ def test_scenario_files_are_the_papers_scenarios():
         ("aircraft: {initial_speed_m_s: 0}", "'aircraft.initial_speed_m_s' must be positive"),
         ("multicopter: {camera_lever_arm_m: [1, 0]}", "'multicopter.camera_lever_arm_m' needs 3"),
         ("simulator_config: {integration_scheme: rk45}", "'simulator_config.integration_scheme'"),
-        ("simulation_mode: turbo", "'simulation_mode'"),
+        ("simulation_mode: 'turbo mode'", "'simulation_mode' must name a backend"),
         ("[1, 2", "is not valid YAML"),
     ],
 )
@@ -169,13 +169,20 @@ def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
     (["analyse", "--json", "{missing}/a.json"], "argument --json: the folder of"),
     (["trim", "--duration", "-1"], "argument --duration: must be a non-negative"),
     (["run", "scenarios/loop.yaml", "--set", "duration_s: [1"], "is not valid YAML"),
+    (["run", "scenarios/loop.yaml", "--set", "simulation_mode: turbo"], "'simulation_mode' must be one of ['fast', 'python']"),
+    (["run", "scenarios/loop.yaml", "--set", "name: ../elsewhere"], "'name' must be a plain name"),
+    (["run", "scenarios/loop.yaml", "--set", "aircraft: null"], "'aircraft' is empty"),
+    (["run", "scenarios/loop.yaml", "--out", "{file}/sub"], "is not a folder"),
+    (["run", "scenarios/loop.yaml", "--out", "{odd}"], "holds files that fwemu did not write (metrics.json)"),
+    (["trim", "--altitude", "nan"], "argument --altitude: must be a finite number"),
 ])
 def test_bad_command_lines_are_refused_by_name_before_any_simulation(tmp_path, monkeypatch, capsys, args, message):
     (tmp_path / "file").write_text("x")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "notes.txt").write_text("mine")
-    args = [a.format(file=tmp_path / "file", foreign=tmp_path / "foreign", missing=tmp_path / "missing")
-            for a in args]
+    (tmp_path / "odd" / "metrics.json").mkdir(parents=True)  # a folder where a run writes a file
+    args = [a.format(file=tmp_path / "file", foreign=tmp_path / "foreign", missing=tmp_path / "missing",
+                     odd=tmp_path / "odd") for a in args]
     monkeypatch.chdir(SCENARIOS.parent)
     assert main(args) == 2
     stderr = capsys.readouterr().err

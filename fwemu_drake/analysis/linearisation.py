@@ -124,17 +124,21 @@ def brunovsky_check(resolved: ResolvedScenario, time_s: float, tolerance: float 
     return _markov_check(f"{resolved.scenario.name} at t = {time_s:g} s", linear, tolerance)
 
 
-def brunovsky_check_at_reference(params: MulticopterParams, reference: np.ndarray, point: str = "hover",
+def brunovsky_check_at_reference(resolved: ResolvedScenario, reference: np.ndarray, point: str = "hover",
                                  tolerance: float = 1e-8) -> BrunovskyResult:
-    """:func:`brunovsky_check` under a constant camera reference ``v_MC`` (25), the multicopter started on it.
+    """:func:`brunovsky_check` of a scenario's multicopter side (its vehicle, gains and gimbal lever arm) under
+    a constant camera reference ``v_MC`` (25), the multicopter started on it.
 
     With :func:`hover_reference` the point is an equilibrium.
     """
+    params, lever = resolved.multicopter, resolved.multicopter_camera_lever_arm_m
     builder = DiagramBuilder()
-    controller = builder.AddNamedSystem("controller", DflController(params, external_v=True))
-    start = initial_state_on_reference(reference, params)
+    controller = builder.AddNamedSystem("controller", DflController(params, resolved.scenario.controller, lever,
+                                                                    external_v=True))
+    start = initial_state_on_reference(reference, params, lever)
     compensator = builder.AddNamedSystem("compensator", DynamicCompensator(*start.compensator))
-    multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(params, default_state=start.multicopter))
+    multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(params, lever,
+                                                                               default_state=start.multicopter))
     outputs = builder.AddNamedSystem("linearising_outputs", LinearisingOutputs())
     source = builder.AddNamedSystem("reference", ConstantVectorSource(reference)).get_output_port()
     connect_multicopter_side(builder, source, controller, compensator, multicopter)
@@ -216,16 +220,18 @@ class ControllabilityResult:
     singular_values: np.ndarray
 
 
-def controllability_analysis(params: MulticopterParams, reference: np.ndarray,
+def controllability_analysis(resolved: ResolvedScenario, reference: np.ndarray,
                              point: str = "hover") -> ControllabilityResult:
-    """``Linearize`` the extended plant and rank ``ControllabilityMatrix`` in tangent coordinates.
+    """``Linearize`` a scenario's extended plant and rank ``ControllabilityMatrix`` in tangent coordinates.
 
-    The point is the multicopter's start on the camera reference ``reference``
-    (``v_MC``, 25: e.g. :func:`hover_reference`, an equilibrium, or
-    :func:`scenario_reference` of a scenario at some time), with ``û = 0``.
+    The point is the multicopter's start (with the scenario's vehicle and gimbal
+    lever arm) on the camera reference ``reference`` (``v_MC``, 25: e.g.
+    :func:`hover_reference`, an equilibrium, or :func:`scenario_reference` of
+    the scenario at some time), with ``û = 0``.
     """
+    params = resolved.multicopter
     diagram, multicopter, compensator = extended_plant_diagram(params)
-    start = initial_state_on_reference(reference, params)
+    start = initial_state_on_reference(reference, params, resolved.multicopter_camera_lever_arm_m)
     context = diagram.CreateDefaultContext()
     multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
     compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)

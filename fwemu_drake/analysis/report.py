@@ -56,10 +56,10 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
     roll_samples = [x[GIMBAL_ROLL] for x, _ in states]
     camera_ranks = [int(np.linalg.matrix_rank(camera_output_map(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))) for x, _ in states]
     camera_rank_singular = int(np.linalg.matrix_rank(camera_output_map(np.pi / 2, 0.3)))
-    brunovsky = [brunovsky_check_at_reference(params, hover_reference(), "hover"),
+    brunovsky = [brunovsky_check_at_reference(resolved, hover_reference(), "hover"),
                  brunovsky_check(resolved, t_linear)]
-    controllability = [controllability_analysis(params, hover_reference(), "hover"),
-                       controllability_analysis(params, scenario_reference(resolved, 0.0),
+    controllability = [controllability_analysis(resolved, hover_reference(), "hover"),
+                       controllability_analysis(resolved, scenario_reference(resolved, 0.0),
                                                 f"{resolved.scenario.name} at t = 0 s")]
     result = {
         "scenario": resolved.scenario.name,

@@ -19,7 +19,9 @@ Both evaluate the one aircraft model of :mod:`fwemu_drake.models.fixed_wing`:
   integrator stages) and on numpy arrays for many (fast mode's knots).
 """
 
+import collections
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -116,13 +118,25 @@ def body_axes_expander(constants: FixedWingConstants) -> FlowExpander:
     key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
            constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
            constants.gravity_W.tobytes())
-    if key not in _GENERATED:
-        _GENERATED[key] = _generate_expander(constants)
+    return _generated(key, lambda: _generate_expander(constants))
+
+
+_GENERATED: "collections.OrderedDict[tuple, FlowExpander]" = collections.OrderedDict()
+"""Generated code by the values it was generated from (compiled code, like a JIT's; never a parsed file),
+the :data:`GENERATED_KEPT` most recently used."""
+
+GENERATED_KEPT = 32
+"""How many generated expanders a process keeps (a sweep over many aircraft regenerates the oldest)."""
+
+
+def _generated(key: tuple, generate: Callable[[], FlowExpander]) -> FlowExpander:
+    if key in _GENERATED:
+        _GENERATED.move_to_end(key)
+    else:
+        _GENERATED[key] = generate()
+        while len(_GENERATED) > GENERATED_KEPT:
+            _GENERATED.popitem(last=False)
     return _GENERATED[key]
-
-
-_GENERATED: dict[tuple, FlowExpander] = {}
-"""Generated code by the values it was generated from (compiled code, like a JIT's; never a parsed file)."""
 
 
 def _generate_expander(constants: FixedWingConstants) -> FlowExpander:
@@ -142,10 +156,12 @@ def camera_velocity_series(camera_lever_arm_A: np.ndarray) -> FlowExpander:
     derivatives without a series of ``R_WA``.
     """
     key = ("camera", *(float(value) for value in camera_lever_arm_A))
-    if key in _GENERATED:
-        return _GENERATED[key]
+    return _generated(key, lambda: _generate_camera_series(key[1:]))
+
+
+def _generate_camera_series(lever: tuple[float, float, float]) -> FlowExpander:
     order = TAYLOR_ORDER
-    tx, ty, tz = key[1:]
+    tx, ty, tz = lever
 
     def derivatives(inputs: np.ndarray) -> list:
         n = order + 1
@@ -163,8 +179,7 @@ def camera_velocity_series(camera_lever_arm_A: np.ndarray) -> FlowExpander:
                 Y = tuple([(j + 1) * Y[i][j + 1] + crossed[j][i] for j in range(order - k)] for i in range(3))
         return out
 
-    _GENERATED[key] = trace_function(derivatives, 6 * (order + 1) + 9)
-    return _GENERATED[key]
+    return trace_function(derivatives, 6 * (order + 1) + 9)
 
 
 class FastCameraReference:

@@ -144,9 +144,11 @@ def _check_value(value: object, field_type: object, path: str) -> None:
         (field_type,) = [a for a in args if a is not type(None)]
         origin, args = typing.get_origin(field_type), typing.get_args(field_type)
     if dataclasses.is_dataclass(field_type) or hasattr(field_type, "__fields__"):
+        if value is None:
+            raise ParameterError(f"'{path}' is empty: give its keys or leave it out")
         check_yaml_keys(value, field_type, path)
     elif origin is list:
-        if not isinstance(value, list):
+        if value is None or not isinstance(value, list):
             raise ParameterError(f"'{path}' must be a list, got {value!r}")
         for i, item in enumerate(value):
             _check_value(item, args[0], f"{path}[{i}]")
@@ -230,7 +232,7 @@ def read_text(filename: str | Path, what: str) -> str:
 
 
 def load_typed(schema: type, *, filename: str | Path | None = None, data: str | None = None,
-               defaults: object | None = None) -> object:
+               defaults: object | None = None, source: str | None = None) -> object:
     """Loads YAML into a dataclass with strict keys and errors that name the field.
 
     Args:
@@ -239,6 +241,7 @@ def load_typed(schema: type, *, filename: str | Path | None = None, data: str | 
         data: YAML text.
         defaults: an instance of ``schema`` that the YAML is merged over
             (``yaml_load_typed``'s layering); None starts from the schema's defaults.
+        source: what to call the YAML in messages (default: the file name, or "<yaml text>").
 
     Returns:
         A ``schema`` instance.
@@ -247,7 +250,7 @@ def load_typed(schema: type, *, filename: str | Path | None = None, data: str | 
         ParameterError: unreadable file, malformed YAML, duplicate or unknown key,
             or a value of the wrong type.
     """
-    source = str(filename) if filename is not None else "<yaml text>"
+    source = source or (str(filename) if filename is not None else "<yaml text>")
     text = read_text(filename, "file") if filename is not None else data
     raw = parse_yaml(text, source)
     check_yaml_keys(raw, schema, "")

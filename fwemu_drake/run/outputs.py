@@ -63,15 +63,17 @@ def check_output_dir(out_dir: Path) -> None:
     if out_dir.exists() and not out_dir.is_dir():
         raise ParameterError(f"--out {out_dir}: exists and is not a folder")
     if out_dir.is_dir():
-        foreign = sorted(p.name for p in out_dir.iterdir() if p.name not in OUTPUT_FILES and p.name != _PART)
+        foreign = sorted(p.name for p in out_dir.iterdir()
+                         if not ((p.name in OUTPUT_FILES and p.is_file() and not p.is_symlink())
+                                 or (p.name == _PART and p.is_dir() and not p.is_symlink())))
         if foreign:
             raise ParameterError(f"--out {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
                                  f"{', …' if len(foreign) > 5 else ''}); choose a new or empty folder")
-    for parent in [out_dir, *out_dir.parents]:
-        if parent.exists():
-            if not os.access(parent, os.W_OK):
-                raise ParameterError(f"--out {out_dir}: {parent} is not writable")
-            break
+    existing = next(parent for parent in [out_dir, *out_dir.parents] if parent.exists())
+    if not existing.is_dir():
+        raise ParameterError(f"--out {out_dir}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK):
+        raise ParameterError(f"--out {out_dir}: {existing} is not writable")
 
 
 def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> list[Path]:

@@ -14,10 +14,22 @@ from .backend import Backend
 from .fast.mode import FastBackend
 from .outputs import write_outputs
 from .python_mode import PythonBackend
+from ..models.params import ParameterError
 from .results import RunResult, SimulationStopped
 
 BACKENDS: dict[str, Backend] = {"python": PythonBackend(), "fast": FastBackend()}
 """The backends by ``simulation_mode``; a new backend registers here."""
+
+
+def check_backend(scenario: Scenario) -> Backend:
+    """The backend a scenario's ``simulation_mode`` names.
+
+    Raises:
+        ParameterError: no backend of that name is registered (the message names the field).
+    """
+    if scenario.simulation_mode not in BACKENDS:
+        raise ParameterError(f"'simulation_mode' must be one of {sorted(BACKENDS)}, got {scenario.simulation_mode!r}")
+    return BACKENDS[scenario.simulation_mode]
 
 
 def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -> RunResult:
@@ -28,10 +40,12 @@ def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -
         progress: progress lines on stderr every 10 % of the run.
 
     Raises:
+        ParameterError: no backend of that name, or the scenario does not resolve.
         SimulationStopped: a limit was crossed; its ``result`` holds what was logged.
     """
+    backend = check_backend(scenario.scenario if isinstance(scenario, ResolvedScenario) else scenario)
     resolved = scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario)
-    return BACKENDS[resolved.scenario.simulation_mode].simulate(resolved, progress=progress)
+    return backend.simulate(resolved, progress=progress)
 
 
 def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True,

@@ -20,10 +20,6 @@ from ..models.dfl import feedback_coefficients_of
 from ..models.params import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from .schema import RunLimits, Scenario
 
-SIMULATION_MODES = ("python", "fast")
-"""The backends a scenario may choose (``simulation_mode``)."""
-
-
 def _layer(text: str, source: str, where: str) -> dict:
     raw = parse_yaml(text, source)
     if raw is None:
@@ -67,14 +63,14 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     else:
         source, text, base = "<scenario text>", data or "", Path.cwd()
     raw = _layer(text, source, f"scenario {source}")
-    scenario = load_typed(Scenario, data=text if raw else "{}", defaults=Scenario())
+    scenario = load_typed(Scenario, data=text if raw else "{}", defaults=Scenario(), source=source)
     _absolute_params_files(scenario, raw, base)
     if filename is not None and not scenario.name:
         scenario.name = Path(filename).stem
     for i, override in enumerate(overrides or []):
         where = f"--set text #{i + 1} ({override!r})"
         raw = _layer(override, where, where)
-        scenario = load_typed(Scenario, data=override if raw else "{}", defaults=scenario)
+        scenario = load_typed(Scenario, data=override if raw else "{}", defaults=scenario, source=where)
         _absolute_params_files(scenario, raw, Path.cwd())
     return validate_scenario(scenario)
 
@@ -98,6 +94,8 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     """
     if not scenario.name:
         raise ParameterError("'name' is required")
+    if scenario.name in (".", "..") or any(c in scenario.name for c in "/\\\0"):
+        raise ParameterError(f"'name' must be a plain name (it names the default output folder), got {scenario.name!r}")
     if not (np.isfinite(scenario.duration_s) and scenario.duration_s > 0):
         raise ParameterError(f"'duration_s' must be a positive number of seconds, got {scenario.duration_s}")
     if not (0.0 <= scenario.transient_s < scenario.duration_s):
@@ -137,8 +135,8 @@ def validate_scenario(scenario: Scenario) -> Scenario:
             raise ParameterError(f"'simulator_config.{field}' must be positive, got {value}")
     if config.start_time != 0.0:
         raise ParameterError(f"'simulator_config.start_time' must be 0 (runs start at t = 0), got {config.start_time}")
-    if scenario.simulation_mode not in SIMULATION_MODES:
-        raise ParameterError(f"'simulation_mode' must be one of {list(SIMULATION_MODES)}, got "
+    if not scenario.simulation_mode.isidentifier():
+        raise ParameterError(f"'simulation_mode' must name a backend (e.g. 'python' or 'fast'), got "
                              f"{scenario.simulation_mode!r}")
     for field in dataclasses.fields(RunLimits):
         value = getattr(scenario.limits, field.name)

@@ -94,5 +94,6 @@ class Scenario:
     )
     limits: RunLimits = dataclasses.field(default_factory=RunLimits)
     simulation_mode: str = "python"
-    """``python``: the five blocks as Python systems; ``fast``: the same model compiled
-    (SymbolicVectorSystems, the reference as polynomials: see ``docs/performance.md``)."""
+    """The backend that runs it (``fwemu_drake.run.simulate.BACKENDS``): ``python``, the five blocks as
+    Python systems; ``fast``, the same model compiled (SymbolicVectorSystems, the reference as
+    polynomials: see ``docs/performance.md``)."""

@@ -9,7 +9,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import CAMERA_POSE_SIZE, MULTICOPTER_STATE_SIZE, MulticopterState
+from ..layouts import CAMERA_POSE_SIZE, MULTICOPTER_STATE_SIZE, THRUST, MulticopterState
 from ..models.multicopter import camera_pose, multicopter_state_derivative
 from ..models.params import MulticopterParams, load_multicopter_params, validate_multicopter_params
 
@@ -95,7 +95,7 @@ def MulticopterGimbalPlant_(T):
             x = context.get_continuous_state_vector().CopyToVector()
             xdot = multicopter_state_derivative(
                 x,
-                self._thrust_port.Eval(context)[0],
+                self._thrust_port.Eval(context)[THRUST],
                 self._torque_port.Eval(context),
                 self._gimbal_rate_port.Eval(context),
                 self.params,

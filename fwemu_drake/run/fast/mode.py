@@ -10,6 +10,7 @@ carry as ports, ``û`` and ``Δ_n``, from the controller's own functions).
 Everything runs on one thread: identical inputs give identical results.
 """
 
+import bisect
 import math
 import time
 from collections.abc import Callable
@@ -50,6 +51,11 @@ from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 
 
+AIRSPEED_MARGIN = 1.5
+"""Segments whose sampled airspeed comes below this factor times ``limits.min_airspeed_m_s`` get the
+airspeed checked at every multicopter step (:func:`fast_limits_monitor`)."""
+
+
 def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress: ProgressReporter,
                         stop: dict) -> Callable[[Context], EventStatus]:
     """Returns fast mode's per-step monitor: python mode's checks (:func:`first_stop`) and progress.
@@ -57,10 +63,14 @@ def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress
     The multicopter's state is read from the compiled system's state vector in
     ``simulator``'s context, the aircraft camera's position from the
     polynomials: precomputed on the step grid of a fixed-step integrator,
-    by Horner's rule on floats at any other time. The airspeed is checked on
-    the segment where the aircraft's flight stopped (it was checked at every
-    step of the flight before). On a crossed limit it records
-    ``stop["reason"]`` and ``stop["time"]`` and fails the step.
+    by Horner's rule on floats at any other time. The aircraft's airspeed was
+    checked at every step of its own flight; the multicopter's steps check it
+    again, from the state polynomial, on every segment where it comes within
+    :data:`AIRSPEED_MARGIN` of ``limits.min_airspeed_m_s`` (sampled at the log
+    period) and on the segment where the flight stopped, so that a dip below
+    the limit between two of the flight's steps stops the run where python
+    mode stops it. On a crossed limit it records ``stop["reason"]`` and
+    ``stop["time"]`` and fails the step.
     """
     resolved, diagram, polynomials = emulation.resolved, emulation.diagram, emulation.polynomials
     limits, params = resolved.scenario.limits, resolved.multicopter
@@ -69,7 +79,15 @@ def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress
     has_lever = bool(np.any(lever != 0.0))
     camera_position_at = polynomials.values.point_evaluator(REF_POSITION)
     aircraft_state_at = polynomials.state_segments.point_evaluator(slice(None))
-    last_segment_start = float(polynomials.knot_times[-2]) if polynomials.flight_stop else math.inf
+    knots = polynomials.knot_times
+    samples = np.arange(0.0, polynomials.end_s, resolved.scenario.log_period_s)
+    with np.errstate(invalid="ignore"):
+        sampled = air_data_of_state(polynomials.aircraft_states_at(samples), resolved.wind_W)[AIR_DATA_AIRSPEED]
+    near = np.zeros(len(knots) - 1, dtype=bool)
+    near[np.searchsorted(knots, samples[~(sampled >= AIRSPEED_MARGIN * limits.min_airspeed_m_s)], "right") - 1] = True
+    near[-1] |= bool(polynomials.flight_stop)
+    check_airspeed = near.tolist()
+    knot_list = knots.tolist()
     vector = emulation.multicopter.GetMyContextFromRoot(simulator.get_context()).get_continuous_state_vector()
     config = resolved.scenario.simulator_config
     step = config.max_step_size if not config.use_error_control else math.nan
@@ -100,7 +118,7 @@ def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress
             tx, ty, tz = camera_target(t)
             error = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2)
         airspeed = None
-        if t >= last_segment_start:
+        if check_airspeed[min(max(bisect.bisect_right(knot_list, t) - 1, 0), len(check_airspeed) - 1)]:
             with np.errstate(invalid="ignore"):
                 airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
                     AIR_DATA_AIRSPEED])

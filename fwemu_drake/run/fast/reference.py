@@ -38,7 +38,7 @@ from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
 from ...systems import PilotSchedule
-from ..results import airspeed_stop
+from ..results import STOP_REASONS, airspeed_stop
 from .compiled import symbolic_aircraft_system
 
 POSITION_ORDER = 4
@@ -206,12 +206,14 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
 
     state, wind = context.get_continuous_state_vector(), resolved.wind_W
     calm = not np.any(wind)
+    last_finite: list = [0.0, resolved.aircraft_initial_state.copy()]  # the last step's time and state
 
     def monitor(root_context):
         x = state.CopyToVector()
         if not np.isfinite(x).all():
-            stop["reason"] = "diverged: the aircraft state became non-finite"
+            stop["reason"] = STOP_REASONS[0]
         else:
+            last_finite[:] = [root_context.get_time(), x]
             v = x[FW_VELOCITY]  # in a calm, the airspeed is the speed
             airspeed = math.sqrt(v @ v) if calm else float(air_data_of_state(x, wind)[AIR_DATA_AIRSPEED])
             stop_reason = airspeed_stop(limits, airspeed)
@@ -226,15 +228,14 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
         try:
             simulator.AdvanceTo(float(t))
         except RuntimeError as e:
-            stop.setdefault("reason", f"the aircraft integrator failed ({e})")
-        x = context.get_continuous_state_vector().CopyToVector()
-        t_now = simulator.get_context().get_time()
-        if stop and (not np.all(np.isfinite(x)) or t_now <= flown[-1]):
-            break  # nothing valid to add beyond the last knot
-        flown.append(t_now)
-        states.append(x)
-        if stop:
+            stop.setdefault("reason", f"the integrator failed: {e}")
+        if stop:  # the flight ends at its last finite step (the failing one itself, at an airspeed stop)
+            if last_finite[0] > flown[-1]:
+                flown.append(last_finite[0])
+                states.append(last_finite[1])
             break
+        flown.append(simulator.get_context().get_time())
+        states.append(state.CopyToVector())
     return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""))
 
 
