@@ -42,7 +42,13 @@ from fwemu_drake.layouts import (
 from fwemu_drake.models.camera_reference import camera_reference
 from fwemu_drake.models.dfl import dfl_outputs
 from fwemu_drake.run.diagram import build_emulation_diagram
-from fwemu_drake.run.fast import advance_fast, build_fast_diagram, build_reference_polynomials, fast_simulator, restart_fast_run
+from fwemu_drake.run.fast import (
+    advance_fast,
+    build_fast_diagram,
+    build_reference_polynomials,
+    fast_simulator,
+    restart_fast_run,
+)
 from fwemu_drake.run.fast.compiled import _quiet_symbolic, _stateless, _variables
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve

@@ -79,13 +79,16 @@ def _heading_outputs(x_M: np.ndarray, c2: np.ndarray) -> np.ndarray:
                                            x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]]])
 
 
+def _symbols(state_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """State, input (6) and ``c2`` (3) variables, and the state's and input's Expressions."""
+    x, u = MakeVectorVariable(state_size, "x"), MakeVectorVariable(EXTENDED_INPUT_SIZE, "u")
+    c2 = MakeVectorVariable(3, "c2")
+    return x, u, c2, np.array([Expression(v) for v in x]), np.array([Expression(v) for v in u])
+
+
 def symbolic_static_model(params: MulticopterParams) -> SymbolicModel:
     """The multicopter-gimbal plant alone: inputs ``[T, τ_φ, τ_θ, τ_ψ, φ̇_G, θ̇_G]``, 15 states."""
-    x = MakeVectorVariable(MULTICOPTER_STATE_SIZE, "x")
-    u = MakeVectorVariable(EXTENDED_INPUT_SIZE, "u")
-    c2 = MakeVectorVariable(3, "c2")
-    ex = np.array([Expression(v) for v in x])
-    eu = np.array([Expression(v) for v in u])
+    x, u, c2, ex, eu = _symbols(MULTICOPTER_STATE_SIZE)
     xdot = _symbolic_derivatives(MulticopterGimbalPlant(params), ex,
                                  {"thrust": eu[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1], "torque": eu[INPUT_TORQUE],
                                   "gimbal_rate": eu[INPUT_GIMBAL_RATE]})
@@ -94,11 +97,7 @@ def symbolic_static_model(params: MulticopterParams) -> SymbolicModel:
 
 def symbolic_extended_model(params: MulticopterParams) -> SymbolicModel:
     """Plant plus compensator, ``x̂ = [x_M, T, Ṫ]`` (17), inputs ``û = [T̈, τ, φ̇_G, θ̇_G]``."""
-    x = MakeVectorVariable(EXTENDED_STATE_SIZE, "x")
-    u = MakeVectorVariable(EXTENDED_INPUT_SIZE, "u")
-    c2 = MakeVectorVariable(3, "c2")
-    ex = np.array([Expression(v) for v in x])
-    eu = np.array([Expression(v) for v in u])
+    x, u, c2, ex, eu = _symbols(EXTENDED_STATE_SIZE)
     plant_dot = _symbolic_derivatives(MulticopterGimbalPlant(params), ex[EXTENDED_MULTICOPTER],
                                       {"thrust": ex[EXTENDED_THRUST:EXTENDED_THRUST + 1], "torque": eu[INPUT_TORQUE],
                                        "gimbal_rate": eu[INPUT_GIMBAL_RATE]})
@@ -199,7 +198,9 @@ def relative_degree_analysis(model: SymbolicModel, states: list[np.ndarray], c2:
 
 
 def extended_decoupling_determinant(x: np.ndarray, c2: np.ndarray, params: MulticopterParams) -> float:
-    """Closed form ``det Δ̂ = T² (b2·c2) / (m³ Jxx Jyy Jzz)`` (units of the unscaled inputs); ``x``: extended (17)."""
+    """Closed form ``det Δ̂ = T² (b2·c2) / (m³ Jxx Jyy Jzz)`` (units of the unscaled inputs).
+
+    ``x``: the extended state (17); ``c2``: the aircraft camera's y axis (W)."""
     R = rotation_matrix_from_quaternion(x[QUATERNION])
     J = params.inertia_diagonal_kg_m2
     return x[EXTENDED_THRUST] ** 2 * (R[:, 1] @ c2) / (params.mass_kg**3 * J[0] * J[1] * J[2])

@@ -25,7 +25,14 @@ from ..layouts import (
     FW_VELOCITY,
     FixedWingState,
 )
-from ..numerics.rotation import cross, matTvec, matvec, quaternion_about_y, quaternion_rate, rotation_matrix_from_quaternion
+from ..numerics.rotation import (
+    cross,
+    matTvec,
+    matvec,
+    quaternion_about_y,
+    quaternion_rate,
+    rotation_matrix_from_quaternion,
+)
 from .aerodynamics import AeroTables, aero_tables, aerodynamic_force_moment
 from .params import FixedWingParams, ParameterError, load_fixed_wing_params, validate_fixed_wing_params
 

@@ -12,5 +12,6 @@ from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 
 __all__ = ["DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_", "FixedWingPlant",
-           "FixedWingPlant_", "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "PilotSchedule",
-           "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_"]
+           "FixedWingPlant_", "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant",
+           "MulticopterGimbalPlant_", "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor",
+           "ReferenceCameraExtractor_"]

@@ -39,9 +39,12 @@ def PilotSchedule_(T):
             self.inputs = np.array(inputs, dtype=float).reshape(FIXED_WING_CONTROL_SIZE, -1)
             if len(self.times) <= 2:  # no step inside the run: the input is a parameter, no state
                 parameter = self.DeclareNumericParameter(BasicVector_[T](self.inputs[:, 0]))
+
+                def held(context, output):
+                    output.SetFromVector(context.get_numeric_parameter(parameter).CopyToVector())
+
                 self._output_port = self.DeclareVectorOutputPort(
-                    "aircraft_control", FIXED_WING_CONTROL_SIZE,
-                    lambda context, output: output.SetFromVector(context.get_numeric_parameter(parameter).CopyToVector()),
+                    "aircraft_control", FIXED_WING_CONTROL_SIZE, held,
                     prerequisites_of_calc={self.numeric_parameter_ticket(NumericParameterIndex(parameter))})
                 return
             state = self.DeclareDiscreteState(BasicVector_[T](self.inputs[:, 0]))

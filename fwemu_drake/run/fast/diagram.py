@@ -11,7 +11,13 @@ import dataclasses
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, Multiplexer, SymbolicVectorSystem, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import (
+    LogVectorOutput,
+    Multiplexer,
+    SymbolicVectorSystem,
+    TrajectorySource,
+    VectorLogSink,
+)
 from pydrake.trajectories import CompositeTrajectory
 
 from ...scenario.resolve import ResolvedScenario

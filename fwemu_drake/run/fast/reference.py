@@ -52,7 +52,8 @@ class ReferencePolynomials:
     """The aircraft and its camera as piecewise polynomials (build once, share across a sweep)."""
 
     values: HermiteSegments
-    """The aircraft camera's reference (:data:`~fwemu_drake.layouts.REFERENCE_VALUES_SIZE` rows): ``p_AC`` (m, W; degree 9)
+    """The aircraft camera's reference (:data:`~fwemu_drake.layouts.REFERENCE_VALUES_SIZE` rows): ``p_AC``
+    (m, W; degree 9)
     and its four derivatives, ``ω_A`` (rad/s, body) and ``R_WA`` (row-major; its columns are the
     camera axes ``c_i``) (degree 7), and the first two derivatives of its second column
     ``c2 = R_WA e2`` (what the heading needs); derivatives exact up to the Hermite error. The law
@@ -295,7 +296,8 @@ def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.
     ``[ω_A, R_WA]`` (12, 4, B) and the state (13, 4, B)."""
     reference, body, rotations = extractor.taylor_data(states, controls, wind)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
-    position = reference[REF_POSITION_DERIVATIVES].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2) / factorials[:, None]
+    position = (reference[REF_POSITION_DERIVATIVES].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2)
+                / factorials[:, None])
     order = ATTITUDE_ORDER + 1
     axes = rotations[:order].reshape(order, 9, -1).transpose(1, 0, 2)
     # p_A = p_AC − R_WA t_AC, term by term; q from q̇ = ½ q ⊗ (0, ω); v and ω as expanded.
