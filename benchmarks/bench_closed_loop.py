@@ -49,7 +49,7 @@ from fwemu_drake.run.fast import (
     fast_simulator,
     restart_fast_run,
 )
-from fwemu_drake.run.fast.compiled import _quiet_symbolic, _stateless, _variables
+from fwemu_drake.run.fast.compiled import quiet_symbolic, stateless_system, expression_variables
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
@@ -142,12 +142,12 @@ def controller_costs() -> dict:
 def _input_map_system(resolved):
     """The law's input map ``û = dfl_outputs(x_M, χ, R_WM, v …)`` as a stateless compiled system
     (input ``[x_M, χ, R_WM, law output]``, 35), for timing only."""
-    inputs, e = _variables(FAST_MULTICOPTER_OUTPUT_SIZE + DFL_INTERMEDIATES_SIZE, "in")
+    inputs, e = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE + DFL_INTERMEDIATES_SIZE, "in")
     extended = e[:EXTENDED_STATE_SIZE]
     x_M, chi = extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR]
     R_WM, law = e[FAST_MULTICOPTER_ROTATION], e[FAST_MULTICOPTER_OUTPUT_SIZE:]
-    with _quiet_symbolic():
-        return _stateless(inputs, dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)[0])
+    with quiet_symbolic():
+        return stateless_system(inputs, dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)[0])
 
 
 def both_modes() -> dict:

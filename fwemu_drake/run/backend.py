@@ -62,7 +62,7 @@ class ProgressReporter:
 def step_status(diagram: Diagram, stop: dict, t: float, failed: str | None,
                 progress: ProgressReporter) -> EventStatus:
     """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time)
-    and ``stop["time"]`` when :func:`~fwemu_drake.run.results.first_stop` gave a reason, else success
+    and ``stop["time"]`` when :func:`~fwemu_drake.run.results.crossed_limit` gave a reason, else success
     after reporting progress."""
     if failed:
         stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t

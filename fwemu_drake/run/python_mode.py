@@ -3,7 +3,7 @@
 This module owns :class:`PythonBackend` (``simulation_mode: python``): it
 builds :func:`~fwemu_drake.run.diagram.build_emulation_diagram`, integrates
 it with the scenario's ``SimulatorConfig`` under a monitor that applies
-:func:`~fwemu_drake.run.results.first_stop` after every step, and collects
+:func:`~fwemu_drake.run.results.crossed_limit` after every step, and collects
 the loggers.
 """
 
@@ -27,12 +27,12 @@ from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .backend import ProgressReporter, step_status
 from .diagram import EmulationDiagram, build_emulation_diagram
-from .results import RunLog, RunResult, finish_run, first_stop, run_cost
+from .results import RunLog, RunResult, finish_run, crossed_limit, run_cost
 
 
 def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
                    stop: dict) -> Callable[[Context], EventStatus]:
-    """Returns the per-step monitor of python mode: the run limits (:func:`first_stop`) and progress.
+    """Returns the per-step monitor of python mode: the run limits (:func:`crossed_limit`) and progress.
 
     On a crossed limit it records ``stop["reason"]`` (with the time) and
     ``stop["time"]`` and fails the step, which ends ``AdvanceTo``.
@@ -56,7 +56,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
             camera = camera_port.Eval(multicopter_context)[CAMERA_POSITION]
             error = float(np.linalg.norm(camera - p_AC))
         finite = bool(np.isfinite(x_A).all() and np.isfinite(x_M).all() and np.isfinite(chi).all())
-        failed = first_stop(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
+        failed = crossed_limit(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
                             airspeed)
         return step_status(diagram, stop, t, failed, progress)
 

@@ -1,7 +1,7 @@
 """What a run produces, whatever backend ran it: logs, stop reasons, metrics.
 
 This module owns :class:`RunLog`, :class:`RunResult`, :class:`SimulationStopped`,
-the run limits' checks (:func:`first_stop`, shared by every backend's per-step
+the run limits' checks (:func:`crossed_limit`, shared by every backend's per-step
 monitor) and :func:`compute_metrics`. No backend owns it; every backend
 returns these types.
 """
@@ -98,10 +98,10 @@ class RunResult:
 
 STOP_REASONS = ("diverged: a state became non-finite", "singular: thrust", "singular: gimbal roll",
                 "singular: aircraft airspeed", "diverged: camera position error")
-"""The stop checks, in the order :func:`first_stop` applies them (each message starts so)."""
+"""The stop checks, in the order :func:`crossed_limit` applies them (each message starts so)."""
 
 
-def first_stop(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float, gimbal_roll_rad: float,
+def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float, gimbal_roll_rad: float,
                camera_error_m: float, airspeed_m_s: float | None = None) -> str | None:
     """Returns why a run must stop at this integrator step, or None: the checks every backend applies.
 
@@ -141,7 +141,7 @@ def first_stop(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float
 
 
 def airspeed_stop(limits: RunLimits, airspeed_m_s: float) -> str | None:
-    """The airspeed part of :func:`first_stop`: why a run must stop at this aircraft airspeed (m/s), or None.
+    """The airspeed part of :func:`crossed_limit`: why a run must stop at this aircraft airspeed (m/s), or None.
     Fast mode applies it at every step of the aircraft's own flight."""
     if airspeed_m_s >= limits.min_airspeed_m_s:
         return None

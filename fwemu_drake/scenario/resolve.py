@@ -60,7 +60,10 @@ class ResolvedScenario:
         offset = np.asarray(offset_m, dtype=float).reshape(3)
         scenario = dataclasses.replace(self.scenario, multicopter=dataclasses.replace(
             self.scenario.multicopter, initial_position_offset_m=offset.tolist()))
-        return dataclasses.replace(self, scenario=scenario, start=_start(self, offset))
+        start = start_on_reference(self.aircraft_constants, self.multicopter, self.aircraft_initial_state,
+                                   self.pilot_inputs[:, 0], self.wind_W, self.aircraft_camera_lever_arm_m,
+                                   self.multicopter_camera_lever_arm_m, offset)
+        return dataclasses.replace(self, scenario=scenario, start=start)
 
 
 def pilot_schedule(scenario: Scenario, trim: TrimPoint) -> tuple[np.ndarray, np.ndarray]:
@@ -87,11 +90,13 @@ def pilot_schedule(scenario: Scenario, trim: TrimPoint) -> tuple[np.ndarray, np.
     return np.array(times), np.column_stack(inputs)
 
 
-def _start(resolved: "ResolvedScenario", offset_m: np.ndarray) -> InitialState:
-    extractor = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
-    reference = extractor(resolved.aircraft_initial_state, resolved.pilot_inputs[:, 0], resolved.wind_W)
-    return initial_state_on_reference(reference, resolved.multicopter, resolved.multicopter_camera_lever_arm_m,
-                                      offset_m)
+def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterParams, x_A: np.ndarray,
+                       u_A: np.ndarray, wind_W: np.ndarray, camera_lever_arm_A: np.ndarray,
+                       camera_lever_arm_M: np.ndarray, offset_m: np.ndarray) -> InitialState:
+    """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
+    ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference)."""
+    reference = FastCameraReference(constants, camera_lever_arm_A)(x_A, u_A, wind_W)
+    return initial_state_on_reference(reference, multicopter, camera_lever_arm_M, offset_m)
 
 
 def resolve(scenario: Scenario) -> ResolvedScenario:
@@ -110,12 +115,14 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     if scenario.aircraft.initial_speed_m_s is not None:
         x_A0[FW_VELOCITY] *= scenario.aircraft.initial_speed_m_s / trim.speed_m_s
     times, inputs = pilot_schedule(scenario, trim)
-    partial = ResolvedScenario(
-        scenario=scenario, aircraft=aircraft, aircraft_constants=fixed_wing_constants(aircraft),
-        multicopter=multicopter, trim=trim, aircraft_initial_state=x_A0, pilot_times=times, pilot_inputs=inputs,
-        wind_W=np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float),
-        aircraft_camera_lever_arm_m=np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float),
-        multicopter_camera_lever_arm_m=np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float),
-        feedback=feedback_coefficients_of(scenario.controller), start=None)
-    start = _start(partial, np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float))
-    return dataclasses.replace(partial, start=start)
+    constants = fixed_wing_constants(aircraft)
+    wind_W = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
+    lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
+    lever_M = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
+    start = start_on_reference(constants, multicopter, x_A0, inputs[:, 0], wind_W, lever_A, lever_M,
+                               np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float))
+    return ResolvedScenario(
+        scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
+        aircraft_initial_state=x_A0, pilot_times=times, pilot_inputs=inputs, wind_W=wind_W,
+        aircraft_camera_lever_arm_m=lever_A, multicopter_camera_lever_arm_m=lever_M,
+        feedback=feedback_coefficients_of(scenario.controller), start=start)

@@ -59,12 +59,12 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> Sym
     context.SetContinuousState(np.array([Expression(v) for v in x]))
     plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
     plant.get_wind_velocity_input_port().FixValue(context, np.asarray(wind_W, dtype=float))
-    with _quiet_symbolic():
+    with quiet_symbolic():
         dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
     return SymbolicVectorSystem(state=x, input=u, dynamics=dynamics, output=np.array([Expression(v) for v in x]))
 
 
-def _stateless(input: np.ndarray, output: np.ndarray) -> SymbolicVectorSystem:
+def stateless_system(input: np.ndarray, output: np.ndarray) -> SymbolicVectorSystem:
     """A SymbolicVectorSystem y = f(u). Drake's SymbolicVectorSystem demands a state whenever a
     Diagram asks for time derivatives, so this one carries one constant dummy state (ẋ = 0)."""
     dummy = MakeVectorVariable(1, "unused")
@@ -72,12 +72,12 @@ def _stateless(input: np.ndarray, output: np.ndarray) -> SymbolicVectorSystem:
                                 output=output)
 
 
-def _variables(n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
+def expression_variables(n: int, name: str) -> tuple[np.ndarray, np.ndarray]:
     variables = MakeVectorVariable(n, name)
     return variables, np.array([Expression(v) for v in variables])
 
 
-def _quiet_symbolic():
+def quiet_symbolic():
     """numpy's object ufuncs on Expressions leave the FPU 'invalid' flag set (no value is invalid)."""
     return np.errstate(invalid="ignore")
 
@@ -95,11 +95,11 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     and the derivatives of ``c2`` come from the polynomials (python mode computes
     the same from ``q_WA, ω_A, ω̇_A``), so the law converts no quaternion.
     """
-    side, eside = _variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
-    ref, eref = _variables(LAW_REFERENCE_SIZE, "ref")
+    side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
+    ref, eref = expression_variables(LAW_REFERENCE_SIZE, "ref")
     extended = eside[FAST_MULTICOPTER_EXTENDED]
     ex, echi, eR = extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR], eside[FAST_MULTICOPTER_ROTATION]
-    with _quiet_symbolic():
+    with quiet_symbolic():
         # The reference in its usual layout: the position and its first three derivatives zero and the
         # feedforward in the snap's slot give dfl_intermediates' command its exact value (law_reference);
         # the attitude slots are not read (the axes replace them).
@@ -108,7 +108,7 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
         reference[REF_ANGULAR_VELOCITY] = eref[LAW_REFERENCE_ANGULAR_VELOCITY]
         law = dfl_intermediates(ex, echi, reference, eR, eref[LAW_REFERENCE_AXES], resolved.multicopter,
                                 resolved.feedback, resolved.multicopter_camera_lever_arm_m)
-        return _stateless(np.concatenate([side, ref]), np.concatenate([law, eR]))
+        return stateless_system(np.concatenate([side, ref]), np.concatenate([law, eR]))
 
 
 def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorSystem:
@@ -123,10 +123,10 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
     of its own); output ``[x_M, χ, R_WM]``, a function of the state alone.
     """
     params = resolved.multicopter
-    state, estate = _variables(EXTENDED_STATE_SIZE, "x")
-    law, elaw = _variables(LAW_OUTPUT_SIZE, "v")
+    state, estate = expression_variables(EXTENDED_STATE_SIZE, "x")
+    law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
     ex, echi = estate[EXTENDED_MULTICOPTER], estate[EXTENDED_COMPENSATOR]
-    with _quiet_symbolic():
+    with quiet_symbolic():
         R_WM = rotation_matrix_from_unit_quaternion(ex[QUATERNION]).reshape(-1)
         u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params)[0]
         plant = MulticopterGimbalPlant(params, camera_lever_arm_m=resolved.multicopter_camera_lever_arm_m).ToSymbolic()

@@ -3,7 +3,7 @@
 This module owns :class:`FastBackend` (``simulation_mode: fast``): the
 reference polynomials (:mod:`fwemu_drake.run.fast.reference`), the compiled
 Diagram (:mod:`fwemu_drake.run.fast.diagram`), a per-step monitor that
-applies :func:`~fwemu_drake.run.results.first_stop` to the extended
+applies :func:`~fwemu_drake.run.results.crossed_limit` to the extended
 multicopter's state and the polynomial reference, and the post-processing
 that gives the logs python mode gives (the signals the compiled loop does not
 carry as ports, ``û`` and ``Δ_n``, from the controller's own functions).
@@ -46,7 +46,7 @@ from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
 from ..backend import ProgressReporter, step_status
-from ..results import RunLog, RunResult, finish_run, first_stop, run_cost
+from ..results import RunLog, RunResult, finish_run, crossed_limit, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 
@@ -58,7 +58,7 @@ airspeed checked at every multicopter step (:func:`fast_limits_monitor`)."""
 
 def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress: ProgressReporter,
                         stop: dict) -> Callable[[Context], EventStatus]:
-    """Returns fast mode's per-step monitor: python mode's checks (:func:`first_stop`) and progress.
+    """Returns fast mode's per-step monitor: python mode's checks (:func:`crossed_limit`) and progress.
 
     The multicopter's state is read from the compiled system's state vector in
     ``simulator``'s context, the aircraft camera's position from the
@@ -122,7 +122,7 @@ def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress
             with np.errstate(invalid="ignore"):
                 airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
                     AIR_DATA_AIRSPEED])
-        failed = first_stop(limits, weight, finite, values[thrust], values[roll], error, airspeed)
+        failed = crossed_limit(limits, weight, finite, values[thrust], values[roll], error, airspeed)
         return step_status(diagram, stop, t, failed, progress)
 
     return monitor
