@@ -48,16 +48,9 @@ TAYLOR_ORDER = 3
 the camera position to its fourth (the snap)."""
 
 
-def _cauchy(a: list, b: list, k: int) -> float:
-    """The k-th coefficient of the product of two series of Python floats."""
-    if k == 0:
-        return a[0] * b[0]
-    if k == 1:
-        return a[0] * b[1] + a[1] * b[0]
-    if k == 2:
-        return a[0] * b[2] + a[1] * b[1] + a[2] * b[0]
-    return a[0] * b[3] + a[1] * b[2] + a[2] * b[1] + a[3] * b[0] if k == 3 else sum(
-        a[i] * b[k - i] for i in range(k + 1))
+def _cauchy(a: list, b: list, k: int) -> object:
+    """The k-th coefficient of the product of two series (traced once by :func:`camera_velocity_series`)."""
+    return sum(a[i] * b[k - i] for i in range(k + 1))
 
 
 def _cross_coefficient(w: tuple, a: tuple, k: int) -> tuple[float, float, float]:

@@ -78,15 +78,6 @@ class HermiteSegments:
         return HermiteSegments(parts[0].knots, np.concatenate(padded, axis=1),
                                tuple(d for part in parts for d in part.row_degrees()))
 
-    @staticmethod
-    def concatenate(parts: list) -> "HermiteSegments":
-        """Consecutive segment sets (each starting at the knot where the one before ends) as one."""
-        if any(not np.isclose(a.knots[-1], b.knots[0], rtol=0.0, atol=1e-12) or a.row_degrees() != b.row_degrees()
-               for a, b in zip(parts, parts[1:])):
-            raise ValueError("HermiteSegments.concatenate needs consecutive segments with the same rows")
-        return HermiteSegments(np.concatenate([parts[0].knots] + [part.knots[1:] for part in parts[1:]]),
-                               np.concatenate([part.coefficients for part in parts]), parts[0].degrees)
-
     def values(self, t: np.ndarray, derivative: int = 0, from_left: bool = False) -> np.ndarray:
         """Values (rows, len(t)) of the polynomials or their ``derivative``-th derivative at the times ``t`` (s).
 
@@ -103,18 +94,27 @@ class HermiteSegments:
             result = result * s + c[..., j]
         return result.T
 
+    def segment_finder(self) -> Callable[[float], int]:
+        """A function ``t ↦`` the index of the segment holding ``t`` (s), on Python floats: on a break, the
+        segment that starts there; before the first or after the last, that segment."""
+        knots, last = self.knots.tolist(), len(self.knots) - 2
+
+        def segment_at(t: float) -> int:
+            return min(max(bisect.bisect_right(knots, t) - 1, 0), last)
+
+        return segment_at
+
     def point_evaluator(self, rows: slice) -> Callable[[float], list[float]]:
         """A function ``t ↦`` the values of some rows at one time ``t`` (s), on Python floats.
 
         For per-step checks: a bisection for the segment and Horner's rule on
         lists, without numpy's per-call cost. On a break, the segment that starts there.
         """
-        knots = self.knots.tolist()
+        segment_at, knots = self.segment_finder(), self.knots.tolist()
         segments = [[row[::-1] for row in segment] for segment in self.coefficients[:, rows].tolist()]
-        last = len(segments) - 1
 
         def evaluate(t: float) -> list[float]:
-            i = min(max(bisect.bisect_right(knots, t) - 1, 0), last)
+            i = segment_at(t)
             s = t - knots[i]
             values = []
             for reversed_row in segments[i]:

@@ -10,7 +10,6 @@ carry as ports, ``û`` and ``Δ_n``, from the controller's own functions).
 Everything runs on one thread: identical inputs give identical results.
 """
 
-import bisect
 import math
 import time
 from collections.abc import Callable
@@ -86,8 +85,7 @@ def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress
     near = np.zeros(len(knots) - 1, dtype=bool)
     near[np.searchsorted(knots, samples[~(sampled >= AIRSPEED_MARGIN * limits.min_airspeed_m_s)], "right") - 1] = True
     near[-1] |= bool(polynomials.flight_stop)
-    check_airspeed = near.tolist()
-    knot_list = knots.tolist()
+    check_airspeed, segment_at = near.tolist(), polynomials.values.segment_finder()
     vector = emulation.multicopter.GetMyContextFromRoot(simulator.get_context()).get_continuous_state_vector()
     config = resolved.scenario.simulator_config
     step = config.max_step_size if not config.use_error_control else math.nan
@@ -118,7 +116,7 @@ def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress
             tx, ty, tz = camera_target(t)
             error = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2)
         airspeed = None
-        if check_airspeed[min(max(bisect.bisect_right(knot_list, t) - 1, 0), len(check_airspeed) - 1)]:
+        if check_airspeed[segment_at(t)]:
             with np.errstate(invalid="ignore"):
                 airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
                     AIR_DATA_AIRSPEED])
