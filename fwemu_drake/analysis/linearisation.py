@@ -69,6 +69,16 @@ def hover_reference(altitude_m: float = 10.0, camera_pitch_rad: float = 0.3) -> 
     return reference
 
 
+def _flight_at(resolved: ResolvedScenario, time_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(x_A, u_A, v_MC)`` of a scenario's aircraft at ``time_s`` (s) of its flight (flown by
+    :func:`~fwemu_drake.run.diagram.fly_aircraft` at accuracy 1e-10)."""
+    x_A = fly_aircraft(resolved, [time_s])[:, 0]
+    u_A = resolved.pilot_input_at(time_s)
+    reference = camera_reference(x_A, u_A, resolved.wind_W, resolved.aircraft_constants,
+                                 resolved.aircraft_camera_lever_arm_m)
+    return x_A, u_A, reference
+
+
 def frozen_at(resolved: ResolvedScenario, time_s: float) -> ResolvedScenario:
     """The scenario frozen at ``time_s`` of its own flight, for linearisation.
 
@@ -76,10 +86,7 @@ def frozen_at(resolved: ResolvedScenario, time_s: float) -> ResolvedScenario:
     at accuracy 1e-10), the pilot's input held at its value then, the
     multicopter started on the camera reference there (no offset).
     """
-    x_A = fly_aircraft(resolved, [time_s])[:, 0]
-    u_A = resolved.pilot_input_at(time_s)
-    reference = camera_reference(x_A, u_A, resolved.wind_W, resolved.aircraft_constants,
-                                 resolved.aircraft_camera_lever_arm_m)
+    x_A, u_A, reference = _flight_at(resolved, time_s)
     start = initial_state_on_reference(reference, resolved.multicopter, resolved.multicopter_camera_lever_arm_m)
     end = resolved.scenario.duration_s
     return dataclasses.replace(resolved, aircraft_initial_state=x_A, pilot_times=np.array([0.0, end]),
@@ -88,9 +95,7 @@ def frozen_at(resolved: ResolvedScenario, time_s: float) -> ResolvedScenario:
 
 def scenario_reference(resolved: ResolvedScenario, time_s: float) -> np.ndarray:
     """The camera reference ``v_MC`` (25) of a scenario's aircraft at ``time_s`` (s) of its flight."""
-    frozen = frozen_at(resolved, time_s)
-    return camera_reference(frozen.aircraft_initial_state, frozen.pilot_inputs[:, 0], frozen.wind_W,
-                            frozen.aircraft_constants, frozen.aircraft_camera_lever_arm_m)
+    return _flight_at(resolved, time_s)[2]
 
 
 def _markov_check(point: str, linear: LinearSystem, tolerance: float) -> BrunovskyResult:
