@@ -97,7 +97,7 @@ def _cmd_trim(args: argparse.Namespace) -> int:
     from .layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION, FW_VELOCITY
     from .models.fixed_wing import trim_level_flight
     from .models.params import load_fixed_wing_params
-    from .run.diagram import fly_aircraft
+    from .run.aircraft import fly_aircraft
     from .scenario import load_scenario, resolve
 
     if not (math.isfinite(args.duration) and args.duration >= 0):

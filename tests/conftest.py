@@ -7,7 +7,7 @@ import pytest
 
 from fwemu_drake.models.fixed_wing import fixed_wing_constants
 from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_params
-from fwemu_drake.run.diagram import fly_aircraft
+from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.scenario import load_scenario, resolve
 
 ROOT = Path(__file__).resolve().parents[1]

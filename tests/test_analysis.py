@@ -10,7 +10,7 @@ import pytest
 from pydrake.symbolic import Evaluate
 
 from conftest import ROOT
-from fwemu_drake.run.diagram import fly_aircraft
+from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.analysis import linearisation
 from fwemu_drake.analysis import relative_degree as analysis

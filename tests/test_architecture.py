@@ -1,7 +1,6 @@
 """The package's shape: an import DAG, small files, named layouts, imports at module level."""
 
 import ast
-from pathlib import Path
 
 import pytest
 
@@ -83,9 +82,8 @@ def test_lower_layers_import_nothing_above_them():
 
     graph = {module: _imports(module, tree) for module, tree in _trees().items()}
     upward = [(module, target) for module, targets in graph.items() for target in targets
-              if layer(target) > layer(module) and not (parts := module.split(".")) == ["fwemu_drake"]
-              and not (layer(module) == rank["run"] and layer(target) == rank["viz"]
-                       and target == "fwemu_drake.viz.plotting")]
+              if module != "fwemu_drake" and layer(target) > layer(module)
+              and not (layer(module) == rank["run"] and target == "fwemu_drake.viz.plotting")]
     assert not upward, upward
 
 

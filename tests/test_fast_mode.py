@@ -13,16 +13,10 @@ from fwemu_drake.models.camera_reference import FastCameraReference, camera_refe
 from fwemu_drake.models.dfl import ControllerGains, feedback_coefficients_of
 from fwemu_drake.numerics.hermite import HermiteSegments, hermite_matrix
 from fwemu_drake.run.diagram import build_emulation_diagram
-from fwemu_drake.run.fast import (
-    FastBackend,
-    advance_fast,
-    build_reference_polynomials,
-    fast_simulator,
-    restart_fast_run,
-)
+from fwemu_drake.run.fast import advance_fast, fast_simulator, restart_fast_run
 from fwemu_drake.run.fast.reference import knot_times, law_reference
 from fwemu_drake.run.results import TIMING_FIELDS, SimulationStopped
-from fwemu_drake.run.simulate import run_scenario, simulate
+from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
 

@@ -15,7 +15,7 @@ from fwemu_drake.models.fixed_wing import fixed_wing_constants, fixed_wing_state
 from fwemu_drake.models.params import AeroCoefficients, load_fixed_wing_params
 from fwemu_drake.numerics.jets import Jet
 from fwemu_drake.numerics.rotation import cross, rotation_matrix_from_quaternion
-from fwemu_drake.run.fast.compiled import symbolic_aircraft_system
+from fwemu_drake.run.aircraft import symbolic_aircraft_system
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,6 @@
 """Reference extractor: exact derivatives against high-order finite differences of a fine simulation."""
 
 import numpy as np
-import pytest
 
 from conftest import LEVER
 from fwemu_drake.models.camera_reference import camera_reference

@@ -41,7 +41,8 @@ from ..models.camera_reference import camera_reference
 from ..models.dfl import initial_state_on_reference
 from ..models.params import MulticopterParams
 from ..numerics.rotation import quaternion_about_y
-from ..run.diagram import build_emulation_diagram, connect_multicopter_side, fly_aircraft
+from ..run.aircraft import fly_aircraft
+from ..run.diagram import build_emulation_diagram, connect_multicopter_side
 from ..scenario.resolve import ResolvedScenario
 from ..systems import DflController, DynamicCompensator, LinearisingOutputs, MulticopterGimbalPlant
 
@@ -71,7 +72,7 @@ def hover_reference(altitude_m: float = 10.0, camera_pitch_rad: float = 0.3) -> 
 
 def _flight_at(resolved: ResolvedScenario, time_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(x_A, u_A, v_MC)`` of a scenario's aircraft at ``time_s`` (s) of its flight (flown by
-    :func:`~fwemu_drake.run.diagram.fly_aircraft` at accuracy 1e-10)."""
+    :func:`~fwemu_drake.run.aircraft.fly_aircraft` at accuracy 1e-10)."""
     x_A = fly_aircraft(resolved, [time_s])[:, 0]
     u_A = resolved.pilot_input_at(time_s)
     reference = camera_reference(x_A, u_A, resolved.wind_W, resolved.aircraft_constants,
@@ -82,7 +83,7 @@ def _flight_at(resolved: ResolvedScenario, time_s: float) -> tuple[np.ndarray, n
 def frozen_at(resolved: ResolvedScenario, time_s: float) -> ResolvedScenario:
     """The scenario frozen at ``time_s`` of its own flight, for linearisation.
 
-    The aircraft at its state then (flown by :func:`~fwemu_drake.run.diagram.fly_aircraft`
+    The aircraft at its state then (flown by :func:`~fwemu_drake.run.aircraft.fly_aircraft`
     at accuracy 1e-10), the pilot's input held at its value then, the
     multicopter started on the camera reference there (no offset).
     """

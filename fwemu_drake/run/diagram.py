@@ -1,16 +1,15 @@
-"""Builders that wire the blocks into Drake Diagrams (python mode's closed loop, the aircraft alone).
+"""Builders that wire the blocks into python mode's closed-loop Diagram.
 
 This module owns :func:`build_emulation_diagram` (the closed-loop emulation
 of a scenario, every subsystem named, one logger per signal), its pieces
 for users who wire their own (:func:`connect_multicopter_side`), the start
-on the reference in a context (:func:`set_initial_conditions`) and
-:func:`fly_aircraft` (the aircraft alone under the scenario's pilot).
+on the reference in a context (:func:`set_initial_conditions`). The aircraft
+alone is :mod:`fwemu_drake.run.aircraft`.
 """
 
 import dataclasses
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
@@ -156,27 +155,3 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     emulation.fixed_wing.GetMyMutableContextFromRoot(context).SetContinuousState(x_A)
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
     emulation.compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)
-
-
-def fly_aircraft(resolved: ResolvedScenario, times: np.ndarray, accuracy: float = 1e-10) -> np.ndarray:
-    """The aircraft alone under the scenario's pilot and wind: its states (13, len(times)) at increasing times (s).
-
-    One run of error-controlled RK5 at ``accuracy`` (relative), stopping at each
-    of ``times``.
-    """
-    builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot_times, resolved.pilot_inputs))
-    wind = builder.AddNamedSystem("wind", ConstantVectorSource(resolved.wind_W))
-    plant = builder.AddNamedSystem("fixed_wing", FixedWingPlant(resolved.aircraft,
-                                                                default_state=resolved.aircraft_initial_state))
-    builder.Connect(pilot.get_aircraft_control_output_port(), plant.get_control_input_port())
-    builder.Connect(wind.get_output_port(), plant.get_wind_velocity_input_port())
-    simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=accuracy,
-                                         max_step_size=0.1), simulator)
-    context = plant.GetMyContextFromRoot(simulator.get_context())
-    states = []
-    for t in np.atleast_1d(times):
-        simulator.AdvanceTo(float(t))
-        states.append(context.get_continuous_state_vector().CopyToVector())
-    return np.column_stack(states)

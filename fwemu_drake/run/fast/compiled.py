@@ -1,7 +1,7 @@
 """Fast mode's compiled systems: the blocks' own equations as Drake ``SymbolicVectorSystem`` s.
 
-This module owns the compiled forms that Drake evaluates in C++: the aircraft
-alone (:func:`symbolic_aircraft_system`, from the plant's ``ToSymbolic()``),
+This module owns the compiled forms of the multicopter side that Drake
+evaluates in C++ (the aircraft's is :func:`fwemu_drake.run.aircraft.symbolic_aircraft_system`):
 the controller's law up to the new input ``v`` (:func:`symbolic_controller_law`,
 :func:`~fwemu_drake.models.dfl.dfl_intermediates` on Expressions) and the
 extended multicopter (:func:`symbolic_extended_multicopter`: the plant's and
@@ -23,9 +23,6 @@ from ...layouts import (
     FAST_MULTICOPTER_EXTENDED,
     FAST_MULTICOPTER_OUTPUT_SIZE,
     FAST_MULTICOPTER_ROTATION,
-    FIXED_WING_CONTROL_SIZE,
-    FIXED_WING_STATE_SIZE,
-    FW_QUATERNION,
     INPUT_GIMBAL_RATE,
     INPUT_THRUST_ACCEL,
     INPUT_TORQUE,
@@ -41,27 +38,9 @@ from ...layouts import (
     REF_SNAP,
 )
 from ...models.dfl import dfl_intermediates, dfl_outputs
-from ...models.params import FixedWingParams
 from ...numerics.rotation import rotation_matrix_from_unit_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ...systems import DynamicCompensator, FixedWingPlant, MulticopterGimbalPlant
-
-
-def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> SymbolicVectorSystem:
-    """The aircraft plant as a SymbolicVectorSystem (input ``u_A``, output the state)."""
-    x = MakeVectorVariable(FIXED_WING_STATE_SIZE, "xA")
-    u = MakeVectorVariable(FIXED_WING_CONTROL_SIZE, "uA")
-    # Any default state will do (the variables replace it); giving one spares the plant its trim solve.
-    level = np.zeros(FIXED_WING_STATE_SIZE)
-    level[FW_QUATERNION] = [1.0, 0.0, 0.0, 0.0]
-    plant = FixedWingPlant(params, default_state=level).ToSymbolic()
-    context = plant.CreateDefaultContext()
-    context.SetContinuousState(np.array([Expression(v) for v in x]))
-    plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
-    plant.get_wind_velocity_input_port().FixValue(context, np.asarray(wind_W, dtype=float))
-    with quiet_symbolic():
-        dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
-    return SymbolicVectorSystem(state=x, input=u, dynamics=dynamics, output=np.array([Expression(v) for v in x]))
+from ...systems import DynamicCompensator, MulticopterGimbalPlant
 
 
 def stateless_system(input: np.ndarray, output: np.ndarray) -> SymbolicVectorSystem:

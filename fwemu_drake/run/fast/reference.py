@@ -17,29 +17,22 @@ import math
 import time
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.trajectories import PiecewisePolynomial
 
 from ...layouts import (
-    AIR_DATA_AIRSPEED,
     BODY_ANGULAR_VELOCITY,
     BODY_VELOCITY,
     FW_QUATERNION,
-    FW_VELOCITY,
     REF_POSITION_DERIVATIVES,
     REFERENCE_ATTITUDE,
     ref_position_derivative,
 )
-from ...models.aerodynamics import air_data_of_state
 from ...models.camera_reference import FastCameraReference
 from ...models.dfl import FeedbackCoefficients
 from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
-from ...systems import PilotSchedule
-from ..results import STOP_REASONS, airspeed_stop
-from .compiled import symbolic_aircraft_system
+from ..aircraft import fly_to_knots
 
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
@@ -168,76 +161,6 @@ def _sorted_distinct(values: np.ndarray) -> np.ndarray:
     """Sorted, repeats removed (``np.unique`` without the ~15 ms it costs on its first call)."""
     values = np.sort(values)
     return values[np.r_[True, np.diff(values) > 0.0]]
-
-
-@dataclasses.dataclass
-class AircraftFlight:
-    """The aircraft's states at the knots it was flown to, and why it stopped early (if it did)."""
-
-    knots: np.ndarray
-    """The knot times flown (s); the last is where the flight stopped if it stopped early."""
-    states: np.ndarray
-    """``x_A`` (13, len(knots)) at the knots."""
-    stop: str = ""
-    """Why the flight stopped before the run's end (no time); empty if it did not."""
-
-
-def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float) -> AircraftFlight:
-    """Flies the aircraft alone (compiled) through ``knots`` (s) by error-controlled RK5 at ``aircraft_accuracy``.
-
-    Not the scenario's integrator: Hermite data must lie on one smooth
-    trajectory, and a low-order trajectory's local errors, divided by ``h⁴`` in
-    the snap, would dominate it. A monitor checks every integrator step for a
-    non-finite state or an airspeed below ``limits.min_airspeed_m_s`` (where
-    the aerodynamic model is singular); the flight then ends at that step.
-    """
-    limits = resolved.scenario.limits
-    builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot_times, resolved.pilot_inputs))
-    aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(resolved.aircraft, resolved.wind_W))
-    builder.Connect(pilot.get_aircraft_control_output_port(), aircraft.get_input_port())
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    knot_period = float(np.max(np.diff(knots))) if len(knots) > 1 else resolved.scenario.duration_s
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
-                                         max_step_size=knot_period), simulator)
-    context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    context.SetContinuousState(resolved.aircraft_initial_state)
-    stop: dict = {}
-
-    state, wind = context.get_continuous_state_vector(), resolved.wind_W
-    calm = not np.any(wind)
-    last_finite: list = [0.0, resolved.aircraft_initial_state.copy()]  # the last step's time and state
-
-    def monitor(root_context):
-        x = state.CopyToVector()
-        if not np.isfinite(x).all():
-            stop["reason"] = STOP_REASONS[0]
-        else:
-            last_finite[:] = [root_context.get_time(), x]
-            v = x[FW_VELOCITY]  # in a calm, the airspeed is the speed
-            airspeed = math.sqrt(v @ v) if calm else float(air_data_of_state(x, wind)[AIR_DATA_AIRSPEED])
-            stop_reason = airspeed_stop(limits, airspeed)
-            if stop_reason is None:
-                return EventStatus.Succeeded()
-            stop["reason"] = stop_reason
-        return EventStatus.Failed(diagram, stop["reason"])
-
-    simulator.set_monitor(monitor)
-    flown, states = [float(knots[0])], [resolved.aircraft_initial_state.copy()]
-    for t in knots[1:]:
-        try:
-            simulator.AdvanceTo(float(t))
-        except RuntimeError as e:
-            stop.setdefault("reason", f"the integrator failed: {e}")
-        if stop:  # the flight ends at its last finite step (the failing one itself, at an airspeed stop)
-            if last_finite[0] > flown[-1]:
-                flown.append(last_finite[0])
-                states.append(last_finite[1])
-            break
-        flown.append(simulator.get_context().get_time())
-        states.append(state.CopyToVector())
-    return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""))
 
 
 def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float = 0.2,

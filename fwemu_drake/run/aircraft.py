@@ -1,0 +1,130 @@
+"""The aircraft alone, compiled and flown under a scenario's pilot and wind.
+
+This module owns :func:`symbolic_aircraft_system` (the plant's ``ToSymbolic()``
+dynamics as a ``SymbolicVectorSystem``), :func:`fly_to_knots` (the flight
+fast mode's reference is fitted to, stopping at its knots and at the airspeed
+limit) and :func:`fly_aircraft` (the aircraft's states at given times, for the
+analysis, the command line and tests).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.symbolic import Expression, MakeVectorVariable
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import SymbolicVectorSystem
+
+from ..layouts import AIR_DATA_AIRSPEED, FIXED_WING_CONTROL_SIZE, FIXED_WING_STATE_SIZE, FW_QUATERNION, FW_VELOCITY
+from ..models.aerodynamics import air_data_of_state
+from ..models.params import FixedWingParams
+from ..scenario.resolve import ResolvedScenario
+from ..systems import FixedWingPlant, PilotSchedule
+from .results import STOP_REASONS, SimulationStopped, airspeed_stop
+
+
+def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> SymbolicVectorSystem:
+    """The aircraft plant as a SymbolicVectorSystem (input ``u_A``, output the state)."""
+    x = MakeVectorVariable(FIXED_WING_STATE_SIZE, "xA")
+    u = MakeVectorVariable(FIXED_WING_CONTROL_SIZE, "uA")
+    # Any default state will do (the variables replace it); giving one spares the plant its trim solve.
+    level = np.zeros(FIXED_WING_STATE_SIZE)
+    level[FW_QUATERNION] = [1.0, 0.0, 0.0, 0.0]
+    plant = FixedWingPlant(params, default_state=level).ToSymbolic()
+    context = plant.CreateDefaultContext()
+    context.SetContinuousState(np.array([Expression(v) for v in x]))
+    plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
+    plant.get_wind_velocity_input_port().FixValue(context, np.asarray(wind_W, dtype=float))
+    with np.errstate(invalid="ignore"):  # numpy's ufuncs on Expressions leave the FPU flag set
+        dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
+    return SymbolicVectorSystem(state=x, input=u, dynamics=dynamics, output=np.array([Expression(v) for v in x]))
+
+
+
+@dataclasses.dataclass
+class AircraftFlight:
+    """The aircraft's states at the knots it was flown to, and why it stopped early (if it did)."""
+
+    knots: np.ndarray
+    """The knot times flown (s); the last is where the flight stopped if it stopped early."""
+    states: np.ndarray
+    """``x_A`` (13, len(knots)) at the knots."""
+    stop: str = ""
+    """Why the flight stopped before the run's end (no time); empty if it did not."""
+
+
+def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float) -> AircraftFlight:
+    """Flies the aircraft alone (compiled) through ``knots`` (s, increasing, the first 0) by error-controlled
+    RK5 at ``aircraft_accuracy`` (relative), under the scenario's pilot and wind.
+
+    A monitor checks every integrator step for a non-finite state or an
+    airspeed below ``limits.min_airspeed_m_s`` (where the aerodynamic model is
+    singular); the flight then ends at its last finite step.
+    """
+    limits = resolved.scenario.limits
+    builder = DiagramBuilder()
+    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot_times, resolved.pilot_inputs))
+    aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(resolved.aircraft, resolved.wind_W))
+    builder.Connect(pilot.get_aircraft_control_output_port(), aircraft.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    knot_period = float(np.max(np.diff(knots))) if len(knots) > 1 else resolved.scenario.duration_s
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
+                                         max_step_size=knot_period), simulator)
+    context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    context.SetContinuousState(resolved.aircraft_initial_state)
+    stop: dict = {}
+
+    state, wind = context.get_continuous_state_vector(), resolved.wind_W
+    calm = not np.any(wind)
+    last_finite: list = [0.0, resolved.aircraft_initial_state.copy()]  # the last step's time and state
+
+    def monitor(root_context):
+        x = state.CopyToVector()
+        if not np.isfinite(x).all():
+            stop["reason"] = STOP_REASONS[0]
+        else:
+            last_finite[:] = [root_context.get_time(), x]
+            v = x[FW_VELOCITY]  # in a calm, the airspeed is the speed
+            airspeed = math.sqrt(v @ v) if calm else float(air_data_of_state(x, wind)[AIR_DATA_AIRSPEED])
+            stop_reason = airspeed_stop(limits, airspeed)
+            if stop_reason is None:
+                return EventStatus.Succeeded()
+            stop["reason"] = stop_reason
+        return EventStatus.Failed(diagram, stop["reason"])
+
+    simulator.set_monitor(monitor)
+    flown, states = [float(knots[0])], [resolved.aircraft_initial_state.copy()]
+    for t in knots[1:]:
+        try:
+            simulator.AdvanceTo(float(t))
+        except RuntimeError as e:
+            stop.setdefault("reason", f"the integrator failed: {e}")
+        if stop:  # the flight ends at its last finite step (the failing one itself, at an airspeed stop)
+            if last_finite[0] > flown[-1]:
+                flown.append(last_finite[0])
+                states.append(last_finite[1])
+            break
+        flown.append(simulator.get_context().get_time())
+        states.append(state.CopyToVector())
+    return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""))
+
+
+def fly_aircraft(resolved: ResolvedScenario, times: np.ndarray, accuracy: float = 1e-10) -> np.ndarray:
+    """The aircraft alone under the scenario's pilot and wind: its states (13, len(times)) at increasing times (s).
+
+    One :func:`fly_to_knots` flight of error-controlled RK5 at ``accuracy`` (relative), stopping at each of
+    ``times``.
+
+    Raises:
+        SimulationStopped: the flight stopped (its airspeed limit, a non-finite state) before the last time.
+    """
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    later = times[times > 0.0]
+    flight = fly_to_knots(resolved, np.concatenate([[0.0], later]), accuracy)
+    if flight.stop:
+        t = float(flight.knots[-1])
+        raise SimulationStopped(f"{flight.stop} at t = {t:.4f} s, flying the aircraft alone", t)
+    at_start = [resolved.aircraft_initial_state] * (len(times) - len(later))
+    return np.column_stack([*at_start, flight.states[:, 1:]])
