@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import (
     LogVectorOutput,
     Multiplexer,
@@ -39,6 +39,9 @@ class FastEmulation:
     logger: VectorLogSink
     """Logs ``[multicopter output, controller output]`` every ``log_period_s`` (the reference's values
     at the log times come from ``polynomials.values``)."""
+    step_logger: VectorLogSink
+    """Logs the multicopter's output at initialisation and after every integrator step (what fast mode's
+    limit checks read; the backend clears it as it goes)."""
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
     source: TrajectorySource
@@ -85,10 +88,13 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     logger = LogVectorOutput(mux([port for _, port in logged]), builder, publish_period=resolved.scenario.log_period_s)
     offsets = np.cumsum([0] + [port.size() for _, port in logged])
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
+    step_logger = builder.AddNamedSystem("step_logger", VectorLogSink(multicopter.get_output_port().size(),
+                                                                      {TriggerType.kPerStep}))
+    builder.Connect(multicopter.get_output_port(), step_logger.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"emulation_{resolved.scenario.name}_fast")
     whole = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
-    return FastEmulation(diagram, multicopter, controller, logger, log_rows, source, law_curves, law_trajectory,
+    return FastEmulation(diagram, multicopter, controller, logger, step_logger, log_rows, source, law_curves, law_trajectory,
                          resolved, polynomials, whole)
 
 
@@ -123,6 +129,7 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, resolved: R
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(
         np.concatenate([resolved.start.multicopter, resolved.start.compensator]))
     emulation.logger.FindMutableLog(context).Clear()
+    emulation.step_logger.FindMutableLog(context).Clear()
     simulator.Initialize()
 
 

@@ -2,9 +2,10 @@
 
 This module owns :class:`FastBackend` (``simulation_mode: fast``): the
 reference polynomials (:mod:`fwemu_drake.run.fast.reference`), the compiled
-Diagram (:mod:`fwemu_drake.run.fast.diagram`), a per-step monitor that
-applies :func:`~fwemu_drake.run.results.crossed_limit` to the extended
-multicopter's state and the polynomial reference, and the post-processing
+Diagram (:mod:`fwemu_drake.run.fast.diagram`), the per-step checks
+(:class:`FastLimitChecks`: :func:`~fwemu_drake.run.results.crossed_limit` on
+the extended multicopter's state after every integrator step, recorded in C++
+and checked in numpy a chunk of the run at a time), and the post-processing
 that gives the logs python mode gives (the signals the compiled loop does not
 carry as ports, ``û`` and ``Δ_n``, from the controller's own functions).
 Everything runs on one thread: identical inputs give identical results.
@@ -12,11 +13,8 @@ Everything runs on one thread: identical inputs give identical results.
 
 import math
 import time
-from collections.abc import Callable
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Context, EventStatus
 
 from ...layouts import (
     AIR_DATA_AIRSPEED,
@@ -44,7 +42,7 @@ from ...models.dfl import dfl_outputs
 from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ..backend import ProgressReporter, step_status
+from ..backend import ProgressReporter
 from ..results import RunLog, RunResult, finish_run, crossed_limit, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
@@ -52,78 +50,81 @@ from .reference import ReferencePolynomials, build_reference_polynomials
 
 AIRSPEED_MARGIN = 1.5
 """Segments whose sampled airspeed comes below this factor times ``limits.min_airspeed_m_s`` get the
-airspeed checked at every multicopter step (:func:`fast_limits_monitor`)."""
+airspeed checked at every multicopter step (:class:`FastLimitChecks`)."""
+
+CHECK_EVERY_LOG_SAMPLES = 50
+"""Fast mode advances this many log periods at a time, then checks the steps it took
+(:meth:`FastBackend.simulate`); the log times end integrator steps anyway, so the chunks change no step."""
 
 
-def fast_limits_monitor(emulation: FastEmulation, simulator: Simulator, progress: ProgressReporter,
-                        stop: dict) -> Callable[[Context], EventStatus]:
-    """Returns fast mode's per-step monitor: python mode's checks (:func:`crossed_limit`) and progress.
+class FastLimitChecks:
+    """Python mode's per-step checks (:func:`crossed_limit`) on a batch of fast mode's integrator steps.
 
-    The multicopter's state is read from the compiled system's state vector in
-    ``simulator``'s context, the aircraft camera's position from the
-    polynomials: precomputed on the step grid of a fixed-step integrator,
-    by Horner's rule on floats at any other time. The aircraft's airspeed was
-    checked at every step of its own flight; the multicopter's steps check it
-    again, from the state polynomial, on every segment where it comes within
+    Fast mode's per-step logger (:attr:`~fwemu_drake.run.fast.diagram.FastEmulation.step_logger`)
+    records the extended multicopter's output after every integrator step, in
+    C++; this class applies the checks to those records in numpy, one chunk of
+    the run at a time, and finds the first step that crossed a limit, with the
+    reason :func:`crossed_limit` gives there. The aircraft camera's position
+    comes from the polynomials. The aircraft's airspeed was checked at every
+    step of its own flight; the multicopter's steps check it again, from the
+    state polynomial, on every segment where it comes within
     :data:`AIRSPEED_MARGIN` of ``limits.min_airspeed_m_s`` (sampled at the log
     period) and on the segment where the flight stopped, so that a dip below
     the limit between two of the flight's steps stops the run where python
-    mode stops it. On a crossed limit it records ``stop["reason"]`` and
-    ``stop["time"]`` and fails the step.
+    mode stops it.
     """
-    resolved, diagram, polynomials = emulation.resolved, emulation.diagram, emulation.polynomials
-    limits, params = resolved.scenario.limits, resolved.multicopter
-    weight = params.mass_kg * params.gravity_m_s2
-    lever = resolved.multicopter_camera_lever_arm_m
-    has_lever = bool(np.any(lever != 0.0))
-    camera_position_at = polynomials.values.point_evaluator(REF_POSITION)
-    aircraft_state_at = polynomials.state_segments.point_evaluator(slice(None))
-    knots = polynomials.knot_times
-    samples = np.arange(0.0, polynomials.end_s, resolved.scenario.log_period_s)
-    with np.errstate(invalid="ignore"):
-        sampled = air_data_of_state(polynomials.aircraft_states_at(samples), resolved.wind_W)[AIR_DATA_AIRSPEED]
-    near = np.zeros(len(knots) - 1, dtype=bool)
-    near[np.searchsorted(knots, samples[~(sampled >= AIRSPEED_MARGIN * limits.min_airspeed_m_s)], "right") - 1] = True
-    near[-1] |= bool(polynomials.flight_stop)
-    check_airspeed, segment_at = near.tolist(), polynomials.values.segment_finder()
-    vector = emulation.multicopter.GetMyContextFromRoot(simulator.get_context()).get_continuous_state_vector()
-    config = resolved.scenario.simulator_config
-    step = config.max_step_size if not config.use_error_control else math.nan
-    on_grid = []
-    if math.isfinite(step):
-        grid = np.arange(0, int(polynomials.end_s / step) + 2) * step
-        targets = polynomials.values.rows(REF_POSITION).values(np.minimum(grid, polynomials.end_s))
-        on_grid = [tuple(target) for target in targets.T.tolist()]
-    isfinite, position, thrust, roll = math.isfinite, POSITION, EXTENDED_THRUST, GIMBAL_ROLL
 
-    def camera_target(t: float) -> tuple:
-        if on_grid:
-            k = int(t / step + 0.5)
-            if k < len(on_grid) and abs(t - k * step) <= 1e-9 * max(1.0, t):
-                return on_grid[k]
-        return camera_position_at(t)
+    def __init__(self, emulation: FastEmulation):
+        resolved, polynomials = emulation.resolved, emulation.polynomials
+        self.resolved, self.polynomials = resolved, polynomials
+        self.limits, params = resolved.scenario.limits, resolved.multicopter
+        self.weight_N = params.mass_kg * params.gravity_m_s2
+        self.lever = resolved.multicopter_camera_lever_arm_m
+        self.camera_position = polynomials.values.rows(REF_POSITION)
+        knots = polynomials.knot_times
+        samples = np.arange(0.0, polynomials.end_s, resolved.scenario.log_period_s)
+        with np.errstate(invalid="ignore"):
+            sampled = air_data_of_state(polynomials.aircraft_states_at(samples), resolved.wind_W)[AIR_DATA_AIRSPEED]
+        near = np.zeros(len(knots) - 1, dtype=bool)
+        low = samples[~(sampled >= AIRSPEED_MARGIN * self.limits.min_airspeed_m_s)]
+        near[np.searchsorted(knots, low, "right") - 1] = True
+        near[-1] |= bool(polynomials.flight_stop)
+        self.check_airspeed = near
 
-    def monitor(root_context):
-        t = root_context.get_time()
-        x = vector.CopyToVector()
-        values = x.tolist()
-        finite = all(map(isfinite, values))
-        error = math.nan
-        if finite:
-            px, py, pz = values[position]
-            if has_lever:
-                px, py, pz = (np.array([px, py, pz]) + rotation_matrix_from_quaternion(x[QUATERNION]) @ lever).tolist()
-            tx, ty, tz = camera_target(t)
-            error = math.sqrt((px - tx) ** 2 + (py - ty) ** 2 + (pz - tz) ** 2)
-        airspeed = None
-        if check_airspeed[segment_at(t)]:
-            with np.errstate(invalid="ignore"):
-                airspeed = float(air_data_of_state(np.array(aircraft_state_at(t)), resolved.wind_W)[
-                    AIR_DATA_AIRSPEED])
-        failed = crossed_limit(limits, weight, finite, values[thrust], values[roll], error, airspeed)
-        return step_status(diagram, stop, t, failed, progress)
+    def first_crossing(self, t: np.ndarray, outputs: np.ndarray) -> tuple[str, float] | None:
+        """The first of the steps that crossed a limit: ``(reason, t)``, or None.
 
-    return monitor
+        Args:
+            t: the steps' end times (s), increasing.
+            outputs: the extended multicopter's output after each of them, in columns
+                (:data:`~fwemu_drake.layouts.FAST_MULTICOPTER_OUTPUT_SIZE`, len(t)).
+        """
+        if len(t) == 0:
+            return None
+        limits, polynomials = self.limits, self.polynomials
+        x = outputs[FAST_MULTICOPTER_EXTENDED]
+        with np.errstate(all="ignore"):  # a diverged step is what this finds
+            finite = np.isfinite(x).all(axis=0)
+            camera = x[POSITION] + np.einsum("ijk,j->ik", rotation_matrix_from_quaternion(x[QUATERNION]), self.lever)
+            error = np.sqrt(((camera - self.camera_position.values(t)) ** 2).sum(axis=0))
+            segments = np.clip(np.searchsorted(polynomials.knot_times, t, "right") - 1, 0,
+                               len(polynomials.knot_times) - 2)
+            airspeed = np.full(len(t), np.inf)
+            checked = self.check_airspeed[segments]
+            if checked.any():
+                airspeed[checked] = air_data_of_state(polynomials.aircraft_states_at(t[checked]),
+                                                      self.resolved.wind_W)[AIR_DATA_AIRSPEED]
+            suspect = (~finite | ~np.isfinite(error) | (checked & ~np.isfinite(airspeed))
+                       | (x[EXTENDED_THRUST] / self.weight_N < limits.min_thrust_to_weight)
+                       | (np.abs(np.cos(x[GIMBAL_ROLL])) < limits.min_abs_cos_gimbal_roll)
+                       | (airspeed < limits.min_airspeed_m_s) | (error > limits.max_camera_position_error_m))
+        for k in np.flatnonzero(suspect).tolist():  # the scalar checks decide, and word the reason
+            reason = crossed_limit(limits, self.weight_N, bool(finite[k]), float(x[EXTENDED_THRUST, k]),
+                                   float(x[GIMBAL_ROLL, k]), float(error[k]),
+                                   float(airspeed[k]) if checked[k] else None)
+            if reason:
+                return f"{reason} at t = {t[k]:.4f} s", float(t[k])
+        return None
 
 
 def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> RunLog:
@@ -199,24 +200,30 @@ class FastBackend:
         polynomials = polynomials or build_reference_polynomials(resolved, self.knot_period_s,
                                                                  self.aircraft_accuracy)
         simulator, emulation = fast_simulator(resolved, polynomials)
-        stop: dict = {}
+        checks = FastLimitChecks(emulation)
         reporter = ProgressReporter(f"{resolved.scenario.name} (fast)", resolved.scenario.duration_s, progress)
-        monitor = fast_limits_monitor(emulation, simulator, reporter, stop)
-        simulator.set_monitor(monitor)
         context = simulator.get_mutable_context()
+        steps = emulation.step_logger.FindMutableLog(context)
         end = min(resolved.scenario.duration_s, polynomials.end_s)
-        monitor(context)  # the start, which python mode's Simulator.Initialize checks too
-        try:
-            if "reason" not in stop:
-                advance_fast(simulator, emulation, end)
-        except RuntimeError as e:
-            if "reason" not in stop:
-                stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
-        if "reason" not in stop and polynomials.flight_stop:
-            stop["reason"], stop["time"] = f"{polynomials.flight_stop} at t = {end:.4f} s", end
+        chunk_s = CHECK_EVERY_LOG_SAMPLES * resolved.scenario.log_period_s
+        stop, failure, steps_after_stop = None, None, 0
+        while stop is None and failure is None and context.get_time() < end:
+            try:
+                advance_fast(simulator, emulation, min(end, context.get_time() + chunk_s))
+            except RuntimeError as e:
+                failure = (f"the integrator failed: {e}", context.get_time())
+            stop = checks.first_crossing(steps.sample_times(), steps.data())
+            if stop is not None:
+                steps_after_stop = int(np.count_nonzero(steps.sample_times() > stop[1]))
+            steps.Clear()
+            reporter(min(context.get_time(), stop[1] if stop else math.inf))
+        stop = stop or failure
+        if stop is None and polynomials.flight_stop:
+            stop = (f"{polynomials.flight_stop} at t = {end:.4f} s", end)
+        t_end = stop[1] if stop else context.get_time()
         log = emulation.logger.FindLog(context)
-        run_log = fast_run_log(emulation, log.sample_times(), log.data())
-        cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
+        kept = log.sample_times() <= t_end + 1e-12 * max(1.0, t_end)  # a chunk may run past its stop
+        run_log = fast_run_log(emulation, log.sample_times()[kept], log.data()[:, kept])
+        cost = run_cost(time.perf_counter() - wall_start, t_end, simulator.get_num_steps_taken() - steps_after_stop,
                         reference_build_time_s=polynomials.build_time_s, simulation_mode=self.name)
-        return finish_run(resolved, run_log, cost, stop.get("reason"), stop.get("time", context.get_time()),
-                          emulation)
+        return finish_run(resolved, run_log, cost, stop[0] if stop else None, t_end, emulation)
