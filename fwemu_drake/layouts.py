@@ -24,6 +24,18 @@ FW_VELOCITY = slice(7, 10)
 FW_ANGULAR_VELOCITY = slice(10, 13)
 FIXED_WING_STATE_SIZE = 13
 
+ActuatedFixedWingState = namedview(
+    "ActuatedFixedWingState",
+    ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz",
+     "thrust", "aileron", "elevator", "rudder", "thrust_rate", "aileron_rate", "elevator_rate", "rudder_rate"],
+)
+"""Aircraft state with its actuators (21): the 13 of :data:`FixedWingState`, then the actuators'
+outputs ``u_A = [F (N), δa, δe, δr (rad)]`` and their rates (N/s, rad/s)."""
+
+FW_ACTUATOR_POSITION = slice(13, 17)
+FW_ACTUATOR_RATE = slice(17, 21)
+ACTUATED_FIXED_WING_STATE_SIZE = 21
+
 FixedWingControl = namedview("FixedWingControl", ["thrust", "aileron", "elevator", "rudder"])
 """Aircraft input ``u_A`` (4): thrust F (N), aileron δa, elevator δe, rudder δr (rad)."""
 
@@ -50,6 +62,10 @@ BODY_ANGULAR_VELOCITY = slice(3, 6)
 BODY_GRAVITY = slice(6, 9)
 BODY_WIND = slice(9, 12)
 BODY_AXES_STATE_SIZE = 12
+BODY_ACTUATOR_POSITION = slice(12, 16)
+BODY_ACTUATOR_RATE = slice(16, 20)
+ACTUATED_BODY_AXES_STATE_SIZE = 20
+"""With actuators, the body-axes subsystem carries their outputs ``u_A`` and rates after its 12."""
 
 # --- The multicopter, its gimbal and the compensator -----------------------------------------
 

@@ -7,6 +7,8 @@ aircraft:
   trim_elevator_rad: -0.05
   initial_speed_m_s: 45.0
   camera_lever_arm_m: [1.0, 0.0, 0.3]
+  # The paper's aircraft: inputs act directly (no actuators; 13 states).
+  actuators: false
 multicopter:
   camera_lever_arm_m: [0.0, 0.0, 0.0]
   initial_position_offset_m: [0.0, 0.0, 0.0]

@@ -7,6 +7,8 @@ aircraft:
   initial_position_m: [0.0, 0.0, 200.0]
   trim_elevator_rad: -0.05
   camera_lever_arm_m: [1.0, 0.0, 0.3]
+  # The paper's aircraft: inputs act directly (no actuators; 13 states).
+  actuators: false
 multicopter:
   camera_lever_arm_m: [0.0, 0.0, 0.0]
   initial_position_offset_m: [0.0, 0.0, 0.0]

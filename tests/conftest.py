@@ -38,6 +38,13 @@ def random_aircraft_state(rng: np.random.Generator) -> np.ndarray:
                            [40 + 20 * rng.random(), rng.normal() * 3, rng.normal() * 3], rng.normal(size=3)])
 
 
+def random_actuated_aircraft_state(rng: np.random.Generator) -> np.ndarray:
+    """An aircraft state with actuators (21): :func:`random_aircraft_state`, the actuators at a random input
+    and moving (up to ~1 kN/s and ~1 rad/s)."""
+    return np.concatenate([random_aircraft_state(rng), random_aircraft_control(rng),
+                           [1000 * rng.normal(), *rng.normal(size=3)]])
+
+
 def random_aircraft_control(rng: np.random.Generator) -> np.ndarray:
     """An aircraft input ``u_A`` (4): thrust up to 2 kN, deflections of ~0.1 rad."""
     return np.array([2000 * rng.random(), *(0.1 * rng.normal(size=3))])
@@ -50,7 +57,14 @@ def edge540():
 
 @pytest.fixture(scope="session")
 def edge540_constants(edge540):
-    return fixed_wing_constants(edge540)
+    """The Edge 540 with inputs that act directly (the paper's aircraft, 13 states)."""
+    return fixed_wing_constants(edge540, actuators=False)
+
+
+@pytest.fixture(scope="session")
+def edge540_actuated_constants(edge540):
+    """The Edge 540 with its second-order input actuators (21 states)."""
+    return fixed_wing_constants(edge540, actuators=True)
 
 
 @pytest.fixture(scope="session")

@@ -114,7 +114,7 @@ def test_a_frozen_scenario_holds_the_flight_at_that_time(loop):
     multicopter starts on the camera reference there."""
     frozen = linearisation.frozen_at(loop, 3.0)
     np.testing.assert_allclose(frozen.aircraft_initial_state, fly_aircraft(loop, [3.0])[:, 0], rtol=1e-12)
-    np.testing.assert_array_equal(frozen.pilot_inputs[:, 0], loop.pilot_input_at(3.0))
+    np.testing.assert_array_equal(frozen.pilot_input_at(0.0), loop.pilot_input_at(3.0))
     reference = linearisation.scenario_reference(loop, 3.0)
     assert np.linalg.norm(frozen.start.multicopter[0:3] - reference[0:3]) < 1e-9
 

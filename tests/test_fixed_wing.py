@@ -39,7 +39,7 @@ def test_trim_matches_hand_calculation(edge540):
     assert trim.speed_m_s == pytest.approx(52.5, abs=0.05)
     assert trim.thrust_N == pytest.approx(479.0, abs=0.5)
     # It is an equilibrium of the plant (apart from the steady translation).
-    xdot = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540))
+    xdot = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540, actuators=False))
     np.testing.assert_allclose(xdot[3:], 0.0, atol=1e-11)
     np.testing.assert_allclose(xdot[:3], [trim.speed_m_s, 0, 0], rtol=1e-12, atol=1e-11)
 
@@ -70,7 +70,7 @@ def _simulate(plant, x0, control, duration, accuracy=1e-10):
 
 def test_twenty_seconds_from_trim_stay_trimmed(edge540):
     trim = trim_level_flight(edge540, elevator_rad=-0.05)
-    plant = FixedWingPlant(edge540)
+    plant = FixedWingPlant(edge540, actuators=False)
     x0 = trim.state.copy()
     x0[2] = 200.0
     x = _simulate(plant, x0, trim.control, 20.0)
@@ -90,7 +90,7 @@ def _pitch_and_left_wing_height(x):
 def test_control_signs(edge540):
     """δe < 0 pitches the nose up; δa > 0 rolls right wing down (C_lδa > 0 in FRD); F accelerates."""
     trim = trim_level_flight(edge540, elevator_rad=-0.05)
-    plant = FixedWingPlant(edge540)
+    plant = FixedWingPlant(edge540, actuators=False)
     pitch0, _ = _pitch_and_left_wing_height(trim.state)
     nose_up = trim.control + [0, 0, -0.05, 0]
     pitch, _ = _pitch_and_left_wing_height(_simulate(plant, trim.state, nose_up, 0.5))
@@ -99,8 +99,8 @@ def test_control_signs(edge540):
     _, left_wing_up = _pitch_and_left_wing_height(_simulate(plant, trim.state, right_aileron, 0.5))
     assert left_wing_up > 0.01  # left wing up = right wing down
     more_thrust = trim.control + [530.0, 0, 0, 0]
-    xdot0 = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540))
-    xdot1 = fixed_wing_state_derivative(trim.state, more_thrust, np.zeros(3), fixed_wing_constants(edge540))
+    xdot0 = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540, actuators=False))
+    xdot1 = fixed_wing_state_derivative(trim.state, more_thrust, np.zeros(3), fixed_wing_constants(edge540, actuators=False))
     np.testing.assert_allclose(xdot1[7:10] - xdot0[7:10], [1.0, 0.0, 0.0], atol=1e-12)
 
 
@@ -110,7 +110,7 @@ def test_scalar_conversion_gives_the_same_derivatives(edge540):
     params = dataclasses.replace(edge540, mass_kg=600.0, inertia_diagonal_kg_m2=[2500.0, 2200.0, 4600.0],
                                  inertia_xz_kg_m2=40.0,
                                  aero=dataclasses.replace(edge540.aero, C_m_q=-5.0, C_ell_p=-0.4))
-    plant = FixedWingPlant(params)
+    plant = FixedWingPlant(params, actuators=False)
     for converted in (plant.ToAutoDiffXd(), plant.ToSymbolic()):
         for _ in range(5):
             x, u, wind = random_aircraft_state(rng), rng.normal(size=4) * [300, 0.1, 0.1, 0.1], rng.normal(size=3)
@@ -135,13 +135,13 @@ def test_air_data_and_wind(edge540):
     x_slow = trim.state.copy()
     x_slow[7:10] *= 0.5
     wind = -0.5 * rotation_matrix_from_quaternion(trim.state[3:7]) @ trim.state[7:10]
-    with_wind = fixed_wing_state_derivative(x_slow, trim.control, wind, fixed_wing_constants(edge540))
+    with_wind = fixed_wing_state_derivative(x_slow, trim.control, wind, fixed_wing_constants(edge540, actuators=False))
     np.testing.assert_allclose(with_wind[7:13], 0.0, atol=1e-10)
 
 
 def test_linearize_at_trim_matches_derived_longitudinal_derivatives(edge540):
     trim = trim_level_flight(edge540, elevator_rad=-0.05)
-    plant = FixedWingPlant(edge540)
+    plant = FixedWingPlant(edge540, actuators=False)
     context = plant.CreateDefaultContext()
     context.SetContinuousState(trim.state)
     plant.get_control_input_port().FixValue(context, trim.control)
@@ -169,7 +169,7 @@ def test_air_data_follows_the_wind_input(edge540):
     """The air_data output depends on the wind port: a 20 m/s headwind on a trimmed aircraft raises the
     airspeed by 20 m/s exactly, and Drake sees the direct feedthrough."""
     trim = trim_level_flight(edge540, elevator_rad=-0.05)
-    plant = FixedWingPlant(edge540)
+    plant = FixedWingPlant(edge540, actuators=False)
     context = plant.CreateDefaultContext()
     context.SetContinuousState(trim.state)
     plant.get_control_input_port().FixValue(context, trim.control)

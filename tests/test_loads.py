@@ -11,7 +11,7 @@ from conftest import random_aircraft_control, random_aircraft_state, to_floats
 from fwemu_drake.layouts import FW_ANGULAR_VELOCITY, FW_QUATERNION, FW_VELOCITY
 from fwemu_drake.models.aerodynamics import COEFFICIENT_LAYOUT, aero_tables, aerodynamic_force_moment
 from fwemu_drake.models.camera_reference import FastCameraReference
-from fwemu_drake.models.fixed_wing import fixed_wing_constants, fixed_wing_state_derivative
+from fwemu_drake.models.fixed_wing import actuated_state, fixed_wing_constants, fixed_wing_state_derivative
 from fwemu_drake.models.params import AeroCoefficients, load_fixed_wing_params
 from fwemu_drake.numerics.jets import Jet
 from fwemu_drake.numerics.rotation import cross, rotation_matrix_from_quaternion
@@ -43,14 +43,16 @@ def _samples(rng, count=10):
         yield x[FW_VELOCITY] - rng.normal(size=3) * 4, x[FW_ANGULAR_VELOCITY], random_aircraft_control(rng), x
 
 
-def test_loads_agree_through_every_evaluator(odd_aircraft):
+@pytest.mark.parametrize("actuators", [False, True])
+def test_loads_agree_through_every_evaluator(odd_aircraft, actuators):
     """Floats, AutoDiffXd, Expression, Taylor jets, the Taylor tape's generated code (one point and many),
     and fast mode's compiled aircraft (its loads recovered from its state derivative): all equal the
-    generic function to 1e-12 of the largest load component."""
-    constants = fixed_wing_constants(odd_aircraft)
+    generic function to 1e-12 of the largest load component, with the inputs acting directly or through
+    the actuators (then at rest on the input)."""
+    constants = fixed_wing_constants(odd_aircraft, actuators)
     tables = constants.tables
     fast = FastCameraReference(constants, np.zeros(3))
-    compiled = symbolic_aircraft_system(odd_aircraft, np.zeros(3))
+    compiled = symbolic_aircraft_system(odd_aircraft, np.zeros(3), actuators)
     compiled_context = compiled.CreateDefaultContext()
     rng = np.random.default_rng(5)
     batch = []
@@ -74,6 +76,8 @@ def test_loads_agree_through_every_evaluator(odd_aircraft):
         # m (v̇ + ω × v − g_A) − F e1 and J ω̇ + ω × J ω.
         state = x.copy()
         state[FW_VELOCITY] = v_rel
+        if actuators:
+            state = actuated_state(state, u)
         compiled_context.SetContinuousState(state)
         compiled.get_input_port().FixValue(compiled_context, u)
         xdot = compiled.EvalTimeDerivatives(compiled_context).CopyToVector()

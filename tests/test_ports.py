@@ -4,7 +4,7 @@ evaluation, it changes exactly where Drake reports direct feedthrough, and the w
 import numpy as np
 import pytest
 
-from conftest import LOOP, random_aircraft_control, random_aircraft_state
+from conftest import LOOP, random_actuated_aircraft_state, random_aircraft_control, random_aircraft_state
 from fwemu_drake.models.camera_reference import camera_reference
 from fwemu_drake.models.dfl import initial_state_on_reference
 from fwemu_drake.run.diagram import build_emulation_diagram
@@ -33,8 +33,11 @@ def _inputs(name, rng, edge540_constants, alta_x):
     x_M = start.multicopter + 0.01 * rng.normal(size=15)
     return {
         "fixed_wing": {"control": random_aircraft_control(rng), "wind_velocity": rng.normal(size=3)},
+        "actuated_fixed_wing": {"control": random_aircraft_control(rng), "wind_velocity": rng.normal(size=3)},
         "extractor": {"aircraft_state": random_aircraft_state(rng), "aircraft_control": random_aircraft_control(rng),
                       "wind_velocity": rng.normal(size=3)},
+        "actuated_extractor": {"aircraft_state": random_actuated_aircraft_state(rng),
+                               "aircraft_control": random_aircraft_control(rng), "wind_velocity": rng.normal(size=3)},
         "controller": {"reference": reference, "multicopter_state": x_M,
                        "compensator_state": start.compensator + [1.0, 5.0]},
         "compensator": {"thrust_second_derivative": rng.normal(size=1)},
@@ -46,8 +49,10 @@ def _inputs(name, rng, edge540_constants, alta_x):
 
 def _blocks(edge540, alta_x):
     return {
-        "fixed_wing": FixedWingPlant(edge540),
-        "extractor": ReferenceCameraExtractor(edge540, [1.0, 0.0, 0.3]),
+        "fixed_wing": FixedWingPlant(edge540, actuators=False),
+        "actuated_fixed_wing": FixedWingPlant(edge540),
+        "extractor": ReferenceCameraExtractor(edge540, [1.0, 0.0, 0.3], actuators=False),
+        "actuated_extractor": ReferenceCameraExtractor(edge540, [1.0, 0.0, 0.3]),
         "controller": DflController(alta_x, camera_lever_arm_m=[0.05, 0.0, -0.1]),
         "compensator": DynamicCompensator(120.0, 3.0),
         "multicopter": MulticopterGimbalPlant(alta_x, camera_lever_arm_m=[0.1, 0.0, -0.2]),
@@ -68,8 +73,11 @@ def _evaluate(system, values, state=None):
 ALL_CONTROLLER_OUTPUTS = {"thrust_second_derivative", "torque", "gimbal_rate", "commanded_v", "decoupling_matrix"}
 DEPENDS_ON = {
     "fixed_wing": {"control": set(), "wind_velocity": {"air_data"}},
+    "actuated_fixed_wing": {"control": set(), "wind_velocity": {"air_data"}},
     "extractor": {"aircraft_state": {"reference"}, "aircraft_control": {"reference"},
                   "wind_velocity": {"reference"}},
+    "actuated_extractor": {"aircraft_state": {"reference"}, "aircraft_control": {"reference"},
+                           "wind_velocity": {"reference"}},
     "controller": {"reference": ALL_CONTROLLER_OUTPUTS, "multicopter_state": ALL_CONTROLLER_OUTPUTS,
                    "compensator_state": ALL_CONTROLLER_OUTPUTS - {"gimbal_rate"}},
     "compensator": {"thrust_second_derivative": set()},
@@ -116,8 +124,9 @@ def test_outputs_follow_every_input_and_the_state(name, edge540, edge540_constan
                                           err_msg=f"{output_name} is stale after a state change")
 
 
-def test_air_data_is_the_fixed_wing_plants_only_feedthrough(edge540):
-    plant = FixedWingPlant(edge540)
+@pytest.mark.parametrize("actuators", [False, True])
+def test_air_data_is_the_fixed_wing_plants_only_feedthrough(edge540, actuators):
+    plant = FixedWingPlant(edge540, actuators=actuators)
     wind, control = plant.get_wind_velocity_input_port().get_index(), plant.get_control_input_port().get_index()
     assert plant.HasDirectFeedthrough(wind, plant.get_air_data_output_port().get_index())
     assert not plant.HasDirectFeedthrough(control, plant.get_air_data_output_port().get_index())

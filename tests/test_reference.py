@@ -42,7 +42,7 @@ def test_derivatives_match_finite_differences(edge540_constants, fine_loop):
 def test_first_derivatives_in_closed_form(edge540, edge540_constants):
     """ṗ_AC = R (v + ω × t_AC) and ω̇ = J⁻¹(M − ω × J ω) from the plant itself."""
     rng = np.random.default_rng(3)
-    plant = FixedWingPlant(edge540)
+    plant = FixedWingPlant(edge540, actuators=False)
     for _ in range(5):
         q = rng.normal(size=4)
         x = np.concatenate([rng.normal(size=3) * 50, q / np.linalg.norm(q), [50, 3, -2], rng.normal(size=3) * 0.5])
@@ -60,7 +60,7 @@ def test_first_derivatives_in_closed_form(edge540, edge540_constants):
 
 
 def test_system_matches_function_and_autodiff_version(edge540, edge540_constants, fine_loop):
-    extractor = ReferenceCameraExtractor(edge540, LEVER)
+    extractor = ReferenceCameraExtractor(edge540, LEVER, actuators=False)
     x = fine_loop["states"][fine_loop["centre"]]
     expected = camera_reference(x, fine_loop["control"], np.zeros(3), edge540_constants, LEVER)
     for system in (extractor, extractor.ToAutoDiffXd()):

@@ -53,7 +53,18 @@ def test_scenario_files_are_the_papers_scenarios():
         ("pilot: [{time_s: 0.0, aileron_rad: 2.0}]", "'pilot[0].aileron_rad' must be a deflection"),
         ("controller: {position_z_poles: [-1, -2, 3, -4]}", "'position_z_poles' pole 3.0 is not Hurwitz"),
         ("pilot: [{time_s: 0.0, thrust_N: -5}]", "'pilot[0].thrust_N' must be a non-negative"),
-        ("pilot: [{time_s: 2.0}, {time_s: 1.0}]", "'pilot[1].time_s' (1.0) is earlier"),
+        ("pilot: [{time_s: 2.0, elevator_rad: 0.0}, {time_s: 1.0, elevator_rad: 0.1}]",
+         "'pilot[1].time_s' (1.0) is earlier"),
+        ("pilot: [{time_s: 2.0}]", "'pilot[0]' names no input"),
+        ("pilot: [{time_s: 2.0, shape: sine, aileron_rad: 0.1}]", "'pilot[0].shape' must be one of"),
+        ("pilot: [{time_s: 2.0, shape: doublet, aileron_rad: 0.1}]", "'pilot[0].duration_s' must be a positive"),
+        ("pilot: [{time_s: 2.0, duration_s: 1.0, aileron_rad: 0.1}]", "'pilot[0].duration_s': a step has no"),
+        ("pilot: [{time_s: 2.0, shape: ramp, duration_s: 1.0, aileron_rad: 0.1}]",
+         "'pilot[0].shape': a ramp needs 'aircraft.actuators: true'"),
+        ("pilot: [{time_s: 2.0, shape: doublet, duration_s: 1.0, thrust_N: 5000.0}]",
+         "'pilot[0].thrust_N': the doublet takes the thrust from"),
+        ("pilot: [{time_s: 2.0, shape: doublet, duration_s: 1.0, elevator_rad: 0.7}]",
+         "'pilot[0].elevator_rad': the doublet reaches"),
         ("aircraft: {initial_speed_m_s: 0}", "'aircraft.initial_speed_m_s' must be positive"),
         ("multicopter: {camera_lever_arm_m: [1, 0]}", "'multicopter.camera_lever_arm_m' needs 3"),
         ("simulator_config: {integration_scheme: rk45}", "'simulator_config.integration_scheme'"),
@@ -62,9 +73,18 @@ def test_scenario_files_are_the_papers_scenarios():
     ],
 )
 def test_bad_scenarios_are_refused_naming_the_field(override, message):
+    """Refused by loading, or at the latest by resolving (what needs the trim: a doublet's extremes)."""
     with pytest.raises(ParameterError) as info:
-        load_scenario(SCENARIOS / "loop.yaml", overrides=[override])
+        resolve(load_scenario(SCENARIOS / "loop.yaml", overrides=[override]))
     assert message in str(info.value)
+
+
+def test_overlapping_transitions_on_one_input_are_refused_naming_both():
+    overrides = ["aircraft: {actuators: true}", "pilot: [{time_s: 1.0, shape: ramp, duration_s: 2.0, aileron_rad: 0.2}, "
+                 "{time_s: 2.0, elevator_rad: -0.1}, {time_s: 2.5, aileron_rad: 0.0}]"]
+    with pytest.raises(ParameterError, match=r"'pilot\[2\].aileron_rad' starts at 2.5 s, while 'pilot\[0\].aileron_rad' "
+                                             r"changes the same input until 3.0 s"):
+        resolve(load_scenario(SCENARIOS / "loop.yaml", overrides=overrides))
 
 
 def test_bad_parameter_files_are_refused_when_resolving():

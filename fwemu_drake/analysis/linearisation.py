@@ -40,6 +40,7 @@ from ..layouts import (
 from ..models.camera_reference import camera_reference
 from ..models.dfl import initial_state_on_reference
 from ..models.params import MulticopterParams
+from ..models.pilot_command import PilotCommand
 from ..numerics.rotation import quaternion_about_y
 from ..run.aircraft import fly_aircraft
 from ..run.diagram import build_emulation_diagram, connect_multicopter_side
@@ -90,8 +91,8 @@ def frozen_at(resolved: ResolvedScenario, time_s: float) -> ResolvedScenario:
     x_A, u_A, reference = _flight_at(resolved, time_s)
     start = initial_state_on_reference(reference, resolved.multicopter, resolved.multicopter_camera_lever_arm_m)
     end = resolved.scenario.duration_s
-    return dataclasses.replace(resolved, aircraft_initial_state=x_A, pilot_times=np.array([0.0, end]),
-                               pilot_inputs=np.column_stack([u_A, u_A]), start=start)
+    return dataclasses.replace(resolved, aircraft_initial_state=x_A,
+                               pilot=PilotCommand.steps(np.array([0.0, end]), np.column_stack([u_A, u_A])), start=start)
 
 
 def scenario_reference(resolved: ResolvedScenario, time_s: float) -> np.ndarray:

@@ -39,3 +39,17 @@ aero:
   C_n_r: -0.35
   C_n_delta_a: 0.06
   C_n_delta_r: -0.032
+# The inputs' actuators: u'' = w_n^2 (u_cmd - u) - 2 zeta w_n u' per channel, order
+# [thrust, aileron, elevator, rudder]. Plausible values, not measured on an Edge 540 (whose
+# surfaces are cable-driven by the pilot and whose engine is a Lycoming AEIO-540 with a
+# constant-speed propeller):
+# - surfaces: w_n = 20 rad/s, zeta = 0.7, the bandwidth of the first-order 20.2 rad/s surface
+#   actuators of Stevens, Lewis & Johnson, "Aircraft Control and Simulation" (3rd ed., 2016),
+#   F-16 model; 10-90 % rise in ~0.11 s, about how fast an aerobatic pilot moves the stick to
+#   full deflection;
+# - thrust: w_n = 5 rad/s, zeta = 1 (no overshoot), 10-90 % rise in ~0.67 s: a piston engine's
+#   manifold pressure and propeller governor settle in about a second; the same book's F-16
+#   engine lag runs at 1-5 1/s.
+actuators:
+  natural_frequency_rad_s: [5.0, 20.0, 20.0, 20.0]
+  damping_ratio: [1.0, 0.7, 0.7, 0.7]

@@ -26,11 +26,13 @@ from collections.abc import Callable
 import numpy as np
 
 from ..layouts import (
+    BODY_ACTUATOR_POSITION,
     BODY_ANGULAR_VELOCITY,
-    BODY_AXES_STATE_SIZE,
     BODY_VELOCITY,
     BODY_WIND,
     FIXED_WING_CONTROL_SIZE,
+    FW_ACTUATOR_POSITION,
+    FW_ACTUATOR_RATE,
     FW_ANGULAR_VELOCITY,
     FW_POSITION,
     FW_QUATERNION,
@@ -71,8 +73,9 @@ def camera_reference(
     Scalar-generic (float, AutoDiffXd, Expression).
 
     Args:
-        x_A: aircraft state (13); its quaternion is normalised first.
-        control: ``u_A = [F, δa, δe, δr]`` (N, rad), held constant.
+        x_A: aircraft state (13, or 21 with actuators); its quaternion is normalised first.
+        control: the pilot's ``[F, δa, δe, δr]`` (N, rad), held constant (``u_A``, or the
+            actuators' command).
         wind_W: wind velocity in W (m/s), held constant.
         constants: the aircraft (:func:`~fwemu_drake.models.fixed_wing.fixed_wing_constants`).
         camera_lever_arm_A: ``t_AC``, camera position in the aircraft body (m).
@@ -108,9 +111,11 @@ def body_axes_expander(constants: FixedWingConstants) -> FlowExpander:
     Generating it costs ~10 ms; the code depends only on the aircraft's constants, so it is generated
     once per distinct set of constants in a process."""
     tables = constants.tables
+    actuators = (constants.actuator_stiffness.tobytes(), constants.actuator_damping.tobytes()) \
+        if constants.actuated else ()
     key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
            constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
-           constants.gravity_W.tobytes())
+           constants.gravity_W.tobytes(), actuators)
     return _generated(key, lambda: _generate_expander(constants))
 
 
@@ -133,12 +138,13 @@ def _generated(key: tuple, generate: Callable[[], FlowExpander]) -> FlowExpander
 
 
 def _generate_expander(constants: FixedWingConstants) -> FlowExpander:
-    def flow(z: np.ndarray, control: np.ndarray):
+    def flow(z: np.ndarray, command: np.ndarray):
+        control = z[BODY_ACTUATOR_POSITION] if constants.actuated else command
         force, moment = aerodynamic_force_moment(z[BODY_VELOCITY] - z[BODY_WIND], z[BODY_ANGULAR_VELOCITY], control,
                                                  constants.tables)
-        return body_axes_flow(z, control, constants), np.concatenate([force, moment])
+        return body_axes_flow(z, command, constants), np.concatenate([force, moment])
 
-    return trace_flow(flow, BODY_AXES_STATE_SIZE, FIXED_WING_CONTROL_SIZE, TAYLOR_ORDER)
+    return trace_flow(flow, constants.body_axes_size, FIXED_WING_CONTROL_SIZE, TAYLOR_ORDER)
 
 
 def camera_velocity_series(camera_lever_arm_A: np.ndarray) -> FlowExpander:
@@ -204,9 +210,12 @@ class FastCameraReference:
         self._camera = camera_velocity_series(self.lever)
 
     def loads(self, v_rel_A: np.ndarray, w_A: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """The aerodynamic force and moment (6: N, N·m, body FLU) as the generated code computes them,
-        at one point (floats) or at many (columns)."""
-        z = np.concatenate([v_rel_A, w_A, np.zeros_like(v_rel_A), np.zeros_like(v_rel_A)])
+        """The aerodynamic force and moment (6: N, N·m, body FLU) at the input ``control`` (N, rad) as the
+        generated code computes them, at one point (floats) or at many (columns)."""
+        parts = [v_rel_A, w_A, np.zeros_like(v_rel_A), np.zeros_like(v_rel_A)]
+        if self.constants.actuated:
+            parts += [np.asarray(control, dtype=float), np.zeros_like(control, dtype=float)]
+        z = np.concatenate(parts)
         expand = self.expander.expand if np.ndim(v_rel_A) == 1 else self.expander.expand_arrays
         _, extras = expand(list(z), list(np.asarray(control, dtype=float)))
         return np.array([coefficients[0] for coefficients in extras])
@@ -220,8 +229,10 @@ class FastCameraReference:
         which needs no series of ``R_WA``.
 
         Args:
-            x_A: aircraft state (13); its quaternion is normalised first.
-            control: ``u_A = [F, δa, δe, δr]`` (N, rad), held constant.
+            x_A: aircraft state (13, or 21 with actuators); its quaternion is normalised first.
+            control: the pilot's ``[F, δa, δe, δr]`` (N, rad), held constant: ``u_A``, or with
+                actuators their command (exact all the same: the camera's snap and ``ω̇_A``
+                depend on the command's value only).
             wind_W: wind velocity in W (m/s), held constant.
         """
         x = np.asarray(x_A, dtype=float).tolist()
@@ -233,6 +244,8 @@ class FastCameraReference:
         wind = np.asarray(wind_W, dtype=float).tolist()
         z0 = (x[FW_VELOCITY] + x[FW_ANGULAR_VELOCITY] + [R[2][0] * gravity, R[2][1] * gravity, R[2][2] * gravity]
               + [R[0][i] * wind[0] + R[1][i] * wind[1] + R[2][i] * wind[2] for i in range(3)])
+        if self.constants.actuated:
+            z0 += x[FW_ACTUATOR_POSITION] + x[FW_ACTUATOR_RATE]
         series, _ = self.expander.expand(z0, np.asarray(control, dtype=float).tolist())
         v, w = series[BODY_VELOCITY], series[BODY_ANGULAR_VELOCITY]
         _, derivatives = self._camera.expand((), [c for row in v for c in row] + [c for row in w for c in row]
@@ -248,22 +261,26 @@ class FastCameraReference:
         """Returns the reference with the Taylor coefficients of the attitude, at many points at once.
 
         Args:
-            x_A: aircraft states in columns (13, B).
-            control: their inputs (4, B).
+            x_A: aircraft states in columns (13 or 21, B).
+            control: their inputs (4, B): the pilot's commands with actuators.
             wind_W: the wind (3, m/s, W).
 
         Returns:
             ``(reference, body_coefficients, rotation_coefficients)``: ``v_MC`` (25, B)
-            as :meth:`__call__`; the Taylor coefficients (12, 4, B) of ``z = (v_A,
-            ω_A, g_A, w_A)`` (body axes: m/s, rad/s, m/s², m/s); and those
+            as :meth:`__call__`; the Taylor coefficients (12 or 20, 4, B) of ``z = (v_A,
+            ω_A, g_A, w_A)`` (body axes: m/s, rad/s, m/s², m/s; then the actuators' outputs and
+            rates); and those
             ``R_k`` (4, 3, 3, B) of ``R_WA(t)``, so that ``R_WA(t₀ + s) = Σ_k R_k s^k + O(s⁴)``.
         """
         x_A, control = np.asarray(x_A, dtype=float), np.asarray(control, dtype=float)
         wind_W = np.asarray(wind_W, dtype=float)
         q = x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0)
         R = rotation_matrix_from_quaternion(q)  # (3, 3, B)
-        body = np.concatenate([x_A[FW_VELOCITY], x_A[FW_ANGULAR_VELOCITY], np.einsum("abn,a->bn", R, self.gravity_W),
-                               np.einsum("abn,a->bn", R, wind_W)])
+        parts = [x_A[FW_VELOCITY], x_A[FW_ANGULAR_VELOCITY], np.einsum("abn,a->bn", R, self.gravity_W),
+                 np.einsum("abn,a->bn", R, wind_W)]
+        if self.constants.actuated:
+            parts += [x_A[FW_ACTUATOR_POSITION], x_A[FW_ACTUATOR_RATE]]
+        body = np.concatenate(parts)
         series, _ = self.expander.expand_arrays(list(body), list(control))
         Z = np.array([[np.broadcast_to(c, body.shape[1:]) for c in row] for row in series])  # (12, 4, B)
         reference, _, rotations = self._camera_series(x_A.T, q.T, R.transpose(2, 0, 1), Z.transpose(2, 0, 1))

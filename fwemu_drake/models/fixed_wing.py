@@ -3,10 +3,11 @@
 This module owns the aircraft's Newton–Euler dynamics around the loads of
 :mod:`fwemu_drake.models.aerodynamics`: :func:`body_axes_rates` (the
 accelerations in body axes, the one place where the loads meet the rigid
-body), :func:`fixed_wing_state_derivative` (``ẋ_A = f_A(x_A, u_A)``, the
-plant's dynamics), :func:`body_axes_flow` (the closed body-axes subsystem the
-camera extractor expands in Taylor series) and :func:`trim_level_flight`. All
-are scalar-generic. The model is documented in ``docs/model.md``.
+body), the second-order input actuators (:func:`actuator_accelerations`),
+:func:`fixed_wing_state_derivative` (``ẋ_A = f_A(x_A, u_cmd)``, the plant's
+dynamics), :func:`body_axes_flow` (the closed body-axes subsystem the camera
+extractor expands in Taylor series) and :func:`trim_level_flight`. All are
+scalar-generic. The model is documented in ``docs/model.md``.
 """
 
 import dataclasses
@@ -15,11 +16,19 @@ import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
 from ..layouts import (
+    ACTUATED_BODY_AXES_STATE_SIZE,
+    ACTUATED_FIXED_WING_STATE_SIZE,
+    BODY_ACTUATOR_POSITION,
+    BODY_ACTUATOR_RATE,
     BODY_ANGULAR_VELOCITY,
+    BODY_AXES_STATE_SIZE,
     BODY_GRAVITY,
     BODY_VELOCITY,
     BODY_WIND,
     CONTROL_THRUST,
+    FIXED_WING_STATE_SIZE,
+    FW_ACTUATOR_POSITION,
+    FW_ACTUATOR_RATE,
     FW_ANGULAR_VELOCITY,
     FW_QUATERNION,
     FW_VELOCITY,
@@ -52,13 +61,57 @@ class FixedWingConstants:
     """``1/m`` (1/kg)."""
     gravity_W: np.ndarray
     """``g_W = (0, 0, −g)`` (m/s²)."""
+    actuator_stiffness: np.ndarray | None = None
+    """``ω_n²`` (4, 1/s²) of the input actuators, or None when the inputs act directly."""
+    actuator_damping: np.ndarray | None = None
+    """``2 ζ ω_n`` (4, 1/s) of the input actuators, or None."""
+
+    @property
+    def actuated(self) -> bool:
+        """Whether the aircraft's inputs pass through its actuators (then its state has 21 entries)."""
+        return self.actuator_stiffness is not None
+
+    @property
+    def state_size(self) -> int:
+        """The aircraft's state size: 13, or 21 with the actuators' outputs and rates."""
+        return ACTUATED_FIXED_WING_STATE_SIZE if self.actuated else FIXED_WING_STATE_SIZE
+
+    @property
+    def body_axes_size(self) -> int:
+        """The size of the body-axes subsystem :func:`body_axes_flow` expands: 12, or 20 with actuators."""
+        return ACTUATED_BODY_AXES_STATE_SIZE if self.actuated else BODY_AXES_STATE_SIZE
 
 
-def fixed_wing_constants(params: FixedWingParams) -> FixedWingConstants:
-    """Returns the derived constants of an aircraft."""
+def fixed_wing_constants(params: FixedWingParams, actuators: bool = True) -> FixedWingConstants:
+    """Returns the derived constants of an aircraft, with its input actuators (``params.actuators``) or,
+    with ``actuators=False``, with inputs that act directly (the paper's model)."""
     J = params.inertia_matrix_kg_m2()
+    stiffness = damping = None
+    if actuators:
+        frequency = np.asarray(params.actuators.natural_frequency_rad_s, dtype=float)
+        stiffness = frequency**2
+        damping = 2.0 * np.asarray(params.actuators.damping_ratio, dtype=float) * frequency
     return FixedWingConstants(params, aero_tables(params), J, np.linalg.inv(J), 1.0 / params.mass_kg,
-                              np.array([0.0, 0.0, -params.gravity_m_s2]))
+                              np.array([0.0, 0.0, -params.gravity_m_s2]), stiffness, damping)
+
+
+def actuator_accelerations(position: np.ndarray, rate: np.ndarray, command: np.ndarray,
+                           constants: FixedWingConstants) -> np.ndarray:
+    """Returns ``ü = ω_n² (u_cmd − u) − 2 ζ ω_n u̇`` of the four input actuators. Scalar-generic.
+
+    Args:
+        position: the actuators' outputs ``u_A = [F, δa, δe, δr]`` (N, rad).
+        rate: their rates (N/s, rad/s).
+        command: the pilot's command ``u_cmd`` (N, rad).
+        constants: the aircraft, with actuators (:func:`fixed_wing_constants`).
+    """
+    return constants.actuator_stiffness * (command - position) - constants.actuator_damping * rate
+
+
+def actuated_state(x_A: np.ndarray, control: np.ndarray) -> np.ndarray:
+    """The actuated aircraft's state (21) at rest: the 13 rigid-body states, the actuators at ``control``
+    (N, rad) and their rates zero."""
+    return np.concatenate([x_A, control, 0.0 * np.asarray(control)])
 
 
 def body_axes_rates(v_A: np.ndarray, w_A: np.ndarray, gravity_A: np.ndarray, wind_A: np.ndarray,
@@ -84,38 +137,52 @@ def body_axes_rates(v_A: np.ndarray, w_A: np.ndarray, gravity_A: np.ndarray, win
     return vdot, wdot
 
 
-def fixed_wing_state_derivative(x: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
+def fixed_wing_state_derivative(x: np.ndarray, command: np.ndarray, wind_W: np.ndarray,
                                 constants: FixedWingConstants) -> np.ndarray:
-    """Returns ``ẋ_A = f_A(x_A, u_A)``: Newton–Euler with quaternion kinematics. Scalar-generic.
+    """Returns ``ẋ_A = f_A(x_A, u_cmd)``: Newton–Euler with quaternion kinematics. Scalar-generic.
 
     Args:
         x: aircraft state (13): ``p_WA`` (m), ``q_WA`` (any norm; its rotation is
-            used), ``v_A`` body FLU (m/s), ``ω_A`` body FLU (rad/s).
-        control: ``u_A = [F, δa, δe, δr]`` (N, rad).
+            used), ``v_A`` body FLU (m/s), ``ω_A`` body FLU (rad/s); with actuators
+            (21) then the actuators' outputs ``u_A`` (N, rad) and rates (N/s, rad/s).
+        command: the pilot's ``[F, δa, δe, δr]`` (N, rad): the input ``u_A`` itself
+            without actuators, the actuators' command with them.
         wind_W: wind velocity in W (m/s), held constant.
         constants: the aircraft (:func:`fixed_wing_constants`).
 
     Returns:
-        The 13 state derivatives.
+        The state derivatives (13 or 21).
     """
     q, v, w = x[FW_QUATERNION], x[FW_VELOCITY], x[FW_ANGULAR_VELOCITY]
     R_WA = rotation_matrix_from_quaternion(q)
+    control = x[FW_ACTUATOR_POSITION] if constants.actuated else command
     vdot, wdot = body_axes_rates(v, w, matTvec(R_WA, constants.gravity_W), matTvec(R_WA, wind_W), control,
                                  constants)
-    return np.concatenate([matvec(R_WA, v), quaternion_rate(q, w), vdot, wdot])
+    rigid = [matvec(R_WA, v), quaternion_rate(q, w), vdot, wdot]
+    if not constants.actuated:
+        return np.concatenate(rigid)
+    rate = x[FW_ACTUATOR_RATE]
+    return np.concatenate([*rigid, rate, actuator_accelerations(control, rate, command, constants)])
 
 
-def body_axes_flow(z: np.ndarray, control: np.ndarray, constants: FixedWingConstants) -> np.ndarray:
-    """Returns ``ż`` of the closed body-axes subsystem ``z = (v_A, ω_A, g_A, w_A)`` (12). Scalar-generic.
+def body_axes_flow(z: np.ndarray, command: np.ndarray, constants: FixedWingConstants) -> np.ndarray:
+    """Returns ``ż`` of the closed body-axes subsystem ``z = (v_A, ω_A, g_A, w_A)`` (12; with actuators 20:
+    then their outputs ``u_A`` and rates). Scalar-generic.
 
     Gravity and a constant wind are fixed in W, so in body axes they turn with
     ``ġ_A = −ω × g_A`` and ``ẇ_A = −ω × w_A``; with :func:`body_axes_rates`
-    the four close on themselves, and the attitude never enters. The camera
-    extractor expands this flow (``docs/model.md``).
+    (and the actuators, driven by the held ``command``) they close on
+    themselves, and the attitude never enters. The camera extractor expands
+    this flow (``docs/model.md``).
     """
     w = z[BODY_ANGULAR_VELOCITY]
+    control = z[BODY_ACTUATOR_POSITION] if constants.actuated else command
     vdot, wdot = body_axes_rates(z[BODY_VELOCITY], w, z[BODY_GRAVITY], z[BODY_WIND], control, constants)
-    return np.concatenate([vdot, wdot, -cross(w, z[BODY_GRAVITY]), -cross(w, z[BODY_WIND])])
+    rigid = [vdot, wdot, -cross(w, z[BODY_GRAVITY]), -cross(w, z[BODY_WIND])]
+    if not constants.actuated:
+        return np.concatenate(rigid)
+    rate = z[BODY_ACTUATOR_RATE]
+    return np.concatenate([*rigid, rate, actuator_accelerations(control, rate, command, constants)])
 
 
 @dataclasses.dataclass
@@ -162,7 +229,7 @@ def trim_level_flight(
             pitch-moment balance that needs a negative lift or speed).
     """
     params = validate_fixed_wing_params(params or load_fixed_wing_params())
-    constants = fixed_wing_constants(params)
+    constants = fixed_wing_constants(params, actuators=False)  # at rest, the actuators give their command
     if (elevator_rad is None) == (speed_m_s is None):
         raise ParameterError("trim_level_flight needs exactly one of elevator_rad or speed_m_s")
     c = params.aero

@@ -78,6 +78,20 @@ class AeroCoefficients:
 
 
 @dataclasses.dataclass
+class ActuatorParams:
+    """Second-order actuators on the aircraft's four inputs, in the order ``[F, δa, δe, δr]``.
+
+    Each channel follows ``ü = ω_n² (u_cmd − u) − 2 ζ ω_n u̇``: unit static gain, natural frequency
+    ``ω_n`` and damping ratio ``ζ``. The defaults are those of the packaged Edge 540 (its file
+    gives their sources)."""
+
+    natural_frequency_rad_s: list[float] = dataclasses.field(default_factory=lambda: [5.0, 20.0, 20.0, 20.0])
+    """``ω_n`` of the engine's thrust and of the three control surfaces (rad/s)."""
+    damping_ratio: list[float] = dataclasses.field(default_factory=lambda: [1.0, 0.7, 0.7, 0.7])
+    """``ζ`` of the same four channels (dimensionless)."""
+
+
+@dataclasses.dataclass
 class FixedWingParams:
     """Rigid-body and aerodynamic parameters of the fixed-wing aircraft (SI units in the names)."""
 
@@ -92,6 +106,8 @@ class FixedWingParams:
     air_density_kg_m3: float = 1.225
     gravity_m_s2: float = 9.81
     aero: AeroCoefficients = dataclasses.field(default_factory=AeroCoefficients)
+    actuators: ActuatorParams = dataclasses.field(default_factory=ActuatorParams)
+    """The input actuators (used when a scenario or block switches them on)."""
 
     def inertia_matrix_kg_m2(self) -> np.ndarray:
         """Returns the 3×3 body inertia ``J_A`` (FLU axes, kg·m²)."""
@@ -303,6 +319,13 @@ def validate_fixed_wing_params(params: FixedWingParams) -> FixedWingParams:
     _require_positive(params.gravity_m_s2, "gravity_m_s2")
     for field in dataclasses.fields(AeroCoefficients):
         _require_finite(getattr(params.aero, field.name), f"aero.{field.name}")
+    for name in ("natural_frequency_rad_s", "damping_ratio"):
+        values = getattr(params.actuators, name)
+        if len(values) != 4:
+            raise ParameterError(f"'actuators.{name}' needs 4 values (thrust, aileron, elevator, rudder), "
+                                 f"got {list(values)}")
+        for i, value in enumerate(values):
+            _require_positive(value, f"actuators.{name}[{i}]")
     return params
 
 

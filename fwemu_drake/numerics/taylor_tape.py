@@ -400,7 +400,8 @@ def trace_flow(flow: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.nda
     """
     tape = TaylorTape()
     states, params = tape.states(state_count), tape.params(param_count)
-    rates, extras = flow(np.array(states, dtype=object), np.array(params, dtype=object))
+    with np.errstate(invalid="ignore"):  # numpy's object ufuncs can leave the FPU 'invalid' flag set
+        rates, extras = flow(np.array(states, dtype=object), np.array(params, dtype=object))
     return tape.flow_expander(states, params, list(rates), list(extras), order)
 
 
@@ -412,5 +413,6 @@ def trace_function(function: Callable[[np.ndarray], Sequence[object]], input_cou
     """
     tape = TaylorTape()
     inputs = tape.params(input_count)
-    outputs = function(np.array(inputs, dtype=object))
+    with np.errstate(invalid="ignore"):  # as in trace_flow
+        outputs = function(np.array(inputs, dtype=object))
     return tape.flow_expander([], inputs, [], list(outputs), 1)

@@ -16,7 +16,14 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import SymbolicVectorSystem
 
-from ..layouts import AIR_DATA_AIRSPEED, FIXED_WING_CONTROL_SIZE, FIXED_WING_STATE_SIZE, FW_QUATERNION, FW_VELOCITY
+from ..layouts import (
+    ACTUATED_FIXED_WING_STATE_SIZE,
+    AIR_DATA_AIRSPEED,
+    FIXED_WING_CONTROL_SIZE,
+    FIXED_WING_STATE_SIZE,
+    FW_QUATERNION,
+    FW_VELOCITY,
+)
 from ..models.aerodynamics import air_data_of_state
 from ..models.params import FixedWingParams
 from ..scenario.resolve import ResolvedScenario
@@ -24,14 +31,16 @@ from ..systems import FixedWingPlant, PilotSchedule
 from .results import STOP_REASONS, SimulationStopped, airspeed_stop
 
 
-def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray) -> SymbolicVectorSystem:
-    """The aircraft plant as a SymbolicVectorSystem (input ``u_A``, output the state)."""
-    x = MakeVectorVariable(FIXED_WING_STATE_SIZE, "xA")
+def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuators: bool = True) -> SymbolicVectorSystem:
+    """The aircraft plant as a SymbolicVectorSystem (input the pilot's ``[F, δa, δe, δr]``, output the state:
+    13, or 21 with ``actuators``)."""
+    size = ACTUATED_FIXED_WING_STATE_SIZE if actuators else FIXED_WING_STATE_SIZE
+    x = MakeVectorVariable(size, "xA")
     u = MakeVectorVariable(FIXED_WING_CONTROL_SIZE, "uA")
     # Any default state will do (the variables replace it); giving one spares the plant its trim solve.
-    level = np.zeros(FIXED_WING_STATE_SIZE)
+    level = np.zeros(size)
     level[FW_QUATERNION] = [1.0, 0.0, 0.0, 0.0]
-    plant = FixedWingPlant(params, default_state=level).ToSymbolic()
+    plant = FixedWingPlant(params, default_state=level, actuators=actuators).ToSymbolic()
     context = plant.CreateDefaultContext()
     context.SetContinuousState(np.array([Expression(v) for v in x]))
     plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
@@ -49,7 +58,7 @@ class AircraftFlight:
     knots: np.ndarray
     """The knot times flown (s); the last is where the flight stopped if it stopped early."""
     states: np.ndarray
-    """``x_A`` (13, len(knots)) at the knots."""
+    """``x_A`` (13 or 21, len(knots)) at the knots."""
     stop: str = ""
     """Why the flight stopped before the run's end (no time); empty if it did not."""
 
@@ -64,8 +73,9 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
     """
     limits = resolved.scenario.limits
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot_times, resolved.pilot_inputs))
-    aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(resolved.aircraft, resolved.wind_W))
+    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))
+    aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(
+        resolved.aircraft, resolved.wind_W, resolved.aircraft_constants.actuated))
     builder.Connect(pilot.get_aircraft_control_output_port(), aircraft.get_input_port())
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -112,7 +122,7 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
 
 
 def fly_aircraft(resolved: ResolvedScenario, times: np.ndarray, accuracy: float = 1e-10) -> np.ndarray:
-    """The aircraft alone under the scenario's pilot and wind: its states (13, len(times)) at increasing times (s).
+    """The aircraft alone under the scenario's pilot and wind: its states (13 or 21, len(times)) at increasing times (s).
 
     One :func:`fly_to_knots` flight of error-controlled RK5 at ``accuracy`` (relative), stopping at each of
     ``times``.

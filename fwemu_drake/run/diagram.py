@@ -87,12 +87,13 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     resolved = scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario)
     s = resolved.scenario
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot_times, resolved.pilot_inputs))
+    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))
     wind = builder.AddNamedSystem("wind", ConstantVectorSource(resolved.wind_W))
-    fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(resolved.aircraft,
-                                                                     default_state=resolved.aircraft_initial_state))
+    actuators = resolved.aircraft_constants.actuated
+    fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
+        resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
     extractor = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
-        resolved.aircraft, resolved.aircraft_camera_lever_arm_m))
+        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators))
     controller = builder.AddNamedSystem("controller", DflController(
         resolved.multicopter, s.controller, resolved.multicopter_camera_lever_arm_m, external_v=external_v))
     compensator = builder.AddNamedSystem("compensator", DynamicCompensator(*resolved.start.compensator))
@@ -146,7 +147,7 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     Args:
         emulation: the built emulation.
         context: a context of ``emulation.diagram``.
-        aircraft_state: ``x_A`` (13) to set instead of the scenario's ``x_A(0)``.
+        aircraft_state: ``x_A`` (13, or 21 with actuators) to set instead of the scenario's ``x_A(0)``.
         start: the extended multicopter state to set instead of the resolved start.
     """
     resolved = emulation.resolved

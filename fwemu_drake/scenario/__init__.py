@@ -1,8 +1,8 @@
 """Scenarios: the schema, layered loading with validation, and the resolved run."""
 
 from .loading import load_scenario, validate_scenario
-from .resolve import ResolvedScenario, pilot_schedule, resolve
-from .schema import AircraftSetup, MulticopterSetup, PilotStep, RunLimits, Scenario
+from .resolve import ResolvedScenario, pilot_command_of, resolve
+from .schema import AircraftSetup, MulticopterSetup, PilotInput, RunLimits, Scenario
 
-__all__ = ["AircraftSetup", "MulticopterSetup", "PilotStep", "ResolvedScenario", "RunLimits", "Scenario",
-           "load_scenario", "pilot_schedule", "resolve", "validate_scenario"]
+__all__ = ["AircraftSetup", "MulticopterSetup", "PilotInput", "ResolvedScenario", "RunLimits", "Scenario",
+           "load_scenario", "pilot_command_of", "resolve", "validate_scenario"]

@@ -18,7 +18,8 @@ from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..models.dfl import feedback_coefficients_of
 from ..models.params import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
-from .schema import RunLimits, Scenario
+from ..models.pilot_command import SHAPES
+from .schema import PILOT_FIELDS, RunLimits, Scenario
 
 def _layer(text: str, source: str, where: str) -> dict:
     raw = parse_yaml(text, source)
@@ -112,17 +113,37 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     if speed is not None and not (np.isfinite(speed) and speed > 0):
         raise ParameterError(f"'aircraft.initial_speed_m_s' must be positive, got {speed}")
     previous = -math.inf
-    for i, step in enumerate(scenario.pilot):
+    for i, entry in enumerate(scenario.pilot):
         where = f"pilot[{i}]"
-        if not np.isfinite(step.time_s) or step.time_s < 0 or step.time_s > scenario.duration_s:
-            raise ParameterError(f"'{where}.time_s' must lie in [0, duration_s], got {step.time_s}")
-        if step.time_s < previous:
-            raise ParameterError(f"'{where}.time_s' ({step.time_s}) is earlier than the step before it")
-        previous = step.time_s
-        if step.thrust_N is not None and not (np.isfinite(step.thrust_N) and step.thrust_N >= 0):
-            raise ParameterError(f"'{where}.thrust_N' must be a non-negative thrust (N), got {step.thrust_N}")
+        if not np.isfinite(entry.time_s) or entry.time_s < 0 or entry.time_s > scenario.duration_s:
+            raise ParameterError(f"'{where}.time_s' must lie in [0, duration_s], got {entry.time_s}")
+        if entry.time_s < previous:
+            raise ParameterError(f"'{where}.time_s' ({entry.time_s}) is earlier than the entry before it")
+        previous = entry.time_s
+        if entry.shape not in SHAPES:
+            raise ParameterError(f"'{where}.shape' must be one of {list(SHAPES)}, got {entry.shape!r}")
+        if entry.shape == "step" and entry.duration_s is not None:
+            raise ParameterError(f"'{where}.duration_s': a step has no duration (use shape: ramp, raised_cosine "
+                                 "or doublet)")
+        if entry.shape != "step" and not (entry.duration_s is not None and np.isfinite(entry.duration_s)
+                                          and entry.duration_s > 0):
+            raise ParameterError(f"'{where}.duration_s' must be a positive time (s) for a {entry.shape}, got "
+                                 f"{entry.duration_s}")
+        if entry.shape in ("ramp", "raised_cosine") and not scenario.aircraft.actuators:
+            raise ParameterError(f"'{where}.shape': a {entry.shape} needs 'aircraft.actuators: true' (an input that "
+                                 "acts directly puts its rate into the camera's jerk, and the extractor holds it)")
+        if all(getattr(entry, field) is None for field in PILOT_FIELDS):
+            raise ParameterError(f"'{where}' names no input (one or more of {', '.join(PILOT_FIELDS)})")
+        if entry.shape == "doublet":  # amplitudes: resolve checks the values they reach
+            for field in PILOT_FIELDS:
+                value = getattr(entry, field)
+                if value is not None and not np.isfinite(value):
+                    raise ParameterError(f"'{where}.{field}' must be a finite amplitude, got {value}")
+            continue
+        if entry.thrust_N is not None and not (np.isfinite(entry.thrust_N) and entry.thrust_N >= 0):
+            raise ParameterError(f"'{where}.thrust_N' must be a non-negative thrust (N), got {entry.thrust_N}")
         for field in ("aileron_rad", "elevator_rad", "rudder_rad"):
-            _deflection(getattr(step, field), f"{where}.{field}")
+            _deflection(getattr(entry, field), f"{where}.{field}")
     feedback_coefficients_of(scenario.controller)  # raises naming the channel
     config = scenario.simulator_config
     schemes = GetIntegrationSchemes()

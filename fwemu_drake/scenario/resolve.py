@@ -2,7 +2,7 @@
 
 This module owns :class:`ResolvedScenario` and :func:`resolve`: the vehicles'
 parameters (each file read and checked once), the aircraft's trim and initial
-state, the pilot's schedule, the wind and lever arms as arrays, the feedback
+state, the pilot's command, the wind and lever arms as arrays, the feedback
 coefficients and the multicopter's start on the camera reference. Both
 simulation modes, the diagram builders and the analysis take it; nothing
 below it reloads a file or recomputes what it holds.
@@ -12,15 +12,22 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import FW_POSITION, FW_VELOCITY
+from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY
 from ..models.camera_reference import FastCameraReference
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
-from ..models.fixed_wing import FixedWingConstants, TrimPoint, fixed_wing_constants, trim_level_flight
-from ..models.params import FixedWingParams, MulticopterParams, load_fixed_wing_params, load_multicopter_params
-from .schema import Scenario
+from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
+from ..models.params import (
+    FixedWingParams,
+    MulticopterParams,
+    ParameterError,
+    load_fixed_wing_params,
+    load_multicopter_params,
+)
+from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
+from .schema import PILOT_FIELDS, Scenario
 
-PILOT_FIELDS = ("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")
-"""The fields of a pilot step, in the order of ``u_A``."""
+MAX_DEFLECTION_RAD = 0.6
+"""The largest control-surface command a pilot entry may reach (rad)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,11 +42,11 @@ class ResolvedScenario:
     trim: TrimPoint
     """Wings-level trim for ``aircraft.trim_elevator_rad`` (at the origin)."""
     aircraft_initial_state: np.ndarray
-    """``x_A(0)`` (13): the trim at ``aircraft.initial_position_m``, speed replaced by ``initial_speed_m_s``."""
-    pilot_times: np.ndarray
-    """Step times (s), the first 0; the last is the end of the run (:func:`pilot_schedule`)."""
-    pilot_inputs: np.ndarray
-    """``u_A`` (4, k) from each of ``pilot_times`` on."""
+    """``x_A(0)`` (13, or 21 with actuators): the trim at ``aircraft.initial_position_m``, speed replaced by
+    ``initial_speed_m_s``; the actuators at rest on the trim input."""
+    pilot: PilotCommand
+    """The pilot's command ``[F, δa, δe, δr]`` over the run (:func:`pilot_command_of`): the aircraft's
+    input, or with actuators their command."""
     wind_W: np.ndarray
     """Constant wind (3, m/s, W)."""
     aircraft_camera_lever_arm_m: np.ndarray
@@ -52,8 +59,8 @@ class ResolvedScenario:
     """The extended multicopter's start: on the camera reference at t = 0, plus the initial offset."""
 
     def pilot_input_at(self, t: float) -> np.ndarray:
-        """``u_A`` (4) in force at time ``t`` (s): a step's input from its own time on."""
-        return self.pilot_inputs[:, int(np.searchsorted(self.pilot_times[:-1], t, side="right")) - 1].copy()
+        """The pilot's command (4) at time ``t`` (s): a step's input from its own time on."""
+        return self.pilot.value_at(t)
 
     def with_initial_offset(self, offset_m: np.ndarray) -> "ResolvedScenario":
         """The same run with the multicopter started at another offset (m, W) from the reference (a sweep's)."""
@@ -61,33 +68,45 @@ class ResolvedScenario:
         scenario = dataclasses.replace(self.scenario, multicopter=dataclasses.replace(
             self.scenario.multicopter, initial_position_offset_m=offset.tolist()))
         start = start_on_reference(self.aircraft_constants, self.multicopter, self.aircraft_initial_state,
-                                   self.pilot_inputs[:, 0], self.wind_W, self.aircraft_camera_lever_arm_m,
+                                   self.pilot_input_at(0.0), self.wind_W, self.aircraft_camera_lever_arm_m,
                                    self.multicopter_camera_lever_arm_m, offset)
         return dataclasses.replace(self, scenario=scenario, start=start)
 
 
-def pilot_schedule(scenario: Scenario, trim: TrimPoint) -> tuple[np.ndarray, np.ndarray]:
-    """Returns the pilot's piecewise-constant input ``u_A(t)`` as (times (k,), inputs (4, k)).
+def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
+    """Returns the pilot's command over the run: the trim input, changed by each ``pilot`` entry.
 
-    Starts from the trim input; each step replaces the inputs it names from its
-    ``time_s`` on (steps at the same time merge). The last column, at the end
-    of the run, repeats the input before it.
+    Entries at the same time merge (a later step of the same input replaces an
+    earlier one). A transition may not start on an input before that input's
+    last transition has finished.
+
+    Raises:
+        ParameterError: overlapping transitions, or a doublet reaching a negative
+            thrust or a deflection beyond ±:data:`MAX_DEFLECTION_RAD`, naming the entry.
     """
-    times, inputs = [0.0], [trim.control.copy()]
-    for step in scenario.pilot:
-        u = inputs[-1].copy()
-        for i, field in enumerate(PILOT_FIELDS):
-            value = getattr(step, field)
-            if value is not None:
-                u[i] = value
-        if step.time_s <= times[-1]:
-            inputs[-1] = u
-        else:
-            times.append(step.time_s)
-            inputs.append(u)
-    times.append(max(scenario.duration_s, times[-1] + 1e-9))
-    inputs.append(inputs[-1])
-    return np.array(times), np.column_stack(inputs)
+    current = trim.control.astype(float).copy()
+    transitions = []
+    for i, entry in enumerate(scenario.pilot):
+        for channel, field in enumerate(PILOT_FIELDS):
+            value = getattr(entry, field)
+            if value is None:
+                continue
+            where = f"pilot[{i}].{field}"
+            if entry.shape == "doublet":
+                reached = (current[channel] + value, current[channel] - value)
+                if channel == CONTROL_THRUST and min(reached) < 0.0:
+                    raise ParameterError(f"'{where}': the doublet takes the thrust from {current[channel]:.6g} N to "
+                                         f"{min(reached):.6g} N (a thrust is non-negative)")
+                if channel != CONTROL_THRUST and max(abs(r) for r in reached) > MAX_DEFLECTION_RAD:
+                    raise ParameterError(f"'{where}': the doublet reaches {max(reached, key=abs):.4g} rad, beyond "
+                                         f"±{MAX_DEFLECTION_RAD} rad")
+            else:
+                current[channel] = value
+            transitions.append(Transition(channel, entry.time_s, entry.shape, value, entry.duration_s or 0.0, where))
+    try:
+        return pilot_command(trim.control, transitions, scenario.duration_s)
+    except PilotCommandError as e:
+        raise ParameterError(str(e)) from None
 
 
 def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterParams, x_A: np.ndarray,
@@ -114,15 +133,17 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     x_A0[FW_POSITION] = scenario.aircraft.initial_position_m
     if scenario.aircraft.initial_speed_m_s is not None:
         x_A0[FW_VELOCITY] *= scenario.aircraft.initial_speed_m_s / trim.speed_m_s
-    times, inputs = pilot_schedule(scenario, trim)
-    constants = fixed_wing_constants(aircraft)
+    pilot = pilot_command_of(scenario, trim)
+    constants = fixed_wing_constants(aircraft, scenario.aircraft.actuators)
+    if constants.actuated:
+        x_A0 = actuated_state(x_A0, trim.control)
     wind_W = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
     lever_M = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
-    start = start_on_reference(constants, multicopter, x_A0, inputs[:, 0], wind_W, lever_A, lever_M,
+    start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0), wind_W, lever_A, lever_M,
                                np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float))
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
-        aircraft_initial_state=x_A0, pilot_times=times, pilot_inputs=inputs, wind_W=wind_W,
+        aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,
         aircraft_camera_lever_arm_m=lever_A, multicopter_camera_lever_arm_m=lever_M,
         feedback=feedback_coefficients_of(scenario.controller), start=start)

@@ -1,7 +1,7 @@
 """The scenario schema: what a scenario file may say, as plain dataclasses.
 
 This module owns the schema of ``scenarios/*.yaml``: the aircraft's start and
-trim, the pilot's input steps, both lever arms, the multicopter's initial
+trim, the pilot's inputs (steps, ramps, raised cosines, doublets), both lever arms, the multicopter's initial
 offset, the controller poles, Drake's ``SimulatorConfig`` for the integrator,
 the duration, the run's limits for singularity and divergence detection, and
 the simulation mode. Loading is :mod:`fwemu_drake.scenario.loading`; the
@@ -18,11 +18,25 @@ from pydrake.systems.analysis import SimulatorConfig
 from ..models.dfl import ControllerGains
 
 
+PILOT_FIELDS = ("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")
+"""The inputs a pilot entry may name, in the order of ``u_A``."""
+
+
 @dataclasses.dataclass
-class PilotStep:
-    """From ``time_s`` on, the given inputs replace the previous ones (others are kept)."""
+class PilotInput:
+    """From ``time_s`` on, the named inputs change by ``shape`` (the others are kept).
+
+    - ``step`` (the default): to the given values at ``time_s``.
+    - ``ramp``: linearly from the values in force to the given ones over ``duration_s``.
+    - ``raised_cosine``: the same along ``(1 − cos π s)/2``, smooth at both ends.
+    - ``doublet``: the given values are amplitudes: ``+value`` for the first half of
+      ``duration_s``, ``−value`` for the second, then back to the value in force.
+    """
 
     time_s: float = math.nan
+    shape: str = "step"
+    duration_s: float | None = None
+    """The transition's length (s): required by ``ramp``, ``raised_cosine`` and ``doublet``."""
     thrust_N: float | None = None
     aileron_rad: float | None = None
     elevator_rad: float | None = None
@@ -45,6 +59,10 @@ class AircraftSetup:
     """If set, the trimmed attitude is kept but the speed replaced (a phugoid start)."""
     wind_velocity_m_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Constant wind in W (m/s)."""
+    actuators: bool = True
+    """Second-order actuators on all four inputs (the parameter file's ``actuators``), which keep the
+    camera's snap piecewise continuous through any pilot input; ``false`` gives the paper's aircraft,
+    whose inputs act directly (13 states)."""
 
 
 @dataclasses.dataclass
@@ -86,7 +104,7 @@ class Scenario:
     log_period_s: float = 0.01
     aircraft: AircraftSetup = dataclasses.field(default_factory=AircraftSetup)
     multicopter: MulticopterSetup = dataclasses.field(default_factory=MulticopterSetup)
-    pilot: list[PilotStep] = dataclasses.field(default_factory=list)
+    pilot: list[PilotInput] = dataclasses.field(default_factory=list)
     controller: ControllerGains = dataclasses.field(default_factory=ControllerGains)
     simulator_config: SimulatorConfig = dataclasses.field(
         default_factory=lambda: SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-8,

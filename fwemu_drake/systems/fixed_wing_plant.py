@@ -9,9 +9,9 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import AIR_DATA_SIZE, FIXED_WING_CONTROL_SIZE, FIXED_WING_STATE_SIZE
+from ..layouts import AIR_DATA_SIZE, FIXED_WING_CONTROL_SIZE
 from ..models.aerodynamics import air_data_of_state
-from ..models.fixed_wing import fixed_wing_constants, fixed_wing_state_derivative, trim_level_flight
+from ..models.fixed_wing import actuated_state, fixed_wing_constants, fixed_wing_state_derivative, trim_level_flight
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
 
 
@@ -30,39 +30,49 @@ def FixedWingPlant_(T):
             - state
             - air_data
 
-        - ``control`` (4): ``u_A = [F, δa, δe, δr]``: thrust along body x (N),
-          aileron, elevator, rudder (rad). Positive δe is trailing edge down
-          (nose down); positive δa rolls the right wing down.
+        - ``control`` (4): the pilot's ``[F, δa, δe, δr]``: thrust along body x
+          (N), aileron, elevator, rudder (rad). Positive δe is trailing edge down
+          (nose down); positive δa rolls the right wing down. With actuators
+          (the default) it is their command; without, the input ``u_A`` itself.
         - ``wind_velocity`` (3, optional): wind in W (m/s); zero when unconnected.
-        - ``state`` (13): ``p_WA`` (m, W), ``q_WA`` (scalar first, unit norm on
-          output), ``v_A`` (m/s, body FLU), ``ω_A`` (rad/s, body FLU).
+        - ``state`` (13, or 21 with actuators): ``p_WA`` (m, W), ``q_WA`` (scalar
+          first, unit norm on output), ``v_A`` (m/s, body FLU), ``ω_A`` (rad/s,
+          body FLU); then the actuators' outputs ``u_A`` (N, rad) and their rates
+          (:data:`~fwemu_drake.layouts.ActuatedFixedWingState`). Each actuator is
+          of second order, ``ü = ω_n² (u_cmd − u) − 2 ζ ω_n u̇``
+          (``params.actuators``).
         - ``air_data`` (3): airspeed V (m/s), angle of attack α, sideslip β (rad)
           relative to the air; depends on the state and the wind (direct
           feedthrough from ``wind_velocity``).
 
-        ``default_state`` (13) is the state of a default context; by default the
-        wings-level trim for δe = −0.05 rad at the origin, heading +x.
+        ``default_state`` (13 or 21) is the state of a default context; by default
+        the wings-level trim for δe = −0.05 rad at the origin, heading +x (with
+        the actuators at rest on the trim input). ``actuators=False`` gives the
+        paper's aircraft, whose inputs act directly.
         Scalar types: float, AutoDiffXd, Expression.
         """
 
-        def _construct(self, params: FixedWingParams | None = None, default_state=None, converter=None):
+        def _construct(self, params: FixedWingParams | None = None, default_state=None, actuators: bool = True,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
-            self._constants = fixed_wing_constants(self.params)
+            self.actuators = bool(actuators)
+            self._constants = fixed_wing_constants(self.params, self.actuators)
+            size = self._constants.state_size
             if default_state is None:
-                default_state = trim_level_flight(self.params, elevator_rad=-0.05).state
-            self.default_state = np.array(default_state, dtype=float).reshape(FIXED_WING_STATE_SIZE)
+                trim = trim_level_flight(self.params, elevator_rad=-0.05)
+                default_state = actuated_state(trim.state, trim.control) if self.actuators else trim.state
+            self.default_state = np.array(default_state, dtype=float).reshape(size)
             self._control_port = self.DeclareVectorInputPort("control", FIXED_WING_CONTROL_SIZE)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
-            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0,
-                                                      FIXED_WING_STATE_SIZE)
+            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0, size)
             self._state_port = self.DeclareStateOutputPort("state", state_index)
             self._air_data_port = self.DeclareVectorOutputPort(
                 "air_data", AIR_DATA_SIZE, self._calc_air_data,
                 prerequisites_of_calc={self.all_state_ticket(), self._wind_port.ticket()})
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, other.default_state, converter=converter)
+            Impl._construct(self, other.params, other.default_state, other.actuators, converter=converter)
 
         def get_control_input_port(self):
             """Returns the ``control`` input port."""

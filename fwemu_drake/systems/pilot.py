@@ -1,16 +1,16 @@
-"""The pilot's piecewise-constant input as a Drake system: :class:`PilotSchedule`."""
+"""The pilot's command as a Drake system: :class:`PilotSchedule`."""
 
-import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_, NumericParameterIndex
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import FIXED_WING_CONTROL_SIZE
+from ..models.pilot_command import PIECE_PARAMETERS, PilotCommand, piece_value
 
 
 @TemplateSystem.define("PilotSchedule_")
 def PilotSchedule_(T):
     class Impl(LeafSystem_[T]):
-        """The pilot's input ``u_A(t)`` as a held discrete state, changed exactly at its steps.
+        """The pilot's command ``u_cmd(t)`` (:class:`~fwemu_drake.models.pilot_command.PilotCommand`).
 
         .. pydrake_system::
 
@@ -18,50 +18,62 @@ def PilotSchedule_(T):
             output_ports:
             - aircraft_control
 
-        ``aircraft_control`` (4): ``[F (N), δa, δe, δr (rad)]``. Unlike a
-        ``TrajectorySource`` of a zero-order-hold trajectory, whose value at a
-        step's own time is already the new one, the held state makes the
-        simulator stop at every step and gives every integrator stage up to it
-        the old input, so the flight is integrated to the integrator's order
-        across the step. One timed update per step; a schedule without steps
-        holds its input as a numeric parameter instead (no state, so a Diagram
-        around it can be linearised). Scalar types: float, AutoDiffXd, Expression.
+        ``aircraft_control`` (4): ``[F (N), δa, δe, δr (rad)]`` at the context's
+        time, from the current piece's parameters. Those are a discrete state,
+        replaced exactly at each break by a timed update: the simulator stops at
+        every break, and every integrator stage up to it reads the piece before
+        it (a step's old value, a ramp's end), so the flight is integrated to the
+        integrator's order across it. One timed update per break; a command of one
+        piece holds its parameters as a numeric parameter instead (no state, so a
+        Diagram around it can be linearised). Scalar types: float, AutoDiffXd,
+        Expression.
 
         Args:
-            times: step times (s), increasing, the first 0 (a last entry at or
-                beyond the end of the run is ignored as a step).
-            inputs: the inputs (4, k) from each time on.
+            command: the pilot's command (or ``PilotCommand.steps(times, inputs)``
+                for piecewise-constant inputs).
         """
 
-        def _construct(self, times, inputs, converter=None):
+        def _construct(self, command: PilotCommand, converter=None):
             LeafSystem_[T].__init__(self, converter)
-            self.times = np.array(times, dtype=float)
-            self.inputs = np.array(inputs, dtype=float).reshape(FIXED_WING_CONTROL_SIZE, -1)
-            if len(self.times) <= 2:  # no step inside the run: the input is a parameter, no state
-                parameter = self.DeclareNumericParameter(BasicVector_[T](self.inputs[:, 0]))
+            self.command = command
+            size = FIXED_WING_CONTROL_SIZE * PIECE_PARAMETERS
+            first = command.parameters[0].reshape(size)
+            if command.pieces == 1:
+                index = self.DeclareNumericParameter(BasicVector_[T](first))
+                ticket = self.numeric_parameter_ticket(NumericParameterIndex(index))
 
-                def held(context, output):
-                    output.SetFromVector(context.get_numeric_parameter(parameter).CopyToVector())
+                def piece(context):
+                    return context.get_numeric_parameter(index).CopyToVector()
+            else:
+                index = self.DeclareDiscreteState(BasicVector_[T](first))
+                ticket = self.discrete_state_ticket(index)
 
-                self._output_port = self.DeclareVectorOutputPort(
-                    "aircraft_control", FIXED_WING_CONTROL_SIZE, held,
-                    prerequisites_of_calc={self.numeric_parameter_ticket(NumericParameterIndex(parameter))})
-                return
-            state = self.DeclareDiscreteState(BasicVector_[T](self.inputs[:, 0]))
-            self._output_port = self.DeclareStateOutputPort("aircraft_control", state)
-            for k in range(1, len(self.times) - 1):  # each step fires once: offset at its time, period beyond the run
-                self.DeclarePeriodicDiscreteUpdateEvent(1e12, float(self.times[k]), self._updater(k))
+                def piece(context):
+                    return context.get_discrete_state(index).CopyToVector()
+
+                for k in range(1, command.pieces):  # each break fires once: offset at its time, period beyond the run
+                    self.DeclarePeriodicDiscreteUpdateEvent(1e12, float(command.breaks[k]), self._updater(k))
+
+            def calc(context, output):
+                parameters = piece(context).reshape(FIXED_WING_CONTROL_SIZE, PIECE_PARAMETERS)
+                output.SetFromVector(piece_value(parameters, context.get_time()))
+
+            self._output_port = self.DeclareVectorOutputPort(
+                "aircraft_control", FIXED_WING_CONTROL_SIZE, calc,
+                prerequisites_of_calc={self.time_ticket(), ticket})
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.times, other.inputs, converter=converter)
+            Impl._construct(self, other.command, converter=converter)
 
         def get_aircraft_control_output_port(self):
             """Returns the ``aircraft_control`` output port."""
             return self._output_port
 
         def _updater(self, k: int):
+            values = self.command.parameters[k].reshape(-1)
+
             def update(context, discrete_state):
-                discrete_state.set_value(self.inputs[:, k])
+                discrete_state.set_value(values)
             return update
 
     return Impl

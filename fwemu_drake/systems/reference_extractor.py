@@ -10,7 +10,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import CAMERA_REFERENCE_SIZE, FIXED_WING_CONTROL_SIZE, FIXED_WING_STATE_SIZE
+from ..layouts import CAMERA_REFERENCE_SIZE, FIXED_WING_CONTROL_SIZE
 from ..models.camera_reference import FastCameraReference, camera_reference
 from ..models.fixed_wing import fixed_wing_constants
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
@@ -31,8 +31,12 @@ def ReferenceCameraExtractor_(T):
             output_ports:
             - reference
 
-        - ``aircraft_state`` (13): the ``state`` of :class:`FixedWingPlant`.
-        - ``aircraft_control`` (4): ``u_A = [F, δa, δe, δr]`` (N, rad).
+        - ``aircraft_state`` (13, or 21 with actuators): the ``state`` of
+          :class:`FixedWingPlant` with the same ``actuators`` setting.
+        - ``aircraft_control`` (4): the plant's ``control`` input, ``[F, δa, δe, δr]``
+          (N, rad): ``u_A``, or with actuators their command. Either way the
+          derivatives are exact: with second-order actuators the camera's snap
+          and ``ω̇_A`` depend on the command's value, not on its derivatives.
         - ``wind_velocity`` (3, optional): wind in W (m/s); zero when unconnected.
         - ``reference`` (25): ``v_MC`` — camera position ``p_AC`` and its first
           four time derivatives (m, m/s, m/s², m/s³, m/s⁴; all in W), then
@@ -50,13 +54,14 @@ def ReferenceCameraExtractor_(T):
         """
 
         def _construct(self, params: FixedWingParams | None = None,
-                       camera_lever_arm_m=(1.0, 0.0, 0.3), converter=None):
+                       camera_lever_arm_m=(1.0, 0.0, 0.3), actuators: bool = True, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
-            self._constants = fixed_wing_constants(self.params)
+            self.actuators = bool(actuators)
+            self._constants = fixed_wing_constants(self.params, self.actuators)
             self._fast = FastCameraReference(self._constants, self.camera_lever_arm_m) if T is float else None
-            self._state_port = self.DeclareVectorInputPort("aircraft_state", FIXED_WING_STATE_SIZE)
+            self._state_port = self.DeclareVectorInputPort("aircraft_state", self._constants.state_size)
             self._control_port = self.DeclareVectorInputPort("aircraft_control", FIXED_WING_CONTROL_SIZE)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
             self._reference_port = self.DeclareVectorOutputPort(
@@ -64,7 +69,7 @@ def ReferenceCameraExtractor_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, other.camera_lever_arm_m, converter=converter)
+            Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, converter=converter)
 
         def get_aircraft_state_input_port(self):
             """Returns the ``aircraft_state`` input port."""

@@ -58,14 +58,15 @@ class FastEmulation:
 
 
 def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynomials | None = None,
-                       knot_period_s: float = 0.2) -> FastEmulation:
+                       knot_period_s: float | None = None) -> FastEmulation:
     """Wires the reference source, the controller's law and the extended multicopter, all compiled.
 
     Args:
         resolved: the resolved scenario.
         polynomials: the aircraft camera polynomials (built when omitted); pass
             the same object to every run of a sweep over multicopter settings.
-        knot_period_s: knot spacing (s) when the polynomials are built here.
+        knot_period_s: knot spacing (s) when the polynomials are built here (default: the scenario's,
+            :func:`~fwemu_drake.run.fast.reference.default_knot_period`).
     """
     polynomials = polynomials or build_reference_polynomials(resolved, knot_period_s)
     builder = DiagramBuilder()

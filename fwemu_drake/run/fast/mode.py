@@ -154,11 +154,10 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
         control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)
         air_data = air_data_of_state(x_A, resolved.wind_W)
-    times, inputs = resolved.pilot_times, resolved.pilot_inputs
     signals = {
         "aircraft_state": x_A,
-        # At a step's own time the log holds the input before it, as python mode's held pilot input.
-        "aircraft_control": inputs[:, np.maximum(np.searchsorted(times, t, side="left") - 1, 0)],
+        # At a break's own time the log holds the piece before it, as python mode's held pilot piece.
+        "aircraft_control": resolved.pilot.values(t, from_left=True),
         "air_data": air_data,
         "reference": reference,
         "multicopter_state": x_M,
@@ -177,13 +176,14 @@ class FastBackend:
     """``simulation_mode: fast``: the compiled loop on polynomial references (see the module).
 
     Args:
-        knot_period_s: knot spacing (s) of the reference polynomials.
+        knot_period_s: knot spacing (s) of the reference polynomials (default:
+            :func:`~fwemu_drake.run.fast.reference.default_knot_period` of each scenario).
         aircraft_accuracy: the aircraft's RK5 target accuracy (relative) when building them.
     """
 
     name = "fast"
 
-    def __init__(self, knot_period_s: float = 0.2, aircraft_accuracy: float = 1e-8):
+    def __init__(self, knot_period_s: float | None = None, aircraft_accuracy: float = 1e-8):
         self.knot_period_s, self.aircraft_accuracy = knot_period_s, aircraft_accuracy
 
     def simulate(self, resolved: ResolvedScenario, *, progress: bool = False,

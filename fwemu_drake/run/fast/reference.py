@@ -20,6 +20,8 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from ...layouts import (
+    BODY_ACTUATOR_POSITION,
+    BODY_ACTUATOR_RATE,
     BODY_ANGULAR_VELOCITY,
     BODY_VELOCITY,
     FW_QUATERNION,
@@ -29,6 +31,7 @@ from ...layouts import (
 )
 from ...models.camera_reference import FastCameraReference
 from ...models.dfl import FeedbackCoefficients
+from ...models.pilot_command import PilotCommand
 from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
@@ -52,14 +55,13 @@ class ReferencePolynomials:
     ``c2 = R_WA e2`` (what the heading needs); derivatives exact up to the Hermite error. The law
     reads them combined (:func:`law_reference`)."""
     state_segments: HermiteSegments
-    """The aircraft state ``x_A(t)`` (13, :data:`~fwemu_drake.layouts.FixedWingState`),
+    """The aircraft state ``x_A(t)`` (13 or 21, :data:`~fwemu_drake.layouts.ActuatedFixedWingState`),
     degree 7: what fast mode logs for the aircraft (:meth:`aircraft_states_at`; as a Drake
     ``PiecewisePolynomial``, :attr:`aircraft_state`)."""
     knot_times: np.ndarray
     """Segment boundaries (s): every ``knot_period_s``, at every pilot step, and at the end."""
-    pilot_times: np.ndarray
-    pilot_inputs: np.ndarray
-    """The pilot's schedule ``u_A(t)`` it was flown with (:func:`~fwemu_drake.scenario.resolve.pilot_schedule`)."""
+    pilot: PilotCommand
+    """The pilot's command it was flown with (:func:`~fwemu_drake.scenario.resolve.pilot_command_of`)."""
     build_time_s: float
     """The wall time (s) of building them: the aircraft's flight and the fits."""
     flight_stop: str = ""
@@ -74,17 +76,17 @@ class ReferencePolynomials:
 
     @functools.cached_property
     def aircraft_state(self) -> PiecewisePolynomial:
-        """The aircraft state ``x_A(t)`` (13) as a Drake ``PiecewisePolynomial`` (built on first use)."""
+        """The aircraft state ``x_A(t)`` (13 or 21) as a Drake ``PiecewisePolynomial`` (built on first use)."""
         return self.state_segments.polynomial()
 
     def aircraft_states_at(self, t: np.ndarray) -> np.ndarray:
-        """The aircraft state (13, len(t)) at the times ``t`` (s)."""
+        """The aircraft state (13 or 21, len(t)) at the times ``t`` (s)."""
         return self.state_segments.values(t)
 
     def step_times(self) -> np.ndarray:
-        """The pilot's steps inside the run (s): where the reference's derivatives jump."""
-        end = self.knot_times[-1]
-        return self.pilot_times[(self.pilot_times > 0.0) & (self.pilot_times < end)]
+        """The pilot command's breaks inside the run (s): where the reference's derivatives may jump."""
+        breaks = self.pilot.inner_breaks()
+        return breaks[breaks < self.knot_times[-1]]
 
     def piece_bounds(self, t: float) -> tuple[float, float]:
         """``(start, end)`` (s) of the stretch between the pilot's steps that holds ``t`` (a step
@@ -142,15 +144,32 @@ def law_reference(values: HermiteSegments, feedback: FeedbackCoefficients) -> He
     return HermiteSegments.stack([rows, values.rows(REFERENCE_ATTITUDE)])
 
 
-def knot_times(duration_s: float, pilot_times: np.ndarray, knot_period_s: float) -> np.ndarray:
-    """Segment boundaries (s): every pilot step, the end, and the ``knot_period_s`` grid between them.
+DEFAULT_KNOT_PERIOD_S = 0.2
+"""Knot spacing (s) of an aircraft whose inputs act directly."""
+KNOTS_PER_ACTUATOR_TIME = 2.0
+"""With actuators, knots are at most this many ``1/ω_n`` of the fastest actuator apart: its transients
+are what a degree-9 Hermite segment must follow (0.1 s for the Edge 540's 20 rad/s surfaces)."""
+
+
+def default_knot_period(resolved: ResolvedScenario) -> float:
+    """The knot spacing (s) fast mode uses for a scenario: :data:`DEFAULT_KNOT_PERIOD_S`, shortened to
+    :data:`KNOTS_PER_ACTUATOR_TIME` ``/ max ω_n`` with actuators."""
+    if not resolved.aircraft_constants.actuated:
+        return DEFAULT_KNOT_PERIOD_S
+    fastest = float(np.sqrt(np.max(resolved.aircraft_constants.actuator_stiffness)))
+    return min(DEFAULT_KNOT_PERIOD_S, KNOTS_PER_ACTUATOR_TIME / fastest)
+
+
+def knot_times(duration_s: float, breaks: np.ndarray, knot_period_s: float) -> np.ndarray:
+    """Segment boundaries (s): every break of the pilot's command (``breaks``), the end, and the
+    ``knot_period_s`` grid between them.
 
     Grid points closer than half a period to a step or to the end are left
     out: a short segment would divide the aircraft's integration error by its
     length to the fourth power in the snap.
     """
     duration = duration_s
-    fixed = _sorted_distinct(np.concatenate([[0.0], pilot_times[(pilot_times > 0.0) & (pilot_times < duration)],
+    fixed = _sorted_distinct(np.concatenate([[0.0], breaks[(breaks > 0.0) & (breaks < duration)],
                                              [duration]]))
     grid = np.arange(0.0, duration, knot_period_s)
     far = np.abs(grid[:, None] - fixed[None, :]).min(axis=1) >= 0.5 * knot_period_s
@@ -163,60 +182,60 @@ def _sorted_distinct(values: np.ndarray) -> np.ndarray:
     return values[np.r_[True, np.diff(values) > 0.0]]
 
 
-def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float = 0.2,
+def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float | None = None,
                                 aircraft_accuracy: float = 1e-8) -> ReferencePolynomials:
     """Flies the aircraft alone (:func:`fly_to_knots`) and fits its polynomials: build once, share across a sweep.
 
-    Each segment's input is constant (knots sit at the pilot's steps), so the
-    exact Taylor data of both its ends, taken with that input by the reference
-    extractor's generated code, fixes its Hermite polynomials: ``p_AC`` to
-    fourth order (degree 9); ``ω_A``, ``R_WA`` and the state to third (degree 7).
+    Knots sit at every break of the pilot's command, so each segment's command
+    is smooth; the exact Taylor data of both its ends, taken with the command's
+    value there by the reference extractor's generated code, fix its Hermite
+    polynomials: ``p_AC`` to fourth order (degree 9); ``ω_A``, ``R_WA`` and the
+    state to third (degree 7). Through second-order actuators only the
+    command's value enters those orders, so a ramp or a raised cosine is
+    exact too; without actuators the command is piecewise constant.
     A flight that stopped early gives polynomials up to the stop
     (:attr:`ReferencePolynomials.flight_stop`); the run then stops there too.
 
     Args:
         resolved: the resolved scenario whose aircraft flight is fitted.
-        knot_period_s: knot spacing (s) between the pilot's steps.
+        knot_period_s: knot spacing (s) between the pilot's steps (default :func:`default_knot_period`).
         aircraft_accuracy: the aircraft integrator's target accuracy (relative, RK5).
     """
     start = time.perf_counter()
-    flight = fly_to_knots(resolved, knot_times(resolved.scenario.duration_s, resolved.pilot_times, knot_period_s),
-                          aircraft_accuracy)
-    times, inputs = resolved.pilot_times, resolved.pilot_inputs
+    knot_period_s = knot_period_s or default_knot_period(resolved)
+    flight = fly_to_knots(resolved, knot_times(resolved.scenario.duration_s, resolved.pilot.inner_breaks(),
+                                               knot_period_s), aircraft_accuracy)
     knots, states = flight.knots, flight.states
     if len(knots) < 2:  # stopped within the first step: one segment of zero data cannot be fitted
         knots, states = np.array([0.0, 1e-9]), np.column_stack([states[:, 0], states[:, 0]])
-    segments = len(knots) - 1
     extractor = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
-    # Each segment's input is constant, so both of its ends are expanded with it: the data at a knot
-    # serves the segments on either side of it, except at a pilot step, where the segment ending
-    # there gets its own expansion with the input before the step.
-    segment_inputs = inputs[:, np.searchsorted(times, knots[:-1], side="right") - 1]
-    knot_inputs = np.column_stack([segment_inputs, segment_inputs[:, -1:]])
-    steps = [k for k in range(1, segments) if np.any(segment_inputs[:, k] != segment_inputs[:, k - 1])]
+    # Both ends of a segment are expanded with the command at that end as the segment sees it: the data at
+    # a knot serve the segments on either side of it, except where the command jumps, where the segment
+    # ending there gets its own expansion with the value before the jump.
+    after, before = resolved.pilot.values(knots), resolved.pilot.values(knots, from_left=True)
+    steps = [k for k in range(1, len(knots)) if np.any(before[:, k] != after[:, k])]
     with np.errstate(invalid="ignore"):
-        at_knots = _knot_data(extractor, states, knot_inputs, resolved.wind_W)
-        before_steps = _knot_data(extractor, states[:, steps], segment_inputs[:, [k - 1 for k in steps]],
-                                  resolved.wind_W) if steps else ()
+        at_knots = _knot_data(extractor, states, after, resolved.wind_W)
+        before_steps = _knot_data(extractor, states[:, steps], before[:, steps], resolved.wind_W) if steps else ()
     lefts = [data[..., :-1] for data in at_knots]
     rights = [data[..., 1:].copy() for data in at_knots]
-    for right, before in zip(rights, before_steps):
-        right[..., [k - 1 for k in steps]] = before
+    for right, jumped in zip(rights, before_steps):
+        right[..., [k - 1 for k in steps]] = jumped
     position, attitude, state = (hermite_segments(knots, left, right, order) for (left, right, order) in zip(
         lefts, rights, (POSITION_ORDER, ATTITUDE_ORDER, ATTITUDE_ORDER)))
     # c2 = R_WA e2: the attitude rows of R_WA's second column (after ω_A's three).
     y_axis = attitude.rows(slice(4, 11, 3))
     values = HermiteSegments.stack([position, *(position.derivative(k) for k in range(1, POSITION_ORDER + 1)),
                                     attitude, y_axis.derivative(1), y_axis.derivative(2)])
-    return ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot_times=times,
-                                pilot_inputs=inputs, build_time_s=time.perf_counter() - start,
+    return ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot=resolved.pilot,
+                                build_time_s=time.perf_counter() - start,
                                 flight_stop=flight.stop)
 
 
 def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
                wind: np.ndarray) -> tuple[np.ndarray, ...]:
     """Taylor coefficients at many points (columns) with their inputs: camera position (3, 5, B),
-    ``[ω_A, R_WA]`` (12, 4, B) and the state (13, 4, B)."""
+    ``[ω_A, R_WA]`` (12, 4, B) and the state (13 or 21, 4, B)."""
     reference, body, rotations = extractor.taylor_data(states, controls, wind)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
     position = (reference[REF_POSITION_DERIVATIVES].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2)
@@ -227,8 +246,10 @@ def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.
     lever_terms = np.einsum("kabn,b->akn", rotations[:order], extractor.lever)
     q = states[FW_QUATERNION] / np.sqrt((states[FW_QUATERNION] ** 2).sum(axis=0))
     w = body[BODY_ANGULAR_VELOCITY]
-    state = np.concatenate([position[:, :order] - lever_terms, quaternion_taylor(q, w, ATTITUDE_ORDER),
-                            body[BODY_VELOCITY, :order], w[:, :order]])
-    return position, np.concatenate([w[:, :order], axes]), state
+    parts = [position[:, :order] - lever_terms, quaternion_taylor(q, w, ATTITUDE_ORDER), body[BODY_VELOCITY, :order],
+             w[:, :order]]
+    if extractor.constants.actuated:  # the actuators' outputs and rates, as expanded
+        parts += [body[BODY_ACTUATOR_POSITION, :order], body[BODY_ACTUATOR_RATE, :order]]
+    return position, np.concatenate([w[:, :order], axes]), np.concatenate(parts)
 
 
