@@ -95,9 +95,6 @@ def test_hermite_segments_evaluate_as_drakes_piecewise_polynomial():
     c = segments.coefficients[0]  # the first segment at its end, from the left
     np.testing.assert_allclose(segments.values(0.2, 0, from_left=True)[:, 0], c @ 0.2 ** np.arange(8), rtol=1e-14)
     np.testing.assert_allclose(segments.values(0.2)[:, 0], segments.coefficients[1][:, 0], rtol=1e-14)
-    at = segments.point_evaluator(slice(0, 2))
-    for ti in t:
-        np.testing.assert_allclose(at(ti), segments.values(ti)[:, 0], rtol=1e-12, atol=1e-12)
 
 
 def test_law_reference_folds_the_position_rows_into_the_feedforward():

@@ -7,10 +7,8 @@ at once and that convert to Drake's ``PiecewisePolynomial`` or to one
 ``BezierCurve`` per segment.
 """
 
-import bisect
 import dataclasses
 import math
-from collections.abc import Callable
 
 import numpy as np
 from pydrake.polynomial import Polynomial
@@ -93,38 +91,6 @@ class HermiteSegments:
         for j in range(c.shape[-1] - 2, -1, -1):  # Horner
             result = result * s + c[..., j]
         return result.T
-
-    def segment_finder(self) -> Callable[[float], int]:
-        """A function ``t ↦`` the index of the segment holding ``t`` (s), on Python floats: on a break, the
-        segment that starts there; before the first or after the last, that segment."""
-        knots, last = self.knots.tolist(), len(self.knots) - 2
-
-        def segment_at(t: float) -> int:
-            return min(max(bisect.bisect_right(knots, t) - 1, 0), last)
-
-        return segment_at
-
-    def point_evaluator(self, rows: slice) -> Callable[[float], list[float]]:
-        """A function ``t ↦`` the values of some rows at one time ``t`` (s), on Python floats.
-
-        For per-step checks: a bisection for the segment and Horner's rule on
-        lists, without numpy's per-call cost. On a break, the segment that starts there.
-        """
-        segment_at, knots = self.segment_finder(), self.knots.tolist()
-        segments = [[row[::-1] for row in segment] for segment in self.coefficients[:, rows].tolist()]
-
-        def evaluate(t: float) -> list[float]:
-            i = segment_at(t)
-            s = t - knots[i]
-            values = []
-            for reversed_row in segments[i]:
-                value = 0.0
-                for c in reversed_row:
-                    value = value * s + c
-                values.append(value)
-            return values
-
-        return evaluate
 
     def polynomial(self) -> PiecewisePolynomial:
         """The same segments as a Drake ``PiecewisePolynomial`` (each row with its own degree's terms)."""
