@@ -7,6 +7,7 @@ it with the scenario's ``SimulatorConfig`` under a monitor that applies
 the loggers.
 """
 
+import math
 import time
 from collections.abc import Callable
 
@@ -16,6 +17,7 @@ from pydrake.systems.framework import Context, EventStatus
 
 from ..layouts import (
     AIR_DATA_AIRSPEED,
+    ANGULAR_VELOCITY,
     CAMERA_POSITION,
     COMPENSATOR_THRUST,
     FW_POSITION,
@@ -56,8 +58,9 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
             camera = camera_port.Eval(multicopter_context)[CAMERA_POSITION]
             error = float(np.linalg.norm(camera - p_AC))
         finite = bool(np.isfinite(x_A).all() and np.isfinite(x_M).all() and np.isfinite(chi).all())
+        body_rate = math.sqrt(float(x_M[ANGULAR_VELOCITY] @ x_M[ANGULAR_VELOCITY])) if finite else math.nan
         failed = crossed_limit(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
-                            airspeed)
+                               airspeed, body_rate)
         return step_status(diagram, stop, t, failed, progress)
 
     return monitor

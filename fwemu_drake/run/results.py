@@ -97,18 +97,19 @@ class RunResult:
 
 
 STOP_REASONS = ("diverged: a state became non-finite", "singular: thrust", "singular: gimbal roll",
-                "singular: aircraft airspeed", "diverged: camera position error")
+                "singular: aircraft airspeed", "infeasible: multicopter body rate", "diverged: camera position error")
 """The stop checks, in the order :func:`crossed_limit` applies them (each message starts so)."""
 
 
 def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float, gimbal_roll_rad: float,
-               camera_error_m: float, airspeed_m_s: float | None = None) -> str | None:
+                  camera_error_m: float, airspeed_m_s: float | None = None, body_rate_rad_s: float = 0.0) -> str | None:
     """Returns why a run must stop at this integrator step, or None: the checks every backend applies.
 
     The checks, in order (:data:`STOP_REASONS`): a non-finite state; ``T/(m g)``
     below ``limits.min_thrust_to_weight``; ``|cos φ_G|`` below
     ``limits.min_abs_cos_gimbal_roll``; the aircraft's airspeed below
-    ``limits.min_airspeed_m_s``; the camera position error beyond
+    ``limits.min_airspeed_m_s``; the multicopter's body rate beyond
+    ``limits.max_body_rate_deg_s``; the camera position error beyond
     ``limits.max_camera_position_error_m``. On Python floats: it runs after
     every step.
 
@@ -120,6 +121,7 @@ def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: fl
         gimbal_roll_rad: ``φ_G`` (rad).
         camera_error_m: ``|p_MC − p_AC|`` (m).
         airspeed_m_s: the aircraft's airspeed (m/s), or None where it is checked elsewhere.
+        body_rate_rad_s: the multicopter's ``|ω_M|`` (rad/s).
     """
     if not finite or not math.isfinite(camera_error_m) or (airspeed_m_s is not None
                                                            and not math.isfinite(airspeed_m_s)):
@@ -134,8 +136,11 @@ def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: fl
                 f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})")
     if airspeed_m_s is not None and (reason := airspeed_stop(limits, airspeed_m_s)):
         return reason
+    if not body_rate_rad_s <= math.radians(limits.max_body_rate_deg_s):
+        return (f"{STOP_REASONS[4]} reached {math.degrees(body_rate_rad_s):.4g} deg/s (> "
+                f"limits.max_body_rate_deg_s = {limits.max_body_rate_deg_s})")
     if camera_error_m > limits.max_camera_position_error_m:
-        return (f"{STOP_REASONS[4]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
+        return (f"{STOP_REASONS[5]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
                 f"{limits.max_camera_position_error_m}")
     return None
 

@@ -90,6 +90,11 @@ class RunLimits:
     """Stop as divergent beyond this camera position error."""
     min_airspeed_m_s: float = 5.0
     """Stop when the aircraft's airspeed falls below this (its model is singular at 0)."""
+    max_body_rate_deg_s: float = 720.0
+    """Stop when the multicopter's body rate ``|ω_M|`` exceeds this (deg/s): where the specific force
+    nears zero the thrust axis must turn arbitrarily fast. The default, two turns a second, stops that
+    blow-up but not a brisk transient from an initial offset; the manoeuvre library states 360 deg/s,
+    an assumption for a heavy-lift multicopter (the Alta X's figure is not published)."""
 
 
 @dataclasses.dataclass

@@ -18,6 +18,7 @@ import numpy as np
 
 from ...layouts import (
     AIR_DATA_AIRSPEED,
+    ANGULAR_VELOCITY,
     EXTENDED_COMPENSATOR,
     EXTENDED_MULTICOPTER,
     EXTENDED_THRUST,
@@ -107,6 +108,7 @@ class FastLimitChecks:
             finite = np.isfinite(x).all(axis=0)
             camera = x[POSITION] + np.einsum("ijk,j->ik", rotation_matrix_from_quaternion(x[QUATERNION]), self.lever)
             error = np.sqrt(((camera - self.camera_position.values(t)) ** 2).sum(axis=0))
+            body_rate = np.sqrt((x[ANGULAR_VELOCITY] ** 2).sum(axis=0))
             segments = np.clip(np.searchsorted(polynomials.knot_times, t, "right") - 1, 0,
                                len(polynomials.knot_times) - 2)
             airspeed = np.full(len(t), np.inf)
@@ -117,11 +119,12 @@ class FastLimitChecks:
             suspect = (~finite | ~np.isfinite(error) | (checked & ~np.isfinite(airspeed))
                        | (x[EXTENDED_THRUST] / self.weight_N < limits.min_thrust_to_weight)
                        | (np.abs(np.cos(x[GIMBAL_ROLL])) < limits.min_abs_cos_gimbal_roll)
-                       | (airspeed < limits.min_airspeed_m_s) | (error > limits.max_camera_position_error_m))
+                       | (airspeed < limits.min_airspeed_m_s) | ~(body_rate <= math.radians(limits.max_body_rate_deg_s))
+                       | (error > limits.max_camera_position_error_m))
         for k in np.flatnonzero(suspect).tolist():  # the scalar checks decide, and word the reason
             reason = crossed_limit(limits, self.weight_N, bool(finite[k]), float(x[EXTENDED_THRUST, k]),
                                    float(x[GIMBAL_ROLL, k]), float(error[k]),
-                                   float(airspeed[k]) if checked[k] else None)
+                                   float(airspeed[k]) if checked[k] else None, float(body_rate[k]))
             if reason:
                 return f"{reason} at t = {t[k]:.4f} s", float(t[k])
         return None
