@@ -30,7 +30,7 @@ def test_custom_diagram_example_runs_and_tracks(capsys):
 def test_no_citation_of_files_or_issues_the_repository_does_not_ship(pattern):
     texts = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "benchmarks").glob("*")),
              *sorted((ROOT / "fwemu_drake").rglob("*.py")), *sorted((ROOT / "tests").glob("*.py")),
-             *sorted((ROOT / "scenarios").glob("*.yaml")), *sorted((ROOT / "fwemu_drake" / "data").glob("*.yaml"))]
+             *sorted((ROOT / "scenarios").rglob("*.yaml")), *sorted((ROOT / "fwemu_drake" / "data").glob("*.yaml"))]
     found = [f"{path.relative_to(ROOT)}: {m.group(0)}" for path in texts if path.is_file()
              for m in re.finditer(pattern, path.read_text()) if path.name != "test_readme.py"]
     assert not found, found
