@@ -7,10 +7,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from conftest import LOOP
+from conftest import LOOP, SCENARIOS
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
-from fwemu_drake.viz.plotting import FIGURE_FILES, plot_errors, run_figures
+from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.viz.plotting import (
+    CAMERA,
+    EULER_REGULAR_PITCH_DEG,
+    FIGURE_FILES,
+    FRAME_AXES,
+    plot_errors,
+    plot_tracking,
+    run_figures,
+)
 
 
 
@@ -36,22 +45,57 @@ def test_trajectory_figure_shows_both_paths_and_camera_frames(figures, short_loo
     (ax,) = figures["trajectory_3d.png"].axes
     assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x (m)", "y (m)", "z (m)")
     labels = [text.get_text() for text in ax.get_legend().get_texts()]
-    assert labels == ["aircraft p_A", "multicopter p_M", "gimbal camera frames (x r, y g, z b)"]
+    assert labels == ["aircraft p_A", "multicopter p_M", "gimbal camera frames (c1 orange, c2 purple, c3 brown)"]
+    # The frames' axes share no colour with the vehicles' paths.
+    frame_colours = {line.get_color() for line in ax.lines[2:-1]}
+    assert frame_colours == set(FRAME_AXES)
+    assert not frame_colours & {ax.lines[0].get_color(), ax.lines[1].get_color(), CAMERA}
     frames = len(range(0, len(short_loop.log.t), 100))  # one frame a second at 100 Hz
     assert len(ax.lines) == 2 + 3 * frames + 1
     aircraft = ax.lines[0].get_data_3d()
     np.testing.assert_allclose(aircraft[0], short_loop.log["aircraft_state"][0], rtol=1e-12)
 
 
-def test_tracking_figure_has_six_panels_of_three_lines(figures, short_loop):
+def test_tracking_figure_shows_positions_and_camera_axes_with_a_legend_on_every_panel(figures, short_loop):
     axes = figures["tracking.png"].axes
-    assert [ax.get_ylabel() for ax in axes] == ["x (m)", "y (m)", "z (m)", "roll (deg)",
-                                                "pitch (deg; FLU: nose up < 0)", "yaw (deg)"]
-    assert all(len(ax.lines) == 3 for ax in axes)
-    assert [ax.get_xlabel() for ax in axes[3:]] == ["time (s)"] * 3
-    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == [
-        "aircraft camera", "gimbal camera", "multicopter body"]
+    assert [ax.get_ylabel() for ax in axes] == ["x (m)", "y (m)", "z (m)",
+                                                *(f"c1 (optical axis) · {c}_W" for c in "xyz"),
+                                                *(f"c2 · {c}_W" for c in "xyz")]
+    assert [len(ax.lines) for ax in axes] == [3] * 3 + [2] * 6
+    assert [ax.get_xlabel() for ax in axes[6:]] == ["time (s)"] * 3
+    for ax in axes:
+        assert [t.get_text() for t in ax.get_legend().get_texts()] == [line.get_label() for line in ax.lines]
     np.testing.assert_allclose(axes[0].lines[0].get_ydata(), short_loop.log["reference"][0], rtol=1e-12)
+    # The optical axis is the first column of R_WA: unit length, continuous through the loop's vertical.
+    c1 = np.array([ax.lines[0].get_ydata() for ax in axes[3:6]])
+    np.testing.assert_allclose(np.linalg.norm(c1, axis=0), 1.0, rtol=1e-12)
+
+
+def test_euler_view_is_blanked_where_it_is_singular():
+    """Through the loop's vertical flight Z-Y-X roll and yaw flip by 180°: the Euler view leaves out the
+    samples beyond 80° of pitch instead of drawing the flips."""
+    loop = simulate(load_scenario(LOOP, overrides=["duration_s: 6.0", "simulation_mode: fast"]))
+    figure = plot_tracking(loop.log, attitude="euler")
+    roll, pitch, yaw = figure.axes[3:6]
+    assert [ax.get_ylabel() for ax in (roll, pitch, yaw)] == ["roll (deg)", "pitch (deg; FLU: nose up < 0)",
+                                                               "yaw (deg)"]
+    pitches = pitch.lines[0].get_ydata()
+    assert np.isnan(pitches).any() and np.nanmax(np.abs(pitches)) <= EULER_REGULAR_PITCH_DEG
+    assert np.nanmax(np.abs(np.diff(roll.lines[0].get_ydata()))) < 30.0  # no 180° jumps where drawn
+    plt.close(figure)
+
+
+def test_a_stopped_runs_figures_say_when_and_why():
+    with pytest.raises(SimulationStopped) as info:
+        simulate(load_scenario(SCENARIOS / "manoeuvres" / "zero_g_pushover.yaml", overrides=["simulation_mode: fast"]))
+    result = info.value.result
+    made = run_figures(result.log, result.resolved.multicopter, result.stop)
+    for name, figure in made.items():
+        title = (figure.axes[0].get_title() if name == "trajectory_3d.png" else figure._suptitle.get_text())
+        assert "STOPPED at t = 1.850 s: infeasible: multicopter body rate" in title, name
+        if name != "trajectory_3d.png":
+            assert all(any(line.get_label() == "stop at 1.850 s" for line in ax.lines) for ax in figure.axes), name
+        plt.close(figure)
 
 
 def test_error_figure_plots_the_logged_errors_on_log_scales(figures, short_loop):

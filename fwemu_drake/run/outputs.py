@@ -94,7 +94,7 @@ def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> 
     np.savetxt(part / "trajectory.csv", trajectory_table(result.log), delimiter=",",
                header=",".join(TRAJECTORY_COLUMNS), comments="", fmt="%.10g")
     if figures and len(result.log.t) > 1:
-        for name, figure in run_figures(result.log, result.resolved.multicopter).items():
+        for name, figure in run_figures(result.log, result.resolved.multicopter, result.stop).items():
             figure.savefig(part / name, dpi=110)
             plt.close(figure)
             names.append(name)

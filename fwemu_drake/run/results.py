@@ -89,6 +89,13 @@ class RunResult:
     emulation: object = None
     """The backend's built Diagram and handles (python mode: ``EmulationDiagram``; fast mode:
     ``FastEmulation``), for inspection."""
+    stop_time_s: float | None = None
+    """The simulated time of the stop (s), or None for a complete run."""
+
+    @property
+    def stop(self) -> tuple[str, float] | None:
+        """``(stop_reason, stop_time_s)`` of a stopped run, or None (what the figures mark)."""
+        return None if self.stop_reason is None else (self.stop_reason, self.stop_time_s)
 
     @property
     def scenario(self) -> Scenario:
@@ -253,7 +260,8 @@ def finish_run(resolved: ResolvedScenario, log: RunLog, cost: dict, stop_reason:
     """
     metrics = compute_metrics(resolved, log, cost)
     metrics["status"] = "completed" if stop_reason is None else f"stopped: {stop_reason}"
-    result = RunResult(resolved, log, metrics, stop_reason, emulation)
+    result = RunResult(resolved, log, metrics, stop_reason, emulation,
+                       None if stop_reason is None else float(stop_time_s))
     if stop_reason is not None:
         raise SimulationStopped(stop_reason, stop_time_s, result)
     return result

@@ -1,12 +1,15 @@
 """Figures of a run, apart from the simulation: each takes logged data and an optional axis.
 
 This module owns the paper's figures: the 3-D trajectories with camera frames,
-the six-panel position and attitude tracking, the tracking errors on a log
-scale, and the actuation (thrust and torques against their limits, gimbal
-angles and rates). Every function returns its figure; none selects a
-matplotlib backend (the ``fwemu`` command uses Agg; a notebook keeps its own).
-A ``log`` is a :class:`~fwemu_drake.run.results.RunLog` (indexable by signal
-name, with ``t`` and the camera error methods).
+the position and attitude tracking (the attitude as the camera axes'
+components, which stay regular through aerobatics, or as Z-Y-X Euler angles
+where those are regular), the tracking errors on a log scale, and the
+actuation (thrust and torques against their limits, gimbal angles and rates).
+Every panel names its curves; a stopped run's figures say when and why it
+stopped. Every function returns its figure; none selects a matplotlib backend
+(the ``fwemu`` command uses Agg; a notebook keeps its own). A ``log`` is a
+:class:`~fwemu_drake.run.results.RunLog` (indexable by signal name, with ``t``
+and the camera error methods).
 """
 
 import matplotlib.pyplot as plt
@@ -35,19 +38,46 @@ FIGURE_FILES = ("trajectory_3d.png", "tracking.png", "errors.png", "actuation.pn
 """The figures a run writes (:func:`run_figures`)."""
 
 AIRCRAFT, CAMERA, MULTICOPTER = "tab:red", "tab:green", "tab:blue"
+FRAME_AXES = ("tab:orange", "tab:purple", "tab:brown")
+"""Colours of the camera frames' axes c1, c2, c3 in the 3-D figure (none of the vehicles' colours)."""
+EULER_REGULAR_PITCH_DEG = 80.0
+"""Euler angles are drawn only where ``|pitch|`` stays below this: near ±90° roll and yaw are undefined
+and flip by 180° (a loop's vertical lines)."""
 
 
 def _euler_deg(quaternions: np.ndarray) -> np.ndarray:
-    """Z-Y-X roll, pitch, yaw (deg), unwrapped in time, for plotting only."""
+    """Z-Y-X roll, pitch, yaw (deg), unwrapped in time, blanked (nan) where ``|pitch|`` exceeds
+    :data:`EULER_REGULAR_PITCH_DEG`; for plotting only."""
     rpy = np.array([
         RollPitchYaw(RotationMatrix(rotation_matrix_from_quaternion(quaternions[:, i]))).vector()
         for i in range(quaternions.shape[1])
     ]).T
-    return np.degrees(np.unwrap(rpy, axis=1))
+    angles = np.degrees(np.unwrap(rpy, axis=1))
+    angles[:, np.abs(angles[1]) > EULER_REGULAR_PITCH_DEG] = np.nan
+    return angles
 
 
-def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m: float | None = None) -> Figure:
-    """Aircraft path (red), multicopter path (blue) and camera frames along it (x red, y green, z blue)."""
+def _axes_components(quaternions: np.ndarray, axis: int) -> np.ndarray:
+    """The world components (3, k) of a frame's axis ``axis`` (0: x, 1: y, 2: z) from its quaternions."""
+    return rotation_matrix_from_quaternion(quaternions)[:, axis, :]
+
+
+def _mark_stop(fig: Figure, axes, stop: tuple[str, float] | None, title: str) -> None:
+    """Titles the figure; for a stopped run adds when and why, and a line at the stop on each time axis."""
+    if stop is None:
+        fig.suptitle(title)
+        return
+    reason, time_s = stop
+    fig.suptitle(f"{title}\nSTOPPED at t = {time_s:.3f} s: {reason.split(' at t = ')[0]}", color="tab:red")
+    for ax in axes:
+        ax.axvline(time_s, color="tab:red", lw=1.0, ls="-.", label=f"stop at {time_s:.3f} s")
+        ax.legend(fontsize=7)
+
+
+def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m: float | None = None,
+                       stop: tuple[str, float] | None = None) -> Figure:
+    """Aircraft path (red), multicopter path (blue, dashed) and the gimbal camera's frames along it (c1
+    orange, c2 purple, c3 brown); ``stop``: ``(reason, time_s)`` of a stopped run, marked at its end."""
     if ax is None:
         fig = plt.figure(figsize=(8, 6.5))
         ax = fig.add_subplot(projection="3d")
@@ -63,9 +93,11 @@ def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m:
     for i in range(0, len(log.t), step):
         R = rotation_matrix_from_quaternion(camera[CAMERA_QUATERNION, i])
         origin = camera[CAMERA_POSITION, i]
-        for axis, color in zip(range(3), ("r", "g", "b")):
+        for axis, color in zip(range(3), FRAME_AXES):
             ax.plot(*np.column_stack([origin, origin + length * R[:, axis]]), color=color, lw=1.0)
-    ax.plot([], [], color="k", lw=1.0, label="gimbal camera frames (x r, y g, z b)")
+    ax.plot([], [], color="k", lw=1.0, label="gimbal camera frames (c1 orange, c2 purple, c3 brown)")
+    if stop is not None:
+        ax.scatter(*aircraft[:, -1], color="tab:red", marker="x", s=60, label=f"stop at {stop[1]:.3f} s")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
@@ -75,55 +107,85 @@ def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m:
     ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_zlim(centre[2] - half, centre[2] + half)
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title("3-D trajectories")
+    ax.set_title("3-D trajectories" if stop is None else
+                 f"3-D trajectories\nSTOPPED at t = {stop[1]:.3f} s: {stop[0].split(' at t = ')[0]}")
     return fig
 
 
-def plot_tracking(log, axes=None) -> Figure:
-    """Six panels: x, y, z (m) and roll, pitch, yaw (deg) of aircraft camera, gimbal camera, multicopter body."""
+def plot_tracking(log, axes=None, attitude: str = "axes", stop: tuple[str, float] | None = None) -> Figure:
+    """Position and attitude of the aircraft camera, the gimbal camera and the multicopter body.
+
+    Args:
+        log: the run's log.
+        axes: nine axes (3 × 3) to draw into, or six (2 × 3) with ``attitude="euler"``.
+        attitude: ``"axes"``: the world components of the cameras' optical axis ``c1`` and wing axis
+            ``c2`` (two rows; regular at any attitude); ``"euler"``: Z-Y-X roll, pitch and yaw (deg),
+            drawn only where ``|pitch| <`` :data:`EULER_REGULAR_PITCH_DEG`.
+        stop: ``(reason, time_s)`` of a stopped run.
+    """
+    if attitude not in ("axes", "euler"):
+        raise ValueError(f"attitude must be 'axes' or 'euler', got {attitude!r}")
+    rows = 3 if attitude == "axes" else 2
     if axes is None:
-        fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
+        fig, axes = plt.subplots(rows, 3, figsize=(13, 3.2 * rows + 0.5), sharex=True)
     fig = np.ravel(axes)[0].figure
     axes = np.ravel(axes)
     ref, cam, body = log["reference"], log["camera_pose"], log["multicopter_state"]
-    positions = (ref[REF_POSITION], cam[CAMERA_POSITION], body[POSITION])
-    attitudes = (_euler_deg(ref[REF_QUATERNION]), _euler_deg(cam[CAMERA_QUATERNION]), _euler_deg(body[QUATERNION]))
-    labels = ("aircraft camera", "gimbal camera", "multicopter body")
-    styles = ((AIRCRAFT, "-", 2.4), (CAMERA, "--", 1.4), (MULTICOPTER, ":", 1.4))
-    for k, name in enumerate(("x (m)", "y (m)", "z (m)", "roll (deg)", "pitch (deg)", "yaw (deg)")):
-        series = positions if k < 3 else attitudes
-        for data, label, (color, ls, lw) in zip(series, labels, styles):
-            axes[k].plot(log.t, data[k % 3], color=color, ls=ls, lw=lw, label=label)
-        axes[k].set_ylabel(name if k != 4 else "pitch (deg; FLU: nose up < 0)")
-        axes[k].grid(alpha=0.3)
-    for ax in axes[3:]:
+    styles = {"aircraft camera": (AIRCRAFT, "-", 2.4), "gimbal camera": (CAMERA, "--", 1.4),
+              "multicopter body": (MULTICOPTER, ":", 1.4)}
+    panels = [(f"{c} (m)", {"aircraft camera": ref[REF_POSITION][k], "gimbal camera": cam[CAMERA_POSITION][k],
+                            "multicopter body": body[POSITION][k]}) for k, c in enumerate("xyz")]
+    if attitude == "axes":
+        for axis, name in ((0, "c1 (optical axis)"), (1, "c2")):
+            aircraft, gimbal = (_axes_components(q, axis) for q in (ref[REF_QUATERNION], cam[CAMERA_QUATERNION]))
+            panels += [(f"{name} · {c}_W", {"aircraft camera": aircraft[k], "gimbal camera": gimbal[k]})
+                       for k, c in enumerate("xyz")]
+    else:
+        eulers = {name: _euler_deg(q) for name, q in (("aircraft camera", ref[REF_QUATERNION]),
+                                                      ("gimbal camera", cam[CAMERA_QUATERNION]),
+                                                      ("multicopter body", body[QUATERNION]))}
+        for k, name in enumerate(("roll (deg)", "pitch (deg; FLU: nose up < 0)", "yaw (deg)")):
+            panels.append((name, {label: angles[k] for label, angles in eulers.items()}))
+    for ax, (label, series) in zip(axes, panels):
+        for name, data in series.items():
+            color, ls, lw = styles[name]
+            ax.plot(log.t, data, color=color, ls=ls, lw=lw, label=name)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in axes[-3:]:
         ax.set_xlabel("time (s)")
-    axes[0].legend(fontsize=8)
-    fig.suptitle("Position and attitude tracking (Z-Y-X Euler angles, unwrapped)")
+    title = ("Position and attitude tracking (camera axes in W)" if attitude == "axes" else
+             f"Position and attitude tracking (Z-Y-X Euler angles where |pitch| < {EULER_REGULAR_PITCH_DEG:g}°)")
+    _mark_stop(fig, axes, stop, title)
     fig.tight_layout()
     return fig
 
 
-def plot_errors(log, axes=None) -> Figure:
-    """Camera position error (m) and attitude error (deg) on log scales."""
+def plot_errors(log, axes=None, stop: tuple[str, float] | None = None) -> Figure:
+    """Camera position error (m) and attitude error (deg) on log scales; ``stop`` as :func:`plot_tracking`."""
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
     fig = axes[0].figure
     floor = 1e-16
-    axes[0].semilogy(log.t, np.maximum(log.camera_position_error_m(), floor), color=CAMERA)
+    axes[0].semilogy(log.t, np.maximum(log.camera_position_error_m(), floor), color=CAMERA,
+                     label="camera position error")
     axes[0].set_ylabel("|p_MC − p_AC| (m)")
-    axes[1].semilogy(log.t, np.maximum(log.camera_attitude_error_deg(), floor), color=CAMERA)
+    axes[1].semilogy(log.t, np.maximum(log.camera_attitude_error_deg(), floor), color=CAMERA,
+                     label="camera attitude error")
     axes[1].set_ylabel("∠(R_WCᵀ R_WA) (deg)")
     axes[1].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
-    fig.suptitle("Camera tracking errors")
+        ax.legend(fontsize=8)
+    _mark_stop(fig, axes, stop, "Camera tracking errors")
     fig.tight_layout()
     return fig
 
 
-def plot_actuation(log, params: MulticopterParams, axes=None) -> Figure:
-    """Thrust against the hover weight and the published maximum, torques, gimbal angles and rates."""
+def plot_actuation(log, params: MulticopterParams, axes=None, stop: tuple[str, float] | None = None) -> Figure:
+    """Thrust against the hover weight and the published maximum, torques, gimbal angles and rates;
+    ``stop`` as :func:`plot_tracking`."""
     if axes is None:
         fig, axes = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True)
     fig = np.ravel(axes)[0].figure
@@ -154,16 +216,17 @@ def plot_actuation(log, params: MulticopterParams, axes=None) -> Figure:
         ax.grid(alpha=0.3)
     for ax in a[2:]:
         ax.set_xlabel("time (s)")
-    fig.suptitle("Actuation and gimbal")
+    _mark_stop(fig, a, stop, "Actuation and gimbal")
     fig.tight_layout()
     return fig
 
 
-def run_figures(log, params: MulticopterParams) -> dict[str, Figure]:
-    """The four figures of a run, by file name (:data:`FIGURE_FILES`); ``params``: the multicopter."""
+def run_figures(log, params: MulticopterParams, stop: tuple[str, float] | None = None) -> dict[str, Figure]:
+    """The four figures of a run, by file name (:data:`FIGURE_FILES`); ``params``: the multicopter;
+    ``stop``: ``(reason, time_s)`` of a stopped run, which every figure states."""
     return {
-        "trajectory_3d.png": plot_trajectory_3d(log),
-        "tracking.png": plot_tracking(log),
-        "errors.png": plot_errors(log),
-        "actuation.png": plot_actuation(log, params),
+        "trajectory_3d.png": plot_trajectory_3d(log, stop=stop),
+        "tracking.png": plot_tracking(log, stop=stop),
+        "errors.png": plot_errors(log, stop=stop),
+        "actuation.png": plot_actuation(log, params, stop=stop),
     }
