@@ -6,15 +6,57 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from fwemu_drake.layouts import FW_QUATERNION
+from fwemu_drake.layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION, FW_VELOCITY
+from fwemu_drake.models.fixed_wing import (
+    fixed_wing_constants,
+    fixed_wing_state_derivative,
+    trim_level_flight,
+    trim_steady_turn,
+)
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.results import SimulationStopped
 from fwemu_drake.run.simulate import simulate
-from fwemu_drake.scenario import load_scenario
+from fwemu_drake.scenario import load_scenario, resolve
 
 MANOEUVRES = SCENARIOS / "manoeuvres"
-LIBRARY = ["aileron_roll"]
+LIBRARY = ["aileron_roll", "level_turn", "climbing_turn"]
 """The manoeuvres the multicopter emulates to the library's bars."""
+
+
+def _longest_true_s(mask: np.ndarray, t: np.ndarray) -> float:
+    """The longest stretch (s) of consecutive samples where ``mask`` holds."""
+    best, start = 0.0, None
+    for k, ok in enumerate(mask):
+        if ok and start is None:
+            start = t[k]
+        if ok:
+            best = max(best, t[k] - start)
+        else:
+            start = None
+    return best
+
+
+def heading_deg(aircraft_states: np.ndarray) -> np.ndarray:
+    """The direction of the aircraft's horizontal velocity (deg, counterclockwise from +x), unwrapped."""
+    R = rotation_matrix_from_quaternion(aircraft_states[FW_QUATERNION])
+    v_W = np.einsum("ijk,jk->ik", R, aircraft_states[FW_VELOCITY])
+    return np.degrees(np.unwrap(np.arctan2(v_W[1], v_W[0])))
+
+
+def level_turn_flown(log) -> bool:
+    """Bank 45–60° held for at least 15 s, the altitude within ±10 m of the entry's throughout."""
+    x, t = log["aircraft_state"], log.t
+    return (_longest_true_s((bank_deg(x) >= 45.0) & (bank_deg(x) <= 60.0), t) >= 15.0
+            and np.abs(x[FW_POSITION][2] - x[FW_POSITION][2][0]).max() <= 10.0)
+
+
+def climbing_turn_flown(log) -> bool:
+    """After the roll-in (t ≥ 4 s) the bank stays within 30–60°; the heading turns right by at least 90°
+    and the aircraft climbs at least 100 m."""
+    x, t = log["aircraft_state"], log.t
+    bank = bank_deg(x)[t >= 4.0]
+    return (bank.min() >= 30.0 and bank.max() <= 60.0 and heading_deg(x)[-1] - heading_deg(x)[0] <= -90.0
+            and x[FW_POSITION][2][-1] - x[FW_POSITION][2][0] >= 100.0)
 
 
 def bank_deg(aircraft_states: np.ndarray) -> np.ndarray:
@@ -26,8 +68,11 @@ def bank_deg(aircraft_states: np.ndarray) -> np.ndarray:
 
 PASS_CRITERIA = {
     "aileron_roll": lambda log: abs(bank_deg(log["aircraft_state"])[-1] - 360.0) <= 10.0,
+    "level_turn": level_turn_flown,
+    "climbing_turn": climbing_turn_flown,
 }
-"""What each manoeuvre must do, on the logged aircraft: an aileron roll accumulates 360° ± 10° of bank."""
+"""What each manoeuvre must do, on the logged aircraft: an aileron roll accumulates 360° ± 10° of bank;
+the turns as their functions say."""
 
 
 @pytest.fixture(scope="module", params=LIBRARY)
@@ -74,3 +119,28 @@ def test_a_pushover_to_zero_g_stops_at_the_body_rate_limit(mode):
     assert metrics["camera_position_error_max_m"] <= 1e-6
     assert metrics["thrust_to_weight_min"] > stop.result.scenario.limits.min_thrust_to_weight
     assert stop.result.log.t[-1] <= stop.time_s + 1e-12
+
+
+@pytest.mark.parametrize("name, bank_deg_, climb_deg", [("level_turn", 50.0, 0.0), ("climbing_turn", 45.0, 10.0)])
+def test_the_turns_fly_their_steady_turns_trim(name, bank_deg_, climb_deg):
+    """The turn files' inputs are trim_steady_turn's at their entry speed (to the 10 digits written)."""
+    resolved = resolve(load_scenario(MANOEUVRES / f"{name}.yaml"))
+    turn = trim_steady_turn(resolved.aircraft, resolved.trim.speed_m_s, np.radians(bank_deg_), np.radians(climb_deg))
+    np.testing.assert_allclose(resolved.pilot.value_at(resolved.scenario.duration_s), turn.control, rtol=1e-8)
+
+
+def test_a_steady_turn_trim_is_steady(edge540):
+    """At the solved turn the body accelerations vanish, the body rates are a turn about world z, the
+    flight path climbs at the given angle; with no bank it is the level trim."""
+    constants = fixed_wing_constants(edge540, actuators=False)
+    for bank, climb in ((np.radians(50.0), 0.0), (np.radians(-30.0), np.radians(8.0))):
+        turn = trim_steady_turn(edge540, 60.0, bank, climb)
+        xdot = fixed_wing_state_derivative(turn.state, turn.control, np.zeros(3), constants)
+        np.testing.assert_allclose(xdot[FW_VELOCITY], 0.0, atol=1e-9)
+        np.testing.assert_allclose(xdot[FW_ANGULAR_VELOCITY], 0.0, atol=1e-9)
+        R = rotation_matrix_from_quaternion(turn.state[FW_QUATERNION])
+        np.testing.assert_allclose(R @ turn.state[FW_ANGULAR_VELOCITY], [0.0, 0.0, turn.turn_rate_rad_s], atol=1e-12)
+        assert (R @ turn.state[FW_VELOCITY])[2] == pytest.approx(60.0 * np.sin(climb), abs=1e-9)
+        assert np.sign(turn.turn_rate_rad_s) == -np.sign(bank)  # right wing down turns right (clockwise)
+    level = trim_steady_turn(edge540, 60.0, 0.0)
+    np.testing.assert_allclose(level.control, trim_level_flight(edge540, speed_m_s=60.0).control, rtol=1e-9)

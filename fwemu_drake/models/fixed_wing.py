@@ -38,7 +38,9 @@ from ..numerics.rotation import (
     cross,
     matTvec,
     matvec,
+    quaternion_about_x,
     quaternion_about_y,
+    quaternion_product,
     quaternion_rate,
     rotation_matrix_from_quaternion,
 )
@@ -286,3 +288,71 @@ def trim_level_flight(
         state=_level_state(float(speed), float(alpha)),
         control=np.array([thrust, 0.0, elevator, 0.0]),
     )
+
+
+@dataclasses.dataclass
+class TurnTrim:
+    """A steady coordinated turn (no sideslip) at constant speed, bank and flight-path angle."""
+
+    speed_m_s: float
+    bank_rad: float
+    climb_angle_rad: float
+    turn_rate_rad_s: float
+    """``Ω`` about world z (positive: to the left, counterclockwise seen from above)."""
+    alpha_rad: float
+    pitch_rad: float
+    """Nose-up pitch θ (rad; the attitude is ``Rz(ψ) Ry(−θ) Rx(φ)`` in FLU)."""
+    state: np.ndarray
+    """Aircraft state (13) at ``p_WA = 0``, heading +x, at the start of the turn."""
+    control: np.ndarray
+    """``u_A = [F, δa, δe, δr]`` (N, rad) that holds it."""
+
+
+def trim_steady_turn(params: FixedWingParams, speed_m_s: float, bank_rad: float, climb_angle_rad: float = 0.0,
+                     tolerance: float = 1e-10, max_iterations: int = 50) -> TurnTrim:
+    """Solves for a steady coordinated turn: speed, bank (positive: right wing down, a right turn) and
+    flight-path angle given; α, pitch, turn rate and the four inputs solved, with no sideslip.
+
+    Newton's method with AutoDiffXd Jacobians on the plant's own body accelerations ``(v̇_A, ω̇_A) = 0``
+    at the body rates of a turn about world z, ``ω_A = Ω R_WAᵀ e_z``, and the flight-path condition
+    ``(R_WA v_A)_z = V sin γ``; from the coordinated-turn estimate ``Ω = −g tan φ / V``.
+
+    Raises:
+        ParameterError: no steady turn found (the residual did not converge).
+    """
+    params = validate_fixed_wing_params(params)
+    constants = fixed_wing_constants(params, actuators=False)
+    level = trim_level_flight(params, speed_m_s=speed_m_s)
+
+    def pose(unknowns):
+        alpha, pitch, rate = unknowns[0], unknowns[1], unknowns[2]
+        q = quaternion_product(quaternion_about_y(-pitch), quaternion_about_x(bank_rad + 0.0 * alpha))
+        v = np.array([speed_m_s * np.cos(alpha), 0.0 * alpha, -speed_m_s * np.sin(alpha)])
+        R = rotation_matrix_from_quaternion(q)
+        w = matTvec(R, np.array([0.0 * rate, 0.0 * rate, rate]))
+        return q, v, w, R
+
+    def residual(unknowns):
+        q, v, w, R = pose(unknowns)
+        control = unknowns[3:]
+        vdot, wdot = body_axes_rates(v, w, matTvec(R, constants.gravity_W), 0.0 * v, control, constants)
+        climb = matvec(R, v)[2] - speed_m_s * np.sin(climb_angle_rad)
+        return np.concatenate([vdot, wdot, [climb]])
+
+    g = params.gravity_m_s2
+    unknowns = np.array([level.alpha_rad / np.cos(bank_rad), level.alpha_rad + climb_angle_rad,
+                         -g * np.tan(bank_rad) / speed_m_s, level.thrust_N / np.cos(bank_rad), 0.0,
+                         level.elevator_rad, 0.0])
+    for _ in range(max_iterations):
+        r_ad = residual(InitializeAutoDiff(unknowns).flatten())
+        r = ExtractValue(r_ad).flatten()
+        if np.max(np.abs(r)) < tolerance:
+            break
+        unknowns = unknowns - np.linalg.solve(ExtractGradient(r_ad), r)
+    else:
+        raise ParameterError(f"no steady turn at {speed_m_s} m/s and {bank_rad} rad of bank "
+                             f"(residual {np.max(np.abs(r)):.3g})")
+    q, v, w, _ = pose(unknowns)
+    return TurnTrim(speed_m_s=float(speed_m_s), bank_rad=float(bank_rad), climb_angle_rad=float(climb_angle_rad),
+                    turn_rate_rad_s=float(unknowns[2]), alpha_rad=float(unknowns[0]), pitch_rad=float(unknowns[1]),
+                    state=np.concatenate([np.zeros(3), q, v, w]), control=unknowns[3:].copy())
