@@ -19,7 +19,7 @@ from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
 MANOEUVRES = SCENARIOS / "manoeuvres"
-LIBRARY = ["aileron_roll", "level_turn", "climbing_turn"]
+LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s"]
 """The manoeuvres the multicopter emulates to the library's bars."""
 
 
@@ -59,6 +59,29 @@ def climbing_turn_flown(log) -> bool:
             and x[FW_POSITION][2][-1] - x[FW_POSITION][2][0] >= 100.0)
 
 
+def heading_reversed(x: np.ndarray) -> bool:
+    """The heading at the end is the entry's reversed, within ±20°."""
+    change = (heading_deg(x)[-1] - heading_deg(x)[0]) % 360.0
+    return abs(change - 180.0) <= 20.0
+
+
+def was_inverted(x: np.ndarray) -> bool:
+    """At some sample the aircraft's body z pointed down (within 25° of the vertical)."""
+    return bool((rotation_matrix_from_quaternion(x[FW_QUATERNION])[2, 2] < -0.9).any())
+
+
+def immelmann_flown(log) -> bool:
+    """Heading reversed (180° ± 20°), inverted at the top, ending higher than it entered."""
+    x = log["aircraft_state"]
+    return heading_reversed(x) and was_inverted(x) and x[FW_POSITION][2][-1] > x[FW_POSITION][2][0]
+
+
+def split_s_flown(log) -> bool:
+    """Heading reversed (180° ± 20°), inverted before the pull-through, ending at least 100 m lower."""
+    x = log["aircraft_state"]
+    return heading_reversed(x) and was_inverted(x) and x[FW_POSITION][2][-1] < x[FW_POSITION][2][0] - 100.0
+
+
 def bank_deg(aircraft_states: np.ndarray) -> np.ndarray:
     """The aircraft's bank (deg, right wing down positive), unwrapped in time: the angle of the body's z
     axis about its x axis from the vertical plane, ``atan2(R_WA[2, 1], R_WA[2, 2])``."""
@@ -70,6 +93,8 @@ PASS_CRITERIA = {
     "aileron_roll": lambda log: abs(bank_deg(log["aircraft_state"])[-1] - 360.0) <= 10.0,
     "level_turn": level_turn_flown,
     "climbing_turn": climbing_turn_flown,
+    "immelmann": immelmann_flown,
+    "split_s": split_s_flown,
 }
 """What each manoeuvre must do, on the logged aircraft: an aileron roll accumulates 360° ± 10° of bank;
 the turns as their functions say."""
