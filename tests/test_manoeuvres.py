@@ -14,12 +14,13 @@ from fwemu_drake.models.fixed_wing import (
     trim_steady_turn,
 )
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
+from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.run.results import SimulationStopped
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
 MANOEUVRES = SCENARIOS / "manoeuvres"
-LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s"]
+LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s", "barrel_roll"]
 """The manoeuvres the multicopter emulates to the library's bars."""
 
 
@@ -82,6 +83,17 @@ def split_s_flown(log) -> bool:
     return heading_reversed(x) and was_inverted(x) and x[FW_POSITION][2][-1] < x[FW_POSITION][2][0] - 100.0
 
 
+def barrel_roll_flown(log) -> bool:
+    """Roll 360° ± 20° with the nose at least 30° up on the way and inverted over the top; ends within
+    30° of the entry heading and 50 m of its altitude."""
+    x = log["aircraft_state"]
+    R = rotation_matrix_from_quaternion(x[FW_QUATERNION])
+    nose_up = np.degrees(np.arcsin(np.clip(R[2, 0], -1.0, 1.0)))
+    change = (heading_deg(x)[-1] - heading_deg(x)[0] + 180.0) % 360.0 - 180.0
+    return (abs(bank_deg(x)[-1] - 360.0) <= 20.0 and nose_up.max() >= 30.0 and was_inverted(x)
+            and abs(change) <= 30.0 and abs(x[FW_POSITION][2][-1] - x[FW_POSITION][2][0]) <= 50.0)
+
+
 def bank_deg(aircraft_states: np.ndarray) -> np.ndarray:
     """The aircraft's bank (deg, right wing down positive), unwrapped in time: the angle of the body's z
     axis about its x axis from the vertical plane, ``atan2(R_WA[2, 1], R_WA[2, 2])``."""
@@ -95,6 +107,7 @@ PASS_CRITERIA = {
     "climbing_turn": climbing_turn_flown,
     "immelmann": immelmann_flown,
     "split_s": split_s_flown,
+    "barrel_roll": barrel_roll_flown,
 }
 """What each manoeuvre must do, on the logged aircraft: an aileron roll accumulates 360° ± 10° of bank;
 the turns as their functions say."""
@@ -169,3 +182,31 @@ def test_a_steady_turn_trim_is_steady(edge540):
         assert np.sign(turn.turn_rate_rad_s) == -np.sign(bank)  # right wing down turns right (clockwise)
     level = trim_steady_turn(edge540, 60.0, 0.0)
     np.testing.assert_allclose(level.control, trim_level_flight(edge540, speed_m_s=60.0).control, rtol=1e-9)
+
+
+def test_the_aircraft_flies_the_knife_edge_pass():
+    """Flown alone (the emulation stops early, below): the bank stays within 90° ± 10° for at least 3 s."""
+    resolved = resolve(load_scenario(MANOEUVRES / "knife_edge.yaml"))
+    t = np.arange(0.0, resolved.scenario.duration_s, 0.02)
+    bank = bank_deg(fly_aircraft(resolved, t, accuracy=1e-9))
+    assert _longest_true_s(np.abs(bank - 90.0) <= 10.0, t) >= 3.0
+
+
+@pytest.mark.parametrize("mode", ["python", "fast"])
+def test_the_two_axis_gimbal_cannot_fly_the_knife_edge_and_says_so(mode):
+    """With the specific force along the wing axis the gimbal roll heads for ±90° and the yaw rate that
+    holds the heading output grows like 1/cos φ_G: the run stops at the body-rate limit, by name, while
+    the camera errors are still within the library's bars; with that limit lifted, the gimbal-roll
+    singularity itself stops it within 0.1 s more."""
+    path = MANOEUVRES / "knife_edge.yaml"
+    with pytest.raises(SimulationStopped) as info:
+        simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}"]))
+    stop = info.value
+    assert str(stop).startswith("infeasible: multicopter body rate reached")
+    assert stop.result.metrics["camera_position_error_max_m"] <= 1e-3
+    assert stop.result.metrics["camera_attitude_error_max_deg"] <= 1e-2
+    assert stop.result.metrics["gimbal_roll_range_deg"][1] > 25.0  # on its way to the singularity
+    with pytest.raises(SimulationStopped) as lifted:
+        simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}", "limits: {max_body_rate_deg_s: 1.0e6}"]))
+    assert str(lifted.value).startswith("singular: gimbal roll reached")
+    assert 0.0 < lifted.value.time_s - stop.time_s <= 0.1
