@@ -72,6 +72,17 @@ def test_command_shapes_take_their_closed_form_values():
     np.testing.assert_array_equal(command.jumps(), [1.5, 2.0, 2.5, 3.0])
 
 
+def test_a_transition_ending_at_the_next_entrys_time_but_for_rounding_shares_its_break():
+    """7.1 + 0.3 is 7.3999999999999995: the ramp's end is the next entry's 7.4, not a piece of zero length
+    (whose Hermite segment in fast mode would be non-finite)."""
+    command = pilot_command(np.zeros(4), [Transition(1, 7.1, "raised_cosine", -0.3, 0.3),
+                                          Transition(1, 7.4, "raised_cosine", 0.0, 0.3),
+                                          Transition(2, 7.2, "doublet", 0.1, 0.4)], 8.5)
+    np.testing.assert_allclose(command.breaks, [0.0, 7.1, 7.2, 7.4, 7.6, 7.7, 8.5], rtol=0, atol=1e-12)
+    assert command.breaks[3] == 7.4  # exactly the entry's time
+    np.testing.assert_allclose(command.value_at(7.4), [0.0, -0.3, -0.1, 0.0], atol=1e-15)
+
+
 def test_the_pilot_block_gives_the_command_and_stops_the_integrator_at_every_break():
     """PilotSchedule's output equals the command in all three scalar types, and a simulation through it
     ends an integrator step exactly at each break (where the piece changes)."""

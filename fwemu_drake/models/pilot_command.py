@@ -24,6 +24,9 @@ from ..layouts import FIXED_WING_CONTROL_SIZE
 SHAPES = ("step", "ramp", "raised_cosine", "doublet")
 """The transitions a pilot entry may have."""
 
+BREAK_TOLERANCE_S = 1e-9
+"""A computed break within this (relative, s) of an entry's time is that time."""
+
 PIECE_PARAMETERS = 6
 """Per channel and piece: ``t_a`` (s), ``t_b − t_a`` (s), ``a``, ``b − a``, ``w_lin``, ``w_cos``."""
 _START, _SPAN, _VALUE, _CHANGE, _LINEAR, _COSINE = range(PIECE_PARAMETERS)
@@ -137,6 +140,14 @@ def pilot_command(initial: np.ndarray, transitions: list[Transition], end_s: flo
     Raises:
         PilotCommandError: overlapping transitions on a channel, or an unknown shape.
     """
+    # A transition's end or half-way time that equals another entry's time but for rounding (7.1 + 0.3
+    # against 7.4) is that time: a break a rounding error away from another would be a piece of zero length.
+    anchors = np.array(sorted({0.0, float(end_s), *(float(tr.time_s) for tr in transitions)}))
+
+    def snap(t: float) -> float:
+        nearest = anchors[np.argmin(np.abs(anchors - t))]
+        return float(nearest) if abs(nearest - t) <= BREAK_TOLERANCE_S * max(1.0, abs(t)) else t
+
     # Each channel's segments: [t_start, t_end, a, b − a, w_lin, w_cos, t_a, t_b − t_a], covering [0, end].
     channels = [[[0.0, math.inf, float(initial[c]), 0.0, 0.0, 0.0, 0.0, 1.0]] for c in range(len(initial))]
     busy_until = [0.0] * len(initial)
@@ -155,16 +166,15 @@ def pilot_command(initial: np.ndarray, transitions: list[Transition], end_s: flo
             new = [[t, math.inf, transition.value, 0.0, 0.0, 0.0, t, 1.0]]
             end = t
         elif transition.shape == "doublet":
-            half = 0.5 * d
-            new = [[t, t + half, current + transition.value, 0.0, 0.0, 0.0, t, 1.0],
-                   [t + half, t + d, current - transition.value, 0.0, 0.0, 0.0, t + half, 1.0],
-                   [t + d, math.inf, current, 0.0, 0.0, 0.0, t + d, 1.0]]
-            end = t + d
+            middle, end = snap(t + 0.5 * d), snap(t + d)
+            new = [[t, middle, current + transition.value, 0.0, 0.0, 0.0, t, 1.0],
+                   [middle, end, current - transition.value, 0.0, 0.0, 0.0, middle, 1.0],
+                   [end, math.inf, current, 0.0, 0.0, 0.0, end, 1.0]]
         else:
             linear, cosine = (1.0, 0.0) if transition.shape == "ramp" else (0.0, 1.0)
-            new = [[t, t + d, current, transition.value - current, linear, cosine, t, d],
-                   [t + d, math.inf, transition.value, 0.0, 0.0, 0.0, t + d, 1.0]]
-            end = t + d
+            end = snap(t + d)
+            new = [[t, end, current, transition.value - current, linear, cosine, t, end - t],
+                   [end, math.inf, transition.value, 0.0, 0.0, 0.0, end, 1.0]]
         while segments and segments[-1][0] >= t:  # a step at the same time replaces what started there
             segments.pop()
         if segments:

@@ -177,9 +177,10 @@ def knot_times(duration_s: float, breaks: np.ndarray, knot_period_s: float) -> n
 
 
 def _sorted_distinct(values: np.ndarray) -> np.ndarray:
-    """Sorted, repeats removed (``np.unique`` without the ~15 ms it costs on its first call)."""
+    """Sorted, repeats removed, and so are times within 1e-9 s (relative) of the one before (a segment that
+    short would divide the Hermite fit by its length)."""
     values = np.sort(values)
-    return values[np.r_[True, np.diff(values) > 0.0]]
+    return values[np.r_[True, np.diff(values) > 1e-9 * np.maximum(1.0, np.abs(values[1:]))]]
 
 
 def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float | None = None,
