@@ -77,10 +77,12 @@ def test_a_transition_ending_at_the_next_entrys_time_but_for_rounding_shares_its
     (whose Hermite segment in fast mode would be non-finite)."""
     command = pilot_command(np.zeros(4), [Transition(1, 7.1, "raised_cosine", -0.3, 0.3),
                                           Transition(1, 7.4, "raised_cosine", 0.0, 0.3),
-                                          Transition(2, 7.2, "doublet", 0.1, 0.4)], 8.5)
-    np.testing.assert_allclose(command.breaks, [0.0, 7.1, 7.2, 7.4, 7.6, 7.7, 8.5], rtol=0, atol=1e-12)
-    assert command.breaks[3] == 7.4  # exactly the entry's time
-    np.testing.assert_allclose(command.value_at(7.4), [0.0, -0.3, -0.1, 0.0], atol=1e-15)
+                                          Transition(2, 7.2, "doublet", 0.1, 0.4),
+                                          Transition(3, 7.3, "ramp", 0.1, 0.3)], 8.5)
+    # 7.2 + 0.4 and 7.3 + 0.3 (7.6000000000000005 and 7.6) are one break, not two.
+    np.testing.assert_allclose(command.breaks, [0.0, 7.1, 7.2, 7.3, 7.4, 7.6, 7.7, 8.5], rtol=0, atol=1e-12)
+    assert command.breaks[4] == 7.4  # exactly the entry's time
+    np.testing.assert_allclose(command.value_at(7.4), [0.0, -0.3, -0.1, 1.0 / 30.0], atol=1e-15)
 
 
 def test_the_pilot_block_gives_the_command_and_stops_the_integrator_at_every_break():

@@ -58,6 +58,16 @@ class PilotCommand:
     breaks: np.ndarray
     parameters: np.ndarray
 
+    def __post_init__(self):
+        gaps = np.diff(self.breaks)
+        if len(self.breaks) < 2 or self.breaks[0] != 0.0 or np.any(
+                gaps <= BREAK_TOLERANCE_S * np.maximum(1.0, np.abs(self.breaks[1:]))):
+            raise PilotCommandError(f"a pilot command's breaks must start at 0 and increase by more than "
+                                    f"{BREAK_TOLERANCE_S:g} s (relative), got {list(self.breaks)}")
+        if self.parameters.shape != (len(self.breaks) - 1, FIXED_WING_CONTROL_SIZE, PIECE_PARAMETERS):
+            raise PilotCommandError(f"a pilot command's parameters must be (pieces, 4, {PIECE_PARAMETERS}), got "
+                                    f"{self.parameters.shape}")
+
     @staticmethod
     def steps(times: np.ndarray, inputs: np.ndarray) -> "PilotCommand":
         """A piecewise-constant command: ``inputs[:, i]`` (4) from ``times[i]`` (s) on; ``times`` increasing,
@@ -140,13 +150,17 @@ def pilot_command(initial: np.ndarray, transitions: list[Transition], end_s: flo
     Raises:
         PilotCommandError: overlapping transitions on a channel, or an unknown shape.
     """
-    # A transition's end or half-way time that equals another entry's time but for rounding (7.1 + 0.3
-    # against 7.4) is that time: a break a rounding error away from another would be a piece of zero length.
-    anchors = np.array(sorted({0.0, float(end_s), *(float(tr.time_s) for tr in transitions)}))
+    # A transition's end or half-way time that equals another entry's time, or another computed time, but
+    # for rounding (7.1 + 0.3 against 7.4; 6.4 + 0.4 against 6.5 + 0.3) is that time: two breaks a rounding
+    # error apart would make a piece of zero length.
+    anchors = sorted({0.0, float(end_s), *(float(tr.time_s) for tr in transitions)})
 
     def snap(t: float) -> float:
-        nearest = anchors[np.argmin(np.abs(anchors - t))]
-        return float(nearest) if abs(nearest - t) <= BREAK_TOLERANCE_S * max(1.0, abs(t)) else t
+        for anchor in anchors:
+            if abs(anchor - t) <= BREAK_TOLERANCE_S * max(1.0, abs(t)):
+                return anchor
+        anchors.append(t)
+        return t
 
     # Each channel's segments: [t_start, t_end, a, b − a, w_lin, w_cos, t_a, t_b − t_a], covering [0, end].
     channels = [[[0.0, math.inf, float(initial[c]), 0.0, 0.0, 0.0, 0.0, 1.0]] for c in range(len(initial))]
