@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from fwemu_drake.layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION, FW_VELOCITY
+from fwemu_drake.layouts import (
+    FW_ANGULAR_VELOCITY,
+    FW_POSITION,
+    FW_QUATERNION,
+    FW_VELOCITY,
+    GIMBAL_ROLL,
+    REF_QUATERNION,
+    ref_position_derivative,
+)
 from fwemu_drake.models.fixed_wing import (
     fixed_wing_constants,
     fixed_wing_state_derivative,
@@ -20,6 +28,7 @@ from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
 MANOEUVRES = SCENARIOS / "manoeuvres"
+REF_ACCELERATION = ref_position_derivative(2)
 LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s", "barrel_roll"]
 """The manoeuvres the multicopter emulates to the library's bars."""
 
@@ -210,3 +219,15 @@ def test_the_two_axis_gimbal_cannot_fly_the_knife_edge_and_says_so(mode):
         simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}", "limits: {max_body_rate_deg_s: 1.0e6}"]))
     assert str(lifted.value).startswith("singular: gimbal roll reached")
     assert 0.0 < lifted.value.time_s - stop.time_s <= 0.1
+
+
+def test_the_gimbal_roll_is_fixed_by_the_wing_axis_and_the_specific_force(fast_run):
+    """With t_G = 0 the thrust axis b3 is along the camera's specific force f = p̈_AC − g, and the
+    gimbal camera's wing axis is c2 = R_WM Rx(φ_G) Ry(θ_G) e2 = R_WM (0, cos φ_G, sin φ_G), so
+    sin φ_G = c2·b3 = c2·f̂: bank is no limit, specific force along the wing axis is. Holds to the
+    tracking's accuracy (1e-3°) along every manoeuvre."""
+    reference, x = fast_run.log["reference"], fast_run.log["multicopter_state"]
+    f = reference[REF_ACCELERATION] - np.array([0.0, 0.0, -fast_run.resolved.multicopter.gravity_m_s2])[:, None]
+    c2 = rotation_matrix_from_quaternion(reference[REF_QUATERNION])[:, 1, :]
+    predicted = np.arcsin(np.einsum("ik,ik->k", c2, f) / np.linalg.norm(f, axis=0))
+    assert np.degrees(np.abs(predicted - x[GIMBAL_ROLL])).max() <= 1e-3
