@@ -187,6 +187,18 @@ def body_axes_flow(z: np.ndarray, command: np.ndarray, constants: FixedWingConst
     return np.concatenate([*rigid, rate, actuator_accelerations(control, rate, command, constants)])
 
 
+def _newton(residual, unknowns: np.ndarray, tolerance: float, max_iterations: int) -> tuple[np.ndarray, float]:
+    """Newton's method on ``residual(unknowns) = 0`` with AutoDiffXd Jacobians; returns the last iterate
+    and its largest residual (at or above ``tolerance`` if it did not converge)."""
+    for _ in range(max_iterations):
+        r_ad = residual(InitializeAutoDiff(unknowns).flatten())
+        r = ExtractValue(r_ad).flatten()
+        if np.max(np.abs(r)) < tolerance:
+            return unknowns, float(np.max(np.abs(r)))
+        unknowns = unknowns - np.linalg.solve(ExtractGradient(r_ad), r)
+    return unknowns, float(np.max(np.abs(r)))
+
+
 @dataclasses.dataclass
 class TrimPoint:
     """A wings-level, steady, straight and level flight condition."""
@@ -264,14 +276,9 @@ def trim_level_flight(
         A = np.array([[c.C_m_alpha, c.C_m_delta_e], [c.C_L_alpha, c.C_L_delta_e]])
         alpha0, elevator0 = np.linalg.solve(A, [-c.C_m_0, C_L - c.C_L_0])
         unknowns = np.array([elevator0, alpha0, 0.5 * rho * S * speed_m_s**2 * c.C_D_0])
-    for _ in range(max_iterations):
-        r_ad = residual(InitializeAutoDiff(unknowns).flatten())
-        r = ExtractValue(r_ad).flatten()
-        if np.max(np.abs(r)) < tolerance:
-            break
-        unknowns = unknowns - np.linalg.solve(ExtractGradient(r_ad), r)
-    else:
-        raise ParameterError(f"trim did not converge (residual {np.max(np.abs(r)):.3g} m/s²)")
+    unknowns, remaining = _newton(residual, unknowns, tolerance, max_iterations)
+    if remaining >= tolerance:
+        raise ParameterError(f"trim did not converge (residual {remaining:.3g} m/s²)")
     if elevator_rad is not None:
         speed, alpha, thrust = unknowns
         elevator = elevator_rad
@@ -343,15 +350,10 @@ def trim_steady_turn(params: FixedWingParams, speed_m_s: float, bank_rad: float,
     unknowns = np.array([level.alpha_rad / np.cos(bank_rad), level.alpha_rad + climb_angle_rad,
                          -g * np.tan(bank_rad) / speed_m_s, level.thrust_N / np.cos(bank_rad), 0.0,
                          level.elevator_rad, 0.0])
-    for _ in range(max_iterations):
-        r_ad = residual(InitializeAutoDiff(unknowns).flatten())
-        r = ExtractValue(r_ad).flatten()
-        if np.max(np.abs(r)) < tolerance:
-            break
-        unknowns = unknowns - np.linalg.solve(ExtractGradient(r_ad), r)
-    else:
+    unknowns, remaining = _newton(residual, unknowns, tolerance, max_iterations)
+    if remaining >= tolerance:
         raise ParameterError(f"no steady turn at {speed_m_s} m/s and {bank_rad} rad of bank "
-                             f"(residual {np.max(np.abs(r)):.3g})")
+                             f"(residual {remaining:.3g})")
     q, v, w, _ = pose(unknowns)
     return TurnTrim(speed_m_s=float(speed_m_s), bank_rad=float(bank_rad), climb_angle_rad=float(climb_angle_rad),
                     turn_rate_rad_s=float(unknowns[2]), alpha_rad=float(unknowns[0]), pitch_rad=float(unknowns[1]),
