@@ -184,3 +184,19 @@ def test_without_actuators_a_mid_flight_step_costs_what_the_issue_measured():
     overrides = ["duration_s: 4.0", f"pilot: [{{time_s: 2.0, elevator_rad: {trim[2] - 0.1}}}]",
                  "simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, max_step_size: 0.005}"]
     assert simulate(load_scenario(LEVEL, overrides=overrides)).metrics["camera_position_error_max_m"] > 1e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["python", "fast"])
+def test_ramps_and_raised_cosines_are_tracked_exactly_with_actuators(mode):
+    """A 1 s aileron ramp out and back and a 2 s thrust raised cosine, overlapping, from trim: the camera
+    stays within 1e-6 m and 1e-5° (RK3 at 5 ms), as through steps."""
+    trim = resolve(load_scenario(LEVEL, overrides=ACTUATED)).trim.control
+    overrides = [*ACTUATED, "duration_s: 8.0", f"simulation_mode: {mode}",
+                 f"pilot: [{{time_s: 1.0, shape: ramp, duration_s: 1.0, aileron_rad: 0.1}}, "
+                 f"{{time_s: 1.5, shape: raised_cosine, duration_s: 2.0, thrust_N: {trim[0] + 800.0}}}, "
+                 f"{{time_s: 2.0, shape: ramp, duration_s: 1.0, aileron_rad: 0.0}}]",
+                 "simulator_config: {integration_scheme: runge_kutta3, use_error_control: false, max_step_size: 0.005}"]
+    metrics = simulate(load_scenario(LEVEL, overrides=overrides)).metrics
+    assert metrics["camera_position_error_max_m"] <= 1e-6
+    assert metrics["camera_attitude_error_max_deg"] <= 1e-5
