@@ -29,7 +29,7 @@ from fwemu_drake.scenario import load_scenario, resolve
 
 MANOEUVRES = SCENARIOS / "manoeuvres"
 REF_ACCELERATION = ref_position_derivative(2)
-LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s", "barrel_roll"]
+LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s", "barrel_roll", "cuban_eight"]
 """The manoeuvres the multicopter emulates to the library's bars."""
 
 
@@ -103,6 +103,22 @@ def barrel_roll_flown(log) -> bool:
             and abs(change) <= 30.0 and abs(x[FW_POSITION][2][-1] - x[FW_POSITION][2][0]) <= 50.0)
 
 
+def cuban_eight_flown(log) -> bool:
+    """Two loops, each over the top inverted and followed by a half roll back to upright; at the bottom of
+    each pull-out after a half roll (upright, the nose coming up through the horizon) the heading is the
+    reverse of that loop's entry heading within ±15°."""
+    x, t = log["aircraft_state"], log.t
+    R = rotation_matrix_from_quaternion(x[FW_QUATERNION])
+    nose, up = R[2, 0], R[2, 2]
+    tops = [k for k in range(1, len(t)) if up[k] < -0.5 and nose[k - 1] > 0.0 >= nose[k]]
+    bottoms = [k for k in range(1, len(t)) if up[k] > 0.5 and nose[k - 1] < 0.0 <= nose[k] and tops and k > tops[0]]
+    if len(tops) < 2 or len(bottoms) < 2 or not tops[0] < bottoms[0] < tops[1] < bottoms[1]:
+        return False
+    heading = heading_deg(x)
+    entries = [heading[0], heading[bottoms[0]]]
+    return all(abs((heading[b] - entry) % 360.0 - 180.0) <= 15.0 for b, entry in zip(bottoms[:2], entries))
+
+
 def bank_deg(aircraft_states: np.ndarray) -> np.ndarray:
     """The aircraft's bank (deg, right wing down positive), unwrapped in time: the angle of the body's z
     axis about its x axis from the vertical plane, ``atan2(R_WA[2, 1], R_WA[2, 2])``."""
@@ -117,6 +133,7 @@ PASS_CRITERIA = {
     "immelmann": immelmann_flown,
     "split_s": split_s_flown,
     "barrel_roll": barrel_roll_flown,
+    "cuban_eight": cuban_eight_flown,
 }
 """What each manoeuvre must do, on the logged aircraft: an aileron roll accumulates 360° ± 10° of bank;
 the turns as their functions say."""
