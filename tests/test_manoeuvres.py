@@ -229,9 +229,10 @@ def test_the_two_axis_gimbal_cannot_fly_the_knife_edge_and_says_so(mode):
         simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}"]))
     stop = info.value
     assert str(stop).startswith("infeasible: multicopter body rate reached")
+    assert "the gimbal roll 3" in str(stop) and "|cos φ_G| = 0.8" in str(stop)  # 32°, on its way to 90°
     assert stop.result.metrics["camera_position_error_max_m"] <= 1e-3
     assert stop.result.metrics["camera_attitude_error_max_deg"] <= 1e-2
-    assert stop.result.metrics["gimbal_roll_range_deg"][1] > 25.0  # on its way to the singularity
+    assert stop.result.metrics["gimbal_roll_range_deg"][1] > 25.0
     with pytest.raises(SimulationStopped) as lifted:
         simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}", "limits: {max_body_rate_deg_s: 1.0e6}"]))
     assert str(lifted.value).startswith("singular: gimbal roll reached")

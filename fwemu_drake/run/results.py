@@ -145,7 +145,9 @@ def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: fl
         return reason
     if not body_rate_rad_s <= math.radians(limits.max_body_rate_deg_s):
         return (f"{STOP_REASONS[4]} reached {math.degrees(body_rate_rad_s):.4g} deg/s (> "
-                f"limits.max_body_rate_deg_s = {limits.max_body_rate_deg_s})")
+                f"limits.max_body_rate_deg_s = {limits.max_body_rate_deg_s}; there T/W = {thrust_to_weight:.3g} and "
+                f"the gimbal roll {math.degrees(gimbal_roll_rad):.1f}°, |cos φ_G| = {cos_roll:.3g}: the rate grows "
+                "without bound as either nears zero)")
     if camera_error_m > limits.max_camera_position_error_m:
         return (f"{STOP_REASONS[5]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
                 f"{limits.max_camera_position_error_m}")

@@ -4,7 +4,7 @@
 # within 90° ± 10° for 6 s while the aircraft sinks slowly. The two-axis gimbal cannot follow: with
 # the specific force along the wing axis its roll φ_G = asin(c2·f̂) heads for ±90°, and the
 # multicopter's yaw rate, which holds the heading output, grows like 1/cos φ_G. The run stops, by
-# name, at the body-rate limit (t = 1.665 s, φ_G = 32°, camera errors ~6e-7 m); with that limit lifted
+# name, at the body-rate limit (t = 1.665 s, φ_G = 35°, camera errors ~6e-7 m); with that limit lifted
 # it stops at the gimbal-roll singularity 0.09 s later (docs/model.md).
 name: knife_edge
 description: "Edge 540 knife-edge pass, right wing down (entry 88.4 m/s, 400 m), 6 s at 90° ± 10° of bank"
