@@ -13,7 +13,7 @@ def test_readme_opens_with_the_two_commands_and_stays_small():
     blocks = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
     assert len(blocks) == 2
     assert blocks[0].endswith("fwemu run scenarios/loop.yaml")
-    assert "pip install -e '.[test]'" in blocks[1] and blocks[1].endswith("python -m pytest -q")
+    assert "pip install -e '.[test]'" in blocks[1] and blocks[1].endswith("python -m pytest -q -n auto")
     assert len(README.encode()) <= 12 * 1024
 
 
