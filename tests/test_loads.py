@@ -60,7 +60,8 @@ def test_loads_agree_through_every_evaluator(odd_aircraft, actuators):
         reference = np.concatenate(aerodynamic_force_moment(v_rel, w, u, tables))
         scale = np.abs(reference).max()
         evaluations = {}
-        autodiff = aerodynamic_force_moment(np.array([AutoDiffXd(c, np.ones(1)) for c in v_rel]), w, u, tables)
+        with np.errstate(invalid="ignore"):
+            autodiff = aerodynamic_force_moment(np.array([AutoDiffXd(c, np.ones(1)) for c in v_rel]), w, u, tables)
         evaluations["AutoDiffXd"] = to_floats(np.concatenate(autodiff))
         symbols = [Variable(f"v{i}") for i in range(3)]
         with np.errstate(invalid="ignore"):  # numpy's ufuncs on Expressions leave the FPU flag set
@@ -68,8 +69,9 @@ def test_loads_agree_through_every_evaluator(odd_aircraft, actuators):
                                                                tables))
         environment = dict(zip(symbols, v_rel))
         evaluations["Expression"] = np.array([e.Evaluate(environment) for e in symbolic])
-        jets = aerodynamic_force_moment(np.array([Jet([c, 1.0, 0.0]) for c in v_rel], dtype=object),
-                                        np.array([Jet([c, 0.0, 0.0]) for c in w], dtype=object), u, tables)
+        with np.errstate(invalid="ignore"):  # as above: numpy's object ufuncs leave the FPU flag set
+            jets = aerodynamic_force_moment(np.array([Jet([c, 1.0, 0.0]) for c in v_rel], dtype=object),
+                                            np.array([Jet([c, 0.0, 0.0]) for c in w], dtype=object), u, tables)
         evaluations["Taylor jets"] = np.array([j.c[0] for j in np.concatenate(jets)])
         evaluations["Taylor tape (floats)"] = fast.loads(v_rel, w, u)
         # The compiled aircraft at a state with this air-relative velocity (no wind): its loads are
