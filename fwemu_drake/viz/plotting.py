@@ -12,6 +12,8 @@ stopped. Every function returns its figure; none selects a matplotlib backend
 and the camera error methods).
 """
 
+import textwrap
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
@@ -62,13 +64,19 @@ def _axes_components(quaternions: np.ndarray, axis: int) -> np.ndarray:
     return rotation_matrix_from_quaternion(quaternions)[:, axis, :]
 
 
+def _stop_line(stop: tuple[str, float]) -> str:
+    """``STOPPED at t = … s: <reason>``, wrapped to lines of at most 110 characters."""
+    reason, time_s = stop
+    return textwrap.fill(f"STOPPED at t = {time_s:.3f} s: {reason.split(' at t = ')[0]}", 110)
+
+
 def _mark_stop(fig: Figure, axes, stop: tuple[str, float] | None, title: str) -> None:
     """Titles the figure; for a stopped run adds when and why, and a line at the stop on each time axis."""
     if stop is None:
         fig.suptitle(title)
         return
-    reason, time_s = stop
-    fig.suptitle(f"{title}\nSTOPPED at t = {time_s:.3f} s: {reason.split(' at t = ')[0]}", color="tab:red")
+    fig.suptitle(f"{title}\n{_stop_line(stop)}", color="tab:red", fontsize="medium")
+    time_s = stop[1]
     for ax in axes:
         ax.axvline(time_s, color="tab:red", lw=1.0, ls="-.", label=f"stop at {time_s:.3f} s")
         ax.legend(fontsize=7)
@@ -107,8 +115,7 @@ def plot_trajectory_3d(log, ax=None, frame_every_s: float = 1.0, frame_length_m:
     ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_zlim(centre[2] - half, centre[2] + half)
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title("3-D trajectories" if stop is None else
-                 f"3-D trajectories\nSTOPPED at t = {stop[1]:.3f} s: {stop[0].split(' at t = ')[0]}")
+    ax.set_title("3-D trajectories" if stop is None else f"3-D trajectories\n{_stop_line(stop)}", fontsize="medium")
     return fig
 
 
