@@ -104,10 +104,10 @@ def air_data(v_rel_A: np.ndarray) -> tuple[object, object, object]:
 
 
 def air_data_of_state(x_A: np.ndarray, wind_W: np.ndarray, R_WA: np.ndarray | None = None) -> np.ndarray:
-    """Returns ``[V (m/s), α, β (rad)]`` of an aircraft state (13) in a wind ``wind_W`` (m/s, W).
+    """Returns ``[V (m/s), α, β (rad)]`` of an aircraft state in a wind ``wind_W`` (m/s, W).
 
-    :func:`air_data` of ``v_A − R_WAᵀ w``. Scalar-generic; states in columns
-    (13, k) give (3, k). ``R_WA``: the state's attitude matrix, if the caller has it already.
+    :func:`air_data` of ``v_A − R_WAᵀ w``; the state is 13 entries, or 21 with actuators (their
+    outputs and rates are not read). Scalar-generic; states in columns (13 or 21, k) give (3, k). ``R_WA``: the state's attitude matrix, if the caller has it already.
     """
     if R_WA is None:
         R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])

@@ -208,7 +208,8 @@ class TrimPoint:
     thrust_N: float
     elevator_rad: float
     state: np.ndarray
-    """Aircraft state (13) at ``p_WA = 0``, heading +x."""
+    """Aircraft state (13) at ``p_WA = 0``, heading +x (with actuators, :func:`actuated_state` of it and
+    :attr:`control`)."""
     control: np.ndarray
     """``u_A = [F, 0, δe, 0]``."""
 
