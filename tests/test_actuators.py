@@ -146,7 +146,7 @@ def test_extractor_is_exact_through_actuators_under_a_ramp(edge540_actuated_cons
 
 MANOEUVRE_INPUTS = {"thrust": ("thrust_N", 1000.0), "aileron": ("aileron_rad", 0.1),
                     "elevator": ("elevator_rad", -0.1), "rudder": ("rudder_rad", 0.1)}
-"""The issue's mid-flight inputs from trim: ΔF = +1000 N, δa = 0.1, δe = −0.1, δr = 0.1 rad."""
+"""The mid-flight inputs from trim: ΔF = +1000 N, δa = 0.1, δe = −0.1, δr = 0.1 rad."""
 
 
 def _mid_flight_pilot(field: str, delta: float, trim: np.ndarray, channel: int, doublet: bool) -> str:
@@ -177,7 +177,7 @@ def test_mid_flight_inputs_are_tracked_exactly_with_actuators(name, doublet, mod
     assert metrics["camera_attitude_error_max_deg"] <= 1e-5
 
 
-def test_without_actuators_a_mid_flight_step_costs_what_the_issue_measured():
+def test_without_actuators_a_mid_flight_step_costs_centimetres():
     """The paper's aircraft (inputs acting directly): the same elevator step leaves centimetres, not
     nanometres — the reason the actuators are on by default."""
     trim = resolve(load_scenario(LEVEL)).trim.control
