@@ -24,17 +24,6 @@ FW_VELOCITY = slice(7, 10)
 FW_ANGULAR_VELOCITY = slice(10, 13)
 FIXED_WING_STATE_SIZE = 13
 
-ActuatedFixedWingState = namedview(
-    "ActuatedFixedWingState",
-    ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz",
-     "thrust", "aileron", "elevator", "rudder", "thrust_rate", "aileron_rate", "elevator_rate", "rudder_rate"],
-)
-"""Aircraft state with its actuators (21): the 13 of :data:`FixedWingState`, then the actuators'
-outputs ``u_A = [F (N), δa, δe, δr (rad)]`` and their rates (N/s, rad/s)."""
-
-FW_ACTUATOR_POSITION = slice(13, 17)
-FW_ACTUATOR_RATE = slice(17, 21)
-ACTUATED_FIXED_WING_STATE_SIZE = 21
 
 FixedWingControl = namedview("FixedWingControl", ["thrust", "aileron", "elevator", "rudder"])
 """Aircraft input ``u_A`` (4): thrust F (N), aileron δa, elevator δe, rudder δr (rad)."""
@@ -43,6 +32,18 @@ CONTROL_THRUST = 0
 CONTROL_SURFACES = slice(1, 4)
 CONTROL_AILERON, CONTROL_ELEVATOR, CONTROL_RUDDER = 1, 2, 3
 FIXED_WING_CONTROL_SIZE = 4
+
+ActuatedFixedWingState = namedview(
+    "ActuatedFixedWingState",
+    [*FixedWingState.get_fields(), *FixedWingControl.get_fields(),
+     *(f"{name}_rate" for name in FixedWingControl.get_fields())],
+)
+"""Aircraft state with its actuators (21): the 13 of :data:`FixedWingState`, then the actuators'
+outputs ``u_A = [F (N), δa, δe, δr (rad)]`` and their rates (N/s, rad/s)."""
+
+FW_ACTUATOR_POSITION = slice(13, 17)
+FW_ACTUATOR_RATE = slice(17, 21)
+ACTUATED_FIXED_WING_STATE_SIZE = 21
 
 AirData = namedview("AirData", ["airspeed", "alpha", "beta"])
 """Air data (3): airspeed V (m/s), angle of attack α (rad), sideslip β (rad)."""

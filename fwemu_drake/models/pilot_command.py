@@ -81,27 +81,13 @@ class PilotCommand:
         return PilotCommand(times, parameters)
 
     @property
-    def end_s(self) -> float:
-        """The end of the run (s)."""
-        return float(self.breaks[-1])
-
-    @property
     def pieces(self) -> int:
+        """How many pieces the breaks bound."""
         return len(self.breaks) - 1
 
     def inner_breaks(self) -> np.ndarray:
         """The breaks strictly inside the run (s): where the integrators stop."""
         return self.breaks[1:-1].copy()
-
-    def piece_at(self, t: float, from_left: bool = False) -> int:
-        """The piece holding ``t`` (s); on a break the one that starts there, or with ``from_left`` the one
-        that ends there."""
-        side = "left" if from_left else "right"
-        return int(np.clip(np.searchsorted(self.breaks, t, side=side) - 1, 0, self.pieces - 1))
-
-    def is_constant(self) -> bool:
-        """Whether the command is one constant over the whole run."""
-        return self.pieces == 1 and not np.any(self.parameters[0, :, _LINEAR:])
 
     def values(self, t: np.ndarray, from_left: bool = False) -> np.ndarray:
         """The command (4, len(t)) at the times ``t`` (s); on a break the piece after it, or with

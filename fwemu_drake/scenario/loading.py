@@ -19,7 +19,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes
 from ..models.dfl import feedback_coefficients_of
 from ..models.params import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
-from .schema import PILOT_FIELDS, RunLimits, Scenario
+from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, RunLimits, Scenario
 
 def _layer(text: str, source: str, where: str) -> dict:
     raw = parse_yaml(text, source)
@@ -83,8 +83,8 @@ def _vector(values: list[float], name: str, size: int = 3) -> np.ndarray:
 
 
 def _deflection(value: float | None, name: str) -> None:
-    if value is not None and not (np.isfinite(value) and abs(value) <= 0.6):
-        raise ParameterError(f"'{name}' must be a deflection within ±0.6 rad, got {value}")
+    if value is not None and not (np.isfinite(value) and abs(value) <= MAX_DEFLECTION_RAD):
+        raise ParameterError(f"'{name}' must be a deflection within ±{MAX_DEFLECTION_RAD} rad, got {value}")
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

@@ -24,10 +24,8 @@ from ..models.params import (
     load_multicopter_params,
 )
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
-from .schema import PILOT_FIELDS, Scenario
+from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, Scenario
 
-MAX_DEFLECTION_RAD = 0.6
-"""The largest control-surface command a pilot entry may reach (rad)."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,6 +20,9 @@ from ..models.dfl import ControllerGains
 
 PILOT_FIELDS = ("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")
 """The inputs a pilot entry may name, in the order of ``u_A``."""
+MAX_DEFLECTION_RAD = 0.6
+"""The largest control-surface command a scenario may give (rad): a trim elevator or a pilot entry, and the
+extremes a doublet reaches."""
 
 
 @dataclasses.dataclass

@@ -215,9 +215,10 @@ class FastBackend:
                 advance_fast(simulator, emulation, min(end, context.get_time() + chunk_s))
             except RuntimeError as e:
                 failure = (f"the integrator failed: {e}", context.get_time())
-            stop = checks.first_crossing(steps.sample_times(), steps.data())
+            step_times = steps.sample_times()
+            stop = checks.first_crossing(step_times, steps.data())
             if stop is not None:
-                steps_after_stop = int(np.count_nonzero(steps.sample_times() > stop[1]))
+                steps_after_stop = int(np.count_nonzero(step_times > stop[1]))
             steps.Clear()
             reporter(min(context.get_time(), stop[1] if stop else math.inf))
         stop = stop or failure
