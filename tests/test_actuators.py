@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
 from conftest import LEVER, SCENARIOS
@@ -14,6 +14,7 @@ from fwemu_drake.layouts import CONTROL_THRUST, FW_ACTUATOR_POSITION, FW_ACTUATO
 from fwemu_drake.models.camera_reference import FastCameraReference, camera_reference
 from fwemu_drake.models.pilot_command import PilotCommand, Transition, pilot_command
 from fwemu_drake.run.aircraft import fly_aircraft
+from fwemu_drake.run.diagram import build_emulation_diagram
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.systems import PilotSchedule
@@ -111,6 +112,27 @@ def test_the_pilot_block_gives_the_command_and_stops_the_integrator_at_every_bre
     steps = PilotCommand.steps(np.array([0.0, 0.5, 1.0]), np.array([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0],
                                                                     [5.0, 6.0, 7.0, 8.0]]).T)
     np.testing.assert_array_equal(steps.values(np.array([0.25, 0.5, 0.75])), [[1, 5, 5], [2, 6, 6], [3, 7, 7], [4, 8, 8]])
+
+
+def test_the_compiled_flight_evaluates_the_command_as_the_pilot_block_does():
+    """``fly_aircraft`` (the command compiled into the aircraft, stopping at every break) against the
+    Python blocks (``PilotSchedule`` driving ``FixedWingPlant``) through a ramp, a raised cosine and a
+    doublet, both by RK5 at 1e-11, at times that skip the breaks: the states agree to 1e-7 (relative)."""
+    overrides = [*ACTUATED, "duration_s: 3.0",
+                 "pilot: [{time_s: 0.3, shape: ramp, duration_s: 0.5, aileron_rad: 0.1}, "
+                 "{time_s: 0.6, shape: raised_cosine, duration_s: 0.8, thrust_N: 900.0}, "
+                 "{time_s: 1.1, shape: doublet, duration_s: 0.6, elevator_rad: 0.05}]"]
+    resolved = resolve(load_scenario(LEVEL, overrides=overrides))
+    times = np.array([0.7, 1.25, 3.0])
+    compiled = fly_aircraft(resolved, times, accuracy=1e-11)
+    emulation = build_emulation_diagram(resolved, loggers=False)
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-11), simulator)
+    aircraft_context = emulation.fixed_wing.GetMyContextFromRoot(simulator.get_context())
+    for k, t in enumerate(times):
+        simulator.AdvanceTo(t)
+        x = aircraft_context.get_continuous_state_vector().CopyToVector()
+        np.testing.assert_allclose(compiled[:, k], x, rtol=1e-7, atol=1e-7 * np.abs(x).max())
 
 
 def test_extractor_is_exact_through_actuators_under_a_ramp(edge540_actuated_constants):

@@ -30,6 +30,8 @@ BREAK_TOLERANCE_S = 1e-9
 PIECE_PARAMETERS = 6
 """Per channel and piece: ``t_a`` (s), ``t_b − t_a`` (s), ``a``, ``b − a``, ``w_lin``, ``w_cos``."""
 _START, _SPAN, _VALUE, _CHANGE, _LINEAR, _COSINE = range(PIECE_PARAMETERS)
+PIECE_VALUE = _VALUE
+"""The index of ``a``, the value before the transition (a constant piece's value), among a piece's parameters."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,6 +86,16 @@ class PilotCommand:
     def pieces(self) -> int:
         """How many pieces the breaks bound."""
         return len(self.breaks) - 1
+
+    @property
+    def piecewise_constant(self) -> bool:
+        """Whether every piece holds its value ``a`` (steps and doublets only)."""
+        p = self.parameters
+        return bool(np.all((p[:, :, _CHANGE] == 0.0) | ((p[:, :, _LINEAR] == 0.0) & (p[:, :, _COSINE] == 0.0))))
+
+    def piece_index(self, t: float) -> int:
+        """The piece that holds at time ``t`` (s); on a break the one after it."""
+        return int(np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, self.pieces - 1))
 
     def inner_breaks(self) -> np.ndarray:
         """The breaks strictly inside the run (s): where the integrators stop."""

@@ -11,10 +11,10 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.symbolic import Expression, MakeVectorVariable
+from pydrake.symbolic import Expression, MakeVectorVariable, Variable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import SymbolicVectorSystem
+from pydrake.systems.primitives import ConstantVectorSource, SymbolicVectorSystem
 
 from ..layouts import (
     ACTUATED_FIXED_WING_STATE_SIZE,
@@ -26,28 +26,50 @@ from ..layouts import (
 )
 from ..models.aerodynamics import air_data_of_state
 from ..models.params import FixedWingParams
+from ..models.pilot_command import PIECE_PARAMETERS, PIECE_VALUE, piece_value
 from ..scenario.resolve import ResolvedScenario
-from ..systems import FixedWingPlant, PilotSchedule
+from ..systems import FixedWingPlant
 from .results import STOP_REASONS, SimulationStopped, airspeed_stop
 
 
-def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuators: bool = True) -> SymbolicVectorSystem:
-    """The aircraft plant as a SymbolicVectorSystem (input the pilot's ``[F, δa, δe, δr]``, output the state:
-    13, or 21 with ``actuators``)."""
+def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuators: bool = True,
+                             command_pieces: bool = False, constant_pieces: bool = False) -> SymbolicVectorSystem:
+    """The aircraft plant as a SymbolicVectorSystem; output the state (13, or 21 with ``actuators``).
+
+    Args:
+        params: the aircraft.
+        wind_W: the aircraft's wind (m/s, world frame), constant.
+        actuators: with the second-order input actuators (21 states).
+        command_pieces: the input is one piece of the pilot's command (its
+            ``(4, PIECE_PARAMETERS)`` parameters, row-major, see
+            :mod:`~fwemu_drake.models.pilot_command`) and the system evaluates
+            the command at its own time; otherwise the input is the command
+            ``[F (N), δa, δe, δr (rad)]`` itself.
+        constant_pieces: with ``command_pieces``, every piece is constant (its value only is read).
+    """
     size = ACTUATED_FIXED_WING_STATE_SIZE if actuators else FIXED_WING_STATE_SIZE
     x = MakeVectorVariable(size, "xA")
-    u = MakeVectorVariable(FIXED_WING_CONTROL_SIZE, "uA")
+    time = Variable("t")
+    if command_pieces:
+        u = MakeVectorVariable(FIXED_WING_CONTROL_SIZE * PIECE_PARAMETERS, "pieceA")
+        piece = np.array([Expression(v) for v in u]).reshape(FIXED_WING_CONTROL_SIZE, PIECE_PARAMETERS)
+        with np.errstate(invalid="ignore"):
+            control = piece[:, PIECE_VALUE] if constant_pieces else piece_value(piece, Expression(time))
+    else:
+        u = MakeVectorVariable(FIXED_WING_CONTROL_SIZE, "uA")
+        control = np.array([Expression(v) for v in u])
     # Any default state will do (the variables replace it); giving one spares the plant its trim solve.
     level = np.zeros(size)
     level[FW_QUATERNION] = [1.0, 0.0, 0.0, 0.0]
     plant = FixedWingPlant(params, default_state=level, actuators=actuators).ToSymbolic()
     context = plant.CreateDefaultContext()
     context.SetContinuousState(np.array([Expression(v) for v in x]))
-    plant.get_control_input_port().FixValue(context, np.array([Expression(v) for v in u]))
+    plant.get_control_input_port().FixValue(context, control)
     plant.get_wind_velocity_input_port().FixValue(context, np.asarray(wind_W, dtype=float))
     with np.errstate(invalid="ignore"):  # numpy's ufuncs on Expressions leave the FPU flag set
         dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
-    return SymbolicVectorSystem(state=x, input=u, dynamics=dynamics, output=np.array([Expression(v) for v in x]))
+    return SymbolicVectorSystem(time=time, state=x, input=u, dynamics=dynamics,
+                                output=np.array([Expression(v) for v in x]))
 
 
 
@@ -72,11 +94,15 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
     singular); the flight then ends at its last finite step.
     """
     limits = resolved.scenario.limits
+    command = resolved.pilot
     builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))
+    # The command runs compiled: the source holds the current piece's parameters, replaced at each break
+    # (the flight stops there), and the aircraft evaluates the piece at its own time.
+    pilot = builder.AddNamedSystem("pilot", ConstantVectorSource(command.parameters[0].reshape(-1)))
     aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(
-        resolved.aircraft, resolved.wind_W, resolved.aircraft_constants.actuated))
-    builder.Connect(pilot.get_aircraft_control_output_port(), aircraft.get_input_port())
+        resolved.aircraft, resolved.wind_W, resolved.aircraft_constants.actuated, command_pieces=True,
+        constant_pieces=command.piecewise_constant))
+    builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
     diagram = builder.Build()
     simulator = Simulator(diagram)
     knot_period = float(np.max(np.diff(knots))) if len(knots) > 1 else resolved.scenario.duration_s
@@ -105,10 +131,18 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
         return EventStatus.Failed(diagram, stop["reason"])
 
     simulator.set_monitor(monitor)
+    pilot_context = pilot.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    breaks = command.inner_breaks()
     flown, states = [float(knots[0])], [resolved.aircraft_initial_state.copy()]
     for t in knots[1:]:
         try:
-            simulator.AdvanceTo(float(t))
+            for stop_at in [*breaks[(breaks > flown[-1]) & (breaks < t)], t]:
+                now = simulator.get_context().get_time()
+                pilot.get_mutable_source_value(pilot_context).set_value(
+                    command.parameters[command.piece_index(now)].reshape(-1))
+                simulator.AdvanceTo(float(stop_at))
+                if stop:
+                    break
         except RuntimeError as e:
             stop.setdefault("reason", f"the integrator failed: {e}")
         if stop:  # the flight ends at its last finite step (the failing one itself, at an airspeed stop)
