@@ -30,6 +30,8 @@ from .run.results import RunLog, RunResult, SimulationStopped
 from .run.simulate import run_scenario, simulate
 from .scenario import ResolvedScenario, Scenario, load_scenario, resolve
 from .systems import (
+    CameraRollPlanner,
+    CameraRollPlanner_,
     DflController,
     DflController_,
     DynamicCompensator,
@@ -45,7 +47,7 @@ from .systems import (
 )
 
 __all__ = [
-    "ControllerGains", "DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_",
+    "CameraRollPlanner", "CameraRollPlanner_", "ControllerGains", "DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_",
     "EmulationDiagram", "FixedWingParams", "FixedWingPlant", "FixedWingPlant_", "MulticopterGimbalPlant",
     "MulticopterGimbalPlant_", "MulticopterParams", "ParameterError", "PilotSchedule", "PilotSchedule_",
     "ReferenceCameraExtractor", "ReferenceCameraExtractor_", "ResolvedScenario", "RunLog", "RunResult", "Scenario",

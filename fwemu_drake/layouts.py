@@ -85,6 +85,40 @@ GIMBAL_ANGLES = slice(13, 15)
 GIMBAL_ROLL, GIMBAL_PITCH = 13, 14
 MULTICOPTER_STATE_SIZE = 15
 
+ThreeAxisMulticopterState = namedview(
+    "ThreeAxisMulticopterState", [*MulticopterState.get_fields(), "camera_roll"])
+"""Multicopter state with the three-axis gimbal (16): the 15 of :data:`MulticopterState`, then the
+outer joint, the camera's roll ``γ_G`` about its optical axis (rad)."""
+
+GIMBAL_CAMERA_ROLL = 15
+THREE_AXIS_MULTICOPTER_STATE_SIZE = 16
+TWO_AXIS_STATE = slice(0, MULTICOPTER_STATE_SIZE)
+"""The entries of a three-axis state that form a two-axis one (all but the camera roll)."""
+
+GIMBALS = ("two_axis", "three_axis")
+"""The gimbals a multicopter may carry: roll–pitch, or roll–pitch–camera roll."""
+
+
+def multicopter_state_size(gimbal: str) -> int:
+    """The multicopter state's size with ``gimbal`` (:data:`GIMBALS`): 15 or 16."""
+    return THREE_AXIS_MULTICOPTER_STATE_SIZE if gimbal == "three_axis" else MULTICOPTER_STATE_SIZE
+
+
+def gimbal_joint_count(gimbal: str) -> int:
+    """The gimbal's joints (:data:`GIMBALS`): 2 or 3."""
+    return 3 if gimbal == "three_axis" else 2
+
+
+def gimbal_joints(gimbal: str) -> slice:
+    """The joint angles in the multicopter state with ``gimbal`` (:data:`GIMBALS`): ``φ_G, θ_G`` (and ``γ_G``)."""
+    return slice(GIMBAL_ANGLES.start, GIMBAL_ANGLES.start + gimbal_joint_count(gimbal))
+
+
+def linearised_input_size(gimbal: str) -> int:
+    """The linearised system's new input ``v`` with ``gimbal``: 6, or 7 with the camera roll's rate."""
+    return V_SIZE + gimbal_joint_count(gimbal) - 2
+
+
 CompensatorState = namedview("CompensatorState", ["thrust", "thrust_rate"])
 """Compensator state χ (2): thrust T (N) and its rate Ṫ (N/s)."""
 
@@ -104,6 +138,15 @@ GimbalRate = namedview("GimbalRate", ["roll_rate", "pitch_rate"])
 """The gimbal's joint rates (2): ``φ̇_G, θ̇_G`` (rad/s)."""
 
 GIMBAL_RATE_ROLL, GIMBAL_RATE_PITCH = 0, 1
+GIMBAL_RATE_CAMERA_ROLL = 2
+"""With the three-axis gimbal, the third joint rate ``γ̇_G`` (rad/s)."""
+GIMBAL_RATE_TWO_AXIS = slice(0, 2)
+
+CameraRollTarget = namedview("CameraRollTarget", ["camera_roll", "camera_roll_rate"])
+"""The three-axis gimbal's redundancy target (2): the planned camera roll ``γ*`` (rad) and its rate (rad/s)."""
+
+CAMERA_ROLL_TARGET_ANGLE, CAMERA_ROLL_TARGET_RATE = 0, 1
+CAMERA_ROLL_TARGET_SIZE = 2
 
 CameraPose = namedview("CameraPose", ["x", "y", "z", "qw", "qx", "qy", "qz"])
 """Gimbal camera pose (7): ``p_MC`` (m, W) and ``q_WC``."""
@@ -128,6 +171,8 @@ V_SNAP = slice(0, 3)
 V_HEADING = 3
 V_GIMBAL_RATES = slice(4, 6)
 V_SIZE = 6
+V_CAMERA_ROLL_RATE = 6
+"""With the three-axis gimbal, ``v`` (7) ends with the camera roll's rate ``γ̇_G`` (rad/s)."""
 
 LinearisingOutputs = namedview("LinearisingOutputs", ["x", "y", "z", "heading", "gimbal_roll", "gimbal_pitch"])
 """The linearising outputs ``y`` (6): ``p_WM`` (m), ``h = b1·c2``, ``φ_G, θ_G`` (rad)."""

@@ -10,6 +10,7 @@ from fwemu_drake.models.dfl import initial_state_on_reference
 from fwemu_drake.run.diagram import build_emulation_diagram
 from fwemu_drake.scenario import load_scenario
 from fwemu_drake.systems import (
+    CameraRollPlanner,
     DflController,
     DynamicCompensator,
     FixedWingPlant,
@@ -40,9 +41,15 @@ def _inputs(name, rng, edge540_constants, alta_x):
                                "aircraft_control": random_aircraft_control(rng), "wind_velocity": rng.normal(size=3)},
         "controller": {"reference": reference, "multicopter_state": x_M,
                        "compensator_state": start.compensator + [1.0, 5.0]},
+        "three_axis_controller": {"reference": reference, "multicopter_state": np.append(x_M, rng.normal()),
+                                  "compensator_state": start.compensator + [1.0, 5.0],
+                                  "camera_roll_target": rng.normal(size=2)},
         "compensator": {"thrust_second_derivative": rng.normal(size=1)},
         "multicopter": {"thrust": [100 + 50 * rng.random()], "torque": rng.normal(size=3),
                         "gimbal_rate": rng.normal(size=2)},
+        "three_axis_multicopter": {"thrust": [100 + 50 * rng.random()], "torque": rng.normal(size=3),
+                                   "gimbal_rate": rng.normal(size=3)},
+        "planner": {"reference": reference},
         "outputs": {"multicopter_state": x_M, "reference": reference},
     }[name]
 
@@ -54,8 +61,12 @@ def _blocks(edge540, alta_x):
         "extractor": ReferenceCameraExtractor(edge540, [1.0, 0.0, 0.3], actuators=False),
         "actuated_extractor": ReferenceCameraExtractor(edge540, [1.0, 0.0, 0.3]),
         "controller": DflController(alta_x, camera_lever_arm_m=[0.05, 0.0, -0.1]),
+        "three_axis_controller": DflController(alta_x, camera_lever_arm_m=[0.05, 0.0, -0.1], gimbal="three_axis"),
         "compensator": DynamicCompensator(120.0, 3.0),
         "multicopter": MulticopterGimbalPlant(alta_x, camera_lever_arm_m=[0.1, 0.0, -0.2]),
+        "three_axis_multicopter": MulticopterGimbalPlant(alta_x, camera_lever_arm_m=[0.1, 0.0, -0.2],
+                                                         gimbal="three_axis"),
+        "planner": CameraRollPlanner(alta_x.gravity_m_s2, 20.0, 0.3),
         "outputs": LinearisingOutputs(),
     }
 
@@ -80,8 +91,13 @@ DEPENDS_ON = {
                            "wind_velocity": {"reference"}},
     "controller": {"reference": ALL_CONTROLLER_OUTPUTS, "multicopter_state": ALL_CONTROLLER_OUTPUTS,
                    "compensator_state": ALL_CONTROLLER_OUTPUTS - {"gimbal_rate"}},
+    "three_axis_controller": {"reference": ALL_CONTROLLER_OUTPUTS, "multicopter_state": ALL_CONTROLLER_OUTPUTS,
+                              "compensator_state": ALL_CONTROLLER_OUTPUTS - {"gimbal_rate"},
+                              "camera_roll_target": {"gimbal_rate", "commanded_v"}},
     "compensator": {"thrust_second_derivative": set()},
     "multicopter": {"thrust": set(), "torque": set(), "gimbal_rate": set()},
+    "three_axis_multicopter": {"thrust": set(), "torque": set(), "gimbal_rate": set()},
+    "planner": {"reference": {"virtual_reference", "camera_roll_target"}},
     "outputs": {"multicopter_state": {"y"}, "reference": {"y"}},
 }
 """Which outputs each input reaches within one evaluation (the model's direct feedthrough; the gimbal rates
@@ -133,10 +149,11 @@ def test_air_data_is_the_fixed_wing_plants_only_feedthrough(edge540, actuators):
     assert not plant.HasDirectFeedthrough(wind, plant.get_state_output_port().get_index())
 
 
-def test_the_whole_emulation_diagram_scalar_converts():
-    """Every subsystem (the pilot and the loggers too) converts: the Diagram's AutoDiffXd form evaluates
-    the same time derivatives as the float one."""
-    emulation = build_emulation_diagram(load_scenario(LOOP))
+@pytest.mark.parametrize("gimbal", ["two_axis", "three_axis"])
+def test_the_whole_emulation_diagram_scalar_converts(gimbal):
+    """Every subsystem (the pilot, the planner and the loggers too) converts: the Diagram's AutoDiffXd form
+    evaluates the same time derivatives as the float one."""
+    emulation = build_emulation_diagram(load_scenario(LOOP, overrides=[f"multicopter: {{gimbal: {gimbal}}}"]))
     diagram = emulation.diagram
     converted = diagram.ToAutoDiffXd()
     xdot = diagram.EvalTimeDerivatives(diagram.CreateDefaultContext()).CopyToVector()

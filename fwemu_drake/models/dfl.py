@@ -26,6 +26,7 @@ singular where ``T = 0`` or ``cos φ_G = 0`` (on ``h = 0``).
 """
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -87,6 +88,11 @@ class ControllerGains:
     heading_poles: list[float] = dataclasses.field(default_factory=lambda: [-20.0, -20.0])
     gimbal_roll_pole: float = -30.0
     gimbal_pitch_pole: float = -30.0
+    camera_roll_pole: float = -30.0
+    """The three-axis gimbal's camera roll joint, tracking the planned ``γ*`` (1/s)."""
+    camera_roll_planner_rate: float = 20.0
+    """The three-axis gimbal's redundancy flow ``γ̇* = k σ2 σ3``: ``k`` (1/s, positive;
+    :mod:`~fwemu_drake.models.redundancy`)."""
 
 
 def feedback_coefficients(poles: list[float], order: int, channel: str) -> np.ndarray:
@@ -116,6 +122,10 @@ class FeedbackCoefficients:
     """(2,): ``k_p`` (1/s²), ``k_d`` (1/s)."""
     gimbal: np.ndarray
     """(2,): ``k_φ``, ``k_θ`` (1/s)."""
+    camera_roll: float = 30.0
+    """``k_γ`` (1/s): the three-axis gimbal's camera roll joint."""
+    camera_roll_planner_rate: float = 20.0
+    """``k`` (1/s) of the three-axis gimbal's redundancy flow."""
 
 
 def feedback_coefficients_of(gains: ControllerGains) -> FeedbackCoefficients:
@@ -134,7 +144,11 @@ def feedback_coefficients_of(gains: ControllerGains) -> FeedbackCoefficients:
             feedback_coefficients([gains.gimbal_pitch_pole], 1, "gimbal_pitch_pole"),
         ]
     )
-    return FeedbackCoefficients(position, heading, gimbal)
+    camera_roll = feedback_coefficients([gains.camera_roll_pole], 1, "camera_roll_pole")
+    rate = float(gains.camera_roll_planner_rate)
+    if not (math.isfinite(rate) and rate > 0.0):
+        raise ParameterError(f"controller 'camera_roll_planner_rate' must be positive (1/s), got {rate}")
+    return FeedbackCoefficients(position, heading, gimbal, float(camera_roll[0]), rate)
 
 
 def _angle_error(y: object, x: object, cos_angle: object, sin_angle: object) -> object:
@@ -341,6 +355,9 @@ class InitialState:
     """``x_M`` (15)."""
     compensator: np.ndarray
     """``χ = [T, Ṫ]`` (N, N/s)."""
+    planned_camera_roll: float = 0.0
+    """With the three-axis gimbal, the redundancy planner's start ``γ*(0)`` (rad; ``x_M`` then ends with
+    ``γ_G = γ*(0)``)."""
 
 
 def initial_state_on_reference(

@@ -1,4 +1,5 @@
-"""The multicopter with a two-axis roll–pitch camera gimbal (pure equations, no Drake system).
+"""The multicopter with its camera gimbal, two-axis (roll–pitch) or three-axis (roll–pitch–camera roll)
+(pure equations, no Drake system).
 
 This module owns the multicopter's scalar-generic equations,
 :func:`multicopter_state_derivative` and :func:`camera_pose`; the system is
@@ -7,14 +8,25 @@ This module owns the multicopter's scalar-generic equations,
 Departure from the paper (``docs/model.md``): the linear velocity is the
 world-frame ``v_WM`` (the paper uses body axes), which makes ``p̈ = (T/m) b3 − g e3``
 and keeps the position chain of the linearising controller free of Coriolis
-terms. The gimbal integrates its two joint angles.
+terms. The gimbal integrates its joint angles (two, or three with the camera's roll ``γ_G`` about its
+optical axis after the pitch).
 """
 
 import numpy as np
 
-from ..layouts import ANGULAR_VELOCITY, GIMBAL_PITCH, GIMBAL_ROLL, POSITION, QUATERNION, VELOCITY
+from ..layouts import (
+    ANGULAR_VELOCITY,
+    GIMBAL_CAMERA_ROLL,
+    GIMBAL_PITCH,
+    GIMBAL_ROLL,
+    POSITION,
+    QUATERNION,
+    THREE_AXIS_MULTICOPTER_STATE_SIZE,
+    VELOCITY,
+)
 from ..numerics.rotation import (
     cross,
+    quaternion_about_x,
     gimbal_quaternion,
     matvec,
     quaternion_product,
@@ -35,10 +47,11 @@ def multicopter_state_derivative(
 
     Args:
         x: multicopter state (15): ``p_WM`` (m), ``q_WM``, ``v_WM`` (m/s, in W),
-            ``ω_M`` (rad/s, body FLU), ``φ_G, θ_G`` (rad).
+            ``ω_M`` (rad/s, body FLU), ``φ_G, θ_G`` (rad); with the three-axis
+            gimbal (16), then ``γ_G`` (rad).
         thrust: total thrust ``T`` along body z (N).
         torque_M: body torques ``[τ_φ, τ_θ, τ_ψ]`` (N·m).
-        gimbal_rate: joint rates ``[φ̇_G, θ̇_G]`` (rad/s).
+        gimbal_rate: joint rates ``[φ̇_G, θ̇_G]`` (rad/s), and ``γ̇_G`` with the three-axis gimbal.
         params: the multicopter.
     """
     q, v, w = x[QUATERNION], x[VELOCITY], x[ANGULAR_VELOCITY]
@@ -55,20 +68,23 @@ def multicopter_state_derivative(
     )
     gyroscopic = cross(w, matvec(J, w))
     wdot = np.array([J_inv[i] * (torque_M[i] - gyroscopic[i]) for i in range(3)])
-    return np.concatenate([v, quaternion_rate(q, w), vdot, wdot, np.array([gimbal_rate[0], gimbal_rate[1]])])
+    return np.concatenate([v, quaternion_rate(q, w), vdot, wdot, np.array(list(gimbal_rate))])
 
 
 def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray) -> np.ndarray:
     """Returns the gimbal camera pose ``[p_MC (3), q_WC (4)]``. Scalar-generic.
 
     ``p_MC = p_WM + R_WM t_G`` (m, W) and ``q_WC = q̂_WM ⊗ q_x(φ_G) ⊗ q_y(θ_G)``
-    with ``q̂_WM`` the normalised body quaternion. ``x`` may also hold samples
-    in its columns (15, k): the result is then (7, k).
+    (``⊗ q_x(γ_G)`` for a three-axis state, 16) with ``q̂_WM`` the normalised
+    body quaternion. ``x`` may also hold samples in its columns (15 or 16, k):
+    the result is then (7, k).
     """
     q = x[QUATERNION]
     R_WM = rotation_matrix_from_quaternion(q)
     inverse_norm = 1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     q_WC = quaternion_product(q * inverse_norm, gimbal_quaternion(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))
+    if len(x) == THREE_AXIS_MULTICOPTER_STATE_SIZE:
+        q_WC = quaternion_product(q_WC, quaternion_about_x(x[GIMBAL_CAMERA_ROLL]))
     lever = np.asarray(lever_arm_M, dtype=float)
     position = x[POSITION] + R_WM[:, 0] * lever[0] + R_WM[:, 1] * lever[1] + R_WM[:, 2] * lever[2]
     return np.concatenate([position, q_WC])

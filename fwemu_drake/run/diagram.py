@@ -17,6 +17,7 @@ from ..models.dfl import InitialState
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from ..systems import (
+    CameraRollPlanner,
     DflController,
     DynamicCompensator,
     FixedWingPlant,
@@ -43,16 +44,26 @@ class EmulationDiagram:
     """Named loggers, one per :data:`~fwemu_drake.run.results.LOGGED_SIGNALS` (sampled every
     ``log_period_s``); empty when built without them."""
     resolved: ResolvedScenario
+    camera_roll_planner: CameraRollPlanner | None = None
+    """With the three-axis gimbal, the redundancy planner between the extractor and the controller."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller: DflController,
-                             compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant) -> None:
+                             compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant,
+                             camera_roll_planner: CameraRollPlanner | None = None) -> None:
     """Wires the closed loop: reference → controller → compensator and multicopter, states back.
 
     Args:
-        builder: the builder holding the three systems.
+        builder: the builder holding the systems.
         reference_port: an output port carrying the camera reference ``v_MC`` (25).
+        camera_roll_planner: with the three-axis gimbal, the planner: the reference goes to it, and its
+            virtual camera and camera roll target to the controller.
     """
+    if camera_roll_planner is not None:
+        builder.Connect(reference_port, camera_roll_planner.get_reference_input_port())
+        builder.Connect(camera_roll_planner.get_camera_roll_target_output_port(),
+                        controller.get_camera_roll_target_input_port())
+        reference_port = camera_roll_planner.get_virtual_reference_output_port()
     builder.Connect(reference_port, controller.get_reference_input_port())
     builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
     builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
@@ -94,18 +105,27 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
     extractor = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
         resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators))
+    gimbal = resolved.gimbal
     controller = builder.AddNamedSystem("controller", DflController(
-        resolved.multicopter, s.controller, resolved.multicopter_camera_lever_arm_m, external_v=external_v))
+        resolved.multicopter, s.controller, resolved.multicopter_camera_lever_arm_m, external_v=external_v,
+        gimbal=gimbal))
     compensator = builder.AddNamedSystem("compensator", DynamicCompensator(*resolved.start.compensator))
     multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(
-        resolved.multicopter, resolved.multicopter_camera_lever_arm_m, default_state=resolved.start.multicopter))
+        resolved.multicopter, resolved.multicopter_camera_lever_arm_m, default_state=resolved.start.multicopter,
+        gimbal=gimbal))
+    planner = None
+    if gimbal == "three_axis":
+        planner = builder.AddNamedSystem("camera_roll_planner", CameraRollPlanner(
+            resolved.multicopter.gravity_m_s2, resolved.feedback.camera_roll_planner_rate,
+            resolved.start.planned_camera_roll))
     control = pilot.get_aircraft_control_output_port()
     builder.Connect(control, fixed_wing.get_control_input_port())
     builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     builder.Connect(control, extractor.get_aircraft_control_input_port())
     builder.Connect(wind.get_output_port(), extractor.get_wind_velocity_input_port())
-    connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter)
+    connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter,
+                             planner)
     if external_v:
         builder.ExportInput(controller.get_v_input_port(), "v")
         outputs = builder.AddNamedSystem("linearising_outputs", LinearisingOutputs())
@@ -136,7 +156,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     diagram = builder.Build()
     diagram.set_name(f"emulation_{s.name}")
     return EmulationDiagram(diagram, pilot, fixed_wing, extractor, controller, compensator, multicopter, sinks,
-                            resolved)
+                            resolved, planner)
 
 
 def set_initial_conditions(emulation: EmulationDiagram, context: Context,
@@ -156,3 +176,6 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     emulation.fixed_wing.GetMyMutableContextFromRoot(context).SetContinuousState(x_A)
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(start.multicopter)
     emulation.compensator.GetMyMutableContextFromRoot(context).SetContinuousState(start.compensator)
+    if emulation.camera_roll_planner is not None:
+        emulation.camera_roll_planner.GetMyMutableContextFromRoot(context).SetContinuousState(
+            [start.planned_camera_roll])

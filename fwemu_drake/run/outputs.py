@@ -17,7 +17,15 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..layouts import COMPENSATOR_THRUST, FW_POSITION, FW_QUATERNION, GIMBAL_ANGLES, POSITION, QUATERNION, REF_POSITION
+from ..layouts import (
+    COMPENSATOR_THRUST,
+    FW_POSITION,
+    FW_QUATERNION,
+    POSITION,
+    QUATERNION,
+    REF_POSITION,
+    gimbal_joints,
+)
 from ..models.params import ParameterError
 from ..viz.plotting import FIGURE_FILES, run_figures
 from .results import RunLog, RunResult
@@ -28,7 +36,18 @@ TRAJECTORY_COLUMNS = (
      "cam_qw", "cam_qx", "cam_qy", "cam_qz", "gimbal_roll", "gimbal_pitch", "thrust",
      "tau_x", "tau_y", "tau_z", "gimbal_roll_rate", "gimbal_pitch_rate", "cam_pos_err_m", "cam_att_err_deg"]
 )
-"""Columns of ``trajectory.csv``: SI units (m, rad, N, N·m, rad/s), errors in m and deg."""
+"""Columns of ``trajectory.csv`` (two-axis gimbal): SI units (m, rad, N, N·m, rad/s), errors in m and deg."""
+
+
+def trajectory_columns(gimbal: str) -> list[str]:
+    """The ``trajectory.csv`` columns with ``gimbal``: :data:`TRAJECTORY_COLUMNS`, with the three-axis gimbal's
+    ``camera_roll`` after ``gimbal_pitch`` and ``camera_roll_rate`` after ``gimbal_pitch_rate``."""
+    if gimbal != "three_axis":
+        return list(TRAJECTORY_COLUMNS)
+    columns = list(TRAJECTORY_COLUMNS)
+    columns.insert(columns.index("gimbal_pitch") + 1, "camera_roll")
+    columns.insert(columns.index("gimbal_pitch_rate") + 1, "camera_roll_rate")
+    return columns
 
 OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES)
 """Every file a run may write into its folder."""
@@ -36,17 +55,17 @@ OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES)
 _PART = ".fwemu-part"
 
 
-def trajectory_table(log: RunLog, sample_period_s: float = 0.01) -> np.ndarray:
-    """Returns the ``trajectory.csv`` table (rows at ``sample_period_s``; columns as TRAJECTORY_COLUMNS)."""
+def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "two_axis") -> np.ndarray:
+    """Returns the ``trajectory.csv`` table (rows at ``sample_period_s``; columns :func:`trajectory_columns`)."""
     columns = np.vstack([
         log.t[None, :], log["aircraft_state"][FW_POSITION], log["aircraft_state"][FW_QUATERNION],
         log["reference"][REF_POSITION], log["multicopter_state"][POSITION], log["multicopter_state"][QUATERNION],
-        log["camera_pose"], log["multicopter_state"][GIMBAL_ANGLES],
+        log["camera_pose"], log["multicopter_state"][gimbal_joints(gimbal)],
         log["compensator_state"][COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1], log["torque"],
         log["gimbal_rate"], log.camera_position_error_m()[None, :], log.camera_attitude_error_deg()[None, :],
     ]).T
     if len(log.t) < 2:
-        return columns.reshape(len(log.t), len(TRAJECTORY_COLUMNS))
+        return columns.reshape(len(log.t), len(trajectory_columns(gimbal)))
     stride = max(1, int(round(sample_period_s / np.median(np.diff(log.t)))))
     return columns[::stride]
 
@@ -91,8 +110,9 @@ def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> 
     part.mkdir(parents=True)
     names = ["metrics.json", "trajectory.csv"]
     (part / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
-    np.savetxt(part / "trajectory.csv", trajectory_table(result.log), delimiter=",",
-               header=",".join(TRAJECTORY_COLUMNS), comments="", fmt="%.10g")
+    gimbal = result.resolved.gimbal
+    np.savetxt(part / "trajectory.csv", trajectory_table(result.log, gimbal=gimbal), delimiter=",",
+               header=",".join(trajectory_columns(gimbal)), comments="", fmt="%.10g")
     if figures and len(result.log.t) > 1:
         for name, figure in run_figures(result.log, result.resolved.multicopter, result.stop).items():
             figure.savefig(part / name, dpi=110)

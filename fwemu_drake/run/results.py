@@ -17,6 +17,7 @@ from ..layouts import (
     CAMERA_POSITION,
     CAMERA_QUATERNION,
     COMPENSATOR_THRUST,
+    GIMBAL_CAMERA_ROLL,
     GIMBAL_PITCH,
     GIMBAL_ROLL,
     QUATERNION,
@@ -212,7 +213,8 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
     thrust = values("compensator_state")[COMPENSATOR_THRUST]
     R_WM = rotation_matrix_from_quaternion(x_M[QUATERNION])  # (3, 3, samples)
     tilt = np.degrees(np.arctan2(np.hypot(R_WM[0, 2], R_WM[1, 2]), R_WM[2, 2]))
-    decoupling = values("decoupling_matrix").T.reshape(-1, 6, 6)
+    size = int(round(math.sqrt(log["decoupling_matrix"].shape[0])))  # 6, or 7 with the three-axis gimbal
+    decoupling = values("decoupling_matrix").T.reshape(-1, size, size)
     singular_values = np.linalg.svd(decoupling, compute_uv=False)
     gimbal_rate = np.degrees(np.abs(values("gimbal_rate")))
     body_rate = np.degrees(np.linalg.norm(x_M[ANGULAR_VELOCITY], axis=0))
@@ -233,10 +235,14 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
         "multicopter_tilt_max_deg": float(tilt.max()),
         "multicopter_body_rate_max_deg_s": float(body_rate.max()),
         "min_abs_cos_gimbal_roll": float(np.abs(np.cos(x_M[GIMBAL_ROLL])).min()),
+        "gimbal_lock_margin_min_deg": float(90.0 - np.abs(np.degrees(np.arcsin(np.sin(x_M[GIMBAL_ROLL])))).max()),
         "decoupling_min_singular_value": float(singular_values[:, -1].min()),
         "decoupling_min_abs_determinant": float(np.abs(np.linalg.det(decoupling)).min()),
         "aircraft_speed_range_m_s": [float(airspeed.min()), float(airspeed.max())],
     })
+    if resolved.gimbal == "three_axis":
+        camera_roll = np.degrees(x_M[GIMBAL_CAMERA_ROLL])
+        metrics["gimbal_camera_roll_range_deg"] = [float(camera_roll.min()), float(camera_roll.max())]
     metrics.update(cost)
     return {key: (_finite_float(value) if isinstance(value, float) else value) for key, value in metrics.items()}
 

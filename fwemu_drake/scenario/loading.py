@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import GetIntegrationSchemes
 
+from ..layouts import GIMBALS
 from ..models.dfl import feedback_coefficients_of
 from ..models.params import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
@@ -108,6 +109,10 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     _vector(scenario.aircraft.wind_velocity_m_s, "aircraft.wind_velocity_m_s")
     _vector(scenario.multicopter.camera_lever_arm_m, "multicopter.camera_lever_arm_m")
     _vector(scenario.multicopter.initial_position_offset_m, "multicopter.initial_position_offset_m")
+    if scenario.multicopter.gimbal not in GIMBALS:
+        raise ParameterError(f"'multicopter.gimbal' must be one of {list(GIMBALS)}, got {scenario.multicopter.gimbal!r}")
+    if scenario.multicopter.gimbal == "three_axis" and scenario.simulation_mode == "fast":
+        raise ParameterError("'multicopter.gimbal: three_axis' runs in python mode only: set 'simulation_mode: python'")
     _deflection(scenario.aircraft.trim_elevator_rad, "aircraft.trim_elevator_rad")
     speed = scenario.aircraft.initial_speed_m_s
     if speed is not None and not (np.isfinite(speed) and speed > 0):

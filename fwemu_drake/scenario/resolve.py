@@ -24,6 +24,7 @@ from ..models.params import (
     load_multicopter_params,
 )
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
+from ..models.redundancy import initial_camera_roll, virtual_reference
 from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, Scenario
 
 
@@ -56,6 +57,11 @@ class ResolvedScenario:
     start: InitialState
     """The extended multicopter's start: on the camera reference at t = 0, plus the initial offset."""
 
+    @property
+    def gimbal(self) -> str:
+        """The multicopter's gimbal, ``two_axis`` or ``three_axis`` (``scenario.multicopter.gimbal``)."""
+        return self.scenario.multicopter.gimbal
+
     def pilot_input_at(self, t: float) -> np.ndarray:
         """The pilot's command (4) at time ``t`` (s): a step's input from its own time on."""
         return self.pilot.value_at(t)
@@ -67,7 +73,7 @@ class ResolvedScenario:
             self.scenario.multicopter, initial_position_offset_m=offset.tolist()))
         start = start_on_reference(self.aircraft_constants, self.multicopter, self.aircraft_initial_state,
                                    self.pilot_input_at(0.0), self.wind_W, self.aircraft_camera_lever_arm_m,
-                                   self.multicopter_camera_lever_arm_m, offset)
+                                   self.multicopter_camera_lever_arm_m, offset, self.gimbal, self.feedback)
         return dataclasses.replace(self, scenario=scenario, start=start)
 
 
@@ -109,11 +115,22 @@ def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
 
 def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterParams, x_A: np.ndarray,
                        u_A: np.ndarray, wind_W: np.ndarray, camera_lever_arm_A: np.ndarray,
-                       camera_lever_arm_M: np.ndarray, offset_m: np.ndarray) -> InitialState:
+                       camera_lever_arm_M: np.ndarray, offset_m: np.ndarray, gimbal: str = "two_axis",
+                       feedback: FeedbackCoefficients | None = None) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
-    ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference)."""
+    ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference).
+
+    With the three-axis gimbal the body and the inner joints start on the virtual camera at the planner's
+    start ``γ*(0)`` (:func:`~fwemu_drake.models.redundancy.initial_camera_roll`; ``feedback`` gives the
+    planner's rate), and the camera roll joint at ``γ*(0)``.
+    """
     reference = FastCameraReference(constants, camera_lever_arm_A)(x_A, u_A, wind_W)
-    return initial_state_on_reference(reference, multicopter, camera_lever_arm_M, offset_m)
+    if gimbal != "three_axis":
+        return initial_state_on_reference(reference, multicopter, camera_lever_arm_M, offset_m)
+    roll = initial_camera_roll(reference, multicopter.gravity_m_s2)
+    virtual, _ = virtual_reference(roll, reference, multicopter.gravity_m_s2, feedback.camera_roll_planner_rate)
+    start = initial_state_on_reference(virtual, multicopter, camera_lever_arm_M, offset_m)
+    return InitialState(np.concatenate([start.multicopter, [roll]]), start.compensator, roll)
 
 
 def resolve(scenario: Scenario) -> ResolvedScenario:
@@ -138,10 +155,12 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     wind_W = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
     lever_M = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
+    feedback = feedback_coefficients_of(scenario.controller)
     start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0), wind_W, lever_A, lever_M,
-                               np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float))
+                               np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float),
+                               scenario.multicopter.gimbal, feedback)
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,
         aircraft_camera_lever_arm_m=lever_A, multicopter_camera_lever_arm_m=lever_M,
-        feedback=feedback_coefficients_of(scenario.controller), start=start)
+        feedback=feedback, start=start)

@@ -79,6 +79,9 @@ class MulticopterSetup:
     """``t_G``: gimbal camera position in the multicopter body (m, FLU)."""
     initial_position_offset_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Added to the on-reference start position (m, W)."""
+    gimbal: str = "two_axis"
+    """``two_axis`` (roll–pitch, the paper's) or ``three_axis`` (roll–pitch, then the camera's roll about its
+    optical axis, planned by the redundancy law of ``docs/model.md``; python mode only)."""
 
 
 @dataclasses.dataclass

@@ -3,6 +3,7 @@
 Their equations live in :mod:`fwemu_drake.models`; :mod:`fwemu_drake.run.diagram` wires them.
 """
 
+from .camera_roll_planner import CameraRollPlanner, CameraRollPlanner_
 from .compensator import DynamicCompensator, DynamicCompensator_
 from .dfl_controller import DflController, DflController_
 from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
@@ -11,7 +12,7 @@ from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 
-__all__ = ["DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_", "FixedWingPlant",
+__all__ = ["CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_", "FixedWingPlant",
            "FixedWingPlant_", "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant",
            "MulticopterGimbalPlant_", "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor",
            "ReferenceCameraExtractor_"]

@@ -1,4 +1,4 @@
-"""The multicopter with its roll–pitch gimbal as a Drake system: :class:`MulticopterGimbalPlant`.
+"""The multicopter with its camera gimbal (two- or three-axis) as a Drake system: :class:`MulticopterGimbalPlant`.
 
 This module owns the plant's ports, state and caching; its equations are
 :func:`~fwemu_drake.models.multicopter.multicopter_state_derivative` and
@@ -9,7 +9,15 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import CAMERA_POSE_SIZE, MULTICOPTER_STATE_SIZE, THRUST, MulticopterState
+from ..layouts import (
+    CAMERA_POSE_SIZE,
+    GIMBALS,
+    THRUST,
+    MulticopterState,
+    ThreeAxisMulticopterState,
+    gimbal_joint_count,
+    multicopter_state_size,
+)
 from ..models.multicopter import camera_pose, multicopter_state_derivative
 from ..models.params import MulticopterParams, load_multicopter_params, validate_multicopter_params
 
@@ -17,7 +25,7 @@ from ..models.params import MulticopterParams, load_multicopter_params, validate
 @TemplateSystem.define("MulticopterGimbalPlant_")
 def MulticopterGimbalPlant_(T):
     class Impl(LeafSystem_[T]):
-        """Multicopter (Freefly Alta X by default) carrying a roll–pitch gimbal camera.
+        """Multicopter (Freefly Alta X by default) carrying a gimbal camera: roll–pitch, or roll–pitch–camera roll.
 
         .. pydrake_system::
 
@@ -32,32 +40,39 @@ def MulticopterGimbalPlant_(T):
 
         - ``thrust`` (1): total thrust ``T`` along body z (N).
         - ``torque`` (3): body torques ``[τ_φ, τ_θ, τ_ψ]`` (N·m, FLU).
-        - ``gimbal_rate`` (2): joint rates ``[φ̇_G, θ̇_G]`` (rad/s).
-        - ``state`` (15): ``p_WM`` (m, W), ``q_WM`` (scalar first), ``v_WM``
+        - ``gimbal_rate`` (2, or 3): joint rates ``[φ̇_G, θ̇_G]`` (rad/s), then
+          ``γ̇_G`` with the three-axis gimbal.
+        - ``state`` (15, or 16): ``p_WM`` (m, W), ``q_WM`` (scalar first), ``v_WM``
           (m/s, expressed in W — not body axes), ``ω_M`` (rad/s, body FLU),
-          gimbal roll ``φ_G`` and pitch ``θ_G`` (rad).
+          gimbal roll ``φ_G`` and pitch ``θ_G`` (rad), then with the three-axis
+          gimbal the camera's roll ``γ_G`` about its optical axis (rad).
         - ``camera_pose`` (7): ``p_MC`` (m, W) and ``q_WC`` (unit, scalar
           first) of the camera at lever arm ``t_G`` (m, body axes).
 
-        ``default_state`` (15) is the state of a default context (default: level
-        at the origin, at rest). Scalar types: float, AutoDiffXd, Expression.
+        ``gimbal`` is ``"two_axis"`` (the paper's) or ``"three_axis"``: the camera at
+        ``R_WC = R_WM Rx(φ_G) Ry(θ_G)``, times ``Rx(γ_G)`` with the third joint.
+        ``default_state`` (15 or 16) is the state of a default context (default:
+        level at the origin, at rest). Scalar types: float, AutoDiffXd, Expression.
         """
 
         def _construct(self, params: MulticopterParams | None = None, camera_lever_arm_m=(0.0, 0.0, 0.0),
-                       default_state=None, converter=None):
+                       default_state=None, gimbal: str = "two_axis", converter=None):
             LeafSystem_[T].__init__(self, converter)
+            if gimbal not in GIMBALS:
+                raise ValueError(f"gimbal must be one of {list(GIMBALS)}, got {gimbal!r}")
+            self.gimbal = gimbal
+            size = multicopter_state_size(gimbal)
             self.params = validate_multicopter_params(params or load_multicopter_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
             if default_state is None:
-                level = MulticopterState(np.zeros(MULTICOPTER_STATE_SIZE))
+                level = (ThreeAxisMulticopterState if gimbal == "three_axis" else MulticopterState)(np.zeros(size))
                 level.qw = 1.0  # level at the origin, at rest
                 default_state = level[:]
-            self.default_state = np.array(default_state, dtype=float).reshape(MULTICOPTER_STATE_SIZE)
+            self.default_state = np.array(default_state, dtype=float).reshape(size)
             self._thrust_port = self.DeclareVectorInputPort("thrust", 1)
             self._torque_port = self.DeclareVectorInputPort("torque", 3)
-            self._gimbal_rate_port = self.DeclareVectorInputPort("gimbal_rate", 2)
-            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0,
-                                                      MULTICOPTER_STATE_SIZE)
+            self._gimbal_rate_port = self.DeclareVectorInputPort("gimbal_rate", gimbal_joint_count(gimbal))
+            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0, size)
             self._state_port = self.DeclareStateOutputPort("state", state_index)
             self._camera_pose_port = self.DeclareVectorOutputPort(
                 "camera_pose", CAMERA_POSE_SIZE, self._calc_camera_pose,
@@ -65,7 +80,8 @@ def MulticopterGimbalPlant_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, other.camera_lever_arm_m, other.default_state, converter=converter)
+            Impl._construct(self, other.params, other.camera_lever_arm_m, other.default_state, other.gimbal,
+                            converter=converter)
 
         def get_thrust_input_port(self):
             """Returns the ``thrust`` input port."""

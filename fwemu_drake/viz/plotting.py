@@ -24,7 +24,9 @@ from ..layouts import (
     CAMERA_QUATERNION,
     COMPENSATOR_THRUST,
     FW_POSITION,
+    GIMBAL_CAMERA_ROLL,
     GIMBAL_PITCH,
+    GIMBAL_RATE_CAMERA_ROLL,
     GIMBAL_RATE_PITCH,
     GIMBAL_RATE_ROLL,
     GIMBAL_ROLL,
@@ -32,6 +34,7 @@ from ..layouts import (
     QUATERNION,
     REF_POSITION,
     REF_QUATERNION,
+    THREE_AXIS_MULTICOPTER_STATE_SIZE,
 )
 from ..models.params import MulticopterParams
 from ..numerics.rotation import rotation_matrix_from_quaternion
@@ -211,12 +214,16 @@ def plot_actuation(log, params: MulticopterParams, axes=None, stop: tuple[str, f
     x_M = log["multicopter_state"]
     a[2].plot(log.t, np.degrees(x_M[GIMBAL_ROLL]), label="roll φ_G")
     a[2].plot(log.t, np.degrees(x_M[GIMBAL_PITCH]), label="pitch θ_G")
+    if len(x_M) == THREE_AXIS_MULTICOPTER_STATE_SIZE:
+        a[2].plot(log.t, np.degrees(x_M[GIMBAL_CAMERA_ROLL]), label="camera roll γ_G")
     a[2].axhline(90, color="k", ls="--", lw=1, label="roll singularity ±90°")
     a[2].axhline(-90, color="k", ls="--", lw=1)
     a[2].set_ylabel("gimbal angle (deg)")
     a[2].legend(fontsize=8)
     a[3].plot(log.t, np.degrees(log["gimbal_rate"][GIMBAL_RATE_ROLL]), label="φ̇_G")
     a[3].plot(log.t, np.degrees(log["gimbal_rate"][GIMBAL_RATE_PITCH]), label="θ̇_G")
+    if len(log["gimbal_rate"]) > GIMBAL_RATE_CAMERA_ROLL:
+        a[3].plot(log.t, np.degrees(log["gimbal_rate"][GIMBAL_RATE_CAMERA_ROLL]), label="γ̇_G")
     a[3].set_ylabel("gimbal rate (deg/s)")
     a[3].legend(fontsize=8)
     for ax in a:
