@@ -131,6 +131,13 @@ EXTENDED_THRUST = MULTICOPTER_STATE_SIZE + COMPENSATOR_THRUST
 EXTENDED_STATE_SIZE = MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE
 """The extended multicopter's state ``x̂ = [x_M (15), χ (2)]`` (17 numbers, 16 degrees of freedom)."""
 
+THREE_AXIS_EXTENDED_MULTICOPTER = slice(0, THREE_AXIS_MULTICOPTER_STATE_SIZE)
+THREE_AXIS_EXTENDED_COMPENSATOR = slice(THREE_AXIS_MULTICOPTER_STATE_SIZE,
+                                        THREE_AXIS_MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE)
+THREE_AXIS_EXTENDED_THRUST = THREE_AXIS_MULTICOPTER_STATE_SIZE + COMPENSATOR_THRUST
+THREE_AXIS_EXTENDED_STATE_SIZE = THREE_AXIS_MULTICOPTER_STATE_SIZE + COMPENSATOR_STATE_SIZE
+"""With the three-axis gimbal, ``x̂ = [x_M (16), χ (2)]`` (18 numbers, 17 degrees of freedom)."""
+
 THRUST = 0
 """The one entry of a thrust port (``thrust``, N)."""
 
@@ -162,6 +169,9 @@ INPUT_THRUST_ACCEL = 0
 INPUT_TORQUE = slice(1, 4)
 INPUT_GIMBAL_RATE = slice(4, 6)
 EXTENDED_INPUT_SIZE = 6
+THREE_AXIS_INPUT_GIMBAL_RATE = slice(4, 7)
+THREE_AXIS_EXTENDED_INPUT_SIZE = 7
+"""With the three-axis gimbal, ``û`` (7) ends with the three joint rates."""
 
 LinearisedInput = namedview("LinearisedInput", ["snap_x", "snap_y", "snap_z", "heading_accel", "roll_rate",
                                                 "pitch_rate"])

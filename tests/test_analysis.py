@@ -48,6 +48,24 @@ def test_extended_system_relative_degree_and_decoupling(alta_x, samples):
         assert np.linalg.det(D) == pytest.approx(analysis.extended_decoupling_determinant(x, c2, alta_x), rel=1e-10)
 
 
+def test_three_axis_relative_degree_and_decoupling(alta_x, samples):
+    """With the camera roll joint: r̂ = [4, 4, 4, 2, 1, 1, 1], Σ = 17 = N̂, full rank, and det Δ̂ the two-axis
+    closed form with the virtual camera's y axis for c2 (to 1e-10); on p2 = b3 (the virtual roll at 90°)
+    the rank drops to 6."""
+    model = analysis.symbolic_three_axis_model(alta_x)
+    rng = np.random.default_rng(8)
+    states = [analysis.three_axis_state(x, rng.uniform(-np.pi, np.pi)) for x, _ in samples]
+    result = analysis.relative_degree_analysis(model, states, [c for _, c in samples])
+    assert result.relative_degree == [4, 4, 4, 2, 1, 1, 1]
+    assert sum(result.relative_degree) == 17 == result.degrees_of_freedom and result.state_dimension == 18
+    assert result.decoupling_ranks == [7] * 50
+    for D, (x, p2) in zip(result.decoupling, samples):
+        assert np.linalg.det(D) == pytest.approx(analysis.extended_decoupling_determinant(x, p2, alta_x), rel=1e-10)
+    x, _ = samples[0]
+    locked = rotation_matrix_from_quaternion(x[3:7])[:, 2]
+    assert analysis.relative_degree_analysis(model, [states[0]], [locked]).decoupling_ranks == [6]
+
+
 def test_decoupling_rank_drops_on_the_singular_set(alta_x):
     model = analysis.symbolic_extended_model(alta_x)
     states = analysis.constructed_singular_states(alta_x, np.random.default_rng(5))
@@ -147,6 +165,10 @@ def test_fwemu_analyse_command(tmp_path):
     assert result["controllability_rank"] == 16
     assert result["brunovsky_check_passed"] is True
     assert result["rotational_map_determinant"] == "cos(phi_G)"
+    assert result["three_axis_relative_degree"] == [4, 4, 4, 2, 1, 1, 1]
+    assert result["three_axis_decoupling_rank"] == 7
+    assert result["three_axis_decoupling_determinant_max_relative_error"] < 1e-10
+    assert result["paper_three_axis_remark"].startswith("refuted as stated")
 
 
 @pytest.mark.parametrize("mode", ["python", "fast"])

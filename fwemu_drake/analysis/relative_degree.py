@@ -23,6 +23,7 @@ from ..layouts import (
     EXTENDED_MULTICOPTER,
     EXTENDED_STATE_SIZE,
     EXTENDED_THRUST,
+    GIMBAL_CAMERA_ROLL,
     GIMBAL_PITCH,
     GIMBAL_ROLL,
     INPUT_GIMBAL_RATE,
@@ -31,6 +32,12 @@ from ..layouts import (
     MULTICOPTER_STATE_SIZE,
     POSITION,
     QUATERNION,
+    THREE_AXIS_EXTENDED_COMPENSATOR,
+    THREE_AXIS_EXTENDED_INPUT_SIZE,
+    THREE_AXIS_EXTENDED_MULTICOPTER,
+    THREE_AXIS_EXTENDED_STATE_SIZE,
+    THREE_AXIS_EXTENDED_THRUST,
+    THREE_AXIS_INPUT_GIMBAL_RATE,
 )
 from ..models.params import MulticopterParams
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
@@ -79,9 +86,10 @@ def _heading_outputs(x_M: np.ndarray, c2: np.ndarray) -> np.ndarray:
                                            x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]]])
 
 
-def _symbols(state_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State, input (6) and ``c2`` (3) variables, and the state's and input's Expressions."""
-    x, u = MakeVectorVariable(state_size, "x"), MakeVectorVariable(EXTENDED_INPUT_SIZE, "u")
+def _symbols(state_size: int, input_size: int = EXTENDED_INPUT_SIZE
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """State, input (6, or 7) and ``c2`` (3) variables, and the state's and input's Expressions."""
+    x, u = MakeVectorVariable(state_size, "x"), MakeVectorVariable(input_size, "u")
     c2 = MakeVectorVariable(3, "c2")
     return x, u, c2, np.array([Expression(v) for v in x]), np.array([Expression(v) for v in u])
 
@@ -105,6 +113,26 @@ def symbolic_extended_model(params: MulticopterParams) -> SymbolicModel:
                                             {"thrust_second_derivative": eu[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1]})
     return _affine(x, u, np.concatenate([plant_dot, compensator_dot]), _heading_outputs(ex[EXTENDED_MULTICOPTER], c2),
                    c2)
+
+
+def symbolic_three_axis_model(params: MulticopterParams) -> SymbolicModel:
+    """The extended system with the three-axis gimbal, ``x̂ = [x_M (16), T, Ṫ]`` (18), inputs
+    ``û = [T̈, τ, φ̇_G, θ̇_G, γ̇_G]``; outputs ``[p_WM, b1·p2, φ_G, θ_G, γ_G]`` with ``p2`` the virtual
+    camera's y axis (the symbolic parameter, ``c2`` of the two-axis model)."""
+    x, u, p2, ex, eu = _symbols(THREE_AXIS_EXTENDED_STATE_SIZE, THREE_AXIS_EXTENDED_INPUT_SIZE)
+    x_M = ex[THREE_AXIS_EXTENDED_MULTICOPTER]
+    plant_dot = _symbolic_derivatives(MulticopterGimbalPlant(params, gimbal="three_axis"), x_M,
+                                      {"thrust": ex[THREE_AXIS_EXTENDED_THRUST:THREE_AXIS_EXTENDED_THRUST + 1],
+                                       "torque": eu[INPUT_TORQUE], "gimbal_rate": eu[THREE_AXIS_INPUT_GIMBAL_RATE]})
+    compensator_dot = _symbolic_derivatives(DynamicCompensator(), ex[THREE_AXIS_EXTENDED_COMPENSATOR],
+                                            {"thrust_second_derivative": eu[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1]})
+    outputs = np.concatenate([_heading_outputs(x_M, p2), [x_M[GIMBAL_CAMERA_ROLL]]])
+    return _affine(x, u, np.concatenate([plant_dot, compensator_dot]), outputs, p2)
+
+
+def three_axis_state(extended: np.ndarray, camera_roll: float) -> np.ndarray:
+    """A three-axis extended state (18) from a two-axis one (17) and the camera roll ``γ_G`` (rad)."""
+    return np.concatenate([extended[EXTENDED_MULTICOPTER], [camera_roll], extended[EXTENDED_COMPENSATOR]])
 
 
 def _affine(x, u, xdot, h, parameters) -> SymbolicModel:

@@ -22,6 +22,8 @@ from .relative_degree import (
     rotational_input_map,
     symbolic_extended_model,
     symbolic_static_model,
+    symbolic_three_axis_model,
+    three_axis_state,
 )
 
 
@@ -49,6 +51,11 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
     extended = relative_degree_analysis(extended_model, [x for x, _ in states], [c for _, c in states])
     determinant_errors = [abs(np.linalg.det(D) / extended_decoupling_determinant(x, c, params) - 1.0)
                           for D, (x, c) in zip(extended.decoupling, states)]
+    three_axis_states = [three_axis_state(x, rng.uniform(-np.pi, np.pi)) for x, _ in states]
+    three_axis = relative_degree_analysis(symbolic_three_axis_model(params), three_axis_states,
+                                          [c for _, c in states])
+    three_axis_determinant_errors = [abs(np.linalg.det(D) / extended_decoupling_determinant(x, c, params) - 1.0)
+                                     for D, (x, c) in zip(three_axis.decoupling, states)]
     singular = constructed_singular_states(params, rng)
     singular_ranks = {name: relative_degree_analysis(extended_model, [x], [c]).decoupling_ranks[0]
                       for name, (x, c) in singular.items()}
@@ -86,6 +93,23 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
         "extended_decoupling_determinant_max_relative_error": float(max(determinant_errors)),
         "extended_singular_set": "T = 0 or b2·c2 = 0 (cos(phi_G) = 0 on h = 0)",
         "extended_decoupling_rank_on_singular_set": singular_ranks,
+        "three_axis_relative_degree": three_axis.relative_degree,
+        "three_axis_relative_degree_sum": int(sum(three_axis.relative_degree)),
+        "three_axis_state_dimension": three_axis.state_dimension,
+        "three_axis_degrees_of_freedom": three_axis.degrees_of_freedom,
+        "three_axis_decoupling_rank": int(min(three_axis.decoupling_ranks)),
+        "three_axis_decoupling_determinant": "T^2 (b2·p2) / (m^3 Jxx Jyy Jzz), p2 the virtual camera's y axis; "
+                                             "on h = b1·p2 = 0, b2·p2 = cos(phi_G)",
+        "three_axis_decoupling_determinant_max_relative_error": float(max(three_axis_determinant_errors)),
+        "three_axis_singular_set": (
+            "T = 0, and cos(phi_G) = 0 with phi_G = asin(p2·f̂) the virtual roll, which the redundancy flow "
+            "holds near 0; it is reached only where the flow cannot follow: f̂ sweeping past the optical "
+            "axis and leaving it faster than k rho^2 (docs/model.md)"),
+        "paper_three_axis_remark": (
+            "refuted as stated: no three-joint chain reaches every attitude without a lock (T^3 cannot cover "
+            "SO(3)), and T = 0 stays singular whatever the gimbal; along a trajectory the body's yaw, a fourth "
+            "rotational degree of freedom, lets the redundancy flow keep the lock away, except on the "
+            "residual set above"),
         "rotational_map_determinant": rotational.determinant_text,
         "rotational_map": str(np.array([[str(e) for e in row] for row in rotational.matrix]).tolist()),
         "paper_rotational_map": rotational.paper_matrix_text,
@@ -127,6 +151,14 @@ def format_report(result: dict) -> str:
         ("  closed form vs numeric", f"max relative error {result['extended_decoupling_determinant_max_relative_error']:.1e}"),
         ("singular set", result["extended_singular_set"]),
         ("  rank there", ", ".join(f"{k}: {v}" for k, v in result["extended_decoupling_rank_on_singular_set"].items())),
+        ("three-axis r̂", f"{result['three_axis_relative_degree']}, Σ = {result['three_axis_relative_degree_sum']}"
+                         f" = N̂ = {result['three_axis_degrees_of_freedom']} DOF "
+                         f"({result['three_axis_state_dimension']} states); decoupling rank "
+                         f"{result['three_axis_decoupling_rank']} of 7"),
+        ("  det Δ̂", f"{result['three_axis_decoupling_determinant']} (numeric vs closed form "
+                    f"{result['three_axis_decoupling_determinant_max_relative_error']:.1e})"),
+        ("  singular set", result["three_axis_singular_set"]),
+        ("  paper's remark", result["paper_three_axis_remark"]),
         ("rotational map det", f"{result['rotational_map_determinant']} (paper: {result['paper_rotational_map_determinant']})"),
         ("camera output map J rank", f"{result['camera_output_map_rank']} (at cos φ_G = 0: "
                                      f"{result['camera_output_map_rank_at_cos_phi_zero']})"),
