@@ -237,6 +237,12 @@ AXES_C2_RATE = slice(9, 12)
 AXES_C2_ACCELERATION = slice(12, 15)
 CAMERA_AXES_SIZE = 15
 
+LeverArmError = namedview("LeverArmError", ["kappa", "bound_m"])
+"""The lever arm's feedforward (2): ``κ = |(R_ref t_G)¨|/|f|`` and the bound on the camera position error (m)."""
+
+LEVER_ARM_KAPPA, LEVER_ARM_BOUND = 0, 1
+LEVER_ARM_BOUND_SIZE = 2
+
 DECOUPLING_MATRIX_SIZE = 36
 """The scaled decoupling matrix ``Δ_n`` (6×6, row-major)."""
 

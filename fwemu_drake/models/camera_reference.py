@@ -1,6 +1,7 @@
 """The camera reference ``v_MC``: exact derivatives of the aircraft camera's pose (pure equations).
 
-This module owns :func:`camera_reference` and :class:`FastCameraReference`.
+This module owns :func:`camera_reference`, :class:`FastCameraReference` and the higher-order
+series the lever arm's target reads (:func:`camera_series`, :meth:`FastCameraReference.series`).
 From the aircraft state and its (piecewise constant) input they produce the
 paper's ``v_MC``: the camera position ``p_AC = p_A + R_WA t_AC`` with its
 velocity, acceleration, jerk and snap, and the camera attitude ``q_WA`` with
@@ -97,6 +98,26 @@ def camera_reference(
     return np.array(position_derivatives + list(x[FW_QUATERNION]) + rates + accelerations)
 
 
+def camera_series(x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray, constants: FixedWingConstants,
+                  camera_lever_arm_A: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """The camera position's derivatives to ``order + 1`` and ``R_WA``'s Taylor coefficients to ``order + 1``,
+    as :meth:`FastCameraReference.series` (the command held). Scalar-generic (float, AutoDiffXd)."""
+    x = np.array(x_A, copy=True)
+    q = x[FW_QUATERNION]
+    x[FW_QUATERNION] = q * (1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
+
+    def flow(jets: np.ndarray) -> np.ndarray:
+        return fixed_wing_state_derivative(jets, control, wind_W, constants)
+
+    rows = np.array(taylor_coefficients_of_flow(flow, x, order + 1) + [None], dtype=object)[:-1]
+    jets = jets_from_coefficients(rows)
+    R_WA = rotation_matrix_from_quaternion(jets[FW_QUATERNION])
+    p_AC = jets[FW_POSITION] + matvec(R_WA, camera_lever_arm_A)
+    P = np.array([[p_AC[i].c[k] * math.factorial(k) for i in range(3)] for k in range(order + 2)])
+    R = np.array([[[R_WA[a][b].c[k] for b in range(3)] for a in range(3)] for k in range(order + 2)])
+    return P, R
+
+
 def _rotation_rows(w: float, x: float, y: float, z: float) -> list[list[float]]:
     """The rotation matrix of a unit quaternion as rows of Python floats (the one-point path's)."""
     return [[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
@@ -104,9 +125,10 @@ def _rotation_rows(w: float, x: float, y: float, z: float) -> list[list[float]]:
             [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]]
 
 
-def body_axes_expander(constants: FixedWingConstants) -> FlowExpander:
-    """The generated Taylor code of :func:`~fwemu_drake.models.fixed_wing.body_axes_flow` (order
-    :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra results.
+def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER) -> FlowExpander:
+    """The generated Taylor code of :func:`~fwemu_drake.models.fixed_wing.body_axes_flow` (to ``order``,
+    default :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra
+    results.
 
     Generating it costs ~10 ms; the code depends only on the aircraft's constants, so it is generated
     once per distinct set of constants in a process."""
@@ -115,8 +137,8 @@ def body_axes_expander(constants: FixedWingConstants) -> FlowExpander:
         if constants.actuated else ()
     key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
            constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
-           constants.gravity_W.tobytes(), actuators)
-    return _generated(key, lambda: _generate_expander(constants))
+           constants.gravity_W.tobytes(), actuators, order)
+    return _generated(key, lambda: _generate_expander(constants, order))
 
 
 _GENERATED: "collections.OrderedDict[tuple, FlowExpander]" = collections.OrderedDict()
@@ -137,29 +159,28 @@ def _generated(key: tuple, generate: Callable[[], FlowExpander]) -> FlowExpander
     return _GENERATED[key]
 
 
-def _generate_expander(constants: FixedWingConstants) -> FlowExpander:
+def _generate_expander(constants: FixedWingConstants, order: int) -> FlowExpander:
     def flow(z: np.ndarray, command: np.ndarray):
         control = z[BODY_ACTUATOR_POSITION] if constants.actuated else command
         force, moment = aerodynamic_force_moment(z[BODY_VELOCITY] - z[BODY_WIND], z[BODY_ANGULAR_VELOCITY], control,
                                                  constants.tables)
         return body_axes_flow(z, command, constants), np.concatenate([force, moment])
 
-    return trace_flow(flow, constants.body_axes_size, FIXED_WING_CONTROL_SIZE, TAYLOR_ORDER)
+    return trace_flow(flow, constants.body_axes_size, FIXED_WING_CONTROL_SIZE, order)
 
 
-def camera_velocity_series(camera_lever_arm_A: np.ndarray) -> FlowExpander:
-    """Generated code for the camera's derivatives ``p_AC⁽ⁿ⁺¹⁾ = R_WA Y_n`` (n = 0 … 3) from the Taylor
-    coefficients of ``v_A`` and ``ω_A`` (3 × 4 each, body axes) and ``R_WA`` (9, row-major).
+def camera_velocity_series(camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER) -> FlowExpander:
+    """Generated code for the camera's derivatives ``p_AC⁽ⁿ⁺¹⁾ = R_WA Y_n`` (n = 0 … order) from the Taylor
+    coefficients of ``v_A`` and ``ω_A`` (3 × (order + 1) each, body axes) and ``R_WA`` (9, row-major).
 
     ``Y_0 = v + ω × t_AC`` as a series, then ``Y_{n+1} = Ẏ_n + ω × Y_n``: the camera's world-frame
     derivatives without a series of ``R_WA``.
     """
-    key = ("camera", *(float(value) for value in camera_lever_arm_A))
-    return _generated(key, lambda: _generate_camera_series(key[1:]))
+    lever = tuple(float(value) for value in camera_lever_arm_A)
+    return _generated(("camera", *lever, order), lambda: _generate_camera_series(lever, order))
 
 
-def _generate_camera_series(lever: tuple[float, float, float]) -> FlowExpander:
-    order = TAYLOR_ORDER
+def _generate_camera_series(lever: tuple[float, float, float], order: int) -> FlowExpander:
     tx, ty, tz = lever
 
     def derivatives(inputs: np.ndarray) -> list:
@@ -194,20 +215,23 @@ class FastCameraReference:
     the generic :func:`camera_reference` at 1e-12.
     """
 
-    def __init__(self, constants: FixedWingConstants, camera_lever_arm_A: np.ndarray):
+    def __init__(self, constants: FixedWingConstants, camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER):
         """Generates the aircraft's Taylor code.
 
         Args:
             constants: the aircraft (:func:`~fwemu_drake.models.fixed_wing.fixed_wing_constants`).
             camera_lever_arm_A: ``t_AC``, camera position in the aircraft body (m).
+            order: the body-axes series' order: the camera position's derivatives reach ``order + 1``
+                (:meth:`series`; ``v_MC`` needs the default, :data:`TAYLOR_ORDER`).
         """
+        self.order = order
         self.constants = constants
         self.lever = np.asarray(camera_lever_arm_A, dtype=float).reshape(3)
         self.gravity_W = constants.gravity_W
         self._gravity = float(constants.gravity_W[2])
         self._lever = self.lever.tolist()
-        self.expander = body_axes_expander(constants)
-        self._camera = camera_velocity_series(self.lever)
+        self.expander = body_axes_expander(constants, order)
+        self._camera = camera_velocity_series(self.lever, order)
 
     def loads(self, v_rel_A: np.ndarray, w_A: np.ndarray, control: np.ndarray) -> np.ndarray:
         """The aerodynamic force and moment (6: N, N·m, body FLU) at the input ``control`` (N, rad) as the
@@ -235,6 +259,16 @@ class FastCameraReference:
                 depend on the command's value only).
             wind_W: wind velocity in W (m/s), held constant.
         """
+        x, R, quaternion, w, derivatives = self._expand(x_A, control, wind_W)
+        position = x[FW_POSITION]
+        tx, ty, tz = self._lever
+        camera = [position[i] + R[i][0] * tx + R[i][1] * ty + R[i][2] * tz for i in range(3)]
+        return np.array(camera + [d[0] for d in derivatives[:3 * (TAYLOR_ORDER + 1)]]
+                        + quaternion + [w[0][0], w[1][0], w[2][0], w[0][1], w[1][1], w[2][1]])
+
+    def _expand(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> tuple:
+        """The one-point expansion: ``(x_A as floats, R_WA rows, q_WA normalised, ω_A's series (3 ×
+        (order + 1)), the camera's derivatives p⁽¹⁾ … p⁽ᵒʳᵈᵉʳ⁺¹⁾ as one-entry tuples)``."""
         x = np.asarray(x_A, dtype=float).tolist()
         qw, qx, qy, qz = x[FW_QUATERNION]
         scale = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
@@ -250,11 +284,29 @@ class FastCameraReference:
         v, w = series[BODY_VELOCITY], series[BODY_ANGULAR_VELOCITY]
         _, derivatives = self._camera.expand((), [c for row in v for c in row] + [c for row in w for c in row]
                                              + R[0] + R[1] + R[2])
-        position = x[FW_POSITION]
-        tx, ty, tz = self._lever
-        camera = [position[i] + R[i][0] * tx + R[i][1] * ty + R[i][2] * tz for i in range(3)]
-        return np.array(camera + [d[0] for d in derivatives]
-                        + [qw, qx, qy, qz, w[0][0], w[1][0], w[2][0], w[0][1], w[1][1], w[2][1]])
+        return x, R, [qw, qx, qy, qz], w, derivatives
+
+    def series(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The camera's position derivatives and the attitude's Taylor coefficients at one point, to the
+        expander's order (the command held, as in :meth:`__call__`).
+
+        Returns:
+            ``(P, R)``: ``P`` (order + 2, 3), ``p_AC`` and its derivatives to ``order + 1`` (m, m/s, …,
+            W); ``R`` (order + 2, 3, 3), the Taylor coefficients ``R_k`` of ``R_WA(t)``
+            (``R_WA(t₀ + s) = Σ_k R_k s^k``), from ``Ṙ = R [ω_A]×``.
+        """
+        x, R, _, w, derivatives = self._expand(x_A, control, wind_W)
+        rotation = np.array(R)
+        position = np.asarray(x[FW_POSITION]) + rotation @ self.lever
+        P = np.vstack([position, np.array([d[0] for d in derivatives]).reshape(self.order + 1, 3)])
+        omega = np.array(w)  # (3, order + 1): ω_A's Taylor coefficients, body axes
+        skews = np.zeros((self.order + 1, 3, 3))
+        skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -omega[2], omega[1], -omega[0]
+        skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = omega[2], -omega[1], omega[0]
+        coefficients = [rotation]
+        for k in range(self.order + 1):
+            coefficients.append(sum(coefficients[i] @ skews[k - i] for i in range(k + 1)) / (k + 1))
+        return P, np.array(coefficients)
 
     def taylor_data(self, x_A: np.ndarray, control: np.ndarray,
                     wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -358,6 +358,9 @@ class InitialState:
     planned_camera_roll: float = 0.0
     """With the three-axis gimbal, the redundancy planner's start ``γ*(0)`` (rad; ``x_M`` then ends with
     ``γ_G = γ*(0)``)."""
+    heading_sign: float = 1.0
+    """The branch of the body's x axis, the sign of ``(d2 × f̂)·b1`` (``d2`` the tracked camera's y axis),
+    which the lever arm's feedforward target keeps (:func:`~fwemu_drake.models.lever_arm.lever_arm_target`)."""
 
 
 def initial_state_on_reference(

@@ -21,6 +21,7 @@ from ..systems import (
     DflController,
     DynamicCompensator,
     FixedWingPlant,
+    LeverArmTarget,
     LinearisingOutputs,
     MulticopterGimbalPlant,
     PilotSchedule,
@@ -46,11 +47,14 @@ class EmulationDiagram:
     resolved: ResolvedScenario
     camera_roll_planner: CameraRollPlanner | None = None
     """With the three-axis gimbal, the redundancy planner between the extractor and the controller."""
+    lever_arm_target: LeverArmTarget | None = None
+    """With a feedforward lever arm, the target block before the controller."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller: DflController,
                              compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant,
-                             camera_roll_planner: CameraRollPlanner | None = None) -> None:
+                             camera_roll_planner: CameraRollPlanner | None = None,
+                             lever_arm_target: LeverArmTarget | None = None) -> None:
     """Wires the closed loop: reference → controller → compensator and multicopter, states back.
 
     Args:
@@ -58,12 +62,20 @@ def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller
         reference_port: an output port carrying the camera reference ``v_MC`` (25).
         camera_roll_planner: with the three-axis gimbal, the planner: the reference goes to it, and its
             virtual camera and camera roll target to the controller.
+        lever_arm_target: with a feedforward lever arm, the target block (its aircraft inputs wired by the
+            caller): the (virtual) reference goes through it to the controller, built with no lever arm.
     """
     if camera_roll_planner is not None:
         builder.Connect(reference_port, camera_roll_planner.get_reference_input_port())
         builder.Connect(camera_roll_planner.get_camera_roll_target_output_port(),
                         controller.get_camera_roll_target_input_port())
         reference_port = camera_roll_planner.get_virtual_reference_output_port()
+    if lever_arm_target is not None:
+        builder.Connect(reference_port, lever_arm_target.get_reference_input_port())
+        if camera_roll_planner is not None:
+            builder.Connect(camera_roll_planner.get_camera_roll_target_output_port(),
+                            lever_arm_target.get_camera_roll_target_input_port())
+        reference_port = lever_arm_target.get_reference_output_port()
     builder.Connect(reference_port, controller.get_reference_input_port())
     builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
     builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
@@ -105,10 +117,10 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
     extractor = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
         resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators))
-    gimbal = resolved.gimbal
+    gimbal, feedforward = resolved.gimbal, resolved.lever_arm_feedforward
     controller = builder.AddNamedSystem("controller", DflController(
-        resolved.multicopter, s.controller, resolved.multicopter_camera_lever_arm_m, external_v=external_v,
-        gimbal=gimbal))
+        resolved.multicopter, s.controller, np.zeros(3) if feedforward else resolved.multicopter_camera_lever_arm_m,
+        external_v=external_v, gimbal=gimbal))
     compensator = builder.AddNamedSystem("compensator", DynamicCompensator(*resolved.start.compensator))
     multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(
         resolved.multicopter, resolved.multicopter_camera_lever_arm_m, default_state=resolved.start.multicopter,
@@ -118,14 +130,24 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         planner = builder.AddNamedSystem("camera_roll_planner", CameraRollPlanner(
             resolved.multicopter.gravity_m_s2, resolved.feedback.camera_roll_planner_rate,
             resolved.start.planned_camera_roll))
+    target = None
+    if feedforward:
+        target = builder.AddNamedSystem("lever_arm_target", LeverArmTarget(
+            resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators, resolved.multicopter_camera_lever_arm_m,
+            resolved.multicopter.gravity_m_s2, resolved.start.heading_sign,
+            resolved.feedback.camera_roll_planner_rate if planner is not None else 0.0))
     control = pilot.get_aircraft_control_output_port()
     builder.Connect(control, fixed_wing.get_control_input_port())
     builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     builder.Connect(control, extractor.get_aircraft_control_input_port())
     builder.Connect(wind.get_output_port(), extractor.get_wind_velocity_input_port())
+    if target is not None:
+        builder.Connect(fixed_wing.get_state_output_port(), target.get_aircraft_state_input_port())
+        builder.Connect(control, target.get_aircraft_control_input_port())
+        builder.Connect(wind.get_output_port(), target.get_wind_velocity_input_port())
     connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter,
-                             planner)
+                             planner, target)
     if external_v:
         builder.ExportInput(controller.get_v_input_port(), "v")
         outputs = builder.AddNamedSystem("linearising_outputs", LinearisingOutputs())
@@ -147,6 +169,8 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         "decoupling_matrix": controller.get_decoupling_matrix_output_port(),
     }
     assert tuple(ports) == LOGGED_SIGNALS
+    if target is not None:
+        ports["lever_arm_error"] = target.get_lever_arm_error_output_port()
     sinks = {}
     if loggers:
         for name, port in ports.items():
@@ -156,7 +180,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     diagram = builder.Build()
     diagram.set_name(f"emulation_{s.name}")
     return EmulationDiagram(diagram, pilot, fixed_wing, extractor, controller, compensator, multicopter, sinks,
-                            resolved, planner)
+                            resolved, planner, target)
 
 
 def set_initial_conditions(emulation: EmulationDiagram, context: Context,

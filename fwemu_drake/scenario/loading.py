@@ -20,7 +20,7 @@ from ..layouts import GIMBALS
 from ..models.dfl import feedback_coefficients_of
 from ..models.params import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
-from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, RunLimits, Scenario
+from .schema import LEVER_ARM_COMPENSATIONS, MAX_DEFLECTION_RAD, PILOT_FIELDS, RunLimits, Scenario
 
 def _layer(text: str, source: str, where: str) -> dict:
     raw = parse_yaml(text, source)
@@ -111,6 +111,14 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     _vector(scenario.multicopter.initial_position_offset_m, "multicopter.initial_position_offset_m")
     if scenario.multicopter.gimbal not in GIMBALS:
         raise ParameterError(f"'multicopter.gimbal' must be one of {list(GIMBALS)}, got {scenario.multicopter.gimbal!r}")
+    if scenario.multicopter.lever_arm_compensation not in LEVER_ARM_COMPENSATIONS:
+        raise ParameterError(f"'multicopter.lever_arm_compensation' must be one of {list(LEVER_ARM_COMPENSATIONS)}, "
+                             f"got {scenario.multicopter.lever_arm_compensation!r}")
+    if (scenario.simulation_mode == "fast" and scenario.multicopter.lever_arm_compensation == "feedforward"
+            and any(scenario.multicopter.camera_lever_arm_m)):
+        raise ParameterError("'multicopter.lever_arm_compensation: feedforward' (the default with a lever arm) runs in "
+                             "python mode only: set 'simulation_mode: python', or 'multicopter.lever_arm_compensation: "
+                             "current_attitude' for fast mode")
     if scenario.multicopter.gimbal == "three_axis" and scenario.simulation_mode == "fast":
         raise ParameterError("'multicopter.gimbal: three_axis' runs in python mode only: set 'simulation_mode: python'")
     _deflection(scenario.aircraft.trim_elevator_rad, "aircraft.trim_elevator_rad")

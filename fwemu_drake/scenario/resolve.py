@@ -12,7 +12,15 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY
+from ..layouts import (
+    CONTROL_THRUST,
+    FW_POSITION,
+    FW_VELOCITY,
+    QUATERNION,
+    REF_ACCELERATION,
+    REF_POSITION_DERIVATIVES,
+    REF_QUATERNION,
+)
 from ..models.camera_reference import FastCameraReference
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
@@ -23,8 +31,10 @@ from ..models.params import (
     load_fixed_wing_params,
     load_multicopter_params,
 )
+from ..models.lever_arm import SERIES_COEFFICIENTS, heading_sign_at, lever_arm_target
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
 from ..models.redundancy import initial_camera_roll, virtual_reference
+from ..numerics.rotation import rotation_matrix_from_quaternion
 from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, Scenario
 
 
@@ -62,6 +72,12 @@ class ResolvedScenario:
         """The multicopter's gimbal, ``two_axis`` or ``three_axis`` (``scenario.multicopter.gimbal``)."""
         return self.scenario.multicopter.gimbal
 
+    @property
+    def lever_arm_feedforward(self) -> bool:
+        """Whether the lever arm is compensated by the feedforward target (a lever arm, and
+        ``multicopter.lever_arm_compensation: feedforward``)."""
+        return uses_lever_arm_feedforward(self.scenario)
+
     def pilot_input_at(self, t: float) -> np.ndarray:
         """The pilot's command (4) at time ``t`` (s): a step's input from its own time on."""
         return self.pilot.value_at(t)
@@ -73,8 +89,15 @@ class ResolvedScenario:
             self.scenario.multicopter, initial_position_offset_m=offset.tolist()))
         start = start_on_reference(self.aircraft_constants, self.multicopter, self.aircraft_initial_state,
                                    self.pilot_input_at(0.0), self.wind_W, self.aircraft_camera_lever_arm_m,
-                                   self.multicopter_camera_lever_arm_m, offset, self.gimbal, self.feedback)
+                                   self.multicopter_camera_lever_arm_m, offset, self.gimbal, self.feedback,
+                                   self.lever_arm_feedforward)
         return dataclasses.replace(self, scenario=scenario, start=start)
+
+
+def uses_lever_arm_feedforward(scenario: Scenario) -> bool:
+    """Whether ``scenario`` compensates its gimbal lever arm by the feedforward target."""
+    return bool(any(scenario.multicopter.camera_lever_arm_m)
+                and scenario.multicopter.lever_arm_compensation == "feedforward")
 
 
 def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
@@ -116,21 +139,40 @@ def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
 def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterParams, x_A: np.ndarray,
                        u_A: np.ndarray, wind_W: np.ndarray, camera_lever_arm_A: np.ndarray,
                        camera_lever_arm_M: np.ndarray, offset_m: np.ndarray, gimbal: str = "two_axis",
-                       feedback: FeedbackCoefficients | None = None) -> InitialState:
+                       feedback: FeedbackCoefficients | None = None, feedforward: bool = False) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
     ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference).
 
     With the three-axis gimbal the body and the inner joints start on the virtual camera at the planner's
     start ``γ*(0)`` (:func:`~fwemu_drake.models.redundancy.initial_camera_roll`; ``feedback`` gives the
-    planner's rate), and the camera roll joint at ``γ*(0)``.
+    planner's rate), and the camera roll joint at ``γ*(0)``. With ``feedforward`` (a lever arm compensated
+    by :func:`~fwemu_drake.models.lever_arm.lever_arm_target`) the body starts on the target ``p_M*`` and
+    its derivatives, with the heading branch ``b1·c1 > 0`` of the ``t_G = 0`` start.
     """
     reference = FastCameraReference(constants, camera_lever_arm_A)(x_A, u_A, wind_W)
-    if gimbal != "three_axis":
-        return initial_state_on_reference(reference, multicopter, camera_lever_arm_M, offset_m)
-    roll = initial_camera_roll(reference, multicopter.gravity_m_s2)
-    virtual, _ = virtual_reference(roll, reference, multicopter.gravity_m_s2, feedback.camera_roll_planner_rate)
-    start = initial_state_on_reference(virtual, multicopter, camera_lever_arm_M, offset_m)
-    return InitialState(np.concatenate([start.multicopter, [roll]]), start.compensator, roll)
+    roll = None
+    tracked = reference
+    if gimbal == "three_axis":
+        roll = initial_camera_roll(reference, multicopter.gravity_m_s2)
+        tracked, _ = virtual_reference(roll, reference, multicopter.gravity_m_s2, feedback.camera_roll_planner_rate)
+    lever = np.asarray(camera_lever_arm_M, dtype=float)
+    heading_sign = 1.0
+    if feedforward:
+        centred = initial_state_on_reference(tracked, multicopter)  # the t_G = 0 start: its heading branch
+        d2 = rotation_matrix_from_quaternion(tracked[REF_QUATERNION])[:, 1]
+        heading_sign = heading_sign_at(tracked[REF_ACCELERATION],
+                                       rotation_matrix_from_quaternion(centred.multicopter[QUATERNION])[:, 0],
+                                       multicopter.gravity_m_s2, d2)
+        P, R = FastCameraReference(constants, camera_lever_arm_A, order=SERIES_COEFFICIENTS - 2).series(x_A, u_A, wind_W)
+        derivatives, _, _ = lever_arm_target(P, R, lever, multicopter.gravity_m_s2, heading_sign, roll,
+                                             feedback.camera_roll_planner_rate if roll is not None else 0.0)
+        tracked = np.array(tracked, copy=True)
+        tracked[REF_POSITION_DERIVATIVES] = np.asarray(derivatives).reshape(-1)
+        lever = np.zeros(3)
+    start = initial_state_on_reference(tracked, multicopter, lever, offset_m)
+    if roll is None:
+        return dataclasses.replace(start, heading_sign=heading_sign)
+    return InitialState(np.concatenate([start.multicopter, [roll]]), start.compensator, roll, heading_sign)
 
 
 def resolve(scenario: Scenario) -> ResolvedScenario:
@@ -158,7 +200,7 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     feedback = feedback_coefficients_of(scenario.controller)
     start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0), wind_W, lever_A, lever_M,
                                np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float),
-                               scenario.multicopter.gimbal, feedback)
+                               scenario.multicopter.gimbal, feedback, uses_lever_arm_feedforward(scenario))
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,

@@ -20,6 +20,8 @@ from ..models.dfl import ControllerGains
 
 PILOT_FIELDS = ("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")
 """The inputs a pilot entry may name, in the order of ``u_A``."""
+LEVER_ARM_COMPENSATIONS = ("feedforward", "current_attitude")
+"""How the controller compensates a gimbal lever arm (``multicopter.lever_arm_compensation``)."""
 MAX_DEFLECTION_RAD = 0.6
 """The largest control-surface command a scenario may give (rad): a trim elevator or a pilot entry, and the
 extremes a doublet reaches."""
@@ -79,6 +81,10 @@ class MulticopterSetup:
     """``t_G``: gimbal camera position in the multicopter body (m, FLU)."""
     initial_position_offset_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Added to the on-reference start position (m, W)."""
+    lever_arm_compensation: str = "feedforward"
+    """With ``camera_lever_arm_m ≠ 0``: ``feedforward`` tracks ``p_M* = p_AC − R_ref t_G`` from the reference
+    alone, with a stated error bound (python mode); ``current_attitude`` uses the current attitude in the
+    target, to second order (the paper's, and fast mode's)."""
     gimbal: str = "two_axis"
     """``two_axis`` (roll–pitch, the paper's) or ``three_axis`` (roll–pitch, then the camera's roll about its
     optical axis, planned by the redundancy law of ``docs/model.md``; python mode only)."""

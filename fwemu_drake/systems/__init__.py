@@ -7,12 +7,13 @@ from .camera_roll_planner import CameraRollPlanner, CameraRollPlanner_
 from .compensator import DynamicCompensator, DynamicCompensator_
 from .dfl_controller import DflController, DflController_
 from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
+from .lever_arm_target import LeverArmTarget, LeverArmTarget_
 from .linearising_outputs import LinearisingOutputs, LinearisingOutputs_
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 
-__all__ = ["CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_", "FixedWingPlant",
-           "FixedWingPlant_", "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant",
-           "MulticopterGimbalPlant_", "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor",
-           "ReferenceCameraExtractor_"]
+__all__ = ["CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator",
+           "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LeverArmTarget", "LeverArmTarget_",
+           "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_",
+           "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_"]

@@ -1,0 +1,115 @@
+"""The gimbal lever arm's feedforward target and its error bound (pure equations).
+
+This module owns :func:`lever_arm_target`: with the gimbal's pivot at ``t_G``
+from the centre of mass, the multicopter's position target is
+``p_M* = p_AC − R_ref t_G``, where ``R_ref`` is the body attitude of the exact
+``t_G = 0`` emulation, computed from the reference alone (so the current
+attitude is not fed back into the position target):
+
+    b3 = f̂,  f = p̈_AC + g e3;   b1 = ± (d2 × b3)/|d2 × b3|;   b2 = b3 × b1
+
+with ``d2`` the (virtual) camera's y axis (``c2``, or the three-axis gimbal's
+``p2 = cos γ* c2 − sin γ* c3``). The law needs ``p_M*`` to its fourth
+derivative, hence ``f̂`` and ``d2`` to their fourth: the camera position to its
+sixth derivative and ``R_WA`` (and ``γ*``) to their fourth. They are Taylor
+jets (:mod:`fwemu_drake.numerics.jets`) of the reference's series; scalar-generic.
+
+The multicopter then flies ``p_M*`` exactly, and its thrust axis is the
+direction of its own specific force ``f − Δa`` with ``Δa = (R_ref t_G)¨``,
+not ``f̂``: the attitude differs from ``R_ref`` by the tilt
+``θ3 ≤ asin κ``, ``κ = |Δa|/|f|``, and the heading by ``θ1 ≤ θ3/|cos φ|``
+(``|d2 × b3| = |cos φ|``, the gimbal roll's cosine). The camera's position
+error is therefore at most ``(|t_x| + |t_y|)(θ3 + θ1) + |t_z| θ3``, the bound
+reported (``docs/model.md``). The plain feedforward is used (no fixed-point
+refinement, which would contract by ``κ`` per pass and need two more
+derivatives per pass); the bound holds while ``κ < 1``.
+"""
+
+import math
+
+import numpy as np
+
+from ..numerics.jets import Jet
+from ..numerics.rotation import cross
+
+TARGET_DERIVATIVES = 5
+"""``p_M*`` and its first four derivatives."""
+SERIES_COEFFICIENTS = 7
+"""Taylor coefficients of the camera position the target needs (to its sixth derivative)."""
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _normalised(v):
+    inverse = 1.0 / np.sqrt(_dot(v, v))
+    return np.array([v[0] * inverse, v[1] * inverse, v[2] * inverse])
+
+
+def planned_camera_roll_jet(roll: object, f_hat: np.ndarray, R_WA: np.ndarray, gain: float) -> Jet:
+    """The Taylor jet of the three-axis planner's ``γ*`` from its value, by ``γ̇* = k σ2 σ3``
+    (:mod:`~fwemu_drake.models.redundancy`) on the jets of ``f̂`` and ``R_WA`` (3 and 3×3 jets, n coefficients)."""
+    n = len(f_hat[0].c)
+    s = np.array([R_WA[0][i] * f_hat[0] + R_WA[1][i] * f_hat[1] + R_WA[2][i] * f_hat[2] for i in range(3)])
+    gamma = Jet([roll] + [0.0 * roll] * (n - 1))
+    for k in range(1, n):
+        c, si = np.cos(gamma), np.sin(gamma)
+        rate = (c * s[1] - si * s[2]) * (si * s[1] + c * s[2]) * gain
+        gamma = Jet(gamma.c[:k] + [rate.c[k - 1] / k] + gamma.c[k + 1:])
+    return gamma
+
+
+def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np.ndarray, lever_arm_M: np.ndarray,
+                     gravity_m_s2: float, heading_sign: float, camera_roll: object | None = None,
+                     planner_rate: float = 0.0) -> tuple[np.ndarray, object, object]:
+    """The feedforward target ``p_M*`` with its derivatives, ``κ`` and the camera error bound. Scalar-generic.
+
+    Args:
+        position_derivatives: ``p_AC`` and its derivatives to the sixth ((7, 3), m … m/s⁶, W).
+        rotation_coefficients: the Taylor coefficients ``R_k`` of ``R_WA(t)``, k = 0 … 4 or more ((≥5, 3, 3)).
+        lever_arm_M: ``t_G`` (m, body).
+        gravity_m_s2: ``g`` (m/s²).
+        heading_sign: the branch of ``b1`` (±1): the sign of ``(d2 × b3)·b1`` at the start.
+        camera_roll: with the three-axis gimbal, the planner's ``γ*`` now (rad); ``d2`` is then its
+            virtual camera's y axis.
+        planner_rate: the planner's ``k`` (1/s), with ``camera_roll``.
+
+    Returns:
+        ``(derivatives, κ, bound)``: ``p_M*`` and its first four derivatives ((5, 3), W); ``κ =
+        |(R_ref t_G)¨|/|f|``; the bound on the camera position error (m; ``inf`` where ``κ ≥ 1``).
+    """
+    n = TARGET_DERIVATIVES
+    P = np.asarray(position_derivatives)
+    factorial = [math.factorial(k) for k in range(n + 2)]
+    f = np.array([Jet([P[k + 2][i] * (1.0 / factorial[k]) for k in range(n)]) for i in range(3)])
+    f[2] = f[2] + gravity_m_s2
+    R = np.array([[Jet([rotation_coefficients[k][a][b] for k in range(n)]) for b in range(3)] for a in range(3)])
+    f_norm = np.sqrt(_dot(f, f))
+    b3 = np.array([f[0] / f_norm, f[1] / f_norm, f[2] / f_norm])
+    d2 = R[:, 1]
+    if camera_roll is not None:
+        gamma = planned_camera_roll_jet(camera_roll, b3, R, planner_rate)
+        d2 = R[:, 1] * np.cos(gamma) - R[:, 2] * np.sin(gamma)
+    normal = cross(d2, b3)
+    b1 = _normalised(normal) * heading_sign
+    b2 = cross(b3, b1)
+    t = np.asarray(lever_arm_M, dtype=float)
+    offset = b1 * t[0] + b2 * t[1] + b3 * t[2]  # R_ref t_G, as jets
+    derivatives = np.array([[P[k][i] - offset[i].c[k] * factorial[k] for i in range(3)] for k in range(n)])
+    lever_acceleration = [offset[i].c[2] * 2.0 for i in range(3)]
+    kappa = np.sqrt(_dot(lever_acceleration, lever_acceleration)) / f_norm.c[0]
+    cos_roll = np.sqrt(_dot([v.c[0] for v in normal], [v.c[0] for v in normal]))
+    if not kappa < 1.0:
+        return derivatives, kappa, math.inf
+    tilt = np.arcsin(kappa)
+    heading = tilt / cos_roll
+    bound = (abs(t[0]) + abs(t[1])) * (tilt + heading) + abs(t[2]) * tilt
+    return derivatives, kappa, bound
+
+
+def heading_sign_at(acceleration: np.ndarray, body_x_W: np.ndarray, gravity_m_s2: float, d2: np.ndarray) -> float:
+    """The branch of ``b1`` (±1) that the body's x axis ``body_x_W`` (W) is on: the sign of ``(d2 × f̂)·b1``,
+    ``f = p̈_AC + g e3`` (``acceleration``, m/s², W), ``d2`` the tracked camera's y axis (W)."""
+    f = np.asarray(acceleration, dtype=float) + np.array([0.0, 0.0, gravity_m_s2])
+    return 1.0 if np.cross(np.asarray(d2, dtype=float), f) @ np.asarray(body_x_W, dtype=float) >= 0.0 else -1.0

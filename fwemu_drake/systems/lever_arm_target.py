@@ -1,0 +1,162 @@
+"""The gimbal lever arm's feedforward target as a Drake system: :class:`LeverArmTarget`.
+
+This module owns the block's ports; its equations are
+:func:`~fwemu_drake.models.lever_arm.lever_arm_target`, on the camera series of
+:mod:`fwemu_drake.models.camera_reference`.
+"""
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.common.value import Value
+from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..layouts import (
+    CAMERA_REFERENCE_SIZE,
+    CAMERA_ROLL_TARGET_ANGLE,
+    CAMERA_ROLL_TARGET_SIZE,
+    FIXED_WING_CONTROL_SIZE,
+    LEVER_ARM_BOUND_SIZE,
+    REF_POSITION_DERIVATIVES,
+)
+from ..models.camera_reference import FastCameraReference, camera_series
+from ..models.fixed_wing import fixed_wing_constants
+from ..models.lever_arm import SERIES_COEFFICIENTS, lever_arm_target
+from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
+
+_ORDER = SERIES_COEFFICIENTS - 2
+"""The body-axes series' order that gives the camera position to its sixth derivative."""
+
+
+@TemplateSystem.define("LeverArmTarget_", T_list=(float, AutoDiffXd))
+def LeverArmTarget_(T):
+    class Impl(LeafSystem_[T]):
+        """The multicopter's position target ``p_M* = p_AC − R_ref t_G`` from the reference alone
+        (:func:`~fwemu_drake.models.lever_arm.lever_arm_target`), for a gimbal pivot off the centre of mass.
+
+        .. pydrake_system::
+
+            name: LeverArmTarget
+            input_ports:
+            - aircraft_state
+            - aircraft_control
+            - wind_velocity
+            - reference
+            - camera_roll_target (only with the three-axis gimbal)
+            output_ports:
+            - reference
+            - lever_arm_error
+
+        - ``aircraft_state``, ``aircraft_control``, ``wind_velocity``: as
+          :class:`ReferenceCameraExtractor`'s (the block expands the aircraft to
+          the camera's sixth derivative itself).
+        - ``reference`` (25, input): the camera reference the controller would
+          track (the extractor's, or the three-axis planner's virtual camera).
+        - ``camera_roll_target`` (2): the planner's ``[γ*, γ̇*]``.
+        - ``reference`` (25, output): the input with its position rows replaced
+          by ``p_M*`` and its first four derivatives (m … m/s⁴, W): what a
+          controller with no lever arm of its own tracks.
+        - ``lever_arm_error`` (2): ``κ = |(R_ref t_G)¨|/|f|`` and the bound on the
+          camera position error (m; infinite where ``κ ≥ 1``).
+
+        Scalar types: float and AutoDiffXd (no Expression form, as the extractor).
+
+        Args:
+            params: the aircraft.
+            camera_lever_arm_m: the aircraft camera's ``t_AC`` (m, aircraft body).
+            actuators: with the aircraft's actuators.
+            gimbal_lever_arm_m: ``t_G`` (m, multicopter body).
+            gravity_m_s2: the multicopter's ``g`` (m/s²).
+            heading_sign: the branch of the body's x axis (±1,
+                :func:`~fwemu_drake.models.lever_arm.heading_sign_at` at the start).
+            planner_rate: with the three-axis gimbal, the planner's ``k`` (1/s); 0 for the two-axis gimbal.
+        """
+
+        def _construct(self, params: FixedWingParams | None = None, camera_lever_arm_m=(1.0, 0.0, 0.3),
+                       actuators: bool = True, gimbal_lever_arm_m=(0.0, 0.0, 0.0), gravity_m_s2: float = 9.81,
+                       heading_sign: float = 1.0, planner_rate: float = 0.0, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
+            self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
+            self.actuators = bool(actuators)
+            self.gimbal_lever_arm_m = np.array(gimbal_lever_arm_m, dtype=float).reshape(3)
+            self.gravity_m_s2, self.heading_sign = float(gravity_m_s2), float(heading_sign)
+            self.planner_rate = float(planner_rate)
+            self._constants = fixed_wing_constants(self.params, self.actuators)
+            self._fast = (FastCameraReference(self._constants, self.camera_lever_arm_m, order=_ORDER)
+                          if T is float else None)
+            self._state_port = self.DeclareVectorInputPort("aircraft_state", self._constants.state_size)
+            self._control_port = self.DeclareVectorInputPort("aircraft_control", FIXED_WING_CONTROL_SIZE)
+            self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
+            self._reference_port = self.DeclareVectorInputPort("reference", CAMERA_REFERENCE_SIZE)
+            self._roll_port = (self.DeclareVectorInputPort("camera_roll_target", CAMERA_ROLL_TARGET_SIZE)
+                               if self.planner_rate > 0.0 else None)
+            self._cache = self.DeclareCacheEntry(
+                "lever_arm_target", ValueProducer(allocate=lambda: Value[object](None), calc=self._store_target),
+                {self.all_input_ports_ticket()})
+            self._target_port = self.DeclareVectorOutputPort("reference", CAMERA_REFERENCE_SIZE, self._calc_reference,
+                                                             {self._cache.ticket()})
+            self._error_port = self.DeclareVectorOutputPort("lever_arm_error", LEVER_ARM_BOUND_SIZE, self._calc_error,
+                                                            {self._cache.ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, other.gimbal_lever_arm_m,
+                            other.gravity_m_s2, other.heading_sign, other.planner_rate, converter=converter)
+
+        def get_aircraft_state_input_port(self):
+            """Returns the ``aircraft_state`` input port."""
+            return self._state_port
+
+        def get_aircraft_control_input_port(self):
+            """Returns the ``aircraft_control`` input port."""
+            return self._control_port
+
+        def get_wind_velocity_input_port(self):
+            """Returns the ``wind_velocity`` input port."""
+            return self._wind_port
+
+        def get_reference_input_port(self):
+            """Returns the ``reference`` input port."""
+            return self._reference_port
+
+        def get_camera_roll_target_input_port(self):
+            """Returns the ``camera_roll_target`` input port (three-axis gimbal only)."""
+            return self._roll_port
+
+        def get_reference_output_port(self):
+            """Returns the ``reference`` output port (the target)."""
+            return self._target_port
+
+        def get_lever_arm_error_output_port(self):
+            """Returns the ``lever_arm_error`` output port (``[κ, bound (m)]``)."""
+            return self._error_port
+
+        def _store_target(self, context, abstract_value):
+            abstract_value.set_value(self._target(context))
+
+        def _target(self, context):
+            x_A, control, wind = (self._state_port.Eval(context), self._control_port.Eval(context),
+                                  self._wind_port.Eval(context))
+            if self._fast is not None:
+                P, R = self._fast.series(x_A, control, wind)
+            else:
+                P, R = camera_series(x_A, control, wind, self._constants, self.camera_lever_arm_m, _ORDER)
+            roll = (self._roll_port.Eval(context)[CAMERA_ROLL_TARGET_ANGLE] if self._roll_port is not None
+                    else None)
+            return lever_arm_target(P, R, self.gimbal_lever_arm_m, self.gravity_m_s2, self.heading_sign, roll,
+                                    self.planner_rate)
+
+        def _calc_reference(self, context, output: BasicVector_[T]):
+            derivatives, _, _ = self._cache.Eval(context)
+            reference = np.array(self._reference_port.Eval(context), copy=True)
+            reference[REF_POSITION_DERIVATIVES] = np.asarray(derivatives).reshape(-1)
+            output.SetFromVector(reference)
+
+        def _calc_error(self, context, output: BasicVector_[T]):
+            _, kappa, bound = self._cache.Eval(context)
+            output.SetFromVector(np.array([kappa, bound]))
+
+    return Impl
+
+
+LeverArmTarget = LeverArmTarget_[None]
