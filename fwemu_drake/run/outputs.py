@@ -39,14 +39,16 @@ TRAJECTORY_COLUMNS = (
 """Columns of ``trajectory.csv`` (two-axis gimbal): SI units (m, rad, N, N·m, rad/s), errors in m and deg."""
 
 
-def trajectory_columns(gimbal: str) -> list[str]:
-    """The ``trajectory.csv`` columns with ``gimbal``: :data:`TRAJECTORY_COLUMNS`, with the three-axis gimbal's
-    ``camera_roll`` after ``gimbal_pitch`` and ``camera_roll_rate`` after ``gimbal_pitch_rate``."""
-    if gimbal != "three_axis":
-        return list(TRAJECTORY_COLUMNS)
+def trajectory_columns(gimbal: str, lever_arm_feedforward: bool = False) -> list[str]:
+    """The ``trajectory.csv`` columns: :data:`TRAJECTORY_COLUMNS`, with the three-axis gimbal's
+    ``camera_roll`` after ``gimbal_pitch`` and ``camera_roll_rate`` after ``gimbal_pitch_rate``, and with
+    the lever arm feedforward ``lever_arm_kappa`` and ``lever_arm_error_bound_m`` at the end."""
     columns = list(TRAJECTORY_COLUMNS)
-    columns.insert(columns.index("gimbal_pitch") + 1, "camera_roll")
-    columns.insert(columns.index("gimbal_pitch_rate") + 1, "camera_roll_rate")
+    if gimbal == "three_axis":
+        columns.insert(columns.index("gimbal_pitch") + 1, "camera_roll")
+        columns.insert(columns.index("gimbal_pitch_rate") + 1, "camera_roll_rate")
+    if lever_arm_feedforward:
+        columns += ["lever_arm_kappa", "lever_arm_error_bound_m"]
     return columns
 
 OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES)
@@ -63,9 +65,10 @@ def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "
         log["camera_pose"], log["multicopter_state"][gimbal_joints(gimbal)],
         log["compensator_state"][COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1], log["torque"],
         log["gimbal_rate"], log.camera_position_error_m()[None, :], log.camera_attitude_error_deg()[None, :],
+        *([log["lever_arm_error"]] if "lever_arm_error" in log.signals else []),
     ]).T
     if len(log.t) < 2:
-        return columns.reshape(len(log.t), len(trajectory_columns(gimbal)))
+        return columns.reshape(len(log.t), len(trajectory_columns(gimbal, "lever_arm_error" in log.signals)))
     stride = max(1, int(round(sample_period_s / np.median(np.diff(log.t)))))
     return columns[::stride]
 
@@ -112,7 +115,8 @@ def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> 
     (part / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     gimbal = result.resolved.gimbal
     np.savetxt(part / "trajectory.csv", trajectory_table(result.log, gimbal=gimbal), delimiter=",",
-               header=",".join(trajectory_columns(gimbal)), comments="", fmt="%.10g")
+               header=",".join(trajectory_columns(gimbal, "lever_arm_error" in result.log.signals)), comments="",
+               fmt="%.10g")
     if figures and len(result.log.t) > 1:
         for name, figure in run_figures(result.log, result.resolved.multicopter, result.stop).items():
             figure.savefig(part / name, dpi=110)

@@ -23,6 +23,7 @@ from ..layouts import (
     FW_POSITION,
     FW_QUATERNION,
     GIMBAL_ROLL,
+    LEVER_ARM_KAPPA,
 )
 from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
@@ -44,6 +45,8 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
     weight = resolved.multicopter.mass_kg * resolved.multicopter.gravity_m_s2
     aircraft, multicopter, compensator = emulation.fixed_wing, emulation.multicopter, emulation.compensator
     camera_port = multicopter.get_camera_pose_output_port()
+    target = emulation.lever_arm_target
+    kappa_port = target.get_lever_arm_error_output_port() if target is not None else None
 
     def monitor(context):
         t = context.get_time()
@@ -59,8 +62,10 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
             error = float(np.linalg.norm(camera - p_AC))
         finite = bool(np.isfinite(x_A).all() and np.isfinite(x_M).all() and np.isfinite(chi).all())
         body_rate = math.sqrt(float(x_M[ANGULAR_VELOCITY] @ x_M[ANGULAR_VELOCITY])) if finite else math.nan
+        kappa = (float(kappa_port.Eval(target.GetMyContextFromRoot(context))[LEVER_ARM_KAPPA])
+                 if finite and target is not None else 0.0)
         failed = crossed_limit(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
-                               airspeed, body_rate)
+                               airspeed, body_rate, kappa)
         return step_status(diagram, stop, t, failed, progress)
 
     return monitor

@@ -20,6 +20,8 @@ from ..layouts import (
     GIMBAL_CAMERA_ROLL,
     GIMBAL_PITCH,
     GIMBAL_ROLL,
+    LEVER_ARM_BOUND,
+    LEVER_ARM_KAPPA,
     QUATERNION,
     REF_POSITION,
     REF_QUATERNION,
@@ -105,12 +107,14 @@ class RunResult:
 
 
 STOP_REASONS = ("diverged: a state became non-finite", "singular: thrust", "singular: gimbal roll",
-                "singular: aircraft airspeed", "infeasible: multicopter body rate", "diverged: camera position error")
+                "singular: aircraft airspeed", "infeasible: multicopter body rate", "diverged: camera position error",
+                "infeasible: lever arm κ")
 """The stop checks, in the order :func:`crossed_limit` applies them (each message starts so)."""
 
 
 def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float, gimbal_roll_rad: float,
-                  camera_error_m: float, airspeed_m_s: float | None = None, body_rate_rad_s: float = 0.0) -> str | None:
+                  camera_error_m: float, airspeed_m_s: float | None = None, body_rate_rad_s: float = 0.0,
+                  lever_arm_kappa: float = 0.0) -> str | None:
     """Returns why a run must stop at this integrator step, or None: the checks every backend applies.
 
     The checks, in order (:data:`STOP_REASONS`): a non-finite state; ``T/(m g)``
@@ -118,8 +122,8 @@ def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: fl
     ``limits.min_abs_cos_gimbal_roll``; the aircraft's airspeed below
     ``limits.min_airspeed_m_s``; the multicopter's body rate beyond
     ``limits.max_body_rate_deg_s``; the camera position error beyond
-    ``limits.max_camera_position_error_m``. On Python floats: it runs after
-    every step.
+    ``limits.max_camera_position_error_m``; the lever arm's ``κ`` at or beyond
+    ``limits.max_lever_arm_kappa``. On Python floats: it runs after every step.
 
     Args:
         limits: the scenario's limits.
@@ -130,6 +134,7 @@ def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: fl
         camera_error_m: ``|p_MC − p_AC|`` (m).
         airspeed_m_s: the aircraft's airspeed (m/s), or None where it is checked elsewhere.
         body_rate_rad_s: the multicopter's ``|ω_M|`` (rad/s).
+        lever_arm_kappa: the lever arm feedforward's ``κ`` (0 without one).
     """
     if not finite or not math.isfinite(camera_error_m) or (airspeed_m_s is not None
                                                            and not math.isfinite(airspeed_m_s)):
@@ -152,6 +157,9 @@ def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: fl
     if camera_error_m > limits.max_camera_position_error_m:
         return (f"{STOP_REASONS[5]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
                 f"{limits.max_camera_position_error_m}")
+    if not lever_arm_kappa < limits.max_lever_arm_kappa:
+        return (f"{STOP_REASONS[6]} reached {lever_arm_kappa:.4g} (≥ limits.max_lever_arm_kappa = "
+                f"{limits.max_lever_arm_kappa}; the feedforward's error bound holds only for κ < 1)")
     return None
 
 
@@ -193,7 +201,7 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
     weight = mc.mass_kg * mc.gravity_m_s2
     with np.errstate(invalid="ignore", over="ignore"):
         position_error, attitude_error = log.camera_position_error_m(), log.camera_attitude_error_deg()
-    finite = np.all([np.isfinite(values).all(axis=0) for values in log.signals.values()], axis=0)
+    finite = np.all([np.isfinite(log[name]).all(axis=0) for name in LOGGED_SIGNALS], axis=0)
     after = finite & (log.t >= scenario.transient_s - 1e-12)
 
     def values(signal: str) -> np.ndarray:
@@ -240,11 +248,32 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
         "decoupling_min_abs_determinant": float(np.abs(np.linalg.det(decoupling)).min()),
         "aircraft_speed_range_m_s": [float(airspeed.min()), float(airspeed.max())],
     })
+    if "lever_arm_error" in log.signals:
+        metrics.update(lever_arm_metrics(log, finite, position_error))
     if resolved.gimbal == "three_axis":
         camera_roll = np.degrees(x_M[GIMBAL_CAMERA_ROLL])
         metrics["gimbal_camera_roll_range_deg"] = [float(camera_roll.min()), float(camera_roll.max())]
     metrics.update(cost)
     return {key: (_finite_float(value) if isinstance(value, float) else value) for key, value in metrics.items()}
+
+
+def lever_arm_metrics(log: RunLog, finite: np.ndarray, position_error: np.ndarray,
+                      tolerance_m: float = 1e-6) -> dict:
+    """The lever arm feedforward's metrics: ``κ`` (max, and the time at or above 1), the error bound (max,
+    m), and whether the camera position error stayed within the bound (plus ``tolerance_m``, the
+    integration's share) at every sample, with the largest ratio of the two."""
+    kappa, bound = log["lever_arm_error"][LEVER_ARM_KAPPA][finite], log["lever_arm_error"][LEVER_ARM_BOUND][finite]
+    error = position_error[finite]
+    bounded = np.isfinite(bound)
+    period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 0.0
+    return {
+        "lever_arm_kappa_max": float(kappa.max()),
+        "lever_arm_kappa_at_least_one_s": float(np.count_nonzero(kappa >= 1.0) * period),
+        "lever_arm_error_bound_max_m": float(bound[bounded].max()) if bounded.any() else math.inf,
+        "lever_arm_error_within_bound": bool(np.all(error[bounded] <= bound[bounded] + tolerance_m)),
+        "lever_arm_error_to_bound_max": float(np.max(error[bounded] / np.maximum(bound[bounded], 1e-300)))
+        if bounded.any() else math.inf,
+    }
 
 
 def run_cost(wall_time_s: float, simulated_time_s: float, integrator_steps: int, **extra) -> dict:

@@ -107,6 +107,9 @@ class RunLimits:
     nears zero the thrust axis must turn arbitrarily fast. The default, two turns a second, stops that
     blow-up but not a brisk transient from an initial offset; the manoeuvre library states 360 deg/s,
     an assumption for a heavy-lift multicopter (the Alta X's figure is not published)."""
+    max_lever_arm_kappa: float = 1.0
+    """With the lever arm feedforward, stop when ``κ = |(R_ref t_G)¨|/|f|`` reaches this: at 1 the error bound
+    fails (``docs/model.md``)."""
 
 
 @dataclasses.dataclass

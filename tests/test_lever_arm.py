@@ -1,0 +1,102 @@
+"""The gimbal lever arm's feedforward target: its derivatives, its start, the camera error within the stated
+bound in closed loop, the κ stop, and what fast mode refuses."""
+
+import numpy as np
+import pytest
+
+from conftest import LOOP
+from fwemu_drake.layouts import LEVER_ARM_BOUND, LEVER_ARM_KAPPA, POSITION, REF_ACCELERATION
+from fwemu_drake.models.camera_reference import FastCameraReference, camera_series
+from fwemu_drake.models.lever_arm import SERIES_COEFFICIENTS, lever_arm_target
+from fwemu_drake.models.params import ParameterError
+from fwemu_drake.run.aircraft import fly_aircraft
+from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.simulate import simulate
+from fwemu_drake.scenario import load_scenario, resolve
+
+LEVER = [0.1, 0.0, -0.15]
+OFFSET_PIVOT = [f"multicopter: {{camera_lever_arm_m: {LEVER}}}"]
+G = 9.81
+
+
+def _target_at(resolved, x_A, t_G=LEVER):
+    fast = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m,
+                               order=SERIES_COEFFICIENTS - 2)
+    P, R = fast.series(x_A, resolved.pilot_input_at(0.0), resolved.wind_W)
+    return lever_arm_target(P, R, np.asarray(t_G, dtype=float), G, resolved.start.heading_sign)
+
+
+def test_the_generated_and_the_generic_series_agree():
+    """The camera position to its sixth derivative and ``R_WA``'s coefficients to the sixth: the generated
+    code (floats) against the generic jets (to 1e-12 relative)."""
+    resolved = resolve(load_scenario(LOOP))
+    x_A = fly_aircraft(resolved, [3.0])[:, 0]
+    fast = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m, order=5)
+    P, R = fast.series(x_A, resolved.pilot_input_at(3.0), resolved.wind_W)
+    P_generic, R_generic = camera_series(x_A, resolved.pilot_input_at(3.0), resolved.wind_W,
+                                         resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m, 5)
+    for k in range(len(P)):  # each derivative to 1e-12 of its own scale
+        np.testing.assert_allclose(P[k], P_generic[k].astype(float), rtol=1e-12, atol=1e-12 * np.abs(P[k]).max())
+    np.testing.assert_allclose(R, R_generic.astype(float), rtol=1e-12, atol=1e-14)
+
+
+def test_without_a_lever_arm_the_target_is_the_camera():
+    resolved = resolve(load_scenario(LOOP))
+    fast = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m, order=5)
+    P, R = fast.series(resolved.aircraft_initial_state, resolved.pilot_input_at(0.0), resolved.wind_W)
+    derivatives, kappa, bound = lever_arm_target(P, R, np.zeros(3), G, 1.0)
+    np.testing.assert_array_equal(derivatives, P[:5])
+    assert kappa == 0.0 and bound == 0.0
+
+
+def test_the_targets_rows_are_its_time_derivatives():
+    """Along the loop (inputs constant from 3 s on), fourth-order central differences of ``p_M*`` and its
+    first three derivatives over 1 ms give the next rows, to 1e-6 of their scale."""
+    resolved = resolve(load_scenario(LOOP, overrides=OFFSET_PIVOT))
+    h = 1e-3
+    times = 4.0 + h * np.arange(-2, 3)
+    states = fly_aircraft(resolved, times, accuracy=1e-13)
+    rows = np.array([_target_at(resolved, states[:, k])[0] for k in range(len(times))])  # (5 times, 5 rows, 3)
+    differences = (rows[0] - 8 * rows[1] + 8 * rows[3] - rows[4]) / (12 * h)
+    for k in range(4):
+        scale = np.abs(rows[2][k + 1]).max()
+        np.testing.assert_allclose(differences[k], rows[2][k + 1], atol=1e-6 * scale + 1e-9)
+
+
+def test_the_multicopter_starts_on_the_target():
+    resolved = resolve(load_scenario(LOOP, overrides=OFFSET_PIVOT))
+    derivatives, kappa, bound = _target_at(resolved, resolved.aircraft_initial_state)
+    np.testing.assert_allclose(resolved.start.multicopter[POSITION], derivatives[0], atol=1e-12)
+    assert 0.0 <= kappa < 1.0 and np.isfinite(bound)
+
+
+@pytest.mark.slow
+def test_the_loop_with_the_pivot_off_the_centre_of_mass_stays_within_the_bound():
+    """``t_G = [0.1, 0, −0.15]`` m through the loop: the camera error stays within the reported bound at every
+    sample, below 1e-2 m where κ ≤ 0.3, and below the current-attitude law's error."""
+    result = simulate(load_scenario(LOOP, overrides=OFFSET_PIVOT))
+    metrics, log = result.metrics, result.log
+    assert metrics["lever_arm_error_within_bound"] is True
+    assert metrics["lever_arm_kappa_max"] < 1.0
+    error = log.camera_position_error_m()
+    kappa, bound = log["lever_arm_error"][LEVER_ARM_KAPPA], log["lever_arm_error"][LEVER_ARM_BOUND]
+    assert np.all(error <= bound + 1e-6)
+    assert np.all(error[kappa <= 0.3] <= 1e-2)
+    old = simulate(load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "multicopter: {lever_arm_compensation: "
+                                                                 "current_attitude}"])).metrics
+    assert metrics["camera_position_error_max_m"] < old["camera_position_error_max_m"]
+
+
+def test_a_kappa_beyond_the_limit_stops_the_run_by_name():
+    overrides = [*OFFSET_PIVOT, "limits: {max_lever_arm_kappa: 0.001}", "duration_s: 2.0"]
+    with pytest.raises(SimulationStopped, match=r"^infeasible: lever arm κ reached .* limits.max_lever_arm_kappa"):
+        simulate(load_scenario(LOOP, overrides=overrides))
+
+
+def test_fast_mode_refuses_the_feedforward_by_name():
+    with pytest.raises(ParameterError, match="'multicopter.lever_arm_compensation: feedforward'"):
+        load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "simulation_mode: fast"])
+    load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "simulation_mode: fast",
+                                   "multicopter: {lever_arm_compensation: current_attitude}"])
+    with pytest.raises(ParameterError, match="'multicopter.lever_arm_compensation' must be one of"):
+        load_scenario(LOOP, overrides=["multicopter: {lever_arm_compensation: magic}"])
