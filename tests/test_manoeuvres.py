@@ -211,7 +211,7 @@ def test_a_steady_turn_trim_is_steady(edge540):
 
 
 def test_the_aircraft_flies_the_knife_edge_pass():
-    """Flown alone (the emulation stops early, below): the bank stays within 90° ± 10° for at least 3 s."""
+    """Flown alone: the bank stays within 90° ± 10° for at least 3 s."""
     resolved = resolve(load_scenario(MANOEUVRES / "knife_edge.yaml"))
     t = np.arange(0.0, resolved.scenario.duration_s, 0.02)
     bank = bank_deg(fly_aircraft(resolved, t, accuracy=1e-9))
@@ -220,23 +220,29 @@ def test_the_aircraft_flies_the_knife_edge_pass():
 
 @pytest.mark.parametrize("mode", ["python", "fast"])
 def test_the_two_axis_gimbal_cannot_fly_the_knife_edge_and_says_so(mode):
-    """With the specific force along the wing axis the gimbal roll heads for ±90° and the yaw rate that
-    holds the heading output grows like 1/cos φ_G: the run stops at the body-rate limit, by name, while
-    the camera errors are still within the library's bars; with that limit lifted, the gimbal-roll
-    singularity itself stops it within 0.1 s more."""
-    path = MANOEUVRES / "knife_edge.yaml"
+    """With the specific force along the wing axis the gimbal roll φ_G = asin(c2·f̂) reaches the
+    singularity: the run stops there by name, with the camera errors still within the library's bars."""
     with pytest.raises(SimulationStopped) as info:
-        simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}"]))
+        simulate(load_scenario(MANOEUVRES / "knife_edge.yaml", overrides=[f"simulation_mode: {mode}"]))
     stop = info.value
-    assert str(stop).startswith("infeasible: multicopter body rate reached")
-    assert "the gimbal roll 3" in str(stop) and "|cos φ_G| = 0.8" in str(stop)  # 32°, on its way to 90°
+    assert str(stop).startswith("singular: gimbal roll reached 88.")
+    assert 2.0 < stop.time_s < 2.5
     assert stop.result.metrics["camera_position_error_max_m"] <= 1e-3
     assert stop.result.metrics["camera_attitude_error_max_deg"] <= 1e-2
-    assert stop.result.metrics["gimbal_roll_range_deg"][1] > 25.0
-    with pytest.raises(SimulationStopped) as lifted:
-        simulate(load_scenario(path, overrides=[f"simulation_mode: {mode}", "limits: {max_body_rate_deg_s: 1.0e6}"]))
-    assert str(lifted.value).startswith("singular: gimbal roll reached")
-    assert 0.0 < lifted.value.time_s - stop.time_s <= 0.1
+
+
+THREE_AXIS_MARGIN_DEG = 45.0
+"""The stated minimum margin of the three-axis gimbal's roll to its lock over the library (90° − |φ_G|)."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [*LIBRARY, "knife_edge"])
+def test_the_three_axis_gimbal_flies_every_library_manoeuvre(name):
+    """With the camera roll joint every manoeuvre, the knife edge included, completes within the library's
+    bars, the gimbal roll at least 45° from its lock."""
+    result = simulate(load_scenario(MANOEUVRES / f"{name}.yaml", overrides=["multicopter: {gimbal: three_axis}"]))
+    _check_library_bars(result)
+    assert result.metrics["gimbal_lock_margin_min_deg"] >= THREE_AXIS_MARGIN_DEG
 
 
 def test_the_gimbal_roll_is_fixed_by_the_wing_axis_and_the_specific_force(fast_run):
