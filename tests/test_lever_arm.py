@@ -100,3 +100,22 @@ def test_fast_mode_refuses_the_feedforward_by_name():
                                    "multicopter: {lever_arm_compensation: current_attitude}"])
     with pytest.raises(ParameterError, match="'multicopter.lever_arm_compensation' must be one of"):
         load_scenario(LOOP, overrides=["multicopter: {lever_arm_compensation: magic}"])
+
+
+def test_a_camera_offset_from_the_pivot_is_compensated_exactly():
+    """``t_C`` in camera axes, no lever arm: the first 4 s of the loop stay within 1e-6 m and 1e-5° (κ = 0)."""
+    metrics = simulate(load_scenario(LOOP, overrides=["multicopter: {camera_offset_in_camera_m: [0.05, 0.02, -0.03]}",
+                                                      "duration_s: 4.0"])).metrics
+    assert metrics["camera_position_error_max_m"] <= 1e-6
+    assert metrics["camera_attitude_error_max_deg"] <= 1e-5
+    assert metrics["lever_arm_kappa_max"] == 0.0
+
+
+@pytest.mark.slow
+def test_the_three_axis_gimbal_with_both_offsets_stays_within_the_bound():
+    """The three-axis gimbal with ``t_G`` and ``t_C`` through the first 6 s of the loop: within the bound."""
+    metrics = simulate(load_scenario(LOOP, overrides=[
+        f"multicopter: {{camera_lever_arm_m: {LEVER}, camera_offset_in_camera_m: [0.05, 0.02, -0.03], "
+        "gimbal: three_axis}", "duration_s: 6.0"])).metrics
+    assert metrics["lever_arm_error_within_bound"] is True
+    assert metrics["camera_position_error_max_m"] <= 1e-2

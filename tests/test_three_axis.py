@@ -102,11 +102,11 @@ def test_the_virtual_cameras_rates_are_the_derivatives_of_its_attitude():
     simulator = Simulator(diagram)
     ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-12, max_step_size=h),
                          simulator)
-    simulator.AdvanceTo(1.0)  # the roll in: the aileron's raised cosine from 0.5 s
+    simulator.AdvanceTo(2.5)  # the roll into the knife edge
     context = simulator.get_context()
     virtual, target = virtual_log.FindLog(context).data(), target_log.FindLog(context).data()
     R = rotation_matrix_from_quaternion(virtual[REF_QUATERNION])  # (3, 3, k)
-    k = np.arange(600, 990)  # inside the roll, away from the pilot's breaks
+    k = np.arange(1140, 2430)  # between the pilot's breaks at 1.12 s and 2.45 s
 
     def rate(values):  # the fourth-order central difference at the samples k, along the last axis
         return (values[..., k - 2] - 8 * values[..., k - 1] + 8 * values[..., k + 1] - values[..., k + 2]) / (12 * h)
@@ -117,7 +117,7 @@ def test_the_virtual_cameras_rates_are_the_derivatives_of_its_attitude():
     np.testing.assert_allclose(omega, virtual[REF_ANGULAR_VELOCITY][:, k], atol=1e-6)
     np.testing.assert_allclose(rate(virtual[REF_ANGULAR_VELOCITY]), virtual[REF_ANGULAR_ACCELERATION][:, k], atol=1e-5)
     np.testing.assert_allclose(rate(target[0]), target[1, k], atol=1e-6)
-    assert np.ptp(target[0, k]) > 0.1  # the planner turned γ* by more than 0.1 rad here
+    assert np.ptp(target[0, k]) > 1.0  # the planner turned γ* by more than 1 rad here
 
 
 def test_the_virtual_reference_keeps_the_position_and_turns_the_attitude_by_the_planned_roll(edge540_constants):

@@ -1,8 +1,9 @@
 """The gimbal lever arm's feedforward target and its error bound (pure equations).
 
 This module owns :func:`lever_arm_target`: with the gimbal's pivot at ``t_G``
-from the centre of mass, the multicopter's position target is
-``p_M* = p_AC − R_ref t_G``, where ``R_ref`` is the body attitude of the exact
+from the centre of mass (and the camera at ``t_C`` from the pivot, in camera
+axes, which ``p_AC − R_WA t_C`` compensates exactly), the multicopter's
+position target is ``p_M* = p_AC − R_WA t_C − R_ref t_G``, where ``R_ref`` is the body attitude of the exact
 ``t_G = 0`` emulation, computed from the reference alone (so the current
 attitude is not fed back into the position target):
 
@@ -62,7 +63,8 @@ def planned_camera_roll_jet(roll: object, f_hat: np.ndarray, R_WA: np.ndarray, g
 
 def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np.ndarray, lever_arm_M: np.ndarray,
                      gravity_m_s2: float, heading_sign: float, camera_roll: object | None = None,
-                     planner_rate: float = 0.0) -> tuple[np.ndarray, object, object]:
+                     planner_rate: float = 0.0, camera_offset_C: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, object, object]:
     """The feedforward target ``p_M*`` with its derivatives, ``κ`` and the camera error bound. Scalar-generic.
 
     Args:
@@ -74,6 +76,8 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
         camera_roll: with the three-axis gimbal, the planner's ``γ*`` now (rad); ``d2`` is then its
             virtual camera's y axis.
         planner_rate: the planner's ``k`` (1/s), with ``camera_roll``.
+        camera_offset_C: ``t_C``, the camera's optical centre from the gimbal's pivot in camera axes (m):
+            the pivot then follows ``p_AC − R_WA t_C``, exactly (``R_WC = R_WA``); needs ``R_k`` to k = 6.
 
     Returns:
         ``(derivatives, κ, bound)``: ``p_M*`` and its first four derivatives ((5, 3), W); ``κ =
@@ -82,6 +86,10 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
     n = TARGET_DERIVATIVES
     P = np.asarray(position_derivatives)
     factorial = [math.factorial(k) for k in range(n + 2)]
+    if camera_offset_C is not None and np.any(camera_offset_C):
+        offset_C = np.asarray(camera_offset_C, dtype=float)
+        P = np.array([[P[k][i] - factorial[k] * _dot(rotation_coefficients[k][i], offset_C) for i in range(3)]
+                      for k in range(n + 2)])
     f = np.array([Jet([P[k + 2][i] * (1.0 / factorial[k]) for k in range(n)]) for i in range(3)])
     f[2] = f[2] + gravity_m_s2
     R = np.array([[Jet([rotation_coefficients[k][a][b] for k in range(n)]) for b in range(3)] for a in range(3)])
@@ -90,7 +98,8 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
     d2 = R[:, 1]
     if camera_roll is not None:
         gamma = planned_camera_roll_jet(camera_roll, b3, R, planner_rate)
-        d2 = R[:, 1] * np.cos(gamma) - R[:, 2] * np.sin(gamma)
+        cos_gamma, sin_gamma = np.cos(gamma), np.sin(gamma)
+        d2 = np.array([R[a][1] * cos_gamma - R[a][2] * sin_gamma for a in range(3)])
     normal = cross(d2, b3)
     b1 = _normalised(normal) * heading_sign
     b2 = cross(b3, b1)

@@ -71,10 +71,11 @@ def multicopter_state_derivative(
     return np.concatenate([v, quaternion_rate(q, w), vdot, wdot, np.array(list(gimbal_rate))])
 
 
-def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray) -> np.ndarray:
+def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray, camera_offset_C: np.ndarray | None = None) -> np.ndarray:
     """Returns the gimbal camera pose ``[p_MC (3), q_WC (4)]``. Scalar-generic.
 
-    ``p_MC = p_WM + R_WM t_G`` (m, W) and ``q_WC = q̂_WM ⊗ q_x(φ_G) ⊗ q_y(θ_G)``
+    ``p_MC = p_WM + R_WM t_G`` (m, W; ``+ R_WC t_C`` with the camera at ``t_C`` from the gimbal's pivot, in
+    camera axes) and ``q_WC = q̂_WM ⊗ q_x(φ_G) ⊗ q_y(θ_G)``
     (``⊗ q_x(γ_G)`` for a three-axis state, 16) with ``q̂_WM`` the normalised
     body quaternion. ``x`` may also hold samples in its columns (15 or 16, k):
     the result is then (7, k).
@@ -87,4 +88,8 @@ def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray) -> np.ndarray:
         q_WC = quaternion_product(q_WC, quaternion_about_x(x[GIMBAL_CAMERA_ROLL]))
     lever = np.asarray(lever_arm_M, dtype=float)
     position = x[POSITION] + R_WM[:, 0] * lever[0] + R_WM[:, 1] * lever[1] + R_WM[:, 2] * lever[2]
+    if camera_offset_C is not None and np.any(camera_offset_C):
+        R_WC = rotation_matrix_from_quaternion(q_WC)
+        offset = np.asarray(camera_offset_C, dtype=float)
+        position = position + R_WC[:, 0] * offset[0] + R_WC[:, 1] * offset[1] + R_WC[:, 2] * offset[2]
     return np.concatenate([position, q_WC])

@@ -111,6 +111,11 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     _vector(scenario.multicopter.initial_position_offset_m, "multicopter.initial_position_offset_m")
     if scenario.multicopter.gimbal not in GIMBALS:
         raise ParameterError(f"'multicopter.gimbal' must be one of {list(GIMBALS)}, got {scenario.multicopter.gimbal!r}")
+    _vector(scenario.multicopter.camera_offset_in_camera_m, "multicopter.camera_offset_in_camera_m")
+    if any(scenario.multicopter.camera_offset_in_camera_m) and (
+            scenario.simulation_mode == "fast" or scenario.multicopter.lever_arm_compensation != "feedforward"):
+        raise ParameterError("'multicopter.camera_offset_in_camera_m' is compensated by the feedforward target only: "
+                             "set 'simulation_mode: python' and 'multicopter.lever_arm_compensation: feedforward'")
     if scenario.multicopter.lever_arm_compensation not in LEVER_ARM_COMPENSATIONS:
         raise ParameterError(f"'multicopter.lever_arm_compensation' must be one of {list(LEVER_ARM_COMPENSATIONS)}, "
                              f"got {scenario.multicopter.lever_arm_compensation!r}")

@@ -73,6 +73,11 @@ class ResolvedScenario:
         return self.scenario.multicopter.gimbal
 
     @property
+    def camera_offset_C(self) -> np.ndarray:
+        """``t_C`` (3, m, camera axes): the camera from the gimbal's pivot."""
+        return np.asarray(self.scenario.multicopter.camera_offset_in_camera_m, dtype=float)
+
+    @property
     def lever_arm_feedforward(self) -> bool:
         """Whether the lever arm is compensated by the feedforward target (a lever arm, and
         ``multicopter.lever_arm_compensation: feedforward``)."""
@@ -90,14 +95,14 @@ class ResolvedScenario:
         start = start_on_reference(self.aircraft_constants, self.multicopter, self.aircraft_initial_state,
                                    self.pilot_input_at(0.0), self.wind_W, self.aircraft_camera_lever_arm_m,
                                    self.multicopter_camera_lever_arm_m, offset, self.gimbal, self.feedback,
-                                   self.lever_arm_feedforward)
+                                   self.lever_arm_feedforward, self.camera_offset_C)
         return dataclasses.replace(self, scenario=scenario, start=start)
 
 
 def uses_lever_arm_feedforward(scenario: Scenario) -> bool:
     """Whether ``scenario`` compensates its gimbal lever arm by the feedforward target."""
-    return bool(any(scenario.multicopter.camera_lever_arm_m)
-                and scenario.multicopter.lever_arm_compensation == "feedforward")
+    offsets = any(scenario.multicopter.camera_lever_arm_m) or any(scenario.multicopter.camera_offset_in_camera_m)
+    return bool(offsets and scenario.multicopter.lever_arm_compensation == "feedforward")
 
 
 def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
@@ -139,7 +144,8 @@ def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
 def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterParams, x_A: np.ndarray,
                        u_A: np.ndarray, wind_W: np.ndarray, camera_lever_arm_A: np.ndarray,
                        camera_lever_arm_M: np.ndarray, offset_m: np.ndarray, gimbal: str = "two_axis",
-                       feedback: FeedbackCoefficients | None = None, feedforward: bool = False) -> InitialState:
+                       feedback: FeedbackCoefficients | None = None, feedforward: bool = False,
+                       camera_offset_C: np.ndarray | None = None) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
     ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference).
 
@@ -165,7 +171,8 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
                                        multicopter.gravity_m_s2, d2)
         P, R = FastCameraReference(constants, camera_lever_arm_A, order=SERIES_COEFFICIENTS - 2).series(x_A, u_A, wind_W)
         derivatives, _, _ = lever_arm_target(P, R, lever, multicopter.gravity_m_s2, heading_sign, roll,
-                                             feedback.camera_roll_planner_rate if roll is not None else 0.0)
+                                             feedback.camera_roll_planner_rate if roll is not None else 0.0,
+                                             camera_offset_C)
         tracked = np.array(tracked, copy=True)
         tracked[REF_POSITION_DERIVATIVES] = np.asarray(derivatives).reshape(-1)
         lever = np.zeros(3)
@@ -200,7 +207,8 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     feedback = feedback_coefficients_of(scenario.controller)
     start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0), wind_W, lever_A, lever_M,
                                np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float),
-                               scenario.multicopter.gimbal, feedback, uses_lever_arm_feedforward(scenario))
+                               scenario.multicopter.gimbal, feedback, uses_lever_arm_feedforward(scenario),
+                               np.asarray(scenario.multicopter.camera_offset_in_camera_m, dtype=float))
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,

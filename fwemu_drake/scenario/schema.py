@@ -81,6 +81,9 @@ class MulticopterSetup:
     """``t_G``: gimbal camera position in the multicopter body (m, FLU)."""
     initial_position_offset_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Added to the on-reference start position (m, W)."""
+    camera_offset_in_camera_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """``t_C``: the camera's optical centre from the gimbal's pivot, in camera axes (m, FLU of the camera);
+    compensated exactly from the reference (python mode)."""
     lever_arm_compensation: str = "feedforward"
     """With ``camera_lever_arm_m ≠ 0``: ``feedforward`` tracks ``p_M* = p_AC − R_ref t_G`` from the reference
     alone, with a stated error bound (python mode); ``current_attitude`` uses the current attitude in the

@@ -31,7 +31,7 @@ _ORDER = SERIES_COEFFICIENTS - 2
 @TemplateSystem.define("LeverArmTarget_", T_list=(float, AutoDiffXd))
 def LeverArmTarget_(T):
     class Impl(LeafSystem_[T]):
-        """The multicopter's position target ``p_M* = p_AC − R_ref t_G`` from the reference alone
+        """The multicopter's position target ``p_M* = p_AC − R_WA t_C − R_ref t_G`` from the reference alone
         (:func:`~fwemu_drake.models.lever_arm.lever_arm_target`), for a gimbal pivot off the centre of mass.
 
         .. pydrake_system::
@@ -70,11 +70,13 @@ def LeverArmTarget_(T):
             heading_sign: the branch of the body's x axis (±1,
                 :func:`~fwemu_drake.models.lever_arm.heading_sign_at` at the start).
             planner_rate: with the three-axis gimbal, the planner's ``k`` (1/s); 0 for the two-axis gimbal.
+            camera_offset_m: ``t_C``, the camera from the gimbal's pivot in camera axes (m).
         """
 
         def _construct(self, params: FixedWingParams | None = None, camera_lever_arm_m=(1.0, 0.0, 0.3),
                        actuators: bool = True, gimbal_lever_arm_m=(0.0, 0.0, 0.0), gravity_m_s2: float = 9.81,
-                       heading_sign: float = 1.0, planner_rate: float = 0.0, converter=None):
+                       heading_sign: float = 1.0, planner_rate: float = 0.0, camera_offset_m=(0.0, 0.0, 0.0),
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
@@ -82,6 +84,7 @@ def LeverArmTarget_(T):
             self.gimbal_lever_arm_m = np.array(gimbal_lever_arm_m, dtype=float).reshape(3)
             self.gravity_m_s2, self.heading_sign = float(gravity_m_s2), float(heading_sign)
             self.planner_rate = float(planner_rate)
+            self.camera_offset_m = np.array(camera_offset_m, dtype=float).reshape(3)
             self._constants = fixed_wing_constants(self.params, self.actuators)
             self._fast = (FastCameraReference(self._constants, self.camera_lever_arm_m, order=_ORDER)
                           if T is float else None)
@@ -101,7 +104,8 @@ def LeverArmTarget_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, other.gimbal_lever_arm_m,
-                            other.gravity_m_s2, other.heading_sign, other.planner_rate, converter=converter)
+                            other.gravity_m_s2, other.heading_sign, other.planner_rate, other.camera_offset_m,
+                            converter=converter)
 
         def get_aircraft_state_input_port(self):
             """Returns the ``aircraft_state`` input port."""
@@ -144,7 +148,7 @@ def LeverArmTarget_(T):
             roll = (self._roll_port.Eval(context)[CAMERA_ROLL_TARGET_ANGLE] if self._roll_port is not None
                     else None)
             return lever_arm_target(P, R, self.gimbal_lever_arm_m, self.gravity_m_s2, self.heading_sign, roll,
-                                    self.planner_rate)
+                                    self.planner_rate, self.camera_offset_m)
 
         def _calc_reference(self, context, output: BasicVector_[T]):
             derivatives, _, _ = self._cache.Eval(context)

@@ -47,7 +47,9 @@ def MulticopterGimbalPlant_(T):
           gimbal roll ``φ_G`` and pitch ``θ_G`` (rad), then with the three-axis
           gimbal the camera's roll ``γ_G`` about its optical axis (rad).
         - ``camera_pose`` (7): ``p_MC`` (m, W) and ``q_WC`` (unit, scalar
-          first) of the camera at lever arm ``t_G`` (m, body axes).
+          first) of the camera at lever arm ``t_G`` (m, body axes) from the centre
+          of mass to the gimbal's pivot, and ``camera_offset_m`` ``t_C`` (m,
+          camera axes) from the pivot to the camera.
 
         ``gimbal`` is ``"two_axis"`` (the paper's) or ``"three_axis"``: the camera at
         ``R_WC = R_WM Rx(φ_G) Ry(θ_G)``, times ``Rx(γ_G)`` with the third joint.
@@ -56,11 +58,13 @@ def MulticopterGimbalPlant_(T):
         """
 
         def _construct(self, params: MulticopterParams | None = None, camera_lever_arm_m=(0.0, 0.0, 0.0),
-                       default_state=None, gimbal: str = "two_axis", converter=None):
+                       default_state=None, gimbal: str = "two_axis", camera_offset_m=(0.0, 0.0, 0.0),
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             if gimbal not in GIMBALS:
                 raise ValueError(f"gimbal must be one of {list(GIMBALS)}, got {gimbal!r}")
             self.gimbal = gimbal
+            self.camera_offset_m = np.array(camera_offset_m, dtype=float).reshape(3)
             size = multicopter_state_size(gimbal)
             self.params = validate_multicopter_params(params or load_multicopter_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
@@ -81,7 +85,7 @@ def MulticopterGimbalPlant_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.camera_lever_arm_m, other.default_state, other.gimbal,
-                            converter=converter)
+                            other.camera_offset_m, converter=converter)
 
         def get_thrust_input_port(self):
             """Returns the ``thrust`` input port."""
@@ -105,7 +109,7 @@ def MulticopterGimbalPlant_(T):
 
         def _calc_camera_pose(self, context, output: BasicVector_[T]):
             x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector(camera_pose(x, self.camera_lever_arm_m))
+            output.SetFromVector(camera_pose(x, self.camera_lever_arm_m, self.camera_offset_m))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
