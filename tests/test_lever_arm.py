@@ -4,7 +4,7 @@ bound in closed loop, the κ stop, and what fast mode refuses."""
 import numpy as np
 import pytest
 
-from conftest import LOOP
+from conftest import LOOP, SCENARIOS
 from fwemu_drake.layouts import LEVER_ARM_BOUND, LEVER_ARM_KAPPA, POSITION, REF_ACCELERATION
 from fwemu_drake.models.camera_reference import FastCameraReference, camera_series
 from fwemu_drake.models.lever_arm import SERIES_COEFFICIENTS, lever_arm_target
@@ -38,6 +38,26 @@ def test_the_generated_and_the_generic_series_agree():
     for k in range(len(P)):  # each derivative to 1e-12 of its own scale
         np.testing.assert_allclose(P[k], P_generic[k].astype(float), rtol=1e-12, atol=1e-12 * np.abs(P[k]).max())
     np.testing.assert_allclose(R, R_generic.astype(float), rtol=1e-12, atol=1e-14)
+
+
+def test_the_series_reads_the_commands_rate_and_acceleration_as_the_generic_jets_do():
+    """An actuated aircraft with its command moving (rate and acceleration given): the generated series
+    against the generic jets with the command as a jet, to 1e-11 of each derivative's scale; and the
+    command's motion reaches the fifth and sixth derivatives only."""
+    resolved = resolve(load_scenario(SCENARIOS / "manoeuvres" / "aileron_roll.yaml"))
+    rng = np.random.default_rng(4)
+    x_A = resolved.aircraft_initial_state + 0.01 * rng.normal(size=21)
+    control, rates = resolved.pilot_input_at(0.0), (np.array([300.0, 1.0, -0.5, 0.3]), np.array([-900.0, 4.0, 2.0, -1.0]))
+    fast = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m, order=5,
+                               command_rates=True)
+    P, R = fast.series(x_A, control, resolved.wind_W, rates)
+    P_generic, R_generic = camera_series(x_A, control, resolved.wind_W, resolved.aircraft_constants,
+                                         resolved.aircraft_camera_lever_arm_m, 5, rates)
+    for k in range(len(P)):
+        np.testing.assert_allclose(P[k], P_generic[k].astype(float), atol=1e-11 * np.abs(P[k]).max())
+    held, _ = fast.series(x_A, control, resolved.wind_W)
+    np.testing.assert_allclose(held[:5], P[:5], rtol=1e-13, atol=1e-13 * np.abs(P[:5]).max())
+    assert np.abs(held[5:] - P[5:]).max() > 1e-3 * np.abs(P[5:]).max()
 
 
 def test_without_a_lever_arm_the_target_is_the_camera():

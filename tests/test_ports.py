@@ -14,6 +14,7 @@ from fwemu_drake.systems import (
     DflController,
     DynamicCompensator,
     FixedWingPlant,
+    LeverArmTarget,
     LinearisingOutputs,
     MulticopterGimbalPlant,
     ReferenceCameraExtractor,
@@ -25,6 +26,14 @@ RNG_SEED = 31
 def _reference(rng, edge540_constants):
     return camera_reference(random_aircraft_state(rng), random_aircraft_control(rng), rng.normal(size=3),
                             edge540_constants, np.array([1.0, 0.0, 0.3]))
+
+
+def _moving_piece(rng):
+    """A pilot command piece (4 × 6, row-major) in the middle of a raised cosine on every input."""
+    piece = np.zeros((4, 6))
+    piece[:, 0], piece[:, 1] = -0.3, 1.0  # started 0.3 s before t = 0, over 1 s
+    piece[:, 2], piece[:, 3], piece[:, 5] = [500.0, 0.0, 0.0, 0.0], [300.0, *(0.1 * rng.normal(size=3))], 1.0
+    return piece.reshape(-1)
 
 
 def _inputs(name, rng, edge540_constants, alta_x):
@@ -50,6 +59,9 @@ def _inputs(name, rng, edge540_constants, alta_x):
         "three_axis_multicopter": {"thrust": [100 + 50 * rng.random()], "torque": rng.normal(size=3),
                                    "gimbal_rate": rng.normal(size=3)},
         "planner": {"reference": reference},
+        "lever_arm_target": {"aircraft_state": random_actuated_aircraft_state(rng),
+                             "aircraft_control": random_aircraft_control(rng), "wind_velocity": rng.normal(size=3),
+                             "reference": reference, "command_piece": _moving_piece(rng)},
         "outputs": {"multicopter_state": x_M, "reference": reference},
     }[name]
 
@@ -67,6 +79,8 @@ def _blocks(edge540, alta_x):
         "three_axis_multicopter": MulticopterGimbalPlant(alta_x, camera_lever_arm_m=[0.1, 0.0, -0.2],
                                                          gimbal="three_axis"),
         "planner": CameraRollPlanner(alta_x.gravity_m_s2, 20.0, 0.3),
+        "lever_arm_target": LeverArmTarget(edge540, [1.0, 0.0, 0.3], gimbal_lever_arm_m=[0.1, 0.0, -0.15],
+                                           camera_offset_m=[0.02, 0.0, 0.01]),
         "outputs": LinearisingOutputs(),
     }
 
@@ -98,6 +112,10 @@ DEPENDS_ON = {
     "multicopter": {"thrust": set(), "torque": set(), "gimbal_rate": set()},
     "three_axis_multicopter": {"thrust": set(), "torque": set(), "gimbal_rate": set()},
     "planner": {"reference": {"virtual_reference", "camera_roll_target"}},
+    "lever_arm_target": {"aircraft_state": {"reference", "lever_arm_error"},
+                         "aircraft_control": {"reference", "lever_arm_error"},
+                         "wind_velocity": {"reference", "lever_arm_error"}, "reference": {"reference"},
+                         "command_piece": {"reference"}},  # κ reads the snap, which reads the command's value only
     "outputs": {"multicopter_state": {"y"}, "reference": {"y"}},
 }
 """Which outputs each input reaches within one evaluation (the model's direct feedthrough; the gimbal rates

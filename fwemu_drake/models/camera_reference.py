@@ -99,9 +99,15 @@ def camera_reference(
 
 
 def camera_series(x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray, constants: FixedWingConstants,
-                  camera_lever_arm_A: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+                  camera_lever_arm_A: np.ndarray, order: int,
+                  command_derivatives: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The camera position's derivatives to ``order + 1`` and ``R_WA``'s Taylor coefficients to ``order + 1``,
-    as :meth:`FastCameraReference.series` (the command held). Scalar-generic (float, AutoDiffXd)."""
+    as :meth:`FastCameraReference.series`: the command held, or moving with ``command_derivatives =
+    (u̇_cmd, ü_cmd)`` (its series to the second order). Scalar-generic (float, AutoDiffXd)."""
+    if command_derivatives is not None:
+        rate, acceleration = command_derivatives
+        control = jets_from_coefficients([[control[i], rate[i], acceleration[i] * 0.5]
+                                          + [0.0 * control[i]] * (order - 1) for i in range(len(control))])
     x = np.array(x_A, copy=True)
     q = x[FW_QUATERNION]
     x[FW_QUATERNION] = q * (1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
@@ -125,10 +131,16 @@ def _rotation_rows(w: float, x: float, y: float, z: float) -> list[list[float]]:
             [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]]
 
 
-def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER) -> FlowExpander:
+def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER,
+                       command_rates: bool = False) -> FlowExpander:
     """The generated Taylor code of :func:`~fwemu_drake.models.fixed_wing.body_axes_flow` (to ``order``,
     default :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra
     results.
+
+    With ``command_rates`` (actuated aircraft only) the command is no parameter but three more state
+    groups after ``z``, the command and its first two derivatives (4 each; the second held), which
+    drive the actuators: the series is then exact to the orders that read the command's rate and
+    acceleration (the camera position's fifth and sixth derivatives).
 
     Generating it costs ~10 ms; the code depends only on the aircraft's constants, so it is generated
     once per distinct set of constants in a process."""
@@ -137,8 +149,8 @@ def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER)
         if constants.actuated else ()
     key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
            constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
-           constants.gravity_W.tobytes(), actuators, order)
-    return _generated(key, lambda: _generate_expander(constants, order))
+           constants.gravity_W.tobytes(), actuators, order, command_rates)
+    return _generated(key, lambda: _generate_expander(constants, order, command_rates))
 
 
 _GENERATED: "collections.OrderedDict[tuple, FlowExpander]" = collections.OrderedDict()
@@ -159,14 +171,22 @@ def _generated(key: tuple, generate: Callable[[], FlowExpander]) -> FlowExpander
     return _GENERATED[key]
 
 
-def _generate_expander(constants: FixedWingConstants, order: int) -> FlowExpander:
+def _generate_expander(constants: FixedWingConstants, order: int, command_rates: bool = False) -> FlowExpander:
+    size, n = constants.body_axes_size, FIXED_WING_CONTROL_SIZE
+
     def flow(z: np.ndarray, command: np.ndarray):
+        if command_rates:  # the command and its two derivatives follow the body-axes state
+            command, rate, acceleration = z[size:size + n], z[size + n:size + 2 * n], z[size + 2 * n:size + 3 * n]
+            z = z[:size]
         control = z[BODY_ACTUATOR_POSITION] if constants.actuated else command
         force, moment = aerodynamic_force_moment(z[BODY_VELOCITY] - z[BODY_WIND], z[BODY_ANGULAR_VELOCITY], control,
                                                  constants.tables)
-        return body_axes_flow(z, command, constants), np.concatenate([force, moment])
+        rates = body_axes_flow(z, command, constants)
+        if command_rates:
+            rates = np.concatenate([rates, rate, acceleration, 0.0 * acceleration])
+        return rates, np.concatenate([force, moment])
 
-    return trace_flow(flow, constants.body_axes_size, FIXED_WING_CONTROL_SIZE, order)
+    return trace_flow(flow, size + (3 * n if command_rates else 0), n, order)
 
 
 def camera_velocity_series(camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER) -> FlowExpander:
@@ -215,7 +235,8 @@ class FastCameraReference:
     the generic :func:`camera_reference` at 1e-12.
     """
 
-    def __init__(self, constants: FixedWingConstants, camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER):
+    def __init__(self, constants: FixedWingConstants, camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER,
+                 command_rates: bool = False):
         """Generates the aircraft's Taylor code.
 
         Args:
@@ -223,14 +244,17 @@ class FastCameraReference:
             camera_lever_arm_A: ``t_AC``, camera position in the aircraft body (m).
             order: the body-axes series' order: the camera position's derivatives reach ``order + 1``
                 (:meth:`series`; ``v_MC`` needs the default, :data:`TAYLOR_ORDER`).
+            command_rates: (actuated aircraft) :meth:`series` takes the command's first two derivatives,
+                which the camera's fifth and sixth derivatives read (:func:`body_axes_expander`).
         """
         self.order = order
+        self.command_rates = bool(command_rates and constants.actuated)
         self.constants = constants
         self.lever = np.asarray(camera_lever_arm_A, dtype=float).reshape(3)
         self.gravity_W = constants.gravity_W
         self._gravity = float(constants.gravity_W[2])
         self._lever = self.lever.tolist()
-        self.expander = body_axes_expander(constants, order)
+        self.expander = body_axes_expander(constants, order, self.command_rates)
         self._camera = camera_velocity_series(self.lever, order)
 
     def loads(self, v_rel_A: np.ndarray, w_A: np.ndarray, control: np.ndarray) -> np.ndarray:
@@ -266,7 +290,8 @@ class FastCameraReference:
         return np.array(camera + [d[0] for d in derivatives[:3 * (TAYLOR_ORDER + 1)]]
                         + quaternion + [w[0][0], w[1][0], w[2][0], w[0][1], w[1][1], w[2][1]])
 
-    def _expand(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> tuple:
+    def _expand(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
+                command_derivatives: tuple | None = None) -> tuple:
         """The one-point expansion: ``(x_A as floats, R_WA rows, q_WA normalised, ω_A's series (3 ×
         (order + 1)), the camera's derivatives p⁽¹⁾ … p⁽ᵒʳᵈᵉʳ⁺¹⁾ as one-entry tuples)``."""
         x = np.asarray(x_A, dtype=float).tolist()
@@ -280,22 +305,28 @@ class FastCameraReference:
               + [R[0][i] * wind[0] + R[1][i] * wind[1] + R[2][i] * wind[2] for i in range(3)])
         if self.constants.actuated:
             z0 += x[FW_ACTUATOR_POSITION] + x[FW_ACTUATOR_RATE]
+        if self.command_rates:
+            rate, acceleration = command_derivatives if command_derivatives is not None else (np.zeros(4),) * 2
+            z0 += (np.asarray(control, dtype=float).tolist() + np.asarray(rate, dtype=float).tolist()
+                   + np.asarray(acceleration, dtype=float).tolist())
         series, _ = self.expander.expand(z0, np.asarray(control, dtype=float).tolist())
         v, w = series[BODY_VELOCITY], series[BODY_ANGULAR_VELOCITY]
         _, derivatives = self._camera.expand((), [c for row in v for c in row] + [c for row in w for c in row]
                                              + R[0] + R[1] + R[2])
         return x, R, [qw, qx, qy, qz], w, derivatives
 
-    def series(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def series(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
+               command_derivatives: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The camera's position derivatives and the attitude's Taylor coefficients at one point, to the
-        expander's order (the command held, as in :meth:`__call__`).
+        expander's order: the command held, as in :meth:`__call__`, or with ``command_rates`` moving with
+        ``command_derivatives = (u̇_cmd, ü_cmd)`` (4 each; zero when None).
 
         Returns:
             ``(P, R)``: ``P`` (order + 2, 3), ``p_AC`` and its derivatives to ``order + 1`` (m, m/s, …,
             W); ``R`` (order + 2, 3, 3), the Taylor coefficients ``R_k`` of ``R_WA(t)``
             (``R_WA(t₀ + s) = Σ_k R_k s^k``), from ``Ṙ = R [ω_A]×``.
         """
-        x, R, _, w, derivatives = self._expand(x_A, control, wind_W)
+        x, R, _, w, derivatives = self._expand(x_A, control, wind_W, command_derivatives)
         rotation = np.array(R)
         position = np.asarray(x[FW_POSITION]) + rotation @ self.lever
         P = np.vstack([position, np.array([d[0] for d in derivatives]).reshape(self.order + 1, 3)])

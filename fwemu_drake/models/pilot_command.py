@@ -133,6 +133,17 @@ def piece_value(parameters: np.ndarray, t: object) -> np.ndarray:
     return p[:, _VALUE] + p[:, _CHANGE] * shape
 
 
+def piece_rates(parameters: np.ndarray, t: object) -> tuple[np.ndarray, np.ndarray]:
+    """The command's first and second time derivatives (4 each; N/s, rad/s, N/s², rad/s²) within one piece at
+    time ``t`` (s), from its (4, :data:`PIECE_PARAMETERS`) parameters. Scalar-generic in ``t``."""
+    p = parameters
+    s = (t - p[:, _START]) / p[:, _SPAN]
+    scale = p[:, _CHANGE] / p[:, _SPAN]
+    rate = scale * (p[:, _LINEAR] + p[:, _COSINE] * (0.5 * math.pi) * np.sin(math.pi * s))
+    acceleration = scale / p[:, _SPAN] * p[:, _COSINE] * (0.5 * math.pi * math.pi) * np.cos(math.pi * s)
+    return rate, acceleration
+
+
 def pilot_command(initial: np.ndarray, transitions: list[Transition], end_s: float) -> PilotCommand:
     """Builds the command from the input at t = 0 and the transitions, in time order.
 

@@ -145,6 +145,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     if target is not None:
         builder.Connect(fixed_wing.get_state_output_port(), target.get_aircraft_state_input_port())
         builder.Connect(control, target.get_aircraft_control_input_port())
+        builder.Connect(pilot.get_command_piece_output_port(), target.get_command_piece_input_port())
         builder.Connect(wind.get_output_port(), target.get_wind_velocity_input_port())
     connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter,
                              planner, target)

@@ -261,18 +261,18 @@ def lever_arm_metrics(log: RunLog, finite: np.ndarray, position_error: np.ndarra
                       tolerance_m: float = 1e-6) -> dict:
     """The lever arm feedforward's metrics: ``κ`` (max, and the time at or above 1), the error bound (max,
     m), and whether the camera position error stayed within the bound (plus ``tolerance_m``, the
-    integration's share) at every sample, with the largest ratio of the two."""
+    integration's share) at every sample, with the largest ratio of the two where the bound exceeds 1e-9 m."""
     kappa, bound = log["lever_arm_error"][LEVER_ARM_KAPPA][finite], log["lever_arm_error"][LEVER_ARM_BOUND][finite]
     error = position_error[finite]
     bounded = np.isfinite(bound)
+    positive = bounded & (bound > 1e-9)  # the ratio where the bound is not itself at the integrator's level
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 0.0
     return {
         "lever_arm_kappa_max": float(kappa.max()),
         "lever_arm_kappa_at_least_one_s": float(np.count_nonzero(kappa >= 1.0) * period),
         "lever_arm_error_bound_max_m": float(bound[bounded].max()) if bounded.any() else math.inf,
         "lever_arm_error_within_bound": bool(np.all(error[bounded] <= bound[bounded] + tolerance_m)),
-        "lever_arm_error_to_bound_max": float(np.max(error[bounded] / np.maximum(bound[bounded], 1e-300)))
-        if bounded.any() else math.inf,
+        "lever_arm_error_to_bound_max": float(np.max(error[positive] / bound[positive])) if positive.any() else 0.0,
     }
 
 

@@ -23,6 +23,7 @@ from ..models.camera_reference import FastCameraReference, camera_series
 from ..models.fixed_wing import fixed_wing_constants
 from ..models.lever_arm import SERIES_COEFFICIENTS, lever_arm_target
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
+from ..models.pilot_command import PIECE_PARAMETERS, piece_rates
 
 _ORDER = SERIES_COEFFICIENTS - 2
 """The body-axes series' order that gives the camera position to its sixth derivative."""
@@ -42,6 +43,7 @@ def LeverArmTarget_(T):
             - aircraft_control
             - wind_velocity
             - reference
+            - command_piece
             - camera_roll_target (only with the three-axis gimbal)
             output_ports:
             - reference
@@ -50,6 +52,9 @@ def LeverArmTarget_(T):
         - ``aircraft_state``, ``aircraft_control``, ``wind_velocity``: as
           :class:`ReferenceCameraExtractor`'s (the block expands the aircraft to
           the camera's sixth derivative itself).
+        - ``command_piece`` (24): :class:`PilotSchedule`'s current piece, whose
+          rate and acceleration drive the actuators in the series (the camera's
+          fifth and sixth derivatives read them); unconnected, the command is held.
         - ``reference`` (25, input): the camera reference the controller would
           track (the extractor's, or the three-axis planner's virtual camera).
         - ``camera_roll_target`` (2): the planner's ``[γ*, γ̇*]``.
@@ -86,12 +91,13 @@ def LeverArmTarget_(T):
             self.planner_rate = float(planner_rate)
             self.camera_offset_m = np.array(camera_offset_m, dtype=float).reshape(3)
             self._constants = fixed_wing_constants(self.params, self.actuators)
-            self._fast = (FastCameraReference(self._constants, self.camera_lever_arm_m, order=_ORDER)
-                          if T is float else None)
+            self._fast = (FastCameraReference(self._constants, self.camera_lever_arm_m, order=_ORDER,
+                                              command_rates=True) if T is float else None)
             self._state_port = self.DeclareVectorInputPort("aircraft_state", self._constants.state_size)
             self._control_port = self.DeclareVectorInputPort("aircraft_control", FIXED_WING_CONTROL_SIZE)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
             self._reference_port = self.DeclareVectorInputPort("reference", CAMERA_REFERENCE_SIZE)
+            self._piece_port = self.DeclareVectorInputPort("command_piece", FIXED_WING_CONTROL_SIZE * PIECE_PARAMETERS)
             self._roll_port = (self.DeclareVectorInputPort("camera_roll_target", CAMERA_ROLL_TARGET_SIZE)
                                if self.planner_rate > 0.0 else None)
             self._cache = self.DeclareCacheEntry(
@@ -123,6 +129,10 @@ def LeverArmTarget_(T):
             """Returns the ``reference`` input port."""
             return self._reference_port
 
+        def get_command_piece_input_port(self):
+            """Returns the ``command_piece`` input port."""
+            return self._piece_port
+
         def get_camera_roll_target_input_port(self):
             """Returns the ``camera_roll_target`` input port (three-axis gimbal only)."""
             return self._roll_port
@@ -141,10 +151,14 @@ def LeverArmTarget_(T):
         def _target(self, context):
             x_A, control, wind = (self._state_port.Eval(context), self._control_port.Eval(context),
                                   self._wind_port.Eval(context))
+            rates = None
+            if self.actuators and self._piece_port.HasValue(context):
+                piece = self._piece_port.Eval(context).reshape(FIXED_WING_CONTROL_SIZE, PIECE_PARAMETERS)
+                rates = piece_rates(piece, context.get_time())
             if self._fast is not None:
-                P, R = self._fast.series(x_A, control, wind)
+                P, R = self._fast.series(x_A, control, wind, rates)
             else:
-                P, R = camera_series(x_A, control, wind, self._constants, self.camera_lever_arm_m, _ORDER)
+                P, R = camera_series(x_A, control, wind, self._constants, self.camera_lever_arm_m, _ORDER, rates)
             roll = (self._roll_port.Eval(context)[CAMERA_ROLL_TARGET_ANGLE] if self._roll_port is not None
                     else None)
             return lever_arm_target(P, R, self.gimbal_lever_arm_m, self.gravity_m_s2, self.heading_sign, roll,

@@ -17,9 +17,12 @@ def PilotSchedule_(T):
             name: PilotSchedule
             output_ports:
             - aircraft_control
+            - command_piece
 
         ``aircraft_control`` (4): ``[F (N), δa, δe, δr (rad)]`` at the context's
-        time, from the current piece's parameters. Those are a discrete state,
+        time, from the current piece's parameters; ``command_piece`` (4 × 6, row-major) those
+        parameters (:data:`~fwemu_drake.models.pilot_command.PIECE_PARAMETERS` per input), from which a
+        block can take the command's derivatives. The parameters are a discrete state,
         replaced exactly at each break by a timed update: the simulator stops at
         every break, and every integrator stage up to it reads the piece before
         it (a step's old value, a ramp's end), so the flight is integrated to the
@@ -61,6 +64,9 @@ def PilotSchedule_(T):
             self._output_port = self.DeclareVectorOutputPort(
                 "aircraft_control", FIXED_WING_CONTROL_SIZE, calc,
                 prerequisites_of_calc={self.time_ticket(), ticket})
+            self._piece_port = self.DeclareVectorOutputPort(
+                "command_piece", size, lambda context, output: output.SetFromVector(piece(context)),
+                prerequisites_of_calc={ticket})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.command, converter=converter)
@@ -68,6 +74,10 @@ def PilotSchedule_(T):
         def get_aircraft_control_output_port(self):
             """Returns the ``aircraft_control`` output port."""
             return self._output_port
+
+        def get_command_piece_output_port(self):
+            """Returns the ``command_piece`` output port."""
+            return self._piece_port
 
         def _updater(self, k: int):
             values = self.command.parameters[k].reshape(-1)

@@ -1,0 +1,67 @@
+"""The capability table for docs/manoeuvres.md: every scenario in scenarios/manoeuvres, in python mode, with
+the two-axis and the three-axis gimbal, with the gimbal's pivot at the centre of mass (t_G = 0) and at
+t_G = [0.1, 0, −0.15] m (the lever arm's feedforward target).
+
+Prints a Markdown table: per manoeuvre, gimbal and lever arm, the status (completed, or the stop's reason
+and time), the camera position and attitude errors (max), the lever arm's κ (max) and error bound (max),
+the thrust-to-weight range, the gimbal's joint ranges, the smallest margin to the lock (90° − max |φ_G|),
+and the largest tilt and body rate. Timing-free: the numbers do not depend on the machine.
+
+Run: ``python benchmarks/capability_table.py``.
+"""
+
+from pathlib import Path
+
+from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.simulate import simulate
+from fwemu_drake.scenario import load_scenario
+
+MANOEUVRES = Path(__file__).resolve().parents[1] / "scenarios" / "manoeuvres"
+LEVER_ARMS = ([0.0, 0.0, 0.0], [0.1, 0.0, -0.15])
+"""The gimbal pivot's offsets from the centre of mass compared (m, body)."""
+
+
+def run(path: Path, gimbal: str, lever: list[float]) -> tuple[str, dict]:
+    """``(status, metrics)`` of the scenario with ``gimbal`` and the pivot at ``lever``."""
+    overrides = ["simulation_mode: python", f"multicopter: {{gimbal: {gimbal}, camera_lever_arm_m: {lever}}}"]
+    try:
+        return "completed", simulate(load_scenario(path, overrides=overrides)).metrics
+    except SimulationStopped as stop:
+        reason = str(stop).split(" reached ")[0].split(" fell to ")[0]
+        return f"stopped at {stop.time_s:.3f} s: {reason}", stop.result.metrics
+
+
+def _range(values: list[float] | None) -> str:
+    return f"{values[0]:.0f}…{values[1]:.0f}" if values else "—"
+
+
+def row(name: str, gimbal: str, lever: list[float], status: str, m: dict) -> str:
+    """One table row."""
+    lever_text = "0" if not any(lever) else f"[{', '.join(f'{v:g}' for v in lever)}]"
+    kappa = f"{m['lever_arm_kappa_max']:.3f}" if "lever_arm_kappa_max" in m else "—"
+    bound = m.get("lever_arm_error_bound_max_m")
+    bound_text = "—" if "lever_arm_kappa_max" not in m else ("∞" if bound is None else f"{bound:.1e}")
+    joints = f"{_range(m['gimbal_roll_range_deg'])} / {_range(m['gimbal_pitch_range_deg'])}"
+    if gimbal == "three_axis":
+        joints += f" / {_range(m.get('gimbal_camera_roll_range_deg'))}"
+    return (f"| `{name}` | {gimbal.replace('_', '-')} | {lever_text} | {status} | "
+            f"{m['camera_position_error_max_m']:.1e} | {m['camera_attitude_error_max_deg']:.1e} | {kappa} | "
+            f"{bound_text} | {m['thrust_to_weight_min']:.2f}–{m['thrust_to_weight_max']:.2f} | {joints} | "
+            f"{m['gimbal_lock_margin_min_deg']:.1f} | {m['multicopter_tilt_max_deg']:.0f} | "
+            f"{m['multicopter_body_rate_max_deg_s']:.0f} |")
+
+
+def main() -> None:
+    print("| manoeuvre | gimbal | t_G (m) | status | camera position error max (m) | attitude error max (deg) | "
+          "κ max | error bound max (m) | T/W | joints φ / θ (/ γ) (deg) | lock margin min (deg) | tilt max (deg) | "
+          "body rate max (deg/s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for path in sorted(MANOEUVRES.glob("*.yaml")):
+        for gimbal in ("two_axis", "three_axis"):
+            for lever in LEVER_ARMS:
+                status, metrics = run(path, gimbal, lever)
+                print(row(path.stem, gimbal, lever, status, metrics), flush=True)
+
+
+if __name__ == "__main__":
+    main()
