@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import LOOP, SCENARIOS
+from fwemu_drake.run.outputs import trajectory_columns, trajectory_table
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
 from fwemu_drake.run.results import SimulationStopped
@@ -120,6 +121,30 @@ def test_actuation_figure_shows_limits_and_the_gimbal(figures, short_loop):
     assert [t.get_text() for t in rates.get_legend().get_texts()] == ["φ̇_G", "θ̇_G"]
     np.testing.assert_allclose(angles.lines[1].get_ydata(), np.degrees(short_loop.log["multicopter_state"][14]),
                                rtol=1e-12)
+
+
+def test_the_three_axis_gimbal_and_the_lever_arm_bound_are_drawn():
+    """A short three-axis run with a lever arm: the camera roll and its rate in the actuation figure, the
+    lever arm's error bound beside the position error, and both in trajectory.csv's columns."""
+    result = simulate(load_scenario(LOOP, overrides=["duration_s: 0.5", "multicopter: {gimbal: three_axis, "
+                                                     "camera_lever_arm_m: [0.1, 0.0, -0.15]}"]))
+    made = run_figures(result.log, result.resolved.multicopter)
+    _, _, angles, rates = made["actuation.png"].axes
+    assert [t.get_text() for t in angles.get_legend().get_texts()] == [
+        "roll φ_G", "pitch θ_G", "camera roll γ_G", "roll singularity ±90°"]
+    assert [t.get_text() for t in rates.get_legend().get_texts()] == ["φ̇_G", "θ̇_G", "γ̇_G"]
+    position = made["errors.png"].axes[0]
+    assert [t.get_text() for t in position.get_legend().get_texts()] == ["camera position error",
+                                                                       "lever arm error bound"]
+    np.testing.assert_allclose(position.lines[1].get_ydata(),
+                               np.maximum(result.log["lever_arm_error"][1], 1e-16), rtol=1e-12)
+    for figure in made.values():
+        plt.close(figure)
+    columns = trajectory_columns("three_axis", True)
+    table = trajectory_table(result.log, gimbal="three_axis")
+    assert table.shape[1] == len(columns) and columns[-2:] == ["lever_arm_kappa", "lever_arm_error_bound_m"]
+    np.testing.assert_allclose(table[:, columns.index("camera_roll")], result.log["multicopter_state"][15],
+                               rtol=1e-12, atol=1e-15)
 
 
 def test_plot_functions_draw_into_given_axes(short_loop):

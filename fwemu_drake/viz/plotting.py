@@ -30,6 +30,7 @@ from ..layouts import (
     GIMBAL_RATE_PITCH,
     GIMBAL_RATE_ROLL,
     GIMBAL_ROLL,
+    LEVER_ARM_BOUND,
     POSITION,
     QUATERNION,
     REF_POSITION,
@@ -173,13 +174,17 @@ def plot_tracking(log, axes=None, attitude: str = "axes", stop: tuple[str, float
 
 
 def plot_errors(log, axes=None, stop: tuple[str, float] | None = None) -> Figure:
-    """Camera position error (m) and attitude error (deg) on log scales; ``stop`` as :func:`plot_tracking`."""
+    """Camera position error (m), with the lever arm's error bound when the run has one, and attitude error
+    (deg) on log scales; ``stop`` as :func:`plot_tracking`."""
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
     fig = axes[0].figure
     floor = 1e-16
     axes[0].semilogy(log.t, np.maximum(log.camera_position_error_m(), floor), color=CAMERA,
                      label="camera position error")
+    if "lever_arm_error" in log.signals:  # the lever arm feedforward's bound on that error
+        axes[0].semilogy(log.t, np.maximum(log["lever_arm_error"][LEVER_ARM_BOUND], floor), color="k", ls="--",
+                         lw=1, label="lever arm error bound")
     axes[0].set_ylabel("|p_MC − p_AC| (m)")
     axes[1].semilogy(log.t, np.maximum(log.camera_attitude_error_deg(), floor), color=CAMERA,
                      label="camera attitude error")
