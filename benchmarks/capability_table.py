@@ -3,7 +3,8 @@ the two-axis and the three-axis gimbal, with the gimbal's pivot at the centre of
 t_G = [0.1, 0, −0.15] m (the lever arm's feedforward target).
 
 Prints a Markdown table: per manoeuvre, gimbal and lever arm, the status (completed, or the stop's reason
-and time), the camera position and attitude errors (max), the lever arm's κ (max) and error bound (max),
+and time), the camera position and attitude errors (max), the lever arm's κ (max) and error bound (max)
+with whether the error stayed within it at every sample and its largest value where κ ≤ 0.3,
 the thrust-to-weight range, the gimbal's joint ranges, the smallest margin to the lock (90° − max |φ_G|),
 and the largest tilt and body rate. Timing-free: the numbers do not depend on the machine.
 
@@ -12,6 +13,7 @@ Run: ``python benchmarks/capability_table.py``.
 
 from pathlib import Path
 
+from fwemu_drake.layouts import LEVER_ARM_KAPPA
 from fwemu_drake.run.results import SimulationStopped
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
@@ -22,13 +24,20 @@ LEVER_ARMS = ([0.0, 0.0, 0.0], [0.1, 0.0, -0.15])
 
 
 def run(path: Path, gimbal: str, lever: list[float]) -> tuple[str, dict]:
-    """``(status, metrics)`` of the scenario with ``gimbal`` and the pivot at ``lever``."""
+    """``(status, metrics)`` of the scenario with ``gimbal`` and the pivot at ``lever``; with a lever arm the
+    metrics gain ``error_where_kappa_small_max_m``, the largest camera position error where κ ≤ 0.3."""
     overrides = ["simulation_mode: python", f"multicopter: {{gimbal: {gimbal}, camera_lever_arm_m: {lever}}}"]
     try:
-        return "completed", simulate(load_scenario(path, overrides=overrides)).metrics
+        result, status = simulate(load_scenario(path, overrides=overrides)), "completed"
     except SimulationStopped as stop:
         reason = str(stop).split(" reached ")[0].split(" fell to ")[0]
-        return f"stopped at {stop.time_s:.3f} s: {reason}", stop.result.metrics
+        result, status = stop.result, f"stopped at {stop.time_s:.3f} s: {reason}"
+    metrics = dict(result.metrics)
+    if "lever_arm_error" in result.log.signals:
+        small = result.log["lever_arm_error"][LEVER_ARM_KAPPA] <= 0.3
+        error = result.log.camera_position_error_m()
+        metrics["error_where_kappa_small_max_m"] = float(error[small].max()) if small.any() else 0.0
+    return status, metrics
 
 
 def _range(values: list[float] | None) -> str:
@@ -41,6 +50,9 @@ def row(name: str, gimbal: str, lever: list[float], status: str, m: dict) -> str
     kappa = f"{m['lever_arm_kappa_max']:.3f}" if "lever_arm_kappa_max" in m else "—"
     bound = m.get("lever_arm_error_bound_max_m")
     bound_text = "—" if "lever_arm_kappa_max" not in m else ("∞" if bound is None else f"{bound:.1e}")
+    if "lever_arm_kappa_max" in m:
+        bound_text += (f" ({'within' if m['lever_arm_error_within_bound'] else 'EXCEEDED'}; "
+                       f"κ ≤ 0.3: {m['error_where_kappa_small_max_m']:.1e})")
     joints = f"{_range(m['gimbal_roll_range_deg'])} / {_range(m['gimbal_pitch_range_deg'])}"
     if gimbal == "three_axis":
         joints += f" / {_range(m.get('gimbal_camera_roll_range_deg'))}"
@@ -53,7 +65,7 @@ def row(name: str, gimbal: str, lever: list[float], status: str, m: dict) -> str
 
 def main() -> None:
     print("| manoeuvre | gimbal | t_G (m) | status | camera position error max (m) | attitude error max (deg) | "
-          "κ max | error bound max (m) | T/W | joints φ / θ (/ γ) (deg) | lock margin min (deg) | tilt max (deg) | "
+          "κ max | error bound max (m) (error against it; error max where κ ≤ 0.3) | T/W | joints φ / θ (/ γ) (deg) | lock margin min (deg) | tilt max (deg) | "
           "body rate max (deg/s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for path in sorted(MANOEUVRES.glob("*.yaml")):

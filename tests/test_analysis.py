@@ -169,6 +169,18 @@ def test_fwemu_analyse_command(tmp_path):
     assert result["three_axis_decoupling_rank"] == 7
     assert result["three_axis_decoupling_determinant_max_relative_error"] < 1e-10
     assert result["paper_three_axis_remark"].startswith("refuted as stated")
+    assert result["linearised_gimbal"] == "two_axis"
+
+
+def test_fwemu_analyse_a_three_axis_scenario(tmp_path):
+    """A three-axis scenario is analysed (its linearisations of the two-axis closed loop, said so)."""
+    out = tmp_path / "analysis.json"
+    run = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "analyse", "--set", "multicopter: {gimbal: three_axis}",
+                          "--json", str(out)], capture_output=True, text=True, cwd=ROOT)
+    assert run.returncode == 0, run.stderr
+    result = json.loads(out.read_text())
+    assert result["linearised_gimbal"] == "two_axis" and "not linearised" in result["linearised_gimbal_why"]
+    assert result["three_axis_relative_degree"] == [4, 4, 4, 2, 1, 1, 1]
 
 
 @pytest.mark.parametrize("mode", ["python", "fast"])

@@ -49,7 +49,7 @@ def test_the_series_reads_the_commands_rate_and_acceleration_as_the_generic_jets
     x_A = resolved.aircraft_initial_state + 0.01 * rng.normal(size=21)
     control, rates = resolved.pilot_input_at(0.0), (np.array([300.0, 1.0, -0.5, 0.3]), np.array([-900.0, 4.0, 2.0, -1.0]))
     fast = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m, order=5,
-                               command_rates=True)
+                               command_derivatives=2)
     P, R = fast.series(x_A, control, resolved.wind_W, rates)
     P_generic, R_generic = camera_series(x_A, control, resolved.wind_W, resolved.aircraft_constants,
                                          resolved.aircraft_camera_lever_arm_m, 5, rates)
@@ -139,3 +139,20 @@ def test_the_three_axis_gimbal_with_both_offsets_stays_within_the_bound():
         "gimbal: three_axis}", "duration_s: 6.0"])).metrics
     assert metrics["lever_arm_error_within_bound"] is True
     assert metrics["camera_position_error_max_m"] <= 1e-2
+
+
+@pytest.mark.slow
+def test_a_refinement_pass_contracts_the_error_where_the_flight_is_smooth():
+    """One fixed-point pass through the loop: after the start's transient (from 1 s on) the camera error
+    falls more than tenfold (about by κ ≈ 1e-3 there), and stays within its own bound."""
+    runs = {passes: simulate(load_scenario(LOOP, overrides=[
+        f"multicopter: {{camera_lever_arm_m: {LEVER}, lever_arm_refinement_passes: {passes}}}", "duration_s: 6.0"]))
+        for passes in (0, 1)}
+    errors = {passes: run.log.camera_position_error_m()[run.log.t >= 1.0].max() for passes, run in runs.items()}
+    assert errors[1] < 0.1 * errors[0]
+    assert runs[1].metrics["lever_arm_error_within_bound"] is True
+
+
+def test_the_refinement_passes_are_checked_by_name():
+    with pytest.raises(ParameterError, match="'multicopter.lever_arm_refinement_passes' must be an integer from 0"):
+        load_scenario(LOOP, overrides=["multicopter: {lever_arm_refinement_passes: 5}"])

@@ -1,11 +1,12 @@
 """Everything at once, for ``fwemu analyse``: :func:`analyse` and :func:`format_report`."""
 
+import dataclasses
 import time
 
 import numpy as np
 
 from ..layouts import EXTENDED_MULTICOPTER, GIMBAL_PITCH, GIMBAL_ROLL
-from ..scenario.resolve import ResolvedScenario
+from ..scenario.resolve import ResolvedScenario, resolve
 from .linearisation import (
     brunovsky_check,
     brunovsky_check_at_reference,
@@ -63,10 +64,14 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
     roll_samples = [x[GIMBAL_ROLL] for x, _ in states]
     camera_ranks = [int(np.linalg.matrix_rank(camera_output_map(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))) for x, _ in states]
     camera_rank_singular = int(np.linalg.matrix_rank(camera_output_map(np.pi / 2, 0.3)))
-    brunovsky = [brunovsky_check_at_reference(resolved, hover_reference(), "hover"),
-                 brunovsky_check(resolved, t_linear)]
-    controllability = [controllability_analysis(resolved, hover_reference(), "hover"),
-                       controllability_analysis(resolved, scenario_reference(resolved, 0.0),
+    linearised = resolved
+    if resolved.gimbal == "three_axis":  # the linearisations are of the two-axis closed loop
+        linearised = resolve(dataclasses.replace(resolved.scenario, multicopter=dataclasses.replace(
+            resolved.scenario.multicopter, gimbal="two_axis")))
+    brunovsky = [brunovsky_check_at_reference(linearised, hover_reference(), "hover"),
+                 brunovsky_check(linearised, t_linear)]
+    controllability = [controllability_analysis(linearised, hover_reference(), "hover"),
+                       controllability_analysis(linearised, scenario_reference(linearised, 0.0),
                                                 f"{resolved.scenario.name} at t = 0 s")]
     result = {
         "scenario": resolved.scenario.name,
@@ -117,6 +122,10 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
         "camera_output_map_rank": int(min(camera_ranks)),
         "camera_output_map_rank_at_cos_phi_zero": camera_rank_singular,
         "gimbal_roll_samples_deg": [float(np.degrees(min(roll_samples))), float(np.degrees(max(roll_samples)))],
+        "linearised_gimbal": linearised.gimbal,
+        "linearised_gimbal_why": ("the scenario's" if linearised is resolved else
+                                  "the three-axis closed loop is not linearised here; its relative degrees and "
+                                  "decoupling above are symbolic"),
         "brunovsky_check_passed": bool(all(b.passed for b in brunovsky)),
         "brunovsky": {b.point: {"passed": b.passed, "max_deviation": b.max_deviation} for b in brunovsky},
         "controllability_rank": int(min(c.controllability_rank for c in controllability)),
@@ -162,6 +171,7 @@ def format_report(result: dict) -> str:
         ("rotational map det", f"{result['rotational_map_determinant']} (paper: {result['paper_rotational_map_determinant']})"),
         ("camera output map J rank", f"{result['camera_output_map_rank']} (at cos φ_G = 0: "
                                      f"{result['camera_output_map_rank_at_cos_phi_zero']})"),
+        ("linearised with", f"{result['linearised_gimbal']} gimbal ({result['linearised_gimbal_why']})"),
         ("Brunovsky form", ", ".join(f"{k}: {ok(v['passed'])} (max dev {v['max_deviation']:.1e})"
                                      for k, v in result["brunovsky"].items())),
         ("controllability rank", ", ".join(f"{k}: {v['rank']} of {v['minimal_dimension']} (PBH {v['pbh_rank_min']};"

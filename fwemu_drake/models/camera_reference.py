@@ -103,11 +103,12 @@ def camera_series(x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray, cons
                   command_derivatives: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The camera position's derivatives to ``order + 1`` and ``R_WA``'s Taylor coefficients to ``order + 1``,
     as :meth:`FastCameraReference.series`: the command held, or moving with ``command_derivatives =
-    (u̇_cmd, ü_cmd)`` (its series to the second order). Scalar-generic (float, AutoDiffXd)."""
-    if command_derivatives is not None:
-        rate, acceleration = command_derivatives
-        control = jets_from_coefficients([[control[i], rate[i], acceleration[i] * 0.5]
-                                          + [0.0 * control[i]] * (order - 1) for i in range(len(control))])
+    (u̇_cmd, ü_cmd, …)`` (its series to that order). Scalar-generic (float, AutoDiffXd)."""
+    if command_derivatives is not None and len(command_derivatives):
+        count = len(command_derivatives)
+        control = jets_from_coefficients(
+            [[control[i]] + [command_derivatives[k][i] * (1.0 / math.factorial(k + 1)) for k in range(count)]
+             + [0.0 * control[i]] * max(0, order + 1 - count) for i in range(len(control))])
     x = np.array(x_A, copy=True)
     q = x[FW_QUATERNION]
     x[FW_QUATERNION] = q * (1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
@@ -132,15 +133,15 @@ def _rotation_rows(w: float, x: float, y: float, z: float) -> list[list[float]]:
 
 
 def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER,
-                       command_rates: bool = False) -> FlowExpander:
+                       command_derivatives: int = 0) -> FlowExpander:
     """The generated Taylor code of :func:`~fwemu_drake.models.fixed_wing.body_axes_flow` (to ``order``,
     default :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra
     results.
 
-    With ``command_rates`` (actuated aircraft only) the command is no parameter but three more state
-    groups after ``z``, the command and its first two derivatives (4 each; the second held), which
-    drive the actuators: the series is then exact to the orders that read the command's rate and
-    acceleration (the camera position's fifth and sixth derivatives).
+    With ``command_derivatives = m > 0`` (actuated aircraft only) the command is no parameter but
+    ``m + 1`` more state groups after ``z``, the command and its first ``m`` derivatives (4 each; the
+    last held), which drive the actuators: the series is then exact to the orders that read the
+    command's derivatives up to the ``m``-th (the camera position's derivative ``m + 4``).
 
     Generating it costs ~10 ms; the code depends only on the aircraft's constants, so it is generated
     once per distinct set of constants in a process."""
@@ -149,8 +150,8 @@ def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER,
         if constants.actuated else ()
     key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
            constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
-           constants.gravity_W.tobytes(), actuators, order, command_rates)
-    return _generated(key, lambda: _generate_expander(constants, order, command_rates))
+           constants.gravity_W.tobytes(), actuators, order, command_derivatives)
+    return _generated(key, lambda: _generate_expander(constants, order, command_derivatives))
 
 
 _GENERATED: "collections.OrderedDict[tuple, FlowExpander]" = collections.OrderedDict()
@@ -171,22 +172,22 @@ def _generated(key: tuple, generate: Callable[[], FlowExpander]) -> FlowExpander
     return _GENERATED[key]
 
 
-def _generate_expander(constants: FixedWingConstants, order: int, command_rates: bool = False) -> FlowExpander:
-    size, n = constants.body_axes_size, FIXED_WING_CONTROL_SIZE
+def _generate_expander(constants: FixedWingConstants, order: int, command_derivatives: int = 0) -> FlowExpander:
+    size, n, m = constants.body_axes_size, FIXED_WING_CONTROL_SIZE, command_derivatives
 
     def flow(z: np.ndarray, command: np.ndarray):
-        if command_rates:  # the command and its two derivatives follow the body-axes state
-            command, rate, acceleration = z[size:size + n], z[size + n:size + 2 * n], z[size + 2 * n:size + 3 * n]
-            z = z[:size]
+        if m:  # the command and its derivatives follow the body-axes state, each the rate of the one before
+            chain = [z[size + k * n:size + (k + 1) * n] for k in range(m + 1)]
+            command, z = chain[0], z[:size]
         control = z[BODY_ACTUATOR_POSITION] if constants.actuated else command
         force, moment = aerodynamic_force_moment(z[BODY_VELOCITY] - z[BODY_WIND], z[BODY_ANGULAR_VELOCITY], control,
                                                  constants.tables)
         rates = body_axes_flow(z, command, constants)
-        if command_rates:
-            rates = np.concatenate([rates, rate, acceleration, 0.0 * acceleration])
+        if m:
+            rates = np.concatenate([rates, *chain[1:], 0.0 * chain[m]])
         return rates, np.concatenate([force, moment])
 
-    return trace_flow(flow, size + (3 * n if command_rates else 0), n, order)
+    return trace_flow(flow, size + (m + 1) * n if m else size, n, order)
 
 
 def camera_velocity_series(camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER) -> FlowExpander:
@@ -236,7 +237,7 @@ class FastCameraReference:
     """
 
     def __init__(self, constants: FixedWingConstants, camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER,
-                 command_rates: bool = False):
+                 command_derivatives: int = 0):
         """Generates the aircraft's Taylor code.
 
         Args:
@@ -244,17 +245,17 @@ class FastCameraReference:
             camera_lever_arm_A: ``t_AC``, camera position in the aircraft body (m).
             order: the body-axes series' order: the camera position's derivatives reach ``order + 1``
                 (:meth:`series`; ``v_MC`` needs the default, :data:`TAYLOR_ORDER`).
-            command_rates: (actuated aircraft) :meth:`series` takes the command's first two derivatives,
-                which the camera's fifth and sixth derivatives read (:func:`body_axes_expander`).
+            command_derivatives: (actuated aircraft) how many of the command's derivatives :meth:`series`
+                takes (the camera's derivative ``k + 4`` reads the ``k``-th; :func:`body_axes_expander`).
         """
         self.order = order
-        self.command_rates = bool(command_rates and constants.actuated)
+        self.command_derivatives = int(command_derivatives) if constants.actuated else 0
         self.constants = constants
         self.lever = np.asarray(camera_lever_arm_A, dtype=float).reshape(3)
         self.gravity_W = constants.gravity_W
         self._gravity = float(constants.gravity_W[2])
         self._lever = self.lever.tolist()
-        self.expander = body_axes_expander(constants, order, self.command_rates)
+        self.expander = body_axes_expander(constants, order, self.command_derivatives)
         self._camera = camera_velocity_series(self.lever, order)
 
     def loads(self, v_rel_A: np.ndarray, w_A: np.ndarray, control: np.ndarray) -> np.ndarray:
@@ -305,10 +306,12 @@ class FastCameraReference:
               + [R[0][i] * wind[0] + R[1][i] * wind[1] + R[2][i] * wind[2] for i in range(3)])
         if self.constants.actuated:
             z0 += x[FW_ACTUATOR_POSITION] + x[FW_ACTUATOR_RATE]
-        if self.command_rates:
-            rate, acceleration = command_derivatives if command_derivatives is not None else (np.zeros(4),) * 2
-            z0 += (np.asarray(control, dtype=float).tolist() + np.asarray(rate, dtype=float).tolist()
-                   + np.asarray(acceleration, dtype=float).tolist())
+        if self.command_derivatives:
+            given = list(command_derivatives) if command_derivatives is not None else []
+            given += [np.zeros(FIXED_WING_CONTROL_SIZE)] * (self.command_derivatives - len(given))
+            z0 += np.asarray(control, dtype=float).tolist()
+            for derivative in given[:self.command_derivatives]:
+                z0 += np.asarray(derivative, dtype=float).tolist()
         series, _ = self.expander.expand(z0, np.asarray(control, dtype=float).tolist())
         v, w = series[BODY_VELOCITY], series[BODY_ANGULAR_VELOCITY]
         _, derivatives = self._camera.expand((), [c for row in v for c in row] + [c for row in w for c in row]
@@ -318,8 +321,8 @@ class FastCameraReference:
     def series(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
                command_derivatives: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The camera's position derivatives and the attitude's Taylor coefficients at one point, to the
-        expander's order: the command held, as in :meth:`__call__`, or with ``command_rates`` moving with
-        ``command_derivatives = (u̇_cmd, ü_cmd)`` (4 each; zero when None).
+        expander's order: the command held, as in :meth:`__call__`, or moving with ``command_derivatives =
+        (u̇_cmd, ü_cmd, …)`` (4 each; missing ones zero) when built with ``command_derivatives``.
 
         Returns:
             ``(P, R)``: ``P`` (order + 2, 3), ``p_AC`` and its derivatives to ``order + 1`` (m, m/s, …,

@@ -21,9 +21,10 @@ not ``f̂``: the attitude differs from ``R_ref`` by the tilt
 ``θ3 ≤ asin κ``, ``κ = |Δa|/|f|``, and the heading by ``θ1 ≤ θ3/|cos φ|``
 (``|d2 × b3| = |cos φ|``, the gimbal roll's cosine). The camera's position
 error is therefore at most ``(|t_x| + |t_y|)(θ3 + θ1) + |t_z| θ3``, the bound
-reported (``docs/model.md``). The plain feedforward is used (no fixed-point
-refinement, which would contract by ``κ`` per pass and need two more
-derivatives per pass); the bound holds while ``κ < 1``.
+reported (``docs/model.md``). Fixed-point refinement (``passes``) takes
+``R_ref`` from the path ``p_M*`` of the pass before: each pass contracts the
+tilt by ``κ`` and needs two more derivatives of the reference; the bound then
+reads the tilt the last pass leaves. It holds while ``κ < 1``.
 """
 
 import math
@@ -36,7 +37,9 @@ from ..numerics.rotation import cross
 TARGET_DERIVATIVES = 5
 """``p_M*`` and its first four derivatives."""
 SERIES_COEFFICIENTS = 7
-"""Taylor coefficients of the camera position the target needs (to its sixth derivative)."""
+"""Taylor coefficients of the camera position the plain target needs (to its sixth derivative; two more
+per refinement pass)."""
+
 
 
 def _dot(a, b):
@@ -61,15 +64,38 @@ def planned_camera_roll_jet(roll: object, f_hat: np.ndarray, R_WA: np.ndarray, g
     return gamma
 
 
+def series_order(passes: int) -> int:
+    """The body-axes series' order the target needs with ``passes`` refinement passes: ``p_AC`` to its
+    derivative ``6 + 2 passes``."""
+    return SERIES_COEFFICIENTS - 2 + 2 * passes
+
+
+def command_derivative_count(passes: int) -> int:
+    """How many of the pilot command's derivatives the target reads with ``passes`` refinement passes (with
+    second-order actuators the camera's derivative ``k + 4`` reads the command's ``k``-th)."""
+    return series_order(passes) + 1 - 4
+
+
+def _attitude_offset(f: np.ndarray, d2: np.ndarray, heading_sign: float, t: np.ndarray) -> tuple:
+    """``(R t_G, |f|, d2 × b3)`` as jets for the attitude with ``b3 = f̂`` and ``b1 = ± unit(d2 × b3)``."""
+    f_norm = np.sqrt(_dot(f, f))
+    b3 = np.array([f[0] / f_norm, f[1] / f_norm, f[2] / f_norm])
+    normal = cross(d2, b3)
+    b1 = _normalised(normal) * heading_sign
+    b2 = cross(b3, b1)
+    return b1 * t[0] + b2 * t[1] + b3 * t[2], f_norm, normal
+
+
 def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np.ndarray, lever_arm_M: np.ndarray,
                      gravity_m_s2: float, heading_sign: float, camera_roll: object | None = None,
-                     planner_rate: float = 0.0, camera_offset_C: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, object, object]:
+                     planner_rate: float = 0.0, camera_offset_C: np.ndarray | None = None,
+                     passes: int = 0) -> tuple[np.ndarray, object, object]:
     """The feedforward target ``p_M*`` with its derivatives, ``κ`` and the camera error bound. Scalar-generic.
 
     Args:
-        position_derivatives: ``p_AC`` and its derivatives to the sixth ((7, 3), m … m/s⁶, W).
-        rotation_coefficients: the Taylor coefficients ``R_k`` of ``R_WA(t)``, k = 0 … 4 or more ((≥5, 3, 3)).
+        position_derivatives: ``p_AC`` and its derivatives to ``6 + 2 passes`` ((7 + 2 passes, 3), W).
+        rotation_coefficients: the Taylor coefficients ``R_k`` of ``R_WA(t)``, at least ``5 + 2 passes``
+            ((·, 3, 3); to ``6 + 2 passes`` with ``camera_offset_C``).
         lever_arm_M: ``t_G`` (m, body).
         gravity_m_s2: ``g`` (m/s²).
         heading_sign: the branch of ``b1`` (±1): the sign of ``(d2 × b3)·b1`` at the start.
@@ -77,41 +103,49 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
             virtual camera's y axis.
         planner_rate: the planner's ``k`` (1/s), with ``camera_roll``.
         camera_offset_C: ``t_C``, the camera's optical centre from the gimbal's pivot in camera axes (m):
-            the pivot then follows ``p_AC − R_WA t_C``, exactly (``R_WC = R_WA``); needs ``R_k`` to k = 6.
+            the pivot then follows ``p_AC − R_WA t_C``, exactly (``R_WC = R_WA``).
+        passes: fixed-point refinements of ``R_ref``: each takes the attitude of the path ``p_M*`` of
+            the pass before, contracts the error by ``κ`` and costs two derivatives.
 
     Returns:
         ``(derivatives, κ, bound)``: ``p_M*`` and its first four derivatives ((5, 3), W); ``κ =
-        |(R_ref t_G)¨|/|f|``; the bound on the camera position error (m; ``inf`` where ``κ ≥ 1``).
+        |(R_ref t_G)¨|/|f|`` of the first pass; the bound on the camera position error (m; ``inf``
+        where ``κ ≥ 1``, where the bound and the refinement fail).
     """
-    n = TARGET_DERIVATIVES
+    n = TARGET_DERIVATIVES + 2 * passes
     P = np.asarray(position_derivatives)
     factorial = [math.factorial(k) for k in range(n + 2)]
     if camera_offset_C is not None and np.any(camera_offset_C):
         offset_C = np.asarray(camera_offset_C, dtype=float)
         P = np.array([[P[k][i] - factorial[k] * _dot(rotation_coefficients[k][i], offset_C) for i in range(3)]
                       for k in range(n + 2)])
-    f = np.array([Jet([P[k + 2][i] * (1.0 / factorial[k]) for k in range(n)]) for i in range(3)])
-    f[2] = f[2] + gravity_m_s2
+    f0 = np.array([Jet([P[k + 2][i] * (1.0 / factorial[k]) for k in range(n)]) for i in range(3)])
+    f0[2] = f0[2] + gravity_m_s2
     R = np.array([[Jet([rotation_coefficients[k][a][b] for k in range(n)]) for b in range(3)] for a in range(3)])
-    f_norm = np.sqrt(_dot(f, f))
-    b3 = np.array([f[0] / f_norm, f[1] / f_norm, f[2] / f_norm])
     d2 = R[:, 1]
     if camera_roll is not None:
-        gamma = planned_camera_roll_jet(camera_roll, b3, R, planner_rate)
+        f0_norm = np.sqrt(_dot(f0, f0))
+        gamma = planned_camera_roll_jet(camera_roll, np.array([f0[i] / f0_norm for i in range(3)]), R, planner_rate)
         cos_gamma, sin_gamma = np.cos(gamma), np.sin(gamma)
         d2 = np.array([R[a][1] * cos_gamma - R[a][2] * sin_gamma for a in range(3)])
-    normal = cross(d2, b3)
-    b1 = _normalised(normal) * heading_sign
-    b2 = cross(b3, b1)
     t = np.asarray(lever_arm_M, dtype=float)
-    offset = b1 * t[0] + b2 * t[1] + b3 * t[2]  # R_ref t_G, as jets
-    derivatives = np.array([[P[k][i] - offset[i].c[k] * factorial[k] for i in range(3)] for k in range(n)])
-    lever_acceleration = [offset[i].c[2] * 2.0 for i in range(3)]
-    kappa = np.sqrt(_dot(lever_acceleration, lever_acceleration)) / f_norm.c[0]
+    offset, f_norm, normal = _attitude_offset(f0, d2, heading_sign, t)  # R_ref t_G, as jets
+    change = [offset[i].c[2] * 2.0 for i in range(3)]  # the acceleration the pass's own offset adds
+    kappa = np.sqrt(_dot(change, change)) / f_norm.c[0]
+    for _ in range(passes):
+        acceleration = [offset[i].time_derivative().time_derivative() for i in range(3)]
+        m = len(acceleration[0].c)
+        f = np.array([f0[i].truncated(m) - acceleration[i] for i in range(3)])
+        refined, f_norm, normal = _attitude_offset(f, np.array([d2[i].truncated(m) for i in range(3)]), heading_sign, t)
+        change = [(refined[i].c[2] - offset[i].c[2]) * 2.0 for i in range(3)]
+        offset = refined
+    derivatives = np.array([[P[k][i] - offset[i].c[k] * factorial[k] for i in range(3)]
+                            for k in range(TARGET_DERIVATIVES)])
+    residual = np.sqrt(_dot(change, change)) / f_norm.c[0]  # the tilt the last pass leaves, as a ratio
     cos_roll = np.sqrt(_dot([v.c[0] for v in normal], [v.c[0] for v in normal]))
-    if not kappa < 1.0:
+    if not (kappa < 1.0 and residual < 1.0):
         return derivatives, kappa, math.inf
-    tilt = np.arcsin(kappa)
+    tilt = np.arcsin(residual)
     heading = tilt / cos_roll
     bound = (abs(t[0]) + abs(t[1])) * (tilt + heading) + abs(t[2]) * tilt
     return derivatives, kappa, bound

@@ -133,15 +133,21 @@ def piece_value(parameters: np.ndarray, t: object) -> np.ndarray:
     return p[:, _VALUE] + p[:, _CHANGE] * shape
 
 
-def piece_rates(parameters: np.ndarray, t: object) -> tuple[np.ndarray, np.ndarray]:
-    """The command's first and second time derivatives (4 each; N/s, rad/s, N/s², rad/s²) within one piece at
-    time ``t`` (s), from its (4, :data:`PIECE_PARAMETERS`) parameters. Scalar-generic in ``t``."""
+def piece_derivatives(parameters: np.ndarray, t: object, count: int) -> list[np.ndarray]:
+    """The command's first ``count`` time derivatives (each 4; N/sᵏ, rad/sᵏ) within one piece at time ``t``
+    (s), from its (4, :data:`PIECE_PARAMETERS`) parameters. Scalar-generic in ``t``.
+
+    ``dᵏ/dtᵏ [w_lin s + w_cos (1 − cos π s)/2] = w_lin [k = 1]/T − (w_cos/2)(π/T)ᵏ cos(π s + k π/2)``
+    with ``T`` the transition's span, times ``b − a``.
+    """
     p = parameters
     s = (t - p[:, _START]) / p[:, _SPAN]
-    scale = p[:, _CHANGE] / p[:, _SPAN]
-    rate = scale * (p[:, _LINEAR] + p[:, _COSINE] * (0.5 * math.pi) * np.sin(math.pi * s))
-    acceleration = scale / p[:, _SPAN] * p[:, _COSINE] * (0.5 * math.pi * math.pi) * np.cos(math.pi * s)
-    return rate, acceleration
+    derivatives = []
+    for k in range(1, count + 1):
+        linear = p[:, _LINEAR] / p[:, _SPAN] if k == 1 else 0.0 * p[:, _LINEAR]
+        cosine = -0.5 * p[:, _COSINE] * (math.pi / p[:, _SPAN]) ** k * np.cos(math.pi * s + 0.5 * k * math.pi)
+        derivatives.append(p[:, _CHANGE] * (linear + cosine))
+    return derivatives
 
 
 def pilot_command(initial: np.ndarray, transitions: list[Transition], end_s: float) -> PilotCommand:

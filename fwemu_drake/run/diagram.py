@@ -135,7 +135,8 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         target = builder.AddNamedSystem("lever_arm_target", LeverArmTarget(
             resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators, resolved.multicopter_camera_lever_arm_m,
             resolved.multicopter.gravity_m_s2, resolved.start.heading_sign,
-            resolved.feedback.camera_roll_planner_rate if planner is not None else 0.0, resolved.camera_offset_C))
+            resolved.feedback.camera_roll_planner_rate if planner is not None else 0.0, resolved.camera_offset_C,
+            s.multicopter.lever_arm_refinement_passes))
     control = pilot.get_aircraft_control_output_port()
     builder.Connect(control, fixed_wing.get_control_input_port())
     builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())

@@ -116,6 +116,9 @@ def validate_scenario(scenario: Scenario) -> Scenario:
             scenario.simulation_mode == "fast" or scenario.multicopter.lever_arm_compensation != "feedforward"):
         raise ParameterError("'multicopter.camera_offset_in_camera_m' is compensated by the feedforward target only: "
                              "set 'simulation_mode: python' and 'multicopter.lever_arm_compensation: feedforward'")
+    passes = scenario.multicopter.lever_arm_refinement_passes
+    if isinstance(passes, bool) or not isinstance(passes, int) or not 0 <= passes <= 3:
+        raise ParameterError(f"'multicopter.lever_arm_refinement_passes' must be an integer from 0 to 3, got {passes!r}")
     if scenario.multicopter.lever_arm_compensation not in LEVER_ARM_COMPENSATIONS:
         raise ParameterError(f"'multicopter.lever_arm_compensation' must be one of {list(LEVER_ARM_COMPENSATIONS)}, "
                              f"got {scenario.multicopter.lever_arm_compensation!r}")

@@ -31,7 +31,7 @@ from ..models.params import (
     load_fixed_wing_params,
     load_multicopter_params,
 )
-from ..models.lever_arm import SERIES_COEFFICIENTS, heading_sign_at, lever_arm_target
+from ..models.lever_arm import heading_sign_at, lever_arm_target, series_order
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
 from ..models.redundancy import initial_camera_roll, virtual_reference
 from ..numerics.rotation import rotation_matrix_from_quaternion
@@ -95,7 +95,8 @@ class ResolvedScenario:
         start = start_on_reference(self.aircraft_constants, self.multicopter, self.aircraft_initial_state,
                                    self.pilot_input_at(0.0), self.wind_W, self.aircraft_camera_lever_arm_m,
                                    self.multicopter_camera_lever_arm_m, offset, self.gimbal, self.feedback,
-                                   self.lever_arm_feedforward, self.camera_offset_C)
+                                   self.lever_arm_feedforward, self.camera_offset_C,
+                                   self.scenario.multicopter.lever_arm_refinement_passes)
         return dataclasses.replace(self, scenario=scenario, start=start)
 
 
@@ -145,7 +146,7 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
                        u_A: np.ndarray, wind_W: np.ndarray, camera_lever_arm_A: np.ndarray,
                        camera_lever_arm_M: np.ndarray, offset_m: np.ndarray, gimbal: str = "two_axis",
                        feedback: FeedbackCoefficients | None = None, feedforward: bool = False,
-                       camera_offset_C: np.ndarray | None = None) -> InitialState:
+                       camera_offset_C: np.ndarray | None = None, passes: int = 0) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
     ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference).
 
@@ -169,10 +170,10 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
         heading_sign = heading_sign_at(tracked[REF_ACCELERATION],
                                        rotation_matrix_from_quaternion(centred.multicopter[QUATERNION])[:, 0],
                                        multicopter.gravity_m_s2, d2)
-        P, R = FastCameraReference(constants, camera_lever_arm_A, order=SERIES_COEFFICIENTS - 2).series(x_A, u_A, wind_W)
+        P, R = FastCameraReference(constants, camera_lever_arm_A, order=series_order(passes)).series(x_A, u_A, wind_W)
         derivatives, _, _ = lever_arm_target(P, R, lever, multicopter.gravity_m_s2, heading_sign, roll,
                                              feedback.camera_roll_planner_rate if roll is not None else 0.0,
-                                             camera_offset_C)
+                                             camera_offset_C, passes)
         tracked = np.array(tracked, copy=True)
         tracked[REF_POSITION_DERIVATIVES] = np.asarray(derivatives).reshape(-1)
         lever = np.zeros(3)
@@ -208,7 +209,8 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0), wind_W, lever_A, lever_M,
                                np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float),
                                scenario.multicopter.gimbal, feedback, uses_lever_arm_feedforward(scenario),
-                               np.asarray(scenario.multicopter.camera_offset_in_camera_m, dtype=float))
+                               np.asarray(scenario.multicopter.camera_offset_in_camera_m, dtype=float),
+                               scenario.multicopter.lever_arm_refinement_passes)
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,

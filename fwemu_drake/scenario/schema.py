@@ -88,6 +88,10 @@ class MulticopterSetup:
     """With ``camera_lever_arm_m ≠ 0``: ``feedforward`` tracks ``p_M* = p_AC − R_ref t_G`` from the reference
     alone, with a stated error bound (python mode); ``current_attitude`` uses the current attitude in the
     target, to second order (the paper's, and fast mode's)."""
+    lever_arm_refinement_passes: int = 0
+    """Fixed-point refinements of the feedforward target's attitude (0–3): each contracts its error by about
+    ``κ`` where the flight is smooth, but reads two more derivatives of the reference, which transients
+    amplify (``docs/model.md``)."""
     gimbal: str = "two_axis"
     """``two_axis`` (roll–pitch, the paper's) or ``three_axis`` (roll–pitch, then the camera's roll about its
     optical axis, planned by the redundancy law of ``docs/model.md``; python mode only)."""

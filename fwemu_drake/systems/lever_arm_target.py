@@ -21,13 +21,9 @@ from ..layouts import (
 )
 from ..models.camera_reference import FastCameraReference, camera_series
 from ..models.fixed_wing import fixed_wing_constants
-from ..models.lever_arm import SERIES_COEFFICIENTS, lever_arm_target
+from ..models.lever_arm import command_derivative_count, lever_arm_target, series_order
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
-from ..models.pilot_command import PIECE_PARAMETERS, piece_rates
-
-_ORDER = SERIES_COEFFICIENTS - 2
-"""The body-axes series' order that gives the camera position to its sixth derivative."""
-
+from ..models.pilot_command import PIECE_PARAMETERS, piece_derivatives
 
 @TemplateSystem.define("LeverArmTarget_", T_list=(float, AutoDiffXd))
 def LeverArmTarget_(T):
@@ -53,8 +49,8 @@ def LeverArmTarget_(T):
           :class:`ReferenceCameraExtractor`'s (the block expands the aircraft to
           the camera's sixth derivative itself).
         - ``command_piece`` (24): :class:`PilotSchedule`'s current piece, whose
-          rate and acceleration drive the actuators in the series (the camera's
-          fifth and sixth derivatives read them); unconnected, the command is held.
+          derivatives drive the actuators in the series (the camera's derivative
+          ``k + 4`` reads the command's ``k``-th); unconnected, the command is held.
         - ``reference`` (25, input): the camera reference the controller would
           track (the extractor's, or the three-axis planner's virtual camera).
         - ``camera_roll_target`` (2): the planner's ``[γ*, γ̇*]``.
@@ -76,12 +72,14 @@ def LeverArmTarget_(T):
                 :func:`~fwemu_drake.models.lever_arm.heading_sign_at` at the start).
             planner_rate: with the three-axis gimbal, the planner's ``k`` (1/s); 0 for the two-axis gimbal.
             camera_offset_m: ``t_C``, the camera from the gimbal's pivot in camera axes (m).
+            refinement_passes: fixed-point refinements of ``R_ref`` (each needs two more reference
+                derivatives; :func:`~fwemu_drake.models.lever_arm.lever_arm_target`).
         """
 
         def _construct(self, params: FixedWingParams | None = None, camera_lever_arm_m=(1.0, 0.0, 0.3),
                        actuators: bool = True, gimbal_lever_arm_m=(0.0, 0.0, 0.0), gravity_m_s2: float = 9.81,
                        heading_sign: float = 1.0, planner_rate: float = 0.0, camera_offset_m=(0.0, 0.0, 0.0),
-                       converter=None):
+                       refinement_passes: int = 0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
@@ -90,9 +88,13 @@ def LeverArmTarget_(T):
             self.gravity_m_s2, self.heading_sign = float(gravity_m_s2), float(heading_sign)
             self.planner_rate = float(planner_rate)
             self.camera_offset_m = np.array(camera_offset_m, dtype=float).reshape(3)
+            self.refinement_passes = int(refinement_passes)
+            self._order = series_order(self.refinement_passes)
+            self._command_derivatives = command_derivative_count(self.refinement_passes)
             self._constants = fixed_wing_constants(self.params, self.actuators)
-            self._fast = (FastCameraReference(self._constants, self.camera_lever_arm_m, order=_ORDER,
-                                              command_rates=True) if T is float else None)
+            self._fast = (FastCameraReference(self._constants, self.camera_lever_arm_m, order=self._order,
+                                              command_derivatives=self._command_derivatives)
+                          if T is float else None)
             self._state_port = self.DeclareVectorInputPort("aircraft_state", self._constants.state_size)
             self._control_port = self.DeclareVectorInputPort("aircraft_control", FIXED_WING_CONTROL_SIZE)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
@@ -111,7 +113,7 @@ def LeverArmTarget_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, other.gimbal_lever_arm_m,
                             other.gravity_m_s2, other.heading_sign, other.planner_rate, other.camera_offset_m,
-                            converter=converter)
+                            other.refinement_passes, converter=converter)
 
         def get_aircraft_state_input_port(self):
             """Returns the ``aircraft_state`` input port."""
@@ -154,15 +156,15 @@ def LeverArmTarget_(T):
             rates = None
             if self.actuators and self._piece_port.HasValue(context):
                 piece = self._piece_port.Eval(context).reshape(FIXED_WING_CONTROL_SIZE, PIECE_PARAMETERS)
-                rates = piece_rates(piece, context.get_time())
+                rates = piece_derivatives(piece, context.get_time(), self._command_derivatives)
             if self._fast is not None:
                 P, R = self._fast.series(x_A, control, wind, rates)
             else:
-                P, R = camera_series(x_A, control, wind, self._constants, self.camera_lever_arm_m, _ORDER, rates)
+                P, R = camera_series(x_A, control, wind, self._constants, self.camera_lever_arm_m, self._order, rates)
             roll = (self._roll_port.Eval(context)[CAMERA_ROLL_TARGET_ANGLE] if self._roll_port is not None
                     else None)
             return lever_arm_target(P, R, self.gimbal_lever_arm_m, self.gravity_m_s2, self.heading_sign, roll,
-                                    self.planner_rate, self.camera_offset_m)
+                                    self.planner_rate, self.camera_offset_m, self.refinement_passes)
 
         def _calc_reference(self, context, output: BasicVector_[T]):
             derivatives, _, _ = self._cache.Eval(context)
