@@ -147,12 +147,13 @@ def test_both_modes_produce_the_same_trajectory_on_a_short_run(integrator, step_
 
 def test_modes_agree_with_a_gimbal_lever_arm_per_axis_gains_wind_and_an_offset():
     """Fast mode folds the position reference into the feedforward its gains take of it, and leaves
-    the lever-arm terms to the multicopter's state: with t_G ≠ 0, different poles per axis, wind and an
-    initial offset, both modes (RK5) still agree to 1e-8 m, and the controller's signals to 1e-5
-    relative of their size (T̈ reaches 7.8e3 N/s²)."""
+    the lever-arm terms to the multicopter's state: with t_G ≠ 0 (the current-attitude compensation,
+    fast mode's), different poles per axis, wind and an initial offset, both modes (RK5) still agree to
+    1e-8 m, and the controller's signals to 1e-5 relative of their size (T̈ reaches 7.8e3 N/s²)."""
     overrides = ["duration_s: 1.0", "simulator_config: {integration_scheme: runge_kutta5, use_error_control: false, "
                  "max_step_size: 0.01}",
-                 "multicopter: {camera_lever_arm_m: [0.1, -0.05, 0.2], initial_position_offset_m: [0.3, -0.2, 0.1]}",
+                 "multicopter: {camera_lever_arm_m: [0.1, -0.05, 0.2], initial_position_offset_m: [0.3, -0.2, 0.1], "
+                 "lever_arm_compensation: current_attitude}",
                  "controller: {position_x_poles: [-6, -7, -8, -9], position_y_poles: [-5, -6, -7, -8], "
                  "position_z_poles: [-8, -8, -10, -10], heading_poles: [-15, -25]}",
                  "aircraft: {wind_velocity_m_s: [2.0, -1.0, 0.5]}"]
