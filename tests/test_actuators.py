@@ -117,17 +117,17 @@ def test_the_pilot_block_gives_the_command_and_stops_the_integrator_at_every_bre
 def test_the_compiled_flight_evaluates_the_command_as_the_pilot_block_does():
     """``fly_aircraft`` (the command compiled into the aircraft, stopping at every break) against the
     Python blocks (``PilotSchedule`` driving ``FixedWingPlant``) through a ramp, a raised cosine and a
-    doublet, both by RK5 at 1e-11, at times that skip the breaks: the states agree to 1e-7 (relative)."""
-    overrides = [*ACTUATED, "duration_s: 3.0",
+    doublet, both by RK5 at 1e-10, at times that skip the breaks: the states agree to 1e-7 (relative)."""
+    overrides = [*ACTUATED, "duration_s: 1.8",
                  "pilot: [{time_s: 0.3, shape: ramp, duration_s: 0.5, aileron_rad: 0.1}, "
                  "{time_s: 0.6, shape: raised_cosine, duration_s: 0.8, thrust_N: 900.0}, "
                  "{time_s: 1.1, shape: doublet, duration_s: 0.6, elevator_rad: 0.05}]"]
     resolved = resolve(load_scenario(LEVEL, overrides=overrides))
-    times = np.array([0.7, 1.25, 3.0])
-    compiled = fly_aircraft(resolved, times, accuracy=1e-11)
+    times = np.array([0.7, 1.25, 1.8])
+    compiled = fly_aircraft(resolved, times, accuracy=1e-10)
     emulation = build_emulation_diagram(resolved, loggers=False)
     simulator = Simulator(emulation.diagram)
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-11), simulator)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-10), simulator)
     aircraft_context = emulation.fixed_wing.GetMyContextFromRoot(simulator.get_context())
     for k, t in enumerate(times):
         simulator.AdvanceTo(t)

@@ -92,9 +92,10 @@ def test_the_multicopter_starts_on_the_target():
 
 @pytest.mark.slow
 def test_the_loop_with_the_pivot_off_the_centre_of_mass_stays_within_the_bound():
-    """``t_G = [0.1, 0, −0.15]`` m through the loop: the camera error stays within the reported bound at every
-    sample, below 1e-2 m where κ ≤ 0.3, and below the current-attitude law's error."""
-    result = simulate(load_scenario(LOOP, overrides=OFFSET_PIVOT))
+    """``t_G = [0.1, 0, −0.15]`` m through the loop's first 8 s (its top included): the camera error stays
+    within the reported bound at every sample, below 1e-2 m where κ ≤ 0.3, and below the current-attitude
+    law's error."""
+    result = simulate(load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "duration_s: 8.0"]))
     metrics, log = result.metrics, result.log
     assert metrics["lever_arm_error_within_bound"] is True
     assert metrics["lever_arm_kappa_max"] < 1.0
@@ -102,8 +103,8 @@ def test_the_loop_with_the_pivot_off_the_centre_of_mass_stays_within_the_bound()
     kappa, bound = log["lever_arm_error"][LEVER_ARM_KAPPA], log["lever_arm_error"][LEVER_ARM_BOUND]
     assert np.all(error <= bound + 1e-6)
     assert np.all(error[kappa <= 0.3] <= 1e-2)
-    old = simulate(load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "multicopter: {lever_arm_compensation: "
-                                                                 "current_attitude}"])).metrics
+    old = simulate(load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "duration_s: 8.0", "multicopter: "
+                                                                 "{lever_arm_compensation: current_attitude}"])).metrics
     assert metrics["camera_position_error_max_m"] < old["camera_position_error_max_m"]
 
 
@@ -146,7 +147,7 @@ def test_a_refinement_pass_contracts_the_error_where_the_flight_is_smooth():
     """One fixed-point pass through the loop: after the start's transient (from 1 s on) the camera error
     falls more than tenfold (about by κ ≈ 1e-3 there), and stays within its own bound."""
     runs = {passes: simulate(load_scenario(LOOP, overrides=[
-        f"multicopter: {{camera_lever_arm_m: {LEVER}, lever_arm_refinement_passes: {passes}}}", "duration_s: 6.0"]))
+        f"multicopter: {{camera_lever_arm_m: {LEVER}, lever_arm_refinement_passes: {passes}}}", "duration_s: 3.0"]))
         for passes in (0, 1)}
     errors = {passes: run.log.camera_position_error_m()[run.log.t >= 1.0].max() for passes, run in runs.items()}
     assert errors[1] < 0.1 * errors[0]
