@@ -31,8 +31,9 @@ import math
 
 import numpy as np
 
+from ..layouts import REF_ACCELERATION, REF_QUATERNION
 from ..numerics.jets import Jet
-from ..numerics.rotation import cross
+from ..numerics.rotation import cross, dot, rotation_matrix_from_quaternion
 
 TARGET_DERIVATIVES = 5
 """``p_M*`` and its first four derivatives."""
@@ -41,13 +42,8 @@ SERIES_COEFFICIENTS = 7
 per refinement pass)."""
 
 
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 def _normalised(v):
-    inverse = 1.0 / np.sqrt(_dot(v, v))
+    inverse = 1.0 / np.sqrt(dot(v, v))
     return np.array([v[0] * inverse, v[1] * inverse, v[2] * inverse])
 
 
@@ -78,7 +74,7 @@ def command_derivative_count(passes: int) -> int:
 
 def _attitude_offset(f: np.ndarray, d2: np.ndarray, heading_sign: float, t: np.ndarray) -> tuple:
     """``(R t_G, |f|, d2 × b3)`` as jets for the attitude with ``b3 = f̂`` and ``b1 = ± unit(d2 × b3)``."""
-    f_norm = np.sqrt(_dot(f, f))
+    f_norm = np.sqrt(dot(f, f))
     b3 = np.array([f[0] / f_norm, f[1] / f_norm, f[2] / f_norm])
     normal = cross(d2, b3)
     b1 = _normalised(normal) * heading_sign
@@ -117,21 +113,21 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
     factorial = [math.factorial(k) for k in range(n + 2)]
     if camera_offset_C is not None and np.any(camera_offset_C):
         offset_C = np.asarray(camera_offset_C, dtype=float)
-        P = np.array([[P[k][i] - factorial[k] * _dot(rotation_coefficients[k][i], offset_C) for i in range(3)]
+        P = np.array([[P[k][i] - factorial[k] * dot(rotation_coefficients[k][i], offset_C) for i in range(3)]
                       for k in range(n + 2)])
     f0 = np.array([Jet([P[k + 2][i] * (1.0 / factorial[k]) for k in range(n)]) for i in range(3)])
     f0[2] = f0[2] + gravity_m_s2
     R = np.array([[Jet([rotation_coefficients[k][a][b] for k in range(n)]) for b in range(3)] for a in range(3)])
     d2 = R[:, 1]
     if camera_roll is not None:
-        f0_norm = np.sqrt(_dot(f0, f0))
+        f0_norm = np.sqrt(dot(f0, f0))
         gamma = planned_camera_roll_jet(camera_roll, np.array([f0[i] / f0_norm for i in range(3)]), R, planner_rate)
         cos_gamma, sin_gamma = np.cos(gamma), np.sin(gamma)
         d2 = np.array([R[a][1] * cos_gamma - R[a][2] * sin_gamma for a in range(3)])
     t = np.asarray(lever_arm_M, dtype=float)
     offset, f_norm, normal = _attitude_offset(f0, d2, heading_sign, t)  # R_ref t_G, as jets
     change = [offset[i].c[2] * 2.0 for i in range(3)]  # the acceleration the pass's own offset adds
-    kappa = np.sqrt(_dot(change, change)) / f_norm.c[0]
+    kappa = np.sqrt(dot(change, change)) / f_norm.c[0]
     for _ in range(passes):
         acceleration = [offset[i].time_derivative().time_derivative() for i in range(3)]
         m = len(acceleration[0].c)
@@ -141,8 +137,8 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
         offset = refined
     derivatives = np.array([[P[k][i] - offset[i].c[k] * factorial[k] for i in range(3)]
                             for k in range(TARGET_DERIVATIVES)])
-    residual = np.sqrt(_dot(change, change)) / f_norm.c[0]  # the tilt the last pass leaves, as a ratio
-    cos_roll = np.sqrt(_dot([v.c[0] for v in normal], [v.c[0] for v in normal]))
+    residual = np.sqrt(dot(change, change)) / f_norm.c[0]  # the tilt the last pass leaves, as a ratio
+    cos_roll = np.sqrt(dot([v.c[0] for v in normal], [v.c[0] for v in normal]))
     if not (kappa < 1.0 and residual < 1.0):
         return derivatives, kappa, math.inf
     tilt = np.arcsin(residual)
@@ -151,8 +147,10 @@ def lever_arm_target(position_derivatives: np.ndarray, rotation_coefficients: np
     return derivatives, kappa, bound
 
 
-def heading_sign_at(acceleration: np.ndarray, body_x_W: np.ndarray, gravity_m_s2: float, d2: np.ndarray) -> float:
-    """The branch of ``b1`` (±1) that the body's x axis ``body_x_W`` (W) is on: the sign of ``(d2 × f̂)·b1``,
-    ``f = p̈_AC + g e3`` (``acceleration``, m/s², W), ``d2`` the tracked camera's y axis (W)."""
-    f = np.asarray(acceleration, dtype=float) + np.array([0.0, 0.0, gravity_m_s2])
-    return 1.0 if np.cross(np.asarray(d2, dtype=float), f) @ np.asarray(body_x_W, dtype=float) >= 0.0 else -1.0
+def heading_sign_at(reference: np.ndarray, gravity_m_s2: float) -> float:
+    """The branch of ``b1`` (±1) of the ``t_G = 0`` start on a camera reference (25): the sign of
+    ``(c2 × f)·c1``, ``f = p̈_AC + g e3``, which is where
+    :func:`~fwemu_drake.models.dfl.initial_state_on_reference` puts the body's x axis (``b1·c1 ≥ 0``)."""
+    R_WA = rotation_matrix_from_quaternion(np.asarray(reference[REF_QUATERNION], dtype=float))
+    f = np.asarray(reference[REF_ACCELERATION], dtype=float) + np.array([0.0, 0.0, gravity_m_s2])
+    return 1.0 if np.cross(R_WA[:, 1], f) @ R_WA[:, 0] >= 0.0 else -1.0

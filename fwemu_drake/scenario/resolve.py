@@ -12,15 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import (
-    CONTROL_THRUST,
-    FW_POSITION,
-    FW_VELOCITY,
-    QUATERNION,
-    REF_ACCELERATION,
-    REF_POSITION_DERIVATIVES,
-    REF_QUATERNION,
-)
+from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DERIVATIVES
 from ..models.camera_reference import FastCameraReference
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
@@ -34,7 +26,6 @@ from ..models.params import (
 from ..models.lever_arm import heading_sign_at, lever_arm_target, series_order
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
 from ..models.redundancy import initial_camera_roll, virtual_reference
-from ..numerics.rotation import rotation_matrix_from_quaternion
 from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, Scenario
 
 
@@ -165,11 +156,7 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
     lever = np.asarray(camera_lever_arm_M, dtype=float)
     heading_sign = 1.0
     if feedforward:
-        centred = initial_state_on_reference(tracked, multicopter)  # the t_G = 0 start: its heading branch
-        d2 = rotation_matrix_from_quaternion(tracked[REF_QUATERNION])[:, 1]
-        heading_sign = heading_sign_at(tracked[REF_ACCELERATION],
-                                       rotation_matrix_from_quaternion(centred.multicopter[QUATERNION])[:, 0],
-                                       multicopter.gravity_m_s2, d2)
+        heading_sign = heading_sign_at(tracked, multicopter.gravity_m_s2)
         P, R = FastCameraReference(constants, camera_lever_arm_A, order=series_order(passes)).series(x_A, u_A, wind_W)
         derivatives, _, _ = lever_arm_target(P, R, lever, multicopter.gravity_m_s2, heading_sign, roll,
                                              feedback.camera_roll_planner_rate if roll is not None else 0.0,

@@ -25,6 +25,7 @@ from ..models.lever_arm import command_derivative_count, lever_arm_target, serie
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
 from ..models.pilot_command import PIECE_PARAMETERS, piece_derivatives
 
+
 @TemplateSystem.define("LeverArmTarget_", T_list=(float, AutoDiffXd))
 def LeverArmTarget_(T):
     class Impl(LeafSystem_[T]):
