@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import CAMERA_REFERENCE_SIZE, CAMERA_ROLL_TARGET_SIZE
+from ..layouts import CAMERA_REFERENCE_SIZE, CAMERA_ROLL_TARGET_RATE, CAMERA_ROLL_TARGET_SIZE
 from ..models.redundancy import camera_roll_rate, virtual_reference
 
 
@@ -86,10 +86,9 @@ def CameraRollPlanner_(T):
             output.SetFromVector(np.array([roll, camera_roll_rate(roll, self._reference_port.Eval(context),
                                                                   self.gravity_m_s2, self.gain)]))
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
-            roll = self._roll(context)
+        def DoCalcTimeDerivatives(self, context, derivatives):  # γ̇* is the target output's (cached) rate
             derivatives.get_mutable_vector().SetAtIndex(
-                0, camera_roll_rate(roll, self._reference_port.Eval(context), self.gravity_m_s2, self.gain))
+                0, self._target_port.Eval(context)[CAMERA_ROLL_TARGET_RATE])
 
     return Impl
 
