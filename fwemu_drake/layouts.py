@@ -199,6 +199,29 @@ INTERMEDIATE_V = slice(0, V_SIZE)
 INTERMEDIATE_DRIFT, INTERMEDIATE_B2_C2, INTERMEDIATE_B3_C2 = 6, 7, 8
 DFL_INTERMEDIATES_SIZE = 9
 
+# --- The air at the multicopter and the wind observer ----------------------------------------
+
+AirMotion = namedview("AirMotion", ["wx", "wy", "wz", "wx_rate", "wy_rate", "wz_rate",
+                                    "wx_acceleration", "wy_acceleration", "wz_acceleration"])
+"""The air's motion at the multicopter (9): velocity (m/s), its rate (m/s²) and its second rate (m/s³), W;
+the wind observer's ``wind_estimate``."""
+
+AIR_VELOCITY = slice(0, 3)
+AIR_ACCELERATION = slice(3, 6)
+AIR_JERK = slice(6, 9)
+AIR_MOTION_SIZE = 9
+
+WindObserverState = namedview("WindObserverState", [
+    "vx_hat", "vy_hat", "vz_hat", "z1x", "z1y", "z1z", "z2x", "z2y", "z2z", "z3x", "z3y", "z3z"])
+"""The wind observer's state (12): the predicted velocity ``v̂`` (m/s, W) and its wind filter's states
+``z1, z2, z3`` (per axis a chain ``ż1 = z2, ż2 = z3``; ``ŵ = n0 z1 + n1 z2``; W)."""
+
+OBSERVER_VELOCITY = slice(0, 3)
+OBSERVER_Z1 = slice(3, 6)
+OBSERVER_Z2 = slice(6, 9)
+OBSERVER_Z3 = slice(9, 12)
+WIND_OBSERVER_STATE_SIZE = 12
+
 # --- The camera reference -------------------------------------------------------------------
 
 CameraReference = namedview(

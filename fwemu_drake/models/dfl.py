@@ -68,8 +68,10 @@ from ..numerics.rotation import (
     quaternion_from_rotation_matrix,
     rotation_matrix_from_quaternion,
 )
+from ..numerics.small_linear import solve3
 from .drag import drag_coefficients, drag_derivatives
 from .params import MulticopterParams, ParameterError
+from .wind_observer import WindObserverGains, wind_observer_gains
 
 _E2 = np.array([0.0, 1.0, 0.0])
 
@@ -97,6 +99,10 @@ class ControllerGains:
     thrust_anti_windup_poles: list[float] = dataclasses.field(default_factory=lambda: [-20.0, -20.0])
     """With saturating rotors, the poles (1/s) at which the compensator's thrust state returns to the
     collective the rotors realise (:class:`~fwemu_drake.systems.compensator.DynamicCompensator`)."""
+    wind_observer_poles: list[float] = dataclasses.field(default_factory=list)
+    """Empty: no wind observer (the law assumes still air). Four real negative poles (1/s): the observer of
+    :mod:`~fwemu_drake.models.wind_observer` estimates the air's velocity at the multicopter inside its drag
+    model, and the law uses the estimate and its first two derivatives (needs the multicopter's drag)."""
 
 
 def feedback_coefficients(poles: list[float], order: int, channel: str) -> np.ndarray:
@@ -132,6 +138,8 @@ class FeedbackCoefficients:
     """``k`` (1/s) of the three-axis gimbal's redundancy flow."""
     thrust_anti_windup: tuple[float, float] = (40.0, 400.0)
     """``(l₁ (1/s), l₂ (1/s²))`` of the compensator's anti-windup: ``s² + l₁ s + l₂ = ∏ (s − λ_i)``."""
+    wind_observer: WindObserverGains | None = None
+    """The wind observer's gains, or None without one."""
 
 
 def feedback_coefficients_of(gains: ControllerGains) -> FeedbackCoefficients:
@@ -155,8 +163,9 @@ def feedback_coefficients_of(gains: ControllerGains) -> FeedbackCoefficients:
     if not (math.isfinite(rate) and rate > 0.0):
         raise ParameterError(f"controller 'camera_roll_planner_rate' must be positive (1/s), got {rate}")
     anti_windup = feedback_coefficients(gains.thrust_anti_windup_poles, 2, "thrust_anti_windup_poles")
+    observer = wind_observer_gains(gains.wind_observer_poles) if len(gains.wind_observer_poles) else None
     return FeedbackCoefficients(position, heading, gimbal, float(camera_roll[0]), rate,
-                                (float(anti_windup[1]), float(anti_windup[0])))
+                                (float(anti_windup[1]), float(anti_windup[0])), observer)
 
 
 def _angle_error(y: object, x: object, cos_angle: object, sin_angle: object) -> object:
@@ -176,6 +185,7 @@ def dfl_control(
     coefficients: FeedbackCoefficients,
     camera_lever_arm_M: np.ndarray,
     external_v: np.ndarray | None = None,
+    wind_estimate: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Returns ``(û, v, Δ_n)`` of the linearising control law. Scalar-generic.
 
@@ -193,6 +203,9 @@ def dfl_control(
         camera_lever_arm_M: gimbal camera lever arm ``t_G`` (m, body).
         external_v: if given, the new input ``v`` (6) used instead of the
             tracking law: ``[p⁽⁴⁾* (m/s⁴, W), ḧ* (1/s²), φ̇_G*, θ̇_G* (rad/s)]``.
+        wind_estimate: with drag, the air's estimated motion at the multicopter ``[ŵ, ŵ̇, ŵ̈]`` (9; m/s, m/s²,
+            m/s³; W) from the wind observer (:mod:`~fwemu_drake.models.wind_observer`): the drag model then
+            acts on ``v − ŵ`` and the law differentiates it with ``ŵ̇, ŵ̈``. None: still air.
 
     Returns:
         ``û = [T̈ (N/s²), τ (N·m, body), φ̇_G, θ̇_G (rad/s)]``; the commanded
@@ -204,8 +217,8 @@ def dfl_control(
     R_WM = rotation_matrix_from_quaternion(x_M[QUATERNION]).reshape(-1)
     axes = aircraft_camera_axes(reference)
     intermediates = dfl_intermediates(x_M, chi, reference, R_WM, axes, params, coefficients, camera_lever_arm_M,
-                                      external_v)
-    return dfl_outputs(x_M, chi, R_WM, intermediates, params)
+                                      external_v, wind_estimate)
+    return dfl_outputs(x_M, chi, R_WM, intermediates, params, wind_estimate)
 
 
 def aircraft_camera_axes(reference: np.ndarray) -> np.ndarray:
@@ -234,12 +247,13 @@ def dfl_intermediates(
     coefficients: FeedbackCoefficients,
     camera_lever_arm_M: np.ndarray,
     external_v: np.ndarray | None = None,
+    wind_estimate: np.ndarray | None = None,
 ) -> np.ndarray:
     """The commanded ``v`` and the heading terms (layout :data:`~fwemu_drake.layouts.DflIntermediates`). Scalar-generic.
 
     Reads the reference's camera position and its derivatives and ``ω_A``;
     the attitude comes as ``R_WM`` (9, row-major) and ``camera_axes``
-    (:func:`aircraft_camera_axes`).
+    (:func:`aircraft_camera_axes`); ``wind_estimate`` as in :func:`dfl_control`.
     """
     p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
     roll, pitch = x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]
@@ -247,7 +261,7 @@ def dfl_intermediates(
     R, R_WA = R_WM.reshape(3, 3), camera_axes[AXES_ROTATION].reshape(3, 3)
     b1 = R[:, 0]
     acceleration, jerk = _thrust_acceleration_and_jerk(R, w, thrust, thrust_rate, params)
-    drag = drag_derivatives(R, v_W, w, acceleration, None, params)
+    drag = drag_derivatives(R, v_W, w, acceleration, None, params, wind_estimate)
     if drag is not None:
         acceleration = acceleration + drag.acceleration_W
         jerk = jerk + drag.jerk_W
@@ -299,7 +313,8 @@ def dfl_intermediates(
 
 
 def dfl_outputs(
-    x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, intermediates: np.ndarray, params: MulticopterParams
+    x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, intermediates: np.ndarray, params: MulticopterParams,
+    wind_estimate: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`).
     Scalar-generic; float arguments may hold k samples in columns (``x_M`` (15, k), ``R_WM`` (9, k), …),
@@ -321,7 +336,7 @@ def dfl_outputs(
     drag = None
     if drag_coefficients(params) is not None:
         acceleration, jerk = _thrust_acceleration_and_jerk(R, w, thrust, thrust_rate, params)
-        drag = drag_derivatives(R, x_M[VELOCITY], w, acceleration, jerk, params)
+        drag = drag_derivatives(R, x_M[VELOCITY], w, acceleration, jerk, params, wind_estimate)
     if drag is None:
         inverse_thrust = 1.0 / thrust
         wdot_y = body[0] * inverse_thrust
@@ -337,9 +352,7 @@ def dfl_outputs(
         zero = 0.0 * thrust
         A = [[M[0][0], thrust + M[0][1], M[0][2]], [M[1][0] - thrust, M[1][1], M[1][2]], [zero, -b3_c2, b2_c2]]
         rhs = [body[0], body[1], heading_rhs]
-        inverse_det = 1.0 / _det3(A)
-        wdot = np.array([_det3([[rhs[r] if col == i else A[r][col] for col in range(3)] for r in range(3)])
-                         * inverse_det for i in range(3)])
+        wdot = np.array(solve3(A, rhs))
         thrust_accel = body[2] - (M[2][0] * wdot[0] + M[2][1] * wdot[1] + M[2][2] * wdot[2])
     torque = wdot * J + cross(w, w * J)
     u_hat = np.concatenate([[thrust_accel], torque, v_cmd[V_GIMBAL_RATES]])
@@ -358,12 +371,6 @@ def _thrust_acceleration_and_jerk(R: np.ndarray, w: np.ndarray, thrust: object, 
     acceleration = b3 * (thrust * inverse_mass) - gravity
     jerk = (b3 * thrust_rate + matvec(R, w_x_e3) * thrust) * inverse_mass
     return acceleration, jerk
-
-
-def _det3(A: list) -> object:
-    """The determinant of a 3×3 nested list of any scalar type (or columns)."""
-    return (A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) - A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0])
-            + A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]))
 
 
 def scaled_decoupling_matrix(R_WM: np.ndarray, thrust: object, b2_c2: object, b3_c2: object,

@@ -20,6 +20,7 @@ import dataclasses
 
 import numpy as np
 
+from ..layouts import AIR_ACCELERATION, AIR_JERK, AIR_VELOCITY
 from ..numerics.rotation import cross, dot, matTvec, matvec
 from .params import MulticopterParams
 
@@ -77,8 +78,12 @@ def _skew_product(a: np.ndarray) -> list:
 
 
 def drag_derivatives(R_WM: np.ndarray, v_W: np.ndarray, w: np.ndarray, thrust_acceleration_W: np.ndarray | None,
-                     thrust_jerk_W: np.ndarray | None, params: MulticopterParams) -> DragDerivatives | None:
+                     thrust_jerk_W: np.ndarray | None, params: MulticopterParams,
+                     air_motion_W: np.ndarray | None = None) -> DragDerivatives | None:
     """The drag terms at the state, for the law; None without drag.
+
+    The drag acts on the velocity through the air, ``u = Rᵀ (v − w_air)``; with ``air_motion_W`` the air's
+    velocity and its first two derivatives enter ``u``, ``u̇`` and ``ü`` (still air without it).
 
     Args:
         R_WM: ``R_WM`` (3, 3) or (3, 3, k).
@@ -89,6 +94,8 @@ def drag_derivatives(R_WM: np.ndarray, v_W: np.ndarray, w: np.ndarray, thrust_ac
         thrust_jerk_W: ``v̈_WM`` without the drag, ``(Ṫ b3 + T R (ω×e3))/m`` (m/s³, W); None computes no
             ``snap_body`` or ``coupling``.
         params: the multicopter (its ``drag_model`` and ``drag``).
+        air_motion_W: ``[w_air (m/s), ẇ_air (m/s²), ẅ_air (m/s³)]`` (9, W), e.g. the wind observer's estimate
+            (:mod:`~fwemu_drake.models.wind_observer`); None for still air.
     """
     coefficients = drag_coefficients(params)
     if coefficients is None:
@@ -96,7 +103,8 @@ def drag_derivatives(R_WM: np.ndarray, v_W: np.ndarray, w: np.ndarray, thrust_ac
     d, c = coefficients
     quadratic = bool(c.any())
     inverse_mass = 1.0 / params.mass_kg
-    u = matTvec(R_WM, v_W)
+    air = None if air_motion_W is None else np.asarray(air_motion_W)
+    u = matTvec(R_WM, v_W if air is None else v_W - air[AIR_VELOCITY])
     e, f = _gains_and_force(u, d, c)
     a_d = matvec(R_WM, f) * inverse_mass
     if thrust_acceleration_W is None:
@@ -107,14 +115,16 @@ def drag_derivatives(R_WM: np.ndarray, v_W: np.ndarray, w: np.ndarray, thrust_ac
         projection = dot(u, x) * inverse_speed if quadratic else 0.0
         return np.array([-e[i] * x[i] - c[i] * u[i] * projection for i in range(3)])
 
-    a_body = matTvec(R_WM, thrust_acceleration_W + a_d)
+    a_relative = thrust_acceleration_W + a_d
+    a_body = matTvec(R_WM, a_relative if air is None else a_relative - air[AIR_ACCELERATION])
     u_rate = a_body - cross(w, u)
     w_x_f = cross(w, f)
     J_u_rate = jacobian(u_rate)
     jerk = matvec(R_WM, w_x_f + J_u_rate) * inverse_mass
     if thrust_jerk_W is None:
         return DragDerivatives(f, a_d, jerk, None, None)
-    u_ddot_0 = matTvec(R_WM, thrust_jerk_W + jerk) - cross(w, a_body) - cross(w, u_rate)
+    j_relative = thrust_jerk_W + jerk if air is None else thrust_jerk_W + jerk - air[AIR_JERK]
+    u_ddot_0 = matTvec(R_WM, j_relative) - cross(w, a_body) - cross(w, u_rate)
     snap = cross(w, w_x_f) + 2.0 * cross(w, J_u_rate) + jacobian(u_ddot_0)
     if quadratic:  # H_f[x, x] = −c ∘ (2 x (u·x)/|u| + u (|x|²/|u| − (u·x)²/|u|³))
         projection = dot(u, u_rate) * inverse_speed

@@ -11,8 +11,9 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, RandomSource, VectorLogSink
 
+from ..layouts import VELOCITY
 from ..models.dfl import InitialState
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
@@ -25,11 +26,14 @@ from ..systems import (
     LinearisingOutputs,
     MulticopterGimbalPlant,
     PilotSchedule,
+    MulticopterWind,
     ReferenceCameraExtractor,
     RotorActuation,
+    WindObserver,
 )
 from .preview import with_lever_arm_preview
 from .results import LOGGED_SIGNALS
+from .weather import add_multicopter_turbulence, seed_turbulence
 
 
 @dataclasses.dataclass
@@ -54,6 +58,13 @@ class EmulationDiagram:
     before the controller."""
     rotor_actuation: RotorActuation | None = None
     """With ``multicopter.actuation: rotors``, the rotors before the multicopter."""
+    multicopter_wind: MulticopterWind | None = None
+    """With moving air at the multicopter (``multicopter.wind_velocity_m_s``, ``turbulence``), its block."""
+    turbulence_noise: RandomSource | None = None
+    """With ``multicopter.turbulence``, the white noise behind the gusts (seeded by
+    :func:`set_initial_conditions` and the backends)."""
+    wind_observer: WindObserver | None = None
+    """With ``controller.wind_observer_poles``, the observer feeding the controller's ``wind_estimate``."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller: DflController,
@@ -138,7 +149,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     gimbal, position_target = resolved.gimbal, resolved.lever_arm_target
     controller = builder.AddNamedSystem("controller", DflController(
         resolved.multicopter, s.controller, np.zeros(3) if position_target else resolved.multicopter_camera_lever_arm_m,
-        external_v=external_v, gimbal=gimbal))
+        external_v=external_v, gimbal=gimbal, wind_observer=resolved.feedback.wind_observer is not None))
     rotors = None
     if s.multicopter.actuation == "rotors":
         rotors = builder.AddNamedSystem("rotors", RotorActuation(
@@ -166,10 +177,25 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     control = pilot.get_aircraft_control_output_port()
     builder.Connect(control, fixed_wing.get_control_input_port())
     builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())
-    if any(s.multicopter.wind_velocity_m_s):  # the real air at the multicopter, unknown to the controller
-        air = builder.AddNamedSystem("multicopter_wind", ConstantVectorSource(
-            np.asarray(s.multicopter.wind_velocity_m_s, dtype=float)))
-        builder.Connect(air.get_output_port(), multicopter.get_wind_velocity_input_port())
+    air, noise = None, None
+    if any(s.multicopter.wind_velocity_m_s) or resolved.multicopter_turbulence is not None:
+        # The real air at the multicopter, unknown to the controller (its observer estimates it).
+        air = builder.AddNamedSystem("multicopter_wind", MulticopterWind(
+            s.multicopter.wind_velocity_m_s, s.multicopter.wind_reference_height_m, s.multicopter.wind_shear_exponent,
+            turbulence=resolved.multicopter_turbulence is not None, gimbal=gimbal))
+        builder.Connect(multicopter.get_state_output_port(), air.get_multicopter_state_input_port())
+        builder.Connect(air.get_wind_velocity_output_port(), multicopter.get_wind_velocity_input_port())
+        if resolved.multicopter_turbulence is not None:
+            noise, gusts = add_multicopter_turbulence(builder, resolved.multicopter_turbulence,
+                                                      s.multicopter.turbulence.noise_period_s)
+            builder.Connect(gusts, air.get_turbulence_input_port())
+    observer = None
+    if resolved.feedback.wind_observer is not None:
+        observer = builder.AddNamedSystem("wind_observer", WindObserver(
+            resolved.multicopter, resolved.feedback.wind_observer, resolved.start.multicopter[VELOCITY], gimbal))
+        builder.Connect(multicopter.get_state_output_port(), observer.get_multicopter_state_input_port())
+        builder.Connect(compensator.get_state_output_port(), observer.get_compensator_state_input_port())
+        builder.Connect(observer.get_wind_estimate_output_port(), controller.get_wind_estimate_input_port())
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     builder.Connect(control, extractor.get_aircraft_control_input_port())
     builder.Connect(wind.get_output_port(), extractor.get_wind_velocity_input_port())
@@ -206,6 +232,10 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     if rotors is not None:
         ports["rotor_thrust"] = rotors.get_rotor_thrust_output_port()
         ports["rotor_saturation"] = rotors.get_saturation_output_port()
+    if air is not None:
+        ports["multicopter_wind"] = air.get_wind_velocity_output_port()
+    if observer is not None:
+        ports["wind_estimate"] = observer.get_wind_estimate_output_port()
     sinks = {}
     if loggers:
         for name, port in ports.items():
@@ -215,7 +245,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     diagram = builder.Build()
     diagram.set_name(f"emulation_{s.name}")
     return EmulationDiagram(diagram, pilot, fixed_wing, extractor, controller, compensator, multicopter, sinks,
-                            resolved, planner, target, rotors)
+                            resolved, planner, target, rotors, air, noise, observer)
 
 
 def set_initial_conditions(emulation: EmulationDiagram, context: Context,
@@ -238,6 +268,11 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     if emulation.camera_roll_planner is not None:
         emulation.camera_roll_planner.GetMyMutableContextFromRoot(context).SetContinuousState(
             [start.planned_camera_roll])
+    if emulation.wind_observer is not None:
+        emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
+            emulation.wind_observer.initial_state(start.multicopter))
+    if emulation.turbulence_noise is not None:
+        seed_turbulence(emulation.turbulence_noise, context, resolved.scenario.multicopter.turbulence.seed)
     start_rotors_on_command(emulation, context)
 
 

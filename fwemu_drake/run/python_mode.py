@@ -31,6 +31,7 @@ from ..scenario.resolve import ResolvedScenario
 from .backend import ProgressReporter, step_status
 from .diagram import EmulationDiagram, build_emulation_diagram, start_rotors_on_command
 from .results import RunLog, RunResult, crossed_limit, finish_run, preview_stop, run_cost
+from .weather import seed_turbulence
 
 
 def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
@@ -93,6 +94,8 @@ class PythonBackend:
         simulator = Simulator(emulation.diagram)
         ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
         context = simulator.get_mutable_context()  # its default state is the start
+        if emulation.turbulence_noise is not None:
+            seed_turbulence(emulation.turbulence_noise, context, resolved.scenario.multicopter.turbulence.seed)
         start_rotors_on_command(emulation, context)
         stop: dict = {}
         simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,

@@ -20,6 +20,7 @@ from ..layouts import GIMBALS
 from ..models.dfl import feedback_coefficients_of
 from ..models.params import DRAG_MODELS, ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
+from ..models.turbulence import TURBULENCE_INTENSITIES
 from .schema import ACTUATIONS, LEVER_ARM_COMPENSATIONS, MAX_DEFLECTION_RAD, PILOT_FIELDS, RunLimits, Scenario
 
 def _layer(text: str, source: str, where: str) -> dict:
@@ -88,6 +89,39 @@ def _deflection(value: float | None, name: str) -> None:
         raise ParameterError(f"'{name}' must be a deflection within ±{MAX_DEFLECTION_RAD} rad, got {value}")
 
 
+def _validate_multicopter_air(scenario: Scenario) -> None:
+    """Checks the real air at the multicopter (wind, shear, turbulence) and the wind observer's mode."""
+    setup = scenario.multicopter
+    _vector(setup.wind_velocity_m_s, "multicopter.wind_velocity_m_s")
+    exponent = setup.wind_shear_exponent
+    if not (isinstance(exponent, (int, float)) and math.isfinite(exponent) and 0.0 <= exponent <= 1.0):
+        raise ParameterError(f"'multicopter.wind_shear_exponent' must lie in [0, 1], got {exponent!r}")
+    height = setup.wind_reference_height_m
+    if not (isinstance(height, (int, float)) and math.isfinite(height) and height > 0.0):
+        raise ParameterError(f"'multicopter.wind_reference_height_m' must be a positive height (m), got {height!r}")
+    turbulence = setup.turbulence
+    if turbulence.intensity not in TURBULENCE_INTENSITIES:
+        raise ParameterError(f"'multicopter.turbulence.intensity' must be one of {list(TURBULENCE_INTENSITIES)}, got "
+                             f"{turbulence.intensity!r}")
+    seed = turbulence.seed
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
+        raise ParameterError(f"'multicopter.turbulence.seed' must be an integer in [0, 2³²), got {seed!r}")
+    period = turbulence.noise_period_s
+    if not (math.isfinite(period) and 0.0 < period <= 0.1):
+        raise ParameterError(f"'multicopter.turbulence.noise_period_s' must lie in (0, 0.1] s, got {period}")
+    speed = turbulence.airspeed_m_s
+    if speed is not None and not (math.isfinite(speed) and speed > 0.0):
+        raise ParameterError(f"'multicopter.turbulence.airspeed_m_s' must be positive (m/s), got {speed}")
+    moving_air = any(setup.wind_velocity_m_s) or turbulence.intensity != "none"
+    if scenario.simulation_mode == "fast":
+        if moving_air:
+            raise ParameterError("the real air at the multicopter ('multicopter.wind_velocity_m_s', "
+                                 "'multicopter.turbulence') runs in python mode only: set 'simulation_mode: python'")
+        if scenario.controller.wind_observer_poles:
+            raise ParameterError("'controller.wind_observer_poles' runs in python mode only: set "
+                                 "'simulation_mode: python'")
+
+
 def validate_scenario(scenario: Scenario) -> Scenario:
     """Checks every value of a scenario; returns it or raises ParameterError naming the field.
 
@@ -137,9 +171,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         raise ParameterError("'multicopter.actuation: rotors' runs in python mode only (compiled, the saturating "
                              "allocation runs slower than python mode: docs/feasibility.md): set "
                              "'simulation_mode: python'")
-    _vector(scenario.multicopter.wind_velocity_m_s, "multicopter.wind_velocity_m_s")
-    if any(scenario.multicopter.wind_velocity_m_s) and scenario.simulation_mode == "fast":
-        raise ParameterError("'multicopter.wind_velocity_m_s' runs in python mode only: set 'simulation_mode: python'")
+    _validate_multicopter_air(scenario)
     drag = scenario.multicopter.drag
     if drag is not None and drag not in DRAG_MODELS:
         raise ParameterError(f"'multicopter.drag' must be one of {list(DRAG_MODELS)}, got {drag!r}")

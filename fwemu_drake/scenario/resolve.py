@@ -14,6 +14,7 @@ import numpy as np
 
 from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DERIVATIVES
 from ..models.camera_reference import FastCameraReference
+from ..models.turbulence import TURBULENCE_INTENSITIES, DrydenTurbulence, dryden_low_altitude
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
@@ -58,6 +59,8 @@ class ResolvedScenario:
     """The controller's feedback coefficients (from ``scenario.controller``)."""
     start: InitialState
     """The extended multicopter's start: on the camera reference at t = 0, plus the initial offset."""
+    multicopter_turbulence: DrydenTurbulence | None = None
+    """With ``multicopter.turbulence``, the Dryden model of the gusts at the multicopter."""
     lever_arm_preview: LeverArmPreview | None = None
     """With ``lever_arm_compensation: preview``, the stable inversion over the run
     (:func:`fwemu_drake.run.preview.with_lever_arm_preview` solves it and starts the multicopter on it)."""
@@ -212,7 +215,16 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
         if missing:
             raise ParameterError(f"'multicopter.actuation: rotors' needs {', '.join(repr(m) for m in missing)} in the "
                                  f"vehicle file {scenario.multicopter.params_file or 'alta_x.yaml'}")
+    if scenario.controller.wind_observer_poles and multicopter.drag_model == "none":
+        raise ParameterError("'controller.wind_observer_poles' needs the multicopter's drag, through which the "
+                             "wind acts: set 'multicopter.drag: rotor' or 'rotor_and_body'")
     trim = trim_level_flight(aircraft, elevator_rad=scenario.aircraft.trim_elevator_rad)
+    turbulence = scenario.multicopter.turbulence
+    dryden = None
+    if turbulence.intensity != "none":
+        altitude = scenario.aircraft.initial_position_m[2] if turbulence.altitude_m is None else turbulence.altitude_m
+        dryden = dryden_low_altitude(float(altitude), TURBULENCE_INTENSITIES[turbulence.intensity],
+                                     trim.speed_m_s if turbulence.airspeed_m_s is None else turbulence.airspeed_m_s)
     x_A0 = trim.state.copy()
     x_A0[FW_POSITION] = scenario.aircraft.initial_position_m
     if scenario.aircraft.initial_speed_m_s is not None:
@@ -235,4 +247,4 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,
         aircraft_camera_lever_arm_m=lever_A, multicopter_camera_lever_arm_m=lever_M,
-        feedback=feedback, start=start)
+        feedback=feedback, start=start, multicopter_turbulence=dryden)

@@ -73,6 +73,22 @@ class AircraftSetup:
 
 
 @dataclasses.dataclass
+class MulticopterTurbulence:
+    """Dryden turbulence in the real air at the multicopter (MIL-F-8785C, low altitude; ``docs/model.md``)."""
+
+    intensity: str = "none"
+    """``none``, ``light``, ``moderate`` or ``severe`` (W20 = 15, 30, 45 knots)."""
+    seed: int = 0
+    """The white noise's seed (a non-negative integer): the same seed gives the same gusts."""
+    altitude_m: float | None = None
+    """The height (m) that sets the scale lengths; None: the aircraft's initial height."""
+    airspeed_m_s: float | None = None
+    """The speed (m/s) through the frozen field; None: the aircraft's trimmed speed."""
+    noise_period_s: float = 0.01
+    """The white noise's sample period (s), well below the shortest ``L/V``."""
+
+
+@dataclasses.dataclass
 class MulticopterSetup:
     """The multicopter: parameters, gimbal camera, and its start relative to the reference."""
 
@@ -106,7 +122,14 @@ class MulticopterSetup:
     camera at the body's centre and the two-axis gimbal."""
     wind_velocity_m_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """The real air's constant velocity at the multicopter (m/s, W), apart from the virtual aircraft's wind; it
-    acts through the multicopter's drag, and the controller does not know it (python mode)."""
+    acts through the multicopter's drag, and the controller does not know it (python mode). With a shear it is
+    the wind at ``wind_reference_height_m``."""
+    wind_shear_exponent: float = 0.0
+    """The power-law shear ``w(z) = w_ref (z/z_ref)^α``: ``α`` (0 for a uniform wind; 1/7 over open ground)."""
+    wind_reference_height_m: float = 10.0
+    """``z_ref`` (m above the ground at z = 0), where the wind is ``wind_velocity_m_s``."""
+    turbulence: MulticopterTurbulence = dataclasses.field(default_factory=MulticopterTurbulence)
+    """Gusts in the real air at the multicopter (python mode)."""
     motor_time_constant_s: float | None = None
     """With ``actuation: rotors``, the motors' time constant (s) instead of the vehicle file's."""
     gimbal: str = "two_axis"

@@ -9,13 +9,15 @@ from .dfl_controller import DflController, DflController_
 from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
 from .lever_arm_target import LeverArmTarget, LeverArmTarget_
 from .linearising_outputs import LinearisingOutputs, LinearisingOutputs_
+from .multicopter_wind import MulticopterWind, MulticopterWind_
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 from .rotor_actuation import RotorActuation, RotorActuation_
+from .wind_observer import WindObserver, WindObserver_
 
 __all__ = ["CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator",
            "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LeverArmTarget", "LeverArmTarget_",
-           "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_",
+           "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
-           "RotorActuation", "RotorActuation_"]
+           "RotorActuation", "RotorActuation_", "WindObserver", "WindObserver_"]

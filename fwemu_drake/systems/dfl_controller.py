@@ -10,6 +10,7 @@ from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import (
+    AIR_MOTION_SIZE,
     CAMERA_REFERENCE_SIZE,
     CAMERA_ROLL_TARGET_ANGLE,
     CAMERA_ROLL_TARGET_RATE,
@@ -49,6 +50,7 @@ def DflController_(T):
             - compensator_state
             - camera_roll_target (only with the three-axis gimbal)
             - v (only with external_v=True)
+            - wind_estimate (only with wind_observer=True)
             output_ports:
             - thrust_second_derivative
             - torque
@@ -66,6 +68,8 @@ def DflController_(T):
         - ``v`` (6, or 7): with ``external_v=True``, the new input of the
           linearised system, ``[p⁽⁴⁾ (m/s⁴, W), ḧ (1/s²), φ̇_G, θ̇_G (rad/s)]``
           (then ``γ̇_G``), replacing the tracking law (for Brunovsky-form analysis).
+        - ``wind_estimate`` (9): with ``wind_observer=True``, ``[ŵ, ŵ̇, ŵ̈]`` (m/s, m/s², m/s³; W) from
+          :class:`WindObserver`; the law's drag model then acts on the velocity through the estimated air.
         - ``thrust_second_derivative`` (1): ``T̈`` (N/s²), to the compensator.
         - ``torque`` (3): ``τ`` (N·m, body FLU).
         - ``gimbal_rate`` (2, or 3): ``[φ̇_G, θ̇_G]`` (rad/s), then ``γ̇_G =
@@ -81,7 +85,7 @@ def DflController_(T):
 
         def _construct(self, params: MulticopterParams | None = None, gains: ControllerGains | None = None,
                        camera_lever_arm_m=(0.0, 0.0, 0.0), external_v: bool = False, gimbal: str = "two_axis",
-                       converter=None):
+                       wind_observer: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter)
             if gimbal not in GIMBALS:
                 raise ValueError(f"gimbal must be one of {list(GIMBALS)}, got {gimbal!r}")
@@ -91,6 +95,7 @@ def DflController_(T):
             self.gains = gains or ControllerGains()
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
             self.external_v = bool(external_v)
+            self.wind_observer = bool(wind_observer)
             self._coefficients = feedback_coefficients_of(self.gains)
             self._reference_port = self.DeclareVectorInputPort("reference", CAMERA_REFERENCE_SIZE)
             self._state_port = self.DeclareVectorInputPort("multicopter_state", multicopter_state_size(gimbal))
@@ -99,6 +104,8 @@ def DflController_(T):
                                       if self._three_axis else None)
             self._v_port = (self.DeclareVectorInputPort("v", linearised_input_size(gimbal))
                             if self.external_v else None)
+            self._wind_port = (self.DeclareVectorInputPort("wind_estimate", AIR_MOTION_SIZE)
+                               if self.wind_observer else None)
             self._cache = self.DeclareCacheEntry(
                 "dfl_control", _value_producer(self._calc_control), {self.all_input_ports_ticket()}
             )
@@ -112,7 +119,7 @@ def DflController_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.gains, other.camera_lever_arm_m, other.external_v,
-                            other.gimbal, converter=converter)
+                            other.gimbal, other.wind_observer, converter=converter)
 
         def get_reference_input_port(self):
             """Returns the ``reference`` input port."""
@@ -133,6 +140,10 @@ def DflController_(T):
         def get_v_input_port(self):
             """Returns the ``v`` input port (``external_v=True`` only)."""
             return self._v_port
+
+        def get_wind_estimate_input_port(self):
+            """Returns the ``wind_estimate`` input port (``wind_observer=True`` only)."""
+            return self._wind_port
 
         def get_thrust_second_derivative_output_port(self):
             """Returns the ``thrust_second_derivative`` output port."""
@@ -165,6 +176,7 @@ def DflController_(T):
                 self._coefficients,
                 self.camera_lever_arm_m,
                 None if external_v is None else external_v[:V_SIZE],
+                self._wind_port.Eval(context) if self.wind_observer else None,
             )
             if not self._three_axis:
                 return np.concatenate([u_hat, v_cmd, decoupling])

@@ -1,0 +1,82 @@
+"""The real air's velocity at the multicopter as a Drake system: :class:`MulticopterWind`.
+
+This module owns the block that turns the multicopter's height into the sheared mean wind and adds the
+turbulence; the equations are :mod:`~fwemu_drake.models.turbulence`.
+"""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..layouts import GIMBALS, POSITION, multicopter_state_size
+from ..models.turbulence import sheared_wind
+
+HEIGHT = 2
+"""The height's entry in a position (m, W's z axis up)."""
+
+
+@TemplateSystem.define("MulticopterWind_")
+def MulticopterWind_(T):
+    class Impl(LeafSystem_[T]):
+        """The air's velocity at the multicopter: power-law shear of a mean wind, plus gusts.
+
+        .. pydrake_system::
+
+            name: MulticopterWind
+            input_ports:
+            - multicopter_state
+            - turbulence (only with turbulence=True)
+            output_ports:
+            - wind_velocity
+
+        - ``multicopter_state`` (15, or 16): the multicopter plant's ``state``; its height sets the shear.
+        - ``turbulence`` (3): the gust velocity (m/s, W), e.g. from
+          :func:`~fwemu_drake.run.weather.add_multicopter_turbulence`.
+        - ``wind_velocity`` (3): ``w_ref (z/z_ref)^α + gust`` (m/s, W), to the plant's ``wind_velocity``;
+          direct feedthrough from both inputs.
+
+        Scalar types: float, AutoDiffXd, Expression.
+        """
+
+        def _construct(self, wind_velocity_m_s=(0.0, 0.0, 0.0), reference_height_m: float = 10.0,
+                       shear_exponent: float = 0.0, turbulence: bool = False, gimbal: str = "two_axis",
+                       converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            if gimbal not in GIMBALS:
+                raise ValueError(f"gimbal must be one of {list(GIMBALS)}, got {gimbal!r}")
+            self.wind_velocity_m_s = np.array(wind_velocity_m_s, dtype=float).reshape(3)
+            self.reference_height_m = float(reference_height_m)
+            self.shear_exponent = float(shear_exponent)
+            self.turbulence = bool(turbulence)
+            self.gimbal = gimbal
+            self._state_port = self.DeclareVectorInputPort("multicopter_state", multicopter_state_size(gimbal))
+            self._turbulence_port = self.DeclareVectorInputPort("turbulence", 3) if self.turbulence else None
+            self._wind_port = self.DeclareVectorOutputPort("wind_velocity", 3, self._calc_wind)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.wind_velocity_m_s, other.reference_height_m, other.shear_exponent,
+                            other.turbulence, other.gimbal, converter=converter)
+
+        def get_multicopter_state_input_port(self):
+            """Returns the ``multicopter_state`` input port."""
+            return self._state_port
+
+        def get_turbulence_input_port(self):
+            """Returns the ``turbulence`` input port (with ``turbulence=True`` only)."""
+            return self._turbulence_port
+
+        def get_wind_velocity_output_port(self):
+            """Returns the ``wind_velocity`` output port."""
+            return self._wind_port
+
+        def _calc_wind(self, context, output):
+            height = self._state_port.Eval(context)[POSITION][HEIGHT]
+            wind = sheared_wind(self.wind_velocity_m_s, height, self.reference_height_m, self.shear_exponent)
+            if self._turbulence_port is not None:
+                wind = wind + self._turbulence_port.Eval(context)
+            output.SetFromVector(wind)
+
+    return Impl
+
+
+MulticopterWind = MulticopterWind_[None]
