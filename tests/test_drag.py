@@ -164,7 +164,7 @@ def test_a_constant_wind_on_the_multicopter_leaves_the_steady_error_the_linear_l
     ``Rᵀ(v − w)``, the law's on ``Rᵀ v``, a constant acceleration ``a_w = G w``, ``G = R D Rᵀ/m``. In the steady
     state the law's model also sees the drag's own ``ȧ_d = G a_w`` and ``ä_d = −G² a_w``, so
     ``p − p* = (k2 I − k3 G + G²) a_w / k0``: 0.31 m for ``w = [5, 3, 0]`` m/s in level flight, to 1e-9
-    relative (with no rejection yet; the wind issue adds it)."""
+    relative, without the wind observer (tests/test_weather.py rejects it)."""
     w = np.array([5.0, 3.0, 0.0])
     result = simulate(load_scenario(LEVEL, overrides=["duration_s: 10.0", "multicopter: {drag: rotor, "
                                                                           "wind_velocity_m_s: [5.0, 3.0, 0.0]}"]))

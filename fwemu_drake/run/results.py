@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from ..layouts import (
+    AIR_VELOCITY,
     AIR_DATA_AIRSPEED,
     ANGULAR_VELOCITY,
     CAMERA_POSITION,
@@ -265,6 +266,12 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
     if "rotor_thrust" in log.signals:
         rotor = values("rotor_thrust")
         metrics["rotor_thrust_range_N"] = [float(rotor.min()), float(rotor.max())]
+    if "multicopter_wind" in log.signals:
+        metrics["multicopter_wind_speed_max_m_s"] = float(np.linalg.norm(values("multicopter_wind"), axis=0).max())
+        if "wind_estimate" in log.signals:
+            estimate_error = np.linalg.norm(log["wind_estimate"][AIR_VELOCITY] - log["multicopter_wind"], axis=0)
+            (metrics["wind_estimate_error_max_after_transient_m_s"],
+             metrics["wind_estimate_error_rms_after_transient_m_s"]) = _max_rms(estimate_error[after])
     if "rotor_saturation" in log.signals:
         metrics.update(saturation_metrics(log.t, log["rotor_saturation"][0], position_error, scenario.log_period_s))
     # fwemu check's figures, from what the run met (docs/feasibility.md).

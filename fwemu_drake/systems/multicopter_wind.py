@@ -73,7 +73,8 @@ def MulticopterWind_(T):
             height = self._state_port.Eval(context)[POSITION][HEIGHT]
             wind = sheared_wind(self.wind_velocity_m_s, height, self.reference_height_m, self.shear_exponent)
             if self._turbulence_port is not None:
-                wind = wind + self._turbulence_port.Eval(context)
+                gust = self._turbulence_port.Eval(context)  # entry by entry: numpy's vectorised object add warns on symbolic entries
+                wind = np.array([wind[i] + gust[i] for i in range(3)])
             output.SetFromVector(wind)
 
     return Impl
