@@ -2,7 +2,7 @@
 
 This module owns argument parsing, the exit codes (0 done, 2 refused input,
 3 a run stopped at a singularity or divergence, 4 ``fwemu check`` found a limit
-violated) and the terminal output.
+violated, 130 an interrupted sweep) and the terminal output.
 Each subcommand imports what it needs when it runs, so ``fwemu --help`` is quick.
 ``fwemu analyse`` exits 1 when one of its structural checks fails.
 """
@@ -16,6 +16,7 @@ from pathlib import Path
 from .models.params import ParameterError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INFEASIBLE = 0, 1, 2, 3, 4
+EXIT_INTERRUPTED = 130
 
 
 
@@ -147,6 +148,31 @@ def _cmd_trim(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_sweep, run_sweep
+
+    if args.workers < 1:
+        raise ParameterError(f"argument --workers: must be a positive number of processes, got {args.workers}")
+    if args.scheduler is not None and args.workers != 1:
+        raise ParameterError("argument --workers: the Dask cluster sets its own workers; give --scheduler or --workers")
+    spec = load_sweep(args.sweep)
+    out_dir = Path(args.out) if args.out else Path("results") / "sweeps" / spec.name
+    where = f"the Dask scheduler at {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
+    print(f"fwemu: sweep {spec.name}: {spec.runs} runs of {spec.scenario_file.name} on {where}, into {out_dir}/",
+          file=sys.stderr)
+    try:
+        outcome = run_sweep(spec, out_dir, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                            figures=not args.no_figures)
+    except KeyboardInterrupt:
+        print(f"fwemu: sweep {spec.name} interrupted; its finished runs are in {out_dir}/ (run the same command "
+              "to resume)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    statuses = [r["status"] for r in outcome.records.values()]
+    print(f"{spec.name}: {len(statuses)} runs recorded ({outcome.ran} now): {statuses.count('completed')} completed, "
+          f"{statuses.count('stopped')} stopped, {statuses.count('failed')} failed; wrote {outcome.table}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of ``fwemu``."""
     parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
@@ -183,6 +209,17 @@ def build_parser() -> argparse.ArgumentParser:
     diagrams.add_argument("--scenario", default="scenarios/loop.yaml", help="scenario (default: scenarios/loop.yaml)")
     diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams/)")
     diagrams.set_defaults(func=_cmd_diagrams)
+    sweep = sub.add_parser("sweep", help="seeded Monte Carlo over scenario fields: a table of every run's "
+                                         "parameters and metrics, and summary figures (resumable)")
+    sweep.add_argument("sweep", help="sweep YAML file (see docs/sweeps.md)")
+    sweep.add_argument("--out", default=None, help="output folder (default: results/sweeps/<sweep name>/); the same "
+                                                   "sweep in it is resumed")
+    sweep.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786) instead")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument("--no-figures", action="store_true", help="skip the summary figures")
+    sweep.set_defaults(func=_cmd_sweep)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
     trim.add_argument("--elevator", type=float, default=-0.05, help="elevator δe (rad)")
     trim.add_argument("--duration", type=float, default=20.0, help="seconds to fly from trim (0: none)")

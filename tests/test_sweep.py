@@ -1,0 +1,243 @@
+"""``fwemu sweep``: seeded draws, refusals by name, stopped and failed runs recorded, identical tables for 1 and 2
+local workers and a Dask LocalCluster, and a sweep killed mid-run (SIGKILL) that resumes to the uninterrupted
+table."""
+
+import csv
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from fwemu_drake.cli import main
+from fwemu_drake.models.params import ParameterError
+from fwemu_drake.sweep import load_sweep, run_sweep, sweep_cases
+from fwemu_drake.sweep.runner import TIMING_COLUMNS, SweepProgress, prepare_folder
+
+LOOP = ROOT / "scenarios" / "loop.yaml"
+LEVEL = ROOT / "scenarios" / "level_flight.yaml"
+
+
+def _sweep_file(folder: Path, text: str, name: str = "sweep.yaml") -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+MIXED = f"""
+name: mixed
+scenario: {LOOP}
+runs: 6
+seed: 11
+set: ["duration_s: 1.5", "multicopter: {{drag: rotor}}"]
+parameters:
+  multicopter.initial_position_offset_m: {{normal: [[0, 0, 0], [0.05, 0.05, 0.05]]}}
+  controller.position_z_poles[0]: {{uniform: [-9, -6]}}
+  multicopter.turbulence.intensity: {{choice: [none, light]}}
+  multicopter.turbulence.seed: {{integers: [0, 1000]}}
+"""
+"""Fast-mode runs (still air) and python-mode runs (turbulence) in one sweep."""
+
+
+def _rows_without_timing(table: Path) -> list[dict]:
+    rows = list(csv.DictReader(io.StringIO(table.read_text())))
+    for row in rows:
+        for column in TIMING_COLUMNS:
+            row.pop(column)
+    return rows
+
+
+def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_validated(tmp_path):
+    """The same spec draws the same values; adding a parameter leaves the others' values as they were; the modes
+    follow the scenario (fast where it allows it)."""
+    spec = load_sweep(_sweep_file(tmp_path, MIXED))
+    cases = sweep_cases(spec)
+    assert [c.values for c in cases] == [c.values for c in sweep_cases(load_sweep(_sweep_file(tmp_path, MIXED)))]
+    more = MIXED + "  multicopter.wind_velocity_m_s[1]: {uniform: [-1, 1]}\n"
+    extended = sweep_cases(load_sweep(_sweep_file(tmp_path, more, "more.yaml")))
+    for case, other in zip(cases, extended):
+        assert {k: other.values[k] for k in case.values} == case.values
+    assert {c.simulation_mode for c in cases} == {"fast", "python"}
+    for case in cases:
+        assert case.simulation_mode == ("python" if case.values["multicopter.turbulence.intensity"] == "light"
+                                        else "fast")
+        assert -9 <= case.values["controller.position_z_poles[0]"] < -6
+        assert 0 <= case.values["multicopter.turbulence.seed"] < 1000
+
+
+@pytest.mark.parametrize("text, named", [
+    ("scenario: {loop}\nruns: 2\nrunz: 3\n", "unknown key 'runz'"),
+    ("scenario: {loop}\nruns: 0\n", "'runs'"),
+    ("scenario: {loop}\nruns: 2\nruns: 3\n", "duplicate"),
+    ("scenario: {loop}\nruns: 2\nparameters: {{duration_s: {{gaussian: [1, 2]}}}}\n", "unknown distribution"),
+    ("scenario: {loop}\nruns: 2\nparameters: {{duration_s: {{uniform: [3, 1]}}}}\n", "low must be below high"),
+    ("scenario: {loop}\nruns: 2\nparameters: {{Duration: {{uniform: [1, 3]}}}}\n", "not a dotted scenario field"),
+    ("scenario: {loop}\nruns: 2\nparameters: {{multicopter.mass_kg: {{uniform: [1, 3]}}}}\n", "no field"),
+    ("scenario: {loop}\nruns: 3\nparameters: {{duration_s: {{uniform: [-3, 1]}}}}\n", "run 0"),
+    ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['multicopter: {{wind_velocity_m_s: [1, 0, 0]}}']\n",
+     "simulation_mode: fast"),
+    ("scenario: missing.yaml\nruns: 2\n", "cannot read"),
+])
+def test_a_bad_sweep_is_refused_by_name_before_any_run(tmp_path, text, named, capsys):
+    """Exit 2 with the key, the file or the run in the message; nothing is written."""
+    path = _sweep_file(tmp_path, text.format(loop=LOOP))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    assert named in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_arguments_and_folders_are_refused_by_name(tmp_path, capsys):
+    """``--workers 0``; ``--out`` a file, a folder of other files, or one holding another sweep."""
+    path = _sweep_file(tmp_path, f"scenario: {LOOP}\nruns: 1\nset: ['duration_s: 0.2', 'simulation_mode: fast']\n")
+    assert main(["sweep", str(path), "--workers", "0"]) == 2
+    assert "--workers" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "file")]) == 2
+    assert "not a folder" in capsys.readouterr().err
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "mine")]) == 2
+    assert "did not write (notes.txt)" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--out", str(tmp_path / "done"), "--quiet", "--no-figures"]) == 0
+    other = _sweep_file(tmp_path, f"scenario: {LOOP}\nruns: 1\nseed: 5\nset: ['duration_s: 0.2']\n", "other.yaml")
+    before = (tmp_path / "done" / "runs.csv").read_text()
+    assert main(["sweep", str(other), "--out", str(tmp_path / "done"), "--quiet"]) == 2
+    assert "holds another sweep" in capsys.readouterr().err
+    assert (tmp_path / "done" / "runs.csv").read_text() == before
+
+
+def _in_process(cases):
+    from fwemu_drake.sweep.runner import run_case
+
+    for case in cases:
+        yield run_case(case)
+
+
+def test_stopped_and_failed_runs_are_recorded_with_their_reasons(tmp_path):
+    """A run that crosses its error limit is ``stopped`` with the reason, the time and the metrics of what it
+    logged; every run has its row."""
+    text = f"""
+scenario: {LEVEL}
+runs: 4
+seed: 2
+set: ["duration_s: 1.0", "simulation_mode: fast", "multicopter: {{initial_position_offset_m: [0.5, 0, 0]}}"]
+parameters:
+  limits.max_camera_position_error_m: {{choice: [100.0, 0.1]}}
+"""
+    spec = load_sweep(_sweep_file(tmp_path, text))
+    outcome = run_sweep(spec, tmp_path / "out", progress=False, executor=_in_process)
+    rows = list(csv.DictReader(io.StringIO(outcome.table.read_text())))
+    assert [int(r["run"]) for r in rows] == [0, 1, 2, 3]
+    for row in rows:
+        tight = float(row["limits.max_camera_position_error_m"]) == 0.1
+        assert row["status"] == ("stopped" if tight else "completed")
+        if tight:
+            assert "diverged" in row["reason"] and 0.0 <= float(row["stop_time_s"]) < 1.0
+            assert float(row["camera_position_error_max_m"]) > 0.1
+        else:
+            assert row["reason"] == "" and float(row["camera_position_error_max_m"]) == pytest.approx(0.5, rel=1e-6)
+    assert {p.name for p in (tmp_path / "out" / "figures").iterdir()} == {
+        "error_cdf.png", "error_vs_limits.max_camera_position_error_m.png"}
+
+
+@pytest.mark.slow
+def test_one_and_two_workers_and_a_dask_cluster_give_the_same_table(tmp_path):
+    """The mixed sweep on 1 and 2 local processes and on a Dask ``LocalCluster`` (2 workers, one thread each):
+    every row identical apart from the timing columns, floats to the last bit."""
+    distributed = pytest.importorskip("distributed")
+    spec = load_sweep(_sweep_file(tmp_path, MIXED))
+    one = run_sweep(spec, tmp_path / "one", workers=1, progress=False, figures=False)
+    two = run_sweep(spec, tmp_path / "two", workers=2, progress=False, figures=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        cluster_run = main(["sweep", str(_sweep_file(tmp_path, MIXED)), "--out", str(tmp_path / "dask"),
+                            "--scheduler", cluster.scheduler_address, "--quiet", "--no-figures"])
+    assert cluster_run == 0
+    reference = _rows_without_timing(one.table)
+    assert len(reference) == spec.runs and all(r["status"] == "completed" for r in reference)
+    assert _rows_without_timing(two.table) == reference
+    assert _rows_without_timing(tmp_path / "dask" / "runs.csv") == reference
+    workers = {row["worker"] for row in csv.DictReader(io.StringIO(two.table.read_text()))}
+    assert len(workers) == 2
+
+
+@pytest.mark.slow
+def test_a_sweep_killed_mid_run_resumes_to_the_uninterrupted_table(tmp_path):
+    """``fwemu sweep`` killed with SIGKILL once two records exist, with a torn temporary record and a corrupt
+    record planted as a kill mid-write would leave them; run again, it keeps the whole records, reruns the rest
+    and ends with the table of a sweep never interrupted."""
+    text = f"""
+name: resumed
+scenario: {LEVEL}
+runs: 8
+seed: 4
+set: ["duration_s: 1.0"]
+parameters:
+  multicopter.initial_position_offset_m[0]: {{uniform: [-0.2, 0.2]}}
+"""
+    path = _sweep_file(tmp_path, text)
+    whole = run_sweep(load_sweep(path), tmp_path / "whole", progress=False, figures=False, executor=_in_process)
+    out = tmp_path / "killed"
+    process = subprocess.Popen([sys.executable, "-m", "fwemu_drake.cli", "sweep", str(path), "--out", str(out),
+                                "--quiet", "--no-figures"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               env={**os.environ, "MPLBACKEND": "Agg"})
+    deadline = time.monotonic() + 240.0
+    while time.monotonic() < deadline and len(list((out / "records").glob("run_*.json"))) < 2:
+        assert process.poll() is None, "the sweep ended before it was killed"
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    kept = sorted(p.name for p in (out / "records").glob("run_*.json"))
+    assert 2 <= len(kept) < 8 and not (out / "runs.csv").exists()
+    missing = next(run for run in range(8) if f"run_{run:06d}.json" not in kept)
+    (out / "records" / f"run_{missing:06d}.json.tmp-99999").write_text('{"run": 3, "status": "compl')
+    corrupt = out / "records" / kept[0]
+    corrupt.write_text(corrupt.read_text()[:20])
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert not list((out / "records").glob("*.tmp-*"))
+    assert _rows_without_timing(out / "runs.csv") == _rows_without_timing(whole.table)
+
+
+def test_a_finished_sweep_run_again_runs_nothing_and_keeps_its_table(tmp_path):
+    """Resuming a complete sweep runs no case and rewrites the same table."""
+    path = _sweep_file(tmp_path, f"scenario: {LEVEL}\nruns: 2\nset: ['duration_s: 0.3', 'simulation_mode: fast']\n")
+    first = run_sweep(load_sweep(path), tmp_path / "out", progress=False, figures=False, executor=_in_process)
+    records = prepare_folder(tmp_path / "out", load_sweep(path))
+    assert sorted(records) == [0, 1]
+    again = run_sweep(load_sweep(path), tmp_path / "out", progress=False, figures=False,
+                      executor=lambda cases: pytest.fail(f"ran {len(cases)} cases"))
+    assert again.ran == 0
+    assert _rows_without_timing(again.table) == _rows_without_timing(first.table)
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text())["runs"] == 2
+
+
+def test_the_progress_bar_counts_runs_and_estimates_the_time_left():
+    """After 3 of 10 runs (one stopped) at a steady rate the bar shows the counts and an ETA of about 7/3 of the
+    elapsed time."""
+    stream = io.StringIO()
+    bar = SweepProgress(10, 0, True, stream)
+    bar.start -= 30.0  # 30 s ago
+    for status in ("completed", "stopped", "completed"):
+        bar.update({"status": status})
+    line = bar.line()
+    assert "3/10 runs (1 stopped, 0 failed)" in line and "6.0 runs/min" in line
+    eta = line.rsplit("ETA ", 1)[1]
+    minutes, seconds = int(eta.split("m")[0]), int(eta.split("m")[1].rstrip("s"))
+    assert 60 * minutes + seconds == pytest.approx(70, abs=2)
+    assert np.isclose(bar.done / bar.total, 0.3)
+    assert "fwemu sweep: [" in stream.getvalue()
+
+
+def test_run_sweep_refuses_a_scenario_refused_for_one_run(tmp_path):
+    """A draw that makes one run's scenario non-physical is refused before any run, naming that run."""
+    text = f"scenario: {LEVEL}\nruns: 50\nparameters:\n  aircraft.initial_speed_m_s: {{normal: [20, 15]}}\n"
+    with pytest.raises(ParameterError, match=r"run \d+ .*initial_speed_m_s"):
+        run_sweep(load_sweep(_sweep_file(tmp_path, text)), tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
