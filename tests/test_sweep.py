@@ -192,8 +192,13 @@ parameters:
     while time.monotonic() < deadline and len(list((out / "records").glob("run_*.json"))) < 2:
         assert process.poll() is None, "the sweep ended before it was killed"
         time.sleep(0.05)
+    workers = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
     process.send_signal(signal.SIGKILL)
     process.wait()
+    deadline = time.monotonic() + 30.0  # its workers end with it
+    while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert workers and not any(_alive(pid) for pid in workers)
     kept = sorted(p.name for p in (out / "records").glob("run_*.json"))
     assert 2 <= len(kept) < 8 and not (out / "runs.csv").exists()
     missing = next(run for run in range(8) if f"run_{run:06d}.json" not in kept)
@@ -203,6 +208,14 @@ parameters:
     assert main(["sweep", str(path), "--out", str(out), "--quiet", "--no-figures"]) == 0
     assert not list((out / "records").glob("*.tmp-*"))
     assert _rows_without_timing(out / "runs.csv") == _rows_without_timing(whole.table)
+
+
+def _alive(pid: str) -> bool:
+    """Whether a process runs (a zombie awaiting its reaper does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 def test_a_finished_sweep_run_again_runs_nothing_and_keeps_its_table(tmp_path):

@@ -236,14 +236,29 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m" if seconds >= 3600 else f"{seconds // 60}m{seconds % 60:02d}s"
 
 
+def _exit_with_parent(parent_pid: int) -> None:
+    """A worker's initialiser: a daemon thread ends the worker once its parent is gone (a sweep killed with
+    SIGKILL leaves no orphans running)."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="fwemu-parent-watch", daemon=True).start()
+
+
 def local_executor(workers: int) -> Callable[[list[SweepCase]], Iterator[dict]]:
-    """Runs cases on ``workers`` local processes (spawned, one BLAS thread each), yielding records as they end."""
+    """Runs cases on ``workers`` local processes (spawned, one BLAS thread each), yielding records as they end.
+    A worker ends with its parent."""
     def execute(cases: list[SweepCase]) -> Iterator[dict]:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         os.environ.update(SINGLE_THREAD_ENVIRONMENT)  # inherited by the spawned workers
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
             futures = [pool.submit(run_case, case) for case in cases]
             try:
                 for future in as_completed(futures):
