@@ -199,6 +199,20 @@ INTERMEDIATE_V = slice(0, V_SIZE)
 INTERMEDIATE_DRIFT, INTERMEDIATE_B2_C2, INTERMEDIATE_B3_C2 = 6, 7, 8
 DFL_INTERMEDIATES_SIZE = 9
 
+# --- The multicopter plant's numeric parameters ---------------------------------------------
+
+MulticopterPhysicalParameters = namedview("MulticopterPhysicalParameters", [
+    "mass", "inertia_xx", "inertia_yy", "inertia_zz", "rotor_drag_x", "rotor_drag_y", "rotor_drag_z",
+    "body_drag_x", "body_drag_y", "body_drag_z"])
+"""The plant's Drake numeric parameter (10): mass (kg), the inertia's diagonal (kg·m²), rotor drag ``d``
+(N per m/s) and body drag ``c`` (N per (m/s)²), body axes. Its controller keeps its own, nominal, values."""
+
+PARAMETER_MASS = 0
+PARAMETER_INERTIA = slice(1, 4)
+PARAMETER_ROTOR_DRAG = slice(4, 7)
+PARAMETER_BODY_DRAG = slice(7, 10)
+PHYSICAL_PARAMETER_SIZE = 10
+
 # --- The air at the multicopter and the wind observer ----------------------------------------
 
 AirMotion = namedview("AirMotion", ["wx", "wy", "wz", "wx_rate", "wy_rate", "wz_rate",

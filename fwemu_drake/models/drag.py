@@ -30,18 +30,30 @@ airspeed, and below every float's resolution elsewhere."""
 
 
 def drag_coefficients(params: MulticopterParams) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(d, c)`` (each 3, body axes) of the drag ``params.drag_model`` switches on; None without drag."""
+    """``(d, c)`` (each 3, body axes) of the drag ``params.drag_model`` switches on; None without drag.
+
+    The coefficients keep their scalar type (float, or AutoDiffXd and Expression where the plant's numeric
+    parameters hold them); a switched-off kind is float zeros.
+    """
     model = params.drag_model
-    d = np.asarray(params.drag.rotor_kg_s, dtype=float) if model in ("rotor", "rotor_and_body") else np.zeros(3)
-    c = np.asarray(params.drag.body_kg_m, dtype=float) if model == "rotor_and_body" else np.zeros(3)
-    if not (d.any() or c.any()):
+    if model == "none":
+        return None
+    d = np.array(list(params.drag.rotor_kg_s)) if model in ("rotor", "rotor_and_body") else np.zeros(3)
+    c = np.array(list(params.drag.body_kg_m)) if model == "rotor_and_body" else np.zeros(3)
+    if not (has_coefficients(d) or has_coefficients(c)):
         return None
     return d, c
 
 
+def has_coefficients(coefficients: np.ndarray) -> bool:
+    """Whether a kind of drag acts: non-float coefficients always do, float ones where one is non-zero."""
+    return coefficients.dtype == object or bool(coefficients.any())
+
+
 def _gains_and_force(u: np.ndarray, d: np.ndarray, c: np.ndarray) -> tuple[list, np.ndarray]:
     """``e = d + c|u|`` (3, as a list) and ``f = −e ∘ u`` (N, body) at body air velocity ``u``."""
-    speed = np.sqrt(dot(u, u)) if c.any() else 0.0
+    # The floor keeps automatic derivatives finite at zero airspeed (|u| u is C¹ there); absorbed elsewhere.
+    speed = np.sqrt(dot(u, u) + SPEED_FLOOR_SQUARED_M2_S2) if has_coefficients(c) else 0.0
     e = [d[i] + c[i] * speed for i in range(3)]
     return e, np.array([-e[i] * u[i] for i in range(3)])
 
@@ -101,7 +113,7 @@ def drag_derivatives(R_WM: np.ndarray, v_W: np.ndarray, w: np.ndarray, thrust_ac
     if coefficients is None:
         return None
     d, c = coefficients
-    quadratic = bool(c.any())
+    quadratic = has_coefficients(c)
     inverse_mass = 1.0 / params.mass_kg
     air = None if air_motion_W is None else np.asarray(air_motion_W)
     u = matTvec(R_WM, v_W if air is None else v_W - air[AIR_VELOCITY])

@@ -12,10 +12,17 @@ terms. With ``params.drag_model`` the drag of :mod:`~fwemu_drake.models.drag` ad
 optical axis after the pitch).
 """
 
+import dataclasses
+
 import numpy as np
 
 from ..layouts import (
     ANGULAR_VELOCITY,
+    PARAMETER_BODY_DRAG,
+    PARAMETER_INERTIA,
+    PARAMETER_MASS,
+    PARAMETER_ROTOR_DRAG,
+    PHYSICAL_PARAMETER_SIZE,
     GIMBAL_CAMERA_ROLL,
     GIMBAL_PITCH,
     GIMBAL_ROLL,
@@ -28,13 +35,30 @@ from ..numerics.rotation import (
     cross,
     quaternion_about_x,
     gimbal_quaternion,
-    matvec,
     quaternion_product,
     quaternion_rate,
     rotation_matrix_from_quaternion,
 )
 from .drag import drag_derivatives
-from .params import MulticopterParams
+from .params import DragParams, MulticopterParams
+
+
+def physical_parameters(params: MulticopterParams) -> np.ndarray:
+    """The plant's numeric parameter of ``params`` (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`):
+    mass (kg), inertia diagonal (kg·m²), rotor drag (N per m/s), body drag (N per (m/s)²)."""
+    values = np.zeros(PHYSICAL_PARAMETER_SIZE)
+    values[PARAMETER_MASS] = params.mass_kg
+    values[PARAMETER_INERTIA] = params.inertia_diagonal_kg_m2
+    values[PARAMETER_ROTOR_DRAG] = params.drag.rotor_kg_s
+    values[PARAMETER_BODY_DRAG] = params.drag.body_kg_m
+    return values
+
+
+def params_with_physical_parameters(params: MulticopterParams, values: np.ndarray) -> MulticopterParams:
+    """``params`` with its mass, inertia and drag taken from a numeric parameter (10, any scalar type)."""
+    return dataclasses.replace(
+        params, mass_kg=values[PARAMETER_MASS], inertia_diagonal_kg_m2=list(values[PARAMETER_INERTIA]),
+        drag=DragParams(list(values[PARAMETER_ROTOR_DRAG]), list(values[PARAMETER_BODY_DRAG])))
 
 
 def multicopter_state_derivative(
@@ -60,8 +84,7 @@ def multicopter_state_derivative(
     """
     q, v, w = x[QUATERNION], x[VELOCITY], x[ANGULAR_VELOCITY]
     R_WM = rotation_matrix_from_quaternion(q)
-    J = params.inertia_matrix_kg_m2()
-    J_inv = 1.0 / np.asarray(params.inertia_diagonal_kg_m2, dtype=float)
+    J = list(params.inertia_diagonal_kg_m2)  # floats, or the plant's numeric parameters (any scalar type)
     specific_thrust = thrust * (1.0 / params.mass_kg)
     vdot = np.array(
         [
@@ -73,8 +96,8 @@ def multicopter_state_derivative(
     drag = drag_derivatives(R_WM, v if wind_W is None else v - np.asarray(wind_W), w, None, None, params)
     if drag is not None:
         vdot = vdot + drag.acceleration_W
-    gyroscopic = cross(w, matvec(J, w))
-    wdot = np.array([J_inv[i] * (torque_M[i] - gyroscopic[i]) for i in range(3)])
+    gyroscopic = cross(w, np.array([J[i] * w[i] for i in range(3)]))
+    wdot = np.array([(1.0 / J[i]) * (torque_M[i] - gyroscopic[i]) for i in range(3)])
     return np.concatenate([v, quaternion_rate(q, w), vdot, wdot, np.array(list(gimbal_rate))])
 
 

@@ -31,7 +31,7 @@ import numpy as np
 from ..layouts import OBSERVER_VELOCITY, OBSERVER_Z1, OBSERVER_Z2, OBSERVER_Z3, QUATERNION, VELOCITY
 from ..numerics.rotation import dot, matTvec, matvec, rotation_matrix_from_quaternion
 from ..numerics.small_linear import solve3
-from .drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, drag_derivatives
+from .drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, drag_derivatives, has_coefficients
 from .params import MulticopterParams, ParameterError
 
 OBSERVER_POLE_COUNT = 4
@@ -105,7 +105,7 @@ def wind_observer_rates(x_M: np.ndarray, chi_thrust: object, observer_state: np.
     innovation = v - observer_state[OBSERVER_VELOCITY]
     # G⁻¹ e = m R (−J_f)⁻¹ Rᵀ e, −J_f = diag(d + c|u|) + (c ∘ u) uᵀ/|u| at u = Rᵀ(v − ŵ).
     u = matTvec(R, v - wind)
-    quadratic = bool(c.any())
+    quadratic = has_coefficients(c)
     speed = np.sqrt(dot(u, u) + SPEED_FLOOR_SQUARED_M2_S2) if quadratic else 0.0
     inverse_speed = 1.0 / speed if quadratic else 0.0
     sensitivity = [[(d[i] + c[i] * speed if i == j else 0.0 * speed)

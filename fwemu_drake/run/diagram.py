@@ -160,7 +160,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     compensator = builder.AddNamedSystem("compensator", DynamicCompensator(
         *resolved.start.compensator, anti_windup_gains=resolved.feedback.thrust_anti_windup if saturating else None))
     multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(
-        resolved.multicopter, resolved.multicopter_camera_lever_arm_m, default_state=resolved.start.multicopter,
+        resolved.plant, resolved.multicopter_camera_lever_arm_m, default_state=resolved.start.multicopter,
         gimbal=gimbal, camera_offset_m=resolved.camera_offset_C))
     planner = None
     if gimbal == "three_axis":

@@ -112,6 +112,15 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
     speed = turbulence.airspeed_m_s
     if speed is not None and not (math.isfinite(speed) and speed > 0.0):
         raise ParameterError(f"'multicopter.turbulence.airspeed_m_s' must be positive (m/s), got {speed}")
+    mismatch = setup.plant_mismatch
+    for name in ("mass_scale", "drag_scale"):
+        value = getattr(mismatch, name)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ParameterError(f"'multicopter.plant_mismatch.{name}' must be a positive factor, got {value}")
+    inertia = _vector(mismatch.inertia_scale, "multicopter.plant_mismatch.inertia_scale")
+    if not np.all(inertia > 0.0):
+        raise ParameterError(f"'multicopter.plant_mismatch.inertia_scale' must be positive factors, got "
+                             f"{mismatch.inertia_scale}")
     moving_air = any(setup.wind_velocity_m_s) or turbulence.intensity != "none"
     if scenario.simulation_mode == "fast":
         if moving_air:

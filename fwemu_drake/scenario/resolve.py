@@ -14,10 +14,10 @@ import numpy as np
 
 from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DERIVATIVES
 from ..models.camera_reference import FastCameraReference
-from ..models.turbulence import TURBULENCE_INTENSITIES, DrydenTurbulence, dryden_low_altitude
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
+    DragParams,
     FixedWingParams,
     MulticopterParams,
     ParameterError,
@@ -28,7 +28,8 @@ from ..models.lever_arm import heading_sign_at, lever_arm_target, pivot_derivati
 from ..models.lever_arm_preview import LeverArmPreview
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
 from ..models.redundancy import initial_camera_roll, virtual_reference
-from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, Scenario
+from ..models.turbulence import TURBULENCE_INTENSITIES, DrydenTurbulence, dryden_low_altitude
+from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, PlantMismatch, Scenario
 
 
 
@@ -61,9 +62,16 @@ class ResolvedScenario:
     """The extended multicopter's start: on the camera reference at t = 0, plus the initial offset."""
     multicopter_turbulence: DrydenTurbulence | None = None
     """With ``multicopter.turbulence``, the Dryden model of the gusts at the multicopter."""
+    plant_multicopter: MulticopterParams | None = None
+    """The plant's multicopter: ``multicopter`` with ``multicopter.plant_mismatch`` applied (None: the same)."""
     lever_arm_preview: LeverArmPreview | None = None
     """With ``lever_arm_compensation: preview``, the stable inversion over the run
     (:func:`fwemu_drake.run.preview.with_lever_arm_preview` solves it and starts the multicopter on it)."""
+
+    @property
+    def plant(self) -> MulticopterParams:
+        """The multicopter the plant flies: ``plant_multicopter``, or the nominal ``multicopter``."""
+        return self.plant_multicopter or self.multicopter
 
     @property
     def gimbal(self) -> str:
@@ -193,6 +201,18 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
     return InitialState(np.concatenate([start.multicopter, [roll]]), start.compensator, roll, heading_sign)
 
 
+def mismatched(params: MulticopterParams, mismatch: PlantMismatch) -> MulticopterParams | None:
+    """``params`` with the mismatch's scales applied to mass, inertia and drag; None where they are all 1."""
+    inertia = np.asarray(mismatch.inertia_scale, dtype=float)
+    if mismatch.mass_scale == 1.0 and mismatch.drag_scale == 1.0 and np.all(inertia == 1.0):
+        return None
+    scale = mismatch.drag_scale
+    return dataclasses.replace(
+        params, mass_kg=params.mass_kg * mismatch.mass_scale,
+        inertia_diagonal_kg_m2=list(np.asarray(params.inertia_diagonal_kg_m2, dtype=float) * inertia),
+        drag=DragParams([scale * d for d in params.drag.rotor_kg_s], [scale * c for c in params.drag.body_kg_m]))
+
+
 def resolve(scenario: Scenario) -> ResolvedScenario:
     """Resolves a validated scenario: reads and checks the parameter files, trims, schedules, starts.
 
@@ -247,4 +267,5 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,
         aircraft_camera_lever_arm_m=lever_A, multicopter_camera_lever_arm_m=lever_M,
-        feedback=feedback, start=start, multicopter_turbulence=dryden)
+        feedback=feedback, start=start, multicopter_turbulence=dryden,
+        plant_multicopter=mismatched(multicopter, scenario.multicopter.plant_mismatch))

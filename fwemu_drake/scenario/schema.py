@@ -89,6 +89,18 @@ class MulticopterTurbulence:
 
 
 @dataclasses.dataclass
+class PlantMismatch:
+    """The real vehicle against its model: the plant's mass, inertia and drag scaled, the controller nominal."""
+
+    mass_scale: float = 1.0
+    """The plant's mass over the vehicle file's."""
+    inertia_scale: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0, 1.0])
+    """The plant's inertia diagonal over the file's, per body axis."""
+    drag_scale: float = 1.0
+    """The plant's drag coefficients (rotor and body) over the file's."""
+
+
+@dataclasses.dataclass
 class MulticopterSetup:
     """The multicopter: parameters, gimbal camera, and its start relative to the reference."""
 
@@ -130,6 +142,8 @@ class MulticopterSetup:
     """``z_ref`` (m above the ground at z = 0), where the wind is ``wind_velocity_m_s``."""
     turbulence: MulticopterTurbulence = dataclasses.field(default_factory=MulticopterTurbulence)
     """Gusts in the real air at the multicopter (python mode)."""
+    plant_mismatch: PlantMismatch = dataclasses.field(default_factory=PlantMismatch)
+    """The plant's mass, inertia and drag against the controller's nominal model (both modes)."""
     motor_time_constant_s: float | None = None
     """With ``actuation: rotors``, the motors' time constant (s) instead of the vehicle file's."""
     gimbal: str = "two_axis"

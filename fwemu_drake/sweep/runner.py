@@ -250,14 +250,18 @@ def _exit_with_parent(parent_pid: int) -> None:
 
 
 def local_executor(workers: int) -> Callable[[list[SweepCase]], Iterator[dict]]:
-    """Runs cases on ``workers`` local processes (spawned, one BLAS thread each), yielding records as they end.
-    A worker ends with its parent."""
+    """Runs cases on ``workers`` local processes, yielding records as they end. A worker ends with its parent.
+
+    The workers are forked where the platform can (they start at once, with Drake already imported) and
+    spawned elsewhere; either way they run with one BLAS thread (:data:`SINGLE_THREAD_ENVIRONMENT`).
+    """
     def execute(cases: list[SweepCase]) -> Iterator[dict]:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        os.environ.update(SINGLE_THREAD_ENVIRONMENT)  # inherited by the spawned workers
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+        os.environ.update(SINGLE_THREAD_ENVIRONMENT)  # inherited by the workers
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
                                  initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
             futures = [pool.submit(run_case, case) for case in cases]
             try:

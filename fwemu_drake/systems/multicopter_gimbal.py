@@ -18,7 +18,12 @@ from ..layouts import (
     gimbal_joint_count,
     multicopter_state_size,
 )
-from ..models.multicopter import camera_pose, multicopter_state_derivative
+from ..models.multicopter import (
+    camera_pose,
+    multicopter_state_derivative,
+    params_with_physical_parameters,
+    physical_parameters,
+)
 from ..models.params import MulticopterParams, load_multicopter_params, validate_multicopter_params
 
 
@@ -54,6 +59,11 @@ def MulticopterGimbalPlant_(T):
           of mass to the gimbal's pivot, and ``camera_offset_m`` ``t_C`` (m,
           camera axes) from the pivot to the camera.
 
+        The mass, inertia and drag coefficients are a Drake numeric parameter
+        (:data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`, defaults from ``params``):
+        :meth:`set_physical_parameters` perturbs the plant in a context, its controller keeping the nominal model
+        (:func:`~fwemu_drake.run.mismatch.make_random_plant_simulator` draws them for ``RandomSimulation``).
+
         ``gimbal`` is ``"two_axis"`` (the paper's) or ``"three_axis"``: the camera at
         ``R_WC = R_WM Rx(φ_G) Ry(θ_G)``, times ``Rx(γ_G)`` with the third joint.
         ``default_state`` (15 or 16) is the state of a default context (default:
@@ -80,6 +90,7 @@ def MulticopterGimbalPlant_(T):
             self._torque_port = self.DeclareVectorInputPort("torque", 3)
             self._gimbal_rate_port = self.DeclareVectorInputPort("gimbal_rate", gimbal_joint_count(gimbal))
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
+            self._parameter_index = self.DeclareNumericParameter(BasicVector_[T](physical_parameters(self.params)))
             state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0, size)
             self._state_port = self.DeclareStateOutputPort("state", state_index)
             self._camera_pose_port = self.DeclareVectorOutputPort(
@@ -90,6 +101,20 @@ def MulticopterGimbalPlant_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.camera_lever_arm_m, other.default_state, other.gimbal,
                             other.camera_offset_m, converter=converter)
+
+        def get_physical_parameters(self, context):
+            """The context's physical parameters (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`)."""
+            return context.get_numeric_parameter(self._parameter_index).CopyToVector()
+
+        def set_physical_parameters(self, context, values) -> None:
+            """Sets the context's physical parameters (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`):
+            the plant then flies with them, whatever its controller assumes."""
+            context.get_mutable_numeric_parameter(self._parameter_index).SetFromVector(values)
+
+        def params_in(self, context) -> MulticopterParams:
+            """The multicopter as the context's parameters make it (the constructor's ``params`` with its mass,
+            inertia and drag replaced)."""
+            return params_with_physical_parameters(self.params, self.get_physical_parameters(context))
 
         def get_thrust_input_port(self):
             """Returns the ``thrust`` input port."""
@@ -126,7 +151,7 @@ def MulticopterGimbalPlant_(T):
                 self._thrust_port.Eval(context)[THRUST],
                 self._torque_port.Eval(context),
                 self._gimbal_rate_port.Eval(context),
-                self.params,
+                self.params_in(context),
                 self._wind_port.Eval(context) if self._wind_port.HasValue(context) else None,
             )
             derivatives.get_mutable_vector().SetFromVector(xdot)

@@ -108,7 +108,8 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
     with quiet_symbolic():
         R_WM = rotation_matrix_from_unit_quaternion(ex[QUATERNION]).reshape(-1)
         u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params)[0]
-        plant = MulticopterGimbalPlant(params, camera_lever_arm_m=resolved.multicopter_camera_lever_arm_m).ToSymbolic()
+        plant = MulticopterGimbalPlant(resolved.plant,  # the controller above keeps the nominal params
+                                       camera_lever_arm_m=resolved.multicopter_camera_lever_arm_m).ToSymbolic()
         context = plant.CreateDefaultContext()
         context.SetContinuousState(ex)
         plant.get_thrust_input_port().FixValue(context, echi[COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1])

@@ -1,0 +1,55 @@
+"""The camera errors a model mismatch leaves: the controller nominal, the plant perturbed (docs/robustness.md).
+
+One table over the loop and a lateral manoeuvre (``level_turn``), both with rotor drag in model and plant:
+mass ±10 %, inertia ±20 % (all axes), drag ±50 % (``multicopter.plant_mismatch``, fast mode), and the motors'
+lag 0–50 ms, which the controller does not model (``actuation: rotors``, python mode). Per row: the status and
+the camera position error (max, RMS) and attitude error (max, RMS). Timing-free.
+
+Run: ``python benchmarks/mismatch_table.py [--workers N]`` (default 2 processes).
+"""
+
+from pathlib import Path
+
+from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.simulate import simulate
+from fwemu_drake.scenario import load_scenario
+from table_rows import print_table
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+CASES = (SCENARIOS / "loop.yaml", SCENARIOS / "manoeuvres" / "level_turn.yaml")
+CONDITIONS = (
+    ("nominal", "fast", "{}"),
+    ("mass ×0.9", "fast", "{plant_mismatch: {mass_scale: 0.9}}"),
+    ("mass ×1.1", "fast", "{plant_mismatch: {mass_scale: 1.1}}"),
+    ("inertia ×0.8", "fast", "{plant_mismatch: {inertia_scale: [0.8, 0.8, 0.8]}}"),
+    ("inertia ×1.2", "fast", "{plant_mismatch: {inertia_scale: [1.2, 1.2, 1.2]}}"),
+    ("drag ×0.5", "fast", "{plant_mismatch: {drag_scale: 0.5}}"),
+    ("drag ×1.5", "fast", "{plant_mismatch: {drag_scale: 1.5}}"),
+    ("motor lag 0 ms", "python", "{actuation: rotors, motor_time_constant_s: 0.0}"),
+    ("motor lag 25 ms", "python", "{actuation: rotors, motor_time_constant_s: 0.025}"),
+    ("motor lag 50 ms", "python", "{actuation: rotors, motor_time_constant_s: 0.05}"),
+)
+
+
+def _row(job: tuple) -> str:
+    path, (label, mode, multicopter) = job
+    overrides = [f"simulation_mode: {mode}", "multicopter: {drag: rotor}", f"multicopter: {multicopter}"]
+    try:
+        result, status = simulate(load_scenario(path, overrides=overrides)), "completed"
+    except SimulationStopped as stop:
+        result, status = stop.result, f"stopped at {stop.time_s:.3f} s: {str(stop).split(':')[0]}"
+    m = result.metrics
+    return (f"| `{path.stem}` | {label} | {mode} | {status} | {m['camera_position_error_max_m']:.2e} | "
+            f"{m['camera_position_error_rms_m']:.2e} | {m['camera_attitude_error_max_deg']:.2e} | "
+            f"{m['camera_attitude_error_rms_deg']:.2e} |")
+
+
+def main() -> None:
+    print_table(__doc__.split("\n")[0], [
+        "| scenario | plant against model | mode | status | position error max (m) | RMS (m) | "
+        "attitude error max (deg) | RMS (deg) |",
+        "|---|---|---|---|---|---|---|---|"], _row, [(path, condition) for path in CASES for condition in CONDITIONS])
+
+
+if __name__ == "__main__":
+    main()
