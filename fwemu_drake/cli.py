@@ -149,6 +149,9 @@ def _cmd_trim(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # this process only draws files
     from .sweep import load_sweep, run_sweep
 
     if args.workers < 1:

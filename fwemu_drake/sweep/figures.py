@@ -11,6 +11,7 @@ This module owns :func:`write_sweep_figures`, which draws from the records (neve
 import re
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from .spec import SweepSpec
@@ -29,11 +30,6 @@ def _file_stem(field: str) -> str:
 
 def write_sweep_figures(spec: SweepSpec, records: dict[int, dict], folder: Path) -> list[Path]:
     """Draws the figures of the module into ``folder`` (replacing earlier ones); returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     folder.mkdir(parents=True, exist_ok=True)
     for old in folder.glob("*.png"):
         old.unlink()

@@ -20,15 +20,27 @@ import dataclasses
 import io
 import json
 import math
+import multiprocessing
 import os
 import socket
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from ..models.params import ParameterError
+from ..run.results import SimulationStopped
+from ..run.simulate import simulate
+from ..scenario import load_scenario
+from .figures import write_sweep_figures
 from .spec import SweepCase, SweepSpec, sweep_cases
+
+try:  # optional: only --scheduler needs it (pip install 'fwemu-drake[cluster]')
+    import distributed
+except ImportError:
+    distributed = None
 
 MANIFEST = "sweep.json"
 RECORDS = "records"
@@ -53,10 +65,6 @@ def run_case(case: SweepCase) -> dict:
     ``values`` (the parameters), ``metrics`` (the case's metric names; None where the run has none) and
     ``timing`` (:data:`TIMING_COLUMNS`).
     """
-    from ..run.results import SimulationStopped
-    from ..run.simulate import simulate
-    from ..scenario import load_scenario
-
     start = time.perf_counter()
     status, reason, metrics, stop_time = "completed", "", {}, None
     try:
@@ -239,8 +247,6 @@ def _duration(seconds: float) -> str:
 def _exit_with_parent(parent_pid: int) -> None:
     """A worker's initialiser: a daemon thread ends the worker once its parent is gone (a sweep killed with
     SIGKILL leaves no orphans running)."""
-    import threading
-
     def watch() -> None:
         while os.getppid() == parent_pid:
             time.sleep(0.5)
@@ -256,9 +262,6 @@ def local_executor(workers: int) -> Callable[[list[SweepCase]], Iterator[dict]]:
     spawned elsewhere; either way they run with one BLAS thread (:data:`SINGLE_THREAD_ENVIRONMENT`).
     """
     def execute(cases: list[SweepCase]) -> Iterator[dict]:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
         os.environ.update(SINGLE_THREAD_ENVIRONMENT)  # inherited by the workers
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
@@ -279,19 +282,17 @@ def dask_executor(address: str) -> Callable[[list[SweepCase]], Iterator[dict]]:
     Raises:
         ParameterError: dask's ``distributed`` is not installed, or the scheduler cannot be reached.
     """
+    if distributed is None:
+        raise ParameterError("--scheduler needs dask's distributed: pip install 'fwemu-drake[cluster]'")
     try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise ParameterError("--scheduler needs dask's distributed: pip install 'fwemu-drake[cluster]'") from None
-    try:
-        client = Client(address, timeout=30)
+        client = distributed.Client(address, timeout=30)
     except (OSError, TimeoutError, ValueError) as e:
         raise ParameterError(f"--scheduler {address}: cannot reach the scheduler: {e}") from None
 
     def execute(cases: list[SweepCase]) -> Iterator[dict]:
         try:
             futures = client.map(run_case, cases, pure=False)
-            for future in as_completed(futures):
+            for future in distributed.as_completed(futures):
                 yield future.result()
         finally:
             client.close()
@@ -342,7 +343,5 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, scheduler: st
         table = Path(out_dir) / TABLE
         _write_atomically(table, table_text(spec, records))
     if figures and records:
-        from .figures import write_sweep_figures
-
         write_sweep_figures(spec, records, Path(out_dir) / FIGURES)
     return SweepOutcome(records, ran, table)
