@@ -199,6 +199,20 @@ INTERMEDIATE_V = slice(0, V_SIZE)
 INTERMEDIATE_DRIFT, INTERMEDIATE_B2_C2, INTERMEDIATE_B3_C2 = 6, 7, 8
 DFL_INTERMEDIATES_SIZE = 9
 
+# --- Sensing ----------------------------------------------------------------------------------
+
+SensorNoiseSample = namedview("SensorNoiseSample", [
+    "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "wx", "wy", "wz", "gimbal_roll", "gimbal_pitch"])
+"""One sample of the sensors' noise (14): position (m, W), attitude (rad, a body-axes rotation vector), velocity
+(m/s, W), body rate (rad/s) and the gimbal's encoders (rad)."""
+
+NOISE_POSITION = slice(0, 3)
+NOISE_ATTITUDE = slice(3, 6)
+NOISE_VELOCITY = slice(6, 9)
+NOISE_ANGULAR_VELOCITY = slice(9, 12)
+NOISE_GIMBAL = slice(12, 14)
+SENSOR_NOISE_SIZE = 14
+
 # --- The multicopter plant's numeric parameters ---------------------------------------------
 
 MulticopterPhysicalParameters = namedview("MulticopterPhysicalParameters", [

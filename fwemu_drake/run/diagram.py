@@ -33,6 +33,7 @@ from ..systems import (
 )
 from .preview import with_lever_arm_preview
 from .results import LOGGED_SIGNALS
+from .sensing import SensingBlocks, add_sensing, start_sensing
 from .weather import add_multicopter_turbulence, seed_turbulence
 
 
@@ -65,13 +66,17 @@ class EmulationDiagram:
     :func:`set_initial_conditions` and the backends)."""
     wind_observer: WindObserver | None = None
     """With ``controller.wind_observer_poles``, the observer feeding the controller's ``wind_estimate``."""
+    sensing: SensingBlocks | None = None
+    """With ``multicopter.sensing.mode`` other than ``ideal``, the measurement, delay and estimator between the
+    plant's state and the controller."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller: DflController,
                              compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant,
                              camera_roll_planner: CameraRollPlanner | None = None,
                              lever_arm_target: LeverArmTarget | None = None,
-                             rotor_actuation: RotorActuation | None = None) -> None:
+                             rotor_actuation: RotorActuation | None = None,
+                             sensed_state_port=None) -> None:
     """Wires the closed loop: reference → controller → compensator and multicopter, states back.
 
     Args:
@@ -83,6 +88,8 @@ def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller
             controller's torque and the multicopter.
         lever_arm_target: with a lever arm compensated by a position target, the target block (its aircraft inputs wired by the
             caller): the (virtual) reference goes through it to the controller, built with no lever arm.
+        sensed_state_port: what the controller reads instead of the plant's state (a measurement or an
+            estimate, :func:`~fwemu_drake.run.sensing.add_sensing`).
     """
     if camera_roll_planner is not None:
         builder.Connect(reference_port, camera_roll_planner.get_reference_input_port())
@@ -96,7 +103,8 @@ def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller
                             lever_arm_target.get_camera_roll_target_input_port())
         reference_port = lever_arm_target.get_reference_output_port()
     builder.Connect(reference_port, controller.get_reference_input_port())
-    builder.Connect(multicopter.get_state_output_port(), controller.get_multicopter_state_input_port())
+    builder.Connect(sensed_state_port or multicopter.get_state_output_port(),
+                    controller.get_multicopter_state_input_port())
     builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
     builder.Connect(controller.get_thrust_second_derivative_output_port(),
                     compensator.get_thrust_second_derivative_input_port())
@@ -189,11 +197,16 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
             noise, gusts = add_multicopter_turbulence(builder, resolved.multicopter_turbulence,
                                                       s.multicopter.turbulence.noise_period_s)
             builder.Connect(gusts, air.get_turbulence_input_port())
+    sensing = None
+    if s.multicopter.sensing.mode != "ideal":
+        sensing = add_sensing(builder, s.multicopter.sensing, resolved.multicopter, multicopter.get_state_output_port(),
+                              resolved.start.multicopter)
+    sensed = multicopter.get_state_output_port() if sensing is None else sensing.state_port
     observer = None
     if resolved.feedback.wind_observer is not None:
         observer = builder.AddNamedSystem("wind_observer", WindObserver(
             resolved.multicopter, resolved.feedback.wind_observer, resolved.start.multicopter[VELOCITY], gimbal))
-        builder.Connect(multicopter.get_state_output_port(), observer.get_multicopter_state_input_port())
+        builder.Connect(sensed, observer.get_multicopter_state_input_port())
         builder.Connect(compensator.get_state_output_port(), observer.get_compensator_state_input_port())
         builder.Connect(observer.get_wind_estimate_output_port(), controller.get_wind_estimate_input_port())
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
@@ -205,7 +218,11 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         builder.Connect(pilot.get_command_piece_output_port(), target.get_command_piece_input_port())
         builder.Connect(wind.get_output_port(), target.get_wind_velocity_input_port())
     connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter,
-                             planner, target, rotors)
+                             planner, target, rotors, None if sensing is None else sensed)
+    if sensing is not None and sensing.estimator is not None:
+        builder.Connect(compensator.get_thrust_output_port(), sensing.estimator.get_thrust_input_port())
+        builder.Connect(controller.get_torque_output_port(), sensing.estimator.get_torque_input_port())
+        builder.Connect(controller.get_gimbal_rate_output_port(), sensing.estimator.get_gimbal_rate_input_port())
     if external_v:
         builder.ExportInput(controller.get_v_input_port(), "v")
         outputs = builder.AddNamedSystem("linearising_outputs", LinearisingOutputs())
@@ -236,6 +253,8 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         ports["multicopter_wind"] = air.get_wind_velocity_output_port()
     if observer is not None:
         ports["wind_estimate"] = observer.get_wind_estimate_output_port()
+    if sensing is not None:
+        ports["sensed_state"] = sensed
     sinks = {}
     if loggers:
         for name, port in ports.items():
@@ -245,7 +264,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     diagram = builder.Build()
     diagram.set_name(f"emulation_{s.name}")
     return EmulationDiagram(diagram, pilot, fixed_wing, extractor, controller, compensator, multicopter, sinks,
-                            resolved, planner, target, rotors, air, noise, observer)
+                            resolved, planner, target, rotors, air, noise, observer, sensing)
 
 
 def set_initial_conditions(emulation: EmulationDiagram, context: Context,
@@ -271,9 +290,17 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     if emulation.wind_observer is not None:
         emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
             emulation.wind_observer.initial_state(start.multicopter))
-    if emulation.turbulence_noise is not None:
-        seed_turbulence(emulation.turbulence_noise, context, resolved.scenario.multicopter.turbulence.seed)
+    start_random_sources(emulation, context)
     start_rotors_on_command(emulation, context)
+
+
+def start_random_sources(emulation: EmulationDiagram, context: Context) -> None:
+    """Gives the context's noise sources their scenario seeds (turbulence, sensors) and fills the measurement
+    delay with the start; a default context needs this before it runs (the backends call it)."""
+    if emulation.turbulence_noise is not None:
+        seed_turbulence(emulation.turbulence_noise, context, emulation.resolved.scenario.multicopter.turbulence.seed)
+    if emulation.sensing is not None:
+        start_sensing(emulation.sensing, context)
 
 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:

@@ -29,9 +29,8 @@ from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .backend import ProgressReporter, step_status
-from .diagram import EmulationDiagram, build_emulation_diagram, start_rotors_on_command
+from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
 from .results import RunLog, RunResult, crossed_limit, finish_run, preview_stop, run_cost
-from .weather import seed_turbulence
 
 
 def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
@@ -94,8 +93,7 @@ class PythonBackend:
         simulator = Simulator(emulation.diagram)
         ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
         context = simulator.get_mutable_context()  # its default state is the start
-        if emulation.turbulence_noise is not None:
-            seed_turbulence(emulation.turbulence_noise, context, resolved.scenario.multicopter.turbulence.seed)
+        start_random_sources(emulation, context)
         start_rotors_on_command(emulation, context)
         stop: dict = {}
         simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,

@@ -23,6 +23,7 @@ from ..layouts import (
     GIMBAL_ROLL,
     LEVER_ARM_BOUND,
     LEVER_ARM_KAPPA,
+    POSITION,
     QUATERNION,
     REF_POSITION,
     REF_QUATERNION,
@@ -272,6 +273,16 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
             estimate_error = np.linalg.norm(log["wind_estimate"][AIR_VELOCITY] - log["multicopter_wind"], axis=0)
             (metrics["wind_estimate_error_max_after_transient_m_s"],
              metrics["wind_estimate_error_rms_after_transient_m_s"]) = _max_rms(estimate_error[after])
+    if "sensed_state" in log.signals:
+        sensed = log["sensed_state"][:, after]
+        true = log["multicopter_state"][:, after]
+        position = np.linalg.norm(sensed[POSITION] - true[POSITION], axis=0)
+        attitude = rotation_angle_between_deg(rotation_matrix_from_quaternion(sensed[QUATERNION]),
+                                              rotation_matrix_from_quaternion(true[QUATERNION]))
+        (metrics["sensed_position_error_max_after_transient_m"],
+         metrics["sensed_position_error_rms_after_transient_m"]) = _max_rms(position)
+        (metrics["sensed_attitude_error_max_after_transient_deg"],
+         metrics["sensed_attitude_error_rms_after_transient_deg"]) = _max_rms(np.asarray(attitude))
     if "rotor_saturation" in log.signals:
         metrics.update(saturation_metrics(log.t, log["rotor_saturation"][0], position_error, scenario.log_period_s))
     # fwemu check's figures, from what the run met (docs/feasibility.md).

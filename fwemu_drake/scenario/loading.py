@@ -21,7 +21,15 @@ from ..models.dfl import feedback_coefficients_of
 from ..models.params import DRAG_MODELS, ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
 from ..models.turbulence import TURBULENCE_INTENSITIES
-from .schema import ACTUATIONS, LEVER_ARM_COMPENSATIONS, MAX_DEFLECTION_RAD, PILOT_FIELDS, RunLimits, Scenario
+from .schema import (
+    ACTUATIONS,
+    LEVER_ARM_COMPENSATIONS,
+    MAX_DEFLECTION_RAD,
+    PILOT_FIELDS,
+    SENSING_MODES,
+    RunLimits,
+    Scenario,
+)
 
 def _layer(text: str, source: str, where: str) -> dict:
     raw = parse_yaml(text, source)
@@ -89,6 +97,39 @@ def _deflection(value: float | None, name: str) -> None:
         raise ParameterError(f"'{name}' must be a deflection within ±{MAX_DEFLECTION_RAD} rad, got {value}")
 
 
+def _validate_sensing(scenario: Scenario) -> None:
+    """Checks ``multicopter.sensing``: its mode, period, latency, seed, noise and estimator rates."""
+    sensing = scenario.multicopter.sensing
+    where = "multicopter.sensing"
+    if sensing.mode not in SENSING_MODES:
+        raise ParameterError(f"'{where}.mode' must be one of {list(SENSING_MODES)}, got {sensing.mode!r}")
+    period = sensing.sample_period_s
+    if not (math.isfinite(period) and 0.0 < period <= 0.1):
+        raise ParameterError(f"'{where}.sample_period_s' must lie in (0, 0.1] s, got {period}")
+    latency = sensing.latency_s
+    steps = latency / period if math.isfinite(latency) else math.nan
+    if not (latency >= 0.0 and abs(steps - round(steps)) <= 1e-9 * max(1.0, steps)):
+        raise ParameterError(f"'{where}.latency_s' must be a non-negative whole number of sample periods "
+                             f"({period} s), got {latency}")
+    seed = sensing.seed
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
+        raise ParameterError(f"'{where}.seed' must be an integer in [0, 2³²), got {seed!r}")
+    for field in dataclasses.fields(sensing.noise):
+        value = getattr(sensing.noise, field.name)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ParameterError(f"'{where}.noise.{field.name}' must be a non-negative standard deviation, got {value}")
+    for field in dataclasses.fields(sensing.estimator):
+        value = getattr(sensing.estimator, field.name)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ParameterError(f"'{where}.estimator.{field.name}' must be a positive rate (1/s), got {value}")
+    if sensing.mode != "ideal":
+        if scenario.simulation_mode == "fast":
+            raise ParameterError(f"'{where}.mode: {sensing.mode}' runs in python mode only: set 'simulation_mode: "
+                                 "python'")
+        if scenario.multicopter.gimbal == "three_axis":
+            raise ParameterError(f"'{where}.mode: {sensing.mode}' needs 'multicopter.gimbal: two_axis'")
+
+
 def _validate_multicopter_air(scenario: Scenario) -> None:
     """Checks the real air at the multicopter (wind, shear, turbulence) and the wind observer's mode."""
     setup = scenario.multicopter
@@ -121,6 +162,7 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
     if not np.all(inertia > 0.0):
         raise ParameterError(f"'multicopter.plant_mismatch.inertia_scale' must be positive factors, got "
                              f"{mismatch.inertia_scale}")
+    _validate_sensing(scenario)
     moving_air = any(setup.wind_velocity_m_s) or turbulence.intensity != "none"
     if scenario.simulation_mode == "fast":
         if moving_air:

@@ -100,6 +100,50 @@ class PlantMismatch:
     """The plant's drag coefficients (rotor and body) over the file's."""
 
 
+SENSING_MODES = ("ideal", "measured", "estimated")
+"""What the controller reads (``multicopter.sensing.mode``): the true state (the paper's), the sampled noisy
+measurement, or the on-board estimator's filtered estimate of it."""
+
+
+@dataclasses.dataclass
+class SensorNoise:
+    """The sensors' standard deviations, per axis: assumptions for a vehicle with an RTK GNSS, an AHRS and
+    14-bit gimbal encoders (``docs/model.md``)."""
+
+    position_m: float = 0.02
+    velocity_m_s: float = 0.05
+    attitude_deg: float = 0.2
+    angular_velocity_deg_s: float = 0.1
+    gimbal_angle_deg: float = 0.02
+
+
+@dataclasses.dataclass
+class EstimatorSetup:
+    """The on-board estimator's correction rates (1/s, positive; ``docs/model.md``)."""
+
+    position_rate: float = 4.0
+    velocity_rate: float = 8.0
+    attitude_rate: float = 10.0
+    angular_velocity_rate: float = 40.0
+    gimbal_rate: float = 40.0
+
+
+@dataclasses.dataclass
+class Sensing:
+    """What the multicopter's controller knows of its state (python mode)."""
+
+    mode: str = "ideal"
+    """``ideal`` (the true state), ``measured`` (noisy samples, held) or ``estimated`` (the estimator on them)."""
+    sample_period_s: float = 0.005
+    """The sensors' period (s): 200 Hz."""
+    latency_s: float = 0.0
+    """The measurement's delay (s), a whole number of sample periods (Drake's ``DiscreteTimeDelay``)."""
+    seed: int = 0
+    """The noise's seed (a non-negative integer)."""
+    noise: SensorNoise = dataclasses.field(default_factory=SensorNoise)
+    estimator: EstimatorSetup = dataclasses.field(default_factory=EstimatorSetup)
+
+
 @dataclasses.dataclass
 class MulticopterSetup:
     """The multicopter: parameters, gimbal camera, and its start relative to the reference."""
@@ -144,6 +188,8 @@ class MulticopterSetup:
     """Gusts in the real air at the multicopter (python mode)."""
     plant_mismatch: PlantMismatch = dataclasses.field(default_factory=PlantMismatch)
     """The plant's mass, inertia and drag against the controller's nominal model (both modes)."""
+    sensing: Sensing = dataclasses.field(default_factory=Sensing)
+    """Sensor noise, latency and the on-board estimator (python mode; the default, ``ideal``, is the paper's)."""
     motor_time_constant_s: float | None = None
     """With ``actuation: rotors``, the motors' time constant (s) instead of the vehicle file's."""
     gimbal: str = "two_axis"

@@ -14,10 +14,13 @@ from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 from .rotor_actuation import RotorActuation, RotorActuation_
+from .state_estimator import StateEstimator, StateEstimator_
+from .state_measurement import StateMeasurement, StateMeasurement_
 from .wind_observer import WindObserver, WindObserver_
 
 __all__ = ["CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator",
            "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LeverArmTarget", "LeverArmTarget_",
            "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
-           "RotorActuation", "RotorActuation_", "WindObserver", "WindObserver_"]
+           "RotorActuation", "RotorActuation_", "StateEstimator", "StateEstimator_", "StateMeasurement",
+           "StateMeasurement_", "WindObserver", "WindObserver_"]

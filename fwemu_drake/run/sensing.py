@@ -1,0 +1,84 @@
+"""Builders for what the multicopter's controller reads: sampled noisy measurements, their latency, the estimator.
+
+This module owns :func:`add_sensing`, which wires a ``RandomSource`` into
+:class:`~fwemu_drake.systems.state_measurement.StateMeasurement`, Drake's ``DiscreteTimeDelay`` for the latency,
+and :class:`~fwemu_drake.systems.state_estimator.StateEstimator` (the ``estimated`` mode), and
+:func:`start_sensing`, which seeds the noise and fills the delay with the start. The equations are
+:mod:`~fwemu_drake.models.sensing`.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import DiscreteTimeDelay, RandomSource
+
+from ..layouts import MULTICOPTER_STATE_SIZE, SENSOR_NOISE_SIZE
+from ..models.params import MulticopterParams
+from ..models.sensing import EstimatorRates, standard_deviations
+from ..scenario.schema import Sensing
+from ..systems import StateEstimator, StateMeasurement
+
+
+@dataclasses.dataclass
+class SensingBlocks:
+    """The sensing chain's blocks; ``state_port`` is what the controller reads."""
+
+    noise: RandomSource
+    measurement: StateMeasurement
+    delay: DiscreteTimeDelay | None
+    """With a latency, the measurement's delay; its timestamp's is ``time_delay``."""
+    time_delay: DiscreteTimeDelay | None
+    estimator: StateEstimator | None
+    state_port: OutputPort
+    seed: int
+    initial_state: np.ndarray
+
+
+def add_sensing(builder: DiagramBuilder, sensing: Sensing, params: MulticopterParams, plant_state_port: OutputPort,
+                initial_state: np.ndarray) -> SensingBlocks:
+    """Adds ``sensor_noise``, ``state_measurement``, ``measurement_delay`` (with a latency) and ``state_estimator``
+    (in the ``estimated`` mode; its ``thrust``, ``torque`` and ``gimbal_rate`` inputs are left for the caller to
+    wire from the compensator and the controller). ``initial_state`` (15) is the start, which the hold, the
+    delay and the estimator begin at."""
+    period = sensing.sample_period_s
+    noise = builder.AddNamedSystem("sensor_noise", RandomSource(RandomDistribution.kGaussian, SENSOR_NOISE_SIZE, period))
+    n = sensing.noise
+    sigma = standard_deviations(n.position_m, n.velocity_m_s, n.attitude_deg, n.angular_velocity_deg_s,
+                                n.gimbal_angle_deg)
+    measurement = builder.AddNamedSystem("state_measurement", StateMeasurement(period, sigma, initial_state))
+    builder.Connect(plant_state_port, measurement.get_multicopter_state_input_port())
+    builder.Connect(noise.get_output_port(), measurement.get_noise_input_port())
+    port, time_port = measurement.get_measured_state_output_port(), measurement.get_sample_time_output_port()
+    delay = time_delay = None
+    steps = int(round(sensing.latency_s / period))
+    if steps > 0:  # the timestamp is delayed with its measurement, so they stay paired
+        delay = builder.AddNamedSystem("measurement_delay", DiscreteTimeDelay(period, steps, MULTICOPTER_STATE_SIZE))
+        time_delay = builder.AddNamedSystem("sample_time_delay", DiscreteTimeDelay(period, steps, 1))
+        builder.Connect(port, delay.get_input_port())
+        builder.Connect(time_port, time_delay.get_input_port())
+        port, time_port = delay.get_output_port(), time_delay.get_output_port()
+    estimator = None
+    if sensing.mode == "estimated":
+        e = sensing.estimator
+        estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
+            params, EstimatorRates(e.position_rate, e.velocity_rate, e.attitude_rate, e.angular_velocity_rate,
+                                   e.gimbal_rate), initial_state))
+        builder.Connect(port, estimator.get_measured_state_input_port())
+        builder.Connect(time_port, estimator.get_sample_time_input_port())
+        port = estimator.get_estimated_state_output_port()
+    return SensingBlocks(noise, measurement, delay, time_delay, estimator, port, sensing.seed,
+                         np.asarray(initial_state, dtype=float))
+
+
+def start_sensing(blocks: SensingBlocks, root_context: Context) -> None:
+    """Seeds the sensors' noise from the scenario's seed and fills the delay with the start (noise-free, taken at
+    t = 0)."""
+    blocks.noise.SetRandomContext(blocks.noise.GetMyMutableContextFromRoot(root_context), RandomGenerator(blocks.seed))
+    if blocks.delay is not None:
+        context = blocks.delay.GetMyMutableContextFromRoot(root_context)
+        context.SetDiscreteState(np.tile(blocks.initial_state, context.get_discrete_state_vector().size()
+                                         // MULTICOPTER_STATE_SIZE))
+        time_context = blocks.time_delay.GetMyMutableContextFromRoot(root_context)
+        time_context.SetDiscreteState(np.zeros(time_context.get_discrete_state_vector().size()))  # taken at t = 0
