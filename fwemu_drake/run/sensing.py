@@ -52,8 +52,12 @@ def add_sensing(builder: DiagramBuilder, sensing: Sensing, params: MulticopterPa
     builder.Connect(noise.get_output_port(), measurement.get_noise_input_port())
     port, time_port = measurement.get_measured_state_output_port(), measurement.get_sample_time_output_port()
     delay = time_delay = None
-    steps = int(round(sensing.latency_s / period))
-    if steps > 0:  # the timestamp is delayed with its measurement, so they stay paired
+    periods = int(round(sensing.latency_s / period))
+    if periods > 0:
+        # The delay samples the measurement before the measurement's own update at the same instant, which is
+        # one period already: so periods − 1 steps make a sample arrive latency_s after it was taken. The
+        # timestamp is delayed with its measurement, so they stay paired.
+        steps = periods - 1
         delay = builder.AddNamedSystem("measurement_delay", DiscreteTimeDelay(period, steps, MULTICOPTER_STATE_SIZE))
         time_delay = builder.AddNamedSystem("sample_time_delay", DiscreteTimeDelay(period, steps, 1))
         builder.Connect(port, delay.get_input_port())
