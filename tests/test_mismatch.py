@@ -97,6 +97,8 @@ def test_a_heavier_plant_sags_by_the_thrust_deficit_through_the_position_loop(mo
     ("multicopter: {plant_mismatch: {inertia_scale: [1, 0, 1]}}", "multicopter.plant_mismatch.inertia_scale"),
     ("multicopter: {plant_mismatch: {inertia_scale: [1, 1]}}", "multicopter.plant_mismatch.inertia_scale"),
     ("multicopter: {plant_mismatch: {mas_scale: 1.1}}", "mas_scale"),
+    ("multicopter: {plant_mismatch: {camera_lever_arm_offset_m: [0.1, 0]}}",
+     "multicopter.plant_mismatch.camera_lever_arm_offset_m"),
 ])
 def test_bad_mismatch_is_refused_by_name(override, named):
     with pytest.raises(ParameterError, match=named):
@@ -122,3 +124,16 @@ def test_random_simulation_draws_the_plant_from_its_generator():
     assert all(0.9 <= m / resolved.multicopter.mass_kg <= 1.1 for m in drawn)
     assert errors[0] != errors[1] and errors[0] == errors[2]
     assert errors[0] > 1e-4  # the mismatch shows
+
+
+@pytest.mark.parametrize("mode", ["python", "fast"])
+def test_a_plant_lever_arm_apart_from_the_controllers_moves_the_camera_by_exactly_that_offset(mode):
+    """The plant's camera 0.1 m forward of where its controller puts it (``camera_lever_arm_offset_m``): the body
+    flies as if the camera sat at its centre, so the camera error is ``|R_WM δ|`` = 0.1 m throughout (1e-6),
+    in both modes; the plant's numeric parameter holds the offset."""
+    result = simulate(load_scenario(LEVEL, overrides=[
+        "duration_s: 1.0", f"simulation_mode: {mode}",
+        "multicopter: {plant_mismatch: {camera_lever_arm_offset_m: [0.1, 0.0, 0.0]}}"]))
+    error = np.linalg.norm(result.log["camera_pose"][:3] - result.log["reference"][:3], axis=0)
+    np.testing.assert_allclose(error, 0.1, rtol=1e-6)
+    np.testing.assert_array_equal(result.resolved.plant_camera_lever_arm_m, [0.1, 0.0, 0.0])

@@ -167,8 +167,8 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     saturating = rotors is not None and rotors.saturates  # the anti-windup follows what the rotors realise
     compensator = builder.AddNamedSystem("compensator", DynamicCompensator(
         *resolved.start.compensator, anti_windup_gains=resolved.feedback.thrust_anti_windup if saturating else None))
-    multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(
-        resolved.plant, resolved.multicopter_camera_lever_arm_m, default_state=resolved.start.multicopter,
+    multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(  # the controller keeps the nominal
+        resolved.plant, resolved.plant_camera_lever_arm_m, default_state=resolved.start.multicopter,
         gimbal=gimbal, camera_offset_m=resolved.camera_offset_C))
     planner = None
     if gimbal == "three_axis":

@@ -158,6 +158,7 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
         value = getattr(mismatch, name)
         if not (math.isfinite(value) and value > 0.0):
             raise ParameterError(f"'multicopter.plant_mismatch.{name}' must be a positive factor, got {value}")
+    _vector(mismatch.camera_lever_arm_offset_m, "multicopter.plant_mismatch.camera_lever_arm_offset_m")
     inertia = _vector(mismatch.inertia_scale, "multicopter.plant_mismatch.inertia_scale")
     if not np.all(inertia > 0.0):
         raise ParameterError(f"'multicopter.plant_mismatch.inertia_scale' must be positive factors, got "

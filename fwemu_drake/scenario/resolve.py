@@ -74,6 +74,12 @@ class ResolvedScenario:
         return self.plant_multicopter or self.multicopter
 
     @property
+    def plant_camera_lever_arm_m(self) -> np.ndarray:
+        """The plant's gimbal lever arm (3, m, body): ``t_G`` plus ``plant_mismatch.camera_lever_arm_offset_m``."""
+        return self.multicopter_camera_lever_arm_m + np.asarray(
+            self.scenario.multicopter.plant_mismatch.camera_lever_arm_offset_m, dtype=float)
+
+    @property
     def gimbal(self) -> str:
         """The multicopter's gimbal, ``two_axis`` or ``three_axis`` (``scenario.multicopter.gimbal``)."""
         return self.scenario.multicopter.gimbal

@@ -60,8 +60,9 @@ def MulticopterGimbalPlant_(T):
           camera axes) from the pivot to the camera.
 
         The mass, inertia and drag coefficients are a Drake numeric parameter
-        (:data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`, defaults from ``params``):
-        :meth:`set_physical_parameters` perturbs the plant in a context, its controller keeping the nominal model
+        (:data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`, defaults from ``params``), and the lever
+        arm ``t_G`` another (:meth:`get_camera_lever_arm`): :meth:`set_physical_parameters` and
+        :meth:`set_camera_lever_arm` perturb the plant in a context, its controller keeping the nominal model
         (:func:`~fwemu_drake.run.mismatch.make_random_plant_simulator` draws them for ``RandomSimulation``).
 
         ``gimbal`` is ``"two_axis"`` (the paper's) or ``"three_axis"``: the camera at
@@ -91,11 +92,12 @@ def MulticopterGimbalPlant_(T):
             self._gimbal_rate_port = self.DeclareVectorInputPort("gimbal_rate", gimbal_joint_count(gimbal))
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
             self._parameter_index = self.DeclareNumericParameter(BasicVector_[T](physical_parameters(self.params)))
+            self._lever_arm_index = self.DeclareNumericParameter(BasicVector_[T](self.camera_lever_arm_m))
             state_index = self.DeclareContinuousState(BasicVector_[T](self.default_state), 0, 0, size)
             self._state_port = self.DeclareStateOutputPort("state", state_index)
             self._camera_pose_port = self.DeclareVectorOutputPort(
                 "camera_pose", CAMERA_POSE_SIZE, self._calc_camera_pose,
-                prerequisites_of_calc={self.all_state_ticket()},
+                prerequisites_of_calc={self.all_state_ticket(), self.all_parameters_ticket()},
             )
 
         def _construct_copy(self, other, converter=None):
@@ -110,6 +112,15 @@ def MulticopterGimbalPlant_(T):
             """Sets the context's physical parameters (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`):
             the plant then flies with them, whatever its controller assumes."""
             context.get_mutable_numeric_parameter(self._parameter_index).SetFromVector(values)
+
+        def get_camera_lever_arm(self, context):
+            """The context's gimbal lever arm ``t_G`` (3, m, body): a numeric parameter (default
+            ``camera_lever_arm_m``), so a plant's camera may sit apart from where its controller assumes it."""
+            return context.get_numeric_parameter(self._lever_arm_index).CopyToVector()
+
+        def set_camera_lever_arm(self, context, lever_arm_m) -> None:
+            """Sets the context's gimbal lever arm ``t_G`` (3, m, body)."""
+            context.get_mutable_numeric_parameter(self._lever_arm_index).SetFromVector(lever_arm_m)
 
         def params_in(self, context) -> MulticopterParams:
             """The multicopter as the context's parameters make it (the constructor's ``params`` with its mass,
@@ -142,7 +153,7 @@ def MulticopterGimbalPlant_(T):
 
         def _calc_camera_pose(self, context, output: BasicVector_[T]):
             x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector(camera_pose(x, self.camera_lever_arm_m, self.camera_offset_m))
+            output.SetFromVector(camera_pose(x, self.get_camera_lever_arm(context), self.camera_offset_m))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()

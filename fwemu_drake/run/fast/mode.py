@@ -80,7 +80,7 @@ class FastLimitChecks:
         self.resolved, self.polynomials = resolved, polynomials
         self.limits, params = resolved.scenario.limits, resolved.multicopter
         self.weight_N = params.mass_kg * params.gravity_m_s2
-        self.lever = resolved.multicopter_camera_lever_arm_m
+        self.lever = resolved.plant_camera_lever_arm_m  # where the plant's camera is
         self.camera_position = polynomials.values.rows(REF_POSITION)
         knots = polynomials.knot_times
         samples = np.arange(0.0, polynomials.end_s, resolved.scenario.log_period_s)
@@ -152,7 +152,7 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         x_A[FW_POSITION] + (R_WA * lever_A[None, :, None]).sum(axis=1), values[:-3],
         x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0), values[-3:], angular])
     with np.errstate(all="ignore"):  # a run that went non-finite logged it; the metrics skip such samples
-        camera = camera_pose(x_M, resolved.multicopter_camera_lever_arm_m)
+        camera = camera_pose(x_M, resolved.plant_camera_lever_arm_m)
         R_WM = logs["multicopter"][FAST_MULTICOPTER_ROTATION]
         law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
         control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)
