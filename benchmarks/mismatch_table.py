@@ -11,10 +11,7 @@ Run: ``python benchmarks/mismatch_table.py [--workers N]`` (default 2 processes)
 
 from pathlib import Path
 
-from fwemu_drake.run.results import SimulationStopped
-from fwemu_drake.run.simulate import simulate
-from fwemu_drake.scenario import load_scenario
-from table_rows import print_table
+from table_rows import print_table, simulated
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 CASES = (SCENARIOS / "loop_feasible.yaml", SCENARIOS / "manoeuvres" / "level_turn.yaml")
@@ -38,10 +35,7 @@ CONDITIONS = (
 def _row(job: tuple) -> str:
     path, (label, mode, multicopter) = job
     overrides = [f"simulation_mode: {mode}", f"multicopter: {multicopter}"]
-    try:
-        result, status = simulate(load_scenario(path, overrides=overrides)), "completed"
-    except SimulationStopped as stop:
-        result, status = stop.result, f"stopped at {stop.time_s:.3f} s: {str(stop).split(':')[0]}"
+    result, status = simulated(path, overrides)
     m = result.metrics
     return (f"| `{path.stem}` | {label} | {mode} | {status} | {m['camera_position_error_max_m']:.2e} | "
             f"{m['camera_position_error_rms_m']:.2e} | {m['camera_attitude_error_max_deg']:.2e} | "

@@ -9,10 +9,7 @@ Run: ``python benchmarks/motor_lag_table.py [--workers N]`` (default 2 processes
 
 from pathlib import Path
 
-from fwemu_drake.run.results import SimulationStopped
-from fwemu_drake.run.simulate import simulate
-from fwemu_drake.scenario import load_scenario
-from table_rows import print_table
+from table_rows import print_table, simulated
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 CASES = (SCENARIOS / "loop.yaml", SCENARIOS / "manoeuvres" / "level_turn.yaml")
@@ -22,10 +19,7 @@ TIME_CONSTANTS_S = (0.0, 0.01, 0.02, 0.03, 0.04, 0.05)
 def _row(job: tuple) -> str:
     path, tau = job
     overrides = ["simulation_mode: python", f"multicopter: {{actuation: rotors, motor_time_constant_s: {tau}}}"]
-    try:
-        result, status = simulate(load_scenario(path, overrides=overrides)), "completed"
-    except SimulationStopped as stop:
-        result, status = stop.result, f"stopped at {stop.time_s:.3f} s: {str(stop).split(' reached ')[0]}"
+    result, status = simulated(path, overrides)
     m = result.metrics
     return (f"| `{path.stem}` | {tau * 1000:.0f} | {status} | {m['camera_position_error_max_m']:.2e} | "
             f"{m['camera_position_error_rms_m']:.2e} | {m['camera_attitude_error_max_deg']:.1e} |")

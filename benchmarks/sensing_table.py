@@ -10,10 +10,7 @@ Run: ``python benchmarks/sensing_table.py [--workers N]`` (default 2 processes).
 
 from pathlib import Path
 
-from fwemu_drake.run.results import SimulationStopped
-from fwemu_drake.run.simulate import simulate
-from fwemu_drake.scenario import load_scenario
-from table_rows import print_table
+from table_rows import print_table, simulated
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 CASES = (SCENARIOS / "level_flight.yaml", SCENARIOS / "loop.yaml", SCENARIOS / "manoeuvres" / "level_turn.yaml")
@@ -29,17 +26,18 @@ CONDITIONS = (
 def _row(job: tuple) -> str:
     path, (label, sensing) = job
     overrides = ["simulation_mode: python", "transient_s: 2.0", f"multicopter: {{sensing: {sensing}}}"]
-    try:
-        result, status = simulate(load_scenario(path, overrides=overrides)), "completed"
-    except SimulationStopped as stop:
-        result, status = stop.result, f"stopped at {stop.time_s:.3f} s: {str(stop).split(':')[0]}"
+    result, status = simulated(path, overrides)
     m = result.metrics
-    estimate = m.get("sensed_position_error_rms_after_transient_m")
-    return (f"| `{path.stem}` | {label} | {status} | {m['camera_position_error_max_after_transient_m']:.2e} | "
-            f"{m['camera_position_error_rms_after_transient_m']:.2e} | "
-            f"{m['camera_attitude_error_max_after_transient_deg']:.2e} | "
-            f"{m['camera_attitude_error_rms_after_transient_deg']:.2e} | "
-            f"{'–' if estimate is None else f'{estimate:.2e}'} |")
+    cells = [_number(m.get(name)) for name in (
+        "camera_position_error_max_after_transient_m", "camera_position_error_rms_after_transient_m",
+        "camera_attitude_error_max_after_transient_deg", "camera_attitude_error_rms_after_transient_deg",
+        "sensed_position_error_rms_after_transient_m")]
+    return f"| `{path.stem}` | {label} | {status} | {' | '.join(cells)} |"
+
+
+def _number(value) -> str:
+    """A table cell: ``–`` where the run has no such figure (none logged, or it stopped before the transient ended)."""
+    return "–" if value is None else f"{value:.2e}"
 
 
 def main() -> None:

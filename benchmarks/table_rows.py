@@ -4,6 +4,20 @@ order (``--workers N``, default 2)."""
 import argparse
 import multiprocessing
 from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from fwemu_drake.run.results import RunResult, SimulationStopped
+from fwemu_drake.run.simulate import simulate
+from fwemu_drake.scenario import load_scenario
+
+
+def simulated(path: Path, overrides: list[str]) -> tuple[RunResult, str]:
+    """Runs a scenario with overrides; returns its result (what was logged, if it stopped) and its status:
+    ``completed``, or ``stopped at T s: <kind>``."""
+    try:
+        return simulate(load_scenario(path, overrides=overrides)), "completed"
+    except SimulationStopped as stop:
+        return stop.result, f"stopped at {stop.time_s:.3f} s: {str(stop).split(':')[0]}"
 
 
 def print_table(description: str, header: Sequence[str], row_of: Callable[[tuple], str], jobs: list[tuple]) -> None:

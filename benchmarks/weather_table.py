@@ -9,10 +9,7 @@ Run: ``python benchmarks/weather_table.py [--workers N]`` (default 2 processes).
 
 from pathlib import Path
 
-from fwemu_drake.run.results import SimulationStopped
-from fwemu_drake.run.simulate import simulate
-from fwemu_drake.scenario import load_scenario
-from table_rows import print_table
+from table_rows import print_table, simulated
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 CASES = (SCENARIOS / "level_flight.yaml", SCENARIOS / "loop.yaml", SCENARIOS / "manoeuvres" / "level_turn.yaml")
@@ -31,10 +28,7 @@ def _row(job: tuple) -> str:
     overrides = ["simulation_mode: python", "transient_s: 5.0", f"multicopter: {multicopter}"]
     if observed:
         overrides.append("controller: {wind_observer_poles: [-4, -4, -4, -4]}")
-    try:
-        result, status = simulate(load_scenario(path, overrides=overrides)), "completed"
-    except SimulationStopped as stop:
-        result, status = stop.result, f"stopped at {stop.time_s:.3f} s: {str(stop).split(':')[0]}"
+    result, status = simulated(path, overrides)
     m = result.metrics
     return (f"| `{path.stem}` | {label} | {'on' if observed else 'off'} | {status} | "
             f"{m['camera_position_error_max_after_transient_m']:.2e} | "

@@ -1,5 +1,6 @@
 """Shared fixtures and helpers: packaged parameters, float conversion, random states, the loop scenario."""
 
+import gc
 from pathlib import Path
 
 import numpy as np
@@ -85,3 +86,12 @@ def fine_loop(loop):
     times = t0 + h * np.arange(-half_width, half_width + 1)
     states = fly_aircraft(loop, times, accuracy=1e-13).T
     return dict(control=loop.pilot_input_at(t0), times=times, states=states, h=h, centre=half_width)
+
+
+@pytest.fixture(autouse=True)
+def collect_garbage_between_tests():
+    """Collects each test's garbage when it ends. A Diagram holding SymbolicVectorSystems (fast mode) sets the
+    FPU's 'invalid' flag when it is destroyed; collected by chance inside a later test's numpy loop over objects,
+    numpy would report a spurious RuntimeWarning there. Collected here, outside any numpy loop, nothing does."""
+    yield
+    gc.collect()

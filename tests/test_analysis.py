@@ -1,6 +1,5 @@
 """Analysis API: relative degrees, decoupling, rotational map, Brunovsky form, controllability, diagrams."""
 
-import gc
 import json
 import subprocess
 import sys
@@ -195,7 +194,3 @@ def test_committed_diagram_matches_the_builder(loop, mode):
     name = DIAGRAM_FILES[mode] + ".dot"
     committed = (ROOT / "diagrams" / name).read_text()
     assert committed == emulation_graphviz(loop, mode), f"diagrams/{name} is stale: run `fwemu diagrams`"
-    # A Diagram holding SymbolicVectorSystems sets the FPU's 'invalid' flag when the garbage collector
-    # destroys it: collected inside a later test's numpy loop over objects (jets), numpy would report a
-    # spurious RuntimeWarning there. Collected here, outside any numpy loop, nothing reports it.
-    gc.collect()

@@ -139,8 +139,8 @@ def test_noise_is_seeded_and_the_estimator_filters_it():
     ("multicopter: {sensing: {mode: estimated, sample_period_s: 0}}", "multicopter.sensing.sample_period_s"),
     ("multicopter: {sensing: {mode: estimated, seed: -3}}", "multicopter.sensing.seed"),
     ("multicopter: {sensing: {mode: estimated, noise: {position_m: -0.1}}}", "multicopter.sensing.noise.position_m"),
-    ("multicopter: {sensing: {mode: estimated, estimator: {attitude_rate: 0}}}",
-     "multicopter.sensing.estimator.attitude_rate"),
+    ("multicopter: {sensing: {mode: estimated, estimator: {attitude: 0}}}",
+     "multicopter.sensing.estimator.attitude"),
     ("{multicopter: {sensing: {mode: estimated}}, simulation_mode: fast}", "python mode only"),
     ("multicopter: {sensing: {mode: estimated, noise: {gps_m: 1}}}", "gps_m"),
 ])

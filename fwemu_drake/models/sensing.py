@@ -42,9 +42,10 @@ from .drag import drag_derivatives
 from .params import MulticopterParams
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class EstimatorRates:
-    """The estimator's correction rates (1/s, positive): position, velocity, attitude, body rate, gimbal."""
+    """The estimator's correction rates (1/s, positive): position, velocity, attitude, body rate, gimbal
+    (``multicopter.sensing.estimator`` in a scenario)."""
 
     position: float = 4.0
     velocity: float = 8.0
@@ -78,8 +79,8 @@ def estimator_rates(estimate: np.ndarray, measured: np.ndarray, thrust: object, 
 
     ``age_s`` is how old the held measurement is (s: the latency plus the time since its sample). The
     measurement is first carried forward by its age with its own rates (to first order): ``p_m + v_m age``,
-    ``q_m ⊗ [1, ω_m age/2]``, ``v_m + a(x̂) age``, ``g_m + ġ_cmd age``, so that neither the hold nor the latency
-    biases the estimate of a moving vehicle (52 m/s held for 2.5 ms is 0.13 m)."""
+    ``q_m ⊗ [1, ω_m age/2]``, ``v_m + a(x̂) age``, ``ω_m + ω̇(x̂, τ) age``, ``g_m + ġ_cmd age``, so that neither the
+    hold nor the latency biases the estimate of a moving vehicle (52 m/s held for 2.5 ms is 0.13 m)."""
     q, v, w = estimate[QUATERNION], estimate[VELOCITY], estimate[ANGULAR_VELOCITY]
     R = rotation_matrix_from_quaternion(q)
     inverse_norm_squared = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
@@ -96,12 +97,13 @@ def estimator_rates(estimate: np.ndarray, measured: np.ndarray, thrust: object, 
                                                                        + q_m[2] * q_m[2] + q_m[3] * q_m[3]) ** 0.5)
     J = list(params.inertia_diagonal_kg_m2)
     gyroscopic = cross(w, np.array([J[i] * w[i] for i in range(3)]))
+    angular_acceleration = np.array([(1.0 / J[i]) * (torque[i] - gyroscopic[i]) for i in range(3)])
     return np.concatenate([  # in the state's order (MulticopterState): p, q, v, ω, gimbal
         v + (measured[POSITION] + measured[VELOCITY] * age_s - estimate[POSITION]) * rates.position,
         quaternion_rate(q, w + attitude_error * rates.attitude),
         acceleration + (measured[VELOCITY] + acceleration * age_s - v) * rates.velocity,
-        np.array([(1.0 / J[i]) * (torque[i] - gyroscopic[i]) for i in range(3)])
-        + (measured[ANGULAR_VELOCITY] - w) * rates.angular_velocity,
+        angular_acceleration
+        + (measured[ANGULAR_VELOCITY] + angular_acceleration * age_s - w) * rates.angular_velocity,
         np.asarray(gimbal_rate) + (measured[GIMBAL_ANGLES] + np.asarray(gimbal_rate) * age_s
                                    - estimate[GIMBAL_ANGLES]) * rates.gimbal,
     ])

@@ -16,7 +16,7 @@ from pydrake.systems.primitives import DiscreteTimeDelay, RandomSource
 
 from ..layouts import MULTICOPTER_STATE_SIZE, SENSOR_NOISE_SIZE
 from ..models.params import MulticopterParams
-from ..models.sensing import EstimatorRates, standard_deviations
+from ..models.sensing import standard_deviations
 from ..scenario.schema import Sensing
 from ..systems import StateEstimator, StateMeasurement
 
@@ -65,10 +65,7 @@ def add_sensing(builder: DiagramBuilder, sensing: Sensing, params: MulticopterPa
         port, time_port = delay.get_output_port(), time_delay.get_output_port()
     estimator = None
     if sensing.mode == "estimated":
-        e = sensing.estimator
-        estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
-            params, EstimatorRates(e.position_rate, e.velocity_rate, e.attitude_rate, e.angular_velocity_rate,
-                                   e.gimbal_rate), initial_state))
+        estimator = builder.AddNamedSystem("state_estimator", StateEstimator(params, sensing.estimator, initial_state))
         builder.Connect(port, estimator.get_measured_state_input_port())
         builder.Connect(time_port, estimator.get_sample_time_input_port())
         port = estimator.get_estimated_state_output_port()

@@ -16,6 +16,7 @@ import math
 from pydrake.systems.analysis import SimulatorConfig
 
 from ..models.dfl import ControllerGains
+from ..models.sensing import EstimatorRates
 
 
 PILOT_FIELDS = ("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")
@@ -120,17 +121,6 @@ class SensorNoise:
 
 
 @dataclasses.dataclass
-class EstimatorSetup:
-    """The on-board estimator's correction rates (1/s, positive; ``docs/model.md``)."""
-
-    position_rate: float = 4.0
-    velocity_rate: float = 8.0
-    attitude_rate: float = 10.0
-    angular_velocity_rate: float = 40.0
-    gimbal_rate: float = 40.0
-
-
-@dataclasses.dataclass
 class Sensing:
     """What the multicopter's controller knows of its state (python mode)."""
 
@@ -143,7 +133,9 @@ class Sensing:
     seed: int = 0
     """The noise's seed (a non-negative integer)."""
     noise: SensorNoise = dataclasses.field(default_factory=SensorNoise)
-    estimator: EstimatorSetup = dataclasses.field(default_factory=EstimatorSetup)
+    estimator: EstimatorRates = dataclasses.field(default_factory=EstimatorRates)
+    """The estimator's correction rates (1/s, positive): ``position``, ``velocity``, ``attitude``,
+    ``angular_velocity``, ``gimbal``."""
 
 
 @dataclasses.dataclass
