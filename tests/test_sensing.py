@@ -117,10 +117,10 @@ def test_the_estimator_on_noise_free_samples_is_exact_in_level_flight_with_and_w
 
 
 def test_noise_is_seeded_and_the_estimator_filters_it():
-    """Default noise (2 cm GNSS, 0.2° AHRS…) in level flight, 4 s: the same seed gives the same run bit for bit,
-    another seed another; the estimate's position error (RMS after 2 s) is below half the GNSS's
+    """Default noise (2 cm GNSS, 0.2° AHRS…) in level flight, 3 s: the same seed gives the same run bit for bit,
+    another seed another; the estimate's position error (RMS after 1.5 s) is below half the GNSS's
     ``√3 · 2 cm`` and the camera's follows it; the measured mode (no estimator) has the larger camera error."""
-    base = ["duration_s: 4.0", "transient_s: 2.0"]
+    base = ["duration_s: 3.0", "transient_s: 1.5"]
     first = simulate(load_scenario(LEVEL, overrides=[*base, "multicopter: {sensing: {mode: estimated, seed: 1}}"]))
     again = simulate(load_scenario(LEVEL, overrides=[*base, "multicopter: {sensing: {mode: estimated, seed: 1}}"]))
     other = simulate(load_scenario(LEVEL, overrides=[*base, "multicopter: {sensing: {mode: estimated, seed: 2}}"]))

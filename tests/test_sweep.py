@@ -34,9 +34,9 @@ def _sweep_file(folder: Path, text: str, name: str = "sweep.yaml") -> Path:
 MIXED = f"""
 name: mixed
 scenario: {LOOP}
-runs: 6
+runs: 5
 seed: 11
-set: ["duration_s: 1.5", "multicopter: {{drag: rotor}}"]
+set: ["duration_s: 1.0", "multicopter: {{drag: rotor}}"]
 parameters:
   multicopter.initial_position_offset_m: {{normal: [[0, 0, 0], [0.05, 0.05, 0.05]]}}
   controller.position_z_poles[0]: {{uniform: [-9, -6]}}

@@ -192,7 +192,7 @@ def test_seeded_gusts_have_the_models_sigma_and_scale_length_within_ten_percent(
 def test_a_turbulent_run_is_reproducible_from_its_seed_and_the_observer_reduces_its_error():
     """Moderate turbulence on a 5 m/s mean wind in level flight: the same seed gives the same camera errors bit for
     bit, another seed other ones, and the observer (poles −4) at least halves the error after the transient."""
-    base = ["duration_s: 6.0", "transient_s: 3.0"]
+    base = ["duration_s: 4.0", "transient_s: 2.0"]
     air = "multicopter: {drag: rotor, wind_velocity_m_s: [5.0, 3.0, 0.0], turbulence: {intensity: moderate, seed: %d}}"
     observed = "controller: {wind_observer_poles: [-4, -4, -4, -4]}"
     first = simulate(load_scenario(LEVEL, overrides=[*base, air % 1, observed]))

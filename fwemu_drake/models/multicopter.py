@@ -116,7 +116,7 @@ def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray, camera_offset_C: np.ndar
     q_WC = quaternion_product(q * inverse_norm, gimbal_quaternion(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))
     if len(x) == THREE_AXIS_MULTICOPTER_STATE_SIZE:
         q_WC = quaternion_product(q_WC, quaternion_about_x(x[GIMBAL_CAMERA_ROLL]))
-    lever = np.asarray(lever_arm_M, dtype=float)
+    lever = np.asarray(lever_arm_M)  # floats, or the plant's numeric parameter (any scalar type)
     position = x[POSITION] + R_WM[:, 0] * lever[0] + R_WM[:, 1] * lever[1] + R_WM[:, 2] * lever[2]
     if camera_offset_C is not None and np.any(camera_offset_C):
         R_WC = rotation_matrix_from_quaternion(q_WC)

@@ -8,6 +8,7 @@ analysis, the command line and tests).
 """
 
 import dataclasses
+import gc
 import math
 
 import numpy as np
@@ -87,6 +88,17 @@ class AircraftFlight:
 
 def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float,
                  sample_period_s: float | None = None) -> AircraftFlight:
+    """:func:`_flight` (see there), then the garbage collector: the flight's compiled Diagram holds
+    SymbolicVectorSystems, whose destruction sets the FPU's 'invalid' flag. Destroyed here, outside any numpy
+    loop, nothing reports it; collected by chance inside a later numpy loop over objects, numpy would report a
+    spurious RuntimeWarning there."""
+    flight = _flight(resolved, knots, aircraft_accuracy, sample_period_s)
+    gc.collect()
+    return flight
+
+
+def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float,
+            sample_period_s: float | None = None) -> AircraftFlight:
     """Flies the aircraft alone (compiled) through ``knots`` (s, increasing, the first 0) by error-controlled
     RK5 at ``aircraft_accuracy`` (relative), under the scenario's pilot and wind.
 
