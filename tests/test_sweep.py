@@ -95,10 +95,13 @@ def test_a_bad_sweep_is_refused_by_name_before_any_run(tmp_path, text, named, ca
 
 
 def test_bad_arguments_and_folders_are_refused_by_name(tmp_path, capsys):
-    """``--workers 0``; ``--out`` a file, a folder of other files, or one holding another sweep."""
+    """``--workers 0``; a scheduler that cannot be reached (nothing written); ``--out`` a file, a folder of other
+    files, or one holding another sweep."""
     path = _sweep_file(tmp_path, f"scenario: {LOOP}\nruns: 1\nset: ['duration_s: 0.2', 'simulation_mode: fast']\n")
     assert main(["sweep", str(path), "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--out", str(tmp_path / "dask"), "--scheduler", "nonsense://x"]) == 2
+    assert "--scheduler nonsense://x" in capsys.readouterr().err and not (tmp_path / "dask").exists()
     (tmp_path / "file").write_text("x")
     assert main(["sweep", str(path), "--out", str(tmp_path / "file")]) == 2
     assert "not a folder" in capsys.readouterr().err

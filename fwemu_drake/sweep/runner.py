@@ -326,10 +326,10 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, scheduler: st
         ParameterError: a run's scenario is refused, or the folder or the scheduler is (before any run).
     """
     cases = sweep_cases(spec)
+    if executor is None:  # the scheduler is reached before the folder is made
+        executor = dask_executor(scheduler) if scheduler else local_executor(workers)
     records = prepare_folder(out_dir, spec)
     pending = [case for case in cases if case.run not in records]
-    if executor is None:
-        executor = dask_executor(scheduler) if scheduler else local_executor(workers)
     bar = SweepProgress(spec.runs, len(records), progress)
     ran = 0
     try:
