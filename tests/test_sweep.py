@@ -36,7 +36,7 @@ name: mixed
 scenario: {LOOP}
 runs: 5
 seed: 11
-set: ["duration_s: 1.0", "multicopter: {{drag: rotor}}"]
+set: ["duration_s: 1.0"]
 parameters:
   multicopter.initial_position_offset_m: {{normal: [[0, 0, 0], [0.05, 0.05, 0.05]]}}
   controller.position_z_poles[0]: {{uniform: [-9, -6]}}
@@ -70,6 +70,10 @@ def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_valida
                                         else "fast")
         assert -9 <= case.values["controller.position_z_poles[0]"] < -6
         assert 0 <= case.values["multicopter.turbulence.seed"] < 1000
+    # With drag, compiled evaluation is slower than Python's: auto keeps python mode.
+    dragged = MIXED.replace('set: ["duration_s: 1.0"]', 'set: ["duration_s: 1.0", "multicopter: {drag: rotor}"]')
+    assert {c.simulation_mode for c in sweep_cases(load_sweep(_sweep_file(tmp_path, dragged, "drag.yaml")))} == {
+        "python"}
 
 
 @pytest.mark.parametrize("text, named", [
