@@ -316,7 +316,8 @@ def dfl_outputs(
     x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, intermediates: np.ndarray, params: MulticopterParams,
     wind_estimate: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`).
+    """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`, and
+    there ``wind_estimate``).
     Scalar-generic; float arguments may hold k samples in columns (``x_M`` (15, k), ``R_WM`` (9, k), …),
     which fast mode uses on its log."""
     m = params.mass_kg
