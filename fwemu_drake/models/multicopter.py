@@ -83,8 +83,24 @@ def multicopter_state_derivative(
             velocity through the air, ``u = R_WMᵀ (v_WM − w)``.
     """
     q, v, w = x[QUATERNION], x[VELOCITY], x[ANGULAR_VELOCITY]
-    R_WM = rotation_matrix_from_quaternion(q)
-    J = list(params.inertia_diagonal_kg_m2)  # floats, or the plant's numeric parameters (any scalar type)
+    vdot = translational_acceleration(rotation_matrix_from_quaternion(q), v, thrust, params, wind_W)
+    wdot = angular_acceleration(w, torque_M, params)
+    return np.concatenate([v, quaternion_rate(q, w), vdot, wdot, np.array(list(gimbal_rate))])
+
+
+def translational_acceleration(R_WM: np.ndarray, v_W: np.ndarray, thrust: object, params: MulticopterParams,
+                               wind_W: np.ndarray | None = None) -> np.ndarray:
+    """``v̇_WM = (T/m) b3 − g e3 + R f(Rᵀ(v − w))/m`` (m/s², W), with the drag of ``params.drag_model``.
+    Scalar-generic. The plant, the wind observer and the state estimator share it, so that a model equal to
+    the plant predicts its velocity to the last bit.
+
+    Args:
+        R_WM: the body attitude (3, 3).
+        v_W: ``v_WM`` (m/s, W).
+        thrust: ``T`` (N).
+        params: the multicopter (its mass, gravity and drag).
+        wind_W: the air's velocity (m/s, W); None: still air.
+    """
     specific_thrust = thrust * (1.0 / params.mass_kg)
     vdot = np.array(
         [
@@ -93,12 +109,17 @@ def multicopter_state_derivative(
             specific_thrust * R_WM[2][2] - params.gravity_m_s2,
         ]
     )
-    drag = drag_derivatives(R_WM, v if wind_W is None else v - np.asarray(wind_W), w, None, None, params)
-    if drag is not None:
-        vdot = vdot + drag.acceleration_W
-    gyroscopic = cross(w, np.array([J[i] * w[i] for i in range(3)]))
-    wdot = np.array([(1.0 / J[i]) * (torque_M[i] - gyroscopic[i]) for i in range(3)])
-    return np.concatenate([v, quaternion_rate(q, w), vdot, wdot, np.array(list(gimbal_rate))])
+    air_relative = v_W if wind_W is None else v_W - np.asarray(wind_W)
+    drag = drag_derivatives(R_WM, air_relative, 0.0 * air_relative, None, None, params)  # ω: unused here
+    return vdot if drag is None else vdot + drag.acceleration_W
+
+
+def angular_acceleration(w_M: np.ndarray, torque_M: np.ndarray, params: MulticopterParams) -> np.ndarray:
+    """``ω̇_M = J⁻¹ (τ − ω × J ω)`` (rad/s², body) with the diagonal inertia of ``params`` (floats, or the
+    plant's numeric parameters of any scalar type). Scalar-generic."""
+    J = list(params.inertia_diagonal_kg_m2)
+    gyroscopic = cross(w_M, np.array([J[i] * w_M[i] for i in range(3)]))
+    return np.array([(1.0 / J[i]) * (torque_M[i] - gyroscopic[i]) for i in range(3)])
 
 
 def camera_pose(x: np.ndarray, lever_arm_M: np.ndarray, camera_offset_C: np.ndarray | None = None) -> np.ndarray:

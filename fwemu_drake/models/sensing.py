@@ -37,8 +37,8 @@ from ..layouts import (
     QUATERNION,
     VELOCITY,
 )
-from ..numerics.rotation import cross, quaternion_product, quaternion_rate, rotation_matrix_from_quaternion
-from .drag import drag_derivatives
+from ..numerics.rotation import quaternion_product, quaternion_rate, rotation_matrix_from_quaternion
+from .multicopter import angular_acceleration, translational_acceleration
 from .params import MulticopterParams
 
 
@@ -82,12 +82,8 @@ def estimator_rates(estimate: np.ndarray, measured: np.ndarray, thrust: object, 
     ``q_m ⊗ [1, ω_m age/2]``, ``v_m + a(x̂) age``, ``ω_m + ω̇(x̂, τ) age``, ``g_m + ġ_cmd age``, so that neither the
     hold nor the latency biases the estimate of a moving vehicle (52 m/s held for 2.5 ms is 0.13 m)."""
     q, v, w = estimate[QUATERNION], estimate[VELOCITY], estimate[ANGULAR_VELOCITY]
-    R = rotation_matrix_from_quaternion(q)
     inverse_norm_squared = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    acceleration = R[:, 2] * (thrust / params.mass_kg) - np.array([0.0, 0.0, params.gravity_m_s2])
-    drag = drag_derivatives(R, v, w, None, None, params)
-    if drag is not None:
-        acceleration = acceleration + drag.acceleration_W
+    acceleration = translational_acceleration(rotation_matrix_from_quaternion(q), v, thrust, params)
     half_turn = measured[ANGULAR_VELOCITY] * (0.5 * age_s)
     q_m = quaternion_product(measured[QUATERNION], np.array([1.0 + 0.0 * half_turn[0], *half_turn]))
     conjugate = np.array([q[0], -q[1], -q[2], -q[3]])
@@ -95,15 +91,12 @@ def estimator_rates(estimate: np.ndarray, measured: np.ndarray, thrust: object, 
     sign = 1.0 if not isinstance(error[0], float) or error[0] >= 0.0 else -1.0
     attitude_error = error[1:] * (2.0 * sign * inverse_norm_squared / (q_m[0] * q_m[0] + q_m[1] * q_m[1]
                                                                        + q_m[2] * q_m[2] + q_m[3] * q_m[3]) ** 0.5)
-    J = list(params.inertia_diagonal_kg_m2)
-    gyroscopic = cross(w, np.array([J[i] * w[i] for i in range(3)]))
-    angular_acceleration = np.array([(1.0 / J[i]) * (torque[i] - gyroscopic[i]) for i in range(3)])
+    w_rate = angular_acceleration(w, torque, params)
     return np.concatenate([  # in the state's order (MulticopterState): p, q, v, ω, gimbal
         v + (measured[POSITION] + measured[VELOCITY] * age_s - estimate[POSITION]) * rates.position,
         quaternion_rate(q, w + attitude_error * rates.attitude),
         acceleration + (measured[VELOCITY] + acceleration * age_s - v) * rates.velocity,
-        angular_acceleration
-        + (measured[ANGULAR_VELOCITY] + angular_acceleration * age_s - w) * rates.angular_velocity,
+        w_rate + (measured[ANGULAR_VELOCITY] + w_rate * age_s - w) * rates.angular_velocity,
         np.asarray(gimbal_rate) + (measured[GIMBAL_ANGLES] + np.asarray(gimbal_rate) * age_s
                                    - estimate[GIMBAL_ANGLES]) * rates.gimbal,
     ])

@@ -31,7 +31,8 @@ import numpy as np
 from ..layouts import OBSERVER_VELOCITY, OBSERVER_Z1, OBSERVER_Z2, OBSERVER_Z3, QUATERNION, VELOCITY
 from ..numerics.rotation import dot, matTvec, matvec, rotation_matrix_from_quaternion
 from ..numerics.small_linear import solve3
-from .drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, drag_derivatives, has_coefficients
+from .drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, has_coefficients
+from .multicopter import translational_acceleration
 from .params import MulticopterParams, ParameterError
 
 OBSERVER_POLE_COUNT = 4
@@ -97,11 +98,7 @@ def wind_observer_rates(x_M: np.ndarray, chi_thrust: object, observer_state: np.
     z1, z2, z3 = observer_state[OBSERVER_Z1], observer_state[OBSERVER_Z2], observer_state[OBSERVER_Z3]
     wind = z1 * gains.numerator + z2 * gains.rate_numerator
     wind_rate = z2 * gains.numerator + z3 * gains.rate_numerator
-    drag = drag_derivatives(R, v - wind, x_M[VELOCITY] * 0.0, None, None, params)
-    b3 = R[:, 2]
-    inverse_mass = 1.0 / params.mass_kg
-    gravity = np.array([0.0, 0.0, params.gravity_m_s2])
-    acceleration = b3 * (chi_thrust * inverse_mass) - gravity + drag.acceleration_W
+    acceleration = translational_acceleration(R, v, chi_thrust, params, wind)
     innovation = v - observer_state[OBSERVER_VELOCITY]
     # G⁻¹ e = m R (−J_f)⁻¹ Rᵀ e, −J_f = diag(d + c|u|) + (c ∘ u) uᵀ/|u| at u = Rᵀ(v − ŵ).
     u = matTvec(R, v - wind)
