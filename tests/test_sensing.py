@@ -1,6 +1,7 @@
 """Sensing: the sensors' noise statistics, the estimator's error poles, the latency's timing, exactness of the
 estimator on noise-free data, seeded noise, the errors with and without noise, and the refusals."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -147,3 +148,26 @@ def test_noise_is_seeded_and_the_estimator_filters_it():
 def test_bad_sensing_is_refused_by_name(override, named):
     with pytest.raises(ParameterError, match=named):
         load_scenario(LEVEL, overrides=[override])
+
+
+def test_set_initial_conditions_puts_another_start_into_the_whole_sensing_chain():
+    """A start 1 m off the resolved one: the held measurement, every delayed sample and the estimate begin there
+    (not at the resolved start), so the controller reads the start it was given."""
+    scenario = load_scenario(LEVEL, overrides=["duration_s: 1", "multicopter: {sensing: {mode: estimated, "
+                                                                "latency_s: 0.02}}"])
+    emulation = build_emulation_diagram(scenario, loggers=False)
+    context = emulation.diagram.CreateDefaultContext()
+    start = emulation.resolved.start
+    moved = start.multicopter.copy()
+    moved[POSITION] += [1.0, 0.0, 0.0]
+    set_initial_conditions(emulation, context, start=dataclasses.replace(start, multicopter=moved))
+    sensing = emulation.sensing
+
+    def value(system, port):
+        return port.Eval(system.GetMyContextFromRoot(context))
+
+    np.testing.assert_array_equal(value(sensing.measurement, sensing.measurement.get_measured_state_output_port()),
+                                  moved)
+    np.testing.assert_array_equal(value(sensing.delay, sensing.delay.get_output_port()), moved)
+    np.testing.assert_array_equal(value(sensing.estimator, sensing.estimator.get_estimated_state_output_port()),
+                                  moved)

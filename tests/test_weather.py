@@ -28,7 +28,7 @@ from fwemu_drake.models.turbulence import (
 from fwemu_drake.models.wind_observer import wind_observer_gains, wind_observer_rates
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.simulate import simulate
-from fwemu_drake.run.weather import add_multicopter_turbulence, seed_turbulence
+from fwemu_drake.run.weather import add_multicopter_turbulence, seed_random_source
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.systems import MulticopterWind, MulticopterWind_
 
@@ -165,7 +165,7 @@ def _sample_gusts(model: DrydenTurbulence, seed: int, duration_s: float, period_
     logger = LogVectorOutput(gusts, builder, publish_period=period_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    seed_turbulence(noise, simulator.get_mutable_context(), seed)
+    seed_random_source(noise, simulator.get_mutable_context(), seed)
     simulator.AdvanceTo(duration_s)
     return logger.FindLog(simulator.get_context()).data()
 

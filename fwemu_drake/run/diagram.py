@@ -34,7 +34,7 @@ from ..systems import (
 from .preview import with_lever_arm_preview
 from .results import LOGGED_SIGNALS
 from .sensing import SensingBlocks, add_sensing, start_sensing
-from .weather import add_multicopter_turbulence, seed_turbulence
+from .weather import add_multicopter_turbulence, seed_random_source
 
 
 @dataclasses.dataclass
@@ -290,17 +290,18 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     if emulation.wind_observer is not None:
         emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
             emulation.wind_observer.initial_state(start.multicopter))
-    start_random_sources(emulation, context)
+    start_random_sources(emulation, context, start)
     start_rotors_on_command(emulation, context)
 
 
-def start_random_sources(emulation: EmulationDiagram, context: Context) -> None:
-    """Gives the context's noise sources their scenario seeds (turbulence, sensors) and fills the measurement
-    delay with the start; a default context needs this before it runs (the backends call it)."""
+def start_random_sources(emulation: EmulationDiagram, context: Context, start: InitialState | None = None) -> None:
+    """Gives the context's noise sources their scenario seeds (turbulence, sensors) and puts the start (default:
+    the resolved one) into the sensing chain, its delay included; a default context needs this before it runs
+    (the backends call it)."""
     if emulation.turbulence_noise is not None:
-        seed_turbulence(emulation.turbulence_noise, context, emulation.resolved.scenario.multicopter.turbulence.seed)
+        seed_random_source(emulation.turbulence_noise, context, emulation.resolved.scenario.multicopter.turbulence.seed)
     if emulation.sensing is not None:
-        start_sensing(emulation.sensing, context)
+        start_sensing(emulation.sensing, context, (start or emulation.resolved.start).multicopter)
 
 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:

@@ -10,7 +10,7 @@ and :class:`~fwemu_drake.systems.state_estimator.StateEstimator` (the ``estimate
 import dataclasses
 
 import numpy as np
-from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.common import RandomDistribution
 from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import DiscreteTimeDelay, RandomSource
 
@@ -19,6 +19,8 @@ from ..models.params import MulticopterParams
 from ..models.sensing import standard_deviations
 from ..scenario.schema import Sensing
 from ..systems import StateEstimator, StateMeasurement
+from ..systems.state_measurement import MEASUREMENT_GROUP, SAMPLE_TIME_GROUP
+from .weather import seed_random_source
 
 
 @dataclasses.dataclass
@@ -33,7 +35,6 @@ class SensingBlocks:
     estimator: StateEstimator | None
     state_port: OutputPort
     seed: int
-    initial_state: np.ndarray
 
 
 def add_sensing(builder: DiagramBuilder, sensing: Sensing, params: MulticopterParams, plant_state_port: OutputPort,
@@ -69,17 +70,20 @@ def add_sensing(builder: DiagramBuilder, sensing: Sensing, params: MulticopterPa
         builder.Connect(port, estimator.get_measured_state_input_port())
         builder.Connect(time_port, estimator.get_sample_time_input_port())
         port = estimator.get_estimated_state_output_port()
-    return SensingBlocks(noise, measurement, delay, time_delay, estimator, port, sensing.seed,
-                         np.asarray(initial_state, dtype=float))
+    return SensingBlocks(noise, measurement, delay, time_delay, estimator, port, sensing.seed)
 
 
-def start_sensing(blocks: SensingBlocks, root_context: Context) -> None:
-    """Seeds the sensors' noise from the scenario's seed and fills the delay with the start (noise-free, taken at
-    t = 0)."""
-    blocks.noise.SetRandomContext(blocks.noise.GetMyMutableContextFromRoot(root_context), RandomGenerator(blocks.seed))
+def start_sensing(blocks: SensingBlocks, root_context: Context, start: np.ndarray) -> None:
+    """Seeds the sensors' noise from the scenario's seed and puts the start ``x_M`` (15) into the chain: the
+    held measurement, the delay (noise-free, taken at t = 0) and the estimate."""
+    seed_random_source(blocks.noise, root_context, blocks.seed)
+    measurement = blocks.measurement.GetMyMutableContextFromRoot(root_context)
+    measurement.get_mutable_discrete_state(MEASUREMENT_GROUP).SetFromVector(start)
+    measurement.get_mutable_discrete_state(SAMPLE_TIME_GROUP).SetFromVector([0.0])
     if blocks.delay is not None:
         context = blocks.delay.GetMyMutableContextFromRoot(root_context)
-        context.SetDiscreteState(np.tile(blocks.initial_state, context.get_discrete_state_vector().size()
-                                         // MULTICOPTER_STATE_SIZE))
+        context.SetDiscreteState(np.tile(start, context.get_discrete_state_vector().size() // MULTICOPTER_STATE_SIZE))
         time_context = blocks.time_delay.GetMyMutableContextFromRoot(root_context)
         time_context.SetDiscreteState(np.zeros(time_context.get_discrete_state_vector().size()))  # taken at t = 0
+    if blocks.estimator is not None:
+        blocks.estimator.GetMyMutableContextFromRoot(root_context).SetContinuousState(start)

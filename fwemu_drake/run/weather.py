@@ -1,8 +1,8 @@
 """Builders for the real air at the multicopter: Dryden turbulence from seeded white noise.
 
 This module owns :func:`add_multicopter_turbulence` (Drake's ``RandomSource`` into the Dryden forming filters
-as a ``LinearSystem``) and :func:`seed_turbulence`, which gives a context the scenario's seed. The model is
-:mod:`~fwemu_drake.models.turbulence`; :mod:`~fwemu_drake.run.diagram` wires the result to
+as a ``LinearSystem``) and :func:`seed_random_source`, which gives a noise source in a context its scenario
+seed (the sensors' too). The model is :mod:`~fwemu_drake.models.turbulence`; :mod:`~fwemu_drake.run.diagram` wires the result to
 :class:`~fwemu_drake.systems.multicopter_wind.MulticopterWind`.
 """
 
@@ -21,7 +21,7 @@ def add_multicopter_turbulence(builder: DiagramBuilder, turbulence: DrydenTurbul
     (the Dryden filters, their input scaled by ``1/√Δt`` so the held samples approximate unit-intensity white
     noise); returns the noise source and the gust output port (3, m/s, W).
 
-    The noise's seed is a parameter of the source's context: seed it with :func:`seed_turbulence` (or Drake's
+    The noise's seed is a parameter of the source's context: seed it with :func:`seed_random_source` (or Drake's
     ``SetRandomContext``, as ``RandomSimulation`` does); a default context's seed differs between instances.
     """
     A, B, C, D = dryden_state_space(turbulence)
@@ -31,6 +31,7 @@ def add_multicopter_turbulence(builder: DiagramBuilder, turbulence: DrydenTurbul
     return noise, filters.get_output_port()
 
 
-def seed_turbulence(noise: RandomSource, root_context: Context, seed: int) -> None:
-    """Gives the noise source in ``root_context`` its samples from ``seed``: the same seed, the same gusts."""
+def seed_random_source(noise: RandomSource, root_context: Context, seed: int) -> None:
+    """Gives a noise source in ``root_context`` (the gusts', the sensors') its samples from ``seed``: the same
+    seed, the same samples."""
     noise.SetRandomContext(noise.GetMyMutableContextFromRoot(root_context), RandomGenerator(int(seed)))
