@@ -78,6 +78,8 @@ MulticopterState = namedview(
 ``ω_M`` (rad/s, body), gimbal roll φ_G and pitch θ_G (rad)."""
 
 POSITION = slice(0, 3)
+HEIGHT = 2
+"""The height ``z`` of ``p_WM`` (m; W's z axis is up), entry 2 of the state."""
 QUATERNION = slice(3, 7)
 VELOCITY = slice(7, 10)
 ANGULAR_VELOCITY = slice(10, 13)

@@ -219,22 +219,15 @@ def run_overrides(base: Scenario, values: dict) -> str:
     tree: dict = {}
     for field, value in values.items():
         path, index = _field_path(field)
-        if index is not None:
-            node = tree
-            for name in path[:-1]:
-                node = node.setdefault(name, {})
-            current = node.get(path[-1])
-            if current is None:
-                current = list(_current_value(base, path, field))
-            _require(isinstance(current, list) and index < len(current),
-                     f"sweep parameter {field!r}: {'.'.join(path)} has no entry {index}")
-            current[index] = value
-            node[path[-1]] = current
-            continue
-        _current_value(base, path, field)
+        current = _current_value(base, path, field)  # raises for a field the scenario lacks
         node = tree
         for name in path[:-1]:
             node = node.setdefault(name, {})
+        if index is not None:
+            entries = node.get(path[-1], current)
+            _require(isinstance(entries, list) and index < len(entries),
+                     f"sweep parameter {field!r}: {'.'.join(path)} has no entry {index}")
+            value = [value if i == index else entry for i, entry in enumerate(entries)]
         node[path[-1]] = value
     return yaml.safe_dump(tree, default_flow_style=True, width=10 ** 6).strip()
 

@@ -8,12 +8,8 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import GIMBALS, POSITION, multicopter_state_size
+from ..layouts import GIMBALS, HEIGHT, multicopter_state_size
 from ..models.turbulence import sheared_wind
-
-HEIGHT = 2
-"""The height's entry in a position (m, W's z axis up)."""
-
 
 @TemplateSystem.define("MulticopterWind_")
 def MulticopterWind_(T):
@@ -70,7 +66,7 @@ def MulticopterWind_(T):
             return self._wind_port
 
         def _calc_wind(self, context, output):
-            height = self._state_port.Eval(context)[POSITION][HEIGHT]
+            height = self._state_port.Eval(context)[HEIGHT]
             wind = sheared_wind(self.wind_velocity_m_s, height, self.reference_height_m, self.shear_exponent)
             if self._turbulence_port is not None:
                 gust = self._turbulence_port.Eval(context)  # entry by entry: numpy's vectorised object add warns on symbolic entries
