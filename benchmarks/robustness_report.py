@@ -9,10 +9,11 @@ For the loop and a lateral manoeuvre (``level_turn``), each with rotor drag in m
 - ``noise``: the default sensors and the estimator, the seed drawn;
 - ``combined``: all of them at once.
 
-Every condition runs in python mode. The rotor drag that lets the wind act makes fast mode slower than python
-mode (``docs/performance.md``), and the observer and sensing are python-only: about 17 s a loop run, so 200 runs
-take about half an hour on 2 workers. Each sweep writes its folder under ``--out`` and resumes there, so a long
-report can be stopped and continued. Prints one Markdown
+Each run uses fast mode where its scenario allows it (``auto``): the drag, the wind, the gusts, the observer
+and the mismatch are compiled, about 5 s a loop run; sensing is python-only, about 15 s a loop run. The
+level turn is flown for its first 12 s (entry from 1 s to about 4 s, then the steady turn), as long as the
+loop. Each sweep writes its folder under ``--out`` and resumes there, so a long report can be stopped and
+continued. Prints one Markdown
 row per sweep: the runs completed, stopped or failed, and the 50/95/99 % percentiles of the camera's position
 error (max after a 2 s transient) and attitude error (max after the transient), over the completed runs.
 
@@ -35,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = {"loop": ROOT / "scenarios" / "loop.yaml",
              "level_turn": ROOT / "scenarios" / "manoeuvres" / "level_turn.yaml"}
 BASE = ["transient_s: 2.0", "multicopter: {drag: rotor}"]
+DURATIONS = {"level_turn": ["duration_s: 12.0"]}
 OBSERVER = "controller: {wind_observer_poles: [-4, -4, -4, -4]}"
 WIND = {"multicopter.wind_velocity_m_s[0]": {"uniform": [-5.0, 5.0]},
         "multicopter.wind_velocity_m_s[1]": {"uniform": [-5.0, 5.0]}}
@@ -60,7 +62,8 @@ def sweep_text(scenario: str, condition: str, runs: int) -> str:
     """The sweep file of one scenario and condition (seed 1)."""
     overrides, parameters = CONDITIONS[condition]
     return yaml.safe_dump({"name": f"{scenario}_{condition}", "scenario": str(SCENARIOS[scenario]), "runs": runs,
-                           "seed": 1, "set": [*BASE, *overrides], "parameters": parameters}, sort_keys=False)
+                           "seed": 1, "set": [*BASE, *DURATIONS.get(scenario, []), *overrides],
+                           "parameters": parameters}, sort_keys=False)
 
 
 def row(scenario: str, condition: str, table: Path) -> str:

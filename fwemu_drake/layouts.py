@@ -252,6 +252,18 @@ OBSERVER_Z2 = slice(6, 9)
 OBSERVER_Z3 = slice(9, 12)
 WIND_OBSERVER_STATE_SIZE = 12
 
+DragTerms = namedview("DragTerms", ["ax", "ay", "az", "jx", "jy", "jz", "sx", "sy", "sz"]
+                      + [f"M{i}{j}" for i in range(3) for j in range(3)])
+"""The drag's terms the linearising law reads (18, :class:`~fwemu_drake.models.drag.DragDerivatives`): its
+acceleration ``a_d`` (m/s², W), jerk ``ȧ_d`` (m/s³, W), the snap's part free of ``ω̇`` ``m Rᵀ ä_d|ω̇=0`` (N/s²,
+body) and the coupling ``M`` (N·s², row-major); fast mode's compiled drag stage."""
+
+DRAG_ACCELERATION = slice(0, 3)
+DRAG_JERK = slice(3, 6)
+DRAG_SNAP_BODY = slice(6, 9)
+DRAG_COUPLING = slice(9, 18)
+DRAG_TERMS_SIZE = 18
+
 # --- The camera reference -------------------------------------------------------------------
 
 CameraReference = namedview(

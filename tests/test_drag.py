@@ -159,25 +159,26 @@ def test_bad_drag_coefficients_are_refused_by_name(text, named, tmp_path):
         load_multicopter_params(vehicle)
 
 
-def test_a_constant_wind_on_the_multicopter_leaves_the_steady_error_the_linear_loop_predicts():
+@pytest.mark.parametrize("mode, rtol", [("python", 1e-9), ("fast", 1e-6)])
+def test_a_constant_wind_on_the_multicopter_leaves_the_steady_error_the_linear_loop_predicts(mode, rtol):
     """The real air at the multicopter, unknown to the controller, with rotor drag: the plant's drag acts on
     ``Rᵀ(v − w)``, the law's on ``Rᵀ v``, a constant acceleration ``a_w = G w``, ``G = R D Rᵀ/m``. In the steady
     state the law's model also sees the drag's own ``ȧ_d = G a_w`` and ``ä_d = −G² a_w``, so
     ``p − p* = (k2 I − k3 G + G²) a_w / k0``: 0.31 m for ``w = [5, 3, 0]`` m/s in level flight, to 1e-9
-    relative, without the wind observer (tests/test_weather.py rejects it)."""
+    relative in python mode and 1e-6 in fast mode (whose aircraft comes from its polynomials), without the wind
+    observer (tests/test_weather.py rejects it)."""
     w = np.array([5.0, 3.0, 0.0])
     result = simulate(load_scenario(LEVEL, overrides=["duration_s: 10.0", "multicopter: {drag: rotor, "
-                                                                          "wind_velocity_m_s: [5.0, 3.0, 0.0]}"]))
+                                                      "wind_velocity_m_s: [5.0, 3.0, 0.0]}", f"simulation_mode: {mode}"]))
     log, params = result.log, result.resolved.multicopter
     error = log["camera_pose"][:3, -1] - log["reference"][:3, -1]
     R = rotation_matrix_from_quaternion(log["multicopter_state"][QUATERNION, -1])
     G = R @ np.diag(params.drag.rotor_kg_s) @ R.T / params.mass_kg
     k = result.resolved.feedback.position[:, 0]
     predicted = (k[2] * np.eye(3) - k[3] * G + G @ G) @ (G @ w) / k[0]
-    np.testing.assert_allclose(error, predicted, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(error, predicted, rtol=rtol, atol=1e-12)
     assert np.linalg.norm(predicted) == pytest.approx(0.3126, abs=1e-3)
     # Without drag the wind has nothing to act through.
-    calm = simulate(load_scenario(LEVEL, overrides=["duration_s: 2.0", "multicopter: {wind_velocity_m_s: [5, 3, 0]}"]))
+    calm = simulate(load_scenario(LEVEL, overrides=["duration_s: 2.0", "multicopter: {wind_velocity_m_s: [5, 3, 0]}",
+                                                    f"simulation_mode: {mode}"]))
     assert calm.metrics["camera_position_error_max_m"] <= 1e-9
-    with pytest.raises(ParameterError, match="multicopter.wind_velocity_m_s"):
-        load_scenario(LEVEL, overrides=["multicopter: {wind_velocity_m_s: [5, 3, 0]}", "simulation_mode: fast"])

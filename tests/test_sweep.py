@@ -40,10 +40,10 @@ set: ["duration_s: 1.0"]
 parameters:
   multicopter.initial_position_offset_m: {{normal: [[0, 0, 0], [0.05, 0.05, 0.05]]}}
   controller.position_z_poles[0]: {{uniform: [-9, -6]}}
-  multicopter.turbulence.intensity: {{choice: [none, light]}}
-  multicopter.turbulence.seed: {{integers: [0, 1000]}}
+  multicopter.sensing.mode: {{choice: [ideal, measured]}}
+  multicopter.sensing.seed: {{integers: [0, 1000]}}
 """
-"""Fast-mode runs (still air) and python-mode runs (turbulence) in one sweep."""
+"""Fast-mode runs (ideal states) and python-mode runs (measured states) in one sweep."""
 
 
 def _rows_without_timing(table: Path) -> list[dict]:
@@ -66,14 +66,15 @@ def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_valida
         assert {k: other.values[k] for k in case.values} == case.values
     assert {c.simulation_mode for c in cases} == {"fast", "python"}
     for case in cases:
-        assert case.simulation_mode == ("python" if case.values["multicopter.turbulence.intensity"] == "light"
+        assert case.simulation_mode == ("python" if case.values["multicopter.sensing.mode"] == "measured"
                                         else "fast")
         assert -9 <= case.values["controller.position_z_poles[0]"] < -6
-        assert 0 <= case.values["multicopter.turbulence.seed"] < 1000
-    # With drag, compiled evaluation is slower than Python's: auto keeps python mode.
-    dragged = MIXED.replace('set: ["duration_s: 1.0"]', 'set: ["duration_s: 1.0", "multicopter: {drag: rotor}"]')
-    assert {c.simulation_mode for c in sweep_cases(load_sweep(_sweep_file(tmp_path, dragged, "drag.yaml")))} == {
-        "python"}
+        assert 0 <= case.values["multicopter.sensing.seed"] < 1000
+    # Drag, wind, gusts and the observer run compiled too.
+    weather = MIXED.replace('set: ["duration_s: 1.0"]', 'set: ["duration_s: 1.0", "multicopter: {drag: rotor, '
+                            'turbulence: {intensity: light}}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}"]')
+    assert {c.simulation_mode for c in sweep_cases(load_sweep(_sweep_file(tmp_path, weather, "weather.yaml")))
+            if c.values["multicopter.sensing.mode"] == "ideal"} == {"fast"}
 
 
 @pytest.mark.parametrize("text, named", [
@@ -85,7 +86,7 @@ def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_valida
     ("scenario: {loop}\nruns: 2\nparameters: {{Duration: {{uniform: [1, 3]}}}}\n", "not a dotted scenario field"),
     ("scenario: {loop}\nruns: 2\nparameters: {{multicopter.mass_kg: {{uniform: [1, 3]}}}}\n", "no field"),
     ("scenario: {loop}\nruns: 3\nparameters: {{duration_s: {{uniform: [-3, 1]}}}}\n", "run 0"),
-    ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['multicopter: {{wind_velocity_m_s: [1, 0, 0]}}']\n",
+    ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['multicopter: {{sensing: {{mode: measured}}}}']\n",
      "simulation_mode: fast"),
     ("scenario: missing.yaml\nruns: 2\n", "cannot read"),
 ])

@@ -92,23 +92,46 @@ def test_a_constant_wind_is_rejected_in_level_flight_and_the_estimate_converges_
     np.testing.assert_allclose(result.log["multicopter_wind"][:, -1], WIND, atol=0.0)
 
 
-@pytest.mark.slow
-def test_a_constant_wind_is_rejected_in_the_loop():
-    """The loop, where the wind's force ``R D Rᵀ w`` turns with the body: ≤ 1e-3 m after 5 s (measured 9e-6 m)."""
-    result = simulate(load_scenario(LOOP, overrides=OBSERVED))
+@pytest.mark.parametrize("mode", [pytest.param("python", marks=pytest.mark.slow), "fast"])
+def test_a_constant_wind_is_rejected_in_the_loop(mode):
+    """The loop, where the wind's force ``R D Rᵀ w`` turns with the body: ≤ 1e-3 m after 5 s (measured 9e-6 m),
+    in both modes."""
+    result = simulate(load_scenario(LOOP, overrides=[*OBSERVED, f"simulation_mode: {mode}"]))
     assert result.stop_reason is None
     assert _error_after(result, 5.0) <= 1e-3
     np.testing.assert_allclose(result.log["wind_estimate"][AIR_VELOCITY, -1], WIND, atol=1e-3)
 
 
-def test_the_observer_keeps_the_exact_case_exact():
+@pytest.mark.parametrize("mode", ["python", "fast"])
+def test_the_observer_keeps_the_exact_case_exact(mode):
     """No wind, model = plant, the observer on: its estimate stays exactly zero and the camera error is the
-    integrator's (≤ 1e-6 m)."""
+    integrator's (≤ 1e-6 m), in both modes."""
     result = simulate(load_scenario(LEVEL, overrides=[
-        "duration_s: 3.0", "multicopter: {drag: rotor_and_body}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}"]))
+        "duration_s: 3.0", "multicopter: {drag: rotor_and_body}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}",
+        f"simulation_mode: {mode}"]))
     assert result.stop_reason is None
     assert result.metrics["camera_position_error_max_m"] <= 1e-6
     assert np.abs(result.log["wind_estimate"]).max() == 0.0
+
+
+def test_fast_mode_flies_the_whole_weather_as_python_mode_does():
+    """Sheared wind, moderate gusts, the observer and a perturbed plant: fast mode (the compiled stages, the same
+    seeded gusts) logs the camera poses, the air and its estimate of python mode, to 1e-6 m and 1e-6 m/s (the
+    two modes integrate the aircraft differently)."""
+    overrides = ["duration_s: 3.0", "controller: {wind_observer_poles: [-4, -4, -4, -4]}",
+                 "multicopter: {drag: rotor, wind_velocity_m_s: [5.0, 3.0, 0.0], wind_shear_exponent: 0.14, "
+                 "turbulence: {intensity: moderate, seed: 7}, plant_mismatch: {mass_scale: 1.05, drag_scale: 1.3}}"]
+    python = simulate(load_scenario(LEVEL, overrides=overrides))
+    fast = simulate(load_scenario(LEVEL, overrides=[*overrides, "simulation_mode: fast"]))
+    assert python.stop_reason is None and fast.stop_reason is None
+    np.testing.assert_array_equal(python.log.t, fast.log.t)
+    np.testing.assert_allclose(fast.log["camera_pose"][:3], python.log["camera_pose"][:3], rtol=0, atol=1e-6)
+    for name in ("multicopter_wind", "wind_estimate"):
+        np.testing.assert_allclose(fast.log[name], python.log[name], rtol=0, atol=1e-6)
+    assert np.abs(python.log["multicopter_wind"] - WIND[:, None]).max() > 0.1  # the gusts acted
+    for name in ("camera_position_error_max_after_transient_m", "wind_estimate_error_max_after_transient_m_s",
+                 "torque_max_Nm"):
+        assert fast.metrics[name] == pytest.approx(python.metrics[name], rel=1e-4)
 
 
 def test_the_shear_follows_the_power_law_and_the_block_converts_scalars():
@@ -209,13 +232,11 @@ def test_a_turbulent_run_is_reproducible_from_its_seed_and_the_observer_reduces_
     ("controller: {wind_observer_poles: [-4, -4, -4, -4]}", "multicopter's drag"),
     ("{controller: {wind_observer_poles: [-4, -4, -4]}, multicopter: {drag: rotor}}", "wind_observer_poles"),
     ("{controller: {wind_observer_poles: [-4, -4, 1, -4]}, multicopter: {drag: rotor}}", "wind_observer_poles"),
-    ("{controller: {wind_observer_poles: [-4, -4, -4, -4]}, simulation_mode: fast}", "wind_observer_poles"),
     ("multicopter: {turbulence: {intensity: stormy}}", "multicopter.turbulence.intensity"),
     ("multicopter: {turbulence: {intensity: light, seed: -1}}", "multicopter.turbulence.seed"),
     ("multicopter: {turbulence: {intensity: light, noise_period_s: 0.5}}", "multicopter.turbulence.noise_period_s"),
     ("multicopter: {turbulence: {intensity: light, altitude_m: 900}}", "multicopter.turbulence.altitude_m"),
     ("multicopter: {turbulence: {intensity: light, airspeed_m_s: 0}}", "multicopter.turbulence.airspeed_m_s"),
-    ("{multicopter: {turbulence: {intensity: light}}, simulation_mode: fast}", "multicopter.turbulence"),
     ("multicopter: {wind_shear_exponent: 2}", "multicopter.wind_shear_exponent"),
     ("multicopter: {wind_reference_height_m: 0}", "multicopter.wind_reference_height_m"),
     ("multicopter: {turbulence: {intensty: light}}", "intensty"),

@@ -69,7 +69,7 @@ from ..numerics.rotation import (
     rotation_matrix_from_quaternion,
 )
 from ..numerics.small_linear import solve3
-from .drag import drag_coefficients, drag_derivatives
+from .drag import drag_coefficients, drag_derivatives, drag_derivatives_of_terms, drag_terms
 from .params import MulticopterParams, ParameterError
 from .wind_observer import WindObserverGains, wind_observer_gains
 
@@ -248,12 +248,15 @@ def dfl_intermediates(
     camera_lever_arm_M: np.ndarray,
     external_v: np.ndarray | None = None,
     wind_estimate: np.ndarray | None = None,
+    drag_terms: np.ndarray | None = None,
 ) -> np.ndarray:
     """The commanded ``v`` and the heading terms (layout :data:`~fwemu_drake.layouts.DflIntermediates`). Scalar-generic.
 
     Reads the reference's camera position and its derivatives and ``ω_A``;
     the attitude comes as ``R_WM`` (9, row-major) and ``camera_axes``
     (:func:`aircraft_camera_axes`); ``wind_estimate`` as in :func:`dfl_control`.
+    ``drag_terms``: with drag, :func:`~fwemu_drake.models.drag.drag_terms` at this state, computed elsewhere
+    (fast mode's compiled drag stage); None computes them here.
     """
     p, v_W, w = x_M[POSITION], x_M[VELOCITY], x_M[ANGULAR_VELOCITY]
     roll, pitch = x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]
@@ -261,7 +264,10 @@ def dfl_intermediates(
     R, R_WA = R_WM.reshape(3, 3), camera_axes[AXES_ROTATION].reshape(3, 3)
     b1 = R[:, 0]
     acceleration, jerk = _thrust_acceleration_and_jerk(R, w, thrust, thrust_rate, params)
-    drag = drag_derivatives(R, v_W, w, acceleration, None, params, wind_estimate)
+    if drag_terms is not None:
+        drag = drag_derivatives_of_terms(drag_terms)
+    else:
+        drag = drag_derivatives(R, v_W, w, acceleration, None, params, wind_estimate)
     if drag is not None:
         acceleration = acceleration + drag.acceleration_W
         jerk = jerk + drag.jerk_W
@@ -314,10 +320,10 @@ def dfl_intermediates(
 
 def dfl_outputs(
     x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, intermediates: np.ndarray, params: MulticopterParams,
-    wind_estimate: np.ndarray | None = None,
+    wind_estimate: np.ndarray | None = None, drag_terms: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(û, v, Δ_n)`` from the state, ``R_WM`` (9) and :func:`dfl_intermediates` (see :func:`dfl_control`, and
-    there ``wind_estimate``).
+    there ``wind_estimate``; ``drag_terms`` as in :func:`dfl_intermediates`).
     Scalar-generic; float arguments may hold k samples in columns (``x_M`` (15, k), ``R_WM`` (9, k), …),
     which fast mode uses on its log."""
     m = params.mass_kg
@@ -334,8 +340,8 @@ def dfl_outputs(
     w_x_e3 = np.array([w[1], -w[0], 0.0 * w[0]])
     body = matTvec(R, snap_cmd) * m - w_x_e3 * (2.0 * thrust_rate) - cross(w, w_x_e3) * thrust
     heading_rhs = heading_cmd - drift
-    drag = None
-    if drag_coefficients(params) is not None:
+    drag = None if drag_terms is None else drag_derivatives_of_terms(drag_terms)
+    if drag is None and drag_coefficients(params) is not None:
         acceleration, jerk = _thrust_acceleration_and_jerk(R, w, thrust, thrust_rate, params)
         drag = drag_derivatives(R, x_M[VELOCITY], w, acceleration, jerk, params, wind_estimate)
     if drag is None:
@@ -359,6 +365,19 @@ def dfl_outputs(
     u_hat = np.concatenate([[thrust_accel], torque, v_cmd[V_GIMBAL_RATES]])
     return u_hat, np.asarray(v_cmd), scaled_decoupling_matrix(R_WM, thrust, b2_c2, b3_c2, params,
                                                               None if drag is None else drag.coupling)
+
+
+def law_drag_terms(x_M: np.ndarray, chi: np.ndarray, R_WM: np.ndarray, params: MulticopterParams,
+                   wind_estimate: np.ndarray | None = None) -> np.ndarray | None:
+    """The drag's terms the law reads at the state (18, :func:`~fwemu_drake.models.drag.drag_terms`), as
+    :func:`dfl_intermediates` and :func:`dfl_outputs` compute them when not given; None without drag.
+    Scalar-generic; ``R_WM`` is 9 (row-major) and ``wind_estimate`` as in :func:`dfl_control`."""
+    if drag_coefficients(params) is None:
+        return None
+    w, R = x_M[ANGULAR_VELOCITY], np.asarray(R_WM).reshape(3, 3)
+    acceleration, jerk = _thrust_acceleration_and_jerk(R, w, chi[COMPENSATOR_THRUST], chi[COMPENSATOR_THRUST_RATE],
+                                                       params)
+    return drag_terms(drag_derivatives(R, x_M[VELOCITY], w, acceleration, jerk, params, wind_estimate))
 
 
 def _thrust_acceleration_and_jerk(R: np.ndarray, w: np.ndarray, thrust: object, thrust_rate: object,

@@ -20,7 +20,15 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import AIR_ACCELERATION, AIR_JERK, AIR_VELOCITY
+from ..layouts import (
+    AIR_ACCELERATION,
+    AIR_JERK,
+    AIR_VELOCITY,
+    DRAG_ACCELERATION,
+    DRAG_COUPLING,
+    DRAG_JERK,
+    DRAG_SNAP_BODY,
+)
 from ..numerics.rotation import cross, dot, matTvec, matvec
 from .params import MulticopterParams
 
@@ -81,6 +89,20 @@ class DragDerivatives:
     ``ü₀ = Rᵀ j − ω×(Rᵀ a) − ω×u̇``."""
     coupling: np.ndarray
     """``M`` (3, 3, row-major nested; N·s²): ``m Rᵀ ä_d = snap_body + M ω̇``, ``M = J_f [u]× − [f]×``."""
+
+
+def drag_terms(drag: DragDerivatives) -> np.ndarray:
+    """The terms the law reads as one vector ``[a_d, ȧ_d, snap_body, M]`` (18, :data:`~fwemu_drake.layouts.DragTerms`),
+    from :func:`drag_derivatives` with both thrust arguments given."""
+    return np.concatenate([drag.acceleration_W, drag.jerk_W, drag.snap_body,
+                           [drag.coupling[i][j] for i in range(3) for j in range(3)]])
+
+
+def drag_derivatives_of_terms(terms: np.ndarray) -> DragDerivatives:
+    """The :class:`DragDerivatives` that :func:`drag_terms` packed (``force_body`` is not among them: None)."""
+    coupling = terms[DRAG_COUPLING]
+    return DragDerivatives(None, terms[DRAG_ACCELERATION], terms[DRAG_JERK], terms[DRAG_SNAP_BODY],
+                           [[coupling[3 * i + j] for j in range(3)] for i in range(3)])
 
 
 def _skew_product(a: np.ndarray) -> list:

@@ -113,4 +113,8 @@ def sheared_wind(wind_reference_W: np.ndarray, height_m: object, reference_heigh
     wind = np.asarray(wind_reference_W, dtype=float)
     if exponent == 0.0:
         return wind + 0.0 * height_m
-    return wind * generic_max(height_m * (1.0 / reference_height_m), SHEAR_HEIGHT_FLOOR) ** exponent
+    factor = generic_max(height_m * (1.0 / reference_height_m), SHEAR_HEIGHT_FLOOR) ** exponent
+    if isinstance(factor, np.ndarray) and factor.dtype != object:
+        return wind.reshape(3, *(1,) * factor.ndim) * factor
+    # Entry by entry: numpy's vectorised product with a symbolic factor warns (the FPU's 'invalid' flag).
+    return np.array([wind[i] * factor for i in range(3)])

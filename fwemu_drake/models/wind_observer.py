@@ -28,7 +28,15 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import OBSERVER_VELOCITY, OBSERVER_Z1, OBSERVER_Z2, OBSERVER_Z3, QUATERNION, VELOCITY
+from ..layouts import (
+    OBSERVER_VELOCITY,
+    OBSERVER_Z1,
+    OBSERVER_Z2,
+    OBSERVER_Z3,
+    QUATERNION,
+    VELOCITY,
+    WIND_OBSERVER_STATE_SIZE,
+)
 from ..numerics.rotation import dot, matTvec, matvec, rotation_matrix_from_quaternion
 from ..numerics.small_linear import solve3
 from .drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, has_coefficients
@@ -75,6 +83,13 @@ def wind_observer_gains(poles: list[float]) -> WindObserverGains:
     stiffness = a2 - damping * velocity
     return WindObserverGains(float(velocity), float(damping), float(stiffness), float(a1 - stiffness * velocity),
                              float(a0))
+
+
+def wind_observer_start(velocity_m_s: np.ndarray) -> np.ndarray:
+    """The observer's state at a start with velocity ``v`` (m/s, W): ``v̂ = v``, no wind estimated (12)."""
+    state = np.zeros(WIND_OBSERVER_STATE_SIZE)
+    state[OBSERVER_VELOCITY] = velocity_m_s
+    return state
 
 
 def wind_observer_rates(x_M: np.ndarray, chi_thrust: object, observer_state: np.ndarray, params: MulticopterParams,

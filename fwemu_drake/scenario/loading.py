@@ -164,14 +164,6 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
         raise ParameterError(f"'multicopter.plant_mismatch.inertia_scale' must be positive factors, got "
                              f"{mismatch.inertia_scale}")
     _validate_sensing(scenario)
-    moving_air = any(setup.wind_velocity_m_s) or turbulence.intensity != "none"
-    if scenario.simulation_mode == "fast":
-        if moving_air:
-            raise ParameterError("the real air at the multicopter ('multicopter.wind_velocity_m_s', "
-                                 "'multicopter.turbulence') runs in python mode only: set 'simulation_mode: python'")
-        if scenario.controller.wind_observer_poles:
-            raise ParameterError("'controller.wind_observer_poles' runs in python mode only: set "
-                                 "'simulation_mode: python'")
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

@@ -25,8 +25,7 @@ DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
 or lists of one length for a vector field), ``integers: [low, high]`` (``low ≤ k < high``), ``choice: [v₁, …]``
 (any YAML values, equally likely)."""
 SIMULATION_MODES = ("auto", "python", "fast")
-"""``auto``: each run in fast mode where its scenario allows it and its multicopter has no drag (compiled, the
-drag's terms cost about 15 times python mode's time per step: ``docs/performance.md``), else python mode."""
+"""``auto``: each run in fast mode where its scenario allows it, else python mode (``docs/performance.md``)."""
 DEFAULT_METRICS = (
     "camera_position_error_max_m", "camera_position_error_rms_m",
     "camera_position_error_max_after_transient_m", "camera_position_error_rms_after_transient_m",
@@ -232,13 +231,6 @@ def run_overrides(base: Scenario, values: dict) -> str:
     return yaml.safe_dump(tree, default_flow_style=True, width=10 ** 6).strip()
 
 
-def _drag_on(scenario: Scenario) -> bool:
-    """Whether the scenario's multicopter has drag (its ``multicopter.drag``, else its vehicle file's)."""
-    if scenario.multicopter.drag is not None:
-        return scenario.multicopter.drag != "none"
-    return load_multicopter_params(scenario.multicopter.params_file or None).drag_model != "none"
-
-
 def sweep_cases(spec: SweepSpec) -> list[SweepCase]:
     """Every run of the sweep, its parameters drawn and its scenario validated (before any simulation).
 
@@ -262,7 +254,7 @@ def sweep_cases(spec: SweepSpec) -> list[SweepCase]:
                                  f"{e}") from None
         if mode == "auto":
             mode = scenario.simulation_mode
-            if mode == "python" and not _drag_on(scenario):  # compiled, the drag's terms run slower than Python
+            if mode == "python":
                 try:
                     load_scenario(spec.scenario_file, overrides=[*overrides, "simulation_mode: fast"])
                     mode = "fast"

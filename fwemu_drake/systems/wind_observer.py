@@ -14,13 +14,11 @@ from ..layouts import (
     COMPENSATOR_STATE_SIZE,
     COMPENSATOR_THRUST,
     GIMBALS,
-    OBSERVER_VELOCITY,
     VELOCITY,
-    WIND_OBSERVER_STATE_SIZE,
     multicopter_state_size,
 )
 from ..models.params import MulticopterParams, validate_multicopter_params
-from ..models.wind_observer import WindObserverGains, wind_observer_rates
+from ..models.wind_observer import WindObserverGains, wind_observer_rates, wind_observer_start
 
 
 @TemplateSystem.define("WindObserver_")
@@ -60,7 +58,7 @@ def WindObserver_(T):
             self.initial_velocity_m_s = np.array(initial_velocity_m_s, dtype=float).reshape(3)
             self._state_port = self.DeclareVectorInputPort("multicopter_state", multicopter_state_size(gimbal))
             self._compensator_port = self.DeclareVectorInputPort("compensator_state", COMPENSATOR_STATE_SIZE)
-            self.DeclareContinuousState(BasicVector_[T](_start(self.initial_velocity_m_s)))
+            self.DeclareContinuousState(BasicVector_[T](wind_observer_start(self.initial_velocity_m_s)))
             self._cache = self.DeclareCacheEntry(
                 "observer_rates", ValueProducer(allocate=lambda: Value[object](None), calc=self._store_rates),
                 {self.all_input_ports_ticket(), self.all_state_ticket()})
@@ -73,7 +71,7 @@ def WindObserver_(T):
 
         def initial_state(self, x_M) -> np.ndarray:
             """The observer's start for the multicopter's state ``x_M``: ``v̂ = v``, no wind estimated (12)."""
-            return _start(np.asarray(x_M, dtype=float)[VELOCITY])
+            return wind_observer_start(np.asarray(x_M, dtype=float)[VELOCITY])
 
         def get_multicopter_state_input_port(self):
             """Returns the ``multicopter_state`` input port."""
@@ -104,10 +102,3 @@ def WindObserver_(T):
 
 
 WindObserver = WindObserver_[None]
-
-
-def _start(velocity_m_s: np.ndarray) -> np.ndarray:
-    """The observer's state at a start with velocity ``v`` (m/s, W): ``v̂ = v``, no wind estimated (12)."""
-    state = np.zeros(WIND_OBSERVER_STATE_SIZE)
-    state[OBSERVER_VELOCITY] = velocity_m_s
-    return state

@@ -8,21 +8,33 @@ extended multicopter (:func:`symbolic_extended_multicopter`: the plant's and
 the compensator's ``ToSymbolic()`` dynamics driven by the law's input map
 ``û = α + β v``). Nothing here is written twice: every expression comes from
 the models the Python blocks run.
+
+With rotor drag, the drag's terms are a stage of their own (:class:`DragTermsStage`, in Python): the law
+and the input map read them as inputs, so that Drake's expression trees, which share no subexpressions
+when evaluated, stay small. With moving air at the multicopter the real air is another stateless stage
+(:func:`symbolic_multicopter_wind`, fed by the Dryden gusts' C++ systems), and the wind observer is a
+stateful one (:func:`symbolic_wind_observer`).
 """
+
+import dataclasses
 
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable
+from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import SymbolicVectorSystem
 
 from ...layouts import (
+    AIR_MOTION_SIZE,
     CAMERA_REFERENCE_SIZE,
     COMPENSATOR_THRUST,
+    DRAG_TERMS_SIZE,
     EXTENDED_COMPENSATOR,
     EXTENDED_MULTICOPTER,
     EXTENDED_STATE_SIZE,
     FAST_MULTICOPTER_EXTENDED,
     FAST_MULTICOPTER_OUTPUT_SIZE,
     FAST_MULTICOPTER_ROTATION,
+    HEIGHT,
     INPUT_GIMBAL_RATE,
     INPUT_THRUST_ACCEL,
     INPUT_TORQUE,
@@ -36,8 +48,12 @@ from ...layouts import (
     QUATERNION,
     REF_ANGULAR_VELOCITY,
     REF_SNAP,
+    WIND_OBSERVER_STATE_SIZE,
 )
-from ...models.dfl import dfl_intermediates, dfl_outputs
+from ...models.dfl import dfl_intermediates, dfl_outputs, law_drag_terms
+from ...models.drag import drag_coefficients
+from ...models.turbulence import sheared_wind
+from ...models.wind_observer import wind_observer_rates
 from ...numerics.rotation import rotation_matrix_from_unit_quaternion
 from ...scenario.resolve import ResolvedScenario
 from ...systems import DynamicCompensator, MulticopterGimbalPlant
@@ -61,13 +77,99 @@ def quiet_symbolic():
     return np.errstate(invalid="ignore")
 
 
+@dataclasses.dataclass(frozen=True)
+class FastFeatures:
+    """Which optional stages a scenario's fast Diagram has (:func:`fast_features`)."""
+
+    drag: bool
+    """The law's model has drag: the drag stage feeds the law and the input map."""
+    observer: bool
+    """``controller.wind_observer_poles``: the wind observer feeds the drag stage."""
+    moving_air: bool
+    """A wind or turbulence at the multicopter: the real air feeds the plant's drag."""
+    turbulence: bool
+    """``multicopter.turbulence``: the Dryden gusts feed the real air."""
+
+
+def fast_features(resolved: ResolvedScenario) -> FastFeatures:
+    """The optional stages of ``resolved`` 's fast Diagram."""
+    turbulence = resolved.multicopter_turbulence is not None
+    return FastFeatures(drag=drag_coefficients(resolved.multicopter) is not None,
+                        observer=resolved.feedback.wind_observer is not None,
+                        moving_air=turbulence or bool(any(resolved.scenario.multicopter.wind_velocity_m_s)),
+                        turbulence=turbulence)
+
+
+class DragTermsStage(LeafSystem):
+    """The drag's terms the law reads (:func:`~fwemu_drake.models.dfl.law_drag_terms`, the controller's model),
+    evaluated in Python on floats: fast mode's one stage that is not a SymbolicVectorSystem.
+
+    Compiled, the terms' expressions are trees that Drake evaluates without sharing their common
+    subexpressions (about 1 ms an evaluation, against about 0.1 ms here), and whose direct-feedthrough
+    analysis alone takes seconds at every build (``docs/performance.md``).
+
+    Input ``[x_M, χ, R_WM]`` (the extended multicopter's output), then with the observer its estimate
+    ``[ŵ, ŵ̇, ŵ̈]`` (9): one vector port ``input``. Output ``drag_terms`` (18,
+    :data:`~fwemu_drake.layouts.DragTerms`), direct feedthrough.
+    """
+
+    def __init__(self, resolved: ResolvedScenario):
+        super().__init__()
+        self._params = resolved.multicopter
+        self._observer = fast_features(resolved).observer
+        size = FAST_MULTICOPTER_OUTPUT_SIZE + (AIR_MOTION_SIZE if self._observer else 0)
+        self._input = self.DeclareVectorInputPort("input", size)
+        self.DeclareVectorOutputPort("drag_terms", DRAG_TERMS_SIZE, self._calc_terms,
+                                     {self._input.ticket()})
+
+    def _calc_terms(self, context, output):
+        side = self._input.Eval(context)
+        extended = side[FAST_MULTICOPTER_EXTENDED]
+        estimate = side[FAST_MULTICOPTER_OUTPUT_SIZE:] if self._observer else None
+        output.SetFromVector(law_drag_terms(extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR],
+                                            side[FAST_MULTICOPTER_ROTATION], self._params, estimate))
+
+
+def symbolic_wind_observer(resolved: ResolvedScenario) -> SymbolicVectorSystem:
+    """The wind observer (:func:`~fwemu_drake.models.wind_observer.wind_observer_rates`, the controller's model)
+    as a SymbolicVectorSystem: state ``[v̂, z1, z2, z3]`` (12), input the extended multicopter's output, output
+    ``[ŵ, ŵ̇, ŵ̈]`` (9; ``ŵ̈`` feeds through from the input)."""
+    state, estate = expression_variables(WIND_OBSERVER_STATE_SIZE, "z")
+    side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")
+    extended = eside[FAST_MULTICOPTER_EXTENDED]
+    with quiet_symbolic():
+        rates, estimate = wind_observer_rates(extended[EXTENDED_MULTICOPTER],
+                                              extended[EXTENDED_COMPENSATOR][COMPENSATOR_THRUST], estate,
+                                              resolved.multicopter, resolved.feedback.wind_observer)
+        return SymbolicVectorSystem(state=state, input=side, dynamics=rates, output=estimate)
+
+
+def symbolic_multicopter_wind(resolved: ResolvedScenario) -> SymbolicVectorSystem:
+    """The real air at the multicopter (:class:`~fwemu_drake.systems.multicopter_wind.MulticopterWind`'s
+    equation, :func:`~fwemu_drake.models.turbulence.sheared_wind` plus the gusts) as a stateless
+    SymbolicVectorSystem: input the extended multicopter's output, then with turbulence the gusts (3, m/s,
+    W); output the air's velocity (3, m/s, W)."""
+    setup = resolved.scenario.multicopter
+    side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")
+    inputs = [side]
+    with quiet_symbolic():
+        height = eside[FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER][HEIGHT]
+        wind = sheared_wind(setup.wind_velocity_m_s, height, setup.wind_reference_height_m, setup.wind_shear_exponent)
+        if fast_features(resolved).turbulence:
+            gust, egust = expression_variables(3, "g")
+            inputs.append(gust)
+            wind = np.array([wind[i] + egust[i] for i in range(3)])
+        return stateless_system(np.concatenate(inputs), wind)
+
+
 def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     """The controller's law up to the new input: :func:`~fwemu_drake.models.dfl.dfl_intermediates` as a
     stateless SymbolicVectorSystem.
 
     Input ``[x_M, χ, R_WM, law reference]`` (the extended multicopter's output,
     :data:`~fwemu_drake.layouts.FAST_MULTICOPTER_OUTPUT_SIZE`, then the reference
-    source's, :data:`~fwemu_drake.layouts.LAW_REFERENCE_SIZE`); output the
+    source's, :data:`~fwemu_drake.layouts.LAW_REFERENCE_SIZE`), then with drag the
+    drag stage's terms (:class:`DragTermsStage`); output the
     commanded ``v`` and the heading terms, then ``R_WM`` passed on
     (:data:`~fwemu_drake.layouts.LAW_OUTPUT_SIZE`), so that the input map reads
     the attitude's matrix instead of rebuilding it. The aircraft camera's axes
@@ -76,6 +178,10 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     """
     side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
     ref, eref = expression_variables(LAW_REFERENCE_SIZE, "ref")
+    inputs, edrag = [side, ref], None
+    if fast_features(resolved).drag:
+        drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
+        inputs.append(drag)
     extended = eside[FAST_MULTICOPTER_EXTENDED]
     ex, echi, eR = extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR], eside[FAST_MULTICOPTER_ROTATION]
     with quiet_symbolic():
@@ -86,15 +192,17 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
         reference[REF_SNAP] = eref[LAW_REFERENCE_FEEDFORWARD]
         reference[REF_ANGULAR_VELOCITY] = eref[LAW_REFERENCE_ANGULAR_VELOCITY]
         law = dfl_intermediates(ex, echi, reference, eR, eref[LAW_REFERENCE_AXES], resolved.multicopter,
-                                resolved.feedback, resolved.multicopter_camera_lever_arm_m)
-        return stateless_system(np.concatenate([side, ref]), np.concatenate([law, eR]))
+                                resolved.feedback, resolved.multicopter_camera_lever_arm_m, drag_terms=edrag)
+        return stateless_system(np.concatenate(inputs), np.concatenate([law, eR]))
 
 
 def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     """The multicopter, the compensator and the law's input map, as one SymbolicVectorSystem.
 
     State ``[x_M, χ]`` (17); input the controller law's output (``v``, the
-    heading terms and ``R_WM``, :data:`~fwemu_drake.layouts.LAW_OUTPUT_SIZE`);
+    heading terms and ``R_WM``, :data:`~fwemu_drake.layouts.LAW_OUTPUT_SIZE`), then
+    with drag the drag stage's terms (18), then with moving air the real air's
+    velocity at the multicopter (3, m/s, W: the plant's ``wind_velocity``);
     dynamics those of the multicopter's and the compensator's ``ToSymbolic()``
     forms, driven by ``T = χ₀`` and by ``û = [T̈, τ, φ̇_G, θ̇_G]`` from
     :func:`~fwemu_drake.models.dfl.dfl_outputs` at the system's own state (the
@@ -104,10 +212,19 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
     params = resolved.multicopter
     state, estate = expression_variables(EXTENDED_STATE_SIZE, "x")
     law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
+    features = fast_features(resolved)
+    inputs, edrag, eair = [law], None, None
+    if features.drag:
+        drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
+        inputs.append(drag)
+    if features.moving_air:
+        air, eair = expression_variables(3, "air")
+        inputs.append(air)
     ex, echi = estate[EXTENDED_MULTICOPTER], estate[EXTENDED_COMPENSATOR]
     with quiet_symbolic():
         R_WM = rotation_matrix_from_unit_quaternion(ex[QUATERNION]).reshape(-1)
-        u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params)[0]
+        u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params,
+                            drag_terms=edrag)[0]
         plant = MulticopterGimbalPlant(resolved.plant,  # the controller above keeps the nominal params
                                        camera_lever_arm_m=resolved.multicopter_camera_lever_arm_m).ToSymbolic()
         context = plant.CreateDefaultContext()
@@ -115,6 +232,8 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
         plant.get_thrust_input_port().FixValue(context, echi[COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1])
         plant.get_torque_input_port().FixValue(context, u_hat[INPUT_TORQUE])
         plant.get_gimbal_rate_input_port().FixValue(context, u_hat[INPUT_GIMBAL_RATE])
+        if eair is not None:
+            plant.get_wind_velocity_input_port().FixValue(context, eair)
         compensator = DynamicCompensator().ToSymbolic()
         compensator_context = compensator.CreateDefaultContext()
         compensator_context.SetContinuousState(echi)
@@ -122,5 +241,5 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
             compensator_context, u_hat[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1])
         dynamics = np.concatenate([plant.EvalTimeDerivatives(context).CopyToVector(),
                                    compensator.EvalTimeDerivatives(compensator_context).CopyToVector()])
-        return SymbolicVectorSystem(state=state, input=law, dynamics=dynamics,
+        return SymbolicVectorSystem(state=state, input=np.concatenate(inputs), dynamics=dynamics,
                                     output=np.concatenate([estate, R_WM]))

@@ -14,14 +14,25 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import (
     LogVectorOutput,
     Multiplexer,
+    RandomSource,
     SymbolicVectorSystem,
     TrajectorySource,
     VectorLogSink,
 )
 from pydrake.trajectories import CompositeTrajectory
 
+from ...layouts import VELOCITY
 from ...scenario.resolve import ResolvedScenario
-from .compiled import symbolic_controller_law, symbolic_extended_multicopter
+from ...models.wind_observer import wind_observer_start
+from ..weather import add_multicopter_turbulence, seed_random_source
+from .compiled import (
+    DragTermsStage,
+    fast_features,
+    symbolic_controller_law,
+    symbolic_extended_multicopter,
+    symbolic_multicopter_wind,
+    symbolic_wind_observer,
+)
 from .reference import ReferencePolynomials, build_reference_polynomials, law_reference
 
 
@@ -53,6 +64,15 @@ class FastEmulation:
     """The same over the whole reference, as one trajectory."""
     resolved: ResolvedScenario
     polynomials: ReferencePolynomials
+    drag_stage: DragTermsStage | None = None
+    """With drag, the drag's terms for the law and the input map
+    (:class:`~fwemu_drake.run.fast.compiled.DragTermsStage`)."""
+    wind_observer: SymbolicVectorSystem | None = None
+    """With ``controller.wind_observer_poles``, the observer (state ``[v̂, z1, z2, z3]``)."""
+    multicopter_wind: SymbolicVectorSystem | None = None
+    """With moving air at the multicopter, the real air's velocity there."""
+    turbulence_noise: RandomSource | None = None
+    """With ``multicopter.turbulence``, the white noise behind the gusts (seeded at every restart)."""
     fed_piece: tuple = ()
     """``(start, end)`` (s) of the reference piece the source holds."""
 
@@ -82,10 +102,35 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     source = builder.AddNamedSystem("reference", TrajectorySource(law_trajectory))
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(resolved))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(resolved))
-    builder.Connect(mux([multicopter.get_output_port(), source.get_output_port()]), controller.get_input_port())
-    builder.Connect(controller.get_output_port(), multicopter.get_input_port())
-    # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
+    features = fast_features(resolved)
+    law_inputs, plant_inputs = [multicopter.get_output_port(), source.get_output_port()], [controller.get_output_port()]
     logged = [("multicopter", multicopter.get_output_port()), ("controller", controller.get_output_port())]
+    drag_stage = observer = air = noise = None
+    if features.drag:
+        drag_stage = builder.AddNamedSystem("drag_terms", DragTermsStage(resolved))
+        drag_inputs = [multicopter.get_output_port()]
+        if features.observer:
+            observer = builder.AddNamedSystem("wind_observer", symbolic_wind_observer(resolved))
+            builder.Connect(multicopter.get_output_port(), observer.get_input_port())
+            drag_inputs.append(observer.get_output_port())
+            logged.append(("wind_estimate", observer.get_output_port()))
+        builder.Connect(mux(drag_inputs), drag_stage.get_input_port())
+        law_inputs.append(drag_stage.get_output_port())
+        plant_inputs.append(drag_stage.get_output_port())
+        logged.append(("drag_terms", drag_stage.get_output_port()))
+    if features.moving_air:
+        air = builder.AddNamedSystem("multicopter_wind", symbolic_multicopter_wind(resolved))
+        air_inputs = [multicopter.get_output_port()]
+        if features.turbulence:
+            noise, gusts = add_multicopter_turbulence(builder, resolved.multicopter_turbulence,
+                                                      resolved.scenario.multicopter.turbulence.noise_period_s)
+            air_inputs.append(gusts)
+        builder.Connect(mux(air_inputs), air.get_input_port())
+        plant_inputs.append(air.get_output_port())
+        logged.append(("multicopter_wind", air.get_output_port()))
+    builder.Connect(mux(law_inputs), controller.get_input_port())
+    builder.Connect(mux(plant_inputs) if len(plant_inputs) > 1 else plant_inputs[0], multicopter.get_input_port())
+    # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
     logger = LogVectorOutput(mux([port for _, port in logged]), builder, publish_period=resolved.scenario.log_period_s)
     offsets = np.cumsum([0] + [port.size() for _, port in logged])
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
@@ -96,7 +141,7 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     diagram.set_name(f"emulation_{resolved.scenario.name}_fast")
     whole = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
     return FastEmulation(diagram, multicopter, controller, logger, step_logger, log_rows, source, law_curves, law_trajectory,
-                         resolved, polynomials, whole)
+                         resolved, polynomials, drag_stage, observer, air, noise, whole)
 
 
 def fast_simulator(resolved: ResolvedScenario,
@@ -120,7 +165,7 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, resolved: R
     """Puts a fast-mode simulator back at t = 0, at ``resolved.start`` (the reference plus its offset).
 
     ``resolved`` must describe the same aircraft flight, multicopter and gains
-    as the one ``emulation`` was built for; only the start may differ
+    as the one ``emulation`` was built for; only the start (and the gusts' seed) may differ
     (:meth:`~fwemu_drake.scenario.resolve.ResolvedScenario.with_initial_offset`,
     what a sweep over initial offsets varies). The log is cleared.
     """
@@ -129,6 +174,11 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, resolved: R
     context.SetTime(0.0)  # after the feed: the source's cached values belonged to the last piece
     emulation.multicopter.GetMyMutableContextFromRoot(context).SetContinuousState(
         np.concatenate([resolved.start.multicopter, resolved.start.compensator]))
+    if emulation.wind_observer is not None:
+        emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
+            wind_observer_start(resolved.start.multicopter[VELOCITY]))
+    if emulation.turbulence_noise is not None:
+        seed_random_source(emulation.turbulence_noise, context, resolved.scenario.multicopter.turbulence.seed)
     emulation.logger.FindMutableLog(context).Clear()
     emulation.step_logger.FindMutableLog(context).Clear()
     simulator.Initialize()

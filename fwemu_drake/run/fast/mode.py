@@ -155,7 +155,8 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         camera = camera_pose(x_M, resolved.plant_camera_lever_arm_m)
         R_WM = logs["multicopter"][FAST_MULTICOPTER_ROTATION]
         law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
-        control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter)
+        control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter,
+                                             drag_terms=logs.get("drag_terms"))
         air_data = air_data_of_state(x_A, resolved.wind_W)
     signals = {
         "aircraft_state": x_A,
@@ -172,6 +173,7 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         "commanded_v": law[INTERMEDIATE_V].copy(),
         "decoupling_matrix": decoupling,
     }
+    signals.update({name: logs[name].copy() for name in ("multicopter_wind", "wind_estimate") if name in logs})
     return RunLog(t.copy(), signals)
 
 
