@@ -40,7 +40,7 @@ from ..layouts import (
     FW_VELOCITY,
 )
 from ..numerics.jets import jets_from_coefficients, taylor_coefficients_of_flow
-from ..numerics.rotation import matvec, rotation_matrix_from_quaternion
+from ..numerics.rotation import cross, matvec, rotation_matrix_from_quaternion
 from ..numerics.taylor_tape import FlowExpander, trace_flow, trace_function
 from .aerodynamics import aerodynamic_force_moment
 from .fixed_wing import FixedWingConstants, body_axes_flow, fixed_wing_state_derivative
@@ -68,6 +68,7 @@ def camera_reference(
     wind_W: np.ndarray,
     constants: FixedWingConstants,
     camera_lever_arm_A: np.ndarray,
+    wind_derivatives_W: np.ndarray | None = None,
 ) -> np.ndarray:
     """Returns the camera reference ``v_MC`` (25 entries, see ``CameraReference``).
 
@@ -77,18 +78,29 @@ def camera_reference(
         x_A: aircraft state (13, or 21 with actuators); its quaternion is normalised first.
         control: the pilot's ``[F, δa, δe, δr]`` (N, rad), held constant (``u_A``, or the
             actuators' command).
-        wind_W: wind velocity in W (m/s), held constant.
+        wind_W: wind velocity in W (m/s): held constant, or moving with ``wind_derivatives_W``.
         constants: the aircraft (:func:`~fwemu_drake.models.fixed_wing.fixed_wing_constants`).
         camera_lever_arm_A: ``t_AC``, camera position in the aircraft body (m).
+        wind_derivatives_W: ``[ẇ, ẅ, w⃛]`` ((3, 3); m/s², m/s³, m/s⁴; W), e.g. of the aircraft's gusts
+            (:func:`~fwemu_drake.models.aircraft_gusts.gust_jet`): the wind's own series, which the reference's
+            orders read up to the third derivative. None: a constant wind.
     """
     x = np.array(x_A, copy=True)
     q = x[FW_QUATERNION]
     x[FW_QUATERNION] = q * (1.0 / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
+    size = len(x)
 
     def flow(jets: np.ndarray) -> np.ndarray:
-        return fixed_wing_state_derivative(jets, control, wind_W, constants)
+        if wind_derivatives_W is None:
+            return fixed_wing_state_derivative(jets, control, wind_W, constants)
+        # The wind and its derivatives as states after x_A, each the rate of the one before, the last held.
+        chain = jets[size:].reshape(-1, 3)
+        rates = fixed_wing_state_derivative(jets[:size], control, chain[0], constants)
+        return np.concatenate([rates, *chain[1:], 0.0 * chain[-1]])
 
-    rows = np.array(taylor_coefficients_of_flow(flow, x, 4) + [None], dtype=object)[:-1]
+    if wind_derivatives_W is not None:
+        x = np.concatenate([x, np.asarray(wind_W), np.asarray(wind_derivatives_W).reshape(-1)])
+    rows = np.array(taylor_coefficients_of_flow(flow, x, 4) + [None], dtype=object)[:-1][:size]
     jets = jets_from_coefficients(rows)
     R_WA = rotation_matrix_from_quaternion(jets[FW_QUATERNION])
     p_AC = jets[FW_POSITION] + matvec(R_WA, camera_lever_arm_A)
@@ -133,7 +145,7 @@ def _rotation_rows(w: float, x: float, y: float, z: float) -> list[list[float]]:
 
 
 def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER,
-                       command_derivatives: int = 0) -> FlowExpander:
+                       command_derivatives: int = 0, wind_derivatives: int = 0) -> FlowExpander:
     """The generated Taylor code of :func:`~fwemu_drake.models.fixed_wing.body_axes_flow` (to ``order``,
     default :data:`TAYLOR_ORDER`; parameters ``u_A``), with the aerodynamic force and moment (6) as extra
     results.
@@ -143,6 +155,11 @@ def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER,
     last held), which drive the actuators: the series is then exact to the orders that read the
     command's derivatives up to the ``m``-th (the camera position's derivative ``m + 4``).
 
+    With ``wind_derivatives = g > 0`` the wind moves: ``g`` more groups (3 each, after the command's) hold
+    ``d_k = R_WAᵀ w⁽ᵏ⁾`` in body axes, so that ``ẇ_A = −ω × w_A + d_1``, ``ḋ_k = −ω × d_k + d_{k+1}`` and
+    ``ḋ_g = −ω × d_g`` (the last derivative held in W): exact to the orders that read ``w⁽ᵍ⁾``
+    (:data:`~fwemu_drake.models.aircraft_gusts.GUST_DERIVATIVES` for :data:`TAYLOR_ORDER`).
+
     Generating it costs ~10 ms; the code depends only on the aircraft's constants, so it is generated
     once per distinct set of constants in a process."""
     tables = constants.tables
@@ -150,8 +167,8 @@ def body_axes_expander(constants: FixedWingConstants, order: int = TAYLOR_ORDER,
         if constants.actuated else ()
     key = (tables.features.tobytes(), tables.surfaces.tobytes(), tables.rate_lengths_m, tables.half_rho_S,
            constants.inertia.tobytes(), constants.inverse_inertia.tobytes(), constants.inverse_mass,
-           constants.gravity_W.tobytes(), actuators, order, command_derivatives)
-    return _generated(key, lambda: _generate_expander(constants, order, command_derivatives))
+           constants.gravity_W.tobytes(), actuators, order, command_derivatives, wind_derivatives)
+    return _generated(key, lambda: _generate_expander(constants, order, command_derivatives, wind_derivatives))
 
 
 _GENERATED: "collections.OrderedDict[tuple, FlowExpander]" = collections.OrderedDict()
@@ -172,22 +189,31 @@ def _generated(key: tuple, generate: Callable[[], FlowExpander]) -> FlowExpander
     return _GENERATED[key]
 
 
-def _generate_expander(constants: FixedWingConstants, order: int, command_derivatives: int = 0) -> FlowExpander:
-    size, n, m = constants.body_axes_size, FIXED_WING_CONTROL_SIZE, command_derivatives
+def _generate_expander(constants: FixedWingConstants, order: int, command_derivatives: int = 0,
+                       wind_derivatives: int = 0) -> FlowExpander:
+    size, n, m, g = constants.body_axes_size, FIXED_WING_CONTROL_SIZE, command_derivatives, wind_derivatives
+    commands = (m + 1) * n if m else 0
 
     def flow(z: np.ndarray, command: np.ndarray):
         if m:  # the command and its derivatives follow the body-axes state, each the rate of the one before
             chain = [z[size + k * n:size + (k + 1) * n] for k in range(m + 1)]
-            command, z = chain[0], z[:size]
+            command = chain[0]
+        winds = [z[size + commands + 3 * k:size + commands + 3 * (k + 1)] for k in range(g)]
+        z = z[:size]
         control = z[BODY_ACTUATOR_POSITION] if constants.actuated else command
         force, moment = aerodynamic_force_moment(z[BODY_VELOCITY] - z[BODY_WIND], z[BODY_ANGULAR_VELOCITY], control,
                                                  constants.tables)
         rates = body_axes_flow(z, command, constants)
         if m:
             rates = np.concatenate([rates, *chain[1:], 0.0 * chain[m]])
+        if g:
+            w = z[BODY_ANGULAR_VELOCITY]
+            rates[BODY_WIND] = rates[BODY_WIND] + winds[0]
+            turning = [-cross(w, d) for d in winds]
+            rates = np.concatenate([rates, *[turning[k] + winds[k + 1] for k in range(g - 1)], turning[g - 1]])
         return rates, np.concatenate([force, moment])
 
-    return trace_flow(flow, size + (m + 1) * n if m else size, n, order)
+    return trace_flow(flow, size + commands + 3 * g, n, order)
 
 
 def camera_velocity_series(camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER) -> FlowExpander:
@@ -237,7 +263,7 @@ class FastCameraReference:
     """
 
     def __init__(self, constants: FixedWingConstants, camera_lever_arm_A: np.ndarray, order: int = TAYLOR_ORDER,
-                 command_derivatives: int = 0):
+                 command_derivatives: int = 0, wind_derivatives: int = 0):
         """Generates the aircraft's Taylor code.
 
         Args:
@@ -247,6 +273,9 @@ class FastCameraReference:
                 (:meth:`series`; ``v_MC`` needs the default, :data:`TAYLOR_ORDER`).
             command_derivatives: (actuated aircraft) how many of the command's derivatives :meth:`series`
                 takes (the camera's derivative ``k + 4`` reads the ``k``-th; :func:`body_axes_expander`).
+            wind_derivatives: how many of the wind's derivatives every method takes (``wind_derivatives_W``;
+                :data:`~fwemu_drake.models.aircraft_gusts.GUST_DERIVATIVES` for a moving wind, exact to
+                :data:`TAYLOR_ORDER`; 0 for a constant wind).
         """
         self.order = order
         self.command_derivatives = int(command_derivatives) if constants.actuated else 0
@@ -255,7 +284,8 @@ class FastCameraReference:
         self.gravity_W = constants.gravity_W
         self._gravity = float(constants.gravity_W[2])
         self._lever = self.lever.tolist()
-        self.expander = body_axes_expander(constants, order, self.command_derivatives)
+        self.wind_derivatives = int(wind_derivatives)
+        self.expander = body_axes_expander(constants, order, self.command_derivatives, self.wind_derivatives)
         self._camera = camera_velocity_series(self.lever, order)
 
     def loads(self, v_rel_A: np.ndarray, w_A: np.ndarray, control: np.ndarray) -> np.ndarray:
@@ -269,7 +299,8 @@ class FastCameraReference:
         _, extras = expand(list(z), list(np.asarray(control, dtype=float)))
         return np.array([coefficients[0] for coefficients in extras])
 
-    def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray) -> np.ndarray:
+    def __call__(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
+                 wind_derivatives_W: np.ndarray | None = None) -> np.ndarray:
         """Returns the reference ``v_MC`` (25) at one point, as :func:`camera_reference`.
 
         The expansion on Python floats (numpy's per-call cost dominates arrays of
@@ -282,9 +313,10 @@ class FastCameraReference:
             control: the pilot's ``[F, δa, δe, δr]`` (N, rad), held constant: ``u_A``, or with
                 actuators their command (exact all the same: the camera's snap and ``ω̇_A``
                 depend on the command's value only).
-            wind_W: wind velocity in W (m/s), held constant.
+            wind_W: wind velocity in W (m/s), held constant, or moving with
+                ``wind_derivatives_W`` (``wind_derivatives`` × 3, m/s², …; W; zeros when None).
         """
-        x, R, quaternion, w, derivatives = self._expand(x_A, control, wind_W)
+        x, R, quaternion, w, derivatives = self._expand(x_A, control, wind_W, wind_derivatives_W=wind_derivatives_W)
         position = x[FW_POSITION]
         tx, ty, tz = self._lever
         camera = [position[i] + R[i][0] * tx + R[i][1] * ty + R[i][2] * tz for i in range(3)]
@@ -292,7 +324,7 @@ class FastCameraReference:
                         + quaternion + [w[0][0], w[1][0], w[2][0], w[0][1], w[1][1], w[2][1]])
 
     def _expand(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
-                command_derivatives: tuple | None = None) -> tuple:
+                command_derivatives: tuple | None = None, wind_derivatives_W: np.ndarray | None = None) -> tuple:
         """The one-point expansion: ``(x_A as floats, R_WA rows, q_WA normalised, ω_A's series (3 ×
         (order + 1)), the camera's derivatives p⁽¹⁾ … p⁽ᵒʳᵈᵉʳ⁺¹⁾ as one-entry tuples)``."""
         x = np.asarray(x_A, dtype=float).tolist()
@@ -312,6 +344,11 @@ class FastCameraReference:
             z0 += np.asarray(control, dtype=float).tolist()
             for derivative in given[:self.command_derivatives]:
                 z0 += np.asarray(derivative, dtype=float).tolist()
+        if self.wind_derivatives:
+            moving = (np.zeros((self.wind_derivatives, 3)) if wind_derivatives_W is None
+                      else np.asarray(wind_derivatives_W, dtype=float).reshape(self.wind_derivatives, 3)).tolist()
+            for d in moving:  # R_WAᵀ w⁽ᵏ⁾
+                z0 += [R[0][i] * d[0] + R[1][i] * d[1] + R[2][i] * d[2] for i in range(3)]
         series, _ = self.expander.expand(z0, np.asarray(control, dtype=float).tolist())
         v, w = series[BODY_VELOCITY], series[BODY_ANGULAR_VELOCITY]
         _, derivatives = self._camera.expand((), [c for row in v for c in row] + [c for row in w for c in row]
@@ -319,7 +356,8 @@ class FastCameraReference:
         return x, R, [qw, qx, qy, qz], w, derivatives
 
     def series(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
-               command_derivatives: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
+               command_derivatives: tuple | None = None,
+               wind_derivatives_W: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The camera's position derivatives and the attitude's Taylor coefficients at one point, to the
         expander's order: the command held, as in :meth:`__call__`, or moving with ``command_derivatives =
         (u̇_cmd, ü_cmd, …)`` (4 each; missing ones zero) when built with ``command_derivatives``.
@@ -329,7 +367,7 @@ class FastCameraReference:
             W); ``R`` (order + 2, 3, 3), the Taylor coefficients ``R_k`` of ``R_WA(t)``
             (``R_WA(t₀ + s) = Σ_k R_k s^k``), from ``Ṙ = R [ω_A]×``.
         """
-        x, R, _, w, derivatives = self._expand(x_A, control, wind_W, command_derivatives)
+        x, R, _, w, derivatives = self._expand(x_A, control, wind_W, command_derivatives, wind_derivatives_W)
         rotation = np.array(R)
         position = np.asarray(x[FW_POSITION]) + rotation @ self.lever
         P = np.vstack([position, np.array([d[0] for d in derivatives]).reshape(self.order + 1, 3)])
@@ -342,14 +380,16 @@ class FastCameraReference:
             coefficients.append(sum(coefficients[i] @ skews[k - i] for i in range(k + 1)) / (k + 1))
         return P, np.array(coefficients)
 
-    def taylor_data(self, x_A: np.ndarray, control: np.ndarray,
-                    wind_W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def taylor_data(self, x_A: np.ndarray, control: np.ndarray, wind_W: np.ndarray,
+                    wind_derivatives_W: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Returns the reference with the Taylor coefficients of the attitude, at many points at once.
 
         Args:
             x_A: aircraft states in columns (13 or 21, B).
             control: their inputs (4, B): the pilot's commands with actuators.
-            wind_W: the wind (3, m/s, W).
+            wind_W: the wind (3, m/s, W), or one per point (3, B).
+            wind_derivatives_W: with ``wind_derivatives``, the wind's derivatives at the points
+                (``wind_derivatives``, 3, B; W); zeros when None.
 
         Returns:
             ``(reference, body_coefficients, rotation_coefficients)``: ``v_MC`` (25, B)
@@ -362,13 +402,19 @@ class FastCameraReference:
         wind_W = np.asarray(wind_W, dtype=float)
         q = x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0)
         R = rotation_matrix_from_quaternion(q)  # (3, 3, B)
+        winds = np.broadcast_to(wind_W.reshape(3, -1), (3, R.shape[2]))
         parts = [x_A[FW_VELOCITY], x_A[FW_ANGULAR_VELOCITY], np.einsum("abn,a->bn", R, self.gravity_W),
-                 np.einsum("abn,a->bn", R, wind_W)]
+                 np.einsum("abn,an->bn", R, winds)]
         if self.constants.actuated:
             parts += [x_A[FW_ACTUATOR_POSITION], x_A[FW_ACTUATOR_RATE]]
+        if self.wind_derivatives:
+            moving = (np.zeros((self.wind_derivatives, 3, R.shape[2])) if wind_derivatives_W is None
+                      else np.asarray(wind_derivatives_W, dtype=float).reshape(self.wind_derivatives, 3, -1))
+            parts += [np.einsum("abn,an->bn", R, d) for d in moving]
         body = np.concatenate(parts)
         series, _ = self.expander.expand_arrays(list(body), list(control))
         Z = np.array([[np.broadcast_to(c, body.shape[1:]) for c in row] for row in series])  # (12, 4, B)
+        Z = Z[:self.constants.body_axes_size]  # the wind's derivatives' groups are not the body's
         reference, _, rotations = self._camera_series(x_A.T, q.T, R.transpose(2, 0, 1), Z.transpose(2, 0, 1))
         return reference.T, Z, rotations.transpose(1, 2, 3, 0)
 

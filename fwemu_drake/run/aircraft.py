@@ -3,8 +3,9 @@
 This module owns :func:`symbolic_aircraft_system` (the plant's ``ToSymbolic()``
 dynamics as a ``SymbolicVectorSystem``), :func:`fly_to_knots` (the flight
 fast mode's reference is fitted to, stopping at its knots and at the airspeed
-limit) and :func:`fly_aircraft` (the aircraft's states at given times, for the
-analysis, the command line and tests).
+limit), :func:`fly_aircraft` (the aircraft's states at given times, for the
+analysis, the command line and tests) and :func:`aircraft_reference_data` (the
+camera's reference at many of them, in the scenario's wind).
 """
 
 import dataclasses
@@ -26,6 +27,8 @@ from ..layouts import (
     FW_VELOCITY,
 )
 from ..models.aerodynamics import air_data_of_state
+from ..models.aircraft_gusts import GUST_DERIVATIVES, SinusoidalGusts, gust_jet
+from ..models.camera_reference import FastCameraReference
 from ..models.params import FixedWingParams
 from ..models.pilot_command import PIECE_PARAMETERS, PIECE_VALUE, piece_value
 from ..scenario.resolve import ResolvedScenario
@@ -34,12 +37,13 @@ from .results import STOP_REASONS, SimulationStopped, airspeed_stop
 
 
 def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuators: bool = True,
-                             command_pieces: bool = False, constant_pieces: bool = False) -> SymbolicVectorSystem:
+                             command_pieces: bool = False, constant_pieces: bool = False,
+                             gusts: SinusoidalGusts | None = None) -> SymbolicVectorSystem:
     """The aircraft plant as a SymbolicVectorSystem; output the state (13, or 21 with ``actuators``).
 
     Args:
         params: the aircraft.
-        wind_W: the aircraft's wind (m/s, world frame), constant.
+        wind_W: the aircraft's wind (m/s, world frame), constant (unused with ``gusts``).
         actuators: with the second-order input actuators (21 states).
         command_pieces: the input is one piece of the pilot's command (its
             ``(4, PIECE_PARAMETERS)`` parameters, row-major, see
@@ -47,6 +51,8 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuat
             the command at its own time; otherwise the input is the command
             ``[F (N), δa, δe, δr (rad)]`` itself.
         constant_pieces: with ``command_pieces``, every piece is constant (its value only is read).
+        gusts: the aircraft's turbulence: the wind is then :func:`~fwemu_drake.models.aircraft_gusts.gust_jet`'s
+            value at the system's own time.
     """
     size = ACTUATED_FIXED_WING_STATE_SIZE if actuators else FIXED_WING_STATE_SIZE
     x = MakeVectorVariable(size, "xA")
@@ -66,8 +72,9 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuat
     context = plant.CreateDefaultContext()
     context.SetContinuousState(np.array([Expression(v) for v in x]))
     plant.get_control_input_port().FixValue(context, control)
-    plant.get_wind_velocity_input_port().FixValue(context, np.asarray(wind_W, dtype=float))
     with np.errstate(invalid="ignore"):  # numpy's ufuncs on Expressions leave the FPU flag set
+        wind = np.asarray(wind_W, dtype=float) if gusts is None else gust_jet(gusts, Expression(time))[0]
+        plant.get_wind_velocity_input_port().FixValue(context, wind)
         dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
     return SymbolicVectorSystem(time=time, state=x, input=u, dynamics=dynamics,
                                 output=np.array([Expression(v) for v in x]))
@@ -118,7 +125,7 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
     pilot = builder.AddNamedSystem("pilot", ConstantVectorSource(command.parameters[0].reshape(-1)))
     aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(
         resolved.aircraft, resolved.wind_W, resolved.aircraft_constants.actuated, command_pieces=True,
-        constant_pieces=command.piecewise_constant))
+        constant_pieces=command.piecewise_constant, gusts=resolved.aircraft_gusts))
     builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
     sampler = (LogVectorOutput(aircraft.get_output_port(), builder, publish_period=sample_period_s)
                if sample_period_s else None)
@@ -134,8 +141,8 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
     context.SetContinuousState(resolved.aircraft_initial_state)
     stop: dict = {}
 
-    state, wind = context.get_continuous_state_vector(), resolved.wind_W
-    calm = not np.any(wind)
+    state, wind = context.get_continuous_state_vector(), resolved.wind_W  # the gusts' mean with turbulence
+    calm = not np.any(wind) and resolved.aircraft_gusts is None
     last_finite: list = [0.0, resolved.aircraft_initial_state.copy()]  # the last step's time and state
 
     def monitor(root_context):
@@ -145,7 +152,8 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
         else:
             last_finite[:] = [root_context.get_time(), x]
             v = x[FW_VELOCITY]  # in a calm, the airspeed is the speed
-            airspeed = math.sqrt(v @ v) if calm else float(air_data_of_state(x, wind)[AIR_DATA_AIRSPEED])
+            airspeed = math.sqrt(v @ v) if calm else float(air_data_of_state(
+                x, resolved.aircraft_wind_at(root_context.get_time()))[AIR_DATA_AIRSPEED])
             stop_reason = airspeed_stop(limits, airspeed)
             if stop_reason is None:
                 return EventStatus.Succeeded()
@@ -181,6 +189,29 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
             times, samples = np.append(times, flown[-1]), np.column_stack([samples, state.CopyToVector()])
         return AircraftFlight(times.copy(), samples.copy(), stop.get("reason", ""))
     return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""))
+
+
+def aircraft_reference_expander(resolved: ResolvedScenario) -> FastCameraReference:
+    """The camera extractor's generated code for the scenario's aircraft, taking the wind's derivatives when its
+    air moves (``aircraft.turbulence``)."""
+    return FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m,
+                               wind_derivatives=0 if resolved.aircraft_gusts is None else GUST_DERIVATIVES)
+
+
+def aircraft_winds(resolved: ResolvedScenario, times: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The aircraft's wind at ``times`` (s): ``(w (3, k), [ẇ, ẅ, w⃛] (3, 3, k))``, the derivatives None for a
+    constant wind (then ``w`` is ``wind_W`` (3))."""
+    if resolved.aircraft_gusts is None:
+        return resolved.wind_W, None
+    jet = gust_jet(resolved.aircraft_gusts, np.asarray(times, dtype=float))
+    return jet[0], jet[1:]
+
+
+def aircraft_reference_data(resolved: ResolvedScenario, states: np.ndarray, controls: np.ndarray,
+                            times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`~fwemu_drake.models.camera_reference.FastCameraReference.taylor_data` of the aircraft's states
+    (columns) at ``times`` (s) with their inputs, in the scenario's wind at those times."""
+    return aircraft_reference_expander(resolved).taylor_data(states, controls, *aircraft_winds(resolved, times))
 
 
 def fly_aircraft(resolved: ResolvedScenario, times: np.ndarray, accuracy: float = 1e-10) -> np.ndarray:

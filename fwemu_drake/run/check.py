@@ -12,11 +12,10 @@ simulated: the aircraft alone is flown once.
 import numpy as np
 
 from ..layouts import INPUT_GIMBAL_RATE, INPUT_TORQUE
-from ..models.camera_reference import FastCameraReference
 from ..models.dfl import dfl_control, initial_state_on_reference
 from ..models.params import ParameterError
 from ..scenario.resolve import ResolvedScenario
-from .aircraft import fly_aircraft
+from .aircraft import aircraft_reference_data, fly_aircraft
 from .feasibility import Requirements, feasibility_report, requirements_from_states
 
 EXIT_INFEASIBLE = 4
@@ -47,8 +46,7 @@ def requirements_of(resolved: ResolvedScenario) -> Requirements:
     times = np.arange(0.0, s.duration_s + 0.5 * s.log_period_s, s.log_period_s)
     times = times[times <= s.duration_s + 1e-9]
     states = fly_aircraft(resolved, times)
-    references, _, _ = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m
-                                           ).taylor_data(states, resolved.pilot.values(times), resolved.wind_W)
+    references, _, _ = aircraft_reference_data(resolved, states, resolved.pilot.values(times), times)
     params, zero = resolved.multicopter, np.zeros(3)
     states, compensators, law_inputs, singular = [], [], [], ""
     for k, t in enumerate(times):

@@ -18,6 +18,7 @@ from ..models.dfl import InitialState
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from ..systems import (
+    AircraftGusts,
     CameraRollPlanner,
     DflController,
     DynamicCompensator,
@@ -126,7 +127,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
                             external_v: bool = False) -> EmulationDiagram:
     """Builds the closed-loop emulation Diagram of a scenario.
 
-    Subsystems (by name): ``pilot`` (``u_A`` schedule), ``wind`` (the virtual aircraft's; with
+    Subsystems (by name): ``pilot`` (``u_A`` schedule), ``wind`` (the virtual aircraft's, constant or its gusts; with
     ``multicopter.wind_velocity_m_s``, ``multicopter_wind`` the real air's at the multicopter),
     ``fixed_wing``, ``reference_extractor``, ``controller``, ``compensator``,
     ``multicopter``, and one ``VectorLogSink`` per logged signal (named
@@ -148,12 +149,18 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     s = resolved.scenario
     builder = DiagramBuilder()
     pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))
-    wind = builder.AddNamedSystem("wind", ConstantVectorSource(resolved.wind_W))
+    gusts = resolved.aircraft_gusts
+    if gusts is None:
+        wind = builder.AddNamedSystem("wind", ConstantVectorSource(resolved.wind_W))
+        wind_port = wind.get_output_port()
+    else:  # the aircraft's turbulence, a sum of sinusoids with its exact derivatives
+        wind = builder.AddNamedSystem("wind", AircraftGusts(gusts))
+        wind_port = wind.get_wind_velocity_output_port()
     actuators = resolved.aircraft_constants.actuated
     fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
         resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
     extractor = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
-        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators))
+        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators, moving_wind=gusts is not None))
     gimbal, position_target = resolved.gimbal, resolved.lever_arm_target
     controller = builder.AddNamedSystem("controller", DflController(
         resolved.multicopter, s.controller, np.zeros(3) if position_target else resolved.multicopter_camera_lever_arm_m,
@@ -184,7 +191,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
             s.multicopter.lever_arm_refinement_passes, resolved.lever_arm_preview))
     control = pilot.get_aircraft_control_output_port()
     builder.Connect(control, fixed_wing.get_control_input_port())
-    builder.Connect(wind.get_output_port(), fixed_wing.get_wind_velocity_input_port())
+    builder.Connect(wind_port, fixed_wing.get_wind_velocity_input_port())
     air, noise = None, None
     if any(s.multicopter.wind_velocity_m_s) or resolved.multicopter_turbulence is not None:
         # The real air at the multicopter, unknown to the controller (its observer estimates it).
@@ -211,12 +218,14 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         builder.Connect(observer.get_wind_estimate_output_port(), controller.get_wind_estimate_input_port())
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     builder.Connect(control, extractor.get_aircraft_control_input_port())
-    builder.Connect(wind.get_output_port(), extractor.get_wind_velocity_input_port())
+    builder.Connect(wind_port, extractor.get_wind_velocity_input_port())
+    if gusts is not None:
+        builder.Connect(wind.get_wind_derivatives_output_port(), extractor.get_wind_derivatives_input_port())
     if target is not None:
         builder.Connect(fixed_wing.get_state_output_port(), target.get_aircraft_state_input_port())
         builder.Connect(control, target.get_aircraft_control_input_port())
         builder.Connect(pilot.get_command_piece_output_port(), target.get_command_piece_input_port())
-        builder.Connect(wind.get_output_port(), target.get_wind_velocity_input_port())
+        builder.Connect(wind_port, target.get_wind_velocity_input_port())
     connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter,
                              planner, target, rotors, None if sensing is None else sensed)
     if sensing is not None and sensing.estimator is not None:

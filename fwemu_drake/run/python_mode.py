@@ -41,7 +41,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
     ``stop["time"]`` and fails the step, which ends ``AdvanceTo``.
     """
     resolved, diagram = emulation.resolved, emulation.diagram
-    limits, lever_A, wind = resolved.scenario.limits, resolved.aircraft_camera_lever_arm_m, resolved.wind_W
+    limits, lever_A = resolved.scenario.limits, resolved.aircraft_camera_lever_arm_m
     weight = resolved.multicopter.mass_kg * resolved.multicopter.gravity_m_s2
     aircraft, multicopter, compensator = emulation.fixed_wing, emulation.multicopter, emulation.compensator
     camera_port = multicopter.get_camera_pose_output_port()
@@ -57,7 +57,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
         chi = compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
         with np.errstate(invalid="ignore", over="ignore"):
             R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
-            airspeed = float(air_data_of_state(x_A, wind, R_WA)[AIR_DATA_AIRSPEED])
+            airspeed = float(air_data_of_state(x_A, resolved.aircraft_wind_at(t), R_WA)[AIR_DATA_AIRSPEED])
             p_AC = x_A[FW_POSITION] + R_WA @ lever_A
             camera = camera_port.Eval(multicopter_context)[CAMERA_POSITION]
             error = float(np.linalg.norm(camera - p_AC))

@@ -21,6 +21,7 @@ from ..models.dfl import feedback_coefficients_of
 from ..models.params import DRAG_MODELS, ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
 from ..models.turbulence import TURBULENCE_INTENSITIES
+from .resolve import TARGET_COMPENSATIONS, lever_arm_compensation_of
 from .schema import (
     ACTUATIONS,
     LEVER_ARM_COMPENSATIONS,
@@ -130,6 +131,28 @@ def _validate_sensing(scenario: Scenario) -> None:
             raise ParameterError(f"'{where}.mode: {sensing.mode}' needs 'multicopter.gimbal: two_axis'")
 
 
+def _validate_aircraft_turbulence(scenario: Scenario) -> None:
+    """Checks the virtual aircraft's turbulence and where it can run."""
+    turbulence = scenario.aircraft.turbulence
+    if turbulence.intensity not in TURBULENCE_INTENSITIES:
+        raise ParameterError(f"'aircraft.turbulence.intensity' must be one of {list(TURBULENCE_INTENSITIES)}, got "
+                             f"{turbulence.intensity!r}")
+    seed = turbulence.seed
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
+        raise ParameterError(f"'aircraft.turbulence.seed' must be an integer in [0, 2³²), got {seed!r}")
+    components = turbulence.components
+    if isinstance(components, bool) or not isinstance(components, int) or not 1 <= components <= 1000:
+        raise ParameterError(f"'aircraft.turbulence.components' must be an integer from 1 to 1000, got {components!r}")
+    speed = turbulence.airspeed_m_s
+    if speed is not None and not (math.isfinite(speed) and speed > 0.0):
+        raise ParameterError(f"'aircraft.turbulence.airspeed_m_s' must be positive (m/s), got {speed}")
+    if turbulence.intensity == "none":
+        return
+    if lever_arm_compensation_of(scenario) in TARGET_COMPENSATIONS:
+        raise ParameterError("'aircraft.turbulence' needs 'multicopter.lever_arm_compensation: current_attitude' (or "
+                             "no lever arm): the position target's series reads the wind beyond its third derivative")
+
+
 def _validate_multicopter_air(scenario: Scenario) -> None:
     """Checks the real air at the multicopter (wind, shear, turbulence) and the wind observer's mode."""
     setup = scenario.multicopter
@@ -164,6 +187,7 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
         raise ParameterError(f"'multicopter.plant_mismatch.inertia_scale' must be positive factors, got "
                              f"{mismatch.inertia_scale}")
     _validate_sensing(scenario)
+    _validate_aircraft_turbulence(scenario)
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 
 from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DERIVATIVES
+from ..models.aircraft_gusts import GUST_DERIVATIVES, SinusoidalGusts, gust_jet, sinusoidal_dryden_gusts
 from ..models.camera_reference import FastCameraReference
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
@@ -51,7 +52,7 @@ class ResolvedScenario:
     """The pilot's command ``[F, δa, δe, δr]`` over the run (:func:`pilot_command_of`): the aircraft's
     input, or with actuators their command."""
     wind_W: np.ndarray
-    """Constant wind (3, m/s, W)."""
+    """The aircraft's constant wind, or its gusts' mean (3, m/s, W)."""
     aircraft_camera_lever_arm_m: np.ndarray
     """``t_AC`` (3, m, aircraft body)."""
     multicopter_camera_lever_arm_m: np.ndarray
@@ -62,6 +63,8 @@ class ResolvedScenario:
     """The extended multicopter's start: on the camera reference at t = 0, plus the initial offset."""
     multicopter_turbulence: DrydenTurbulence | None = None
     """With ``multicopter.turbulence``, the Dryden model of the gusts at the multicopter."""
+    aircraft_gusts: SinusoidalGusts | None = None
+    """With ``aircraft.turbulence``, the aircraft's wind as a sum of sinusoids about ``wind_W``."""
     plant_multicopter: MulticopterParams | None = None
     """The plant's multicopter: ``multicopter`` with ``multicopter.plant_mismatch`` applied (None: the same)."""
     lever_arm_preview: LeverArmPreview | None = None
@@ -117,6 +120,14 @@ class ResolvedScenario:
                                    self.scenario.multicopter.lever_arm_refinement_passes, self.lever_arm_preview)
         return dataclasses.replace(self, scenario=scenario, start=start)
 
+    def aircraft_wind_at(self, t: float) -> np.ndarray:
+        """The aircraft's wind at time ``t`` (3, m/s, W): ``wind_W``, or the gusts' value."""
+        return self.wind_W if self.aircraft_gusts is None else gust_jet(self.aircraft_gusts, float(t))[0]
+
+    def aircraft_wind_derivatives_at(self, t: float) -> np.ndarray | None:
+        """``[ẇ, ẅ, w⃛]`` ((3, 3), W) of the aircraft's gusts at ``t`` (s); None for a constant wind."""
+        return None if self.aircraft_gusts is None else gust_jet(self.aircraft_gusts, float(t))[1:]
+
 
 TARGET_COMPENSATIONS = ("preview", "feedforward")
 """The compensations by a position target from the reference (:class:`~fwemu_drake.systems.LeverArmTarget`)."""
@@ -170,9 +181,11 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
                        camera_lever_arm_M: np.ndarray, offset_m: np.ndarray, gimbal: str = "two_axis",
                        feedback: FeedbackCoefficients | None = None, position_target: bool = False,
                        camera_offset_C: np.ndarray | None = None, passes: int = 0,
-                       preview: LeverArmPreview | None = None) -> InitialState:
+                       preview: LeverArmPreview | None = None,
+                       wind_derivatives_W: np.ndarray | None = None) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
-    ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference).
+    ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference). With
+    ``wind_derivatives_W`` (``[ẇ, ẅ, w⃛]``, (3, 3)) the wind moves (the aircraft's gusts).
 
     With the three-axis gimbal the body and the inner joints start on the virtual camera at the planner's
     start ``γ*(0)`` (:func:`~fwemu_drake.models.redundancy.initial_camera_roll`; ``feedback`` gives the
@@ -181,7 +194,9 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
     branch ``b1·c1 > 0`` of the ``t_G = 0`` start: the target of ``preview`` (the stable inversion) when
     given, else of :func:`~fwemu_drake.models.lever_arm.lever_arm_target`.
     """
-    reference = FastCameraReference(constants, camera_lever_arm_A)(x_A, u_A, wind_W)
+    moving = 0 if wind_derivatives_W is None else GUST_DERIVATIVES
+    reference = FastCameraReference(constants, camera_lever_arm_A, wind_derivatives=moving)(x_A, u_A, wind_W,
+                                                                                            wind_derivatives_W)
     roll = None
     tracked = reference
     if gimbal == "three_axis":
@@ -260,18 +275,33 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     if constants.actuated:
         x_A0 = actuated_state(x_A0, trim.control)
     wind_W = np.asarray(scenario.aircraft.wind_velocity_m_s, dtype=float)
+    gusts = None
+    aircraft_turbulence = scenario.aircraft.turbulence
+    if aircraft_turbulence.intensity != "none":
+        altitude = (scenario.aircraft.initial_position_m[2] if aircraft_turbulence.altitude_m is None
+                    else aircraft_turbulence.altitude_m)
+        speed = trim.speed_m_s if aircraft_turbulence.airspeed_m_s is None else aircraft_turbulence.airspeed_m_s
+        try:
+            model = dryden_low_altitude(float(altitude), TURBULENCE_INTENSITIES[aircraft_turbulence.intensity],
+                                        speed)
+        except ParameterError as e:  # the same bounds, named for the aircraft
+            raise ParameterError(str(e).replace("multicopter.turbulence", "aircraft.turbulence")) from None
+        gusts = sinusoidal_dryden_gusts(model, wind_W, aircraft_turbulence.seed, aircraft_turbulence.components)
+    jet_0 = None if gusts is None else gust_jet(gusts, 0.0)  # [w, ẇ, ẅ, w⃛] at the start
     lever_A = np.asarray(scenario.aircraft.camera_lever_arm_m, dtype=float)
     lever_M = np.asarray(scenario.multicopter.camera_lever_arm_m, dtype=float)
     feedback = feedback_coefficients_of(scenario.controller)
-    start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0), wind_W, lever_A, lever_M,
+    start = start_on_reference(constants, multicopter, x_A0, pilot.value_at(0.0),
+                               wind_W if jet_0 is None else jet_0[0], lever_A, lever_M,
                                np.asarray(scenario.multicopter.initial_position_offset_m, dtype=float),
                                scenario.multicopter.gimbal, feedback,
                                lever_arm_compensation_of(scenario) in TARGET_COMPENSATIONS,
                                np.asarray(scenario.multicopter.camera_offset_in_camera_m, dtype=float),
-                               scenario.multicopter.lever_arm_refinement_passes)
+                               scenario.multicopter.lever_arm_refinement_passes,
+                               wind_derivatives_W=None if jet_0 is None else jet_0[1:])
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,
         aircraft_camera_lever_arm_m=lever_A, multicopter_camera_lever_arm_m=lever_M,
-        feedback=feedback, start=start, multicopter_turbulence=dryden,
+        feedback=feedback, start=start, multicopter_turbulence=dryden, aircraft_gusts=gusts,
         plant_multicopter=mismatched(multicopter, scenario.multicopter.plant_mismatch))

@@ -52,6 +52,23 @@ class PilotInput:
 
 
 @dataclasses.dataclass
+class AircraftTurbulence:
+    """Dryden turbulence in the virtual aircraft's air (MIL-F-8785C, low altitude), realised as a seeded sum of
+    sinusoids so that the camera's derivatives stay exact (``docs/model.md``)."""
+
+    intensity: str = "none"
+    """``none``, ``light``, ``moderate`` or ``severe`` (W20 = 15, 30, 45 knots)."""
+    seed: int = 0
+    """The draws' seed (a non-negative integer): the same seed gives the same gusts."""
+    altitude_m: float | None = None
+    """The height (m) that sets the scale lengths; None: the aircraft's initial height."""
+    airspeed_m_s: float | None = None
+    """The speed (m/s) through the frozen field; None: the aircraft's trimmed speed."""
+    components: int = 50
+    """Sinusoids per component of W (each in its own band of ``log ω``)."""
+
+
+@dataclasses.dataclass
 class AircraftSetup:
     """The aircraft: parameters, camera, and its trimmed start."""
 
@@ -66,7 +83,9 @@ class AircraftSetup:
     initial_speed_m_s: float | None = None
     """If set, the trimmed attitude is kept but the speed replaced (a phugoid start)."""
     wind_velocity_m_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    """Constant wind in W (m/s)."""
+    """Constant wind in W (m/s); with ``turbulence``, the gusts' mean."""
+    turbulence: AircraftTurbulence = dataclasses.field(default_factory=AircraftTurbulence)
+    """The gusts the virtual aircraft meets (none by default)."""
     actuators: bool = True
     """Second-order actuators on all four inputs (the parameter file's ``actuators``), which keep the
     camera's snap piecewise continuous through any pilot input; ``false`` gives the paper's aircraft,

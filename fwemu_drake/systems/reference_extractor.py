@@ -11,6 +11,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import CAMERA_REFERENCE_SIZE, FIXED_WING_CONTROL_SIZE
+from ..models.aircraft_gusts import GUST_DERIVATIVES
 from ..models.camera_reference import FastCameraReference, camera_reference
 from ..models.fixed_wing import fixed_wing_constants
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
@@ -28,6 +29,7 @@ def ReferenceCameraExtractor_(T):
             - aircraft_state
             - aircraft_control
             - wind_velocity (optional)
+            - wind_derivatives (only with moving_wind=True)
             output_ports:
             - reference
 
@@ -38,6 +40,8 @@ def ReferenceCameraExtractor_(T):
           derivatives are exact: with second-order actuators the camera's snap
           and ``ω̇_A`` depend on the command's value, not on its derivatives.
         - ``wind_velocity`` (3, optional): wind in W (m/s); zero when unconnected.
+        - ``wind_derivatives`` (9): with ``moving_wind``, the wind's ``[ẇ, ẅ, w⃛]`` (m/s², m/s³, m/s⁴; W),
+          e.g. from :class:`AircraftGusts`: the reference then follows the moving wind exactly.
         - ``reference`` (25): ``v_MC`` — camera position ``p_AC`` and its first
           four time derivatives (m, m/s, m/s², m/s³, m/s⁴; all in W), then
           ``q_WA`` (unit), ``ω_A`` (rad/s, body), ``ω̇_A`` (rad/s², body).
@@ -54,22 +58,29 @@ def ReferenceCameraExtractor_(T):
         """
 
         def _construct(self, params: FixedWingParams | None = None,
-                       camera_lever_arm_m=(1.0, 0.0, 0.3), actuators: bool = True, converter=None):
+                       camera_lever_arm_m=(1.0, 0.0, 0.3), actuators: bool = True, moving_wind: bool = False,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = validate_fixed_wing_params(params or load_fixed_wing_params())
             self.camera_lever_arm_m = np.array(camera_lever_arm_m, dtype=float).reshape(3)
             self.actuators = bool(actuators)
+            self.moving_wind = bool(moving_wind)
             self._constants = fixed_wing_constants(self.params, self.actuators)
-            self._fast = FastCameraReference(self._constants, self.camera_lever_arm_m) if T is float else None
+            self._fast = FastCameraReference(self._constants, self.camera_lever_arm_m,
+                                             wind_derivatives=GUST_DERIVATIVES if self.moving_wind else 0
+                                             ) if T is float else None
             self._state_port = self.DeclareVectorInputPort("aircraft_state", self._constants.state_size)
             self._control_port = self.DeclareVectorInputPort("aircraft_control", FIXED_WING_CONTROL_SIZE)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity", 3)
+            self._wind_derivatives_port = (self.DeclareVectorInputPort("wind_derivatives", 3 * GUST_DERIVATIVES)
+                                           if self.moving_wind else None)
             self._reference_port = self.DeclareVectorOutputPort(
                 "reference", CAMERA_REFERENCE_SIZE, self._calc_reference
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, converter=converter)
+            Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, other.moving_wind,
+                            converter=converter)
 
         def get_aircraft_state_input_port(self):
             """Returns the ``aircraft_state`` input port."""
@@ -83,14 +94,21 @@ def ReferenceCameraExtractor_(T):
             """Returns the optional ``wind_velocity`` input port."""
             return self._wind_port
 
+        def get_wind_derivatives_input_port(self):
+            """Returns the ``wind_derivatives`` input port (with ``moving_wind=True`` only)."""
+            return self._wind_derivatives_port
+
         def get_reference_output_port(self):
             """Returns the ``reference`` output port."""
             return self._reference_port
 
         def _calc_reference(self, context, output: BasicVector_[T]):
             wind = self._wind_port.Eval(context) if self._wind_port.HasValue(context) else np.zeros(3)
+            moving = (self._wind_derivatives_port.Eval(context).reshape(GUST_DERIVATIVES, 3)
+                      if self._wind_derivatives_port is not None else None)
             if self._fast is not None:
-                output.SetFromVector(self._fast(self._state_port.Eval(context), self._control_port.Eval(context), wind))
+                output.SetFromVector(self._fast(self._state_port.Eval(context), self._control_port.Eval(context), wind,
+                                                moving))
                 return
             output.SetFromVector(
                 camera_reference(
@@ -99,6 +117,7 @@ def ReferenceCameraExtractor_(T):
                     wind,
                     self._constants,
                     self.camera_lever_arm_m,
+                    moving,
                 )
             )
 

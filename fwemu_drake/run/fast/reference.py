@@ -35,7 +35,7 @@ from ...models.pilot_command import PilotCommand
 from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
-from ..aircraft import fly_to_knots
+from ..aircraft import aircraft_reference_expander, aircraft_winds, fly_to_knots
 
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
@@ -209,15 +209,16 @@ def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float
     knots, states = flight.knots, flight.states
     if len(knots) < 2:  # stopped within the first step: one segment of zero data cannot be fitted
         knots, states = np.array([0.0, 1e-9]), np.column_stack([states[:, 0], states[:, 0]])
-    extractor = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
+    extractor = aircraft_reference_expander(resolved)
     # Both ends of a segment are expanded with the command at that end as the segment sees it: the data at
     # a knot serve the segments on either side of it, except where the command jumps, where the segment
     # ending there gets its own expansion with the value before the jump.
     after, before = resolved.pilot.values(knots), resolved.pilot.values(knots, from_left=True)
     steps = [k for k in range(1, len(knots)) if np.any(before[:, k] != after[:, k])]
     with np.errstate(invalid="ignore"):
-        at_knots = _knot_data(extractor, states, after, resolved.wind_W)
-        before_steps = _knot_data(extractor, states[:, steps], before[:, steps], resolved.wind_W) if steps else ()
+        at_knots = _knot_data(extractor, states, after, *aircraft_winds(resolved, knots))
+        before_steps = (_knot_data(extractor, states[:, steps], before[:, steps], *aircraft_winds(resolved, knots[steps]))
+                        if steps else ())
     lefts = [data[..., :-1] for data in at_knots]
     rights = [data[..., 1:].copy() for data in at_knots]
     for right, jumped in zip(rights, before_steps):
@@ -234,10 +235,10 @@ def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float
 
 
 def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
-               wind: np.ndarray) -> tuple[np.ndarray, ...]:
+               wind: np.ndarray, wind_derivatives: np.ndarray | None) -> tuple[np.ndarray, ...]:
     """Taylor coefficients at many points (columns) with their inputs: camera position (3, 5, B),
     ``[ω_A, R_WA]`` (12, 4, B) and the state (13 or 21, 4, B)."""
-    reference, body, rotations = extractor.taylor_data(states, controls, wind)
+    reference, body, rotations = extractor.taylor_data(states, controls, wind, wind_derivatives)
     factorials = np.array([math.factorial(k) for k in range(POSITION_ORDER + 1)], dtype=float)
     position = (reference[REF_POSITION_DERIVATIVES].reshape(POSITION_ORDER + 1, 3, -1).transpose(1, 0, 2)
                 / factorials[:, None])
