@@ -142,12 +142,31 @@ def test_noise_is_seeded_and_the_estimator_filters_it():
     ("multicopter: {sensing: {mode: estimated, noise: {position_m: -0.1}}}", "multicopter.sensing.noise.position_m"),
     ("multicopter: {sensing: {mode: estimated, estimator: {attitude: 0}}}",
      "multicopter.sensing.estimator.attitude"),
-    ("{multicopter: {sensing: {mode: estimated}}, simulation_mode: fast}", "python mode only"),
+    ("{multicopter: {sensing: {mode: estimated}, gimbal: three_axis}}", "multicopter.sensing.mode"),
     ("multicopter: {sensing: {mode: estimated, noise: {gps_m: 1}}}", "gps_m"),
 ])
 def test_bad_sensing_is_refused_by_name(override, named):
     with pytest.raises(ParameterError, match=named):
         load_scenario(LEVEL, overrides=[override])
+
+
+@pytest.mark.parametrize("sensing", ["{mode: measured, latency_s: 0.01, seed: 4}",
+                                     "{mode: estimated, latency_s: 0.02, seed: 5}"])
+def test_fast_mode_senses_and_estimates_as_python_mode_does(sensing):
+    """The same seeded noise, delay and estimator, compiled around them: fast mode's camera poses, sensed states and
+    commands equal python mode's to 1e-6 m and 1e-5 (relative) in level flight with rotor drag and the wind
+    observer in a wind (the two modes integrate the aircraft differently)."""
+    overrides = ["duration_s: 2.0", f"multicopter: {{sensing: {sensing}, drag: rotor, wind_velocity_m_s: [3, 1, 0]}}",
+                 "controller: {wind_observer_poles: [-4, -4, -4, -4]}"]
+    python = simulate(load_scenario(LEVEL, overrides=overrides))
+    fast = simulate(load_scenario(LEVEL, overrides=[*overrides, "simulation_mode: fast"]))
+    assert python.stop_reason is None and fast.stop_reason is None
+    np.testing.assert_allclose(fast.log["camera_pose"][:3], python.log["camera_pose"][:3], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(fast.log["sensed_state"], python.log["sensed_state"], rtol=0, atol=1e-6)
+    for name in ("torque", "thrust_second_derivative"):
+        scale = np.abs(python.log[name]).max()
+        np.testing.assert_allclose(fast.log[name], python.log[name], rtol=0, atol=1e-5 * scale)
+    assert python.metrics["camera_position_error_max_after_transient_m"] > 1e-4  # the noise acted
 
 
 def test_set_initial_conditions_puts_another_start_into_the_whole_sensing_chain():

@@ -40,10 +40,10 @@ set: ["duration_s: 1.0"]
 parameters:
   multicopter.initial_position_offset_m: {{normal: [[0, 0, 0], [0.05, 0.05, 0.05]]}}
   controller.position_z_poles[0]: {{uniform: [-9, -6]}}
-  multicopter.sensing.mode: {{choice: [ideal, measured]}}
+  multicopter.actuation: {{choice: [ideal, rotors]}}
   multicopter.sensing.seed: {{integers: [0, 1000]}}
 """
-"""Fast-mode runs (ideal states) and python-mode runs (measured states) in one sweep."""
+"""Fast-mode runs (ideal actuation) and python-mode runs (the rotors) in one sweep."""
 
 
 def _rows_without_timing(table: Path) -> list[dict]:
@@ -66,15 +66,15 @@ def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_valida
         assert {k: other.values[k] for k in case.values} == case.values
     assert {c.simulation_mode for c in cases} == {"fast", "python"}
     for case in cases:
-        assert case.simulation_mode == ("python" if case.values["multicopter.sensing.mode"] == "measured"
-                                        else "fast")
+        assert case.simulation_mode == ("python" if case.values["multicopter.actuation"] == "rotors" else "fast")
         assert -9 <= case.values["controller.position_z_poles[0]"] < -6
         assert 0 <= case.values["multicopter.sensing.seed"] < 1000
-    # Drag, wind, gusts and the observer run compiled too.
+    # Drag, wind, gusts, the observer and sensing run compiled too.
     weather = MIXED.replace('set: ["duration_s: 1.0"]', 'set: ["duration_s: 1.0", "multicopter: {drag: rotor, '
-                            'turbulence: {intensity: light}}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}"]')
+                            'turbulence: {intensity: light}, sensing: {mode: estimated}}", '
+                            '"controller: {wind_observer_poles: [-4, -4, -4, -4]}"]')
     assert {c.simulation_mode for c in sweep_cases(load_sweep(_sweep_file(tmp_path, weather, "weather.yaml")))
-            if c.values["multicopter.sensing.mode"] == "ideal"} == {"fast"}
+            if c.values["multicopter.actuation"] == "ideal"} == {"fast"}
 
 
 @pytest.mark.parametrize("text, named", [
@@ -86,7 +86,7 @@ def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_valida
     ("scenario: {loop}\nruns: 2\nparameters: {{Duration: {{uniform: [1, 3]}}}}\n", "not a dotted scenario field"),
     ("scenario: {loop}\nruns: 2\nparameters: {{multicopter.mass_kg: {{uniform: [1, 3]}}}}\n", "no field"),
     ("scenario: {loop}\nruns: 3\nparameters: {{duration_s: {{uniform: [-3, 1]}}}}\n", "run 0"),
-    ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['multicopter: {{sensing: {{mode: measured}}}}']\n",
+    ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['multicopter: {{actuation: rotors}}']\n",
      "simulation_mode: fast"),
     ("scenario: missing.yaml\nruns: 2\n", "cannot read"),
 ])

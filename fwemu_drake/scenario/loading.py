@@ -124,9 +124,6 @@ def _validate_sensing(scenario: Scenario) -> None:
         if not (math.isfinite(value) and value > 0.0):
             raise ParameterError(f"'{where}.estimator.{field.name}' must be a positive rate (1/s), got {value}")
     if sensing.mode != "ideal":
-        if scenario.simulation_mode == "fast":
-            raise ParameterError(f"'{where}.mode: {sensing.mode}' runs in python mode only: set 'simulation_mode: "
-                                 "python'")
         if scenario.multicopter.gimbal == "three_axis":
             raise ParameterError(f"'{where}.mode: {sensing.mode}' needs 'multicopter.gimbal: two_axis'")
 

@@ -29,6 +29,7 @@ from ...layouts import (
     COMPENSATOR_THRUST,
     DRAG_TERMS_SIZE,
     EXTENDED_COMPENSATOR,
+    EXTENDED_INPUT_SIZE,
     EXTENDED_MULTICOPTER,
     EXTENDED_STATE_SIZE,
     FAST_MULTICOPTER_EXTENDED,
@@ -45,6 +46,7 @@ from ...layouts import (
     LAW_REFERENCE_AXES,
     LAW_REFERENCE_FEEDFORWARD,
     LAW_REFERENCE_SIZE,
+    MULTICOPTER_STATE_SIZE,
     QUATERNION,
     REF_ANGULAR_VELOCITY,
     REF_SNAP,
@@ -54,7 +56,7 @@ from ...models.dfl import dfl_intermediates, dfl_outputs, law_drag_terms
 from ...models.drag import drag_coefficients
 from ...models.turbulence import sheared_wind
 from ...models.wind_observer import wind_observer_rates
-from ...numerics.rotation import rotation_matrix_from_unit_quaternion
+from ...numerics.rotation import rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
 from ...scenario.resolve import ResolvedScenario
 from ...systems import DynamicCompensator, MulticopterGimbalPlant
 
@@ -89,6 +91,9 @@ class FastFeatures:
     """A wind or turbulence at the multicopter: the real air feeds the plant's drag."""
     turbulence: bool
     """``multicopter.turbulence``: the Dryden gusts feed the real air."""
+    sensing: bool
+    """``multicopter.sensing.mode`` measured or estimated: the controller's side reads the sensed state
+    (:func:`symbolic_sensed_side`) and the input map is a stage of its own (:func:`symbolic_input_map`)."""
 
 
 def fast_features(resolved: ResolvedScenario) -> FastFeatures:
@@ -97,7 +102,37 @@ def fast_features(resolved: ResolvedScenario) -> FastFeatures:
     return FastFeatures(drag=drag_coefficients(resolved.multicopter) is not None,
                         observer=resolved.feedback.wind_observer is not None,
                         moving_air=turbulence or bool(any(resolved.scenario.multicopter.wind_velocity_m_s)),
-                        turbulence=turbulence)
+                        turbulence=turbulence, sensing=resolved.scenario.multicopter.sensing.mode != "ideal")
+
+
+def symbolic_sensed_side(resolved: ResolvedScenario) -> SymbolicVectorSystem:
+    """What the controller reads with sensing, in the extended multicopter's output layout: input the sensed
+    state ``x̂_M`` (15, the sensing chain's) then the extended multicopter's output (26); output ``[x̂_M, χ,
+    R(q̂)]`` (26): the compensator's ``χ`` is the controller's own, and ``R(q̂)`` normalises the estimate's
+    quaternion as python mode's controller does."""
+    sensed, esensed = expression_variables(MULTICOPTER_STATE_SIZE, "s")
+    side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")
+    with quiet_symbolic():
+        rotation = rotation_matrix_from_quaternion(esensed[QUATERNION]).reshape(-1)
+        output = np.concatenate([esensed, eside[FAST_MULTICOPTER_EXTENDED][EXTENDED_COMPENSATOR], rotation])
+        return stateless_system(np.concatenate([sensed, side]), output)
+
+
+def symbolic_input_map(resolved: ResolvedScenario) -> SymbolicVectorSystem:
+    """The law's input map ``û = α(x̂) + β(x̂) v`` (:func:`~fwemu_drake.models.dfl.dfl_outputs`) as a stateless
+    SymbolicVectorSystem, for sensing: input the controller's side (26, :func:`symbolic_sensed_side`), the
+    law's output (18), then with drag the drag stage's terms (18); output ``û = [T̈, τ, φ̇_G, θ̇_G]`` (6)."""
+    side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")
+    law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
+    inputs, edrag = [side, law], None
+    if fast_features(resolved).drag:
+        drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
+        inputs.append(drag)
+    extended = eside[FAST_MULTICOPTER_EXTENDED]
+    with quiet_symbolic():
+        u_hat = dfl_outputs(extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR], elaw[LAW_OUTPUT_ROTATION],
+                            elaw[LAW_OUTPUT_INTERMEDIATES], resolved.multicopter, drag_terms=edrag)[0]
+        return stateless_system(np.concatenate(inputs), u_hat)
 
 
 class DragTermsStage(LeafSystem):
@@ -201,7 +236,8 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
 
     State ``[x_M, χ]`` (17); input the controller law's output (``v``, the
     heading terms and ``R_WM``, :data:`~fwemu_drake.layouts.LAW_OUTPUT_SIZE`), then
-    with drag the drag stage's terms (18), then with moving air the real air's
+    with drag the drag stage's terms (18) (with sensing instead ``û`` (6), from
+    :func:`symbolic_input_map`), then with moving air the real air's
     velocity at the multicopter (3, m/s, W: the plant's ``wind_velocity``);
     dynamics those of the multicopter's and the compensator's ``ToSymbolic()``
     forms, driven by ``T = χ₀`` and by ``û = [T̈, τ, φ̇_G, θ̇_G]`` from
@@ -211,20 +247,26 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
     """
     params = resolved.multicopter
     state, estate = expression_variables(EXTENDED_STATE_SIZE, "x")
-    law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
     features = fast_features(resolved)
-    inputs, edrag, eair = [law], None, None
-    if features.drag:
-        drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
-        inputs.append(drag)
+    inputs, edrag, eair = [], None, None
+    if features.sensing:  # the input map is a stage of its own, on the sensed state
+        mapped, u_hat = expression_variables(EXTENDED_INPUT_SIZE, "u")
+        inputs.append(mapped)
+    else:
+        law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
+        inputs.append(law)
+        if features.drag:
+            drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
+            inputs.append(drag)
     if features.moving_air:
         air, eair = expression_variables(3, "air")
         inputs.append(air)
     ex, echi = estate[EXTENDED_MULTICOPTER], estate[EXTENDED_COMPENSATOR]
     with quiet_symbolic():
         R_WM = rotation_matrix_from_unit_quaternion(ex[QUATERNION]).reshape(-1)
-        u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params,
-                            drag_terms=edrag)[0]
+        if not features.sensing:
+            u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params,
+                                drag_terms=edrag)[0]
         plant = MulticopterGimbalPlant(resolved.plant,  # the controller above keeps the nominal params
                                        camera_lever_arm_m=resolved.multicopter_camera_lever_arm_m).ToSymbolic()
         context = plant.CreateDefaultContext()

@@ -12,6 +12,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import (
+    Demultiplexer,
     LogVectorOutput,
     Multiplexer,
     RandomSource,
@@ -21,16 +22,26 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import CompositeTrajectory
 
-from ...layouts import VELOCITY
+from ...layouts import (
+    FAST_MULTICOPTER_OUTPUT_SIZE,
+    INPUT_GIMBAL_RATE,
+    INPUT_THRUST_ACCEL,
+    INPUT_TORQUE,
+    MULTICOPTER_STATE_SIZE,
+    VELOCITY,
+)
 from ...scenario.resolve import ResolvedScenario
 from ...models.wind_observer import wind_observer_start
+from ..sensing import SensingBlocks, add_sensing, start_sensing
 from ..weather import add_multicopter_turbulence, seed_random_source
 from .compiled import (
     DragTermsStage,
     fast_features,
     symbolic_controller_law,
     symbolic_extended_multicopter,
+    symbolic_input_map,
     symbolic_multicopter_wind,
+    symbolic_sensed_side,
     symbolic_wind_observer,
 )
 from .reference import ReferencePolynomials, build_reference_polynomials, law_reference
@@ -73,6 +84,8 @@ class FastEmulation:
     """With moving air at the multicopter, the real air's velocity there."""
     turbulence_noise: RandomSource | None = None
     """With ``multicopter.turbulence``, the white noise behind the gusts (seeded at every restart)."""
+    sensing: SensingBlocks | None = None
+    """With ``multicopter.sensing``, the sensing chain (seeded and started at every restart)."""
     fed_piece: tuple = ()
     """``(start, end)`` (s) of the reference piece the source holds."""
 
@@ -103,21 +116,45 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(resolved))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(resolved))
     features = fast_features(resolved)
-    law_inputs, plant_inputs = [multicopter.get_output_port(), source.get_output_port()], [controller.get_output_port()]
+    side = multicopter.get_output_port()  # what the controller reads: [x_M, χ, R_WM], or with sensing the sensed one
     logged = [("multicopter", multicopter.get_output_port()), ("controller", controller.get_output_port())]
+    sensing = input_map = None
+    if features.sensing:
+        parts = builder.AddSystem(Demultiplexer([MULTICOPTER_STATE_SIZE, 1, FAST_MULTICOPTER_OUTPUT_SIZE
+                                                 - MULTICOPTER_STATE_SIZE - 1]))  # x_M, T, the rest
+        builder.Connect(multicopter.get_output_port(), parts.get_input_port())
+        sensing = add_sensing(builder, resolved.scenario.multicopter.sensing, resolved.multicopter,
+                              parts.get_output_port(0), resolved.start.multicopter)
+        sensed_side = builder.AddNamedSystem("sensed_side", symbolic_sensed_side(resolved))
+        builder.Connect(mux([sensing.state_port, multicopter.get_output_port()]), sensed_side.get_input_port())
+        side = sensed_side.get_output_port()
+        logged.append(("sensed_side", side))
+        input_map = builder.AddNamedSystem("input_map", symbolic_input_map(resolved))
+    law_inputs, map_inputs = [side, source.get_output_port()], [side, controller.get_output_port()]
+    plant_inputs = [input_map.get_output_port()] if input_map is not None else [controller.get_output_port()]
     drag_stage = observer = air = noise = None
     if features.drag:
         drag_stage = builder.AddNamedSystem("drag_terms", DragTermsStage(resolved))
-        drag_inputs = [multicopter.get_output_port()]
+        drag_inputs = [side]
         if features.observer:
             observer = builder.AddNamedSystem("wind_observer", symbolic_wind_observer(resolved))
-            builder.Connect(multicopter.get_output_port(), observer.get_input_port())
+            builder.Connect(side, observer.get_input_port())
             drag_inputs.append(observer.get_output_port())
             logged.append(("wind_estimate", observer.get_output_port()))
         builder.Connect(mux(drag_inputs), drag_stage.get_input_port())
         law_inputs.append(drag_stage.get_output_port())
-        plant_inputs.append(drag_stage.get_output_port())
+        (map_inputs if input_map is not None else plant_inputs).append(drag_stage.get_output_port())
         logged.append(("drag_terms", drag_stage.get_output_port()))
+    if input_map is not None:
+        builder.Connect(mux(map_inputs), input_map.get_input_port())
+        if sensing.estimator is not None:  # it predicts with the thrust and the commanded torque and gimbal rates
+            commands = builder.AddSystem(Demultiplexer([INPUT_TORQUE.start - INPUT_THRUST_ACCEL,
+                                                        INPUT_TORQUE.stop - INPUT_TORQUE.start,
+                                                        INPUT_GIMBAL_RATE.stop - INPUT_GIMBAL_RATE.start]))
+            builder.Connect(input_map.get_output_port(), commands.get_input_port())
+            builder.Connect(parts.get_output_port(1), sensing.estimator.get_thrust_input_port())
+            builder.Connect(commands.get_output_port(1), sensing.estimator.get_torque_input_port())
+            builder.Connect(commands.get_output_port(2), sensing.estimator.get_gimbal_rate_input_port())
     if features.moving_air:
         air = builder.AddNamedSystem("multicopter_wind", symbolic_multicopter_wind(resolved))
         air_inputs = [multicopter.get_output_port()]
@@ -141,7 +178,7 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     diagram.set_name(f"emulation_{resolved.scenario.name}_fast")
     whole = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
     return FastEmulation(diagram, multicopter, controller, logger, step_logger, log_rows, source, law_curves, law_trajectory,
-                         resolved, polynomials, drag_stage, observer, air, noise, whole)
+                         resolved, polynomials, drag_stage, observer, air, noise, sensing, whole)
 
 
 def fast_simulator(resolved: ResolvedScenario,
@@ -165,7 +202,7 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, resolved: R
     """Puts a fast-mode simulator back at t = 0, at ``resolved.start`` (the reference plus its offset).
 
     ``resolved`` must describe the same aircraft flight, multicopter and gains
-    as the one ``emulation`` was built for; only the start (and the gusts' seed) may differ
+    as the one ``emulation`` was built for; only the start (and the noise seeds) may differ
     (:meth:`~fwemu_drake.scenario.resolve.ResolvedScenario.with_initial_offset`,
     what a sweep over initial offsets varies). The log is cleared.
     """
@@ -177,6 +214,8 @@ def restart_fast_run(simulator: Simulator, emulation: FastEmulation, resolved: R
     if emulation.wind_observer is not None:
         emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
             wind_observer_start(resolved.start.multicopter[VELOCITY]))
+    if emulation.sensing is not None:
+        start_sensing(emulation.sensing, context, resolved.start.multicopter)
     if emulation.turbulence_noise is not None:
         seed_random_source(emulation.turbulence_noise, context, resolved.scenario.multicopter.turbulence.seed)
     emulation.logger.FindMutableLog(context).Clear()

@@ -155,9 +155,11 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0), values[-3:], angular])
     with np.errstate(all="ignore"):  # a run that went non-finite logged it; the metrics skip such samples
         camera = camera_pose(x_M, resolved.plant_camera_lever_arm_m)
-        R_WM = logs["multicopter"][FAST_MULTICOPTER_ROTATION]
+        # The input map at what the controller read: the multicopter's output, or with sensing the sensed one.
+        side = logs.get("sensed_side", logs["multicopter"])
         law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
-        control, _, decoupling = dfl_outputs(x_M, chi, R_WM, law, resolved.multicopter,
+        control, _, decoupling = dfl_outputs(side[FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER], chi,
+                                             side[FAST_MULTICOPTER_ROTATION], law, resolved.multicopter,
                                              drag_terms=logs.get("drag_terms"))
         air_data = air_data_of_state(x_A, aircraft_winds(resolved, t)[0])
     signals = {
@@ -176,6 +178,8 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         "decoupling_matrix": decoupling,
     }
     signals.update({name: logs[name].copy() for name in ("multicopter_wind", "wind_estimate") if name in logs})
+    if "sensed_side" in logs:
+        signals["sensed_state"] = logs["sensed_side"][FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER].copy()
     return RunLog(t.copy(), signals)
 
 
