@@ -1,8 +1,9 @@
 """What fast mode's compiled weather stages cost and buy: python against fast mode on the loop (docs/performance.md).
 
-The loop (12 s simulated, RK3 at 5 ms: 2400 steps) in five conditions: still air without drag; rotor drag; rotor
+The loop (12 s simulated, RK3 at 5 ms: 2400 steps) in seven conditions: still air without drag; rotor drag; rotor
 drag with a constant wind [5, 3, 0] m/s and the wind observer (poles −4 ×4); the same with MIL-F-8785C moderate
-turbulence (seed 1); and that with a perturbed plant (mass ×1.05, drag ×1.3). Each condition runs in both modes,
+turbulence (seed 1); that with a perturbed plant (mass ×1.05, drag ×1.3); that with the estimator on noisy
+measurements 10 ms late; and, apart, the aircraft's own moderate turbulence (no drag). Each condition runs in both modes,
 interleaved, ``--repeats`` times (default 3), one process; the table gives the fastest whole run per mode (fast
 mode's includes its reference build), their ratio, and the largest gap between the two modes' camera positions
 over the run. Compare the ratios of one run: the machine's speed drifts.
@@ -30,6 +31,10 @@ CONDITIONS = (
                                OBSERVER]),
     ("+ plant mismatch", [f"multicopter: {{drag: rotor, {WIND}, turbulence: {{intensity: moderate, seed: 1}}, "
                           "plant_mismatch: {mass_scale: 1.05, drag_scale: 1.3}}", OBSERVER]),
+    ("+ sensing (estimated, 10 ms)", [f"multicopter: {{drag: rotor, {WIND}, turbulence: {{intensity: moderate, "
+                                      "seed: 1}, plant_mismatch: {mass_scale: 1.05, drag_scale: 1.3}, "
+                                      "sensing: {mode: estimated, latency_s: 0.01}}", OBSERVER]),
+    ("aircraft in moderate turbulence", ["aircraft: {turbulence: {intensity: moderate, seed: 1}}"]),
 )
 
 

@@ -157,3 +157,17 @@ def test_the_model_gives_the_same_gusts_from_dryden_parameters():
     short, long = (sinusoidal_dryden_gusts(m, np.zeros(3), seed=1).frequencies_rad_s for m in (model, longer))
     np.testing.assert_allclose(long, short / 2.0, rtol=1e-12)
     assert short[0].min() >= 0.01 * 50.0 / 100.0 and short[0].max() <= 50.0 * 50.0 / 100.0
+
+
+def test_the_aircraft_and_the_multicopter_meet_their_own_gusts():
+    """Both turbulences at once: the aircraft's sinusoids (its own block, ``wind``) and the multicopter's Dryden
+    gusts (``multicopter_wind``) are different air, and the run completes in both modes alike (1e-6 m)."""
+    overrides = ["duration_s: 1.5", "aircraft: {turbulence: {intensity: light, seed: 1}}",
+                 "multicopter: {drag: rotor, turbulence: {intensity: light, seed: 2}}"]
+    python = simulate(load_scenario(LOOP, overrides=overrides))
+    fast = simulate(load_scenario(LOOP, overrides=[*overrides, "simulation_mode: fast"]))
+    gusts = resolve(load_scenario(LOOP, overrides=overrides)).aircraft_gusts
+    aircraft_air = gust_jet(gusts, python.log.t)[0]
+    assert np.abs(python.log["multicopter_wind"] - aircraft_air).max() > 0.1
+    np.testing.assert_allclose(fast.log["camera_pose"][:3], python.log["camera_pose"][:3], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(fast.log["multicopter_wind"], python.log["multicopter_wind"], rtol=0, atol=1e-9)

@@ -149,18 +149,19 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     s = resolved.scenario
     builder = DiagramBuilder()
     pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))
-    gusts = resolved.aircraft_gusts
-    if gusts is None:
+    aircraft_gusts = resolved.aircraft_gusts
+    if aircraft_gusts is None:
         wind = builder.AddNamedSystem("wind", ConstantVectorSource(resolved.wind_W))
         wind_port = wind.get_output_port()
     else:  # the aircraft's turbulence, a sum of sinusoids with its exact derivatives
-        wind = builder.AddNamedSystem("wind", AircraftGusts(gusts))
+        wind = builder.AddNamedSystem("wind", AircraftGusts(aircraft_gusts))
         wind_port = wind.get_wind_velocity_output_port()
     actuators = resolved.aircraft_constants.actuated
     fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
         resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
     extractor = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
-        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators, moving_wind=gusts is not None))
+        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators,
+        moving_wind=aircraft_gusts is not None))
     gimbal, position_target = resolved.gimbal, resolved.lever_arm_target
     controller = builder.AddNamedSystem("controller", DflController(
         resolved.multicopter, s.controller, np.zeros(3) if position_target else resolved.multicopter_camera_lever_arm_m,
@@ -219,7 +220,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     builder.Connect(control, extractor.get_aircraft_control_input_port())
     builder.Connect(wind_port, extractor.get_wind_velocity_input_port())
-    if gusts is not None:
+    if aircraft_gusts is not None:
         builder.Connect(wind.get_wind_derivatives_output_port(), extractor.get_wind_derivatives_input_port())
     if target is not None:
         builder.Connect(fixed_wing.get_state_output_port(), target.get_aircraft_state_input_port())
