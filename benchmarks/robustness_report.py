@@ -9,8 +9,8 @@ For the loop and a lateral manoeuvre (``level_turn``), each with rotor drag in m
 - ``noise``: the default sensors and the estimator, the seed drawn;
 - ``combined``: all of them at once.
 
-Each run uses fast mode where its scenario allows it (``auto``): the drag, the wind, the gusts, the observer
-and the mismatch are compiled, about 5 s a loop run; sensing is python-only, about 15 s a loop run. The
+Each run uses fast mode where its scenario allows it (``auto``): every condition here does (the drag, the wind,
+the gusts, the observer, the mismatch and the sensing chain), about 3–8 s a loop run on one core. The
 level turn is flown for its first 12 s (entry from 1 s to about 4 s, then the steady turn), as long as the
 loop. Each sweep writes its folder under ``--out`` and resumes there, so a long report can be stopped and
 continued. Prints one Markdown
