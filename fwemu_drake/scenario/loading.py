@@ -128,15 +128,20 @@ def _validate_sensing(scenario: Scenario) -> None:
             raise ParameterError(f"'{where}.mode: {sensing.mode}' needs 'multicopter.gimbal: two_axis'")
 
 
-def _validate_aircraft_turbulence(scenario: Scenario) -> None:
-    """Checks the virtual aircraft's turbulence and where it can run."""
-    turbulence = scenario.aircraft.turbulence
+def _validate_intensity_and_seed(turbulence: object, where: str) -> None:
+    """Checks a turbulence's ``intensity`` (one of MIL-F-8785C's) and ``seed``, naming them under ``where``."""
     if turbulence.intensity not in TURBULENCE_INTENSITIES:
-        raise ParameterError(f"'aircraft.turbulence.intensity' must be one of {list(TURBULENCE_INTENSITIES)}, got "
+        raise ParameterError(f"'{where}.intensity' must be one of {list(TURBULENCE_INTENSITIES)}, got "
                              f"{turbulence.intensity!r}")
     seed = turbulence.seed
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
-        raise ParameterError(f"'aircraft.turbulence.seed' must be an integer in [0, 2³²), got {seed!r}")
+        raise ParameterError(f"'{where}.seed' must be an integer in [0, 2³²), got {seed!r}")
+
+
+def _validate_aircraft_turbulence(scenario: Scenario) -> None:
+    """Checks the virtual aircraft's turbulence and where it can run."""
+    turbulence = scenario.aircraft.turbulence
+    _validate_intensity_and_seed(turbulence, "aircraft.turbulence")
     components = turbulence.components
     if isinstance(components, bool) or not isinstance(components, int) or not 1 <= components <= 1000:
         raise ParameterError(f"'aircraft.turbulence.components' must be an integer from 1 to 1000, got {components!r}")
@@ -161,12 +166,7 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
     if not (isinstance(height, (int, float)) and math.isfinite(height) and height > 0.0):
         raise ParameterError(f"'multicopter.wind_reference_height_m' must be a positive height (m), got {height!r}")
     turbulence = setup.turbulence
-    if turbulence.intensity not in TURBULENCE_INTENSITIES:
-        raise ParameterError(f"'multicopter.turbulence.intensity' must be one of {list(TURBULENCE_INTENSITIES)}, got "
-                             f"{turbulence.intensity!r}")
-    seed = turbulence.seed
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
-        raise ParameterError(f"'multicopter.turbulence.seed' must be an integer in [0, 2³²), got {seed!r}")
+    _validate_intensity_and_seed(turbulence, "multicopter.turbulence")
     period = turbulence.noise_period_s
     if not (math.isfinite(period) and 0.0 < period <= 0.1):
         raise ParameterError(f"'multicopter.turbulence.noise_period_s' must lie in (0, 0.1] s, got {period}")

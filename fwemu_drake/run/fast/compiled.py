@@ -105,6 +105,16 @@ def fast_features(resolved: ResolvedScenario) -> FastFeatures:
                         turbulence=turbulence, sensing=resolved.scenario.multicopter.sensing.mode != "ideal")
 
 
+def _drag_terms_input(resolved: ResolvedScenario, inputs: list) -> np.ndarray | None:
+    """With drag, appends the drag stage's 18 input variables to ``inputs`` and returns them as Expressions;
+    None without drag."""
+    if not fast_features(resolved).drag:
+        return None
+    drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
+    inputs.append(drag)
+    return edrag
+
+
 def symbolic_sensed_side(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     """What the controller reads with sensing, in the extended multicopter's output layout: input the sensed
     state ``x̂_M`` (15, the sensing chain's) then the extended multicopter's output (26); output ``[x̂_M, χ,
@@ -124,10 +134,8 @@ def symbolic_input_map(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     law's output (18), then with drag the drag stage's terms (18); output ``û = [T̈, τ, φ̇_G, θ̇_G]`` (6)."""
     side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")
     law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
-    inputs, edrag = [side, law], None
-    if fast_features(resolved).drag:
-        drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
-        inputs.append(drag)
+    inputs = [side, law]
+    edrag = _drag_terms_input(resolved, inputs)
     extended = eside[FAST_MULTICOPTER_EXTENDED]
     with quiet_symbolic():
         u_hat = dfl_outputs(extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR], elaw[LAW_OUTPUT_ROTATION],
@@ -213,10 +221,8 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     """
     side, eside = expression_variables(FAST_MULTICOPTER_OUTPUT_SIZE, "x")  # [x_M, χ, R_WM]
     ref, eref = expression_variables(LAW_REFERENCE_SIZE, "ref")
-    inputs, edrag = [side, ref], None
-    if fast_features(resolved).drag:
-        drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
-        inputs.append(drag)
+    inputs = [side, ref]
+    edrag = _drag_terms_input(resolved, inputs)
     extended = eside[FAST_MULTICOPTER_EXTENDED]
     ex, echi, eR = extended[EXTENDED_MULTICOPTER], extended[EXTENDED_COMPENSATOR], eside[FAST_MULTICOPTER_ROTATION]
     with quiet_symbolic():
@@ -255,9 +261,7 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
     else:
         law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
         inputs.append(law)
-        if features.drag:
-            drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
-            inputs.append(drag)
+        edrag = _drag_terms_input(resolved, inputs)
     if features.moving_air:
         air, eair = expression_variables(3, "air")
         inputs.append(air)
