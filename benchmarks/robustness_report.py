@@ -18,7 +18,8 @@ row per sweep: the runs completed, stopped or failed, and the 50/95/99 % percent
 error (max after a 2 s transient) and attitude error (max after the transient), over the completed runs.
 
 Run: ``python benchmarks/robustness_report.py [--runs 200] [--workers 2] [--out results/robustness]
-[--conditions wind,mismatch,...] [--scenarios loop,level_turn]``.
+[--conditions wind,mismatch,...] [--scenarios loop,level_turn] [--figure docs/figures/robustness_cdf.png]``
+(``--figure``: each scenario's error CDFs, one curve per condition).
 """
 
 import argparse
@@ -27,6 +28,10 @@ import io
 import tempfile
 from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np
 import yaml
 
@@ -81,6 +86,34 @@ def row(scenario: str, condition: str, table: Path) -> str:
             f"{' | '.join(cells)} |")
 
 
+def completed_errors(table: Path) -> np.ndarray:
+    """The completed runs' camera position errors (max after the transient, m) of one sweep table."""
+    rows = list(csv.DictReader(io.StringIO(table.read_text())))
+    return np.array([float(r[METRICS[0]]) for r in rows if r["status"] == "completed" and r[METRICS[0]] not in ("", "nan")])
+
+
+def write_figure(tables: dict, path: Path) -> None:
+    """One panel per scenario: each condition's empirical CDF of the camera position error (log axis)."""
+    scenarios = sorted({scenario for scenario, _ in tables}, key=list(SCENARIOS).index)
+    figure, axes = plt.subplots(1, len(scenarios), figsize=(5.5 * len(scenarios), 4.0), squeeze=False)
+    for axis, scenario in zip(axes[0], scenarios):
+        for (name, condition), table in tables.items():
+            errors = np.sort(completed_errors(table)) if name == scenario else np.array([])
+            if errors.size:
+                axis.step(errors, np.arange(1, errors.size + 1) / errors.size, where="post",
+                          label=f"{condition} ({errors.size} runs)")
+        axis.set_xscale("log")
+        axis.set_xlabel("camera position error, max after 2 s (m)")
+        axis.set_ylabel("fraction of runs")
+        axis.set_title(scenario)
+        axis.grid(True, which="both", alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200)
@@ -88,6 +121,7 @@ def main() -> None:
     parser.add_argument("--out", default=str(ROOT / "results" / "robustness"))
     parser.add_argument("--conditions", default=",".join(CONDITIONS))
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
+    parser.add_argument("--figure", help="also write the conditions' error CDFs to this PNG")
     args = parser.parse_args()
     conditions, scenarios = args.conditions.split(","), args.scenarios.split(",")
     for name in conditions:
@@ -101,6 +135,7 @@ def main() -> None:
     print("| scenario | condition | mode | completed / stopped / failed | position error p50 (m) | p95 (m) | "
           "p99 (m) | attitude error p50 (deg) | p95 (deg) | p99 (deg) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
+    tables = {}
     with tempfile.TemporaryDirectory() as folder:
         for scenario in scenarios:
             for condition in conditions:
@@ -108,7 +143,10 @@ def main() -> None:
                 path.write_text(sweep_text(scenario, condition, args.runs))
                 outcome = run_sweep(load_sweep(path), Path(args.out) / scenario / condition, workers=args.workers,
                                     progress=True)
+                tables[scenario, condition] = outcome.table
                 print(row(scenario, condition, outcome.table), flush=True)
+    if args.figure:
+        write_figure(tables, Path(args.figure))
 
 
 if __name__ == "__main__":
