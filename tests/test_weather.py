@@ -104,14 +104,15 @@ def test_a_constant_wind_is_rejected_in_the_loop(mode):
 
 @pytest.mark.parametrize("mode", ["python", "fast"])
 def test_the_observer_keeps_the_exact_case_exact(mode):
-    """No wind, model = plant, the observer on: its estimate stays exactly zero and the camera error is the
-    integrator's (≤ 1e-6 m), in both modes."""
+    """No wind, model = plant, the observer on: its estimate stays exactly zero in python mode, and below 1e-12 m/s
+    in fast mode (whose compiled plant and Python observer, with the body drag, round differently); the camera
+    error is the integrator's (≤ 1e-6 m), in both modes."""
     result = simulate(load_scenario(LEVEL, overrides=[
         "duration_s: 3.0", "multicopter: {drag: rotor_and_body}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}",
         f"simulation_mode: {mode}"]))
     assert result.stop_reason is None
     assert result.metrics["camera_position_error_max_m"] <= 1e-6
-    assert np.abs(result.log["wind_estimate"]).max() == 0.0
+    assert np.abs(result.log["wind_estimate"]).max() <= (0.0 if mode == "python" else 1e-12)
 
 
 def test_fast_mode_flies_the_whole_weather_as_python_mode_does():

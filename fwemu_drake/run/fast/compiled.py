@@ -53,7 +53,7 @@ from ...layouts import (
     WIND_OBSERVER_STATE_SIZE,
 )
 from ...models.dfl import dfl_intermediates, dfl_outputs, law_drag_terms
-from ...models.drag import drag_coefficients
+from ...models.drag import drag_coefficients, has_coefficients
 from ...models.turbulence import sheared_wind
 from ...models.wind_observer import wind_observer_rates
 from ...numerics.rotation import rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
@@ -85,6 +85,8 @@ class FastFeatures:
 
     drag: bool
     """The law's model has drag: the drag stage feeds the law and the input map."""
+    body_drag: bool
+    """Its drag has the quadratic body term (``rotor_and_body``): the wind observer then runs in Python."""
     observer: bool
     """``controller.wind_observer_poles``: the wind observer feeds the drag stage."""
     moving_air: bool
@@ -99,7 +101,9 @@ class FastFeatures:
 def fast_features(resolved: ResolvedScenario) -> FastFeatures:
     """The optional stages of ``resolved`` 's fast Diagram."""
     turbulence = resolved.multicopter_turbulence is not None
-    return FastFeatures(drag=drag_coefficients(resolved.multicopter) is not None,
+    coefficients = drag_coefficients(resolved.multicopter)
+    return FastFeatures(drag=coefficients is not None,
+                        body_drag=coefficients is not None and has_coefficients(coefficients[1]),
                         observer=resolved.feedback.wind_observer is not None,
                         moving_air=turbulence or bool(any(resolved.scenario.multicopter.wind_velocity_m_s)),
                         turbulence=turbulence, sensing=resolved.scenario.multicopter.sensing.mode != "ideal")

@@ -23,6 +23,8 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import CompositeTrajectory
 
 from ...layouts import (
+    COMPENSATOR_STATE_SIZE,
+    EXTENDED_STATE_SIZE,
     FAST_MULTICOPTER_OUTPUT_SIZE,
     INPUT_GIMBAL_RATE,
     INPUT_THRUST_ACCEL,
@@ -32,6 +34,7 @@ from ...layouts import (
 )
 from ...scenario.resolve import ResolvedScenario
 from ...models.wind_observer import wind_observer_start
+from ...systems import WindObserver
 from ..sensing import SensingBlocks, add_sensing, start_sensing
 from ..weather import add_multicopter_turbulence, seed_random_source
 from .compiled import (
@@ -78,8 +81,9 @@ class FastEmulation:
     drag_stage: DragTermsStage | None = None
     """With drag, the drag's terms for the law and the input map
     (:class:`~fwemu_drake.run.fast.compiled.DragTermsStage`)."""
-    wind_observer: SymbolicVectorSystem | None = None
-    """With ``controller.wind_observer_poles``, the observer (state ``[v̂, z1, z2, z3]``)."""
+    wind_observer: SymbolicVectorSystem | WindObserver | None = None
+    """With ``controller.wind_observer_poles``, the observer (state ``[v̂, z1, z2, z3]``): compiled, or with body
+    drag the Python block."""
     multicopter_wind: SymbolicVectorSystem | None = None
     """With moving air at the multicopter, the real air's velocity there."""
     turbulence_noise: RandomSource | None = None
@@ -136,7 +140,19 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     if features.drag:
         drag_stage = builder.AddNamedSystem("drag_terms", DragTermsStage(resolved))
         drag_inputs = [side]
-        if features.observer:
+        if features.observer and features.body_drag:
+            # The body drag's |u| terms make the compiled observer's expressions so large that Drake's
+            # feedthrough analysis alone takes tens of seconds: the Python block runs instead.
+            observer = builder.AddNamedSystem("wind_observer", WindObserver(
+                resolved.multicopter, resolved.feedback.wind_observer, resolved.start.multicopter[VELOCITY]))
+            state_parts = builder.AddSystem(Demultiplexer([MULTICOPTER_STATE_SIZE, COMPENSATOR_STATE_SIZE,
+                                                           FAST_MULTICOPTER_OUTPUT_SIZE - EXTENDED_STATE_SIZE]))
+            builder.Connect(side, state_parts.get_input_port())
+            builder.Connect(state_parts.get_output_port(0), observer.get_multicopter_state_input_port())
+            builder.Connect(state_parts.get_output_port(1), observer.get_compensator_state_input_port())
+            drag_inputs.append(observer.get_wind_estimate_output_port())
+            logged.append(("wind_estimate", observer.get_wind_estimate_output_port()))
+        elif features.observer:
             observer = builder.AddNamedSystem("wind_observer", symbolic_wind_observer(resolved))
             builder.Connect(side, observer.get_input_port())
             drag_inputs.append(observer.get_output_port())
