@@ -76,8 +76,9 @@ def _flight_at(resolved: ResolvedScenario, time_s: float) -> tuple[np.ndarray, n
     :func:`~fwemu_drake.run.aircraft.fly_aircraft` at accuracy 1e-10)."""
     x_A = fly_aircraft(resolved, [time_s])[:, 0]
     u_A = resolved.pilot_input_at(time_s)
-    reference = camera_reference(x_A, u_A, resolved.aircraft_wind_at(time_s), resolved.aircraft_constants,
-                                 resolved.aircraft_camera_lever_arm_m, resolved.aircraft_wind_derivatives_at(time_s))
+    wind, wind_derivatives = resolved.aircraft_winds(time_s)
+    reference = camera_reference(x_A, u_A, wind, resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m,
+                                 wind_derivatives)
     return x_A, u_A, reference
 
 

@@ -46,16 +46,17 @@ class SinusoidalGusts:
     phases_rad: np.ndarray
 
 
-def gust_jet(gusts: SinusoidalGusts, t: object) -> np.ndarray:
+def gust_jet(gusts: SinusoidalGusts, t: object, derivatives: int = GUST_DERIVATIVES) -> np.ndarray:
     """``[w, ẇ, ẅ, w⃛]`` ((4, 3); m/s, m/s², m/s³, m/s⁴; W) at time ``t`` (s): float, or a Drake scalar (the
-    system's scalar types), or a numpy array of times (then (4, 3, k))."""
+    system's scalar types), or a numpy array of times (then (4, 3, k)). ``derivatives``: how many of the
+    derivatives to compute (``0``: the wind alone, (1, 3)); the first rows do not depend on it."""
     a, omega, phase = gusts.amplitudes_m_s, gusts.frequencies_rad_s, gusts.phases_rad
     times = np.asarray(t)
     if times.dtype == object:  # a Drake scalar: term by term
         rows = []
         with np.errstate(invalid="ignore"):  # numpy's ufuncs on Expressions leave the FPU 'invalid' flag set
             angle = [[omega[i, k] * t + phase[i, k] for k in range(omega.shape[1])] for i in range(3)]
-            for n in range(GUST_DERIVATIVES + 1):
+            for n in range(derivatives + 1):
                 shift = n * math.pi / 2.0
                 rows.append([sum(a[i, k] * omega[i, k] ** n * np.cos(angle[i][k] + shift)
                                  for k in range(omega.shape[1])) + (gusts.mean_W[i] if n == 0 else 0.0) + 0.0 * t
@@ -63,11 +64,11 @@ def gust_jet(gusts: SinusoidalGusts, t: object) -> np.ndarray:
         return np.array(rows, dtype=object)
     angle = omega[..., None] * times.reshape(-1)[None, None, :] + phase[..., None]  # (3, N, k)
     rows = []
-    for n in range(GUST_DERIVATIVES + 1):
+    for n in range(derivatives + 1):
         value = np.einsum("ik,ikm->im", a * omega ** n, np.cos(angle + n * math.pi / 2.0))
         rows.append(value + (gusts.mean_W[:, None] if n == 0 else 0.0))
-    jet = np.array(rows)  # (4, 3, k)
-    return jet[..., 0] if times.ndim == 0 else jet.reshape(GUST_DERIVATIVES + 1, 3, *times.shape)
+    jet = np.array(rows)  # (derivatives + 1, 3, k)
+    return jet[..., 0] if times.ndim == 0 else jet.reshape(derivatives + 1, 3, *times.shape)
 
 
 def sinusoidal_dryden_gusts(turbulence: DrydenTurbulence, mean_W: np.ndarray, seed: int,

@@ -73,7 +73,7 @@ def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuat
     context.SetContinuousState(np.array([Expression(v) for v in x]))
     plant.get_control_input_port().FixValue(context, control)
     with np.errstate(invalid="ignore"):  # numpy's ufuncs on Expressions leave the FPU flag set
-        wind = np.asarray(wind_W, dtype=float) if gusts is None else gust_jet(gusts, Expression(time))[0]
+        wind = np.asarray(wind_W, dtype=float) if gusts is None else gust_jet(gusts, Expression(time), derivatives=0)[0]
         plant.get_wind_velocity_input_port().FixValue(context, wind)
         dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
     return SymbolicVectorSystem(time=time, state=x, input=u, dynamics=dynamics,
@@ -198,20 +198,11 @@ def aircraft_reference_expander(resolved: ResolvedScenario) -> FastCameraReferen
                                wind_derivatives=0 if resolved.aircraft_gusts is None else GUST_DERIVATIVES)
 
 
-def aircraft_winds(resolved: ResolvedScenario, times: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """The aircraft's wind at ``times`` (s): ``(w (3, k), [ẇ, ẅ, w⃛] (3, 3, k))``, the derivatives None for a
-    constant wind (then ``w`` is ``wind_W`` (3))."""
-    if resolved.aircraft_gusts is None:
-        return resolved.wind_W, None
-    jet = gust_jet(resolved.aircraft_gusts, np.asarray(times, dtype=float))
-    return jet[0], jet[1:]
-
-
 def aircraft_reference_data(resolved: ResolvedScenario, states: np.ndarray, controls: np.ndarray,
                             times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:meth:`~fwemu_drake.models.camera_reference.FastCameraReference.taylor_data` of the aircraft's states
     (columns) at ``times`` (s) with their inputs, in the scenario's wind at those times."""
-    return aircraft_reference_expander(resolved).taylor_data(states, controls, *aircraft_winds(resolved, times))
+    return aircraft_reference_expander(resolved).taylor_data(states, controls, *resolved.aircraft_winds(times))
 
 
 def fly_aircraft(resolved: ResolvedScenario, times: np.ndarray, accuracy: float = 1e-10) -> np.ndarray:

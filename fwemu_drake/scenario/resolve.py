@@ -120,13 +120,20 @@ class ResolvedScenario:
                                    self.scenario.multicopter.lever_arm_refinement_passes, self.lever_arm_preview)
         return dataclasses.replace(self, scenario=scenario, start=start)
 
-    def aircraft_wind_at(self, t: float) -> np.ndarray:
-        """The aircraft's wind at time ``t`` (3, m/s, W): ``wind_W``, or the gusts' value."""
-        return self.wind_W if self.aircraft_gusts is None else gust_jet(self.aircraft_gusts, float(t))[0]
+    def aircraft_wind_at(self, t: float | np.ndarray) -> np.ndarray:
+        """The aircraft's wind at time ``t`` (s; or at k times, then (3, k)): ``wind_W`` (3), or the gusts'
+        value (3, m/s, W)."""
+        if self.aircraft_gusts is None:
+            return self.wind_W
+        return gust_jet(self.aircraft_gusts, np.asarray(t, dtype=float), derivatives=0)[0]
 
-    def aircraft_wind_derivatives_at(self, t: float) -> np.ndarray | None:
-        """``[ẇ, ẅ, w⃛]`` ((3, 3), W) of the aircraft's gusts at ``t`` (s); None for a constant wind."""
-        return None if self.aircraft_gusts is None else gust_jet(self.aircraft_gusts, float(t))[1:]
+    def aircraft_winds(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The aircraft's wind and its derivatives at ``t`` (s; or at k times): ``(w, [ẇ, ẅ, w⃛])``, (3[, k]) and
+        (3, 3[, k]), W, from one evaluation of the gusts; for a constant wind ``(wind_W, None)``."""
+        if self.aircraft_gusts is None:
+            return self.wind_W, None
+        jet = gust_jet(self.aircraft_gusts, np.asarray(t, dtype=float))
+        return jet[0], jet[1:]
 
 
 TARGET_COMPENSATIONS = ("preview", "feedforward")

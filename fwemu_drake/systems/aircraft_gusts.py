@@ -9,7 +9,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import AIR_MOTION_SIZE
-from ..models.aircraft_gusts import GUST_DERIVATIVES, SinusoidalGusts, gust_jet
+from ..models.aircraft_gusts import SinusoidalGusts, gust_jet
 
 
 @TemplateSystem.define("AircraftGusts_")
@@ -52,10 +52,10 @@ def AircraftGusts_(T):
             return self._derivatives_port
 
         def _calc_wind(self, context, output):
-            output.SetFromVector(gust_jet(self.gusts, context.get_time())[0])
+            output.SetFromVector(gust_jet(self.gusts, context.get_time(), derivatives=0)[0])
 
         def _calc_derivatives(self, context, output):
-            output.SetFromVector(np.asarray(gust_jet(self.gusts, context.get_time())[1:GUST_DERIVATIVES + 1]).reshape(-1))
+            output.SetFromVector(np.asarray(gust_jet(self.gusts, context.get_time())[1:]).reshape(-1))
 
     return Impl
 

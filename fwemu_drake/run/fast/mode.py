@@ -43,7 +43,6 @@ from ...models.dfl import dfl_outputs
 from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ..aircraft import aircraft_winds
 from ..backend import ProgressReporter
 from ..results import RunLog, RunResult, finish_run, crossed_limit, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
@@ -87,7 +86,7 @@ class FastLimitChecks:
         samples = np.arange(0.0, polynomials.end_s, resolved.scenario.log_period_s)
         with np.errstate(invalid="ignore"):
             sampled = air_data_of_state(polynomials.aircraft_states_at(samples),
-                                        aircraft_winds(resolved, samples)[0])[AIR_DATA_AIRSPEED]
+                                        resolved.aircraft_wind_at(samples))[AIR_DATA_AIRSPEED]
         near = np.zeros(len(knots) - 1, dtype=bool)
         low = samples[~(sampled >= AIRSPEED_MARGIN * self.limits.min_airspeed_m_s)]
         near[np.searchsorted(knots, low, "right") - 1] = True
@@ -117,7 +116,7 @@ class FastLimitChecks:
             checked = self.check_airspeed[segments]
             if checked.any():
                 airspeed[checked] = air_data_of_state(polynomials.aircraft_states_at(t[checked]),
-                                                      aircraft_winds(self.resolved, t[checked])[0])[AIR_DATA_AIRSPEED]
+                                                      self.resolved.aircraft_wind_at(t[checked]))[AIR_DATA_AIRSPEED]
             suspect = (~finite | ~np.isfinite(error) | (checked & ~np.isfinite(airspeed))
                        | (x[EXTENDED_THRUST] / self.weight_N < limits.min_thrust_to_weight)
                        | (np.abs(np.cos(x[GIMBAL_ROLL])) < limits.min_abs_cos_gimbal_roll)
@@ -161,7 +160,7 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         control, _, decoupling = dfl_outputs(side[FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER], chi,
                                              side[FAST_MULTICOPTER_ROTATION], law, resolved.multicopter,
                                              drag_terms=logs.get("drag_terms"))
-        air_data = air_data_of_state(x_A, aircraft_winds(resolved, t)[0])
+        air_data = air_data_of_state(x_A, resolved.aircraft_wind_at(t))
     signals = {
         "aircraft_state": x_A,
         # At a break's own time the log holds the piece before it, as python mode's held pilot piece.

@@ -35,7 +35,7 @@ from ...models.pilot_command import PilotCommand
 from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
-from ..aircraft import aircraft_reference_expander, aircraft_winds, fly_to_knots
+from ..aircraft import aircraft_reference_expander, fly_to_knots
 
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
@@ -216,9 +216,9 @@ def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float
     after, before = resolved.pilot.values(knots), resolved.pilot.values(knots, from_left=True)
     steps = [k for k in range(1, len(knots)) if np.any(before[:, k] != after[:, k])]
     with np.errstate(invalid="ignore"):
-        at_knots = _knot_data(extractor, states, after, *aircraft_winds(resolved, knots))
-        before_steps = (_knot_data(extractor, states[:, steps], before[:, steps], *aircraft_winds(resolved, knots[steps]))
-                        if steps else ())
+        at_knots = _knot_data(extractor, states, after, *resolved.aircraft_winds(knots))
+        before_steps = (_knot_data(extractor, states[:, steps], before[:, steps],
+                                   *resolved.aircraft_winds(knots[steps])) if steps else ())
     lefts = [data[..., :-1] for data in at_knots]
     rights = [data[..., 1:].copy() for data in at_knots]
     for right, jumped in zip(rights, before_steps):
