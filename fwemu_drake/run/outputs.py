@@ -24,6 +24,7 @@ from ..layouts import (
     POSITION,
     QUATERNION,
     REF_POSITION,
+    REF_QUATERNION,
     gimbal_joints,
 )
 from ..models.params import ParameterError
@@ -32,11 +33,13 @@ from .results import RunLog, RunResult
 
 TRAJECTORY_COLUMNS = (
     ["t", "fw_x", "fw_y", "fw_z", "fw_qw", "fw_qx", "fw_qy", "fw_qz", "ref_x", "ref_y", "ref_z",
-     "mc_x", "mc_y", "mc_z", "mc_qw", "mc_qx", "mc_qy", "mc_qz", "cam_x", "cam_y", "cam_z",
+     "ref_qw", "ref_qx", "ref_qy", "ref_qz", "mc_x", "mc_y", "mc_z", "mc_qw", "mc_qx", "mc_qy", "mc_qz", "cam_x", "cam_y", "cam_z",
      "cam_qw", "cam_qx", "cam_qy", "cam_qz", "gimbal_roll", "gimbal_pitch", "thrust",
      "tau_x", "tau_y", "tau_z", "gimbal_roll_rate", "gimbal_pitch_rate", "cam_pos_err_m", "cam_att_err_deg"]
 )
-"""Columns of ``trajectory.csv`` (two-axis gimbal): SI units (m, rad, N, N·m, rad/s), errors in m and deg."""
+"""Columns of ``trajectory.csv`` (two-axis gimbal): SI units (m, rad, N, N·m, rad/s), errors in m and deg.
+``fw_*`` is the aircraft's body pose, ``ref_*`` its camera's pose, ``mc_*`` the multicopter's and ``cam_*`` the
+gimbal camera's (quaternions scalar first, body or camera to W)."""
 
 
 def trajectory_columns(gimbal: str, lever_arm_target: bool = False) -> list[str]:
@@ -61,7 +64,7 @@ def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "
     """Returns the ``trajectory.csv`` table (rows at ``sample_period_s``; columns :func:`trajectory_columns`)."""
     columns = np.vstack([
         log.t[None, :], log["aircraft_state"][FW_POSITION], log["aircraft_state"][FW_QUATERNION],
-        log["reference"][REF_POSITION], log["multicopter_state"][POSITION], log["multicopter_state"][QUATERNION],
+        log["reference"][REF_POSITION], log["reference"][REF_QUATERNION], log["multicopter_state"][POSITION], log["multicopter_state"][QUATERNION],
         log["camera_pose"], log["multicopter_state"][gimbal_joints(gimbal)],
         log["compensator_state"][COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1], log["torque"],
         log["gimbal_rate"], log.camera_position_error_m()[None, :], log.camera_attitude_error_deg()[None, :],
