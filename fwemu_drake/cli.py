@@ -2,7 +2,8 @@
 
 This module owns argument parsing, the exit codes (0 done, 2 refused input,
 3 a run stopped at a singularity or divergence, 4 ``fwemu check`` found a limit
-violated, 130 an interrupted sweep) and the terminal output.
+violated, 5 ``fwemu render`` found no offscreen rendering, 130 an interrupted
+sweep) and the terminal output.
 Each subcommand imports what it needs when it runs, so ``fwemu --help`` is quick.
 ``fwemu analyse`` exits 1 when one of its structural checks fails.
 """
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from .models.params import ParameterError
 
-EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INFEASIBLE = 0, 1, 2, 3, 4
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INFEASIBLE, EXIT_NO_RENDERING = 0, 1, 2, 3, 4, 5
 EXIT_INTERRUPTED = 130
 
 
@@ -41,6 +42,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     check_backend(scenario)
     out_dir = Path(args.out) if args.out else Path("results") / scenario.name
     check_output_dir(out_dir)
+    if args.render:
+        from .viz.camera_render import RenderingUnavailable, check_offscreen_rendering
+
+        _check_render_options(args)
+        try:
+            check_offscreen_rendering()
+        except RenderingUnavailable as error:
+            print(f"fwemu: --render: {error}", file=sys.stderr)
+            return EXIT_NO_RENDERING
     resolved = resolve(scenario)
     matplotlib.use("Agg")  # this process only draws files
     print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated, {scenario.simulation_mode} mode) "
@@ -51,12 +61,81 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
         if stopped.result is not None:
             print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
+            status = _after_run(args, out_dir)
+            return status if status != EXIT_OK else EXIT_STOPPED
         return EXIT_STOPPED
     m = result.metrics
     print(f"{scenario.name}: camera error max {m['camera_position_error_max_m']:.3e} m, "
           f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
           f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.2f} s (real-time factor "
           f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
+    return _after_run(args, out_dir)
+
+
+def _after_run(args: argparse.Namespace, out_dir: Path) -> int:
+    """``fwemu run --replay`` and ``--render``: the replay and the camera streams of the run just written."""
+    if args.replay:
+        args.results, args.replay_out = out_dir, None
+        _cmd_replay(args)
+    if args.render:
+        args.results = out_dir
+        return _cmd_render(args)
+    return EXIT_OK
+
+
+def _check_render_options(args: argparse.Namespace):
+    """The render's intrinsics from the arguments (refused by name before any work)."""
+    from .viz.camera_scene import CameraIntrinsics
+
+    if args.every < 1:
+        raise ParameterError(f"argument --every: must be a positive number of samples, got {args.every}")
+    fields = {"--width": "'width_px'", "--height": "'height_px'", "--fov": "'horizontal_fov_deg'",
+              "--supersample": "'supersample'"}
+    try:
+        return CameraIntrinsics(width_px=args.width, height_px=args.height, horizontal_fov_deg=args.fov,
+                                supersample=args.supersample)
+    except ParameterError as error:
+        message = str(error)
+        for argument, field in fields.items():
+            message = message.replace(field, f"argument {argument}")
+        raise ParameterError(message) from None
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .viz.replay import write_replay
+
+    path = write_replay(Path(args.results), Path(args.replay_out) if args.replay_out else None)
+    print(f"fwemu: wrote the replay {path} (open it in a browser; it needs no network)", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # this process only draws files
+    from .viz.camera_outputs import write_camera_outputs
+    from .viz.camera_render import RenderingUnavailable
+
+    intrinsics = _check_render_options(args)
+    results = Path(args.results)
+
+    def progress(i: int, n: int) -> None:
+        if not args.quiet and (i + 1 == n or (i + 1) % 50 == 0):
+            print(f"fwemu render: {i + 1}/{n} frames", file=sys.stderr)
+
+    try:
+        streams, paths = write_camera_outputs(results, intrinsics, every=args.every, seed=args.seed,
+                                              video=not args.no_video, progress=progress)
+    except RenderingUnavailable as error:
+        print(f"fwemu: render: {error}", file=sys.stderr)
+        return EXIT_NO_RENDERING
+    m = streams.summary
+    landmark = m["camera_landmark_pixel_error_max_px"]
+    print(f"{results.name}: {m['camera_image_frames']} frames at {intrinsics.width_px}×{intrinsics.height_px}: PSNR "
+          f"min {m['camera_image_psnr_min_db']:.1f} dB, median {m['camera_image_psnr_median_db']:.1f} dB; SSIM min "
+          f"{m['camera_image_ssim_min']:.6f}; landmark pixel error max "
+          f"{'n/a' if landmark is None else f'{landmark:.3f} px'}; {m['camera_render_time_per_frame_s'] * 1e3:.0f} ms "
+          f"per frame; wrote {', '.join(p.name for p in paths)}")
     return EXIT_OK
 
 
@@ -176,6 +255,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _render_options(parser: argparse.ArgumentParser) -> None:
+    """The camera render's options (``fwemu render`` and ``fwemu run --render``)."""
+    parser.add_argument("--width", type=int, default=320, help="image width (px, default 320)")
+    parser.add_argument("--height", type=int, default=240, help="image height (px, default 240)")
+    parser.add_argument("--fov", type=float, default=60.0, help="horizontal field of view (deg, default 60)")
+    parser.add_argument("--supersample", type=int, default=2, help="render at this many times the size and "
+                                                                   "average down (default 2)")
+    parser.add_argument("--every", type=int, default=3, help="a frame every this many logged samples (default 3)")
+    parser.add_argument("--seed", type=int, default=0, help="the landmarks' and textures' seed (default 0)")
+    parser.add_argument("--no-video", action="store_true", help="skip the side-by-side video")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of ``fwemu``."""
     parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
@@ -189,6 +280,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", **overrides)
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--replay", action="store_true", help="also write the 3-D replay (replay.html)")
+    run.add_argument("--render", action="store_true", help="also render and compare both cameras' images "
+                                                           "(as `fwemu render`, with its defaults or options below)")
+    _render_options(run)
     run.set_defaults(func=_cmd_run)
     check = sub.add_parser("check", help="feasibility before flight: what the emulation asks of the multicopter, "
                                          "against its limits (exit 4 when one is violated)")
@@ -223,6 +318,16 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.add_argument("--no-figures", action="store_true", help="skip the summary figures")
     sweep.set_defaults(func=_cmd_sweep)
+    replay = sub.add_parser("replay", help="write a run's 3-D replay: one self-contained HTML file (Meshcat)")
+    replay.add_argument("results", help="a run's output folder (from `fwemu run`)")
+    replay.add_argument("--out", dest="replay_out", default=None, help="HTML file (default: RESULTS/replay.html)")
+    replay.set_defaults(func=_cmd_replay)
+    render = sub.add_parser("render", help="render both cameras' images from a run's log and compare them "
+                                           "(camera_frames.csv, cameras.mp4, camera_agreement.png, metrics)")
+    render.add_argument("results", help="a run's output folder (from `fwemu run`)")
+    _render_options(render)
+    render.add_argument("--quiet", action="store_true", help="no progress lines")
+    render.set_defaults(func=_cmd_render)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
     trim.add_argument("--elevator", type=float, default=-0.05, help="elevator δe (rad)")
     trim.add_argument("--duration", type=float, default=20.0, help="seconds to fly from trim (0: none)")

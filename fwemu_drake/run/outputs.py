@@ -54,10 +54,17 @@ def trajectory_columns(gimbal: str, lever_arm_target: bool = False) -> list[str]
         columns += ["lever_arm_kappa", "lever_arm_error_bound_m"]
     return columns
 
-OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES)
-"""Every file a run may write into its folder."""
+CAMERA_OUTPUT_FILES = ("camera_frames.csv", "camera_agreement.png", "cameras.mp4", "cameras.gif")
+"""The files ``fwemu render`` writes into a run's folder (see :mod:`fwemu_drake.viz.camera_outputs`)."""
+REPLAY_FILE = "replay.html"
+"""The 3-D replay ``fwemu replay`` writes into a run's folder (see :mod:`fwemu_drake.viz.replay`)."""
+OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES, *CAMERA_OUTPUT_FILES, REPLAY_FILE)
+"""Every file a run, its render and its replay may write into its folder."""
 
-_PART = ".fwemu-part"
+PART_FOLDER = ".fwemu-part"
+"""The hidden folder, inside the output folder, that files are written into before they replace their
+predecessors."""
+_PART = PART_FOLDER
 
 
 def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "two_axis") -> np.ndarray:

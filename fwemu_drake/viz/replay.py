@@ -1,0 +1,167 @@
+"""The 3-D replay of a run: one self-contained HTML file, viewable offline.
+
+This module owns :func:`write_replay` (``fwemu replay``) and the names of the
+replay's animated nodes (:data:`REPLAY_NODES`). It draws the logged poses
+(:mod:`~fwemu_drake.viz.run_folder`) into Drake's Meshcat, records them as
+an animation at the log's rate, and writes Meshcat's static HTML export
+(three.js and the recording inlined; no server, no network). It shows:
+
+- the aircraft (fuselage, wings, tailplane, fin; 6.3 m long and 7.4 m across,
+  the Edge 540's size) at its logged pose, translucent, so that the
+  multicopter flying inside it at its camera stays visible;
+- the multicopter (body, four arms and rotors), and its gimbal: the roll
+  yoke at ``R_WM Rx(φ_G)`` and the camera at its logged pose;
+- both cameras' frusta (aircraft red, gimbal blue), 10 m deep, at the
+  render intrinsics' field of view;
+- both cameras' trails, growing with time;
+- Meshcat's animation controls (play, pause, time slider, speed).
+
+The animated nodes are ``/fwemu/NAME/pose`` for NAME in :data:`REPLAY_NODES`
+(``aircraft``, ``aircraft_camera``, ``multicopter``, ``gimbal_yoke``,
+``gimbal_camera``): each child's pose in W is its logged pose ``X_W``
+(Meshcat's own root turns three.js's y-up into z-up above them). three.js
+stores animation keys in single precision (a 200 m coordinate to 1.5e-5 m),
+so each pose is split in two: ``/fwemu/NAME`` is translated by the position
+rounded to a :data:`POSITION_GRID_M` grid (exact in single precision) and
+``/fwemu/NAME/pose`` carries the rotation and the remainder (at most 4 m, kept
+to 1.2e-7 m). Both tracks are linear in time between samples, so their sum is
+the interpolated position at any slider time.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+
+from ..models.params import ParameterError
+from ..numerics.rotation import rotation_matrix_from_quaternion
+from .camera_scene import CameraIntrinsics
+from .run_folder import LoggedPoses, load_logged_poses
+
+REPLAY_NODES = ("aircraft", "aircraft_camera", "multicopter", "gimbal_yoke", "gimbal_camera")
+"""The animated nodes, under ``/fwemu/``."""
+AIRCRAFT_RGBA = Rgba(0.85, 0.2, 0.15, 0.35)
+MULTICOPTER_RGBA = Rgba(0.15, 0.3, 0.85, 1.0)
+AIRCRAFT_CAMERA_RGBA, GIMBAL_CAMERA_RGBA = Rgba(0.9, 0.1, 0.1, 1.0), Rgba(0.1, 0.3, 1.0, 1.0)
+FRUSTUM_DEPTH_M = 10.0
+POSITION_GRID_M = 8.0
+"""The grid of the parent nodes' translations (m): a power of two, so that its multiples are exact in
+single precision."""
+TRAIL_CHUNKS = 120
+"""Each trail is drawn as this many pieces, each shown from the time it begins."""
+
+
+def _aircraft(meshcat: Meshcat, path: str) -> None:
+    """A simple fixed-wing in body axes (FLU, origin at the centre of mass): fuselage, wings, tailplane, fin."""
+    parts = {"fuselage": (Box(6.3, 0.7, 0.8), [0.0, 0.0, 0.0]), "wing": (Box(1.6, 7.4, 0.12), [0.4, 0.0, 0.0]),
+             "tailplane": (Box(0.8, 2.6, 0.08), [-2.8, 0.0, 0.1]), "fin": (Box(0.9, 0.08, 1.2), [-2.8, 0.0, 0.7]),
+             "propeller": (Box(0.08, 1.9, 0.15), [3.2, 0.0, 0.0])}
+    for name, (shape, position) in parts.items():
+        meshcat.SetObject(f"{path}/{name}", shape, AIRCRAFT_RGBA)
+        meshcat.SetTransform(f"{path}/{name}", RigidTransform(position))
+
+
+def _multicopter(meshcat: Meshcat, path: str) -> None:
+    """A quadrotor in body axes (FLU): a body, two crossed arms and four rotor discs, 1.2 m across."""
+    meshcat.SetObject(f"{path}/body", Box(0.3, 0.3, 0.12), MULTICOPTER_RGBA)
+    for k, angle in enumerate((45.0, 135.0)):
+        meshcat.SetObject(f"{path}/arm_{k}", Box(1.2, 0.05, 0.04), MULTICOPTER_RGBA)
+        meshcat.SetTransform(f"{path}/arm_{k}", RigidTransform(RotationMatrix.MakeZRotation(math.radians(angle)),
+                                                               [0.0, 0.0, 0.0]))
+    for k in range(4):
+        angle = math.radians(45.0 + 90.0 * k)
+        meshcat.SetObject(f"{path}/rotor_{k}", Cylinder(0.25, 0.02), Rgba(0.2, 0.2, 0.2, 0.6))
+        meshcat.SetTransform(f"{path}/rotor_{k}", RigidTransform([0.6 * math.cos(angle), 0.6 * math.sin(angle), 0.08]))
+
+
+def _camera(meshcat: Meshcat, path: str, rgba: Rgba, intrinsics: CameraIntrinsics) -> None:
+    """A camera body and its frustum in camera axes (optical axis +x, y left, z up)."""
+    meshcat.SetObject(f"{path}/body", Box(0.16, 0.1, 0.1), rgba)
+    meshcat.SetObject(f"{path}/lens", Sphere(0.04), rgba)
+    meshcat.SetTransform(f"{path}/lens", RigidTransform([0.1, 0.0, 0.0]))
+    half_width = FRUSTUM_DEPTH_M * intrinsics.width_px / (2.0 * intrinsics.focal_px)
+    half_height = FRUSTUM_DEPTH_M * intrinsics.height_px / (2.0 * intrinsics.focal_px)
+    corners = np.array([[FRUSTUM_DEPTH_M, sy * half_width, sz * half_height]
+                        for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))]).T
+    starts = np.hstack([np.zeros((3, 4)), corners])
+    ends = np.hstack([corners, np.roll(corners, -1, axis=1)])
+    meshcat.SetLineSegments(f"{path}/frustum", starts, ends, 2.0, rgba)
+
+
+def _trail(meshcat: Meshcat, path: str, frames: np.ndarray, positions: np.ndarray, rgba: Rgba) -> None:
+    """The trail of ``positions`` (k, 3) in :data:`TRAIL_CHUNKS` pieces, each visible from its first frame."""
+    recording = meshcat.get_mutable_recording()
+    edges = np.linspace(0, len(frames) - 1, min(TRAIL_CHUNKS, len(frames) - 1) + 1).round().astype(int)
+    for k, (start, end) in enumerate(zip(edges[:-1], edges[1:])):
+        piece = f"{path}/{k:03d}"
+        meshcat.SetLine(piece, positions[start:end + 1].T.copy(), 3.0, rgba)
+        recording.SetProperty(int(frames[0]), piece, "visible", False)
+        recording.SetProperty(int(frames[start]), piece, "visible", True)
+
+
+def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, *, title: str = "fwemu replay") -> str:
+    """The replay of ``poses`` as one self-contained HTML document (see the module)."""
+    intrinsics = intrinsics or CameraIntrinsics()
+    meshcat = Meshcat(MeshcatParams(host="localhost", port=None, show_stats_plot=False))
+    root = "/fwemu"
+    _aircraft(meshcat, f"{root}/aircraft/pose")
+    _multicopter(meshcat, f"{root}/multicopter/pose")
+    meshcat.SetObject(f"{root}/gimbal_yoke/pose/ring", Box(0.04, 0.22, 0.18), Rgba(0.3, 0.3, 0.3, 1.0))
+    _camera(meshcat, f"{root}/aircraft_camera/pose", AIRCRAFT_CAMERA_RGBA, intrinsics)
+    _camera(meshcat, f"{root}/gimbal_camera/pose", GIMBAL_CAMERA_RGBA, intrinsics)
+    sample_period = float(np.median(np.diff(poses.t)))
+    frames = np.round(poses.t / sample_period).astype(int)
+    meshcat.StartRecording(frames_per_second=1.0 / sample_period, set_visualizations_while_recording=False)
+    recording = meshcat.get_mutable_recording()
+    R_WM = np.moveaxis(rotation_matrix_from_quaternion(poses.poses["multicopter"][:, 3:].T), -1, 0)
+    roll = poses.gimbal_angles["gimbal_roll"]
+    R_yoke = R_WM @ np.moveaxis(np.array([[np.ones_like(roll), 0 * roll, 0 * roll],
+                                          [0 * roll, np.cos(roll), -np.sin(roll)],
+                                          [0 * roll, np.sin(roll), np.cos(roll)]]), -1, 0)
+    rotations = {name: np.moveaxis(rotation_matrix_from_quaternion(poses.poses[name][:, 3:].T), -1, 0)
+                 for name in ("aircraft", "aircraft_camera", "multicopter", "gimbal_camera")}
+    rotations["gimbal_yoke"] = R_yoke
+    positions = {name: poses.poses[name][:, :3] for name in rotations}
+    positions["gimbal_yoke"] = poses.poses["gimbal_camera"][:, :3]
+    for name in REPLAY_NODES:
+        grid = POSITION_GRID_M * np.round(positions[name] / POSITION_GRID_M)
+        remainder = positions[name] - grid
+        for k, frame in enumerate(frames.tolist()):
+            recording.SetTransform(frame, f"{root}/{name}", RigidTransform(grid[k]))
+            recording.SetTransform(frame, f"{root}/{name}/pose", RigidTransform(RotationMatrix(rotations[name][k]),
+                                                                                remainder[k]))
+    _trail(meshcat, f"{root}/trails/aircraft_camera", frames, poses.poses["aircraft_camera"][:, :3],
+           AIRCRAFT_CAMERA_RGBA)
+    _trail(meshcat, f"{root}/trails/gimbal_camera", frames, poses.poses["gimbal_camera"][:, :3], GIMBAL_CAMERA_RGBA)
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    path = poses.poses["aircraft_camera"][:, :3]
+    centre, extent = path.mean(axis=0), float(np.ptp(path, axis=0).max())
+    meshcat.SetCameraPose(centre + np.array([0.0, -1.6, 0.6]) * max(extent, 20.0), centre)
+    html = meshcat.StaticHtml()
+    return html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
+
+
+def write_replay(results_dir: Path, out: Path | None = None) -> Path:
+    """Writes the replay of the run in ``results_dir`` to ``out`` (default ``results_dir/replay.html``).
+
+    The file is written next to its destination under a hidden name and then
+    renamed over it, so an earlier replay is never left half-written.
+
+    Raises:
+        ParameterError: ``results_dir`` is not a run's folder, or ``out`` is a folder or in a missing one.
+    """
+    results_dir = Path(results_dir)
+    poses = load_logged_poses(results_dir)
+    out = Path(out) if out is not None else results_dir / "replay.html"
+    if out.is_dir():
+        raise ParameterError(f"argument --out: {out} is a folder")
+    if not out.resolve().parent.is_dir():
+        raise ParameterError(f"argument --out: the folder of {out} does not exist")
+    html = replay_html(poses, title=f"fwemu replay: {results_dir.resolve().name}")
+    partial = out.with_name(f".{out.name}.part")
+    partial.write_text(html)
+    partial.replace(out)
+    return out
