@@ -9,6 +9,7 @@ import pytest
 from fwemu_drake.models.fixed_wing import fixed_wing_constants
 from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_params
 from fwemu_drake.run.aircraft import fly_aircraft
+from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,3 +96,11 @@ def collect_garbage_between_tests():
     numpy would report a spurious RuntimeWarning there. Collected here, outside any numpy loop, nothing does."""
     yield
     gc.collect()
+
+
+@pytest.fixture(scope="session")
+def loop_run_folder(tmp_path_factory):
+    """The shipped loop, run (12 s, python mode) into a folder of its own: trajectory.csv and metrics.json."""
+    folder = tmp_path_factory.mktemp("loop_run")
+    run_scenario(resolve(load_scenario(LOOP)), folder, progress=False, figures=False)
+    return folder

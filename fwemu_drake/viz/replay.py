@@ -28,7 +28,9 @@ to 1.2e-7 m). Both tracks are linear in time between samples, so their sum is
 the interpolated position at any slider time.
 """
 
+import html
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -115,16 +117,14 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     frames = np.round(poses.t / sample_period).astype(int)
     meshcat.StartRecording(frames_per_second=1.0 / sample_period, set_visualizations_while_recording=False)
     recording = meshcat.get_mutable_recording()
-    R_WM = np.moveaxis(rotation_matrix_from_quaternion(poses.poses["multicopter"][:, 3:].T), -1, 0)
-    roll = poses.gimbal_angles["gimbal_roll"]
-    R_yoke = R_WM @ np.moveaxis(np.array([[np.ones_like(roll), 0 * roll, 0 * roll],
-                                          [0 * roll, np.cos(roll), -np.sin(roll)],
-                                          [0 * roll, np.sin(roll), np.cos(roll)]]), -1, 0)
     rotations = {name: np.moveaxis(rotation_matrix_from_quaternion(poses.poses[name][:, 3:].T), -1, 0)
                  for name in ("aircraft", "aircraft_camera", "multicopter", "gimbal_camera")}
-    rotations["gimbal_yoke"] = R_yoke
     positions = {name: poses.poses[name][:, :3] for name in rotations}
-    positions["gimbal_yoke"] = poses.poses["gimbal_camera"][:, :3]
+    roll = poses.gimbal_angles["gimbal_roll"]
+    cos_roll, sin_roll, zero, one = np.cos(roll), np.sin(roll), np.zeros_like(roll), np.ones_like(roll)
+    R_x_roll = np.moveaxis(np.array([[one, zero, zero], [zero, cos_roll, -sin_roll], [zero, sin_roll, cos_roll]]), -1, 0)
+    rotations["gimbal_yoke"] = rotations["multicopter"] @ R_x_roll
+    positions["gimbal_yoke"] = positions["gimbal_camera"]
     for name in REPLAY_NODES:
         grid = POSITION_GRID_M * np.round(positions[name] / POSITION_GRID_M)
         remainder = positions[name] - grid
@@ -140,8 +140,8 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     path = poses.poses["aircraft_camera"][:, :3]
     centre, extent = path.mean(axis=0), float(np.ptp(path, axis=0).max())
     meshcat.SetCameraPose(centre + np.array([0.0, -1.6, 0.6]) * max(extent, 20.0), centre)
-    html = meshcat.StaticHtml()
-    return html.replace("<title>MeshCat</title>", f"<title>{title}</title>", 1)
+    page = meshcat.StaticHtml()
+    return re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
 
 
 def write_replay(results_dir: Path, out: Path | None = None) -> Path:
@@ -160,8 +160,8 @@ def write_replay(results_dir: Path, out: Path | None = None) -> Path:
         raise ParameterError(f"argument --out: {out} is a folder")
     if not out.resolve().parent.is_dir():
         raise ParameterError(f"argument --out: the folder of {out} does not exist")
-    html = replay_html(poses, title=f"fwemu replay: {results_dir.resolve().name}")
+    page = replay_html(poses, title=f"fwemu replay: {results_dir.resolve().name}")
     partial = out.with_name(f".{out.name}.part")
-    partial.write_text(html)
+    partial.write_text(page)
     partial.replace(out)
     return out
