@@ -1,6 +1,8 @@
 """The 3-D replay: one self-contained HTML file that headless Chromium loads, whose animated nodes sit at the
 logged poses at any slider time."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -23,7 +25,7 @@ def test_the_replay_is_one_offline_file(replay):
     html = replay.read_text()
     assert html.startswith("<!DOCTYPE html>") or html.lstrip().lower().startswith("<html")
     assert "<title>fwemu replay:" in html
-    assert "src=\"http" not in html and "href=\"http" not in html  # nothing fetched from the network
+    assert not re.search(r"<(script|link|img|iframe)[^>]*(src|href)=", html)  # nothing loaded from elsewhere
     assert "/fwemu/multicopter/pose" not in html  # the scene is packed (msgpack), not readable text
     assert 1e6 < len(html) < 2e7
 
