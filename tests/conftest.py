@@ -1,6 +1,7 @@
 """Shared fixtures and helpers: packaged parameters, float conversion, random states, the loop scenario."""
 
 import gc
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_p
 from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
+from fwemu_drake.viz.camera_render import RenderingUnavailable, check_offscreen_rendering
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -104,3 +106,15 @@ def loop_run_folder(tmp_path_factory):
     folder = tmp_path_factory.mktemp("loop_run")
     run_scenario(resolve(load_scenario(LOOP)), folder, progress=False, figures=False)
     return folder
+
+
+@pytest.fixture(scope="session")
+def offscreen_rendering():
+    """Skips a test where VTK cannot render offscreen; fails it instead under ``FWEMU_REQUIRE_RENDERING``
+    (set by ``.ci/run``, which installs EGL)."""
+    try:
+        check_offscreen_rendering()
+    except RenderingUnavailable as error:
+        if os.environ.get("FWEMU_REQUIRE_RENDERING"):
+            pytest.fail(f"FWEMU_REQUIRE_RENDERING is set, but {error}")
+        pytest.skip(f"no offscreen rendering on this machine: {error}")

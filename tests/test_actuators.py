@@ -182,10 +182,14 @@ def _mid_flight_pilot(field: str, delta: float, trim: np.ndarray, channel: int, 
     return f"pilot: [{{time_s: 2.0, shape: doublet, duration_s: 1.0, {field}: {delta}}}]"
 
 
+MID_FLIGHT_CASES = [*((name, doublet, "fast") for name in MANOEUVRE_INPUTS for doublet in (False, True)),
+                    ("elevator", False, "python"), ("aileron", True, "python")]
+"""Every input, stepped and as a doublet, in fast mode; two of them in python mode, which integrates the same
+model (tests/test_fast_mode.py holds the modes together)."""
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("mode", ["python", "fast"])
-@pytest.mark.parametrize("doublet", [False, True], ids=["step", "doublet"])
-@pytest.mark.parametrize("name", list(MANOEUVRE_INPUTS))
+@pytest.mark.parametrize("name, doublet, mode", MID_FLIGHT_CASES)
 def test_mid_flight_inputs_are_tracked_exactly_with_actuators(name, doublet, mode):
     """From trim, each input stepped (or a 1 s doublet) at t = 2 s of an 8 s run, RK3 at 5 ms: the camera
     stays within 1e-6 m and 1e-5° of the aircraft's (the multicopter started on the reference)."""

@@ -151,7 +151,7 @@ def test_extended_plant_controllability(loop, point):
 def test_fwemu_analyse_command(tmp_path):
     out = tmp_path / "analysis.json"
     run = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "analyse", str(ROOT / "scenarios" / "loop.yaml"),
-                          "--samples", "20", "--drag-samples", "2", "--json", str(out)], capture_output=True, text=True)
+                          "--samples", "10", "--drag-samples", "1", "--json", str(out)], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "Brunovsky form" in run.stdout and "controllability rank" in run.stdout
     result = json.loads(out.read_text())

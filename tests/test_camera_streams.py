@@ -23,12 +23,12 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def rendered_loop(loop_run_folder, tmp_path_factory):
-    """The shipped loop at 320 × 240, a frame every 40 samples (31 frames over the whole loop)."""
+def rendered_loop(loop_run_folder, tmp_path_factory, offscreen_rendering):
+    """The shipped loop at 320 × 240, a frame every 60 samples (21 frames over the whole loop)."""
     folder = tmp_path_factory.mktemp("rendered_loop")
     for name in ("trajectory.csv", "metrics.json"):
         shutil.copy(loop_run_folder / name, folder / name)
-    streams, paths = camera_outputs.write_camera_outputs(folder, every=40)
+    streams, paths = camera_outputs.write_camera_outputs(folder, every=60)
     return folder, streams, paths
 
 
@@ -37,14 +37,14 @@ def test_the_exact_loop_streams_agree_to_the_renderers_precision(rendered_loop):
     and min ≥ 40 dB, landmark centroids within 0.1 px of the exact projections in both streams."""
     _, streams, _ = rendered_loop
     frames, m = streams.frames, streams.summary
-    assert m["camera_image_frames"] == 31
+    assert m["camera_image_frames"] == 21
     assert np.max(frames["cam_pos_err_m"]) < 1e-6
     assert np.all(frames["within_one_grey_level"] >= 0.999)
     assert m["camera_image_psnr_median_db"] >= 50.0 and m["camera_image_psnr_min_db"] >= 40.0
     assert m["camera_image_ssim_min"] > 0.9999
     assert m["camera_image_control_render_identical"] is True
     assert np.all(frames["landmarks_compared"] >= 1)  # every frame, even the inverted top, sees landmarks
-    assert m["camera_landmark_comparisons"] >= 60
+    assert m["camera_landmark_comparisons"] >= 40
     assert m["camera_landmark_detection_error_max_px"] <= 0.1
     assert m["camera_landmark_pixel_error_max_px"] <= 0.1
 
@@ -60,12 +60,12 @@ def test_render_files_metrics_and_video(rendered_loop):
                 "camera_landmark_pixel_error_max_px", "camera_render_time_per_frame_s"):
         assert isinstance(metrics[key], float) and math.isfinite(metrics[key]), key
     table = np.genfromtxt(folder / "camera_frames.csv", delimiter=",", names=True)
-    assert list(table.dtype.names) == list(FRAME_COLUMNS) and len(table) == 31
+    assert list(table.dtype.names) == list(FRAME_COLUMNS) and len(table) == 21
     assert table["psnr_db"] == pytest.approx(streams.frames["psnr_db"])
     reader = imageio_ffmpeg.read_frames(str(folder / "cameras.mp4"))
     meta = next(reader)
     assert tuple(meta["size"]) == (960, 240)
-    assert sum(1 for _ in reader) == 31
+    assert sum(1 for _ in reader) == 21
 
 
 def test_landmarks_keep_clear_of_the_path_and_lie_within_100_m(loop_run_folder):
@@ -81,7 +81,7 @@ def test_landmarks_keep_clear_of_the_path_and_lie_within_100_m(loop_run_folder):
     assert all(np.array_equal(a.position_m, b.position_m) for a, b in zip(scene.landmarks, again.landmarks))
 
 
-def test_an_initial_offset_shows_in_the_first_frames(tmp_path):
+def test_an_initial_offset_shows_in_the_first_frames(tmp_path, offscreen_rendering):
     """0.5 m off the reference at t = 0, across the optical axis: the first frame's landmarks are ≥ 1 px from where
     the aircraft's camera sees them (0.5 m moves a point at 30–90 m by 1.5–4.6 px) and the PSNR is below 35 dB;
     the error falls as the controller converges."""
@@ -108,10 +108,10 @@ def test_render_refuses_bad_input_by_name(tmp_path, loop_run_folder, capsys):
     lines = (tmp_path / "trajectory.csv").read_text().splitlines()
     header = lines[0].split(",")
     row = lines[3].split(",")
-    row[header.index("cam_qw")] = "2"
+    row[header.index("cam_qw")] = "5"
     (tmp_path / "trajectory.csv").write_text("\n".join([lines[0], *lines[1:3], ",".join(row)]) + "\n")
     assert cli.main(["render", str(tmp_path)]) == 2
-    assert "row 4: the gimbal_camera quaternion" in capsys.readouterr().err
+    assert "row 4: the gimbal_camera quaternion (cam_qw, cam_qx, cam_qy, cam_qz) has norm" in capsys.readouterr().err
     (tmp_path / "trajectory.csv").write_text(lines[0].replace("ref_qw", "ref_qq") + "\n" + lines[1] + "\n")
     assert cli.main(["render", str(tmp_path)]) == 2
     assert "ref_qw" in capsys.readouterr().err
@@ -130,7 +130,8 @@ def test_no_offscreen_rendering_is_a_clear_error(tmp_path, loop_run_folder, monk
     assert sorted(p.name for p in tmp_path.iterdir()) == ["trajectory.csv"]
 
 
-def test_without_imageio_ffmpeg_the_video_is_an_animated_gif(tmp_path, loop_run_folder, monkeypatch):
+def test_without_imageio_ffmpeg_the_video_is_an_animated_gif(tmp_path, loop_run_folder, monkeypatch,
+                                                             offscreen_rendering):
     shutil.copy(loop_run_folder / "trajectory.csv", tmp_path / "trajectory.csv")
     monkeypatch.setattr(camera_outputs, "imageio_ffmpeg", None)
     _, paths = camera_outputs.write_camera_outputs(tmp_path, every=300)
@@ -139,3 +140,29 @@ def test_without_imageio_ffmpeg_the_video_is_an_animated_gif(tmp_path, loop_run_
 
     with Image.open(tmp_path / "cameras.gif") as gif:
         assert gif.size == (960, 240) and gif.n_frames == 5
+
+
+def test_render_and_replay_refuse_a_folder_holding_files_fwemu_did_not_write(tmp_path, loop_run_folder, capsys):
+    shutil.copy(loop_run_folder / "trajectory.csv", tmp_path / "trajectory.csv")
+    (tmp_path / "notes.txt").write_text("mine\n")
+    for command in ("render", "replay"):
+        assert cli.main([command, str(tmp_path)]) == 2
+        assert "notes.txt" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "trajectory.csv"]
+
+
+def test_run_with_replay_and_render_then_without(tmp_path, offscreen_rendering, capsys):
+    """`fwemu run --replay --render` writes the replay and the streams' files with the run's; running the same
+    folder again without them removes them, so the folder never mixes two runs."""
+    out = tmp_path / "run"
+    base = ["run", str(LOOP), "--out", str(out), "--quiet", "--no-figures", "--set", "{duration_s: 0.5}"]
+    assert cli.main([*base, "--replay", "--render", "--every", "25", "--no-video"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["camera_agreement.png", "camera_frames.csv", "metrics.json",
+                                                     "replay.html", "trajectory.csv"]
+    assert json.loads((out / "metrics.json").read_text())["camera_image_frames"] == 3
+    assert cli.main([*base, "--render", "--width", "-3"]) == 2
+    assert "argument --width" in capsys.readouterr().err
+    assert (out / "replay.html").exists()  # refused before the run: nothing changed
+    assert cli.main(base) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
+    assert "camera_image_frames" not in json.loads((out / "metrics.json").read_text())

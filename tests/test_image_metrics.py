@@ -93,7 +93,7 @@ def test_intrinsics_refuse_bad_values_by_name():
 
 
 @pytest.fixture(scope="module")
-def three_landmarks(tmp_path_factory):
+def three_landmarks(tmp_path_factory, offscreen_rendering):
     """Spheres ahead of, left of and above a camera at 100 m looking along +x, rendered."""
     landmarks = (Landmark(np.array([30.0, 0.0, 100.0]), 1.0, (1, 0, 0), 100),
                  Landmark(np.array([30.0, 8.0, 100.0]), 1.0, (0, 1, 0), 101),

@@ -31,6 +31,10 @@ MANOEUVRES = SCENARIOS / "manoeuvres"
 REF_ACCELERATION = ref_position_derivative(2)
 LIBRARY = ["aileron_roll", "level_turn", "climbing_turn", "immelmann", "split_s", "barrel_roll", "cuban_eight"]
 """The manoeuvres the multicopter emulates to the library's bars."""
+PYTHON_MODE_SAMPLE = ["aileron_roll", "split_s", "barrel_roll"]
+"""The manoeuvres also run in python mode here: a roll, an inverted half loop and both at once. Fast mode runs
+every one (it compiles the same model; tests/test_fast_mode.py holds the two modes together), and
+``benchmarks/manoeuvre_table.py`` runs all of them in both modes."""
 
 
 def _longest_true_s(mask: np.ndarray, t: np.ndarray) -> float:
@@ -162,7 +166,7 @@ def test_fast_mode_emulates_the_manoeuvre_within_the_library_bars(fast_run):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", LIBRARY)
+@pytest.mark.parametrize("name", PYTHON_MODE_SAMPLE)
 def test_python_mode_emulates_the_manoeuvre_within_the_library_bars(name):
     result = simulate(load_scenario(MANOEUVRES / f"{name}.yaml"))
     _check_library_bars(result)
@@ -236,10 +240,11 @@ THREE_AXIS_MARGIN_DEG = 45.0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [*LIBRARY, "knife_edge"])
-def test_the_three_axis_gimbal_flies_every_library_manoeuvre(name):
-    """With the camera roll joint every manoeuvre, the knife edge included, completes within the library's
-    bars, the gimbal roll at least 45° from its lock."""
+@pytest.mark.parametrize("name", ["knife_edge", "aileron_roll", "level_turn"])
+def test_the_three_axis_gimbal_flies_the_knife_edge_and_the_library(name):
+    """With the camera roll joint the knife edge, which the two-axis gimbal cannot fly, and a sample of the
+    library (a roll and a turn) complete within the library's bars, the gimbal roll at least 45° from its lock.
+    ``benchmarks/capability_table.py`` flies every manoeuvre with it (docs/manoeuvres.md)."""
     result = simulate(load_scenario(MANOEUVRES / f"{name}.yaml", overrides=["multicopter: {gimbal: three_axis}"]))
     _check_library_bars(result)
     assert result.metrics["gimbal_lock_margin_min_deg"] >= THREE_AXIS_MARGIN_DEG

@@ -1,6 +1,7 @@
 """The 3-D replay: one self-contained HTML file that headless Chromium loads, whose animated nodes sit at the
 logged poses at any slider time."""
 
+import os
 import re
 
 import numpy as np
@@ -13,6 +14,7 @@ from fwemu_drake.viz.replay import REPLAY_NODES, write_replay
 from fwemu_drake.viz.run_folder import load_logged_poses
 
 BROWSER = chromium()
+REQUIRED = bool(os.environ.get("FWEMU_REQUIRE_BROWSER"))
 
 
 @pytest.fixture(scope="module")
@@ -31,11 +33,13 @@ def test_the_replay_is_one_offline_file(replay):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(BROWSER is None, reason="no Chromium on this machine (.ci/run installs Debian's chromium)")
+@pytest.mark.skipif(BROWSER is None and not REQUIRED,
+                    reason="no Chromium on this machine (.ci/run installs Debian's chromium; docs/cameras.md)")
 @pytest.mark.parametrize("node", ["multicopter", "aircraft_camera"])
 def test_headless_chromium_shows_the_logged_poses_at_two_slider_times(replay, loop_run_folder, tmp_path, node):
     """The node's world pose (under Meshcat's z-up root) at slider times 2.5 s and 9.0 s, both logged samples,
     equals the logged pose to 1e-6 m and 1e-6 (rotation entries)."""
+    assert BROWSER is not None, "FWEMU_REQUIRE_BROWSER is set, but no Chromium was found"
     poses = load_logged_poses(loop_run_folder)
     times = [2.5, 9.0]
     found = probe_replay(BROWSER, replay, ["fwemu", node, "pose"], times, tmp_path)

@@ -83,8 +83,11 @@ def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "
     return columns[::stride]
 
 
-def check_output_dir(out_dir: Path) -> None:
+def check_output_dir(out_dir: Path, argument: str = "--out") -> None:
     """Refuses an output folder that a run must not write into (before any simulation).
+
+    ``argument`` names the folder in the messages (``--out``, or the folder
+    ``fwemu render`` and ``fwemu replay`` write into).
 
     Raises:
         ParameterError: ``out_dir`` exists and is not a folder, or holds entries
@@ -93,19 +96,20 @@ def check_output_dir(out_dir: Path) -> None:
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
-        raise ParameterError(f"--out {out_dir}: exists and is not a folder")
+        raise ParameterError(f"{argument} {out_dir}: exists and is not a folder")
     if out_dir.is_dir():
         foreign = sorted(p.name for p in out_dir.iterdir()
                          if not ((p.name in OUTPUT_FILES and p.is_file() and not p.is_symlink())
                                  or (p.name == _PART and p.is_dir() and not p.is_symlink())))
         if foreign:
-            raise ParameterError(f"--out {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
-                                 f"{', …' if len(foreign) > 5 else ''}); choose a new or empty folder")
+            advice = "choose a new or empty folder" if argument == "--out" else "fwemu writes only into its own folders"
+            raise ParameterError(f"{argument} {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
+                                 f"{', …' if len(foreign) > 5 else ''}); {advice}")
     existing = next(parent for parent in [out_dir, *out_dir.parents] if parent.exists())
     if not existing.is_dir():
-        raise ParameterError(f"--out {out_dir}: {existing} is not a folder")
+        raise ParameterError(f"{argument} {out_dir}: {existing} is not a folder")
     if not os.access(existing, os.W_OK):
-        raise ParameterError(f"--out {out_dir}: {existing} is not writable")
+        raise ParameterError(f"{argument} {out_dir}: {existing} is not writable")
 
 
 def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> list[Path]:

@@ -285,6 +285,9 @@ def dask_executor(address: str) -> Callable[[list[SweepCase]], Iterator[dict]]:
     if distributed is None:
         raise ParameterError("--scheduler needs dask's distributed: pip install 'fwemu-drake[cluster]'")
     try:
+        # An unknown scheme is refused here: a Client that fails on it in its constructor blocks for a minute
+        # when it is collected.
+        distributed.comm.registry.get_backend(distributed.comm.parse_address(address)[0])
         client = distributed.Client(address, timeout=30)
     except (OSError, TimeoutError, ValueError) as e:
         raise ParameterError(f"--scheduler {address}: cannot reach the scheduler: {e}") from None

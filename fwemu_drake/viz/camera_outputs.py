@@ -35,7 +35,7 @@ except ImportError:  # the video falls back to an animated GIF
     imageio_ffmpeg = None
 
 from ..models.params import ParameterError
-from ..run.outputs import CAMERA_OUTPUT_FILES, PART_FOLDER
+from ..run.outputs import CAMERA_OUTPUT_FILES, PART_FOLDER, check_output_dir
 from .camera_render import CameraRenderer, check_offscreen_rendering
 from .camera_scene import CameraIntrinsics, camera_pose_matrices, scene_for_flight
 from .camera_streams import DIFFERENCE_GAIN, FRAME_COLUMNS, CameraStreams, comparison_panel, render_camera_streams
@@ -137,7 +137,8 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
         progress: called as ``progress(i, n)`` after each frame.
 
     Raises:
-        ParameterError: ``results_dir`` is not a run's folder, or ``every`` is not a positive integer.
+        ParameterError: ``results_dir`` is not a run's folder (or holds files fwemu did not write), or
+            ``every`` is not a positive integer.
         RenderingUnavailable: this machine cannot render offscreen.
     """
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
@@ -145,6 +146,7 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
     results_dir = Path(results_dir)
     intrinsics = intrinsics or CameraIntrinsics()
     poses: LoggedPoses = load_logged_poses(results_dir)
+    check_output_dir(results_dir, "the run folder")
     metrics_path = results_dir / "metrics.json"
     try:
         metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
@@ -186,7 +188,7 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
     plt.close(figure)
     kept = {k: v for k, v in metrics.items() if not k.startswith(CAMERA_METRIC_PREFIXES)}
     kept.update({k: _json_ready(v) for k, v in streams.summary.items()})
-    (part / "metrics.json").write_text(json.dumps(kept, indent=2, allow_nan=False) + "\n")
+    (part / "metrics.json").write_text(json.dumps(kept, indent=2) + "\n")
     if writer is not None:
         names.append(writer.path.name)
     for name in CAMERA_OUTPUT_FILES:

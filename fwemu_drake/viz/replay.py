@@ -38,6 +38,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from ..models.params import ParameterError
+from ..run.outputs import REPLAY_FILE, check_output_dir
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from .camera_scene import CameraIntrinsics
 from .run_folder import LoggedPoses, load_logged_poses
@@ -151,11 +152,15 @@ def write_replay(results_dir: Path, out: Path | None = None) -> Path:
     renamed over it, so an earlier replay is never left half-written.
 
     Raises:
-        ParameterError: ``results_dir`` is not a run's folder, or ``out`` is a folder or in a missing one.
+        ParameterError: ``results_dir`` is not a run's folder (or, with the default ``out``, holds files fwemu did
+            not write), or ``out`` is a folder or in a missing one.
     """
     results_dir = Path(results_dir)
     poses = load_logged_poses(results_dir)
-    out = Path(out) if out is not None else results_dir / "replay.html"
+    if out is None:
+        check_output_dir(results_dir, "the run folder")
+        out = results_dir / REPLAY_FILE
+    out = Path(out)
     if out.is_dir():
         raise ParameterError(f"argument --out: {out} is a folder")
     if not out.resolve().parent.is_dir():

@@ -4,7 +4,8 @@ This module owns :class:`LoggedPoses` and :func:`load_logged_poses`, which
 read ``trajectory.csv`` (the columns of :func:`~fwemu_drake.run.outputs.trajectory_columns`)
 and refuse, by file and column, a folder that is not a run's: no
 ``trajectory.csv``, missing columns, too few rows, non-finite values,
-times that do not increase or quaternions that are not unit. The replay and
+times that do not increase or quaternions far from unit (the others are
+normalised). The replay and
 the camera renders work from these poses alone, after the simulation.
 """
 
@@ -23,8 +24,10 @@ _POSE_COLUMNS = {
 }
 _REQUIRED_COLUMNS = ("t", *(c for columns in _POSE_COLUMNS.values() for c in columns), "gimbal_roll",
                      "gimbal_pitch", "cam_pos_err_m", "cam_att_err_deg")
-UNIT_QUATERNION_TOLERANCE = 1e-6
-"""How far from 1 a logged quaternion's norm may be (the CSV keeps 10 significant digits)."""
+QUATERNION_NORM_RANGE = (0.5, 2.0)
+"""The norms a logged quaternion may have. The plants integrate quaternions with a norm-restoring term, so
+their norms stray a little from 1 and every reader normalises them; a norm outside this range is not a
+rotation."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,11 +94,12 @@ def load_logged_poses(results_dir: Path) -> LoggedPoses:
         raise ParameterError(f"{path}: column t does not increase (row {np.argmax(np.diff(t) <= 0) + 3})")
     poses = {name: np.column_stack([column[c] for c in columns]) for name, columns in _POSE_COLUMNS.items()}
     for name, pose in poses.items():
-        norm_error = np.abs(np.linalg.norm(pose[:, 3:], axis=1) - 1.0)
-        if norm_error.max() > UNIT_QUATERNION_TOLERANCE:
-            row = int(np.argmax(norm_error))
+        norm = np.linalg.norm(pose[:, 3:], axis=1)
+        outside = (norm < QUATERNION_NORM_RANGE[0]) | (norm > QUATERNION_NORM_RANGE[1])
+        if outside.any():
+            row = int(np.argmax(outside))
             raise ParameterError(f"{path}: row {row + 2}: the {name} quaternion "
-                                 f"({', '.join(_POSE_COLUMNS[name][3:])}) is not unit")
+                                 f"({', '.join(_POSE_COLUMNS[name][3:])}) has norm {norm[row]:.6g}, not near 1")
         pose[:, 3:] /= np.linalg.norm(pose[:, 3:], axis=1)[:, None]
     joints = ["gimbal_roll", "gimbal_pitch"] + (["camera_roll"] if "camera_roll" in column else [])
     return LoggedPoses(t=t, poses=poses, gimbal_angles={name: column[name] for name in joints},
