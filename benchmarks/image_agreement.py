@@ -2,14 +2,15 @@
 
 Runs the shipped loop exactly and with what breaks exactness: lateral initial offsets (0.1, 0.5, 1 m), the
 plant's camera 5 cm from where its controller assumes it, the plant 10 % heavier with 20 % more inertia, and the
-rotors' saturation (scenarios/loop_saturating.yaml). Each run is rendered from its log at 320 × 240 px and 60°,
+rotors' saturation (scenarios/loop_saturating.yaml), and the sensors' noise with the estimator. Each run is rendered from its log at 320 × 240 px and 60°,
 a frame every third sample of the 100 Hz log (``fwemu render``'s defaults). Prints one table row per run and
 writes, with ``--figure``, every frame's PSNR and landmark pixel error against its camera position and attitude
 error, with the one-pixel line and the pinhole's prediction. The rendering time per frame is measured per run
 (both cameras, colour and labels), in the same benchmark run.
 
 Run: ``python benchmarks/image_agreement.py [--workers N] [--figure docs/figures/image_agreement.png]``.
-The runs' folders are written under ``results/image_agreement/`` (default ``--out``).
+The runs' folders are written under ``results/image_agreement/`` (default ``--out``); ``--reuse`` reads back
+those already rendered there.
 """
 
 import argparse
@@ -27,7 +28,7 @@ import numpy as np  # noqa: E402
 from fwemu_drake.run.results import SimulationStopped  # noqa: E402
 from fwemu_drake.run.simulate import run_scenario  # noqa: E402
 from fwemu_drake.scenario import load_scenario, resolve  # noqa: E402
-from fwemu_drake.viz.camera_outputs import write_camera_outputs  # noqa: E402
+from fwemu_drake.viz.camera_outputs import CAMERA_METRIC_PREFIXES, write_camera_outputs  # noqa: E402
 from fwemu_drake.viz.camera_scene import CameraIntrinsics  # noqa: E402
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -41,12 +42,19 @@ RUNS = (
     ("mass +10 %, inertia +20 %", SCENARIOS / "loop.yaml",
      ["multicopter: {plant_mismatch: {mass_scale: 1.1, inertia_scale: [1.2, 1.2, 1.2]}}"]),
     ("rotors saturating", SCENARIOS / "loop_saturating.yaml", []),
+    ("sensor noise, estimator", SCENARIOS / "loop.yaml", ["multicopter: {sensing: {mode: estimated}}"]),
 )
 
 
 def _run(job: tuple) -> dict:
-    name, path, overrides, out = job
+    name, path, overrides, out, reuse = job
     folder = Path(out) / name.replace(" ", "_").replace("%", "pc").replace(",", "")
+    if reuse and (folder / "camera_frames.csv").is_file():
+        metrics = json.loads((folder / "metrics.json").read_text())
+        table = np.genfromtxt(folder / "camera_frames.csv", delimiter=",", names=True)
+        return {"name": name, "status": metrics["status"], "reused": True,
+                "summary": {k: v for k, v in metrics.items() if k.startswith(CAMERA_METRIC_PREFIXES)},
+                "frames": {k: table[k].tolist() for k in table.dtype.names}}
     if folder.exists():
         shutil.rmtree(folder)
     status = "completed"
@@ -55,7 +63,7 @@ def _run(job: tuple) -> dict:
     except SimulationStopped as stop:
         status = f"stopped at {stop.time_s:.2f} s"
     streams, _ = write_camera_outputs(folder, CameraIntrinsics(), every=3, video=False)
-    return {"name": name, "status": status, "summary": streams.summary,
+    return {"name": name, "status": status, "reused": False, "summary": streams.summary,
             "frames": {k: v.tolist() for k, v in streams.frames.items()}}
 
 
@@ -89,7 +97,7 @@ def _figure(results: list[dict], path: Path) -> None:
     axes[1, 1].axvline(intrinsics.pixel_angle_deg(), color="tab:red", lw=0.8, ls=":")
     axes[0, 0].legend(fontsize=8, markerscale=3)
     fig.suptitle(f"Image agreement against pose error: the loop, {intrinsics.width_px}×{intrinsics.height_px} px, "
-                 f"{intrinsics.horizontal_fov_deg:g}°, every third 100 Hz sample (one pixel: "
+                 f"{intrinsics.horizontal_fov_deg:g}°, every third sample\n(one pixel: "
                  f"{intrinsics.pixel_angle_deg():.3f}°, or {intrinsics.pixel_footprint_m(20):.3f} m at 20 m)")
     fig.savefig(path, dpi=100)
 
@@ -99,6 +107,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     parser.add_argument("--out", default="results/image_agreement", help="the runs' folders")
     parser.add_argument("--figure", default=None, help="also write the figure to this PNG")
+    parser.add_argument("--reuse", action="store_true", help="read back the runs already rendered in --out "
+                                                             "(their rows keep the render times they measured)")
     args = parser.parse_args()
     if args.workers < 1:
         parser.error(f"argument --workers: must be at least 1, got {args.workers}")
@@ -109,7 +119,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     results = []
     with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        for result in pool.imap(_run, [(*run, args.out) for run in RUNS]):
+        for result in pool.imap(_run, [(*run, args.out, args.reuse) for run in RUNS]):
             m, f = result["summary"], result["frames"]
             results.append(result)
             print(f"| {result['name']} | {result['status']} | {m['camera_image_frames']} | "

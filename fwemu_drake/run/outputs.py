@@ -136,11 +136,18 @@ def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> 
             figure.savefig(part / name, dpi=110)
             plt.close(figure)
             names.append(name)
-    for name in OUTPUT_FILES:
+    return publish_part_folder(out_dir, names, OUTPUT_FILES)
+
+
+def publish_part_folder(out_dir: Path, names: list[str], owned: tuple[str, ...]) -> list[Path]:
+    """Moves the files ``names`` from ``out_dir``'s part folder over their predecessors, after removing the
+    files of ``owned`` that this write did not produce; removes the part folder; returns the new paths."""
+    out_dir = Path(out_dir)
+    for name in owned:
         if name not in names and (out_dir / name).exists():
             (out_dir / name).unlink()
     for name in names:
-        os.replace(part / name, out_dir / name)
-    part.rmdir()
+        os.replace(out_dir / _PART / name, out_dir / name)
+    (out_dir / _PART).rmdir()
     return [out_dir / name for name in names]
 

@@ -19,7 +19,6 @@ files are replaced together, never mixed with this one's.
 
 import json
 import math
-import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -35,7 +34,7 @@ except ImportError:  # the video falls back to an animated GIF
     imageio_ffmpeg = None
 
 from ..models.params import ParameterError
-from ..run.outputs import CAMERA_OUTPUT_FILES, PART_FOLDER, check_output_dir
+from ..run.outputs import CAMERA_OUTPUT_FILES, PART_FOLDER, check_output_dir, publish_part_folder
 from .camera_render import CameraRenderer, check_offscreen_rendering
 from .camera_scene import CameraIntrinsics, camera_pose_matrices, scene_for_flight
 from .camera_streams import DIFFERENCE_GAIN, FRAME_COLUMNS, CameraStreams, comparison_panel, render_camera_streams
@@ -191,13 +190,7 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
     (part / "metrics.json").write_text(json.dumps(kept, indent=2) + "\n")
     if writer is not None:
         names.append(writer.path.name)
-    for name in CAMERA_OUTPUT_FILES:
-        if name not in names and (results_dir / name).exists():
-            (results_dir / name).unlink()
-    for name in names:
-        os.replace(part / name, results_dir / name)
-    part.rmdir()
-    return streams, [results_dir / name for name in names]
+    return streams, publish_part_folder(results_dir, names, CAMERA_OUTPUT_FILES)
 
 
 def _pose(poses: LoggedPoses, name: str, row: int) -> tuple[np.ndarray, np.ndarray]:

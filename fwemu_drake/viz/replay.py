@@ -11,10 +11,10 @@ an animation at the log's rate, and writes Meshcat's static HTML export
   multicopter flying inside it at its camera stays visible;
 - the multicopter (body, four arms and rotors), and its gimbal: the roll
   yoke at ``R_WM Rx(φ_G)`` and the camera at its logged pose;
-- both cameras' frusta (aircraft red, gimbal blue), 10 m deep, at the
+- both cameras' frusta (aircraft red, gimbal blue), 20 m deep, at the
   render intrinsics' field of view;
 - both cameras' trails, growing with time;
-- Meshcat's animation controls (play, pause, time slider, speed).
+- Meshcat's animation controls (play, pause, time slider, speed), and a view of the whole flight.
 
 The animated nodes are ``/fwemu/NAME/pose`` for NAME in :data:`REPLAY_NODES`
 (``aircraft``, ``aircraft_camera``, ``multicopter``, ``gimbal_yoke``,
@@ -48,7 +48,7 @@ REPLAY_NODES = ("aircraft", "aircraft_camera", "multicopter", "gimbal_yoke", "gi
 AIRCRAFT_RGBA = Rgba(0.85, 0.2, 0.15, 0.35)
 MULTICOPTER_RGBA = Rgba(0.15, 0.3, 0.85, 1.0)
 AIRCRAFT_CAMERA_RGBA, GIMBAL_CAMERA_RGBA = Rgba(0.9, 0.1, 0.1, 1.0), Rgba(0.1, 0.3, 1.0, 1.0)
-FRUSTUM_DEPTH_M = 10.0
+FRUSTUM_DEPTH_M = 20.0
 POSITION_GRID_M = 8.0
 """The grid of the parent nodes' translations (m): a power of two, so that its multiples are exact in
 single precision."""
@@ -139,8 +139,9 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     meshcat.StopRecording()
     meshcat.PublishRecording()
     path = poses.poses["aircraft_camera"][:, :3]
-    centre, extent = path.mean(axis=0), float(np.ptp(path, axis=0).max())
-    meshcat.SetCameraPose(centre + np.array([0.0, -1.6, 0.6]) * max(extent, 20.0), centre)
+    centre, extent = path.mean(axis=0), max(float(np.ptp(path, axis=0).max()), 20.0)
+    meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=50.0, aspect=1.5, near=0.1, far=20.0 * extent))
+    meshcat.SetCameraPose(centre + np.array([0.0, -1.6, 0.6]) * extent, centre)
     page = meshcat.StaticHtml()
     return re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
 
