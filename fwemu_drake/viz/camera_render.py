@@ -154,12 +154,15 @@ class CameraRenderer:
 
         Returns:
             ``(rgb, labels)``: the colour image at the output size, ``(height, width, 3)`` uint8, box-averaged
-            from the supersampled render; the label image at ``label_supersample`` times the size.
+            from the supersampled render (rounded half up); the label image at ``label_supersample`` times the size.
         """
         X_WD = self._pose(position_W, R_WC)
         world = self._scene_graph.world_frame_id()
         colour = self._query.RenderColorImage(self._colour_camera, world, X_WD).data[:, :, :3]
         labels = self._query.RenderLabelImage(self._label_camera, world, X_WD).data[:, :, 0].copy()
         s, height, width = self.intrinsics.supersample, self.intrinsics.height_px, self.intrinsics.width_px
-        averaged = colour.reshape(height, s, width, s, 3).mean(axis=(1, 3), dtype=float)
-        return np.round(averaged).astype(np.uint8), labels
+        summed = np.zeros((height, width, 3), dtype=np.uint32)
+        for row in range(s):
+            for column in range(s):
+                summed += colour[row::s, column::s]
+        return ((summed + (s * s) // 2) // (s * s)).astype(np.uint8), labels

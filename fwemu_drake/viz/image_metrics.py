@@ -106,21 +106,21 @@ def coverage_centroids(labels: np.ndarray, supersample: int, wanted: list[int]) 
     ``labels`` is a label image rendered at ``supersample`` times the output
     size. Each output pixel's coverage of a label is the fraction of its
     ``supersample²`` sub-pixels with that label; the centroid is the
-    coverage-weighted mean of the output pixels' centres ``(i + ½, j + ½)``.
+    coverage-weighted mean of the output pixels' centres ``(i + ½, j + ½)``
+    (computed as the mean, over the label's sub-pixels, of their output pixel's centre).
 
     Returns:
         label → ``(centroid (2,) as (u, v), area)`` for the labels in ``wanted`` that appear.
     """
     s = supersample
     height, width = labels.shape[0] // s, labels.shape[1] // s
-    present = set(np.unique(labels).tolist())
+    cropped = labels[:height * s, :width * s]
     found = {}
     for label in wanted:
-        if label not in present:
+        rows, cols = np.nonzero(cropped == label)
+        if rows.size == 0:
             continue
-        coverage = (labels[:height * s, :width * s] == label).reshape(height, s, width, s).mean(axis=(1, 3))
-        area = float(coverage.sum())
-        u = float(coverage.sum(axis=0) @ (np.arange(width) + 0.5)) / area
-        v = float(coverage.sum(axis=1) @ (np.arange(height) + 0.5)) / area
-        found[label] = (np.array([u, v]), area)
+        u = float(np.mean(cols // s)) + 0.5
+        v = float(np.mean(rows // s)) + 0.5
+        found[label] = (np.array([u, v]), rows.size / (s * s))
     return found
