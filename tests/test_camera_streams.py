@@ -11,6 +11,7 @@ import pytest
 
 from conftest import LOOP
 from fwemu_drake import cli
+from fwemu_drake.run.results import TIMING_FIELDS
 from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.viz import camera_outputs
@@ -166,3 +167,17 @@ def test_run_with_replay_and_render_then_without(tmp_path, offscreen_rendering, 
     assert cli.main(base) == 0
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
     assert "camera_image_frames" not in json.loads((out / "metrics.json").read_text())
+
+
+def test_a_render_is_deterministic(tmp_path, loop_run_folder, offscreen_rendering):
+    """The same log rendered twice gives the same per-frame table and the same metrics, apart from the timing
+    field."""
+    tables, summaries = [], []
+    for name in ("first", "second"):
+        folder = tmp_path / name
+        folder.mkdir()
+        shutil.copy(loop_run_folder / "trajectory.csv", folder / "trajectory.csv")
+        streams, _ = camera_outputs.write_camera_outputs(folder, every=200, video=False)
+        tables.append((folder / "camera_frames.csv").read_text())
+        summaries.append({k: v for k, v in streams.summary.items() if k not in TIMING_FIELDS})
+    assert tables[0] == tables[1] and summaries[0] == summaries[1]

@@ -38,7 +38,7 @@ LOGGED_SIGNALS = ("aircraft_state", "aircraft_control", "air_data", "reference",
                   "commanded_v", "decoupling_matrix")
 """The signals every backend logs (the ports of the same names, see ``docs/architecture.md``)."""
 
-TIMING_FIELDS = ("wall_time_s", "realtime_factor", "reference_build_time_s")
+TIMING_FIELDS = ("wall_time_s", "realtime_factor", "reference_build_time_s", "camera_render_time_per_frame_s")
 """The metrics that measure the machine rather than the run: identical inputs give identical
 metrics apart from these."""
 
