@@ -51,6 +51,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         except RenderingUnavailable as error:
             print(f"fwemu: --render: {error}", file=sys.stderr)
             return EXIT_NO_RENDERING
+        args.rendering_checked = True
     resolved = resolve(scenario)
     matplotlib.use("Agg")  # this process only draws files
     print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated, {scenario.simulation_mode} mode) "
@@ -125,7 +126,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
     try:
         streams, paths = write_camera_outputs(results, intrinsics, every=args.every, seed=args.seed,
-                                              video=not args.no_video, progress=progress)
+                                              video=not args.no_video, progress=progress,
+                                              check_rendering=not args.rendering_checked)
     except RenderingUnavailable as error:
         print(f"fwemu: render: {error}", file=sys.stderr)
         return EXIT_NO_RENDERING
@@ -265,6 +267,7 @@ def _render_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--every", type=int, default=3, help="a frame every this many logged samples (default 3)")
     parser.add_argument("--seed", type=int, default=0, help="the landmarks' and textures' seed (default 0)")
     parser.add_argument("--no-video", action="store_true", help="skip the side-by-side video")
+    parser.set_defaults(rendering_checked=False)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -33,7 +33,8 @@ from .results import RunLog, RunResult
 
 TRAJECTORY_COLUMNS = (
     ["t", "fw_x", "fw_y", "fw_z", "fw_qw", "fw_qx", "fw_qy", "fw_qz", "ref_x", "ref_y", "ref_z",
-     "ref_qw", "ref_qx", "ref_qy", "ref_qz", "mc_x", "mc_y", "mc_z", "mc_qw", "mc_qx", "mc_qy", "mc_qz", "cam_x", "cam_y", "cam_z",
+     "ref_qw", "ref_qx", "ref_qy", "ref_qz", "mc_x", "mc_y", "mc_z", "mc_qw", "mc_qx", "mc_qy", "mc_qz",
+     "cam_x", "cam_y", "cam_z",
      "cam_qw", "cam_qx", "cam_qy", "cam_qz", "gimbal_roll", "gimbal_pitch", "thrust",
      "tau_x", "tau_y", "tau_z", "gimbal_roll_rate", "gimbal_pitch_rate", "cam_pos_err_m", "cam_att_err_deg"]
 )
@@ -64,14 +65,14 @@ OUTPUT_FILES = ("metrics.json", "trajectory.csv", *FIGURE_FILES, *CAMERA_OUTPUT_
 PART_FOLDER = ".fwemu-part"
 """The hidden folder, inside the output folder, that files are written into before they replace their
 predecessors."""
-_PART = PART_FOLDER
 
 
 def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "two_axis") -> np.ndarray:
     """Returns the ``trajectory.csv`` table (rows at ``sample_period_s``; columns :func:`trajectory_columns`)."""
     columns = np.vstack([
         log.t[None, :], log["aircraft_state"][FW_POSITION], log["aircraft_state"][FW_QUATERNION],
-        log["reference"][REF_POSITION], log["reference"][REF_QUATERNION], log["multicopter_state"][POSITION], log["multicopter_state"][QUATERNION],
+        log["reference"][REF_POSITION], log["reference"][REF_QUATERNION],
+        log["multicopter_state"][POSITION], log["multicopter_state"][QUATERNION],
         log["camera_pose"], log["multicopter_state"][gimbal_joints(gimbal)],
         log["compensator_state"][COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1], log["torque"],
         log["gimbal_rate"], log.camera_position_error_m()[None, :], log.camera_attitude_error_deg()[None, :],
@@ -100,7 +101,7 @@ def check_output_dir(out_dir: Path, argument: str = "--out") -> None:
     if out_dir.is_dir():
         foreign = sorted(p.name for p in out_dir.iterdir()
                          if not ((p.name in OUTPUT_FILES and p.is_file() and not p.is_symlink())
-                                 or (p.name == _PART and p.is_dir() and not p.is_symlink())))
+                                 or (p.name == PART_FOLDER and p.is_dir() and not p.is_symlink())))
         if foreign:
             advice = "choose a new or empty folder" if argument == "--out" else "fwemu writes only into its own folders"
             raise ParameterError(f"{argument} {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
@@ -121,7 +122,7 @@ def write_outputs(result: RunResult, out_dir: Path, *, figures: bool = True) -> 
     """
     out_dir = Path(out_dir)
     check_output_dir(out_dir)
-    part = out_dir / _PART
+    part = out_dir / PART_FOLDER
     if part.exists():
         shutil.rmtree(part)
     part.mkdir(parents=True)
@@ -147,7 +148,7 @@ def publish_part_folder(out_dir: Path, names: list[str], owned: tuple[str, ...])
         if name not in names and (out_dir / name).exists():
             (out_dir / name).unlink()
     for name in names:
-        os.replace(out_dir / _PART / name, out_dir / name)
-    (out_dir / _PART).rmdir()
+        os.replace(out_dir / PART_FOLDER / name, out_dir / name)
+    (out_dir / PART_FOLDER).rmdir()
     return [out_dir / name for name in names]
 

@@ -123,8 +123,8 @@ def _json_ready(value):
 
 
 def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None = None, *, every: int = 3,
-                         seed: int = 0, video: bool = True,
-                         progress: Callable[[int, int], None] | None = None) -> tuple[CameraStreams, list[Path]]:
+                         seed: int = 0, video: bool = True, progress: Callable[[int, int], None] | None = None,
+                         check_rendering: bool = True) -> tuple[CameraStreams, list[Path]]:
     """Renders both cameras of the run in ``results_dir`` and writes the files of the module.
 
     Args:
@@ -134,6 +134,8 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
         seed: the landmarks' and textures' seed.
         video: also write the side-by-side video.
         progress: called as ``progress(i, n)`` after each frame.
+        check_rendering: first try a render in a child process (:func:`check_offscreen_rendering`); off for a
+            caller that has just done so.
 
     Raises:
         ParameterError: ``results_dir`` is not a run's folder (or holds files fwemu did not write), or
@@ -151,7 +153,8 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
         metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
     except json.JSONDecodeError as error:
         raise ParameterError(f"{metrics_path}: not JSON ({error})") from None
-    check_offscreen_rendering()
+    if check_rendering:
+        check_offscreen_rendering()
     part = results_dir / PART_FOLDER
     if part.exists():
         shutil.rmtree(part)
@@ -166,6 +169,7 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
     sample_period = float(np.median(np.diff(poses.t)))
     writer = _VideoWriter(part, 1.0 / (every * sample_period),
                           (3 * intrinsics.width_px, intrinsics.height_px)) if video else None
+
     def on_frame(i: int, n: int, rgb_aircraft: np.ndarray, rgb_gimbal: np.ndarray) -> None:
         if writer is not None:
             writer.add(comparison_panel(rgb_aircraft, rgb_gimbal))
@@ -175,7 +179,7 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
     streams = render_camera_streams(poses, scene, renderer, every=every, on_frame=on_frame)
     if writer is not None:
         writer.close()
-    worst_row = poses.rows_at(np.array([streams.frames["t"][int(np.argmin(streams.frames["psnr_db"]))]]))[0]
+    worst_row = every * int(np.argmin(streams.frames["psnr_db"]))  # frame i is logged sample every · i
     worst_images = tuple(renderer.render(*_pose(poses, name, worst_row))[0]
                          for name in ("aircraft_camera", "gimbal_camera"))
     names = ["camera_frames.csv", "camera_agreement.png", "metrics.json"]

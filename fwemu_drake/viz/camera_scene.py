@@ -159,7 +159,8 @@ def scene_for_flight(aircraft_camera: np.ndarray, other_positions: list[np.ndarr
             centre = positions[row] + rotations[row] @ (distance * direction_C / np.linalg.norm(direction_C))
             radius = LANDMARK_RADIUS_PER_M * distance
             clear = np.min(np.linalg.norm(everything - centre, axis=1)) >= LANDMARK_CLEARANCE_M
-            apart = all(np.linalg.norm(centre - other.position_m) > radius + other.radius_m + 1.0 for other in landmarks)
+            apart = all(np.linalg.norm(centre - other.position_m) > radius + other.radius_m + 1.0
+                        for other in landmarks)
             if clear and apart and centre[2] >= radius + 2.0:
                 landmarks.append(Landmark(centre, radius, LANDMARK_COLOURS[i % len(LANDMARK_COLOURS)],
                                           LANDMARK_LABEL_BASE + i))

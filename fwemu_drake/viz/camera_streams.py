@@ -49,49 +49,42 @@ class CameraStreams:
     Attributes:
         frames: :data:`FRAME_COLUMNS` → per-frame values, shape (n,).
         summary: the ``camera_image_*``, ``camera_landmark_*`` and ``camera_render_*`` metrics.
-        images: the frames' images ``(aircraft rgb, gimbal rgb)`` if asked for (else empty).
     """
 
     frames: dict[str, np.ndarray]
     summary: dict
-    images: list[tuple[np.ndarray, np.ndarray]]
 
 
-def _landmark_images(scene: CameraScene, position: np.ndarray, R_WC: np.ndarray, intrinsics: CameraIntrinsics,
-                     *, in_frame: bool = True) -> dict[int, tuple[np.ndarray, float, np.ndarray, float]]:
-    """The landmarks' exact images from one pose: label → (centre (px), area (px²), half-extents (px), distance
-    (m)), for those wholly in front of the camera and (with ``in_frame``) whose whole image lies in the frame,
-    inside :data:`LANDMARK_MARGIN_PX`."""
+def _landmark_images(scene: CameraScene, position: np.ndarray, R_WC: np.ndarray,
+                     intrinsics: CameraIntrinsics) -> dict[int, tuple[np.ndarray, float, np.ndarray, float]]:
+    """The exact images of the landmarks wholly in front of the camera at one pose: label → (centre (px),
+    area (px²), half-extents (px), distance (m))."""
     R_WD = R_WC @ R_CD
-    size = np.array([intrinsics.width_px, intrinsics.height_px], dtype=float)
     images = {}
     for landmark in scene.landmarks:
         centre_D = R_WD.T @ (landmark.position_m - position)
         ellipse = sphere_image_ellipse(centre_D, landmark.radius_m, intrinsics.focal_px,
                                        intrinsics.principal_point_px)
-        if ellipse is None:
-            continue
-        centre, area, half = ellipse
-        if not in_frame or (np.all(centre - half >= LANDMARK_MARGIN_PX)
-                            and np.all(centre + half <= size - LANDMARK_MARGIN_PX)):
-            images[landmark.label] = (centre, area, half, float(np.linalg.norm(centre_D)))
+        if ellipse is not None:
+            images[landmark.label] = (*ellipse, float(np.linalg.norm(centre_D)))
     return images
 
 
 def _compared_landmarks(scene: CameraScene, position: np.ndarray, R_WC: np.ndarray,
                         intrinsics: CameraIntrinsics) -> dict:
-    """The landmarks to compare from one pose: in the frame (:func:`_landmark_images`), and with no nearer
-    landmark's image box (in the frame or not) overlapping theirs."""
-    in_frame = _landmark_images(scene, position, R_WC, intrinsics)
-    in_front = _landmark_images(scene, position, R_WC, intrinsics, in_frame=False)
-    return {label: image for label, image in in_frame.items()
-            if not any(other != label and other_image[3] < image[3]
-                       and np.all(np.abs(other_image[0] - image[0]) <= other_image[2] + image[2] + 1.0)
-                       for other, other_image in in_front.items())}
+    """The landmarks to compare from one pose: their whole image in the frame, inside
+    :data:`LANDMARK_MARGIN_PX`, and no nearer landmark's image box (in the frame or not) overlapping theirs."""
+    in_front = _landmark_images(scene, position, R_WC, intrinsics)
+    size = np.array([intrinsics.width_px, intrinsics.height_px], dtype=float)
+    return {label: image for label, image in in_front.items()
+            if np.all(image[0] - image[2] >= LANDMARK_MARGIN_PX)
+            and np.all(image[0] + image[2] <= size - LANDMARK_MARGIN_PX)
+            and not any(other != label and other_image[3] < image[3]
+                        and np.all(np.abs(other_image[0] - image[0]) <= other_image[2] + image[2] + 1.0)
+                        for other, other_image in in_front.items())}
 
 
 def render_camera_streams(poses: LoggedPoses, scene: CameraScene, renderer: CameraRenderer, *, every: int = 3,
-                          keep_images: bool = False,
                           on_frame: Callable[[int, int, np.ndarray, np.ndarray], None] | None = None) -> CameraStreams:
     """Renders both cameras at every ``every``-th logged sample and compares them (see the module).
 
@@ -100,16 +93,13 @@ def render_camera_streams(poses: LoggedPoses, scene: CameraScene, renderer: Came
         scene: the scene ``renderer`` holds.
         renderer: the renderer (its intrinsics serve both cameras).
         every: the frame stride in logged samples (3: 33 frames a second from the 100 Hz log).
-        keep_images: also return every frame's two images.
         on_frame: called as ``on_frame(i, n, aircraft_rgb, gimbal_rgb)`` after frame i of n.
     """
     intrinsics = renderer.intrinsics
     rows = np.arange(0, len(poses.t), every)
     aircraft_p, aircraft_R = camera_pose_matrices(poses.poses["aircraft_camera"])
     gimbal_p, gimbal_R = camera_pose_matrices(poses.poses["gimbal_camera"])
-    labels = [landmark.label for landmark in scene.landmarks]
     frames = {name: np.full(len(rows), np.nan) for name in FRAME_COLUMNS}
-    images = []
     control_first, _ = renderer.render(aircraft_p[0], aircraft_R[0])
     started = time.perf_counter()
     for i, row in enumerate(rows):
@@ -138,15 +128,13 @@ def render_camera_streams(poses: LoggedPoses, scene: CameraScene, renderer: Came
                 np.linalg.norm(found_a[k][0] - exact_a[k][0]) for k in compared)
             frames["landmark_detection_error_gimbal_max_px"][i] = max(
                 np.linalg.norm(found_g[k][0] - exact_g[k][0]) for k in compared)
-        if keep_images:
-            images.append((rgb_a, rgb_g))
         if on_frame is not None:
             on_frame(i, len(rows), rgb_a, rgb_g)
     elapsed = time.perf_counter() - started
     control_again, _ = renderer.render(aircraft_p[0], aircraft_R[0])
     return CameraStreams(frames=frames, summary=_summary(frames, intrinsics, every, elapsed,
                                                          bool(np.array_equal(control_first, control_again)),
-                                                         len(scene.landmarks)), images=images)
+                                                         len(scene.landmarks)))
 
 
 def _nan_max(values: np.ndarray) -> float | None:

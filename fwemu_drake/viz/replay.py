@@ -39,7 +39,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from ..models.params import ParameterError
 from ..run.outputs import REPLAY_FILE, check_output_dir
-from ..numerics.rotation import rotation_matrix_from_quaternion
+from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
 from .camera_scene import CameraIntrinsics
 from .run_folder import LoggedPoses, load_logged_poses
 
@@ -122,9 +122,7 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
                  for name in ("aircraft", "aircraft_camera", "multicopter", "gimbal_camera")}
     positions = {name: poses.poses[name][:, :3] for name in rotations}
     roll = poses.gimbal_angles["gimbal_roll"]
-    cos_roll, sin_roll, zero, one = np.cos(roll), np.sin(roll), np.zeros_like(roll), np.ones_like(roll)
-    R_x_roll = np.moveaxis(np.array([[one, zero, zero], [zero, cos_roll, -sin_roll], [zero, sin_roll, cos_roll]]), -1, 0)
-    rotations["gimbal_yoke"] = rotations["multicopter"] @ R_x_roll
+    rotations["gimbal_yoke"] = rotations["multicopter"] @ np.moveaxis(gimbal_rotation(roll, 0.0 * roll), -1, 0)
     positions["gimbal_yoke"] = positions["gimbal_camera"]
     for name in REPLAY_NODES:
         grid = POSITION_GRID_M * np.round(positions[name] / POSITION_GRID_M)
