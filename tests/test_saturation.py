@@ -31,17 +31,33 @@ def test_within_the_limits_the_command_passes_unchanged():
     np.testing.assert_allclose(_allocate(wrench), B_INVERSE @ wrench, atol=1e-12)
 
 
-def test_too_much_collective_gives_way_before_roll_and_pitch():
+def _yaw_room(wrench):
+    """The yaw torques (N·m) every rotor allows on top of the allocation's roll–pitch and collective parts:
+    derived here from the rotors' bounds, independently of the allocation's own yaw step."""
+    f_without_yaw = _allocate([*wrench[:3], 0.0])
+    column = B_INVERSE[:, 3]
+    ends = np.array([(F_MIN - f_without_yaw) / column, (F_MAX - f_without_yaw) / column])
+    return ends.min(axis=0).max(), ends.max(axis=0).min()
+
+
+@pytest.mark.parametrize("yaw_Nm, yaw_fits", [(2.0, True), (10.0, False)])
+def test_too_much_collective_gives_way_before_roll_and_pitch(yaw_Nm, yaw_fits):
     """T = 600 N (above 4 × 122 N) with roll and pitch torques: the rotors stay in range, roll and pitch are
-    met exactly, the collective drops to what the range allows with them, yaw gives way last."""
-    wrench = np.array([600.0, 20.0, -15.0, 2.0])
+    met exactly, the collective drops to what the range allows with them, and yaw comes last: met where it
+    fits in the rotors' room that remains (2 N·m: 10 N a rotor at k_Q = 0.05 m), clamped to that room where
+    it does not (10 N·m)."""
+    wrench = np.array([600.0, 20.0, -15.0, yaw_Nm])
     f = _allocate(wrench)
     assert f.min() >= F_MIN - 1e-12 and f.max() <= F_MAX + 1e-12
     realised = B @ f
     np.testing.assert_allclose(realised[1:3], wrench[1:3], atol=1e-9)
     roll_pitch = B_INVERSE[:, 1:3] @ wrench[1:3]
     assert realised[0] == pytest.approx(4 * (F_MAX - roll_pitch.max()), abs=1e-9)
-    assert abs(realised[3]) < abs(wrench[3])
+    low, high = _yaw_room(wrench)
+    assert (low <= yaw_Nm <= high) == yaw_fits
+    # Met to rounding where it fits; otherwise the room's end, at least 1 N·m short of the command.
+    assert realised[3] == pytest.approx(min(yaw_Nm, high), abs=1e-9)
+    assert yaw_fits or realised[3] < yaw_Nm - 1.0
 
 
 def test_roll_and_pitch_beyond_the_range_keep_their_direction():

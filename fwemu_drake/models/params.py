@@ -112,10 +112,10 @@ class FixedWingParams:
     def inertia_matrix_kg_m2(self) -> np.ndarray:
         """Returns the 3×3 body inertia ``J_A`` (FLU axes, kg·m²)."""
         Jxx, Jyy, Jzz = self.inertia_diagonal_kg_m2
-        # J_xz keeps its sign under FRD→FLU (y and z both flip).
-        return np.array(
-            [[Jxx, 0.0, -self.inertia_xz_kg_m2], [0.0, Jyy, 0.0], [-self.inertia_xz_kg_m2, 0.0, Jzz]]
-        )
+        # The file's J_xz is Beard & McLain's, in FRD, where the tensor's xz entry is −J_xz. FLU = diag(1, −1, −1)
+        # FRD flips y and z, so the xz entry changes sign: +J_xz in FLU.
+        Jxz = self.inertia_xz_kg_m2
+        return np.array([[Jxx, 0.0, Jxz], [0.0, Jyy, 0.0], [Jxz, 0.0, Jzz]])
 
 
 @dataclasses.dataclass
