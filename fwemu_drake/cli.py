@@ -30,47 +30,93 @@ def _writable_file(path: str, name: str) -> Path:
     return target
 
 
+def _strict_override(strict: str | None) -> list[str]:
+    """What ``fwemu run --strict [LIMITS]`` merges over the scenario: ``limits.stop_at_vehicle_limits``, all the
+    vehicle's limits or the comma-separated ones named."""
+    from .scenario.schema import VEHICLE_LIMITS
+
+    if strict is None:
+        return []
+    names = list(VEHICLE_LIMITS) if strict == "all" else [name.strip() for name in strict.split(",")]
+    unknown = [name for name in names if name not in VEHICLE_LIMITS]
+    if unknown:
+        raise ParameterError(f"argument --strict: {unknown[0]!r} is not a vehicle limit; the limits are "
+                             f"{', '.join(VEHICLE_LIMITS)} (or all)")
+    return [json.dumps({"limits": {"stop_at_vehicle_limits": names}})]
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    import contextlib
+
     import matplotlib
 
-    from .run.outputs import check_output_dir
-    from .run.results import SimulationStopped
+    from .run.outputs import RunFolder
+    from .run.provenance import RunSource
+    from .run.results import SimulationStopped, StopKind
     from .run.simulate import check_backend, run_scenario
     from .scenario import load_scenario, resolve
 
-    scenario = load_scenario(args.scenario, overrides=args.set)
-    check_backend(scenario)
-    out_dir = Path(args.out) if args.out else Path("results") / scenario.name
-    check_output_dir(out_dir)
-    if args.render:
-        from .viz.camera_render import RenderingUnavailable, check_offscreen_rendering
+    _quiet_drake(args)
+    overrides = [*args.set, *_strict_override(args.strict)]
+    with contextlib.ExitStack() as stack:
+        # A given folder is held first, so that a second run on it is refused before any other work.
+        folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
+        scenario = load_scenario(args.scenario, overrides=overrides)
+        check_backend(scenario)
+        out_dir = Path(args.out) if args.out else Path("results") / scenario.name
+        folder = folder or stack.enter_context(RunFolder(out_dir))
+        if args.render:
+            from .viz.camera_render import RenderingUnavailable, check_offscreen_rendering
 
-        _check_render_options(args)
+            _check_render_options(args)
+            try:
+                check_offscreen_rendering()
+            except RenderingUnavailable as error:
+                print(f"fwemu: --render: {error}", file=sys.stderr)
+                return EXIT_NO_RENDERING
+            args.rendering_checked = True
+        resolved = resolve(scenario)
+        matplotlib.use("Agg")  # this process only draws files
+        if folder.previous is not None:
+            previous = folder.previous
+            print(f"fwemu: replacing the earlier run in {out_dir}/ ({previous.get('command', 'run')} "
+                  f"{previous['run_id'][:8]} of {previous.get('started', '?')}, {len(previous['files'])} files)",
+                  file=sys.stderr)
+        print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated, {scenario.simulation_mode} "
+              f"mode{', strict' if args.strict else ''}) into {out_dir}/", file=sys.stderr)
         try:
-            check_offscreen_rendering()
-        except RenderingUnavailable as error:
-            print(f"fwemu: --render: {error}", file=sys.stderr)
-            return EXIT_NO_RENDERING
-        args.rendering_checked = True
-    resolved = resolve(scenario)
-    matplotlib.use("Agg")  # this process only draws files
-    print(f"fwemu: running {scenario.name} ({scenario.duration_s:g} s simulated, {scenario.simulation_mode} mode) "
-          f"into {out_dir}/", file=sys.stderr)
-    try:
-        result = run_scenario(resolved, out_dir, progress=not args.quiet, figures=not args.no_figures)
-    except SimulationStopped as stopped:
-        print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
-        if stopped.result is not None:
+            result = run_scenario(resolved, out_dir, progress=not args.quiet, figures=not args.no_figures,
+                                  source=RunSource.of_file(args.scenario, overrides), folder=folder)
+        except SimulationStopped as stopped:
+            stack.close()  # the render and the replay hold the folder themselves
+            if stopped.kind is StopKind.INTERRUPTED:
+                print(f"fwemu: {scenario.name} interrupted at t = {stopped.time_s:.4f} s; what was logged up to then "
+                      f"is in {out_dir}/", file=sys.stderr)
+                return EXIT_INTERRUPTED
+            print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
+            if stopped.result is None:
+                return EXIT_STOPPED
             print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
             status = _after_run(args, out_dir)
-            return status if status != EXIT_OK else EXIT_STOPPED
-        return EXIT_STOPPED
+            if status != EXIT_OK:
+                return status
+            return EXIT_INFEASIBLE if stopped.kind is StopKind.ENVELOPE else EXIT_STOPPED
     m = result.metrics
-    print(f"{scenario.name}: camera error max {m['camera_position_error_max_m']:.3e} m, "
+    print(f"{scenario.name}: {m['summary']}; camera error max {m['camera_position_error_max_m']:.3e} m, "
           f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
           f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.2f} s (real-time factor "
           f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
     return _after_run(args, out_dir)
+
+
+def _quiet_drake(args: argparse.Namespace) -> None:
+    """With ``--quiet``, Drake's own INFO lines (Meshcat's address) are silenced too."""
+    if getattr(args, "quiet", False):
+        import logging
+
+        import pydrake.common  # noqa: F401 (routes Drake's C++ log to Python's "drake" logger)
+
+        logging.getLogger("drake").setLevel(logging.WARNING)
 
 
 def _after_run(args: argparse.Namespace, out_dir: Path) -> int:
@@ -105,6 +151,7 @@ def _check_render_options(args: argparse.Namespace):
 def _cmd_replay(args: argparse.Namespace) -> int:
     from .viz.replay import write_replay
 
+    _quiet_drake(args)
     path = write_replay(Path(args.results), Path(args.replay_out) if args.replay_out else None)
     print(f"fwemu: wrote the replay {path} (open it in a browser; it needs no network)", file=sys.stderr)
     return EXIT_OK
@@ -171,7 +218,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         raise ParameterError(f"argument --drag-samples: must be from 0 to --samples ({args.samples}), got "
                              f"{args.drag_samples}")
     json_path = _writable_file(args.json, "--json") if args.json else None
-    resolved = resolve(load_scenario(args.scenario, overrides=args.set))
+    resolved = resolve(load_scenario(_default_scenario(args.scenario, "scenario"), overrides=args.set))
     at = args.at
     if at is not None and not (math.isfinite(at) and 0.0 <= at <= resolved.scenario.duration_s):
         raise ParameterError(f"argument --at: must lie in [0, duration_s = {resolved.scenario.duration_s}], got {at}")
@@ -187,15 +234,27 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagrams(args: argparse.Namespace) -> int:
+    from .run.outputs import create_folder
     from .scenario import load_scenario, resolve
     from .viz.graphviz import write_diagram_files
 
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"argument --out: {out} exists and is not a folder")
-    for path in write_diagram_files(resolve(load_scenario(args.scenario)), out):
+    create_folder(out, "--out")
+    for path in write_diagram_files(resolve(load_scenario(_default_scenario(args.scenario, "--scenario"))), out):
         print(f"wrote {path}")
     return EXIT_OK
+
+
+def _default_scenario(given: str | None, argument: str) -> str:
+    """The scenario a command was given, else the source checkout's ``scenarios/loop.yaml`` (found from this
+    package, wherever the command runs)."""
+    if given is not None:
+        return given
+    default = Path(__file__).resolve().parent.parent / "scenarios" / "loop.yaml"
+    if not default.is_file():
+        raise ParameterError(f"argument {argument}: give a scenario file (the default scenarios/loop.yaml comes with "
+                             "the source checkout, which this installation does not have)")
+    return str(default)
 
 
 def _cmd_trim(args: argparse.Namespace) -> int:
@@ -270,9 +329,19 @@ def _render_options(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(rendering_checked=False)
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fwemu-drake")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the argument parser of ``fwemu``."""
     parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"fwemu {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     overrides = {"action": "append", "default": [], "metavar": "YAML",
                  "help": "YAML mapping merged over the scenario, e.g. "
@@ -281,7 +350,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", help="scenario YAML file (see scenarios/)")
     run.add_argument("--out", default=None, help="output folder (default: results/<scenario name>/)")
     run.add_argument("--set", **overrides)
-    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument("--quiet", action="store_true", help="no progress lines, and no INFO lines from Drake")
+    run.add_argument("--strict", nargs="?", const="all", default=None, metavar="LIMITS",
+                     help="stop at the first step beyond a limit of the vehicle file, by name, with exit 4: all of "
+                          "them, or those named (comma-separated, e.g. gimbal_roll,rotor_thrust; "
+                          "limits.stop_at_vehicle_limits)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--replay", action="store_true", help="also write the 3-D replay (replay.html)")
     run.add_argument("--render", action="store_true", help="also render and compare both cameras' images "
@@ -295,8 +368,9 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--set", **overrides)
     check.set_defaults(func=_cmd_check)
     analyse = sub.add_parser("analyse", help="relative degrees, decoupling, Brunovsky form, controllability")
-    analyse.add_argument("scenario", nargs="?", default="scenarios/loop.yaml",
-                         help="scenario whose multicopter and flight are analysed (default: scenarios/loop.yaml)")
+    analyse.add_argument("scenario", nargs="?", default=None,
+                         help="scenario whose multicopter and flight are analysed (default: the checkout's "
+                              "scenarios/loop.yaml)")
     analyse.add_argument("--set", **overrides)
     analyse.add_argument("--at", type=float, default=None, help="time (s) of the flight to linearise the loop at "
                                                                 "(default: half the duration)")
@@ -307,8 +381,10 @@ def build_parser() -> argparse.ArgumentParser:
     analyse.add_argument("--seed", type=int, default=0, help="random seed")
     analyse.set_defaults(func=_cmd_analyse)
     diagrams = sub.add_parser("diagrams", help="render the closed-loop Diagrams (.dot, and .svg/.png with Graphviz)")
-    diagrams.add_argument("--scenario", default="scenarios/loop.yaml", help="scenario (default: scenarios/loop.yaml)")
-    diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams/)")
+    diagrams.add_argument("--scenario", default=None, help="scenario (default: the checkout's scenarios/loop.yaml)")
+    diagrams.add_argument("--out", default="results/diagrams",
+                          help="output folder (default: results/diagrams/; the checkout's diagrams/ is written only "
+                               "when named)")
     diagrams.set_defaults(func=_cmd_diagrams)
     sweep = sub.add_parser("sweep", help="seeded Monte Carlo over scenario fields: a table of every run's "
                                          "parameters and metrics, and summary figures (resumable)")
@@ -324,6 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay = sub.add_parser("replay", help="write a run's 3-D replay: one self-contained HTML file (Meshcat)")
     replay.add_argument("results", help="a run's output folder (from `fwemu run`)")
     replay.add_argument("--out", dest="replay_out", default=None, help="HTML file (default: RESULTS/replay.html)")
+    replay.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
     replay.set_defaults(func=_cmd_replay)
     render = sub.add_parser("render", help="render both cameras' images from a run's log and compare them "
                                            "(camera_frames.csv, cameras.mp4, camera_agreement.png, metrics)")

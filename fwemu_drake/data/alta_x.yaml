@@ -21,6 +21,10 @@ max_takeoff_mass_kg: 34.9
 #   drag below take all four rotors' 488 N (fwemu_drake.run.feasibility.drag_limited_speed_m_s; a test holds
 #   this number to it). No faster flight can be held, with or without a scenario's drag.
 max_speed_m_s: 34.4
+# The largest body rate (an assumption): PX4's default rate limits for multicopters (MC_ROLLRATE_MAX and
+# MC_PITCHRATE_MAX 220 deg/s), which a heavy-lift vehicle keeps or lowers. No tilt limit is stated: the
+# emulation commands torques and rates, not PX4's tilt-limited attitude setpoints.
+max_body_rate_deg_s: 220.0
 rotors:
   count: 4
   arm_length_m: 0.68

@@ -179,6 +179,10 @@ class MulticopterParams:
     """Published maximum take-off mass; reported against, never enforced."""
     max_speed_m_s: float = _NAN
     """The largest speed the vehicle may fly (m/s; NaN: not given)."""
+    max_body_rate_deg_s: float = _NAN
+    """The largest body rate ``|ω_M|`` its flight controller allows (deg/s; NaN: not given)."""
+    max_tilt_deg: float = _NAN
+    """The largest tilt of its thrust axis from the vertical (deg; NaN: not given)."""
     rotors: RotorParams = dataclasses.field(default_factory=RotorParams)
     gimbal_limits: GimbalLimits = dataclasses.field(default_factory=GimbalLimits)
     drag: DragParams = dataclasses.field(default_factory=DragParams)
@@ -293,7 +297,12 @@ def parse_yaml(text: str, source: str) -> object:
     except ParameterError as e:
         raise ParameterError(f"{source}: {e}") from None
     except yaml.YAMLError as e:
-        raise ParameterError(f"{source} is not valid YAML: {e}") from None
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        context = getattr(e, "context", None)
+        raise ParameterError(f"{source} is not valid YAML{where}: {problem}"
+                             f"{f' ({context})' if context else ''}") from None
 
 
 def read_text(filename: str | Path, what: str) -> str:
@@ -398,6 +407,10 @@ def validate_multicopter_params(params: MulticopterParams) -> MulticopterParams:
             f"'max_takeoff_mass_kg' ({params.max_takeoff_mass_kg}) is below 'mass_kg' ({params.mass_kg})"
         )
     _validate_given_positive(params.max_speed_m_s, "max_speed_m_s")
+    _validate_given_positive(params.max_body_rate_deg_s, "max_body_rate_deg_s")
+    _validate_given_positive(params.max_tilt_deg, "max_tilt_deg")
+    if np.isfinite(params.max_tilt_deg) and params.max_tilt_deg > 180.0:
+        raise ParameterError(f"'max_tilt_deg' must be at most 180 (deg), got {params.max_tilt_deg}")
     rotors = params.rotors
     if isinstance(rotors.count, bool) or not isinstance(rotors.count, int) or rotors.count < 4 or rotors.count % 2:
         raise ParameterError(f"'rotors.count' must be an even integer of at least 4, got {rotors.count!r}")

@@ -10,14 +10,19 @@ scenario's limits at every integrator step. Python mode
 backend plugs in the same way (:mod:`fwemu_drake.run.simulate` holds the registry).
 """
 
+import contextlib
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from typing import Protocol
 
 from pydrake.systems.framework import Diagram, EventStatus
 
 from ..scenario.resolve import ResolvedScenario
-from .results import RunResult
+from .feasibility import EnvelopeMonitor, Requirements
+from .results import RunResult, StopKind
 
 
 class Backend(Protocol):
@@ -60,16 +65,56 @@ class ProgressReporter:
 
 
 def step_status(diagram: Diagram, stop: dict, t: float, failed: str | None,
-                progress: ProgressReporter) -> EventStatus:
-    """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time)
-    and ``stop["time"]`` when :func:`~fwemu_drake.run.results.crossed_limit` gave a reason, else success
-    after reporting progress."""
+                progress: ProgressReporter, kind: StopKind = StopKind.LIMIT) -> EventStatus:
+    """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time),
+    ``stop["time"]`` and ``stop["kind"]`` when a check gave a reason (:func:`~fwemu_drake.run.results.crossed_limit`,
+    :func:`envelope_stop`, :data:`INTERRUPT_REASON`), else success after reporting progress."""
     if failed:
-        stop["reason"], stop["time"] = f"{failed} at t = {t:.4f} s", t
+        stop["reason"], stop["time"], stop["kind"] = f"{failed} at t = {t:.4f} s", t, kind
         return EventStatus.Failed(diagram, stop["reason"])
     if progress.enabled:
         progress(t)
     return _SUCCEEDED
+
+
+def envelope_stop(monitor: EnvelopeMonitor, requirements: Requirements,
+                  stopping: list[str]) -> tuple[str, float] | None:
+    """Records the steps' first crossings of the vehicle's limits in ``monitor``; returns the earliest new
+    crossing of a limit named in ``stopping`` (``limits.stop_at_vehicle_limits``) as ``(reason, time)``, or
+    None."""
+    crossed = monitor.observe(requirements, stopping)
+    if crossed is None:
+        return None
+    limit, crossing = crossed
+    return (f"outside the vehicle's envelope: {limit.describe(crossing['value'])} ({limit.source})",
+            crossing["time_s"])
+
+
+INTERRUPT_REASON = "interrupted (SIGINT)"
+"""The stop reason of a run the user interrupted."""
+_interrupt = threading.Event()
+
+
+def interrupt_requested() -> bool:
+    """Whether SIGINT arrived inside :func:`interruptible` (every backend's monitor asks at each step)."""
+    return _interrupt.is_set()
+
+
+@contextlib.contextmanager
+def interruptible() -> Iterator[None]:
+    """Within it, SIGINT (Ctrl-C) asks the running simulation to stop at its next step, as a stop of kind
+    :attr:`~fwemu_drake.run.results.StopKind.INTERRUPTED` that keeps what was logged, instead of raising
+    KeyboardInterrupt. Outside the main thread it changes nothing."""
+    _interrupt.clear()
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: _interrupt.set())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _interrupt.clear()
 
 
 _SUCCEEDED = EventStatus.Succeeded()

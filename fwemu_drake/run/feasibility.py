@@ -4,12 +4,16 @@ limits (pure; no simulation).
 This module owns :func:`drag_limited_speed_m_s` (the speed limit the vehicle's drag and thrust set),
 :class:`Requirements` (the thrust, torque, rates, joint angles, speed and rotor thrusts at
 each time, from ``fwemu check``'s inverse dynamics, :mod:`fwemu_drake.run.check`, or from a simulated run's
-log; both through :func:`requirements_from_states`), :func:`feasibility_report` (each requirement's peak against its limit,
-with the margin and the first violation's time and place) and :func:`format_report`.
+log; both through :func:`requirements_from_states`), the vehicle's limits (:class:`VehicleLimit`,
+:func:`vehicle_limits`: the one place each limit is stated and checked), :func:`feasibility_report` (each
+requirement's peak against its limit, with the margin and the first violation's time and place), the
+per-step first crossings (:class:`EnvelopeMonitor`), a run's ``envelope`` metrics (:func:`envelope_section`)
+and :func:`format_report`.
 """
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -20,12 +24,14 @@ from ..layouts import (
     GIMBAL_RATE_TWO_AXIS,
     GIMBAL_ROLL,
     POSITION,
+    QUATERNION,
     VELOCITY,
 )
 from ..models.dfl import attitude_for_force
 from ..models.drag import drag_coefficients
 from ..models.params import MulticopterParams
 from ..models.rotors import rotor_thrusts
+from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 
 
@@ -47,6 +53,8 @@ class Requirements:
     """``[φ̇_G, θ̇_G]`` (2, N)."""
     speed_m_s: np.ndarray
     """``|v_WM|`` (N)."""
+    tilt_deg: np.ndarray
+    """The body z axis's angle from W's z (N)."""
     rotor_thrusts_N: np.ndarray | None
     """(rotors, N), where the vehicle file gives its rotors."""
     singular: str = ""
@@ -64,6 +72,8 @@ def requirements_from_states(resolved: ResolvedScenario, times_s: np.ndarray, mu
     thrust = np.asarray(compensator_state, dtype=float)[COMPENSATOR_THRUST]
     torque = np.asarray(torque_Nm, dtype=float)
     rotors = resolved.multicopter.rotors
+    with np.errstate(invalid="ignore"):
+        R_WM = rotation_matrix_from_quaternion(x[QUATERNION])
     given = all(np.isfinite([rotors.arm_length_m, rotors.torque_per_thrust_m]))
     return Requirements(
         times_s=np.asarray(times_s, dtype=float), position_m=x[POSITION], thrust_N=thrust, torque_Nm=torque,
@@ -71,75 +81,190 @@ def requirements_from_states(resolved: ResolvedScenario, times_s: np.ndarray, mu
         gimbal_angles_deg=np.degrees(x[[GIMBAL_ROLL, GIMBAL_PITCH]]),
         gimbal_rates_deg_s=np.degrees(np.asarray(gimbal_rate, dtype=float)[GIMBAL_RATE_TWO_AXIS]),
         speed_m_s=np.linalg.norm(x[VELOCITY], axis=0),
+        tilt_deg=np.degrees(np.arctan2(np.hypot(R_WM[0, 2], R_WM[1, 2]), R_WM[2, 2])),
         rotor_thrusts_N=rotor_thrusts(thrust, torque, rotors) if given else None, singular=singular)
 
 
-def _limit(name: str, unit: str, required: np.ndarray, low: float, high: float, requirements: Requirements,
-           source: str) -> dict:
-    """One limit's entry: the required range (its peak is the end nearer a bound), the bounds, the margin
-    (the smaller distance inside the bounds; negative when violated) and the first violation."""
-    required = np.asarray(required, dtype=float)
-    lowest, highest = (np.min(required, axis=0), np.max(required, axis=0)) if required.ndim > 1 else (required,
-                                                                                                         required)
-    violated = (lowest < low) | (highest > high)
-    below, above = float(np.min(lowest)) - low, high - float(np.max(highest))  # inf where unbounded
-    margin = min(below, above)
-    peak = float(np.max(highest)) if above <= below else float(np.min(lowest))
-    first = int(np.argmax(violated)) if violated.any() else None
-    return {
-        "limit": name, "unit": unit, "source": source,
-        "required_min": float(np.min(lowest)), "required_max": float(np.max(highest)), "required_peak": peak,
-        "lower": None if not np.isfinite(low) else float(low), "upper": None if not np.isfinite(high) else float(high),
-        "margin": margin,
-        "first_violation_s": None if first is None else float(requirements.times_s[first]),
-        "first_violation_position_m": None if first is None else requirements.position_m[:, first].tolist(),
-    }
+@dataclasses.dataclass(frozen=True)
+class VehicleLimit:
+    """One limit of the vehicle (or of the scenario) on a requirement: ``lower ≤ required ≤ upper``."""
+
+    name: str
+    """``thrust_to_weight``, ``rotor_thrust``, ``body_rate``, ``tilt``, ``gimbal_roll``, ``gimbal_pitch``,
+    ``gimbal_rate`` or ``speed``."""
+    unit: str
+    lower: float
+    """(the unit; −inf: unbounded below)"""
+    upper: float
+    """(the unit; inf: unbounded above)"""
+    source: str
+    """The fields of the vehicle file or the scenario that state it."""
+    required: Callable[[Requirements], np.ndarray]
+    """The requirement it bounds: (N,) or (k, N) values at the requirements' times."""
+
+    def crossing(self, requirements: Requirements) -> dict | None:
+        """The first time the requirement leaves ``[lower, upper]``: ``{"time_s", "value", "bound", "margin",
+        "position_m"}`` (``margin`` negative, in the unit), or None if it stays within."""
+        values = np.asarray(self.required(requirements), dtype=float)
+        lowest, highest = (values.min(axis=0), values.max(axis=0)) if values.ndim > 1 else (values, values)
+        below, above = lowest < self.lower, highest > self.upper
+        violated = below | above | ~np.isfinite(lowest) | ~np.isfinite(highest)
+        if not violated.any():
+            return None
+        k = int(np.argmax(violated))
+        value, bound = (float(highest[k]), self.upper) if not below[k] else (float(lowest[k]), self.lower)
+        return {"time_s": float(requirements.times_s[k]), "value": value, "bound": float(bound),
+                "margin": -abs(value - bound) if math.isfinite(value) else None,
+                "position_m": requirements.position_m[:, k].tolist()}
+
+    def entry(self, requirements: Requirements) -> dict:
+        """The limit's report entry: the required range (its peak is the end nearer a bound), the bounds, the
+        margin (the smaller distance inside the bounds; negative when violated) and the first violation."""
+        required = np.asarray(self.required(requirements), dtype=float)
+        lowest, highest = (required.min(axis=0), required.max(axis=0)) if required.ndim > 1 else (required,
+                                                                                                     required)
+        below, above = float(np.min(lowest)) - self.lower, self.upper - float(np.max(highest))  # inf: unbounded
+        crossing = self.crossing(requirements)
+        return {
+            "limit": self.name, "unit": self.unit, "source": self.source,
+            "required_min": float(np.min(lowest)), "required_max": float(np.max(highest)),
+            "required_peak": float(np.max(highest)) if above <= below else float(np.min(lowest)),
+            "lower": None if not np.isfinite(self.lower) else float(self.lower),
+            "upper": None if not np.isfinite(self.upper) else float(self.upper),
+            "margin": min(below, above),
+            "first_violation_s": None if crossing is None else crossing["time_s"],
+            "first_violation_position_m": None if crossing is None else crossing["position_m"],
+        }
+
+    def describe(self, value: float) -> str:
+        """``"speed 67 m/s > 34.4 m/s"``: a value beyond this limit, in words."""
+        unit = f" {self.unit}" if self.unit else ""
+        if value < self.lower:
+            return f"{self.name} {value:.3g}{unit} < {self.lower:.4g}{unit}"
+        return f"{self.name} {value:.3g}{unit} > {self.upper:.4g}{unit}"
+
+
+def vehicle_limits(resolved: ResolvedScenario) -> tuple[list[VehicleLimit], list[str]]:
+    """The limits the vehicle file (and the scenario's thrust floor) state, and the names of those it does not
+    give (unchecked).
+
+    The body-rate limit is the vehicle's ``max_body_rate_deg_s`` where it gives one, else the scenario's
+    ``limits.max_body_rate_deg_s``; the tilt limit is checked only where the vehicle file states one.
+    """
+    params, rotors, gimbal = resolved.multicopter, resolved.multicopter.rotors, resolved.multicopter.gimbal_limits
+    scenario_limits = resolved.scenario.limits
+    weight = params.mass_kg * params.gravity_m_s2
+    given_rate = math.isfinite(params.max_body_rate_deg_s)
+    candidates = [
+        VehicleLimit("thrust_to_weight", "", scenario_limits.min_thrust_to_weight,
+                     (rotors.max_thrust_N * rotors.count / weight) if np.isfinite(rotors.max_thrust_N) else math.inf,
+                     "limits.min_thrust_to_weight; rotors.max_thrust_N × rotors.count",
+                     lambda r: r.thrust_N / weight),
+        VehicleLimit("rotor_thrust", "N", rotors.min_thrust_N, rotors.max_thrust_N,
+                     "rotors.min_thrust_N, rotors.max_thrust_N", lambda r: r.rotor_thrusts_N),
+        VehicleLimit("body_rate", "deg/s", -math.inf,
+                     params.max_body_rate_deg_s if given_rate else scenario_limits.max_body_rate_deg_s,
+                     "max_body_rate_deg_s" if given_rate else "limits.max_body_rate_deg_s",
+                     lambda r: r.body_rate_deg_s),
+        VehicleLimit("tilt", "deg", -math.inf, params.max_tilt_deg, "max_tilt_deg", lambda r: r.tilt_deg),
+        VehicleLimit("gimbal_roll", "deg", *gimbal.roll_range_deg, "gimbal_limits.roll_range_deg",
+                     lambda r: r.gimbal_angles_deg[0]),
+        VehicleLimit("gimbal_pitch", "deg", *gimbal.pitch_range_deg, "gimbal_limits.pitch_range_deg",
+                     lambda r: r.gimbal_angles_deg[1]),
+        VehicleLimit("gimbal_rate", "deg/s", -math.inf, gimbal.max_rate_deg_s, "gimbal_limits.max_rate_deg_s",
+                     lambda r: np.abs(r.gimbal_rates_deg_s)),
+        VehicleLimit("speed", "m/s", -math.inf, params.max_speed_m_s, "max_speed_m_s", lambda r: r.speed_m_s),
+    ]
+    rotors_given = all(np.isfinite([rotors.arm_length_m, rotors.torque_per_thrust_m]))
+    limits, unchecked = [], []
+    for limit in candidates:
+        stated = (np.isfinite(limit.lower) or np.isfinite(limit.upper)) and (limit.name != "rotor_thrust"
+                                                                            or rotors_given)
+        (limits if stated else unchecked).append(limit if stated else limit.name)
+    return limits, unchecked
 
 
 def feasibility_report(resolved: ResolvedScenario, requirements: Requirements) -> dict:
-    """Each requirement of the exact emulation against the vehicle's and the scenario's limits.
+    """Each requirement of the exact emulation against the vehicle's and the scenario's limits
+    (:func:`vehicle_limits`).
 
     Returns:
-        ``{"scenario", "feasible", "limits": [...], "unchecked": [...]}``: one entry per limit with the
-        required range and peak, the bounds, the margin (in the limit's unit; negative when violated), the
-        first violation's time (s) and the multicopter's position then (m, W), or null; ``unchecked``
-        names the limits the vehicle file does not give.
+        ``{"scenario", "vehicle", "feasible", "limits": [...], "unchecked": [...], "torque_max_Nm"}``: one entry
+        per limit with the required range and peak, the bounds, the margin (in the limit's unit; negative when
+        violated), the first violation's time (s) and the multicopter's position then (m, W), or null;
+        ``unchecked`` names the limits the vehicle file does not give.
     """
     req = requirements
-    params, rotors, gimbal = resolved.multicopter, resolved.multicopter.rotors, resolved.multicopter.gimbal_limits
-    weight = params.mass_kg * params.gravity_m_s2
-    limits, unchecked = [], []
-
-    def add(name, unit, required, low, high, source):
-        if np.isfinite(low) or np.isfinite(high):
-            limits.append(_limit(name, unit, required, low, high, req, source))
-        else:
-            unchecked.append(name)
-
-    add("thrust_to_weight", "", req.thrust_N / weight, resolved.scenario.limits.min_thrust_to_weight,
-        (rotors.max_thrust_N * rotors.count / weight) if np.isfinite(rotors.max_thrust_N) else math.inf,
-        "limits.min_thrust_to_weight; rotors.max_thrust_N × rotors.count")
-    if req.rotor_thrusts_N is not None:
-        add("rotor_thrust", "N", req.rotor_thrusts_N, rotors.min_thrust_N, rotors.max_thrust_N,
-            "rotors.min_thrust_N, rotors.max_thrust_N")
-    else:
-        unchecked.append("rotor_thrust")
-    add("body_rate", "deg/s", req.body_rate_deg_s, -math.inf, resolved.scenario.limits.max_body_rate_deg_s,
-        "limits.max_body_rate_deg_s")
-    add("gimbal_roll", "deg", req.gimbal_angles_deg[0], *gimbal.roll_range_deg, "gimbal_limits.roll_range_deg")
-    add("gimbal_pitch", "deg", req.gimbal_angles_deg[1], *gimbal.pitch_range_deg, "gimbal_limits.pitch_range_deg")
-    add("gimbal_rate", "deg/s", np.abs(req.gimbal_rates_deg_s), -math.inf, gimbal.max_rate_deg_s,
-        "gimbal_limits.max_rate_deg_s")
-    add("speed", "m/s", req.speed_m_s, -math.inf, params.max_speed_m_s, "max_speed_m_s")
+    limits, unchecked = vehicle_limits(resolved)
+    entries = [limit.entry(req) for limit in limits]
     if req.singular:
         end = float(req.times_s[-1]) + resolved.scenario.log_period_s
-        limits.append({"limit": "regular_emulation", "unit": "", "source": req.singular, "required_min": None,
-                       "required_max": None, "required_peak": None, "lower": None, "upper": None, "margin": None,
-                       "first_violation_s": end, "first_violation_position_m": req.position_m[:, -1].tolist()})
-    return {"scenario": resolved.scenario.name, "feasible": all(entry["first_violation_s"] is None
-                                                                   for entry in limits),
-            "limits": limits, "unchecked": unchecked,
+        entries.append({"limit": "regular_emulation", "unit": "", "source": req.singular, "required_min": None,
+                        "required_max": None, "required_peak": None, "lower": None, "upper": None, "margin": None,
+                        "first_violation_s": end, "first_violation_position_m": req.position_m[:, -1].tolist()})
+    return {"scenario": resolved.scenario.name, "vehicle": resolved.multicopter.name,
+            "feasible": all(entry["first_violation_s"] is None for entry in entries),
+            "limits": entries, "unchecked": unchecked,
             "torque_max_Nm": float(np.linalg.norm(req.torque_Nm, axis=0).max())}
+
+
+class EnvelopeMonitor:
+    """The first crossing of each vehicle limit (:func:`vehicle_limits`) over a run's integrator steps.
+
+    Every backend feeds it the requirements of each batch of steps it took
+    (:meth:`observe`), in time order; it keeps, per limit, the first step whose
+    requirement lies beyond it, with the value, the bound and the margin.
+    """
+
+    def __init__(self, resolved: ResolvedScenario):
+        self.limits, _ = vehicle_limits(resolved)
+        self.crossings: dict[str, dict] = {}
+        """Limit name → ``{"time_s", "value", "bound", "margin", "position_m", "source"}`` of its first crossing."""
+
+    def observe(self, requirements: Requirements, stopping: list[str] = ()) -> tuple[VehicleLimit, dict] | None:
+        """Records the first crossings among these steps; returns the earliest new one of the limits named in
+        ``stopping``, or None."""
+        earliest = None
+        for limit in self.limits:
+            if limit.name in self.crossings:
+                continue
+            crossing = limit.crossing(requirements)
+            if crossing is not None:
+                self.crossings[limit.name] = {**crossing, "source": limit.source}
+                if limit.name in stopping and (earliest is None or crossing["time_s"] < earliest[1]["time_s"]):
+                    earliest = (limit, crossing)
+        return earliest
+
+
+def envelope_section(resolved: ResolvedScenario, report: dict, step_crossings: dict[str, dict]) -> dict:
+    """A run's ``envelope`` metrics: the vehicle, whether the run stayed within its limits at every step and at
+    every log sample, the log's :func:`feasibility_report` entries, the per-step first crossings, and a one-line
+    verdict (``"within the alta_x's envelope"`` or ``"outside the alta_x's envelope: speed 67 m/s > 34.4 m/s"``)."""
+    limits = {limit.name: limit for limit in vehicle_limits(resolved)[0]}
+    crossed = []
+    for entry in report["limits"]:
+        if entry["first_violation_s"] is None:
+            continue
+        if entry["limit"] == "regular_emulation":
+            crossed.append((entry["first_violation_s"], "no regular emulation"))
+            continue
+        peak = entry["required_peak"]
+        crossed.append((entry["first_violation_s"], limits[entry["limit"]].describe(peak)))
+    for name, crossing in step_crossings.items():
+        if report_entry_clear(report, name):
+            crossed.append((crossing["time_s"], limits[name].describe(crossing["value"])))
+    crossed.sort()
+    vehicle = resolved.multicopter.name
+    verdict = (f"within the {vehicle}'s envelope" if not crossed else
+               f"outside the {vehicle}'s envelope: {', '.join(words for _, words in crossed)}")
+    return {"vehicle": vehicle, "within": not crossed, "verdict": verdict, "limits": report["limits"],
+            "unchecked": report["unchecked"], "step_crossings": step_crossings}
+
+
+def report_entry_clear(report: dict, name: str) -> bool:
+    """Whether the report's entry for limit ``name`` records no violation (a crossing seen only between log
+    samples)."""
+    return all(entry["first_violation_s"] is None for entry in report["limits"] if entry["limit"] == name)
 
 
 def level_flight_thrust_N(params: MulticopterParams, speed_m_s: float) -> float:

@@ -28,17 +28,19 @@ from ..layouts import (
 from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
-from .backend import ProgressReporter, step_status
+from .backend import INTERRUPT_REASON, ProgressReporter, envelope_stop, interrupt_requested, step_status
 from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
-from .results import RunLog, RunResult, crossed_limit, finish_run, preview_stop, run_cost
+from .feasibility import EnvelopeMonitor, requirements_from_states
+from .results import RunLog, RunResult, StopKind, crossed_limit, finish_run, preview_stop, run_cost
 
 
-def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
-                   stop: dict) -> Callable[[Context], EventStatus]:
-    """Returns the per-step monitor of python mode: the run limits (:func:`crossed_limit`) and progress.
+def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop: dict,
+                   envelope: EnvelopeMonitor) -> Callable[[Context], EventStatus]:
+    """Returns the per-step monitor of python mode: an interrupt, the run limits (:func:`crossed_limit`), the
+    vehicle's limits (recorded in ``envelope``; a stop with ``limits.stop_at_vehicle_limits``) and progress.
 
-    On a crossed limit it records ``stop["reason"]`` (with the time) and
-    ``stop["time"]`` and fails the step, which ends ``AdvanceTo``.
+    On a stop it records ``stop["reason"]`` (with the time), ``stop["time"]``
+    and ``stop["kind"]`` and fails the step, which ends ``AdvanceTo``.
     """
     resolved, diagram = emulation.resolved, emulation.diagram
     limits, lever_A = resolved.scenario.limits, resolved.aircraft_camera_lever_arm_m
@@ -48,9 +50,14 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
     target = emulation.lever_arm_target
     kappa_port = target.get_lever_arm_error_output_port() if target is not None else None
     preview = resolved.lever_arm_preview
+    controller = emulation.controller
+    torque_port, gimbal_rate_port = controller.get_torque_output_port(), controller.get_gimbal_rate_output_port()
+    stopping = limits.stop_at_vehicle_limits
 
     def monitor(context):
         t = context.get_time()
+        if interrupt_requested():
+            return step_status(diagram, stop, t, INTERRUPT_REASON, progress, StopKind.INTERRUPTED)
         x_A = aircraft.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
         multicopter_context = multicopter.GetMyContextFromRoot(context)
         x_M = multicopter_context.get_continuous_state_vector().CopyToVector()
@@ -69,6 +76,14 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter,
                                airspeed, body_rate, kappa)
         if failed is None and preview is not None:
             failed = preview_stop(t, float(preview.times[-1]), preview.end_reason)
+        if failed is None:
+            controller_context = controller.GetMyContextFromRoot(context)
+            requirements = requirements_from_states(
+                resolved, np.array([t]), x_M[:, None], chi[:, None], torque_port.Eval(controller_context)[:, None],
+                gimbal_rate_port.Eval(controller_context)[:, None])
+            crossed = envelope_stop(envelope, requirements, stopping)
+            if crossed is not None:
+                return step_status(diagram, stop, t, crossed[0], progress, StopKind.ENVELOPE)
         return step_status(diagram, stop, t, failed, progress)
 
     return monitor
@@ -96,9 +111,10 @@ class PythonBackend:
         start_random_sources(emulation, context)
         start_rotors_on_command(emulation, context)
         stop: dict = {}
+        envelope = EnvelopeMonitor(resolved)
         simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,
                                                                          resolved.scenario.duration_s, progress),
-                                             stop))
+                                             stop, envelope))
         try:
             simulator.Initialize()
             simulator.AdvanceTo(resolved.scenario.duration_s)
@@ -108,4 +124,5 @@ class PythonBackend:
         log = collect_log(emulation, context)
         cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
                         simulation_mode=self.name)
-        return finish_run(resolved, log, cost, stop.get("reason"), stop.get("time", context.get_time()), emulation)
+        return finish_run(resolved, log, cost, stop.get("reason"), stop.get("time", context.get_time()), emulation,
+                          stop_kind=stop.get("kind", StopKind.LIMIT), step_crossings=envelope.crossings)

@@ -7,6 +7,7 @@ returns these types.
 """
 
 import dataclasses
+import enum
 import math
 
 import numpy as np
@@ -31,7 +32,7 @@ from ..layouts import (
 from ..numerics.rotation import rotation_angle_between_deg, rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from ..scenario.schema import RunLimits, Scenario
-from .feasibility import feasibility_report, requirements_from_states
+from .feasibility import envelope_section, feasibility_report, requirements_from_states
 
 LOGGED_SIGNALS = ("aircraft_state", "aircraft_control", "air_data", "reference", "multicopter_state",
                   "camera_pose", "compensator_state", "thrust_second_derivative", "torque", "gimbal_rate",
@@ -43,18 +44,32 @@ TIMING_FIELDS = ("wall_time_s", "realtime_factor", "reference_build_time_s", "ca
 metrics apart from these."""
 
 
+class StopKind(enum.Enum):
+    """Why a run ended before its duration; the CLI's exit status follows it."""
+
+    LIMIT = "stopped"
+    """A singularity, a divergence or one of the scenario's ``limits`` (exit 3)."""
+    ENVELOPE = "outside_envelope"
+    """With ``limits.stop_at_vehicle_limits`` (``--strict``), the first crossing of a vehicle limit (exit 4)."""
+    INTERRUPTED = "interrupted"
+    """The user interrupted it (SIGINT, Ctrl-C; exit 130)."""
+
+
 class SimulationStopped(RuntimeError):
-    """The run reached a singularity or diverged; the message says which and when.
+    """The run ended early; the message says why and when, ``kind`` which kind of end it was.
 
     Attributes:
         time_s: the simulated time of the stop (s).
         result: what was logged up to the stop (None if nothing was).
+        kind: :class:`StopKind`.
     """
 
-    def __init__(self, message: str, time_s: float, result: "RunResult | None" = None):
+    def __init__(self, message: str, time_s: float, result: "RunResult | None" = None,
+                 kind: StopKind = StopKind.LIMIT):
         super().__init__(message)
         self.time_s = time_s
         self.result = result
+        self.kind = kind
 
 
 @dataclasses.dataclass
@@ -97,6 +112,8 @@ class RunResult:
     ``FastEmulation``), for inspection."""
     stop_time_s: float | None = None
     """The simulated time of the stop (s), or None for a complete run."""
+    stop_kind: StopKind | None = None
+    """Which kind of stop it was, or None for a complete run."""
 
     @property
     def stop(self) -> tuple[str, float] | None:
@@ -198,20 +215,27 @@ def _finite_float(value: float) -> float | None:
     return value if np.isfinite(value) else None
 
 
-def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict:
+def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict,
+                    step_crossings: dict[str, dict] | None = None) -> dict:
     """Returns the run's metrics as a flat dict (units in the key names; see ``docs/architecture.md``).
 
     Camera position and attitude errors (max and RMS, whole run and after
     ``transient_s``); authority (thrust and thrust-to-weight against the
     published maximum, torque, gimbal rates, tilt, body rate); singularity
-    margins; the aircraft's speed range; ``feasibility``, ``fwemu check``'s
-    report of what the run met (:func:`~fwemu_drake.run.feasibility.feasibility_report`,
-    the one nested entry); and the ``cost`` entries. Samples
+    margins; the aircraft's speed range; the lever arm's compensation and
+    whether it is causal; ``envelope``, the verdict against the vehicle:
+    ``fwemu check``'s report of what the run met at its log samples
+    (:func:`~fwemu_drake.run.feasibility.feasibility_report`) with the first
+    crossing of each vehicle limit at the integrator's steps
+    (``step_crossings``, :class:`~fwemu_drake.run.feasibility.EnvelopeMonitor`;
+    :func:`~fwemu_drake.run.feasibility.envelope_section`); and the ``cost`` entries. Samples
     with non-finite values are left out of the ranges (a run stopped on a
     non-finite state keeps its finite samples).
     """
     scenario, mc = resolved.scenario, resolved.multicopter
-    metrics = {"scenario": scenario.name, "duration_s": scenario.duration_s}
+    metrics = {"scenario": scenario.name, "duration_s": scenario.duration_s,
+               "lever_arm_compensation": resolved.lever_arm_compensation,
+               "lever_arm_compensation_causal": resolved.lever_arm_compensation != "preview"}
     if len(log.t) == 0:
         return {**metrics, **cost}
     weight = mc.mass_kg * mc.gravity_m_s2
@@ -287,10 +311,9 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict) -> dict
         metrics.update(saturation_metrics(log.t, log["rotor_saturation"][0], position_error, scenario.log_period_s))
     # fwemu check's figures, from what the run met (docs/feasibility.md).
     met = requirements_from_states(resolved, log.t[finite], x_M, values("compensator_state"), values("torque"),
-                              values("gimbal_rate"))
-    metrics["feasibility"] = feasibility_report(resolved, met)
+                                   values("gimbal_rate"))
+    metrics["envelope"] = envelope_section(resolved, feasibility_report(resolved, met), step_crossings or {})
     if "lever_arm_error" in log.signals:
-        metrics["lever_arm_compensation"] = resolved.lever_arm_compensation
         metrics.update(lever_arm_metrics(log, finite, position_error))
     if resolved.gimbal == "three_axis":
         camera_roll = np.degrees(x_M[GIMBAL_CAMERA_ROLL])
@@ -388,7 +411,8 @@ def run_cost(wall_time_s: float, simulated_time_s: float, integrator_steps: int,
 
 
 def finish_run(resolved: ResolvedScenario, log: RunLog, cost: dict, stop_reason: str | None, stop_time_s: float,
-               emulation: object = None) -> RunResult:
+               emulation: object = None, *, stop_kind: StopKind = StopKind.LIMIT,
+               step_crossings: dict[str, dict] | None = None) -> RunResult:
     """Computes a run's metrics; returns its result, or raises SimulationStopped holding it if it stopped.
 
     Args:
@@ -398,11 +422,24 @@ def finish_run(resolved: ResolvedScenario, log: RunLog, cost: dict, stop_reason:
         stop_reason: why and when the run stopped (None: it completed).
         stop_time_s: the simulated time of the stop (s).
         emulation: the backend's built Diagram and handles.
+        stop_kind: the kind of the stop (ignored for a complete run).
+        step_crossings: the first crossing of each vehicle limit at the integrator's steps
+            (:class:`~fwemu_drake.run.feasibility.EnvelopeMonitor`).
     """
-    metrics = compute_metrics(resolved, log, cost)
-    metrics["status"] = "completed" if stop_reason is None else f"stopped: {stop_reason}"
+    metrics = compute_metrics(resolved, log, cost, step_crossings)
+    if stop_reason is None:
+        metrics["status"] = "completed"
+    elif stop_kind is StopKind.INTERRUPTED:
+        metrics["status"], metrics["stop_reason"] = "interrupted", stop_reason
+    else:
+        metrics["status"] = f"stopped: {stop_reason}"
+    metrics["stop_kind"] = None if stop_reason is None else stop_kind.value
+    if "envelope" in metrics:
+        metrics["summary"] = (f"{'completed' if stop_reason is None else metrics['status'].split(':')[0]}, "
+                              f"{metrics['envelope']['verdict']}")
     result = RunResult(resolved, log, metrics, stop_reason, emulation,
-                       None if stop_reason is None else float(stop_time_s))
+                       None if stop_reason is None else float(stop_time_s),
+                       None if stop_reason is None else stop_kind)
     if stop_reason is not None:
-        raise SimulationStopped(stop_reason, stop_time_s, result)
+        raise SimulationStopped(stop_reason, stop_time_s, result, stop_kind)
     return result

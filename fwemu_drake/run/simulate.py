@@ -6,13 +6,16 @@ entry points every caller uses: :func:`simulate` returns a
 the output folder (:mod:`fwemu_drake.run.outputs`).
 """
 
+import contextlib
+import datetime
 from pathlib import Path
 
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
-from .backend import Backend
+from .backend import Backend, interruptible
 from .fast.mode import FastBackend
-from .outputs import write_outputs
+from .outputs import RunFolder, write_outputs
+from .provenance import RunSource
 from .python_mode import PythonBackend
 from ..models.params import ParameterError
 from .results import RunResult, SimulationStopped
@@ -48,18 +51,34 @@ def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -
     return backend.simulate(resolved, progress=progress)
 
 
-def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True,
-                 figures: bool = True) -> RunResult:
+def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True, figures: bool = True,
+                 source: RunSource | None = None, folder: RunFolder | None = None) -> RunResult:
     """Simulates a scenario and writes its outputs to ``out_dir`` (see :func:`~fwemu_drake.run.outputs.write_outputs`).
 
+    The folder is held (:class:`~fwemu_drake.run.outputs.RunFolder`: created, locked and checked) for the
+    whole run, and within it SIGINT stops the simulation at its next step as a stop of kind
+    :attr:`~fwemu_drake.run.results.StopKind.INTERRUPTED`, which keeps what was logged.
+
+    Args:
+        resolved: the resolved scenario.
+        out_dir: the output folder.
+        progress: progress lines on stderr.
+        figures: write the figures.
+        source: what the user asked for (the scenario file and its overrides), for ``run.json``.
+        folder: ``out_dir`` already held by the caller (it stays held on return).
+
     Raises:
+        ParameterError: the folder is refused (another command holds it, it holds files fwemu did not write,
+            or it cannot be created or written).
         SimulationStopped: after writing what was logged up to the stop.
     """
-    try:
-        result = simulate(resolved, progress=progress)
-    except SimulationStopped as stopped:
-        if stopped.result is not None:
-            write_outputs(stopped.result, out_dir, figures=figures)
-        raise
-    write_outputs(result, out_dir, figures=figures)
+    started = datetime.datetime.now(datetime.timezone.utc)
+    with (contextlib.nullcontext(folder) if folder is not None else RunFolder(out_dir)) as held, interruptible():
+        try:
+            result = simulate(resolved, progress=progress)
+        except SimulationStopped as stopped:
+            if stopped.result is not None:
+                write_outputs(stopped.result, held, figures=figures, source=source, started=started)
+            raise
+        write_outputs(result, held, figures=figures, source=source, started=started)
     return result

@@ -28,6 +28,7 @@ from .schema import (
     MAX_DEFLECTION_RAD,
     PILOT_FIELDS,
     SENSING_MODES,
+    VEHICLE_LIMITS,
     RunLimits,
     Scenario,
 )
@@ -74,6 +75,8 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
         source, text, base = str(filename), read_text(filename, "scenario"), Path(filename).resolve().parent
     else:
         source, text, base = "<scenario text>", data or "", Path.cwd()
+    if filename is not None and all(not line.strip() or line.lstrip().startswith("#") for line in text.splitlines()):
+        raise ParameterError(f"scenario {source} is empty: a scenario needs at least 'duration_s'")
     raw = _layer(text, source, f"scenario {source}")
     scenario = load_typed(Scenario, data=text if raw else "{}", defaults=Scenario(), source=source)
     _absolute_params_files(scenario, raw, base)
@@ -302,8 +305,14 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     if not scenario.simulation_mode.isidentifier():
         raise ParameterError(f"'simulation_mode' must name a backend (e.g. 'python' or 'fast'), got "
                              f"{scenario.simulation_mode!r}")
+    for i, name in enumerate(scenario.limits.stop_at_vehicle_limits):
+        if name not in VEHICLE_LIMITS:
+            raise ParameterError(f"'limits.stop_at_vehicle_limits[{i}]' must be one of {list(VEHICLE_LIMITS)}, got "
+                                 f"{name!r}")
     for field in dataclasses.fields(RunLimits):
         value = getattr(scenario.limits, field.name)
+        if field.name == "stop_at_vehicle_limits":
+            continue
         if not (np.isfinite(value) and value > 0):
             raise ParameterError(f"'limits.{field.name}' must be positive, got {value}")
     return scenario

@@ -22,6 +22,9 @@ from ..models.sensing import EstimatorRates
 PILOT_FIELDS = ("thrust_N", "aileron_rad", "elevator_rad", "rudder_rad")
 """The inputs a pilot entry may name, in the order of ``u_A``."""
 LEVER_ARM_COMPENSATIONS = ("preview", "feedforward", "current_attitude")
+VEHICLE_LIMITS = ("thrust_to_weight", "rotor_thrust", "body_rate", "tilt", "gimbal_roll", "gimbal_pitch",
+                  "gimbal_rate", "speed")
+"""The limits of a vehicle file a run is checked against at every step (``docs/feasibility.md``)."""
 ACTUATIONS = ("ideal", "rotors")
 """How the multicopter's thrust and torque are produced (``multicopter.actuation``)."""
 """How the controller compensates a gimbal lever arm (``multicopter.lever_arm_compensation``)."""
@@ -230,6 +233,11 @@ class RunLimits:
     max_lever_arm_kappa: float = 1.0
     """With the lever arm feedforward, stop when ``κ = |(R_ref t_G)¨|/|f|`` reaches this: at 1 the error bound
     fails (``docs/model.md``)."""
+    stop_at_vehicle_limits: list[str] = dataclasses.field(default_factory=list)
+    """The vehicle limits (:data:`VEHICLE_LIMITS`) whose first crossing at an integrator step stops the run, by
+    name (``fwemu run --strict``: all of them). The others, and all of them when empty, are only recorded: such
+    a run completes as the idealised model, and its ``envelope`` metrics say where it left the vehicle's
+    reach."""
 
 
 @dataclasses.dataclass

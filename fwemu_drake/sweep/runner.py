@@ -31,6 +31,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from ..models.params import ParameterError
+from ..run.outputs import LOCK_FILE, FolderLock, create_folder
 from ..run.results import SimulationStopped
 from ..run.simulate import simulate
 from ..scenario import load_scenario
@@ -123,7 +124,7 @@ def prepare_folder(out_dir: Path, spec: SweepSpec) -> dict[int, dict]:
         raise ParameterError(f"--out {out_dir}: {existing} is not writable")
     manifest_path = out_dir / MANIFEST
     if out_dir.is_dir():
-        ours = {MANIFEST, RECORDS, TABLE, FIGURES}
+        ours = {MANIFEST, RECORDS, TABLE, FIGURES, LOCK_FILE}
         foreign = sorted(p.name for p in out_dir.iterdir() if p.name not in ours and _TEMPORARY not in p.name)
         if foreign:
             raise ParameterError(f"--out {out_dir}: holds files that fwemu sweep did not write ({', '.join(foreign[:5])}); "
@@ -141,9 +142,8 @@ def prepare_folder(out_dir: Path, spec: SweepSpec) -> dict[int, dict]:
     (out_dir / RECORDS).mkdir(parents=True, exist_ok=True)
     for leftover in [*out_dir.glob(f"*{_TEMPORARY}*"), *(out_dir / RECORDS).glob(f"*{_TEMPORARY}*")]:
         leftover.unlink()
-    if not manifest_path.is_file():
-        _write_atomically(manifest_path, json.dumps({"name": spec.name, "runs": spec.runs,
-                                                     "fingerprint": spec.fingerprint}, indent=1))
+    _write_atomically(manifest_path, json.dumps({"name": spec.name, "runs": spec.runs,
+                                                 "fingerprint": spec.fingerprint}, indent=1))
     records = {}
     for path in sorted((out_dir / RECORDS).glob("run_*.json")):
         try:
@@ -331,20 +331,22 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, scheduler: st
     cases = sweep_cases(spec)
     if executor is None:  # the scheduler is reached before the folder is made
         executor = dask_executor(scheduler) if scheduler else local_executor(workers)
-    records = prepare_folder(out_dir, spec)
-    pending = [case for case in cases if case.run not in records]
-    bar = SweepProgress(spec.runs, len(records), progress)
-    ran = 0
-    try:
-        if pending:
-            for record in executor(pending):
-                write_record(Path(out_dir), record)
-                records[record["run"]] = record
-                ran += 1
-                bar.update(record)
-    finally:
-        table = Path(out_dir) / TABLE
-        _write_atomically(table, table_text(spec, records))
-    if figures and records:
-        write_sweep_figures(spec, records, Path(out_dir) / FIGURES)
+    create_folder(out_dir, "--out")
+    with FolderLock(out_dir, "--out"):
+        records = prepare_folder(out_dir, spec)
+        pending = [case for case in cases if case.run not in records]
+        bar = SweepProgress(spec.runs, len(records), progress)
+        ran = 0
+        try:
+            if pending:
+                for record in executor(pending):
+                    write_record(Path(out_dir), record)
+                    records[record["run"]] = record
+                    ran += 1
+                    bar.update(record)
+        finally:
+            table = Path(out_dir) / TABLE
+            _write_atomically(table, table_text(spec, records))
+        if figures and records:
+            write_sweep_figures(spec, records, Path(out_dir) / FIGURES)
     return SweepOutcome(records, ran, table)

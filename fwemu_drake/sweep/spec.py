@@ -66,8 +66,9 @@ class SweepSpec:
     metrics: tuple[str, ...]
     """The metrics recorded: :data:`DEFAULT_METRICS` and the file's ``metrics``."""
     fingerprint: str
-    """SHA-256 of what decides the results (the sweep's settings and the base scenario's text): a folder
-    holding a sweep of another fingerprint is never resumed into."""
+    """SHA-256 of what decides each run's results (the sweep's settings but its number of runs, and the base
+    scenario's text): a folder holding a sweep of another fingerprint is never resumed into; one of the same
+    fingerprint is resumed with any number of runs."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,7 +174,9 @@ def load_sweep(filename: str | Path) -> SweepSpec:
     name = raw.get("name", Path(filename).stem)
     _require(isinstance(name, str) and bool(re.match(r"^[A-Za-z0-9_.-]+$", name)) and name not in (".", ".."),
              f"sweep {source}: 'name' must be a plain name (it names the default output folder), got {name!r}")
-    settings = {key: raw.get(key) for key in sorted(_SPEC_KEYS - {"description", "scenario"})}
+    # Not the number of runs: each run's draw depends on the seed and its own index only, so a sweep resumed
+    # with more runs adds runs to the same sweep.
+    settings = {key: raw.get(key) for key in sorted(_SPEC_KEYS - {"description", "scenario", "runs"})}
     settings["scenario"] = raw["scenario"]
     scenario_text = read_text(scenario_file, f"scenario of sweep {source}")
     return SweepSpec(name, str(raw.get("description", "")), scenario_file, runs, seed, tuple(overrides), mode,

@@ -34,7 +34,7 @@ except ImportError:  # the video falls back to an animated GIF
     imageio_ffmpeg = None
 
 from ..models.params import ParameterError
-from ..run.outputs import CAMERA_OUTPUT_FILES, PART_FOLDER, check_output_dir, publish_part_folder
+from ..run.outputs import CAMERA_OUTPUT_FILES, RunFolder
 from .camera_render import CameraRenderer, check_offscreen_rendering
 from .camera_scene import CameraIntrinsics, camera_pose_matrices, scene_for_flight
 from .camera_streams import DIFFERENCE_GAIN, FRAME_COLUMNS, CameraStreams, comparison_panel, render_camera_streams
@@ -146,55 +146,52 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
         raise ParameterError(f"argument --every: must be a positive number of samples, got {every!r}")
     results_dir = Path(results_dir)
     intrinsics = intrinsics or CameraIntrinsics()
-    poses: LoggedPoses = load_logged_poses(results_dir)
-    check_output_dir(results_dir, "the run folder")
-    metrics_path = results_dir / "metrics.json"
-    try:
-        metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
-    except json.JSONDecodeError as error:
-        raise ParameterError(f"{metrics_path}: not JSON ({error})") from None
-    if check_rendering:
-        check_offscreen_rendering()
-    part = results_dir / PART_FOLDER
-    if part.exists():
-        shutil.rmtree(part)
-    part.mkdir()
-    scene = scene_for_flight(poses.poses["aircraft_camera"],
-                             [poses.poses["gimbal_camera"][:, :3], poses.poses["multicopter"][:, :3]], intrinsics,
-                             seed=seed)
-    textures = part / "textures"
-    textures.mkdir()
-    renderer = CameraRenderer(scene, intrinsics, textures)
-    shutil.rmtree(textures)
-    sample_period = float(np.median(np.diff(poses.t)))
-    writer = _VideoWriter(part, 1.0 / (every * sample_period),
-                          (3 * intrinsics.width_px, intrinsics.height_px)) if video else None
+    with RunFolder(results_dir, argument="the run folder", create=False) as folder:
+        poses: LoggedPoses = load_logged_poses(results_dir)
+        metrics_path = results_dir / "metrics.json"
+        try:
+            metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+        except json.JSONDecodeError as error:
+            raise ParameterError(f"{metrics_path}: not JSON ({error})") from None
+        if check_rendering:
+            check_offscreen_rendering()
+        part = folder.part_folder()
+        scene = scene_for_flight(poses.poses["aircraft_camera"],
+                                 [poses.poses["gimbal_camera"][:, :3], poses.poses["multicopter"][:, :3]],
+                                 intrinsics, seed=seed)
+        textures = part / "textures"
+        textures.mkdir()
+        renderer = CameraRenderer(scene, intrinsics, textures)
+        shutil.rmtree(textures)
+        sample_period = float(np.median(np.diff(poses.t)))
+        writer = _VideoWriter(part, 1.0 / (every * sample_period),
+                              (3 * intrinsics.width_px, intrinsics.height_px)) if video else None
 
-    def on_frame(i: int, n: int, rgb_aircraft: np.ndarray, rgb_gimbal: np.ndarray) -> None:
+        def on_frame(i: int, n: int, rgb_aircraft: np.ndarray, rgb_gimbal: np.ndarray) -> None:
+            if writer is not None:
+                writer.add(comparison_panel(rgb_aircraft, rgb_gimbal))
+            if progress is not None:
+                progress(i, n)
+
+        streams = render_camera_streams(poses, scene, renderer, every=every, on_frame=on_frame)
         if writer is not None:
-            writer.add(comparison_panel(rgb_aircraft, rgb_gimbal))
-        if progress is not None:
-            progress(i, n)
-
-    streams = render_camera_streams(poses, scene, renderer, every=every, on_frame=on_frame)
-    if writer is not None:
-        writer.close()
-    worst_row = every * int(np.argmin(streams.frames["psnr_db"]))  # frame i is logged sample every · i
-    worst_images = tuple(renderer.render(*_pose(poses, name, worst_row))[0]
-                         for name in ("aircraft_camera", "gimbal_camera"))
-    names = ["camera_frames.csv", "camera_agreement.png", "metrics.json"]
-    table = np.column_stack([streams.frames[c] for c in FRAME_COLUMNS])
-    np.savetxt(part / "camera_frames.csv", table, delimiter=",", header=",".join(FRAME_COLUMNS), comments="",
-               fmt="%.10g")
-    figure = camera_agreement_figure(streams, worst_images)
-    figure.savefig(part / "camera_agreement.png", dpi=110)
-    plt.close(figure)
-    kept = {k: v for k, v in metrics.items() if not k.startswith(CAMERA_METRIC_PREFIXES)}
-    kept.update({k: _json_ready(v) for k, v in streams.summary.items()})
-    (part / "metrics.json").write_text(json.dumps(kept, indent=2) + "\n")
-    if writer is not None:
-        names.append(writer.path.name)
-    return streams, publish_part_folder(results_dir, names, CAMERA_OUTPUT_FILES)
+            writer.close()
+        worst_row = every * int(np.argmin(streams.frames["psnr_db"]))  # frame i is logged sample every · i
+        worst_images = tuple(renderer.render(*_pose(poses, name, worst_row))[0]
+                             for name in ("aircraft_camera", "gimbal_camera"))
+        names = ["camera_frames.csv", "camera_agreement.png", "metrics.json"]
+        table = np.column_stack([streams.frames[c] for c in FRAME_COLUMNS])
+        np.savetxt(part / "camera_frames.csv", table, delimiter=",", header=",".join(FRAME_COLUMNS), comments="",
+                   fmt="%.10g")
+        figure = camera_agreement_figure(streams, worst_images)
+        figure.savefig(part / "camera_agreement.png", dpi=110)
+        plt.close(figure)
+        kept = {k: v for k, v in metrics.items() if not k.startswith(CAMERA_METRIC_PREFIXES)}
+        kept.update({k: _json_ready(v) for k, v in streams.summary.items()})
+        (part / "metrics.json").write_text(json.dumps(kept, indent=2) + "\n")
+        if writer is not None:
+            names.append(writer.path.name)
+        return streams, folder.publish(names, CAMERA_OUTPUT_FILES)
 
 
 def _pose(poses: LoggedPoses, name: str, row: int) -> tuple[np.ndarray, np.ndarray]:

@@ -30,6 +30,7 @@ the interpolated position at any slider time.
 
 import html
 import math
+import os
 import re
 from pathlib import Path
 
@@ -38,7 +39,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from ..models.params import ParameterError
-from ..run.outputs import REPLAY_FILE, check_output_dir
+from ..run.outputs import REPLAY_FILE, RunFolder
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
 from .camera_scene import CameraIntrinsics
 from .run_folder import LoggedPoses, load_logged_poses
@@ -155,16 +156,19 @@ def write_replay(results_dir: Path, out: Path | None = None) -> Path:
             not write), or ``out`` is a folder or in a missing one.
     """
     results_dir = Path(results_dir)
-    poses = load_logged_poses(results_dir)
     if out is None:
-        check_output_dir(results_dir, "the run folder")
-        out = results_dir / REPLAY_FILE
+        with RunFolder(results_dir, argument="the run folder", create=False) as folder:
+            page = replay_html(load_logged_poses(results_dir), title=f"fwemu replay: {results_dir.resolve().name}")
+            (folder.part_folder() / REPLAY_FILE).write_text(page)
+            return folder.publish([REPLAY_FILE], (REPLAY_FILE,))[0]
     out = Path(out)
     if out.is_dir():
         raise ParameterError(f"argument --out: {out} is a folder")
     if not out.resolve().parent.is_dir():
         raise ParameterError(f"argument --out: the folder of {out} does not exist")
-    page = replay_html(poses, title=f"fwemu replay: {results_dir.resolve().name}")
+    if not os.access(out.resolve().parent, os.W_OK):
+        raise ParameterError(f"argument --out: the folder of {out} is not writable")
+    page = replay_html(load_logged_poses(results_dir), title=f"fwemu replay: {results_dir.resolve().name}")
     partial = out.with_name(f".{out.name}.part")
     partial.write_text(page)
     partial.replace(out)

@@ -65,7 +65,7 @@ class FastEmulation:
     """Logs ``[multicopter output, controller output]`` every ``log_period_s`` (the reference's values
     at the log times come from ``polynomials.values``)."""
     step_logger: VectorLogSink
-    """Logs the multicopter's output at initialisation and after every integrator step (what fast mode's
+    """Logs what :attr:`logger` logs at initialisation and after every integrator step (what fast mode's
     limit checks read; the backend clears it as it goes)."""
     log_rows: dict
     """Rows of each of them in the log: name → slice."""
@@ -184,12 +184,12 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
     builder.Connect(mux(law_inputs), controller.get_input_port())
     builder.Connect(mux(plant_inputs) if len(plant_inputs) > 1 else plant_inputs[0], multicopter.get_input_port())
     # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
-    logger = LogVectorOutput(mux([port for _, port in logged]), builder, publish_period=resolved.scenario.log_period_s)
+    everything = mux([port for _, port in logged])
+    logger = LogVectorOutput(everything, builder, publish_period=resolved.scenario.log_period_s)
     offsets = np.cumsum([0] + [port.size() for _, port in logged])
     log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
-    step_logger = builder.AddNamedSystem("step_logger", VectorLogSink(multicopter.get_output_port().size(),
-                                                                      {TriggerType.kPerStep}))
-    builder.Connect(multicopter.get_output_port(), step_logger.get_input_port())
+    step_logger = builder.AddNamedSystem("step_logger", VectorLogSink(everything.size(), {TriggerType.kPerStep}))
+    builder.Connect(everything, step_logger.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"emulation_{resolved.scenario.name}_fast")
     whole = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))

@@ -43,8 +43,9 @@ from ...models.dfl import dfl_outputs
 from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ..backend import ProgressReporter
-from ..results import RunLog, RunResult, finish_run, crossed_limit, run_cost
+from ..backend import INTERRUPT_REASON, ProgressReporter, envelope_stop, interrupt_requested
+from ..feasibility import EnvelopeMonitor, requirements_from_states
+from ..results import RunLog, RunResult, StopKind, crossed_limit, finish_run, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 
@@ -77,6 +78,9 @@ class FastLimitChecks:
 
     def __init__(self, emulation: FastEmulation):
         resolved, polynomials = emulation.resolved, emulation.polynomials
+        self.emulation = emulation
+        self.envelope = EnvelopeMonitor(resolved)
+        """The first crossing of each vehicle limit, over every step checked."""
         self.resolved, self.polynomials = resolved, polynomials
         self.limits, params = resolved.scenario.limits, resolved.multicopter
         self.weight_N = params.mass_kg * params.gravity_m_s2
@@ -93,16 +97,31 @@ class FastLimitChecks:
         near[-1] |= bool(polynomials.flight_stop)
         self.check_airspeed = near
 
-    def first_crossing(self, t: np.ndarray, outputs: np.ndarray) -> tuple[str, float] | None:
-        """The first of the steps that crossed a limit: ``(reason, t)``, or None.
+    def first_crossing(self, t: np.ndarray, data: np.ndarray) -> tuple[str, float, StopKind] | None:
+        """The first of the steps that stops the run: ``(reason, t, kind)``, or None. The vehicle's limits
+        are recorded in :attr:`envelope` on the way (a stop of kind ``ENVELOPE`` with
+        ``limits.stop_at_vehicle_limits``).
 
         Args:
             t: the steps' end times (s), increasing.
-            outputs: the extended multicopter's output after each of them, in columns
-                (:data:`~fwemu_drake.layouts.FAST_MULTICOPTER_OUTPUT_SIZE`, len(t)).
+            data: what the logger logs, after each of them, in columns (:attr:`FastEmulation.log_rows`).
         """
         if len(t) == 0:
             return None
+        stop = self._first_run_limit(t, data[self.emulation.log_rows["multicopter"]])
+        kept = t <= stop[1] if stop else slice(None)
+        if len(t[kept]):
+            logs = {name: data[rows][:, kept] for name, rows in self.emulation.log_rows.items()}
+            x, chi, control, _ = law_commands(self.emulation, logs)
+            requirements = requirements_from_states(self.resolved, t[kept], x, chi, control[INPUT_TORQUE],
+                                                    control[INPUT_GIMBAL_RATE])
+            crossed = envelope_stop(self.envelope, requirements, self.limits.stop_at_vehicle_limits)
+            if crossed is not None and (stop is None or crossed[1] <= stop[1]):
+                return f"{crossed[0]} at t = {crossed[1]:.4f} s", crossed[1], StopKind.ENVELOPE
+        return stop
+
+    def _first_run_limit(self, t: np.ndarray, outputs: np.ndarray) -> tuple[str, float, StopKind] | None:
+        """The first of the steps that crossed a run limit (:func:`crossed_limit`): ``(reason, t, kind)``."""
         limits, polynomials = self.limits, self.polynomials
         x = outputs[FAST_MULTICOPTER_EXTENDED]
         with np.errstate(all="ignore"):  # a diverged step is what this finds
@@ -127,8 +146,24 @@ class FastLimitChecks:
                                    float(x[GIMBAL_ROLL, k]), float(error[k]),
                                    float(airspeed[k]) if checked[k] else None, float(body_rate[k]))
             if reason:
-                return f"{reason} at t = {t[k]:.4f} s", float(t[k])
+                return f"{reason} at t = {t[k]:.4f} s", float(t[k]), StopKind.LIMIT
         return None
+
+
+def law_commands(emulation: FastEmulation, logs: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """``(x_M, χ, [v̈_T, τ, gimbal rates], Δ_n)`` in columns from fast mode's logged rows (``logs``: name →
+    rows of :attr:`FastEmulation.log_rows`): the multicopter's and the compensator's states, the commands the
+    law gave and its decoupling matrices (flattened), by the input map at what the controller read (the
+    multicopter's output, or the sensed one)."""
+    extended = logs["multicopter"][FAST_MULTICOPTER_EXTENDED]
+    x_M, chi = extended[EXTENDED_MULTICOPTER].copy(), extended[EXTENDED_COMPENSATOR].copy()
+    side = logs.get("sensed_side", logs["multicopter"])
+    with np.errstate(all="ignore"):  # a run that went non-finite logged it; the metrics skip such samples
+        control, _, decoupling = dfl_outputs(side[FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER], chi,
+                                             side[FAST_MULTICOPTER_ROTATION],
+                                             logs["controller"][LAW_OUTPUT_INTERMEDIATES],
+                                             emulation.resolved.multicopter, drag_terms=logs.get("drag_terms"))
+    return x_M, chi, control, decoupling
 
 
 def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> RunLog:
@@ -141,8 +176,7 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
     """
     resolved, polynomials = emulation.resolved, emulation.polynomials
     logs = {name: data[rows] for name, rows in emulation.log_rows.items()}
-    extended = logs["multicopter"][FAST_MULTICOPTER_EXTENDED]
-    x_M, chi = extended[EXTENDED_MULTICOPTER].copy(), extended[EXTENDED_COMPENSATOR].copy()
+    x_M, chi, control, decoupling = law_commands(emulation, logs)
     x_A = polynomials.aircraft_states_at(t)
     R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
     lever_A = resolved.aircraft_camera_lever_arm_m
@@ -154,12 +188,7 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
         x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0), values[-3:], angular])
     with np.errstate(all="ignore"):  # a run that went non-finite logged it; the metrics skip such samples
         camera = camera_pose(x_M, resolved.plant_camera_lever_arm_m)
-        # The input map at what the controller read: the multicopter's output, or with sensing the sensed one.
-        side = logs.get("sensed_side", logs["multicopter"])
         law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
-        control, _, decoupling = dfl_outputs(side[FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER], chi,
-                                             side[FAST_MULTICOPTER_ROTATION], law, resolved.multicopter,
-                                             drag_terms=logs.get("drag_terms"))
         air_data = air_data_of_state(x_A, resolved.aircraft_wind_at(t))
     signals = {
         "aircraft_state": x_A,
@@ -212,29 +241,35 @@ class FastBackend:
         simulator, emulation = fast_simulator(resolved, polynomials)
         checks = FastLimitChecks(emulation)
         reporter = ProgressReporter(f"{resolved.scenario.name} (fast)", resolved.scenario.duration_s, progress)
+        interrupted = None
         context = simulator.get_mutable_context()
         steps = emulation.step_logger.FindMutableLog(context)
         end = min(resolved.scenario.duration_s, polynomials.end_s)
         chunk_s = CHECK_EVERY_LOG_SAMPLES * resolved.scenario.log_period_s
         stop, failure, steps_after_stop = None, None, 0
         while stop is None and failure is None and context.get_time() < end:
+            if interrupt_requested():
+                interrupted = (f"{INTERRUPT_REASON} at t = {context.get_time():.4f} s", context.get_time(),
+                               StopKind.INTERRUPTED)
+                break
             try:
                 advance_fast(simulator, emulation, min(end, context.get_time() + chunk_s))
             except RuntimeError as e:
-                failure = (f"the integrator failed: {e}", context.get_time())
+                failure = (f"the integrator failed: {e}", context.get_time(), StopKind.LIMIT)
             step_times = steps.sample_times()
             stop = checks.first_crossing(step_times, steps.data())
             if stop is not None:
                 steps_after_stop = int(np.count_nonzero(step_times > stop[1]))
             steps.Clear()
             reporter(min(context.get_time(), stop[1] if stop else math.inf))
-        stop = stop or failure
+        stop = stop or failure or interrupted
         if stop is None and polynomials.flight_stop:
-            stop = (f"{polynomials.flight_stop} at t = {end:.4f} s", end)
+            stop = (f"{polynomials.flight_stop} at t = {end:.4f} s", end, StopKind.LIMIT)
         t_end = stop[1] if stop else context.get_time()
         log = emulation.logger.FindLog(context)
         kept = log.sample_times() <= t_end + 1e-12 * max(1.0, t_end)  # a chunk may run past its stop
         run_log = fast_run_log(emulation, log.sample_times()[kept], log.data()[:, kept])
         cost = run_cost(time.perf_counter() - wall_start, t_end, simulator.get_num_steps_taken() - steps_after_stop,
                         reference_build_time_s=polynomials.build_time_s, simulation_mode=self.name)
-        return finish_run(resolved, run_log, cost, stop[0] if stop else None, t_end, emulation)
+        return finish_run(resolved, run_log, cost, stop[0] if stop else None, t_end, emulation,
+                          stop_kind=stop[2] if stop else StopKind.LIMIT, step_crossings=checks.envelope.crossings)
