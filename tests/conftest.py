@@ -2,6 +2,7 @@
 
 import gc
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 from fwemu_drake.models.fixed_wing import fixed_wing_constants
 from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_params
 from fwemu_drake.run.aircraft import fly_aircraft
+from fwemu_drake.run.outputs import RUN_MARKER
 from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.viz.camera_render import RenderingUnavailable, check_offscreen_rendering
@@ -19,6 +21,19 @@ SCENARIOS = ROOT / "scenarios"
 LOOP = SCENARIOS / "loop.yaml"
 LEVER = np.array([1.0, 0.0, 0.3])
 """The shipped scenarios' aircraft camera lever arm ``t_AC`` (m)."""
+
+
+def copy_run_files(source: Path, destination: Path, *names: str) -> None:
+    """Copies a run folder's files ``names`` and its run marker, which lists them as fwemu's, into
+    ``destination`` (created if missing)."""
+    destination.mkdir(parents=True, exist_ok=True)
+    for name in (*names, RUN_MARKER):
+        shutil.copy(source / name, destination / name)
+
+
+def run_files(folder: Path) -> list[str]:
+    """The names of a folder's files, without fwemu's hidden bookkeeping (the run marker and the lock)."""
+    return sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
 
 
 def to_float(value) -> float:

@@ -3,13 +3,12 @@ shows in pixels, and `fwemu render` writes its files (and refuses bad input) as 
 
 import json
 import math
-import shutil
 
 import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from conftest import LOOP
+from conftest import LOOP, copy_run_files, run_files
 from fwemu_drake import cli
 from fwemu_drake.run.results import TIMING_FIELDS
 from fwemu_drake.run.simulate import run_scenario
@@ -27,8 +26,7 @@ pytestmark = pytest.mark.slow
 def rendered_loop(loop_run_folder, tmp_path_factory, offscreen_rendering):
     """The shipped loop at 320 × 240, a frame every 60 samples (21 frames over the whole loop)."""
     folder = tmp_path_factory.mktemp("rendered_loop")
-    for name in ("trajectory.csv", "metrics.json"):
-        shutil.copy(loop_run_folder / name, folder / name)
+    copy_run_files(loop_run_folder, folder, "trajectory.csv", "metrics.json")
     streams, paths = camera_outputs.write_camera_outputs(folder, every=60)
     return folder, streams, paths
 
@@ -102,7 +100,7 @@ def test_render_refuses_bad_input_by_name(tmp_path, loop_run_folder, capsys):
     assert "not a folder" in capsys.readouterr().err
     assert cli.main(["render", str(tmp_path)]) == 2
     assert "trajectory.csv" in capsys.readouterr().err
-    shutil.copy(loop_run_folder / "trajectory.csv", tmp_path / "trajectory.csv")
+    copy_run_files(loop_run_folder, tmp_path, "trajectory.csv")
     for argument, value in (("--width", "0"), ("--supersample", "0"), ("--fov", "200"), ("--every", "0")):
         assert cli.main(["render", str(tmp_path), argument, value]) == 2
         assert argument in capsys.readouterr().err
@@ -116,11 +114,11 @@ def test_render_refuses_bad_input_by_name(tmp_path, loop_run_folder, capsys):
     (tmp_path / "trajectory.csv").write_text(lines[0].replace("ref_qw", "ref_qq") + "\n" + lines[1] + "\n")
     assert cli.main(["render", str(tmp_path)]) == 2
     assert "ref_qw" in capsys.readouterr().err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["trajectory.csv"]  # nothing written
+    assert run_files(tmp_path) == ["trajectory.csv"]  # nothing written
 
 
 def test_no_offscreen_rendering_is_a_clear_error(tmp_path, loop_run_folder, monkeypatch, capsys):
-    shutil.copy(loop_run_folder / "trajectory.csv", tmp_path / "trajectory.csv")
+    copy_run_files(loop_run_folder, tmp_path, "trajectory.csv")
 
     def unavailable(*_, **__):
         raise RenderingUnavailable("Drake's RenderEngineVtk cannot render offscreen on this machine (test)")
@@ -128,12 +126,12 @@ def test_no_offscreen_rendering_is_a_clear_error(tmp_path, loop_run_folder, monk
     monkeypatch.setattr(camera_outputs, "check_offscreen_rendering", unavailable)
     assert cli.main(["render", str(tmp_path)]) == 5
     assert "cannot render offscreen" in capsys.readouterr().err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["trajectory.csv"]
+    assert run_files(tmp_path) == ["trajectory.csv"]
 
 
 def test_without_imageio_ffmpeg_the_video_is_an_animated_gif(tmp_path, loop_run_folder, monkeypatch,
                                                              offscreen_rendering):
-    shutil.copy(loop_run_folder / "trajectory.csv", tmp_path / "trajectory.csv")
+    copy_run_files(loop_run_folder, tmp_path, "trajectory.csv")
     monkeypatch.setattr(camera_outputs, "imageio_ffmpeg", None)
     _, paths = camera_outputs.write_camera_outputs(tmp_path, every=300)
     assert (tmp_path / "cameras.gif").is_file() and not (tmp_path / "cameras.mp4").exists()
@@ -144,12 +142,12 @@ def test_without_imageio_ffmpeg_the_video_is_an_animated_gif(tmp_path, loop_run_
 
 
 def test_render_and_replay_refuse_a_folder_holding_files_fwemu_did_not_write(tmp_path, loop_run_folder, capsys):
-    shutil.copy(loop_run_folder / "trajectory.csv", tmp_path / "trajectory.csv")
+    copy_run_files(loop_run_folder, tmp_path, "trajectory.csv")
     (tmp_path / "notes.txt").write_text("mine\n")
     for command in ("render", "replay"):
         assert cli.main([command, str(tmp_path)]) == 2
         assert "notes.txt" in capsys.readouterr().err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "trajectory.csv"]
+    assert run_files(tmp_path) == ["notes.txt", "trajectory.csv"]
 
 
 def test_run_with_replay_and_render_then_without(tmp_path, offscreen_rendering, capsys):
@@ -158,14 +156,14 @@ def test_run_with_replay_and_render_then_without(tmp_path, offscreen_rendering, 
     out = tmp_path / "run"
     base = ["run", str(LOOP), "--out", str(out), "--quiet", "--no-figures", "--set", "{duration_s: 0.5}"]
     assert cli.main([*base, "--replay", "--render", "--every", "25", "--no-video"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["camera_agreement.png", "camera_frames.csv", "metrics.json",
-                                                     "replay.html", "trajectory.csv"]
+    assert run_files(out) == ["camera_agreement.png", "camera_frames.csv", "metrics.json", "replay.html",
+                              "resolved_scenario.yaml", "run.json", "trajectory.csv"]
     assert json.loads((out / "metrics.json").read_text())["camera_image_frames"] == 3
     assert cli.main([*base, "--render", "--width", "-3"]) == 2
     assert "argument --width" in capsys.readouterr().err
     assert (out / "replay.html").exists()  # refused before the run: nothing changed
     assert cli.main(base) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
+    assert run_files(out) == ["metrics.json", "resolved_scenario.yaml", "run.json", "trajectory.csv"]
     assert "camera_image_frames" not in json.loads((out / "metrics.json").read_text())
 
 
@@ -175,8 +173,7 @@ def test_a_render_is_deterministic(tmp_path, loop_run_folder, offscreen_renderin
     tables, summaries = [], []
     for name in ("first", "second"):
         folder = tmp_path / name
-        folder.mkdir()
-        shutil.copy(loop_run_folder / "trajectory.csv", folder / "trajectory.csv")
+        copy_run_files(loop_run_folder, folder, "trajectory.csv")
         streams, _ = camera_outputs.write_camera_outputs(folder, every=200, video=False)
         tables.append((folder / "camera_frames.csv").read_text())
         summaries.append({k: v for k, v in streams.summary.items() if k not in TIMING_FIELDS})

@@ -63,7 +63,7 @@ def test_the_report_names_each_limit_and_its_first_violation():
     entries = {entry["limit"]: entry for entry in report["limits"]}
     assert set(entries) == {"thrust_to_weight", "rotor_thrust", "body_rate", "gimbal_roll", "gimbal_pitch",
                             "gimbal_rate", "speed"}
-    assert report["feasible"] is False and report["unchecked"] == []
+    assert report["feasible"] is False and report["unchecked"] == ["tilt"]  # the Alta X's file states no tilt limit
     assert entries["speed"]["first_violation_s"] == 0.0 and entries["speed"]["margin"] < -15.0
     for name in set(entries) - {"speed"}:
         assert entries[name]["first_violation_s"] is None and entries[name]["margin"] > 0.0, name
@@ -93,13 +93,13 @@ def test_the_vehicle_files_rotor_data_are_checked_by_name():
 
 
 def test_the_run_reports_the_figures_the_check_predicts():
-    """``fwemu run``'s ``feasibility`` entry, from what the run met, against ``fwemu check``'s prediction: the
+    """``fwemu run``'s ``envelope`` entry, from what the run met, against ``fwemu check``'s prediction: the
     same limits, the same verdicts, each required range within 1e-4 of its scale (the level turn's 4 s)."""
     scenario = load_scenario(LEVEL_TURN, overrides=["duration_s: 4.0"])
     predicted = check_report(resolve(scenario))
-    met = simulate(scenario).metrics["feasibility"]
+    met = simulate(scenario).metrics["envelope"]
     assert [e["limit"] for e in met["limits"]] == [e["limit"] for e in predicted["limits"]]
-    assert met["feasible"] == predicted["feasible"]
+    assert met["within"] == predicted["feasible"]
     for ran, check in zip(met["limits"], predicted["limits"]):
         scale = max(abs(check["required_min"]), abs(check["required_max"]))
         for key in ("required_min", "required_max"):

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, run_files
 from fwemu_drake.cli import main
 from fwemu_drake.models.params import DATA_DIR, ParameterError
 from fwemu_drake.run.outputs import TRAJECTORY_COLUMNS
@@ -169,15 +169,16 @@ def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
     assert list(table.dtype.names) == TRAJECTORY_COLUMNS
     np.testing.assert_allclose(np.diff(table["t"]), 0.01, atol=1e-9)  # 100 Hz
     assert table["t"][-1] == pytest.approx(0.5)
-    assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["metrics.json", "trajectory.csv", "trajectory_3d.png", "tracking.png", "errors.png", "actuation.png"])
+    assert run_files(out) == sorted(["metrics.json", "trajectory.csv", "run.json", "resolved_scenario.yaml",
+                                     "trajectory_3d.png", "tracking.png", "errors.png", "actuation.png"])
     # A second run without figures replaces the first run's files and leaves none of its figures behind.
     again = subprocess.run(
         [sys.executable, "-m", "fwemu_drake.cli", "run", str(SCENARIOS / "loop.yaml"), "--out", str(out),
          "--set", "duration_s: 0.3", "--quiet", "--no-figures"], capture_output=True, text=True)
     assert again.returncode == 0, again.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
+    assert run_files(out) == ["metrics.json", "resolved_scenario.yaml", "run.json", "trajectory.csv"]
     assert json.loads((out / "metrics.json").read_text())["duration_s"] == 0.3
+    assert "replacing the earlier run" in again.stderr
 
 
 @pytest.mark.parametrize("args, message", [

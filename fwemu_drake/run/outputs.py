@@ -139,9 +139,9 @@ def check_output_dir(out_dir: Path, argument: str = "--out") -> dict | None:
                    or (out_dir / name).is_symlink()]
         if foreign:
             advice = "choose a new or empty folder" if argument == "--out" else "fwemu writes only into its own folders"
-            why = "" if marker else f", and it has no run marker {RUN_MARKER}"
+            why = "" if marker else f"; it has no run marker {RUN_MARKER}"
             raise ParameterError(f"{argument} {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
-                                 f"{', …' if len(foreign) > 5 else ''}{why}); {advice}")
+                                 f"{', …' if len(foreign) > 5 else ''}){why}; {advice}")
     existing = next(parent for parent in [out_dir, *out_dir.parents] if parent.exists())
     if not existing.is_dir():
         raise ParameterError(f"{argument} {out_dir}: {existing} is not a folder")
@@ -231,7 +231,7 @@ class RunFolder:
     def __enter__(self) -> "RunFolder":
         check_output_dir(self.path, self.argument)
         if not self.path.is_dir() and not self.create:
-            raise ParameterError(f"{self.argument} {self.path}: no such folder")
+            raise ParameterError(f"{self.argument} {self.path}: not a folder (it does not exist)")
         self._created = not self.path.exists()
         create_folder(self.path, self.argument)
         self._lock.__enter__()
@@ -243,12 +243,14 @@ class RunFolder:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        """Releases the lock; a folder this command created and wrote nothing into is removed again."""
+        """Releases the lock. Where no run was written (no run marker), the lock file goes again, and so does
+        the folder if this command created it."""
         self._lock.__exit__()
-        if self._created and not (self.path / RUN_MARKER).exists():
+        if not (self.path / RUN_MARKER).exists():
             with contextlib.suppress(OSError):
                 (self.path / LOCK_FILE).unlink()
-                self.path.rmdir()
+                if self._created:
+                    self.path.rmdir()
 
     def part_folder(self) -> Path:
         """A fresh hidden part folder inside the folder, to write files into before they are published."""

@@ -137,7 +137,7 @@ def prepare_folder(out_dir: Path, spec: SweepSpec) -> dict[int, dict]:
             if manifest.get("fingerprint") != spec.fingerprint:
                 raise ParameterError(f"--out {out_dir}: holds another sweep ({manifest.get('name')!r}, or this one "
                                      "changed since); choose another folder to keep its results")
-        elif any(out_dir.iterdir()):
+        elif any(p.name != LOCK_FILE for p in out_dir.iterdir()):
             raise ParameterError(f"--out {out_dir}: holds a sweep's files without its {MANIFEST}; choose another folder")
     (out_dir / RECORDS).mkdir(parents=True, exist_ok=True)
     for leftover in [*out_dir.glob(f"*{_TEMPORARY}*"), *(out_dir / RECORDS).glob(f"*{_TEMPORARY}*")]:
