@@ -193,4 +193,4 @@ def test_fwemu_analyse_a_three_axis_scenario(tmp_path):
 def test_committed_diagram_matches_the_builder(loop, mode):
     name = DIAGRAM_FILES[mode] + ".dot"
     committed = (ROOT / "diagrams" / name).read_text()
-    assert committed == emulation_graphviz(loop, mode), f"diagrams/{name} is stale: run `fwemu diagrams`"
+    assert committed == emulation_graphviz(loop, mode), f"diagrams/{name} is stale: run `fwemu diagrams --out diagrams`"
