@@ -195,14 +195,32 @@ def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
     (["run", "scenarios/loop.yaml", "--out", "{file}/sub"], "is not a folder"),
     (["run", "scenarios/loop.yaml", "--out", "{odd}"], "holds files that fwemu did not write (metrics.json)"),
     (["trim", "--altitude", "nan"], "argument --altitude: must be a finite number"),
+    (["run", "scenarios/loop.yaml", "--out", "/proc/x"], "--out /proc/x: cannot be created"),
+    (["diagrams", "--out", "/proc/x"], "--out /proc/x: cannot be created"),
+    (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "{{simulation_mode: fast, duration_s: 1.0e9}}"],
+     "'duration_s' 1e+09 s at 'log_period_s' 0.01 s is 1e+11 log samples, an estimated 7.63e+05 GiB of memory"),
+    (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "pilot: [{{time_s: 0.0, thrust_N: 1.0e7}}]"],
+     "'pilot[0].thrust_N': 1e+07 N is beyond the edge540's thrust range: at most 1.5 × its max_thrust_N (5500 N)"),
+    (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "aircraft: {{params_file: {stiff}}}",
+      "--set", "pilot: [{{time_s: 1.0, shape: doublet, duration_s: 0.5, elevator_rad: 0.3}}]"],
+     "'pilot[0].elevator_rad': 0.25 rad is beyond the stiff's elevator range, ±0.2 rad (its max_deflection_rad[1])"),
+    (["run", "{bad_yaml}"], "bad.yaml is not valid YAML (line 3, column 1): did not find expected ',' or ']'"),
+    (["run", "{empty}"], "empty.yaml is empty"),
+    (["run", "{comments}"], "comments.yaml is empty"),
 ])
 def test_bad_command_lines_are_refused_by_name_before_any_simulation(tmp_path, monkeypatch, capsys, args, message):
     (tmp_path / "file").write_text("x")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "notes.txt").write_text("mine")
     (tmp_path / "odd" / "metrics.json").mkdir(parents=True)  # a folder where a run writes a file
+    (tmp_path / "bad.yaml").write_text("name: x\nduration_s: [1\n")
+    (tmp_path / "empty.yaml").write_text("")
+    (tmp_path / "comments.yaml").write_text("# only a comment\n\n")
+    (tmp_path / "stiff.yaml").write_text((DATA_DIR / "edge540.yaml").read_text().replace(
+        "name: edge540", "name: stiff").replace("max_deflection_rad: [0.6, 0.6, 0.6]", "max_deflection_rad: [0.2, 0.2, 0.2]"))
     args = [a.format(file=tmp_path / "file", foreign=tmp_path / "foreign", missing=tmp_path / "missing",
-                     odd=tmp_path / "odd") for a in args]
+                     odd=tmp_path / "odd", bad_yaml=tmp_path / "bad.yaml", empty=tmp_path / "empty.yaml",
+                     comments=tmp_path / "comments.yaml", stiff=tmp_path / "stiff.yaml") for a in args]
     monkeypatch.chdir(SCENARIOS.parent)
     assert main(args) == 2
     stderr = capsys.readouterr().err
@@ -210,6 +228,7 @@ def test_bad_command_lines_are_refused_by_name_before_any_simulation(tmp_path, m
     assert "Traceback" not in stderr
     assert (tmp_path / "foreign" / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in (tmp_path / "foreign").iterdir()) == ["notes.txt"]
+    assert not (tmp_path / "missing").exists()  # nothing was written for a refused command
 
 
 @pytest.fixture(scope="module")
@@ -294,3 +313,29 @@ def test_loop_in_a_wind_is_tracked_to_the_bars():
     assert drift > 10.0  # the wind moved the aircraft sideways by metres
     assert windy.metrics["camera_position_error_max_m"] <= 1e-3
     assert windy.metrics["camera_attitude_error_max_deg"] <= 1e-2
+
+
+def test_version_and_defaults_that_do_not_depend_on_the_working_folder(tmp_path, monkeypatch, capsys):
+    """``fwemu --version`` names the installed version; ``fwemu diagrams`` run from elsewhere finds the
+    checkout's loop and writes ``results/diagrams/`` there, never the committed ``diagrams/``."""
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"fwemu {version('fwemu-drake')}"
+    committed = {p.name: p.stat().st_mtime_ns for p in (SCENARIOS.parent / "diagrams").iterdir()}
+    monkeypatch.chdir(tmp_path)
+    assert main(["diagrams"]) == 0
+    assert sorted(p.name for p in (tmp_path / "results" / "diagrams").glob("*.dot")) == ["emulation.dot",
+                                                                                     "emulation_fast.dot"]
+    assert {p.name: p.stat().st_mtime_ns for p in (SCENARIOS.parent / "diagrams").iterdir()} == committed
+
+
+def test_quiet_silences_drakes_info_lines(loop_run_folder, tmp_path):
+    """Meshcat's INFO line ("Meshcat listening …") goes to stderr without --quiet, not with it."""
+    for quiet in (False, True):
+        replay = subprocess.run([sys.executable, "-m", "fwemu_drake.cli", "replay", str(loop_run_folder), "--out",
+                                 str(tmp_path / f"{quiet}.html"), *(["--quiet"] if quiet else [])],
+                                capture_output=True, text=True)
+        assert replay.returncode == 0, replay.stderr
+        assert ("Meshcat listening" in replay.stderr) is not quiet

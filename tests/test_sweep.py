@@ -262,3 +262,32 @@ def test_run_sweep_refuses_a_scenario_refused_for_one_run(tmp_path):
     with pytest.raises(ParameterError, match=r"run \d+ .*initial_speed_m_s"):
         run_sweep(load_sweep(_sweep_file(tmp_path, text)), tmp_path / "out", progress=False)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_resumed_with_more_runs_runs_only_the_new_ones_and_draws_them_as_one_sweep(tmp_path):
+    """``runs`` is not in the fingerprint: raising it on a resume runs the added runs alone, and the table is
+    the one a sweep of that many runs from the start gives (each run's draw is its own)."""
+    text = f"scenario: {LEVEL}\nruns: RUNS\nseed: 4\nset: ['duration_s: 0.3', 'simulation_mode: fast']\n" \
+           "parameters:\n  multicopter.initial_position_offset_m: {normal: [[0, 0, 0], [0.1, 0.1, 0.1]]}\n"
+    two = _sweep_file(tmp_path, text.replace("RUNS", "2"), "two.yaml")
+    run_sweep(load_sweep(two), tmp_path / "out", progress=False, figures=False, executor=_in_process)
+    three = _sweep_file(tmp_path, text.replace("RUNS", "3"), "two.yaml")  # the same file, edited
+    ran = []
+    resumed = run_sweep(load_sweep(three), tmp_path / "out", progress=False, figures=False,
+                        executor=lambda cases: (ran.extend(case.run for case in cases), _in_process(cases))[1])
+    assert ran == [2] and resumed.ran == 1
+    whole = run_sweep(load_sweep(three), tmp_path / "whole", progress=False, figures=False, executor=_in_process)
+    assert _rows_without_timing(resumed.table) == _rows_without_timing(whole.table)
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text())["runs"] == 3
+
+
+def test_the_shipped_sweeps_load_and_the_docs_show_the_one_they_name():
+    """``scenarios/sweeps/``: every run of both sweeps is drawn and validated; docs/sweeps.md's example is
+    ``loop_wind.yaml`` as it ships, and the small one is the one the docs run."""
+    shipped = ROOT / "scenarios" / "sweeps"
+    assert len(sweep_cases(load_sweep(shipped / "loop_wind.yaml"))) == 200
+    assert len(sweep_cases(load_sweep(shipped / "loop_offsets.yaml"))) == 20
+    docs = (ROOT / "docs" / "sweeps.md").read_text()
+    example = docs.split("```yaml\n", 1)[1].split("```", 1)[0]
+    assert example.strip() in (shipped / "loop_wind.yaml").read_text()
+    assert "fwemu sweep scenarios/sweeps/loop_offsets.yaml --workers 2" in docs

@@ -12,6 +12,10 @@ wing_area_m2: 0.55
 mean_chord_m: 0.18994
 # Not in the source, an assumption: the dive speed of a 25 m/s UAV, which bounds the model's use.
 max_speed_m_s: 45.0
+# Not in the source, assumptions: the thrust (N) of its 1.2 kW engine's propeller at full power, about half its
+# weight; the surfaces' throws of ±0.6 rad (34°), the linear model's range (the book's autopilot saturates at 45°).
+max_thrust_N: 60.0
+max_deflection_rad: [0.6, 0.6, 0.6]
 air_density_kg_m3: 1.2682
 gravity_m_s2: 9.81
 aero:

@@ -8,6 +8,11 @@ wingspan_m: 7.40
 wing_area_m2: 9.10
 mean_chord_m: 1.23
 max_speed_m_s: 118.0
+# Not in the paper's Table I, assumptions: the thrust (N) of its 340 hp engine's propeller at full power, about
+# its weight (aerobatic aircraft of its class climb vertically), and the surfaces' throws of ±0.6 rad (34°), the
+# linear model's range (real aerobatic throws reach 30–40°).
+max_thrust_N: 5500.0
+max_deflection_rad: [0.6, 0.6, 0.6]
 air_density_kg_m3: 1.225
 gravity_m_s2: 9.81
 aero:

@@ -91,6 +91,14 @@ class ActuatorParams:
     """``ζ`` of the same four channels (dimensionless)."""
 
 
+PILOT_THRUST_FACTOR = 1.5
+"""A pilot's thrust may reach this many times the aircraft's ``max_thrust_N``: the model takes the thrust as
+an input, without a propeller's loss with speed, and a scenario may ask a little beyond the rated figure;
+an order of magnitude beyond it is a mistake."""
+MAX_MODEL_DEFLECTION_RAD = 0.6
+"""The largest surface deflection the linear aerodynamic model (no stall) serves (rad, about 34°)."""
+
+
 @dataclasses.dataclass
 class FixedWingParams:
     """Rigid-body and aerodynamic parameters of the fixed-wing aircraft (SI units in the names)."""
@@ -103,6 +111,12 @@ class FixedWingParams:
     wing_area_m2: float = _NAN
     mean_chord_m: float = _NAN
     max_speed_m_s: float = _NAN
+    max_thrust_N: float = _NAN
+    """The largest thrust the aircraft's engine gives (N; NaN: not given): a pilot's thrust may reach
+    :data:`PILOT_THRUST_FACTOR` times it."""
+    max_deflection_rad: list[float] = dataclasses.field(default_factory=lambda: [0.6, 0.6, 0.6])
+    """The largest deflection of the aileron, elevator and rudder either way (rad): a pilot's command stays
+    within it."""
     air_density_kg_m3: float = 1.225
     gravity_m_s2: float = 9.81
     aero: AeroCoefficients = dataclasses.field(default_factory=AeroCoefficients)
@@ -382,6 +396,15 @@ def validate_fixed_wing_params(params: FixedWingParams) -> FixedWingParams:
     _require_positive(params.wing_area_m2, "wing_area_m2")
     _require_positive(params.mean_chord_m, "mean_chord_m")
     _require_positive(params.max_speed_m_s, "max_speed_m_s")
+    _validate_given_positive(params.max_thrust_N, "max_thrust_N")
+    deflections = params.max_deflection_rad
+    if len(deflections) != 3:
+        raise ParameterError(f"'max_deflection_rad' needs 3 values (aileron, elevator, rudder), got {list(deflections)}")
+    for i, value in enumerate(deflections):
+        _require_positive(value, f"max_deflection_rad[{i}]")
+        if value > MAX_MODEL_DEFLECTION_RAD:
+            raise ParameterError(f"'max_deflection_rad[{i}]' must be at most {MAX_MODEL_DEFLECTION_RAD} rad (the "
+                                 f"linear aerodynamic model's range), got {value}")
     _require_positive(params.air_density_kg_m3, "air_density_kg_m3")
     _require_positive(params.gravity_m_s2, "gravity_m_s2")
     for field in dataclasses.fields(AeroCoefficients):

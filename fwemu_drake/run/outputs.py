@@ -225,14 +225,14 @@ class RunFolder:
     def __init__(self, path: Path, *, argument: str = "--out", create: bool = True, holder: str = ""):
         self.path, self.argument, self.create = Path(path), argument, create
         self.previous: dict | None = None
-        self._created = False
+        self._created: list[Path] = []
         self._lock = FolderLock(self.path, argument, holder)
 
     def __enter__(self) -> "RunFolder":
         check_output_dir(self.path, self.argument)
         if not self.path.is_dir() and not self.create:
             raise ParameterError(f"{self.argument} {self.path}: not a folder (it does not exist)")
-        self._created = not self.path.exists()
+        self._created = [folder for folder in [self.path, *self.path.parents] if not folder.exists()]
         create_folder(self.path, self.argument)
         self._lock.__enter__()
         try:
@@ -243,14 +243,14 @@ class RunFolder:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        """Releases the lock. Where no run was written (no run marker), the lock file goes again, and so does
-        the folder if this command created it."""
+        """Releases the lock. Where no run was written (no run marker), the lock file goes again, and so do
+        the folder and its parents that this command created."""
         self._lock.__exit__()
         if not (self.path / RUN_MARKER).exists():
             with contextlib.suppress(OSError):
                 (self.path / LOCK_FILE).unlink()
-                if self._created:
-                    self.path.rmdir()
+                for folder in self._created:  # deepest first; one that holds anything else stays
+                    folder.rmdir()
 
     def part_folder(self) -> Path:
         """A fresh hidden part folder inside the folder, to write files into before they are published."""

@@ -11,6 +11,7 @@ then every value is checked for physical sense, before any simulation starts.
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -190,6 +191,39 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
     _validate_aircraft_turbulence(scenario)
 
 
+LOG_BYTES_PER_SAMPLE = 8192
+"""What one logged sample costs a run in memory, with room to spare (bytes): measured on level flight's log
+(``/usr/bin/time -f %M``, 10 s against 80 s simulated), about 4 KB in fast mode and 2.6 KB in python mode,
+without the figures."""
+
+
+def available_memory_bytes() -> int | None:
+    """The memory this machine has available now (bytes; Linux's ``MemAvailable``, else its physical
+    memory), or None where neither is known."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _check_log_fits_in_memory(scenario: Scenario) -> None:
+    """Refuses a run whose log could not fit in memory (:data:`LOG_BYTES_PER_SAMPLE` per sample), naming
+    ``duration_s``, ``log_period_s`` and the figures."""
+    samples = scenario.duration_s / scenario.log_period_s + 1.0
+    needed, available = samples * LOG_BYTES_PER_SAMPLE, available_memory_bytes()
+    if available is not None and needed > 0.8 * available:
+        raise ParameterError(f"'duration_s' {scenario.duration_s:g} s at 'log_period_s' {scenario.log_period_s:g} s is "
+                             f"{samples:.3g} log samples, an estimated {needed / 2**30:.3g} GiB of memory, more than "
+                             f"80 % of the {available / 2**30:.3g} GiB this machine has available: shorten the run or "
+                             "log less often")
+
+
 def validate_scenario(scenario: Scenario) -> Scenario:
     """Checks every value of a scenario; returns it or raises ParameterError naming the field.
 
@@ -206,6 +240,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         raise ParameterError(f"'transient_s' must lie in [0, duration_s), got {scenario.transient_s}")
     if not (np.isfinite(scenario.log_period_s) and 0 < scenario.log_period_s <= scenario.duration_s):
         raise ParameterError(f"'log_period_s' must be positive and at most duration_s, got {scenario.log_period_s}")
+    _check_log_fits_in_memory(scenario)
     _vector(scenario.aircraft.camera_lever_arm_m, "aircraft.camera_lever_arm_m")
     _vector(scenario.aircraft.initial_position_m, "aircraft.initial_position_m")
     _vector(scenario.aircraft.wind_velocity_m_s, "aircraft.wind_velocity_m_s")

@@ -9,6 +9,7 @@ below it reloads a file or recomputes what it holds.
 """
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from ..models.camera_reference import FastCameraReference
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
+    PILOT_THRUST_FACTOR,
     DragParams,
     FixedWingParams,
     MulticopterParams,
@@ -147,7 +149,25 @@ def lever_arm_compensation_of(scenario: Scenario) -> str:
     return scenario.multicopter.lever_arm_compensation if offsets else "none"
 
 
-def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
+def _check_pilot_value(value: float, channel: int, where: str, aircraft: FixedWingParams) -> None:
+    """Refuses a pilot's command beyond the aircraft file's ranges (its thrust up to
+    :data:`~fwemu_drake.models.params.PILOT_THRUST_FACTOR` × ``max_thrust_N``, its surfaces within
+    ``max_deflection_rad``), naming the entry and the bound."""
+    if channel == CONTROL_THRUST:
+        bound = PILOT_THRUST_FACTOR * aircraft.max_thrust_N
+        if math.isfinite(bound) and value > bound:
+            raise ParameterError(f"'{where}': {value:.6g} N is beyond the {aircraft.name}'s thrust range: at most "
+                                 f"{PILOT_THRUST_FACTOR:g} × its max_thrust_N ({aircraft.max_thrust_N:g} N) = "
+                                 f"{bound:.6g} N")
+        return
+    bound = aircraft.max_deflection_rad[channel - 1]
+    if abs(value) > bound:
+        surface = ("aileron", "elevator", "rudder")[channel - 1]
+        raise ParameterError(f"'{where}': {value:.4g} rad is beyond the {aircraft.name}'s {surface} range, "
+                             f"±{bound:g} rad (its max_deflection_rad[{channel - 1}])")
+
+
+def pilot_command_of(scenario: Scenario, trim: TrimPoint, aircraft: FixedWingParams | None = None) -> PilotCommand:
     """Returns the pilot's command over the run: the trim input, changed by each ``pilot`` entry.
 
     Entries at the same time merge (a later step of the same input replaces an
@@ -155,8 +175,9 @@ def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
     last transition has finished.
 
     Raises:
-        ParameterError: overlapping transitions, or a doublet reaching a negative
-            thrust or a deflection beyond ±:data:`MAX_DEFLECTION_RAD`, naming the entry.
+        ParameterError: overlapping transitions, a doublet reaching a negative thrust or a deflection beyond
+            ±:data:`MAX_DEFLECTION_RAD`, or (given ``aircraft``) a command beyond its file's ranges, naming the
+            entry.
     """
     current = trim.control.astype(float).copy()
     transitions = []
@@ -174,8 +195,12 @@ def pilot_command_of(scenario: Scenario, trim: TrimPoint) -> PilotCommand:
                 if channel != CONTROL_THRUST and max(abs(r) for r in reached) > MAX_DEFLECTION_RAD:
                     raise ParameterError(f"'{where}': the doublet reaches {max(reached, key=abs):.4g} rad, beyond "
                                          f"±{MAX_DEFLECTION_RAD} rad")
+                for end in reached if aircraft is not None else ():
+                    _check_pilot_value(end, channel, where, aircraft)
             else:
                 current[channel] = value
+                if aircraft is not None:
+                    _check_pilot_value(value, channel, where, aircraft)
             transitions.append(Transition(channel, entry.time_s, entry.shape, value, entry.duration_s or 0.0, where))
     try:
         return pilot_command(trim.control, transitions, scenario.duration_s)
@@ -277,7 +302,7 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     x_A0[FW_POSITION] = scenario.aircraft.initial_position_m
     if scenario.aircraft.initial_speed_m_s is not None:
         x_A0[FW_VELOCITY] *= scenario.aircraft.initial_speed_m_s / trim.speed_m_s
-    pilot = pilot_command_of(scenario, trim)
+    pilot = pilot_command_of(scenario, trim, aircraft)
     constants = fixed_wing_constants(aircraft, scenario.aircraft.actuators)
     if constants.actuated:
         x_A0 = actuated_state(x_A0, trim.control)
