@@ -1,7 +1,8 @@
 """The capability table for docs/manoeuvres.md: every scenario in scenarios/manoeuvres, in python mode, with
 the two-axis and the three-axis gimbal, with the gimbal's pivot at the centre of mass (t_G = 0) and at
-t_G = [0.1, 0, −0.15] m, compensated by the stable inversion over the schedule (``preview``, the default)
-and by the causal feedforward target (``feedforward``).
+t_G = [0.1, 0, −0.15] m, compensated by the causal feedforward target (``feedforward``, what a live pilot
+gets) and by the stable inversion over the schedule (``preview``, the default, non-causal: it reads the whole
+schedule in advance).
 
 Prints a Markdown table: per manoeuvre, gimbal and lever arm, the status (completed, or the stop's reason
 and time), the camera position and attitude errors (max), the lever arm's κ (max) and error bound (max)
@@ -21,8 +22,11 @@ from fwemu_drake.scenario import load_scenario
 from table_rows import print_table
 
 MANOEUVRES = Path(__file__).resolve().parents[1] / "scenarios" / "manoeuvres"
-CONFIGURATIONS = (([0.0, 0.0, 0.0], "preview"), ([0.1, 0.0, -0.15], "preview"), ([0.1, 0.0, -0.15], "feedforward"))
-"""The gimbal pivot's offsets from the centre of mass (m, body) and their compensations compared."""
+CONFIGURATIONS = (([0.0, 0.0, 0.0], "preview"), ([0.1, 0.0, -0.15], "feedforward"), ([0.1, 0.0, -0.15], "preview"))
+"""The gimbal pivot's offsets from the centre of mass (m, body) and their compensations compared: the causal
+feedforward first, which is what a live pilot gets, then the non-causal preview (with no lever arm there is
+nothing to compensate)."""
+CAUSALITY = {"feedforward": "causal", "preview": "non-causal"}
 
 
 def run(path: Path, gimbal: str, lever: list[float], compensation: str) -> tuple[str, dict]:
@@ -50,7 +54,8 @@ def _range(values: list[float] | None) -> str:
 
 def row(name: str, gimbal: str, lever: list[float], compensation: str, status: str, m: dict) -> str:
     """One table row."""
-    lever_text = "0" if not any(lever) else f"[{', '.join(f'{v:g}' for v in lever)}] {compensation}"
+    lever_text = ("0" if not any(lever) else
+                  f"[{', '.join(f'{v:g}' for v in lever)}] {compensation} ({CAUSALITY[compensation]})")
     kappa = f"{m['lever_arm_kappa_max']:.3f}" if "lever_arm_kappa_max" in m else "—"
     bound = m.get("lever_arm_error_bound_max_m")
     bound_text = "—" if "lever_arm_kappa_max" not in m else ("∞" if bound is None else f"{bound:.1e}")
