@@ -10,7 +10,7 @@ Run: ``python benchmarks/envelope_table.py``.
 
 from pathlib import Path
 
-from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.results import SimulationStopped, StopKind
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
@@ -24,7 +24,8 @@ def row(path: Path) -> str:
         result = simulate(resolved)
         status = "completed"
     except SimulationStopped as stop:
-        result, status = stop.result, f"stopped at {stop.time_s:.2f} s ({stop.kind.value})"
+        kind = "" if stop.kind is StopKind.LIMIT else f" ({stop.kind.value})"
+        result, status = stop.result, f"stopped at {stop.time_s:.2f} s{kind}"
     envelope = result.metrics["envelope"]
     exceeded = []
     for entry in envelope["limits"]:
