@@ -16,42 +16,36 @@ those before it (``docs/architecture.md``):
 The names below are the ones most users need.
 """
 
-from .models.dfl import ControllerGains, initial_state_on_reference
-from .models.fixed_wing import TrimPoint, trim_level_flight
-from .models.params import (
-    FixedWingParams,
-    MulticopterParams,
-    ParameterError,
-    load_fixed_wing_params,
-    load_multicopter_params,
-)
-from .run.diagram import EmulationDiagram, build_emulation_diagram
-from .run.results import RunLog, RunResult, SimulationStopped
-from .run.simulate import run_scenario, simulate
-from .scenario import ResolvedScenario, Scenario, load_scenario, resolve
-from .systems import (
-    CameraRollPlanner,
-    CameraRollPlanner_,
-    DflController,
-    DflController_,
-    DynamicCompensator,
-    DynamicCompensator_,
-    FixedWingPlant,
-    FixedWingPlant_,
-    MulticopterGimbalPlant,
-    MulticopterGimbalPlant_,
-    PilotSchedule,
-    PilotSchedule_,
-    ReferenceCameraExtractor,
-    ReferenceCameraExtractor_,
-)
+import importlib
 
-__all__ = [
-    "CameraRollPlanner", "CameraRollPlanner_", "ControllerGains", "DflController", "DflController_", "DynamicCompensator", "DynamicCompensator_",
-    "EmulationDiagram", "FixedWingParams", "FixedWingPlant", "FixedWingPlant_", "MulticopterGimbalPlant",
-    "MulticopterGimbalPlant_", "MulticopterParams", "ParameterError", "PilotSchedule", "PilotSchedule_",
-    "ReferenceCameraExtractor", "ReferenceCameraExtractor_", "ResolvedScenario", "RunLog", "RunResult", "Scenario",
-    "SimulationStopped", "TrimPoint", "build_emulation_diagram", "initial_state_on_reference",
-    "load_fixed_wing_params", "load_multicopter_params", "load_scenario", "resolve", "run_scenario", "simulate",
-    "trim_level_flight",
-]
+_EXPORTS = {
+    "ControllerGains": ".models.dfl", "initial_state_on_reference": ".models.dfl",
+    "TrimPoint": ".models.fixed_wing", "trim_level_flight": ".models.fixed_wing",
+    "FixedWingParams": ".models.params", "MulticopterParams": ".models.params", "ParameterError": ".models.params",
+    "load_fixed_wing_params": ".models.params", "load_multicopter_params": ".models.params",
+    "EmulationDiagram": ".run.diagram", "build_emulation_diagram": ".run.diagram",
+    "RunLog": ".run.results", "RunResult": ".run.results", "SimulationStopped": ".run.results",
+    "run_scenario": ".run.simulate", "simulate": ".run.simulate",
+    "ResolvedScenario": ".scenario", "Scenario": ".scenario", "load_scenario": ".scenario", "resolve": ".scenario",
+    **{name: ".systems" for name in (
+        "CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator",
+        "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "MulticopterGimbalPlant",
+        "MulticopterGimbalPlant_", "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor",
+        "ReferenceCameraExtractor_")},
+}
+"""Each public name and the module that defines it: imported on first use (PEP 562), so that the command
+line starts, and refuses bad input, without loading Drake's systems it does not need."""
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> object:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -48,19 +48,21 @@ def _strict_override(strict: str | None) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     import contextlib
 
-    import matplotlib
+    from .run.folders import RunFolder
 
-    from .run.outputs import RunFolder
-    from .run.provenance import RunSource
-    from .run.results import SimulationStopped, StopKind
-    from .run.simulate import check_backend, run_scenario
-    from .scenario import load_scenario, resolve
-
-    _quiet_drake(args)
-    overrides = [*args.set, *_strict_override(args.strict)]
     with contextlib.ExitStack() as stack:
-        # A given folder is held first, so that a second run on it is refused before any other work.
+        # A given folder is held first, before Drake's systems load, so that a second run on it is refused
+        # before any other work.
         folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
+        overrides = [*args.set, *_strict_override(args.strict)]
+        import matplotlib
+
+        from .run.provenance import RunSource
+        from .run.results import SimulationStopped, StopKind
+        from .run.simulate import check_backend, run_scenario
+        from .scenario import load_scenario, resolve
+
+        _quiet_drake(args)
         scenario = load_scenario(args.scenario, overrides=overrides)
         check_backend(scenario)
         out_dir = Path(args.out) if args.out else Path("results") / scenario.name
@@ -234,7 +236,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagrams(args: argparse.Namespace) -> int:
-    from .run.outputs import create_folder
+    from .run.folders import create_folder
     from .scenario import load_scenario, resolve
     from .viz.graphviz import write_diagram_files
 

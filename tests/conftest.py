@@ -11,7 +11,7 @@ import pytest
 from fwemu_drake.models.fixed_wing import fixed_wing_constants
 from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_params
 from fwemu_drake.run.aircraft import fly_aircraft
-from fwemu_drake.run.outputs import RUN_MARKER
+from fwemu_drake.run.folders import RUN_MARKER
 from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.viz.camera_render import RenderingUnavailable, check_offscreen_rendering

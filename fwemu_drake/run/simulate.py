@@ -14,7 +14,8 @@ from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from .backend import Backend, interruptible
 from .fast.mode import FastBackend
-from .outputs import RunFolder, write_outputs
+from .folders import RunFolder
+from .outputs import write_outputs
 from .provenance import RunSource
 from .python_mode import PythonBackend
 from ..models.params import ParameterError

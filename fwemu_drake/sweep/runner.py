@@ -31,7 +31,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from ..models.params import ParameterError
-from ..run.outputs import LOCK_FILE, FolderLock, create_folder
+from ..run.folders import LOCK_FILE, FolderLock, create_folder
 from ..run.results import SimulationStopped
 from ..run.simulate import simulate
 from ..scenario import load_scenario

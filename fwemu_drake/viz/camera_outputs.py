@@ -34,7 +34,8 @@ except ImportError:  # the video falls back to an animated GIF
     imageio_ffmpeg = None
 
 from ..models.params import ParameterError
-from ..run.outputs import CAMERA_OUTPUT_FILES, RunFolder
+from ..run.folders import RunFolder
+from ..run.outputs import CAMERA_OUTPUT_FILES
 from .camera_render import CameraRenderer, check_offscreen_rendering
 from .camera_scene import CameraIntrinsics, camera_pose_matrices, scene_for_flight
 from .camera_streams import DIFFERENCE_GAIN, FRAME_COLUMNS, CameraStreams, comparison_panel, render_camera_streams

@@ -39,7 +39,8 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from ..models.params import ParameterError
-from ..run.outputs import REPLAY_FILE, RunFolder
+from ..run.folders import RunFolder
+from ..run.outputs import REPLAY_FILE
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
 from .camera_scene import CameraIntrinsics
 from .run_folder import LoggedPoses, load_logged_poses
