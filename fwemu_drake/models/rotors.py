@@ -14,6 +14,8 @@ i.e. ``[T, τ] = B f``. With four rotors ``B`` is square and ``f = B⁻¹ [T, τ
 more, the least-norm solution ``f = B⁺ [T, τ]``.
 """
 
+import functools
+
 import numpy as np
 from pydrake.symbolic import Expression
 from pydrake.symbolic import max as symbolic_max
@@ -31,10 +33,26 @@ def allocation_matrix(rotors: RotorParams) -> np.ndarray:
     return np.vstack([np.ones(n), L * np.sin(azimuth), -L * np.cos(azimuth), -spin * rotors.torque_per_thrust_m])
 
 
+@functools.lru_cache(maxsize=16)
+def _allocation_inverse(count: int, arm_length_m: float, first_rotor_azimuth_deg: float, first_rotor_spin: int,
+                        torque_per_thrust_m: float) -> np.ndarray:
+    rotors = RotorParams(count=count, arm_length_m=arm_length_m, first_rotor_azimuth_deg=first_rotor_azimuth_deg,
+                         first_rotor_spin=first_rotor_spin, torque_per_thrust_m=torque_per_thrust_m)
+    inverse = np.linalg.pinv(allocation_matrix(rotors))
+    inverse.flags.writeable = False  # shared between callers
+    return inverse
+
+
+def allocation_inverse(rotors: RotorParams) -> np.ndarray:
+    """``B⁺`` (n, 4) of :func:`allocation_matrix`, computed once per rotor geometry (read-only)."""
+    return _allocation_inverse(rotors.count, rotors.arm_length_m, rotors.first_rotor_azimuth_deg,
+                               rotors.first_rotor_spin, rotors.torque_per_thrust_m)
+
+
 def rotor_thrusts(thrust_N: np.ndarray, torque_Nm: np.ndarray, rotors: RotorParams) -> np.ndarray:
     """The rotor thrusts (n, …; N) that give collective ``thrust_N`` (…) and body ``torque_Nm`` (3, …)."""
     wrench = np.concatenate([np.asarray(thrust_N, dtype=float)[None], np.asarray(torque_Nm, dtype=float)])
-    return np.tensordot(np.linalg.pinv(allocation_matrix(rotors)), wrench, axes=1)
+    return np.tensordot(allocation_inverse(rotors), wrench, axes=1)
 
 
 def generic_min(a: object, b: object) -> object:
