@@ -313,6 +313,7 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict,
     met = requirements_from_states(resolved, log.t[finite], x_M, values("compensator_state"), values("torque"),
                                    values("gimbal_rate"))
     metrics["envelope"] = envelope_section(resolved, feasibility_report(resolved, met), step_crossings or {})
+    metrics["within_vehicle_envelope"] = metrics["envelope"]["within"]
     if "lever_arm_error" in log.signals:
         metrics.update(lever_arm_metrics(log, finite, position_error))
     if resolved.gimbal == "three_axis":

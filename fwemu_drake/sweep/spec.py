@@ -32,7 +32,7 @@ DEFAULT_METRICS = (
     "camera_attitude_error_max_deg", "camera_attitude_error_rms_deg",
     "camera_attitude_error_max_after_transient_deg", "camera_attitude_error_rms_after_transient_deg",
     "thrust_to_weight_min", "thrust_to_weight_max", "multicopter_tilt_max_deg", "multicopter_body_rate_max_deg_s",
-    "simulated_time_s", "integrator_steps",
+    "simulated_time_s", "integrator_steps", "within_vehicle_envelope",
 )
 """The metrics of ``metrics.json`` every sweep table holds (``metrics:`` adds more)."""
 _FIELD = re.compile(r"^[a-z_][a-z0-9_]*(\.[a-z_][a-z0-9_]*)*(\[[0-9]+\])?$")
