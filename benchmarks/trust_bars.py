@@ -40,7 +40,7 @@ def two_runs(folder: Path) -> str:
     first.communicate()
     marker = json.loads((folder / ".fwemu-run.json").read_text())
     files = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
-    intact = (first.returncode == 0 and files == marker["files"]
+    intact = (first.returncode == 0 and files == sorted(marker["files"])
               and json.loads((folder / "metrics.json").read_text())["status"] == "completed")
     named = f"pid {first.pid}" in second.stderr
     return (f"| {second.returncode} | {refused_s:.2f} | {'yes' if named else 'no'} | {'yes' if running else 'no'} | "

@@ -88,27 +88,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
               f"mode{', strict' if args.strict else ''}) into {out_dir}/", file=sys.stderr)
         try:
             result = run_scenario(resolved, out_dir, progress=not args.quiet, figures=not args.no_figures,
-                                  source=RunSource.of_file(args.scenario, overrides), folder=folder)
+                                  source=RunSource.of_file(args.scenario, args.set, strict=args.strict),
+                                  folder=folder)
         except SimulationStopped as stopped:
-            stack.close()  # the render and the replay hold the folder themselves
             if stopped.kind is StopKind.INTERRUPTED:
                 print(f"fwemu: {scenario.name} interrupted at t = {stopped.time_s:.4f} s; what was logged up to then "
                       f"is in {out_dir}/", file=sys.stderr)
                 return EXIT_INTERRUPTED
             print(f"fwemu: {scenario.name} stopped: {stopped}", file=sys.stderr)
+            exit_status = EXIT_INFEASIBLE if stopped.kind is StopKind.ENVELOPE else EXIT_STOPPED
             if stopped.result is None:
-                return EXIT_STOPPED
-            print(f"fwemu: what was logged up to t = {stopped.time_s:.4f} s is in {out_dir}/", file=sys.stderr)
-            status = _after_run(args, out_dir)
-            if status != EXIT_OK:
-                return status
-            return EXIT_INFEASIBLE if stopped.kind is StopKind.ENVELOPE else EXIT_STOPPED
-    m = result.metrics
-    print(f"{scenario.name}: {m['summary']}; camera error max {m['camera_position_error_max_m']:.3e} m, "
-          f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
-          f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.2f} s (real-time factor "
-          f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
-    return _after_run(args, out_dir)
+                return exit_status
+            print(f"{scenario.name}: {stopped.result.metrics['summary']}; what was logged up to t = "
+                  f"{stopped.time_s:.4f} s is in {out_dir}/")
+            status = _after_run(args, out_dir, folder)
+            return status if status != EXIT_OK else exit_status
+        m = result.metrics
+        print(f"{scenario.name}: {m['summary']}; camera error max {m['camera_position_error_max_m']:.3e} m, "
+              f"{m['camera_attitude_error_max_deg']:.3e} deg; T/W {m['thrust_to_weight_min']:.2f}…"
+              f"{m['thrust_to_weight_max']:.2f}; wall {m['wall_time_s']:.2f} s (real-time factor "
+              f"{m['realtime_factor']:.2f}); wrote {out_dir}/")
+        return _after_run(args, out_dir, folder)
 
 
 def _quiet_drake(args: argparse.Namespace) -> None:
@@ -121,14 +121,15 @@ def _quiet_drake(args: argparse.Namespace) -> None:
         logging.getLogger("drake").setLevel(logging.WARNING)
 
 
-def _after_run(args: argparse.Namespace, out_dir: Path) -> int:
-    """``fwemu run --replay`` and ``--render``: the replay and the camera streams of the run just written."""
+def _after_run(args: argparse.Namespace, out_dir: Path, folder: object) -> int:
+    """``fwemu run --replay`` and ``--render``: the replay and the camera streams of the run just written, in
+    the folder the run still holds."""
     if args.replay:
         args.results, args.replay_out = out_dir, None
-        _cmd_replay(args)
+        _cmd_replay(args, folder)
     if args.render:
         args.results = out_dir
-        return _cmd_render(args)
+        return _cmd_render(args, folder)
     return EXIT_OK
 
 
@@ -150,16 +151,16 @@ def _check_render_options(args: argparse.Namespace):
         raise ParameterError(message) from None
 
 
-def _cmd_replay(args: argparse.Namespace) -> int:
+def _cmd_replay(args: argparse.Namespace, folder: object = None) -> int:
     from .viz.replay import write_replay
 
     _quiet_drake(args)
-    path = write_replay(Path(args.results), Path(args.replay_out) if args.replay_out else None)
+    path = write_replay(Path(args.results), Path(args.replay_out) if args.replay_out else None, folder=folder)
     print(f"fwemu: wrote the replay {path} (open it in a browser; it needs no network)", file=sys.stderr)
     return EXIT_OK
 
 
-def _cmd_render(args: argparse.Namespace) -> int:
+def _cmd_render(args: argparse.Namespace, folder: object = None) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # this process only draws files
@@ -176,7 +177,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     try:
         streams, paths = write_camera_outputs(results, intrinsics, every=args.every, seed=args.seed,
                                               video=not args.no_video, progress=progress,
-                                              check_rendering=not args.rendering_checked)
+                                              check_rendering=not args.rendering_checked, folder=folder)
     except RenderingUnavailable as error:
         print(f"fwemu: render: {error}", file=sys.stderr)
         return EXIT_NO_RENDERING
@@ -240,7 +241,7 @@ def _cmd_diagrams(args: argparse.Namespace) -> int:
     from .scenario import load_scenario, resolve
     from .viz.graphviz import write_diagram_files
 
-    out = Path(args.out)
+    out = Path(args.out) if args.out else _checkout("argument --out: give a folder") / "results" / "diagrams"
     create_folder(out, "--out")
     for path in write_diagram_files(resolve(load_scenario(_default_scenario(args.scenario, "--scenario"))), out):
         print(f"wrote {path}")
@@ -252,11 +253,17 @@ def _default_scenario(given: str | None, argument: str) -> str:
     package, wherever the command runs)."""
     if given is not None:
         return given
-    default = Path(__file__).resolve().parent.parent / "scenarios" / "loop.yaml"
-    if not default.is_file():
-        raise ParameterError(f"argument {argument}: give a scenario file (the default scenarios/loop.yaml comes with "
-                             "the source checkout, which this installation does not have)")
-    return str(default)
+    return str(_checkout(f"argument {argument}: give a scenario file") / "scenarios" / "loop.yaml")
+
+
+def _checkout(refusal: str) -> Path:
+    """The source checkout this package runs from (found from the package, wherever the command runs);
+    refused with ``refusal`` where the installation has none."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / "pyproject.toml").is_file() or not (root / "scenarios" / "loop.yaml").is_file():
+        raise ParameterError(f"{refusal} (the default is in the source checkout, which this installation does not "
+                             "have)")
+    return root
 
 
 def _cmd_trim(args: argparse.Namespace) -> int:
@@ -384,9 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
     analyse.set_defaults(func=_cmd_analyse)
     diagrams = sub.add_parser("diagrams", help="render the closed-loop Diagrams (.dot, and .svg/.png with Graphviz)")
     diagrams.add_argument("--scenario", default=None, help="scenario (default: the checkout's scenarios/loop.yaml)")
-    diagrams.add_argument("--out", default="results/diagrams",
-                          help="output folder (default: results/diagrams/; the checkout's diagrams/ is written only "
-                               "when named)")
+    diagrams.add_argument("--out", default=None,
+                          help="output folder (default: the checkout's results/diagrams/, wherever it runs; its "
+                               "committed diagrams/ is written only when named)")
     diagrams.set_defaults(func=_cmd_diagrams)
     sweep = sub.add_parser("sweep", help="seeded Monte Carlo over scenario fields: a table of every run's "
                                          "parameters and metrics, and summary figures (resumable)")
@@ -421,13 +428,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs ``fwemu``; returns the process exit status (0; 1 a failed analysis check; 2 refused input; 3 a
-    stopped run; 4 an infeasible check)."""
+    stopped run; 4 a vehicle limit crossed, by ``fwemu check`` or ``--strict``; 5 no offscreen rendering;
+    130 interrupted)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except ParameterError as e:
         print(f"fwemu: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # outside a simulation (which stops as interrupted and writes its log)
+        print(f"fwemu {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Shared fixtures and helpers: packaged parameters, float conversion, random states, the loop scenario."""
 
 import gc
+import json
 import os
 import shutil
 from pathlib import Path
@@ -11,7 +12,7 @@ import pytest
 from fwemu_drake.models.fixed_wing import fixed_wing_constants
 from fwemu_drake.models.params import load_fixed_wing_params, load_multicopter_params
 from fwemu_drake.run.aircraft import fly_aircraft
-from fwemu_drake.run.folders import RUN_MARKER
+from fwemu_drake.run.folders import RUN_MARKER, file_stamp
 from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.viz.camera_render import RenderingUnavailable, check_offscreen_rendering
@@ -25,10 +26,18 @@ LEVER = np.array([1.0, 0.0, 0.3])
 
 def copy_run_files(source: Path, destination: Path, *names: str) -> None:
     """Copies a run folder's files ``names`` and its run marker, which lists them as fwemu's, into
-    ``destination`` (created if missing)."""
+    ``destination`` (created if missing), with their modification times, which the marker records."""
     destination.mkdir(parents=True, exist_ok=True)
     for name in (*names, RUN_MARKER):
-        shutil.copy(source / name, destination / name)
+        shutil.copy2(source / name, destination / name)
+
+
+def restamp_run_files(folder: Path) -> None:
+    """Records a run folder's files, as they are now, in its marker: a run folder whose files were damaged
+    after fwemu wrote them (what the readers' own checks are for)."""
+    marker = json.loads((folder / RUN_MARKER).read_text())
+    marker["files"] = {name: file_stamp(folder / name) for name in run_files(folder)}
+    (folder / RUN_MARKER).write_text(json.dumps(marker))
 
 
 def run_files(folder: Path) -> list[str]:

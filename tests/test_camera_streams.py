@@ -8,7 +8,7 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from conftest import LOOP, copy_run_files, run_files
+from conftest import LOOP, copy_run_files, restamp_run_files, run_files
 from fwemu_drake import cli
 from fwemu_drake.run.results import TIMING_FIELDS
 from fwemu_drake.run.simulate import run_scenario
@@ -109,9 +109,11 @@ def test_render_refuses_bad_input_by_name(tmp_path, loop_run_folder, capsys):
     row = lines[3].split(",")
     row[header.index("cam_qw")] = "5"
     (tmp_path / "trajectory.csv").write_text("\n".join([lines[0], *lines[1:3], ",".join(row)]) + "\n")
+    restamp_run_files(tmp_path)
     assert cli.main(["render", str(tmp_path)]) == 2
     assert "row 4: the gimbal_camera quaternion (cam_qw, cam_qx, cam_qy, cam_qz) has norm" in capsys.readouterr().err
     (tmp_path / "trajectory.csv").write_text(lines[0].replace("ref_qw", "ref_qq") + "\n" + lines[1] + "\n")
+    restamp_run_files(tmp_path)
     assert cli.main(["render", str(tmp_path)]) == 2
     assert "ref_qw" in capsys.readouterr().err
     assert run_files(tmp_path) == ["trajectory.csv"]  # nothing written

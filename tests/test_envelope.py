@@ -70,6 +70,9 @@ def test_strict_on_the_gimbal_roll_stops_the_knife_edge_by_name_at_its_crossing(
     first_sample_beyond = log.t[np.argmax(np.degrees(np.abs(log["multicopter_state"][GIMBAL_ROLL])) > ROLL_LIMIT_DEG)]
     assert stop.time_s <= first_sample_beyond
     assert stop.result.metrics["stop_kind"] == "outside_envelope"
+    crossings = stop.result.metrics["envelope"]["step_crossings"]
+    assert all(c["time_s"] <= stop.time_s for c in crossings.values())  # none recorded after the stop
+    assert "rotor_thrust" not in crossings  # its first crossing, at 2.27 s, comes after
 
 
 def test_strict_exits_4_on_the_loop_and_0_on_the_feasible_loop(tmp_path, capsys):
@@ -121,6 +124,14 @@ def test_the_envelope_monitor_finds_the_first_crossing_of_each_limit_and_keeps_i
     later = requirements_from_states(resolved, np.array([2.0]), x[:, 2:], chi[:, 2:], torque[:, 2:], rates[:, 2:])
     limit, crossing = monitor.observe(later, ["speed"]) or (None, None)
     assert limit is None and monitor.crossings["speed"]["time_s"] == 0.5  # the first crossing stays
+    stopping = EnvelopeMonitor(resolved)  # a stopping crossing at 0.5 s: the speed's later crossing is not kept
+    x_fast_then_rate = x.copy()
+    x_fast_then_rate[7] = [10.0, 10.0, 40.0]  # speed beyond 34.4 m/s from 1.0 s
+    x_fast_then_rate[10, 1:] = 5.0  # body rate 286 deg/s > 220 from 0.5 s
+    limit, crossing = stopping.observe(requirements_from_states(
+        resolved, np.array([0.0, 0.5, 1.0]), x_fast_then_rate, chi, torque, rates), ["body_rate"])
+    assert limit.name == "body_rate" and crossing["time_s"] == 0.5
+    assert set(stopping.crossings) == {"body_rate"}
     names = [limit.name for limit in vehicle_limits(resolved)[0]]
     assert names == ["thrust_to_weight", "rotor_thrust", "body_rate", "gimbal_roll", "gimbal_pitch", "gimbal_rate",
                      "speed"]  # tilt: the Alta X's file states none

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from conftest import LOOP, run_files
+from conftest import LOOP, copy_run_files, run_files
 from fwemu_drake.cli import main
 from fwemu_drake.run import backend
 from fwemu_drake.run.folders import LOCK_FILE, RUN_MARKER, FolderLock
@@ -53,17 +53,20 @@ def test_a_second_run_on_a_held_folder_is_refused_and_the_first_completes_intact
     assert first.returncode == 0, stderr
     assert run_files(out) == ["metrics.json", "resolved_scenario.yaml", "run.json", "trajectory.csv"]
     marker = json.loads((out / RUN_MARKER).read_text())
-    assert marker["files"] == run_files(out)
+    assert sorted(marker["files"]) == run_files(out)
     assert json.loads((out / "run.json").read_text())["run_id"] == marker["run_id"]
     assert json.loads((out / "metrics.json").read_text())["duration_s"] == 12.0
 
 
 def test_render_replay_and_sweep_refuse_a_held_folder(tmp_path, loop_run_folder, capsys):
     """Every command that writes a folder takes its lock: with it held, each is refused by name (exit 2)."""
-    for command, folder in (("render", loop_run_folder), ("replay", loop_run_folder)):
+    folder = tmp_path / "run"
+    copy_run_files(loop_run_folder, folder, "trajectory.csv", "metrics.json")
+    for command in ("render", "replay"):
         with FolderLock(folder, "--out", holder="another command"):
             assert main([command, str(folder)]) == 2
             assert "in use by another fwemu command" in capsys.readouterr().err
+    assert run_files(folder) == ["metrics.json", "trajectory.csv"]
     sweep = tmp_path / "sweep"
     sweep.mkdir()
     with FolderLock(sweep, "--out", holder="another command"):
@@ -157,6 +160,16 @@ def test_a_folder_is_judged_by_its_marker_not_by_file_names(tmp_path, capsys):
     assert main(["run", str(LOOP), "--out", str(out), "--quiet", *FAST_SHORT]) == 2
     assert "holds files that fwemu did not write (tracking.png)" in capsys.readouterr().err
     assert (out / "tracking.png").read_text() == "not fwemu's"
+    (out / "tracking.png").unlink()
+    with (out / "trajectory.csv").open("a") as table:  # a file fwemu wrote, changed since
+        table.write("# my note\n")
+    assert main(["run", str(LOOP), "--out", str(out), "--quiet", *FAST_SHORT]) == 2
+    assert "(trajectory.csv, changed since fwemu wrote it)" in capsys.readouterr().err
+    (out / "trajectory.csv").unlink()
+    (out / ".fwemu-part").symlink_to(tmp_path)  # fwemu's own name, but not what fwemu makes
+    assert main(["run", str(LOOP), "--out", str(out), "--quiet", *FAST_SHORT]) == 2
+    assert "holds files that fwemu did not write (.fwemu-part)" in capsys.readouterr().err
+    assert (tmp_path / "run").is_dir()
 
 
 def test_a_refused_command_leaves_no_folder_behind(tmp_path, capsys):

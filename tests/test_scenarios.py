@@ -196,9 +196,13 @@ def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
     (["run", "scenarios/loop.yaml", "--out", "{odd}"], "holds files that fwemu did not write (metrics.json)"),
     (["trim", "--altitude", "nan"], "argument --altitude: must be a finite number"),
     (["run", "scenarios/loop.yaml", "--out", "/proc/x"], "--out /proc/x: cannot be created"),
+    (["run", "scenarios/loop.yaml", "--out", "/proc/x/y"], "--out /proc/x/y: cannot be created"),
     (["diagrams", "--out", "/proc/x"], "--out /proc/x: cannot be created"),
     (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "{{simulation_mode: fast, duration_s: 1.0e9}}"],
-     "'duration_s' 1e+09 s at 'log_period_s' 0.01 s is 1e+11 log samples, an estimated 7.63e+05 GiB of memory"),
+     "'duration_s' 1e+09 s at 'log_period_s' 0.01 s is 1e+11 log samples and 5e+10 reference knots, an "
+     "estimated 1.53e+06 GiB of memory"),
+    (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set",
+      "{{simulation_mode: fast, duration_s: 1.0e7, log_period_s: 1000}}"], "and 5e+08 reference knots"),
     (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "pilot: [{{time_s: 0.0, thrust_N: 1.0e7}}]"],
      "'pilot[0].thrust_N': 1e+07 N is beyond the edge540's thrust range: at most 1.5 × its max_thrust_N (5500 N)"),
     (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "aircraft: {{params_file: {stiff}}}",
@@ -317,7 +321,8 @@ def test_loop_in_a_wind_is_tracked_to_the_bars():
 
 def test_version_and_defaults_that_do_not_depend_on_the_working_folder(tmp_path, monkeypatch, capsys):
     """``fwemu --version`` names the installed version; ``fwemu diagrams`` run from elsewhere finds the
-    checkout's loop and writes ``results/diagrams/`` there, never the committed ``diagrams/``."""
+    checkout's loop and writes the checkout's ``results/diagrams/``, never the committed ``diagrams/`` and
+    nothing in the working folder."""
     from importlib.metadata import version
 
     with pytest.raises(SystemExit) as info:
@@ -326,9 +331,10 @@ def test_version_and_defaults_that_do_not_depend_on_the_working_folder(tmp_path,
     committed = {p.name: p.stat().st_mtime_ns for p in (SCENARIOS.parent / "diagrams").iterdir()}
     monkeypatch.chdir(tmp_path)
     assert main(["diagrams"]) == 0
-    assert sorted(p.name for p in (tmp_path / "results" / "diagrams").glob("*.dot")) == ["emulation.dot",
-                                                                                     "emulation_fast.dot"]
+    written = SCENARIOS.parent / "results" / "diagrams"
+    assert {"emulation.dot", "emulation_fast.dot"} <= {p.name for p in written.glob("*.dot")}
     assert {p.name: p.stat().st_mtime_ns for p in (SCENARIOS.parent / "diagrams").iterdir()} == committed
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_quiet_silences_drakes_info_lines(loop_run_folder, tmp_path):

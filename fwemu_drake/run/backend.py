@@ -105,15 +105,15 @@ def interruptible() -> Iterator[None]:
     """Within it, SIGINT (Ctrl-C) asks the running simulation to stop at its next step, as a stop of kind
     :attr:`~fwemu_drake.run.results.StopKind.INTERRUPTED` that keeps what was logged, instead of raising
     KeyboardInterrupt. Outside the main thread it changes nothing."""
-    _interrupt.clear()
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    _interrupt.clear()
     previous = signal.signal(signal.SIGINT, lambda signum, frame: _interrupt.set())
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
         _interrupt.clear()
 
 

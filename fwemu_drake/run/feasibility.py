@@ -106,16 +106,16 @@ class VehicleLimit:
         """The first time the requirement leaves ``[lower, upper]``: ``{"time_s", "value", "bound", "margin",
         "position_m"}`` (``margin`` negative, in the unit), or None if it stays within."""
         values = np.asarray(self.required(requirements), dtype=float)
-        lowest, highest = (values.min(axis=0), values.max(axis=0)) if values.ndim > 1 else (values, values)
-        below, above = lowest < self.lower, highest > self.upper
-        violated = below | above | ~np.isfinite(lowest) | ~np.isfinite(highest)
+        with np.errstate(invalid="ignore"):  # a non-finite step is the run's divergence, stopped as such
+            lowest, highest = (values.min(axis=0), values.max(axis=0)) if values.ndim > 1 else (values, values)
+            below, above = lowest < self.lower, highest > self.upper
+        violated = (below | above) & np.isfinite(lowest) & np.isfinite(highest)
         if not violated.any():
             return None
         k = int(np.argmax(violated))
         value, bound = (float(highest[k]), self.upper) if not below[k] else (float(lowest[k]), self.lower)
         return {"time_s": float(requirements.times_s[k]), "value": value, "bound": float(bound),
-                "margin": -abs(value - bound) if math.isfinite(value) else None,
-                "position_m": requirements.position_m[:, k].tolist()}
+                "margin": -abs(value - bound), "position_m": requirements.position_m[:, k].tolist()}
 
     def entry(self, requirements: Requirements) -> dict:
         """The limit's report entry: the required range (its peak is the end nearer a bound), the bounds, the
@@ -223,16 +223,18 @@ class EnvelopeMonitor:
 
     def observe(self, requirements: Requirements, stopping: list[str] = ()) -> tuple[VehicleLimit, dict] | None:
         """Records the first crossings among these steps; returns the earliest new one of the limits named in
-        ``stopping``, or None."""
-        earliest = None
+        ``stopping``, or None. The run stops there, so crossings of these steps after it are not recorded."""
+        earliest, new = None, {}
         for limit in self.limits:
             if limit.name in self.crossings:
                 continue
             crossing = limit.crossing(requirements)
             if crossing is not None:
-                self.crossings[limit.name] = {**crossing, "source": limit.source}
+                new[limit.name] = {**crossing, "source": limit.source}
                 if limit.name in stopping and (earliest is None or crossing["time_s"] < earliest[1]["time_s"]):
                     earliest = (limit, crossing)
+        stop_s = earliest[1]["time_s"] if earliest else math.inf
+        self.crossings.update({name: crossing for name, crossing in new.items() if crossing["time_s"] <= stop_s})
         return earliest
 
 

@@ -26,23 +26,56 @@ predecessors."""
 
 RUN_MARKER = ".fwemu-run.json"
 """The file that makes a folder a run folder: the run's id, the command that wrote it, its start, and every
-file fwemu wrote there (``files``); any other entry makes the folder foreign."""
+file fwemu wrote there with its size and modification time (``files``); any other entry, or a listed file
+changed since, makes the folder foreign."""
 LOCK_FILE = ".fwemu-lock"
 """The file a command holds an exclusive lock on (``flock``) while it writes the folder; it names the holder."""
-BOOKKEEPING = (RUN_MARKER, LOCK_FILE, PART_FOLDER)
-"""fwemu's own entries in a run folder besides the files the marker lists."""
+BOOKKEEPING = {RUN_MARKER: "file", LOCK_FILE: "file", PART_FOLDER: "folder"}
+"""fwemu's own entries in a run folder besides the files the marker lists, and what each must be."""
+
+
+def file_stamp(path: Path) -> dict:
+    """What the run marker records of a file fwemu wrote: its size (bytes) and modification time (ns)."""
+    status = os.stat(path, follow_symlinks=False)
+    return {"size": status.st_size, "mtime_ns": status.st_mtime_ns}
 
 
 def read_marker(out_dir: Path) -> dict | None:
-    """The run marker of ``out_dir`` (:data:`RUN_MARKER`), or None where there is none or it is not one."""
+    """The run marker of ``out_dir`` (:data:`RUN_MARKER`), or None where there is none or it is not one (a
+    marker whose ``files`` do not map names to stamps, :func:`file_stamp`, is not one)."""
+    path = Path(out_dir) / RUN_MARKER
     try:
-        marker = json.loads((Path(out_dir) / RUN_MARKER).read_text())
+        if path.is_symlink() or not path.is_file():
+            return None
+        marker = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if not (isinstance(marker, dict) and isinstance(marker.get("run_id"), str)
-            and isinstance(marker.get("files"), list)):
+    files = marker.get("files") if isinstance(marker, dict) else None
+    if not (isinstance(marker, dict) and isinstance(marker.get("run_id"), str) and isinstance(files, dict)
+            and all(isinstance(name, str) and isinstance(stamp, dict)
+                    and all(isinstance(stamp.get(k), int) for k in ("size", "mtime_ns"))
+                    for name, stamp in files.items())):
         return None
     return marker
+
+
+def _foreign_entries(out_dir: Path, marker: dict | None) -> list[str]:
+    """The entries of ``out_dir`` fwemu did not write: any not listed in the marker (a listed one changed
+    since, or not a plain file), and fwemu's own names where they are not what fwemu makes."""
+    listed = marker["files"] if marker else {}
+    foreign = []
+    for entry in sorted(out_dir.iterdir(), key=lambda p: p.name):
+        name = entry.name
+        if name in BOOKKEEPING:
+            plain = not entry.is_symlink() and (entry.is_file() if BOOKKEEPING[name] == "file" else entry.is_dir())
+            if not plain or (name == RUN_MARKER and marker is None):
+                foreign.append(name)
+            continue
+        if name not in listed or entry.is_symlink() or not entry.is_file():
+            foreign.append(name)
+        elif file_stamp(entry) != listed[name]:
+            foreign.append(f"{name}, changed since fwemu wrote it")
+    return foreign
 
 
 def check_output_dir(out_dir: Path, argument: str = "--out") -> dict | None:
@@ -55,34 +88,34 @@ def check_output_dir(out_dir: Path, argument: str = "--out") -> dict | None:
     Raises:
         ParameterError: ``out_dir`` exists and is not a folder, holds entries
             without a run marker (:data:`RUN_MARKER`) or entries its marker
-            does not list, whatever their names, or cannot be written.
+            does not list (or that changed since), whatever their names, or
+            cannot be created or written.
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ParameterError(f"{argument} {out_dir}: exists and is not a folder")
     marker = None
     if out_dir.is_dir():
-        entries = sorted(p.name for p in out_dir.iterdir() if p.name not in BOOKKEEPING)
         marker = read_marker(out_dir)
-        listed = set(marker["files"]) if marker else set()
-        foreign = [name for name in entries if name not in listed or not (out_dir / name).is_file()
-                   or (out_dir / name).is_symlink()]
+        foreign = _foreign_entries(out_dir, marker)
         if foreign:
             advice = "choose a new or empty folder" if argument == "--out" else "fwemu writes only into its own folders"
             why = "" if marker else f"; it has no run marker {RUN_MARKER}"
-            raise ParameterError(f"{argument} {out_dir}: holds files that fwemu did not write ({', '.join(foreign[:5])}"
-                                 f"{', …' if len(foreign) > 5 else ''}){why}; {advice}")
+            raise ParameterError(f"{argument} {out_dir}: holds files that fwemu did not write ({'; '.join(foreign[:5])}"
+                                 f"{'; …' if len(foreign) > 5 else ''}){why}; {advice}")
     existing = next(parent for parent in [out_dir, *out_dir.parents] if parent.exists())
     if not existing.is_dir():
-        raise ParameterError(f"{argument} {out_dir}: {existing} is not a folder")
+        raise ParameterError(f"{argument} {out_dir}: cannot be created ({existing} is not a folder)")
     if not os.access(existing, os.W_OK):
-        raise ParameterError(f"{argument} {out_dir}: {existing} is not writable")
+        raise ParameterError(f"{argument} {out_dir}: cannot be {'written' if existing == out_dir else 'created'} "
+                             f"({existing} is not writable)")
     return marker
 
 
 class FolderLock:
     """An exclusive, non-waiting ``flock`` on a folder's :data:`LOCK_FILE`, which names the holder; a context
-    manager. The OS releases it if the process dies.
+    manager. The OS releases it if the process dies. The lock file is opened without following a symlink, and
+    a lock taken on a file that was removed or replaced meanwhile is taken again on the one in place.
 
     Raises (on entry):
         ParameterError: the lock file cannot be written, or another process holds the lock (naming it).
@@ -95,17 +128,27 @@ class FolderLock:
 
     def __enter__(self) -> "FolderLock":
         where = f"{self.argument} {self.path}"
-        try:
-            fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as error:
-            raise ParameterError(f"{where}: cannot be written ({error.strerror or error})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            holder = os.read(fd, 4096).decode(errors="replace").strip() or "another process"
-            os.close(fd)
-            raise ParameterError(f"{where}: in use by another fwemu command ({holder}); wait for it to finish or "
-                                 "choose another folder") from None
+        for _ in range(10):
+            try:
+                fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+            except OSError as error:
+                raise ParameterError(f"{where}: cannot be written ({error.strerror or error})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = os.read(fd, 4096).decode(errors="replace").strip() or "another process"
+                os.close(fd)
+                raise ParameterError(f"{where}: in use by another fwemu command ({holder}); wait for it to finish "
+                                     "or choose another folder") from None
+            try:
+                current = os.stat(self.path / LOCK_FILE, follow_symlinks=False).st_ino
+            except OSError:
+                current = None
+            if current == os.fstat(fd).st_ino:
+                break
+            os.close(fd)  # its holder removed it as we locked it: lock the file now in place
+        else:
+            raise ParameterError(f"{where}: its lock file keeps changing; is another program writing the folder?")
         try:
             os.ftruncate(fd, 0)
             os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}, `{self.holder}`, since "
@@ -117,10 +160,19 @@ class FolderLock:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        if self._fd is not None:
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
-            self._fd = None
+        self.release()
+
+    def release(self, remove: bool = False) -> None:
+        """Releases the lock; with ``remove``, first removes the lock file, while still holding it (so that no
+        other command can lock a file that is then removed)."""
+        if self._fd is None:
+            return
+        if remove:
+            with contextlib.suppress(OSError):
+                os.unlink(self.path / LOCK_FILE)
+        fcntl.flock(self._fd, fcntl.LOCK_UN)
+        os.close(self._fd)
+        self._fd = None
 
 
 def create_folder(path: Path, argument: str) -> None:
@@ -134,7 +186,7 @@ def create_folder(path: Path, argument: str) -> None:
     except OSError as error:
         raise ParameterError(f"{argument} {path}: cannot be created ({error.strerror or error})") from None
     if not os.access(path, os.W_OK | os.X_OK):
-        raise ParameterError(f"{argument} {path}: is not writable")
+        raise ParameterError(f"{argument} {path}: cannot be written (not writable)")
 
 
 class RunFolder:
@@ -173,13 +225,13 @@ class RunFolder:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        """Releases the lock. Where no run was written (no run marker), the lock file goes again, and so do
-        the folder and its parents that this command created."""
-        self._lock.__exit__()
-        if not (self.path / RUN_MARKER).exists():
-            with contextlib.suppress(OSError):
-                (self.path / LOCK_FILE).unlink()
-                for folder in self._created:  # deepest first; one that holds anything else stays
+        """Releases the lock. Where no run was written (no run marker), the lock file goes first, under the
+        lock, and then the folder and its parents that this command created, where they are empty."""
+        unused = read_marker(self.path) is None
+        self._lock.release(remove=unused)
+        if unused:
+            for folder in self._created:  # deepest first; one that holds anything else stays
+                with contextlib.suppress(OSError):
                     folder.rmdir()
 
     def part_folder(self) -> Path:
@@ -192,7 +244,8 @@ class RunFolder:
 
     def publish(self, names: list[str], owned: tuple[str, ...], *, new_run: dict | None = None) -> list[Path]:
         """Moves ``names`` from the part folder over their predecessors, after removing the files of ``owned``
-        that this write did not produce, and records them in the run marker; returns the new paths.
+        that this write did not produce, and records them with their stamps (:func:`file_stamp`) in the run
+        marker; returns the new paths.
 
         Args:
             names: the files this command wrote into :meth:`part_folder`.
@@ -201,16 +254,18 @@ class RunFolder:
                 lists only this run's files. Otherwise the marker keeps its run and gains ``names``.
         """
         marker = read_marker(self.path) or {}
-        files = set() if new_run is not None else set(marker.get("files", []))
-        record = {**({k: v for k, v in marker.items() if k != "files"} if new_run is None else new_run),
-                  "files": sorted((files - set(owned)) | set(names))}
+        kept = {} if new_run is not None else {name: stamp for name, stamp in marker.get("files", {}).items()
+                                               if name not in owned}
         part = self.path / PART_FOLDER
-        (part / RUN_MARKER).write_text(json.dumps(record, indent=1) + "\n")
         for name in owned:
             if name not in names and (self.path / name).exists():
                 (self.path / name).unlink()
         for name in names:
             os.replace(part / name, self.path / name)
+        files = {**kept, **{name: file_stamp(self.path / name) for name in names}}
+        record = {**({k: v for k, v in marker.items() if k != "files"} if new_run is None else new_run),
+                  "files": dict(sorted(files.items()))}
+        (part / RUN_MARKER).write_text(json.dumps(record, indent=1) + "\n")
         os.replace(part / RUN_MARKER, self.path / RUN_MARKER)
         part.rmdir()
         return [self.path / name for name in names]

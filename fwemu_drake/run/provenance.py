@@ -28,18 +28,20 @@ PROVENANCE_FILE = "run.json"
 
 @dataclasses.dataclass
 class RunSource:
-    """What the user asked for: the scenario file (None for text given directly), its text and the
-    ``--set`` overrides in order."""
+    """What the user asked for: the scenario file (None for text given directly), its text, the ``--set``
+    overrides in order and ``--strict``."""
 
     scenario_file: str | None = None
     scenario_text: str = ""
     overrides: list[str] = dataclasses.field(default_factory=list)
+    strict: str | None = None
+    """``fwemu run --strict``'s argument (``all`` or the limits named), or None without it."""
 
     @classmethod
-    def of_file(cls, path: str | Path, overrides: list[str] | None = None) -> "RunSource":
+    def of_file(cls, path: str | Path, overrides: list[str] | None = None, strict: str | None = None) -> "RunSource":
         """The source of a scenario file (read again here: the loader has refused an unreadable one)."""
         path = Path(path)
-        return cls(str(path.resolve()), path.read_text(), list(overrides or []))
+        return cls(str(path.resolve()), path.read_text(), list(overrides or []), strict)
 
 
 def resolved_scenario_yaml(scenario: Scenario) -> str:
@@ -58,11 +60,16 @@ def _version(distribution: str) -> str | None:
         return None
 
 
-def git_commit(folder: Path) -> str | None:
-    """The git commit of the checkout holding ``folder`` (``…-dirty`` with uncommitted changes), or None where
-    it is not in one or git is missing."""
+def git_commit(package: Path) -> str | None:
+    """The git commit of the source checkout ``package`` is in (``…-dirty`` with uncommitted changes), or None
+    where it is not the package folder of a checkout (an installed copy, even inside another repository) or
+    git is missing."""
     try:
-        commit = subprocess.run(["git", "-C", str(folder), "rev-parse", "HEAD"], capture_output=True, text=True,
+        top = subprocess.run(["git", "-C", str(package), "rev-parse", "--show-toplevel"], capture_output=True,
+                             text=True, timeout=5, check=True).stdout.strip()
+        if Path(top).resolve() != Path(package).resolve().parent:
+            return None
+        commit = subprocess.run(["git", "-C", str(package), "rev-parse", "HEAD"], capture_output=True, text=True,
                                 timeout=5, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(folder), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, timeout=5, check=True).stdout.strip()
@@ -73,7 +80,7 @@ def git_commit(folder: Path) -> str | None:
 
 def run_provenance(source: RunSource, run_id: str, started: datetime.datetime) -> dict:
     """``run.json``: the run's id and start (UTC), the command line and working folder, the scenario file's
-    path and text and every ``--set``, fwemu's version and git commit, the versions of Python, Drake and
+    path and text, every ``--set`` and ``--strict``, fwemu's version and git commit, the versions of Python, Drake and
     numpy, and the machine."""
     return {
         "run_id": run_id,
@@ -83,6 +90,7 @@ def run_provenance(source: RunSource, run_id: str, started: datetime.datetime) -
         "scenario_file": source.scenario_file,
         "scenario_text": source.scenario_text,
         "overrides": list(source.overrides),
+        "strict": source.strict,
         "resolved_scenario": RESOLVED_SCENARIO_FILE,
         "fwemu_version": _version("fwemu-drake"),
         "fwemu_git_commit": git_commit(Path(__file__).resolve().parent),

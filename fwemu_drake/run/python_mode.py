@@ -76,13 +76,14 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
                                airspeed, body_rate, kappa)
         if failed is None and preview is not None:
             failed = preview_stop(t, float(preview.times[-1]), preview.end_reason)
-        if failed is None:
+        if finite:  # the vehicle's limits at every finite step; a run limit at the same step wins
             controller_context = controller.GetMyContextFromRoot(context)
-            requirements = requirements_from_states(
-                resolved, np.array([t]), x_M[:, None], chi[:, None], torque_port.Eval(controller_context)[:, None],
-                gimbal_rate_port.Eval(controller_context)[:, None])
+            with np.errstate(invalid="ignore", over="ignore"):
+                requirements = requirements_from_states(
+                    resolved, np.array([t]), x_M[:, None], chi[:, None],
+                    torque_port.Eval(controller_context)[:, None], gimbal_rate_port.Eval(controller_context)[:, None])
             crossed = envelope_stop(envelope, requirements, stopping)
-            if crossed is not None:
+            if crossed is not None and failed is None:
                 return step_status(diagram, stop, t, crossed[0], progress, StopKind.ENVELOPE)
         return step_status(diagram, stop, t, failed, progress)
 

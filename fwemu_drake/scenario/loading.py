@@ -212,16 +212,28 @@ def available_memory_bytes() -> int | None:
         return None
 
 
+FAST_KNOT_BYTES = 16384
+"""What one knot of fast mode's reference polynomials costs in memory, with room to spare (bytes): measured on
+level flight at 0.2 s knots (``/usr/bin/time -f %M``, 100 s against 800 s simulated, the log at 1 s), about
+9 KB."""
+FAST_KNOT_PERIOD_MIN_S = 0.02
+"""The shortest knot period the memory estimate assumes for fast mode (s): its default is 0.2 s, or 2/ω_n
+with the aircraft's actuators (0.1 s at the shipped 20 rad/s)."""
+
+
 def _check_log_fits_in_memory(scenario: Scenario) -> None:
-    """Refuses a run whose log could not fit in memory (:data:`LOG_BYTES_PER_SAMPLE` per sample), naming
-    ``duration_s``, ``log_period_s`` and the figures."""
+    """Refuses a run whose log (:data:`LOG_BYTES_PER_SAMPLE` per sample) and, in fast mode, reference
+    (:data:`FAST_KNOT_BYTES` per knot every :data:`FAST_KNOT_PERIOD_MIN_S`) could not fit in 80 % of the memory
+    this machine has available now, naming ``duration_s``, ``log_period_s`` and the figures."""
     samples = scenario.duration_s / scenario.log_period_s + 1.0
-    needed, available = samples * LOG_BYTES_PER_SAMPLE, available_memory_bytes()
+    knots = scenario.duration_s / FAST_KNOT_PERIOD_MIN_S if scenario.simulation_mode == "fast" else 0.0
+    needed, available = samples * LOG_BYTES_PER_SAMPLE + knots * FAST_KNOT_BYTES, available_memory_bytes()
     if available is not None and needed > 0.8 * available:
+        reference = f" and {knots:.3g} reference knots" if knots else ""
         raise ParameterError(f"'duration_s' {scenario.duration_s:g} s at 'log_period_s' {scenario.log_period_s:g} s is "
-                             f"{samples:.3g} log samples, an estimated {needed / 2**30:.3g} GiB of memory, more than "
-                             f"80 % of the {available / 2**30:.3g} GiB this machine has available: shorten the run or "
-                             "log less often")
+                             f"{samples:.3g} log samples{reference}, an estimated {needed / 2**30:.3g} GiB of memory, "
+                             f"more than 80 % of the {available / 2**30:.3g} GiB this machine has available: shorten "
+                             "the run or log less often")
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

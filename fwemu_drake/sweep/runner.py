@@ -107,15 +107,9 @@ def write_record(out_dir: Path, record: dict) -> None:
     _write_atomically(_record_path(out_dir, record["run"]), json.dumps(record, allow_nan=True, sort_keys=True))
 
 
-def prepare_folder(out_dir: Path, spec: SweepSpec) -> dict[int, dict]:
-    """Checks the sweep's folder and returns the records it already holds, by run.
-
-    Creates the folder and ``sweep.json`` for a new sweep. Removes temporary files a killed sweep left.
-
-    Raises:
-        ParameterError: the folder is not one, holds another sweep or files fwemu did not write, or is not
-            writable.
-    """
+def check_sweep_folder(out_dir: Path, spec: SweepSpec) -> None:
+    """Refuses, without writing anything, a sweep folder that is not a folder, holds another sweep or files
+    fwemu did not write, or is not writable."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ParameterError(f"--out {out_dir}: exists and is not a folder")
@@ -139,6 +133,20 @@ def prepare_folder(out_dir: Path, spec: SweepSpec) -> dict[int, dict]:
                                      "changed since); choose another folder to keep its results")
         elif any(p.name != LOCK_FILE for p in out_dir.iterdir()):
             raise ParameterError(f"--out {out_dir}: holds a sweep's files without its {MANIFEST}; choose another folder")
+
+
+def prepare_folder(out_dir: Path, spec: SweepSpec) -> dict[int, dict]:
+    """Checks the sweep's folder and returns the records it already holds, by run.
+
+    Creates the folder and ``sweep.json`` for a new sweep. Removes temporary files a killed sweep left.
+
+    Raises:
+        ParameterError: the folder is not one, holds another sweep or files fwemu did not write, or is not
+            writable.
+    """
+    out_dir = Path(out_dir)
+    check_sweep_folder(out_dir, spec)
+    manifest_path = out_dir / MANIFEST
     (out_dir / RECORDS).mkdir(parents=True, exist_ok=True)
     for leftover in [*out_dir.glob(f"*{_TEMPORARY}*"), *(out_dir / RECORDS).glob(f"*{_TEMPORARY}*")]:
         leftover.unlink()
@@ -331,6 +339,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, scheduler: st
     cases = sweep_cases(spec)
     if executor is None:  # the scheduler is reached before the folder is made
         executor = dask_executor(scheduler) if scheduler else local_executor(workers)
+    check_sweep_folder(out_dir, spec)
     create_folder(out_dir, "--out")
     with FolderLock(out_dir, "--out"):
         records = prepare_folder(out_dir, spec)

@@ -17,6 +17,7 @@ renderer reads live there only while it is built. An earlier render's
 files are replaced together, never mixed with this one's.
 """
 
+import contextlib
 import json
 import math
 import shutil
@@ -125,7 +126,8 @@ def _json_ready(value):
 
 def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None = None, *, every: int = 3,
                          seed: int = 0, video: bool = True, progress: Callable[[int, int], None] | None = None,
-                         check_rendering: bool = True) -> tuple[CameraStreams, list[Path]]:
+                         check_rendering: bool = True,
+                         folder: RunFolder | None = None) -> tuple[CameraStreams, list[Path]]:
     """Renders both cameras of the run in ``results_dir`` and writes the files of the module.
 
     Args:
@@ -137,6 +139,7 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
         progress: called as ``progress(i, n)`` after each frame.
         check_rendering: first try a render in a child process (:func:`check_offscreen_rendering`); off for a
             caller that has just done so.
+        folder: ``results_dir`` already held by the caller (``fwemu run --render``); held here otherwise.
 
     Raises:
         ParameterError: ``results_dir`` is not a run's folder (or holds files fwemu did not write), or
@@ -147,7 +150,9 @@ def write_camera_outputs(results_dir: Path, intrinsics: CameraIntrinsics | None 
         raise ParameterError(f"argument --every: must be a positive number of samples, got {every!r}")
     results_dir = Path(results_dir)
     intrinsics = intrinsics or CameraIntrinsics()
-    with RunFolder(results_dir, argument="the run folder", create=False) as folder:
+    held = contextlib.nullcontext(folder) if folder is not None else RunFolder(
+        results_dir, argument="the run folder", create=False)
+    with held as folder:
         poses: LoggedPoses = load_logged_poses(results_dir)
         metrics_path = results_dir / "metrics.json"
         try:

@@ -28,6 +28,7 @@ to 1.2e-7 m). Both tracks are linear in time between samples, so their sum is
 the interpolated position at any slider time.
 """
 
+import contextlib
 import html
 import math
 import os
@@ -146,22 +147,27 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     return re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
 
 
-def write_replay(results_dir: Path, out: Path | None = None) -> Path:
+def write_replay(results_dir: Path, out: Path | None = None, *, folder: RunFolder | None = None) -> Path:
     """Writes the replay of the run in ``results_dir`` to ``out`` (default ``results_dir/replay.html``).
 
     The file is written next to its destination under a hidden name and then
     renamed over it, so an earlier replay is never left half-written.
 
+    With the default ``out`` the run folder is held (:class:`~fwemu_drake.run.folders.RunFolder`) while the
+    replay is written, unless the caller passes it held as ``folder`` (``fwemu run --replay``).
+
     Raises:
         ParameterError: ``results_dir`` is not a run's folder (or, with the default ``out``, holds files fwemu did
-            not write), or ``out`` is a folder or in a missing one.
+            not write, or another command holds it), or ``out`` is a folder or in a missing one.
     """
     results_dir = Path(results_dir)
     if out is None:
-        with RunFolder(results_dir, argument="the run folder", create=False) as folder:
+        held = contextlib.nullcontext(folder) if folder is not None else RunFolder(
+            results_dir, argument="the run folder", create=False)
+        with held as run_folder:
             page = replay_html(load_logged_poses(results_dir), title=f"fwemu replay: {results_dir.resolve().name}")
-            (folder.part_folder() / REPLAY_FILE).write_text(page)
-            return folder.publish([REPLAY_FILE], (REPLAY_FILE,))[0]
+            (run_folder.part_folder() / REPLAY_FILE).write_text(page)
+            return run_folder.publish([REPLAY_FILE], (REPLAY_FILE,))[0]
     out = Path(out)
     if out.is_dir():
         raise ParameterError(f"argument --out: {out} is a folder")

@@ -116,7 +116,7 @@ class FastLimitChecks:
             requirements = requirements_from_states(self.resolved, t[kept], x, chi, control[INPUT_TORQUE],
                                                     control[INPUT_GIMBAL_RATE])
             crossed = envelope_stop(self.envelope, requirements, self.limits.stop_at_vehicle_limits)
-            if crossed is not None and (stop is None or crossed[1] <= stop[1]):
+            if crossed is not None and (stop is None or crossed[1] < stop[1]):  # a run limit wins a tie
                 return f"{crossed[0]} at t = {crossed[1]:.4f} s", crossed[1], StopKind.ENVELOPE
         return stop
 
