@@ -48,9 +48,11 @@ def _strict_override(strict: str | None) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     import contextlib
 
+    from .run.interrupts import interruptible
     from .run.folders import RunFolder
 
     with contextlib.ExitStack() as stack:
+        stack.enter_context(interruptible())  # a Ctrl-C while loading stops the run at its first step
         # A given folder is held first, before Drake's systems load, so that a second run on it is refused
         # before any other work.
         folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None

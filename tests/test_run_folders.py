@@ -12,7 +12,6 @@ import pytest
 
 from conftest import LOOP, copy_run_files, run_files
 from fwemu_drake.cli import main
-from fwemu_drake.run import backend
 from fwemu_drake.run.folders import LOCK_FILE, RUN_MARKER, FolderLock
 from fwemu_drake.run.results import SimulationStopped, StopKind
 from fwemu_drake.run.simulate import simulate
@@ -109,7 +108,6 @@ def test_sigint_stops_a_run_with_exit_130_and_keeps_its_log(tmp_path):
 def test_an_interrupt_stops_either_backend_at_its_next_step(mode, monkeypatch):
     """The interrupt flag set before the run: both backends stop at once, as ``interrupted``, with the start
     logged."""
-    monkeypatch.setattr(backend, "interrupt_requested", lambda: True)
     import fwemu_drake.run.fast.mode as fast_mode
     import fwemu_drake.run.python_mode as python_mode
 

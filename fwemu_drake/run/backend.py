@@ -1,6 +1,8 @@
-"""The interface every simulation backend implements, and the progress lines they share.
+"""The interface every simulation backend implements, and the per-step pieces they share.
 
-This module owns :class:`Backend`: a backend turns a
+This module owns :class:`Backend`, the progress lines (:class:`ProgressReporter`), a
+monitor's step status (:func:`step_status`) and the vehicle-limit stop
+(:func:`envelope_stop`). A backend turns a
 :class:`~fwemu_drake.scenario.resolve.ResolvedScenario` into a
 :class:`~fwemu_drake.run.results.RunResult` (or raises
 :class:`~fwemu_drake.run.results.SimulationStopped` holding one), checking the
@@ -10,12 +12,8 @@ scenario's limits at every integrator step. Python mode
 backend plugs in the same way (:mod:`fwemu_drake.run.simulate` holds the registry).
 """
 
-import contextlib
-import signal
 import sys
-import threading
 import time
-from collections.abc import Iterator
 from typing import Protocol
 
 from pydrake.systems.framework import Diagram, EventStatus
@@ -68,7 +66,8 @@ def step_status(diagram: Diagram, stop: dict, t: float, failed: str | None,
                 progress: ProgressReporter, kind: StopKind = StopKind.LIMIT) -> EventStatus:
     """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time),
     ``stop["time"]`` and ``stop["kind"]`` when a check gave a reason (:func:`~fwemu_drake.run.results.crossed_limit`,
-    :func:`envelope_stop`, :data:`INTERRUPT_REASON`), else success after reporting progress."""
+    :func:`envelope_stop`, :data:`~fwemu_drake.run.interrupts.INTERRUPT_REASON`), else success after
+    reporting progress."""
     if failed:
         stop["reason"], stop["time"], stop["kind"] = f"{failed} at t = {t:.4f} s", t, kind
         return EventStatus.Failed(diagram, stop["reason"])
@@ -88,33 +87,6 @@ def envelope_stop(monitor: EnvelopeMonitor, requirements: Requirements,
     limit, crossing = crossed
     return (f"outside the vehicle's envelope: {limit.describe(crossing['value'])} ({limit.source})",
             crossing["time_s"])
-
-
-INTERRUPT_REASON = "interrupted (SIGINT)"
-"""The stop reason of a run the user interrupted."""
-_interrupt = threading.Event()
-
-
-def interrupt_requested() -> bool:
-    """Whether SIGINT arrived inside :func:`interruptible` (every backend's monitor asks at each step)."""
-    return _interrupt.is_set()
-
-
-@contextlib.contextmanager
-def interruptible() -> Iterator[None]:
-    """Within it, SIGINT (Ctrl-C) asks the running simulation to stop at its next step, as a stop of kind
-    :attr:`~fwemu_drake.run.results.StopKind.INTERRUPTED` that keeps what was logged, instead of raising
-    KeyboardInterrupt. Outside the main thread it changes nothing."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    _interrupt.clear()
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: _interrupt.set())
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
-        _interrupt.clear()
 
 
 _SUCCEEDED = EventStatus.Succeeded()

@@ -28,7 +28,8 @@ from ..layouts import (
 from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
-from .backend import INTERRUPT_REASON, ProgressReporter, envelope_stop, interrupt_requested, step_status
+from .backend import ProgressReporter, envelope_stop, step_status
+from .interrupts import INTERRUPT_REASON, interrupt_requested
 from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
 from .feasibility import EnvelopeMonitor, requirements_from_states
 from .results import RunLog, RunResult, StopKind, crossed_limit, finish_run, preview_stop, run_cost

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
-from .backend import Backend, interruptible
+from .backend import Backend
+from .interrupts import interruptible
 from .fast.mode import FastBackend
 from .folders import RunFolder
 from .outputs import write_outputs

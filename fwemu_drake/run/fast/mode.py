@@ -43,7 +43,8 @@ from ...models.dfl import dfl_outputs
 from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ..backend import INTERRUPT_REASON, ProgressReporter, envelope_stop, interrupt_requested
+from ..backend import ProgressReporter, envelope_stop
+from ..interrupts import INTERRUPT_REASON, interrupt_requested
 from ..feasibility import EnvelopeMonitor, requirements_from_states
 from ..results import RunLog, RunResult, StopKind, crossed_limit, finish_run, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
