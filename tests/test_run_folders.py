@@ -133,6 +133,9 @@ def test_the_resolved_scenario_reproduces_the_run_and_the_provenance_says_what_m
     assert provenance["overrides"] == [overrides[1], overrides[3]]
     for key in ("fwemu_version", "python", "drake", "numpy", "machine", "command_line", "started", "run_id"):
         assert provenance[key], key
+    head = subprocess.run(["git", "-C", str(LOOP.parent), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode == 0:  # the tests run in a checkout: the commit is on record (dirty or not)
+        assert provenance["fwemu_git_commit"].split("-")[0] == head.stdout.strip()
     assert main(["run", "first/resolved_scenario.yaml", "--out", "second", "--quiet", "--no-figures"]) == 0
     first, second = (json.loads((tmp_path / name / "metrics.json").read_text()) for name in ("first", "second"))
     assert first["camera_position_error_max_m"] > 0.3  # the offset is in it

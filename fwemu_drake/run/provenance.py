@@ -71,7 +71,7 @@ def git_commit(package: Path) -> str | None:
             return None
         commit = subprocess.run(["git", "-C", str(package), "rev-parse", "HEAD"], capture_output=True, text=True,
                                 timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(folder), "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "-C", str(package), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, timeout=5, check=True).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
@@ -93,7 +93,7 @@ def run_provenance(source: RunSource, run_id: str, started: datetime.datetime) -
         "strict": source.strict,
         "resolved_scenario": RESOLVED_SCENARIO_FILE,
         "fwemu_version": _version("fwemu-drake"),
-        "fwemu_git_commit": git_commit(Path(__file__).resolve().parent),
+        "fwemu_git_commit": git_commit(Path(__file__).resolve().parents[1]),
         "python": sys.version.split()[0],
         "drake": _version("drake"),
         "numpy": np.__version__,
