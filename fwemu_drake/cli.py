@@ -22,11 +22,21 @@ EXIT_INTERRUPTED = 130
 
 
 def _writable_file(path: str, name: str) -> Path:
+    """An output file named by argument ``name``, refused before any work where it is a folder or cannot be
+    written (tried by opening it for appending; a file that did not exist is removed again)."""
     target = Path(path)
     if target.exists() and target.is_dir():
         raise ParameterError(f"argument {name}: {path} is a folder")
     if not target.resolve().parent.is_dir():
         raise ParameterError(f"argument {name}: the folder of {path} does not exist")
+    existed = target.exists()
+    try:
+        with target.open("a"):
+            pass
+    except OSError as error:
+        raise ParameterError(f"argument {name}: {path} cannot be written ({error.strerror or error})") from None
+    if not existed:
+        target.unlink()
     return target
 
 

@@ -196,6 +196,8 @@ def test_cli_run_writes_metrics_csv_and_figures(tmp_path):
     (["run", "scenarios/loop.yaml", "--out", "{odd}"], "holds files that fwemu did not write (metrics.json)"),
     (["trim", "--altitude", "nan"], "argument --altitude: must be a finite number"),
     (["run", "scenarios/loop.yaml", "--out", "/proc/x"], "--out /proc/x: cannot be created"),
+    (["check", "scenarios/loop.yaml", "--json", "/proc/x.json"], "argument --json: /proc/x.json cannot be written"),
+    (["analyse", "--json", "/proc/x.json"], "argument --json: /proc/x.json cannot be written"),
     (["run", "scenarios/loop.yaml", "--out", "/proc/x/y"], "--out /proc/x/y: cannot be created"),
     (["diagrams", "--out", "/proc/x"], "--out /proc/x: cannot be created"),
     (["run", "scenarios/loop.yaml", "--out", "{missing}/run", "--set", "{{simulation_mode: fast, duration_s: 1.0e9}}"],
