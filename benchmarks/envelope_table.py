@@ -24,7 +24,7 @@ def row(path: Path) -> str:
         result = simulate(resolved)
         status = "completed"
     except SimulationStopped as stop:
-        kind = "" if stop.kind is StopKind.LIMIT else f" ({stop.kind.value})"
+        kind = f" ({stop.kind.value})"
         result, status = stop.result, f"stopped at {stop.time_s:.2f} s{kind}"
     envelope = result.metrics["envelope"]
     exceeded = []

@@ -10,7 +10,7 @@ from conftest import LOOP, SCENARIOS
 from fwemu_drake.cli import main
 from fwemu_drake.layouts import GIMBAL_ROLL
 from fwemu_drake.run.feasibility import EnvelopeMonitor, requirements_from_states, vehicle_limits
-from fwemu_drake.run.results import SimulationStopped, StopKind
+from fwemu_drake.run.results import SimulationStopped, StopKind, crossed_limits
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
@@ -38,7 +38,7 @@ def test_the_knife_edge_records_its_crossing_of_the_gimbal_roll_range_before_its
     envelope records that first crossing at the integrator's step, with its value and margin, and the first log
     sample beyond 80° is at most one log period later."""
     stop = knife_edge_runs[mode]
-    assert stop.kind is StopKind.LIMIT and stop.time_s == pytest.approx(2.33, abs=0.006)
+    assert stop.kind is StopKind.SINGULAR and stop.time_s == pytest.approx(2.33, abs=0.006)
     envelope = stop.result.metrics["envelope"]
     crossing = envelope["step_crossings"]["gimbal_roll"]
     assert crossing["time_s"] == pytest.approx(2.21, abs=0.006)
@@ -143,3 +143,25 @@ def test_strict_names_only_vehicle_limits(tmp_path, capsys):
     assert main(["run", str(LOOP), "--set", "limits: {stop_at_vehicle_limits: [speeed]}"]) == 2
     assert "'limits.stop_at_vehicle_limits[0]' must be one of" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_run_limits_checker_finds_the_first_failing_sample_and_its_first_check():
+    """``crossed_limits`` on a chunk: the first sample that fails any check, and there the first check in its
+    order, with its kind; one sample (python mode's monitor) is a chunk of one."""
+    limits = load_scenario(LOOP).limits
+    weight = 100.0
+    thrust = np.array([150.0, 150.0, 1.0, 1.0])  # T/W 0.01 < 0.02 from the third sample
+    roll = np.array([0.0, 0.0, 0.0, np.radians(89.5)])  # the lock at the fourth, after the thrust
+    error = np.array([0.0, 0.0, 200.0, 0.0])  # the error limit too at the third: the thrust comes first
+    index, kind, reason = crossed_limits(limits, weight, True, thrust, roll, error)
+    assert (index, kind) == (2, StopKind.SINGULAR) and reason.startswith("singular: thrust fell to 1 N")
+    assert crossed_limits(limits, weight, True, 150.0, 0.0, 0.0) is None
+    index, kind, reason = crossed_limits(limits, weight, [True, False], [150.0, 150.0], [0.0, 0.0], [0.0, 0.0])
+    assert (index, kind, reason) == (1, StopKind.NON_FINITE, "diverged: a state became non-finite")
+    index, kind, _ = crossed_limits(limits, weight, True, 150.0, 0.0, 0.0, airspeed_m_s=np.nan)
+    assert kind is StopKind.NON_FINITE
+    assert crossed_limits(limits, weight, True, 150.0, 0.0, 0.0, airspeed_m_s=np.inf) is None  # checked elsewhere
+    _, kind, reason = crossed_limits(limits, weight, True, 150.0, 0.0, 200.0)
+    assert kind is StopKind.DIVERGED and reason.startswith("diverged: camera position error 200 m")
+    _, kind, _ = crossed_limits(limits, weight, True, 150.0, 0.0, 0.0, body_rate_rad_s=100.0)
+    assert kind is StopKind.INFEASIBLE

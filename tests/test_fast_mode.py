@@ -15,7 +15,7 @@ from fwemu_drake.numerics.hermite import HermiteSegments, hermite_matrix
 from fwemu_drake.run.diagram import build_emulation_diagram
 from fwemu_drake.run.fast import advance_fast, fast_simulator, restart_fast_run
 from fwemu_drake.run.fast.reference import knot_times, law_reference
-from fwemu_drake.run.results import TIMING_FIELDS, SimulationStopped
+from fwemu_drake.run.results import TIMING_FIELDS, SimulationStopped, StopKind
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
@@ -251,8 +251,8 @@ def _stops_in_both_modes(overrides):
 
 
 def _same_stop(python, fast, step_s):
-    reason = str(python).split(" at t = ")[0].split(" fell to ")[0].split(" reached ")[0]
-    assert str(fast).startswith(reason), (str(python), str(fast))
+    """The same kind of stop within ``step_s`` (s) of each other, each with its log up to it."""
+    assert fast.kind is python.kind and python.kind is not None, (python.kind, fast.kind)
     assert abs(fast.time_s - python.time_s) <= step_s + 1e-9, (python.time_s, fast.time_s)
     for stop in (python, fast):
         assert stop.result.metrics["status"] == f"stopped: {stop}"
@@ -264,7 +264,7 @@ def test_fast_mode_stops_where_python_mode_stops_at_the_thrust_singularity():
     """The loop at trim thrust: the thrust passes near zero at the top (docs/model.md). Both modes check
     every integrator step and stop with the same reason, within one step of each other."""
     python, fast = _stops_in_both_modes(["pilot: [{time_s: 0.0, elevator_rad: -0.25}]"])
-    assert str(python).startswith("singular: thrust fell to")
+    assert python.kind is StopKind.SINGULAR and str(python).startswith("singular: thrust fell to")
     _same_stop(python, fast, 0.005)
     assert 9.0 < fast.time_s < 11.0
     assert np.isfinite(fast.result.log["camera_pose"]).all()
@@ -276,7 +276,7 @@ def test_fast_mode_catches_a_gimbal_roll_stop_between_log_samples():
     python, fast = _stops_in_both_modes(["duration_s: 2.0", "log_period_s: 0.1",
                                          "pilot: [{time_s: 0.0, aileron_rad: 0.3}]",
                                          "limits: {min_abs_cos_gimbal_roll: 0.99}"])
-    assert str(python).startswith("singular: gimbal roll reached")
+    assert python.kind is StopKind.SINGULAR and str(python).startswith("singular: gimbal roll reached")
     _same_stop(python, fast, 0.005)
     assert round(fast.time_s / 0.1, 6) != round(fast.time_s / 0.1)  # between log samples
 
@@ -287,7 +287,7 @@ def test_a_non_finite_first_failing_state_exits_3_and_keeps_the_log(tmp_path, ca
     overrides = ["duration_s: 1.0", "multicopter: {initial_position_offset_m: [1.0e100, 0.0, 0.0]}",
                  "limits: {max_camera_position_error_m: 1.0e300}"]
     python, fast = _stops_in_both_modes(overrides)
-    assert str(python).startswith("diverged: a state became non-finite")
+    assert python.kind is StopKind.NON_FINITE
     _same_stop(python, fast, 0.005)
     out = tmp_path / "out"
     args = ["run", str(LOOP), "--out", str(out), "--quiet", "--no-figures", "--set", "simulation_mode: fast"]
@@ -296,6 +296,7 @@ def test_a_non_finite_first_failing_state_exits_3_and_keeps_the_log(tmp_path, ca
     assert "diverged: a state became non-finite" in capsys.readouterr().err
     metrics = (out / "metrics.json").read_text()
     assert '"status": "stopped: diverged: a state became non-finite' in metrics
+    assert '"stop_kind": "non_finite"' in metrics
     assert (out / "trajectory.csv").exists()
 
 

@@ -148,7 +148,8 @@ parameters:
         tight = float(row["limits.max_camera_position_error_m"]) == 0.1
         assert row["status"] == ("stopped" if tight else "completed")
         if tight:
-            assert "diverged" in row["reason"] and 0.0 <= float(row["stop_time_s"]) < 1.0
+            assert row["stop_kind"] == "diverged" and 0.0 <= float(row["stop_time_s"]) < 1.0
+            assert row["reason"].startswith("diverged: camera position error")
             assert float(row["camera_position_error_max_m"]) > 0.1
         else:
             assert row["reason"] == "" and float(row["camera_position_error_max_m"]) == pytest.approx(0.5, rel=1e-6)

@@ -33,7 +33,7 @@ from ..models.params import FixedWingParams
 from ..models.pilot_command import PIECE_PARAMETERS, PIECE_VALUE, piece_value
 from ..scenario.resolve import ResolvedScenario
 from ..systems import FixedWingPlant
-from .results import STOP_REASONS, SimulationStopped, airspeed_stop
+from .results import STOP_REASONS, SimulationStopped, StopKind, airspeed_stop
 
 
 def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuators: bool = True,
@@ -91,6 +91,8 @@ class AircraftFlight:
     """``x_A`` (13 or 21, len(knots)) at the knots."""
     stop: str = ""
     """Why the flight stopped before the run's end (no time); empty if it did not."""
+    stop_kind: StopKind | None = None
+    """The kind of that stop, or None."""
 
 
 def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float,
@@ -148,7 +150,7 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
     def monitor(root_context):
         x = state.CopyToVector()
         if not np.isfinite(x).all():
-            stop["reason"] = STOP_REASONS[0]
+            stop["reason"], stop["kind"] = STOP_REASONS[0], StopKind.NON_FINITE
         else:
             last_finite[:] = [root_context.get_time(), x]
             v = x[FW_VELOCITY]  # in a calm, the airspeed is the speed
@@ -157,7 +159,7 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
             stop_reason = airspeed_stop(limits, airspeed)
             if stop_reason is None:
                 return EventStatus.Succeeded()
-            stop["reason"] = stop_reason
+            stop["reason"], stop["kind"] = stop_reason, StopKind.SINGULAR
         return EventStatus.Failed(diagram, stop["reason"])
 
     simulator.set_monitor(monitor)
@@ -174,7 +176,8 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
                 if stop:
                     break
         except RuntimeError as e:
-            stop.setdefault("reason", f"the integrator failed: {e}")
+            if "reason" not in stop:
+                stop["reason"], stop["kind"] = f"the integrator failed: {e}", StopKind.INTEGRATOR_FAILED
         if stop:  # the flight ends at its last finite step (the failing one itself, at an airspeed stop)
             if last_finite[0] > flown[-1]:
                 flown.append(last_finite[0])
@@ -187,8 +190,8 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
         times, samples = log.sample_times(), log.data()
         if not stop and times[-1] < flown[-1] - 1e-9 * max(1.0, flown[-1]):  # the last knot, if not sampled
             times, samples = np.append(times, flown[-1]), np.column_stack([samples, state.CopyToVector()])
-        return AircraftFlight(times.copy(), samples.copy(), stop.get("reason", ""))
-    return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""))
+        return AircraftFlight(times.copy(), samples.copy(), stop.get("reason", ""), stop.get("kind"))
+    return AircraftFlight(np.array(flown), np.column_stack(states), stop.get("reason", ""), stop.get("kind"))
 
 
 def aircraft_reference_expander(resolved: ResolvedScenario) -> FastCameraReference:
@@ -219,6 +222,7 @@ def fly_aircraft(resolved: ResolvedScenario, times: np.ndarray, accuracy: float 
     flight = fly_to_knots(resolved, np.concatenate([[0.0], later]), accuracy)
     if flight.stop:
         t = float(flight.knots[-1])
-        raise SimulationStopped(f"{flight.stop} at t = {t:.4f} s, flying the aircraft alone", t)
+        raise SimulationStopped(f"{flight.stop} at t = {t:.4f} s, flying the aircraft alone", t,
+                                kind=flight.stop_kind)
     at_start = [resolved.aircraft_initial_state] * (len(times) - len(later))
     return np.column_stack([*at_start, flight.states[:, 1:]])

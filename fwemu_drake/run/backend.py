@@ -63,9 +63,9 @@ class ProgressReporter:
 
 
 def step_status(diagram: Diagram, stop: dict, t: float, failed: str | None,
-                progress: ProgressReporter, kind: StopKind = StopKind.LIMIT) -> EventStatus:
+                progress: ProgressReporter, kind: StopKind | None = None) -> EventStatus:
     """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time),
-    ``stop["time"]`` and ``stop["kind"]`` when a check gave a reason (:func:`~fwemu_drake.run.results.crossed_limit`,
+    ``stop["time"]`` and ``stop["kind"]`` when a check gave a reason (:func:`~fwemu_drake.run.results.crossed_limits`,
     :func:`envelope_stop`, :data:`~fwemu_drake.run.interrupts.INTERRUPT_REASON`), else success after
     reporting progress."""
     if failed:

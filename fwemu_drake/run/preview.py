@@ -23,7 +23,7 @@ from ..models.lever_arm_preview import (
 )
 from ..scenario.resolve import ResolvedScenario
 from .aircraft import fly_to_knots
-from .results import STOP_REASONS, SimulationStopped
+from .results import STOP_REASONS, SimulationStopped, StopKind
 
 PREVIEW_AIRCRAFT_ACCURACY = 1e-10
 """The aircraft's flight ahead: error-controlled RK5 at this relative accuracy."""
@@ -80,7 +80,7 @@ def lever_arm_preview_of(resolved: ResolvedScenario) -> LeverArmPreview:
     times, states = flight.knots, flight.states
     if len(times) < STENCIL_POINTS + 1:
         raise SimulationStopped(f"{STOP_REASONS[7]}: the aircraft flew only {times[-1]:.4f} s "
-                                f"({flight.stop})", float(times[-1]))
+                                f"({flight.stop})", float(times[-1]), kind=StopKind.SINGULAR)
     controls = resolved.pilot.values(times)
     reference, _, rotations = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m
                                                   ).taylor_data(states, controls, resolved.wind_W)
@@ -121,8 +121,9 @@ def lever_arm_preview_of(resolved: ResolvedScenario) -> LeverArmPreview:
                 raise SimulationStopped(f"{STOP_REASONS[6]} reaches {kappa[k]:.4g} at {times[k]:.4f} s on the "
                                         f"reference's path (≥ limits.max_lever_arm_kappa = "
                                         f"{limits.max_lever_arm_kappa}), before the stable inversion can start",
-                                        float(times[k]))
-            raise SimulationStopped(f"{STOP_REASONS[7]}: {end_reason}, before it can start", float(times[k]))
+                                        float(times[k]), kind=StopKind.INFEASIBLE)
+            raise SimulationStopped(f"{STOP_REASONS[7]}: {end_reason}, before it can start", float(times[k]),
+                                    kind=StopKind.SINGULAR)
         times, pivot_acceleration, d2 = times[:k], pivot_acceleration[:, :k], d2[:, :k]
     elif flight.stop:
         end_reason = f"the aircraft's stop ({flight.stop}) at {times[-1]:.4f} s"
@@ -130,7 +131,7 @@ def lever_arm_preview_of(resolved: ResolvedScenario) -> LeverArmPreview:
         return solve_lever_arm_preview(times, pivot_acceleration.T, d2.T, resolved.multicopter_camera_lever_arm_m,
                                        g, resolved.start.heading_sign, end_reason)
     except LeverArmPreviewError as e:
-        raise SimulationStopped(f"{STOP_REASONS[7]}: {e}", 0.0) from None
+        raise SimulationStopped(f"{STOP_REASONS[7]}: {e}", 0.0, kind=StopKind.SINGULAR) from None
 
 
 def with_lever_arm_preview(resolved: ResolvedScenario) -> ResolvedScenario:

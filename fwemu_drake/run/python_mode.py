@@ -3,7 +3,7 @@
 This module owns :class:`PythonBackend` (``simulation_mode: python``): it
 builds :func:`~fwemu_drake.run.diagram.build_emulation_diagram`, integrates
 it with the scenario's ``SimulatorConfig`` under a monitor that applies
-:func:`~fwemu_drake.run.results.crossed_limit` after every step, and collects
+:func:`~fwemu_drake.run.results.crossed_limits` after every step, and collects
 the loggers.
 """
 
@@ -32,12 +32,12 @@ from .backend import ProgressReporter, envelope_stop, step_status
 from .interrupts import INTERRUPT_REASON, interrupt_requested
 from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
 from .feasibility import EnvelopeMonitor, requirements_from_states
-from .results import RunLog, RunResult, StopKind, crossed_limit, finish_run, preview_stop, run_cost
+from .results import RunLog, RunResult, StopKind, crossed_limits, finish_run, preview_stop, run_cost
 
 
 def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop: dict,
                    envelope: EnvelopeMonitor) -> Callable[[Context], EventStatus]:
-    """Returns the per-step monitor of python mode: an interrupt, the run limits (:func:`crossed_limit`), the
+    """Returns the per-step monitor of python mode: an interrupt, the run limits (:func:`crossed_limits`), the
     vehicle's limits (recorded in ``envelope``; a stop with ``limits.stop_at_vehicle_limits``) and progress.
 
     On a stop it records ``stop["reason"]`` (with the time), ``stop["time"]``
@@ -73,10 +73,11 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         body_rate = math.sqrt(float(x_M[ANGULAR_VELOCITY] @ x_M[ANGULAR_VELOCITY])) if finite else math.nan
         kappa = (float(kappa_port.Eval(target.GetMyContextFromRoot(context))[LEVER_ARM_KAPPA])
                  if finite and target is not None else 0.0)
-        failed = crossed_limit(limits, weight, finite, float(chi[COMPENSATOR_THRUST]), float(x_M[GIMBAL_ROLL]), error,
-                               airspeed, body_rate, kappa)
+        crossed_run_limit = crossed_limits(limits, weight, finite, float(chi[COMPENSATOR_THRUST]),
+                                           float(x_M[GIMBAL_ROLL]), error, airspeed, body_rate, kappa)
+        _, kind, failed = crossed_run_limit if crossed_run_limit else (None, None, None)
         if failed is None and preview is not None:
-            failed = preview_stop(t, float(preview.times[-1]), preview.end_reason)
+            failed, kind = preview_stop(t, float(preview.times[-1]), preview.end_reason), StopKind.SINGULAR
         if finite:  # the vehicle's limits at every finite step; a run limit at the same step wins
             controller_context = controller.GetMyContextFromRoot(context)
             with np.errstate(invalid="ignore", over="ignore"):
@@ -86,7 +87,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
             crossed = envelope_stop(envelope, requirements, stopping)
             if crossed is not None and failed is None:
                 return step_status(diagram, stop, t, crossed[0], progress, StopKind.ENVELOPE)
-        return step_status(diagram, stop, t, failed, progress)
+        return step_status(diagram, stop, t, failed, progress, kind)
 
     return monitor
 
@@ -123,8 +124,9 @@ class PythonBackend:
         except RuntimeError as e:
             if "reason" not in stop:
                 stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
+                stop["kind"] = StopKind.INTEGRATOR_FAILED
         log = collect_log(emulation, context)
         cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
                         simulation_mode=self.name)
         return finish_run(resolved, log, cost, stop.get("reason"), stop.get("time", context.get_time()), emulation,
-                          stop_kind=stop.get("kind", StopKind.LIMIT), step_crossings=envelope.crossings)
+                          stop_kind=stop.get("kind"), step_crossings=envelope.crossings)

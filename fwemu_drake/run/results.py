@@ -1,8 +1,8 @@
 """What a run produces, whatever backend ran it: logs, stop reasons, metrics.
 
-This module owns :class:`RunLog`, :class:`RunResult`, :class:`SimulationStopped`,
-the run limits' checks (:func:`crossed_limit`, shared by every backend's per-step
-monitor) and :func:`compute_metrics`. No backend owns it; every backend
+This module owns :class:`RunLog`, :class:`RunResult`, :class:`SimulationStopped`
+and its :class:`StopKind`, the run limits' checks (:func:`crossed_limits`, shared by
+every backend's per-step monitor) and :func:`compute_metrics`. No backend owns it; every backend
 returns these types.
 """
 
@@ -45,14 +45,24 @@ metrics apart from these."""
 
 
 class StopKind(enum.Enum):
-    """Why a run ended before its duration; the CLI's exit status follows it."""
+    """Why a run ended before its duration. Code branches on the kind, never on the message; the CLI's exit
+    status follows it (4 for ``ENVELOPE``, 130 for ``INTERRUPTED``, 3 for the others)."""
 
-    LIMIT = "stopped"
-    """A singularity, a divergence or one of the scenario's ``limits`` (exit 3)."""
+    NON_FINITE = "non_finite"
+    """A state became non-finite."""
+    SINGULAR = "singular"
+    """The model's singularities, by the scenario's ``limits``: the thrust's floor, the gimbal's lock, the
+    aircraft's airspeed, the end of the lever arm's stable inversion."""
+    INFEASIBLE = "infeasible"
+    """The scenario's ``limits`` on what the law may ask: the body rate, the lever arm's ``κ``."""
+    DIVERGED = "diverged"
+    """The camera position error beyond ``limits.max_camera_position_error_m``."""
+    INTEGRATOR_FAILED = "integrator_failed"
+    """Drake's integrator raised (its message is the reason)."""
     ENVELOPE = "outside_envelope"
-    """With ``limits.stop_at_vehicle_limits`` (``--strict``), the first crossing of a vehicle limit (exit 4)."""
+    """With ``limits.stop_at_vehicle_limits`` (``--strict``), the first crossing of a vehicle limit."""
     INTERRUPTED = "interrupted"
-    """The user interrupted it (SIGINT, Ctrl-C; exit 130)."""
+    """The user interrupted it (SIGINT, Ctrl-C)."""
 
 
 class SimulationStopped(RuntimeError):
@@ -65,11 +75,11 @@ class SimulationStopped(RuntimeError):
     """
 
     def __init__(self, message: str, time_s: float, result: "RunResult | None" = None,
-                 kind: StopKind = StopKind.LIMIT):
+                 kind: StopKind | None = None):
         super().__init__(message)
         self.time_s = time_s
         self.result = result
-        self.kind = kind
+        self.kind = kind if kind is not None else (result.stop_kind if result is not None else None)
 
 
 @dataclasses.dataclass
@@ -129,60 +139,85 @@ class RunResult:
 STOP_REASONS = ("diverged: a state became non-finite", "singular: thrust", "singular: gimbal roll",
                 "singular: aircraft airspeed", "infeasible: multicopter body rate", "diverged: camera position error",
                 "infeasible: lever arm κ", "singular: lever arm preview")
-"""The stop checks, in the order :func:`crossed_limit` applies them (each message starts so); the last is
-:func:`preview_stop`'s."""
+"""The stop checks' messages, in the order :func:`crossed_limits` applies them (each message starts so); the last
+is :func:`preview_stop`'s."""
+STOP_KINDS = (StopKind.NON_FINITE, StopKind.SINGULAR, StopKind.SINGULAR, StopKind.SINGULAR, StopKind.INFEASIBLE,
+              StopKind.DIVERGED, StopKind.INFEASIBLE, StopKind.SINGULAR)
+"""The kind of each of :data:`STOP_REASONS`."""
 
 
-def crossed_limit(limits: RunLimits, weight_N: float, finite: bool, thrust_N: float, gimbal_roll_rad: float,
-                  camera_error_m: float, airspeed_m_s: float | None = None, body_rate_rad_s: float = 0.0,
-                  lever_arm_kappa: float = 0.0) -> str | None:
-    """Returns why a run must stop at this integrator step, or None: the checks every backend applies.
+def crossed_limits(limits: RunLimits, weight_N: float, finite: object, thrust_N: object, gimbal_roll_rad: object,
+                   camera_error_m: object, airspeed_m_s: object = math.inf, body_rate_rad_s: object = 0.0,
+                   lever_arm_kappa: object = 0.0) -> tuple[int, StopKind, str] | None:
+    """The first sample at which a run must stop, as ``(index, kind, reason)``, or None: the one checker every
+    backend applies, on one step (python mode's monitor) or on a chunk of steps (fast mode).
 
-    The checks, in order (:data:`STOP_REASONS`): a non-finite state; ``T/(m g)``
-    below ``limits.min_thrust_to_weight``; ``|cos φ_G|`` below
-    ``limits.min_abs_cos_gimbal_roll``; the aircraft's airspeed below
-    ``limits.min_airspeed_m_s``; the multicopter's body rate beyond
-    ``limits.max_body_rate_deg_s``; the camera position error beyond
-    ``limits.max_camera_position_error_m``; the lever arm's ``κ`` at or beyond
-    ``limits.max_lever_arm_kappa``. On Python floats: it runs after every step.
+    The checks, in order (:data:`STOP_REASONS`, :data:`STOP_KINDS`): a non-finite state; ``T/(m g)`` below
+    ``limits.min_thrust_to_weight``; ``|cos φ_G|`` below ``limits.min_abs_cos_gimbal_roll``; the aircraft's
+    airspeed below ``limits.min_airspeed_m_s``; the multicopter's body rate beyond
+    ``limits.max_body_rate_deg_s``; the camera position error beyond ``limits.max_camera_position_error_m``;
+    the lever arm's ``κ`` at or beyond ``limits.max_lever_arm_kappa``. At the first sample that fails one,
+    the reason is the first that fails there, worded with its values.
 
     Args:
         limits: the scenario's limits.
         weight_N: the multicopter's weight ``m g`` (N).
-        finite: whether every state the step produced is finite.
-        thrust_N: the compensator's thrust ``T`` (N).
+        finite: whether each sample's states are all finite (bool, or an array of them).
+        thrust_N: the compensator's thrust ``T`` (N), a number or an array of the samples.
         gimbal_roll_rad: ``φ_G`` (rad).
         camera_error_m: ``|p_MC − p_AC|`` (m).
-        airspeed_m_s: the aircraft's airspeed (m/s), or None where it is checked elsewhere.
+        airspeed_m_s: the aircraft's airspeed (m/s); ``inf`` where it is checked elsewhere, NaN where it is
+            not finite.
         body_rate_rad_s: the multicopter's ``|ω_M|`` (rad/s).
         lever_arm_kappa: the lever arm feedforward's ``κ`` (0 without one).
     """
-    if not finite or not math.isfinite(camera_error_m) or (airspeed_m_s is not None
-                                                           and not math.isfinite(airspeed_m_s)):
+    finite, thrust, roll, error, airspeed, rate, kappa = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, dtype=float if i else bool)) for i, v in enumerate(
+            (finite, thrust_N, gimbal_roll_rad, camera_error_m, airspeed_m_s, body_rate_rad_s, lever_arm_kappa))))
+    with np.errstate(all="ignore"):  # a diverged step is what this finds
+        thrust_to_weight, cos_roll = thrust / weight_N, np.abs(np.cos(roll))
+        checks = np.array([~finite | ~np.isfinite(error) | np.isnan(airspeed),
+                           thrust_to_weight < limits.min_thrust_to_weight,
+                           cos_roll < limits.min_abs_cos_gimbal_roll,
+                           airspeed < limits.min_airspeed_m_s,
+                           ~(rate <= math.radians(limits.max_body_rate_deg_s)),
+                           error > limits.max_camera_position_error_m,
+                           ~(kappa < limits.max_lever_arm_kappa)])
+    failed = checks.any(axis=0)
+    if not failed.any():
+        return None
+    k = int(np.argmax(failed))
+    check = int(np.argmax(checks[:, k]))
+    values = (float(thrust[k]), float(thrust_to_weight[k]), float(roll[k]), float(cos_roll[k]), float(airspeed[k]),
+              float(rate[k]), float(error[k]), float(kappa[k]))
+    return k, STOP_KINDS[check], _stop_reason(check, limits, *values)
+
+
+def _stop_reason(check: int, limits: RunLimits, thrust_N: float, thrust_to_weight: float, roll_rad: float,
+                 cos_roll: float, airspeed_m_s: float, body_rate_rad_s: float, camera_error_m: float,
+                 kappa: float) -> str:
+    """The words of :func:`crossed_limits`' check ``check`` at one sample's values."""
+    if check == 0:
         return STOP_REASONS[0]
-    thrust_to_weight = thrust_N / weight_N
-    if thrust_to_weight < limits.min_thrust_to_weight:
+    if check == 1:
         return (f"{STOP_REASONS[1]} fell to {thrust_N:.4g} N (T/W = {thrust_to_weight:.4f} < "
                 f"limits.min_thrust_to_weight = {limits.min_thrust_to_weight}; the decoupling divides by T)")
-    cos_roll = abs(math.cos(gimbal_roll_rad))
-    if cos_roll < limits.min_abs_cos_gimbal_roll:
-        return (f"{STOP_REASONS[2]} reached {math.degrees(gimbal_roll_rad):.2f}° (|cos φ_G| = {cos_roll:.4g} "
+    if check == 2:
+        return (f"{STOP_REASONS[2]} reached {math.degrees(roll_rad):.2f}° (|cos φ_G| = {cos_roll:.4g} "
                 f"< limits.min_abs_cos_gimbal_roll = {limits.min_abs_cos_gimbal_roll})")
-    if airspeed_m_s is not None and (reason := airspeed_stop(limits, airspeed_m_s)):
-        return reason
-    if not body_rate_rad_s <= math.radians(limits.max_body_rate_deg_s):
+    if check == 3:
+        return airspeed_stop(limits, airspeed_m_s)
+    if check == 4:
         return (f"{STOP_REASONS[4]} reached {math.degrees(body_rate_rad_s):.4g} deg/s (> "
                 f"limits.max_body_rate_deg_s = {limits.max_body_rate_deg_s}; there T/W = {thrust_to_weight:.3g} and "
-                f"the gimbal roll {math.degrees(gimbal_roll_rad):.1f}°, |cos φ_G| = {cos_roll:.3g}: the rate grows "
+                f"the gimbal roll {math.degrees(roll_rad):.1f}°, |cos φ_G| = {cos_roll:.3g}: the rate grows "
                 "without bound as either nears zero)")
-    if camera_error_m > limits.max_camera_position_error_m:
+    if check == 5:
         return (f"{STOP_REASONS[5]} {camera_error_m:.4g} m > limits.max_camera_position_error_m = "
                 f"{limits.max_camera_position_error_m}")
-    if not lever_arm_kappa < limits.max_lever_arm_kappa:
-        return (f"{STOP_REASONS[6]} reached {lever_arm_kappa:.4g} (≥ limits.max_lever_arm_kappa = "
-                f"{limits.max_lever_arm_kappa}: the pivot's offset turns the body's thrust axis as much as its path "
-                f"does; the feedforward's bound needs κ < 1)")
-    return None
+    return (f"{STOP_REASONS[6]} reached {kappa:.4g} (≥ limits.max_lever_arm_kappa = {limits.max_lever_arm_kappa}: "
+            "the pivot's offset turns the body's thrust axis as much as its path does; the feedforward's bound "
+            "needs κ < 1)")
 
 
 def preview_stop(time_s: float, preview_end_s: float, end_reason: str) -> str | None:
@@ -195,7 +230,7 @@ def preview_stop(time_s: float, preview_end_s: float, end_reason: str) -> str | 
 
 
 def airspeed_stop(limits: RunLimits, airspeed_m_s: float) -> str | None:
-    """The airspeed part of :func:`crossed_limit`: why a run must stop at this aircraft airspeed (m/s), or None.
+    """The airspeed part of :func:`crossed_limits`: why a run must stop at this aircraft airspeed (m/s), or None.
     Fast mode applies it at every step of the aircraft's own flight."""
     if airspeed_m_s >= limits.min_airspeed_m_s:
         return None
@@ -412,7 +447,7 @@ def run_cost(wall_time_s: float, simulated_time_s: float, integrator_steps: int,
 
 
 def finish_run(resolved: ResolvedScenario, log: RunLog, cost: dict, stop_reason: str | None, stop_time_s: float,
-               emulation: object = None, *, stop_kind: StopKind = StopKind.LIMIT,
+               emulation: object = None, *, stop_kind: StopKind | None = None,
                step_crossings: dict[str, dict] | None = None) -> RunResult:
     """Computes a run's metrics; returns its result, or raises SimulationStopped holding it if it stopped.
 
@@ -423,10 +458,12 @@ def finish_run(resolved: ResolvedScenario, log: RunLog, cost: dict, stop_reason:
         stop_reason: why and when the run stopped (None: it completed).
         stop_time_s: the simulated time of the stop (s).
         emulation: the backend's built Diagram and handles.
-        stop_kind: the kind of the stop (ignored for a complete run).
+        stop_kind: the kind of the stop (required with ``stop_reason``).
         step_crossings: the first crossing of each vehicle limit at the integrator's steps
             (:class:`~fwemu_drake.run.feasibility.EnvelopeMonitor`).
     """
+    if stop_reason is not None and stop_kind is None:
+        raise ValueError(f"finish_run: a stop needs its kind ({stop_reason!r})")
     metrics = compute_metrics(resolved, log, cost, step_crossings)
     if stop_reason is None:
         metrics["status"] = "completed"

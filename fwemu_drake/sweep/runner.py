@@ -49,7 +49,7 @@ TABLE = "runs.csv"
 FIGURES = "figures"
 TIMING_COLUMNS = ("wall_time_s", "realtime_factor", "worker")
 """The table's columns that vary between otherwise identical runs (they time the run and name its process)."""
-FIXED_COLUMNS = ("run", "status", "reason", "simulation_mode", "stop_time_s")
+FIXED_COLUMNS = ("run", "status", "stop_kind", "reason", "simulation_mode", "stop_time_s")
 STATUSES = ("completed", "stopped", "failed")
 """``completed``; ``stopped`` at a limit (its reason and the metrics of what it logged); ``failed`` (refused
 at resolve, or an error; its reason)."""
@@ -62,16 +62,18 @@ _TEMPORARY = ".tmp-"
 def run_case(case: SweepCase) -> dict:
     """Runs one case in this process and returns its record; never raises (a failure is recorded).
 
-    The record: ``run``, ``status`` (:data:`STATUSES`), ``reason``, ``simulation_mode``, ``stop_time_s``,
+    The record: ``run``, ``status`` (:data:`STATUSES`), ``stop_kind`` (a stopped run's
+    :class:`~fwemu_drake.run.results.StopKind` value), ``reason``, ``simulation_mode``, ``stop_time_s``,
     ``values`` (the parameters), ``metrics`` (the case's metric names; None where the run has none) and
     ``timing`` (:data:`TIMING_COLUMNS`).
     """
     start = time.perf_counter()
-    status, reason, metrics, stop_time = "completed", "", {}, None
+    status, reason, metrics, stop_time, stop_kind = "completed", "", {}, None, None
     try:
         metrics = simulate(load_scenario(case.scenario_file, overrides=list(case.overrides))).metrics
     except SimulationStopped as stopped:
         status, reason, stop_time = "stopped", str(stopped), float(stopped.time_s)
+        stop_kind = stopped.kind.value if stopped.kind is not None else None
         metrics = stopped.result.metrics if stopped.result is not None else {}
     except ParameterError as e:
         status, reason = "failed", f"refused: {e}"
@@ -80,7 +82,8 @@ def run_case(case: SweepCase) -> dict:
     wall = time.perf_counter() - start
     simulated = metrics.get("simulated_time_s")
     return {
-        "run": case.run, "status": status, "reason": reason, "simulation_mode": case.simulation_mode,
+        "run": case.run, "status": status, "stop_kind": stop_kind, "reason": reason,
+        "simulation_mode": case.simulation_mode,
         "stop_time_s": stop_time, "values": case.values,
         "metrics": {name: metrics.get(name) for name in case.metrics},
         "timing": {"wall_time_s": wall, "realtime_factor": (simulated / wall) if simulated else None,
@@ -201,7 +204,7 @@ def table_text(spec: SweepSpec, records: dict[int, dict]) -> str:
     writer.writerow([*FIXED_COLUMNS, *(c for c, _, _ in parameters), *spec.metrics, *TIMING_COLUMNS])
     for record in ordered:
         values = record["values"]
-        row = [_cell(record[c]) for c in FIXED_COLUMNS]
+        row = [_cell(record.get(c)) for c in FIXED_COLUMNS]
         for _, field, entry in parameters:
             value = values.get(field)
             row.append(_cell(value[entry] if entry is not None and isinstance(value, list) else value))

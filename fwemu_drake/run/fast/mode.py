@@ -3,7 +3,7 @@
 This module owns :class:`FastBackend` (``simulation_mode: fast``): the
 reference polynomials (:mod:`fwemu_drake.run.fast.reference`), the compiled
 Diagram (:mod:`fwemu_drake.run.fast.diagram`), the per-step checks
-(:class:`FastLimitChecks`: :func:`~fwemu_drake.run.results.crossed_limit` on
+(:class:`FastLimitChecks`: :func:`~fwemu_drake.run.results.crossed_limits` on
 the extended multicopter's state after every integrator step, recorded in C++
 and checked in numpy a chunk of the run at a time), and the post-processing
 that gives the logs python mode gives (the signals the compiled loop does not
@@ -46,7 +46,7 @@ from ...scenario.resolve import ResolvedScenario
 from ..backend import ProgressReporter, envelope_stop
 from ..interrupts import INTERRUPT_REASON, interrupt_requested
 from ..feasibility import EnvelopeMonitor, requirements_from_states
-from ..results import RunLog, RunResult, StopKind, crossed_limit, finish_run, run_cost
+from ..results import RunLog, RunResult, StopKind, crossed_limits, finish_run, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 
@@ -61,13 +61,13 @@ CHECK_EVERY_LOG_SAMPLES = 50
 
 
 class FastLimitChecks:
-    """Python mode's per-step checks (:func:`crossed_limit`) on a batch of fast mode's integrator steps.
+    """Python mode's per-step checks (:func:`crossed_limits`) on a batch of fast mode's integrator steps.
 
     Fast mode's per-step logger (:attr:`~fwemu_drake.run.fast.diagram.FastEmulation.step_logger`)
     records the extended multicopter's output after every integrator step, in
     C++; this class applies the checks to those records in numpy, one chunk of
     the run at a time, and finds the first step that crossed a limit, with the
-    reason :func:`crossed_limit` gives there. The aircraft camera's position
+    reason :func:`crossed_limits` gives there. The aircraft camera's position
     comes from the polynomials. The aircraft's airspeed was checked at every
     step of its own flight; the multicopter's steps check it again, from the
     state polynomial, on every segment where it comes within
@@ -122,7 +122,7 @@ class FastLimitChecks:
         return stop
 
     def _first_run_limit(self, t: np.ndarray, outputs: np.ndarray) -> tuple[str, float, StopKind] | None:
-        """The first of the steps that crossed a run limit (:func:`crossed_limit`): ``(reason, t, kind)``."""
+        """The first of the steps that crossed a run limit (:func:`crossed_limits`): ``(reason, t, kind)``."""
         limits, polynomials = self.limits, self.polynomials
         x = outputs[FAST_MULTICOPTER_EXTENDED]
         with np.errstate(all="ignore"):  # a diverged step is what this finds
@@ -132,23 +132,17 @@ class FastLimitChecks:
             body_rate = np.sqrt((x[ANGULAR_VELOCITY] ** 2).sum(axis=0))
             segments = np.clip(np.searchsorted(polynomials.knot_times, t, "right") - 1, 0,
                                len(polynomials.knot_times) - 2)
-            airspeed = np.full(len(t), np.inf)
+            airspeed = np.full(len(t), np.inf)  # inf: checked at the aircraft's own steps
             checked = self.check_airspeed[segments]
             if checked.any():
                 airspeed[checked] = air_data_of_state(polynomials.aircraft_states_at(t[checked]),
                                                       self.resolved.aircraft_wind_at(t[checked]))[AIR_DATA_AIRSPEED]
-            suspect = (~finite | ~np.isfinite(error) | (checked & ~np.isfinite(airspeed))
-                       | (x[EXTENDED_THRUST] / self.weight_N < limits.min_thrust_to_weight)
-                       | (np.abs(np.cos(x[GIMBAL_ROLL])) < limits.min_abs_cos_gimbal_roll)
-                       | (airspeed < limits.min_airspeed_m_s) | ~(body_rate <= math.radians(limits.max_body_rate_deg_s))
-                       | (error > limits.max_camera_position_error_m))
-        for k in np.flatnonzero(suspect).tolist():  # the scalar checks decide, and word the reason
-            reason = crossed_limit(limits, self.weight_N, bool(finite[k]), float(x[EXTENDED_THRUST, k]),
-                                   float(x[GIMBAL_ROLL, k]), float(error[k]),
-                                   float(airspeed[k]) if checked[k] else None, float(body_rate[k]))
-            if reason:
-                return f"{reason} at t = {t[k]:.4f} s", float(t[k]), StopKind.LIMIT
-        return None
+        crossed = crossed_limits(limits, self.weight_N, finite, x[EXTENDED_THRUST], x[GIMBAL_ROLL], error, airspeed,
+                                 body_rate)
+        if crossed is None:
+            return None
+        k, kind, reason = crossed
+        return f"{reason} at t = {t[k]:.4f} s", float(t[k]), kind
 
 
 def law_commands(emulation: FastEmulation, logs: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -256,7 +250,7 @@ class FastBackend:
             try:
                 advance_fast(simulator, emulation, min(end, context.get_time() + chunk_s))
             except RuntimeError as e:
-                failure = (f"the integrator failed: {e}", context.get_time(), StopKind.LIMIT)
+                failure = (f"the integrator failed: {e}", context.get_time(), StopKind.INTEGRATOR_FAILED)
             step_times = steps.sample_times()
             stop = checks.first_crossing(step_times, steps.data())
             if stop is not None:
@@ -265,7 +259,7 @@ class FastBackend:
             reporter(min(context.get_time(), stop[1] if stop else math.inf))
         stop = stop or failure or interrupted
         if stop is None and polynomials.flight_stop:
-            stop = (f"{polynomials.flight_stop} at t = {end:.4f} s", end, StopKind.LIMIT)
+            stop = (f"{polynomials.flight_stop} at t = {end:.4f} s", end, polynomials.flight_stop_kind)
         t_end = stop[1] if stop else context.get_time()
         log = emulation.logger.FindLog(context)
         kept = log.sample_times() <= t_end + 1e-12 * max(1.0, t_end)  # a chunk may run past its stop
@@ -273,4 +267,4 @@ class FastBackend:
         cost = run_cost(time.perf_counter() - wall_start, t_end, simulator.get_num_steps_taken() - steps_after_stop,
                         reference_build_time_s=polynomials.build_time_s, simulation_mode=self.name)
         return finish_run(resolved, run_log, cost, stop[0] if stop else None, t_end, emulation,
-                          stop_kind=stop[2] if stop else StopKind.LIMIT, step_crossings=checks.envelope.crossings)
+                          stop_kind=stop[2] if stop else None, step_crossings=checks.envelope.crossings)

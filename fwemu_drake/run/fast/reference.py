@@ -36,6 +36,7 @@ from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
 from ..aircraft import aircraft_reference_expander, fly_to_knots
+from ..results import StopKind
 
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
@@ -68,6 +69,8 @@ class ReferencePolynomials:
     """Why the aircraft's flight ended before the run's end (its airspeed limit, a non-finite state or
     its integrator), without the time; empty if it flew to the end. The polynomials then end at
     :attr:`end_s`, the step where it stopped."""
+    flight_stop_kind: StopKind | None = None
+    """The kind of that stop, or None."""
 
     @property
     def end_s(self) -> float:
@@ -231,7 +234,7 @@ def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float
                                     attitude, y_axis.derivative(1), y_axis.derivative(2)])
     return ReferencePolynomials(values=values, state_segments=state, knot_times=knots, pilot=resolved.pilot,
                                 build_time_s=time.perf_counter() - start,
-                                flight_stop=flight.stop)
+                                flight_stop=flight.stop, flight_stop_kind=flight.stop_kind)
 
 
 def _knot_data(extractor: FastCameraReference, states: np.ndarray, controls: np.ndarray,
