@@ -150,3 +150,42 @@ def test_the_check_finds_bare_indices():
     hits = [node for node in ast.walk(flagged) if _bare_layout_index(node)]
     misses = [node for node in ast.walk(passed) if _bare_layout_index(node)]
     assert len(hits) == 5 and not misses
+
+
+MAX_FUNCTION_LINES = 80
+"""The longest function outside the exceptions (lines, decorators excluded)."""
+
+LONG_FUNCTIONS = {
+    "fwemu_drake.run.diagram.build_emulation_diagram": "wires every optional part itself until the stages do",
+    "fwemu_drake.run.fast.diagram.build_fast_diagram": "wires every optional part itself until the stages do",
+    "fwemu_drake.analysis.report.analyse": "the analysis's steps in order, one report; to be split by step",
+    "fwemu_drake.run.results.compute_metrics": "every metric group inline; to be split into the metrics' module",
+    "fwemu_drake.run.aircraft._flight": "the aircraft's flight with its monitor and samplers; to be split",
+    "fwemu_drake.numerics.taylor_tape.expression": "one dispatch over the recorded operations' kinds",
+}
+"""The functions allowed beyond :data:`MAX_FUNCTION_LINES`, each with its reason. A ``TemplateSystem``'s
+definition (``@TemplateSystem.define``), whose class body is one function by Drake's pattern, is allowed
+as well."""
+
+
+def _template_system(node: ast.FunctionDef) -> bool:
+    return any("TemplateSystem" in ast.unparse(decorator) for decorator in node.decorator_list)
+
+
+def _long_functions() -> dict[str, int]:
+    """Every function (or method) over the limit that is not a TemplateSystem's definition: name → lines."""
+    found = {}
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not _template_system(node):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    found[f"{module}.{node.name}"] = lines
+    return found
+
+
+def test_no_function_is_longer_than_80_lines_but_the_listed_exceptions():
+    """The rule holds, and every exception is still needed (a function that got short leaves the list)."""
+    long = _long_functions()
+    assert set(long) - set(LONG_FUNCTIONS) == set(), long
+    assert set(LONG_FUNCTIONS) - set(long) == set(), "exceptions no longer needed"

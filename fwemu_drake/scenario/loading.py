@@ -1,6 +1,7 @@
 """Loading a scenario: layered YAML (schema defaults, the file, each ``--set``), then validation.
 
-This module owns :func:`load_scenario` and :func:`validate_scenario`. The
+This module owns :func:`load_scenario` and :func:`validate_scenario` (one validator per section,
+:data:`SECTION_VALIDATORS`, with :func:`one_of` for the choices). The
 layers are merged by Drake's ``yaml_load_typed(..., defaults=...)`` as in its
 ``hardware_sim`` example: the schema's defaults, then the file, then each
 override text, each replacing only the keys it names. Every layer is first
@@ -91,6 +92,12 @@ def load_scenario(filename: str | Path | None = None, *, data: str | None = None
     return validate_scenario(scenario)
 
 
+def one_of(value: object, choices: tuple, field: str) -> None:
+    """Refuses ``value`` unless it is one of ``choices``, naming the scenario ``field`` (dotted) and the choices."""
+    if value not in choices:
+        raise ParameterError(f"'{field}' must be one of {list(choices)}, got {value!r}")
+
+
 def _vector(values: list[float], name: str, size: int = 3) -> np.ndarray:
     if len(values) != size or not all(np.isfinite(values)):
         raise ParameterError(f"'{name}' needs {size} finite numbers, got {values}")
@@ -106,8 +113,7 @@ def _validate_sensing(scenario: Scenario) -> None:
     """Checks ``multicopter.sensing``: its mode, period, latency, seed, noise and estimator rates."""
     sensing = scenario.multicopter.sensing
     where = "multicopter.sensing"
-    if sensing.mode not in SENSING_MODES:
-        raise ParameterError(f"'{where}.mode' must be one of {list(SENSING_MODES)}, got {sensing.mode!r}")
+    one_of(sensing.mode, SENSING_MODES, f"{where}.mode")
     period = sensing.sample_period_s
     if not (math.isfinite(period) and 0.0 < period <= 0.1):
         raise ParameterError(f"'{where}.sample_period_s' must lie in (0, 0.1] s, got {period}")
@@ -134,9 +140,7 @@ def _validate_sensing(scenario: Scenario) -> None:
 
 def _validate_intensity_and_seed(turbulence: object, where: str) -> None:
     """Checks a turbulence's ``intensity`` (one of MIL-F-8785C's) and ``seed``, naming them under ``where``."""
-    if turbulence.intensity not in TURBULENCE_INTENSITIES:
-        raise ParameterError(f"'{where}.intensity' must be one of {list(TURBULENCE_INTENSITIES)}, got "
-                             f"{turbulence.intensity!r}")
+    one_of(turbulence.intensity, TURBULENCE_INTENSITIES, f"{where}.intensity")
     seed = turbulence.seed
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
         raise ParameterError(f"'{where}.seed' must be an integer in [0, 2³²), got {seed!r}")
@@ -236,12 +240,8 @@ def _check_log_fits_in_memory(scenario: Scenario) -> None:
                              "the run or log less often")
 
 
-def validate_scenario(scenario: Scenario) -> Scenario:
-    """Checks every value of a scenario; returns it or raises ParameterError naming the field.
-
-    The vehicles' parameter files are read and checked by
-    :func:`~fwemu_drake.scenario.resolve.resolve`.
-    """
+def _validate_run(scenario: Scenario) -> None:
+    """Checks the run's name, duration, transient and log period, and that its log fits in memory."""
     if not scenario.name:
         raise ParameterError("'name' is required")
     if scenario.name in (".", "..") or any(c in scenario.name for c in "/\\\0"):
@@ -253,13 +253,24 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     if not (np.isfinite(scenario.log_period_s) and 0 < scenario.log_period_s <= scenario.duration_s):
         raise ParameterError(f"'log_period_s' must be positive and at most duration_s, got {scenario.log_period_s}")
     _check_log_fits_in_memory(scenario)
+
+
+def _validate_aircraft(scenario: Scenario) -> None:
+    """Checks the aircraft's vectors, its trim elevator and its initial speed."""
     _vector(scenario.aircraft.camera_lever_arm_m, "aircraft.camera_lever_arm_m")
     _vector(scenario.aircraft.initial_position_m, "aircraft.initial_position_m")
     _vector(scenario.aircraft.wind_velocity_m_s, "aircraft.wind_velocity_m_s")
+    _deflection(scenario.aircraft.trim_elevator_rad, "aircraft.trim_elevator_rad")
+    speed = scenario.aircraft.initial_speed_m_s
+    if speed is not None and not (np.isfinite(speed) and speed > 0):
+        raise ParameterError(f"'aircraft.initial_speed_m_s' must be positive, got {speed}")
+
+
+def _validate_multicopter(scenario: Scenario) -> None:
+    """Checks the multicopter's vectors, gimbal, lever arm and its compensation, actuation, air, sensing, drag and motors."""
     _vector(scenario.multicopter.camera_lever_arm_m, "multicopter.camera_lever_arm_m")
     _vector(scenario.multicopter.initial_position_offset_m, "multicopter.initial_position_offset_m")
-    if scenario.multicopter.gimbal not in GIMBALS:
-        raise ParameterError(f"'multicopter.gimbal' must be one of {list(GIMBALS)}, got {scenario.multicopter.gimbal!r}")
+    one_of(scenario.multicopter.gimbal, GIMBALS, "multicopter.gimbal")
     _vector(scenario.multicopter.camera_offset_in_camera_m, "multicopter.camera_offset_in_camera_m")
     compensation = scenario.multicopter.lever_arm_compensation
     if any(scenario.multicopter.camera_offset_in_camera_m) and (
@@ -270,26 +281,22 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     passes = scenario.multicopter.lever_arm_refinement_passes
     if isinstance(passes, bool) or not isinstance(passes, int) or not 0 <= passes <= 3:
         raise ParameterError(f"'multicopter.lever_arm_refinement_passes' must be an integer from 0 to 3, got {passes!r}")
-    if scenario.multicopter.lever_arm_compensation not in LEVER_ARM_COMPENSATIONS:
-        raise ParameterError(f"'multicopter.lever_arm_compensation' must be one of {list(LEVER_ARM_COMPENSATIONS)}, "
-                             f"got {scenario.multicopter.lever_arm_compensation!r}")
+    one_of(scenario.multicopter.lever_arm_compensation, LEVER_ARM_COMPENSATIONS, "multicopter.lever_arm_compensation")
     if (scenario.simulation_mode == "fast" and compensation in ("preview", "feedforward")
             and any(scenario.multicopter.camera_lever_arm_m)):
         default = " (the default with a lever arm)" if compensation == "preview" else ""
         raise ParameterError(f"'multicopter.lever_arm_compensation: {compensation}'{default} runs in python mode "
                              "only: set 'simulation_mode: python', or 'multicopter.lever_arm_compensation: "
                              "current_attitude' for fast mode")
-    if scenario.multicopter.actuation not in ACTUATIONS:
-        raise ParameterError(f"'multicopter.actuation' must be one of {list(ACTUATIONS)}, got "
-                             f"{scenario.multicopter.actuation!r}")
+    one_of(scenario.multicopter.actuation, ACTUATIONS, "multicopter.actuation")
     if scenario.multicopter.actuation == "rotors" and scenario.simulation_mode == "fast":
         raise ParameterError("'multicopter.actuation: rotors' runs in python mode only (compiled, the saturating "
                              "allocation runs slower than python mode: docs/feasibility.md): set "
                              "'simulation_mode: python'")
     _validate_multicopter_air(scenario)
     drag = scenario.multicopter.drag
-    if drag is not None and drag not in DRAG_MODELS:
-        raise ParameterError(f"'multicopter.drag' must be one of {list(DRAG_MODELS)}, got {drag!r}")
+    if drag is not None:
+        one_of(drag, DRAG_MODELS, "multicopter.drag")
     if drag not in (None, "none") and (any(scenario.multicopter.camera_lever_arm_m)
                                        or any(scenario.multicopter.camera_offset_in_camera_m)):
         raise ParameterError(f"'multicopter.drag: {drag}' needs the camera at the body's centre: set "
@@ -301,10 +308,10 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         raise ParameterError(f"'multicopter.motor_time_constant_s' must be a non-negative number (s), got {tau!r}")
     if scenario.multicopter.gimbal == "three_axis" and scenario.simulation_mode == "fast":
         raise ParameterError("'multicopter.gimbal: three_axis' runs in python mode only: set 'simulation_mode: python'")
-    _deflection(scenario.aircraft.trim_elevator_rad, "aircraft.trim_elevator_rad")
-    speed = scenario.aircraft.initial_speed_m_s
-    if speed is not None and not (np.isfinite(speed) and speed > 0):
-        raise ParameterError(f"'aircraft.initial_speed_m_s' must be positive, got {speed}")
+
+
+def _validate_pilot(scenario: Scenario) -> None:
+    """Checks every pilot entry: its time, order, shape, duration and values."""
     previous = -math.inf
     for i, entry in enumerate(scenario.pilot):
         where = f"pilot[{i}]"
@@ -313,8 +320,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
         if entry.time_s < previous:
             raise ParameterError(f"'{where}.time_s' ({entry.time_s}) is earlier than the entry before it")
         previous = entry.time_s
-        if entry.shape not in SHAPES:
-            raise ParameterError(f"'{where}.shape' must be one of {list(SHAPES)}, got {entry.shape!r}")
+        one_of(entry.shape, SHAPES, f"{where}.shape")
         if entry.shape == "step" and entry.duration_s is not None:
             raise ParameterError(f"'{where}.duration_s': a step has no duration (use shape: ramp, raised_cosine "
                                  "or doublet)")
@@ -337,6 +343,10 @@ def validate_scenario(scenario: Scenario) -> Scenario:
             raise ParameterError(f"'{where}.thrust_N' must be a non-negative thrust (N), got {entry.thrust_N}")
         for field in ("aileron_rad", "elevator_rad", "rudder_rad"):
             _deflection(getattr(entry, field), f"{where}.{field}")
+
+
+def _validate_controller_and_simulator(scenario: Scenario) -> None:
+    """Checks the controller's poles, Drake's ``SimulatorConfig`` and the simulation mode's name."""
     feedback_coefficients_of(scenario.controller)  # raises naming the channel
     config = scenario.simulator_config
     schemes = GetIntegrationSchemes()
@@ -352,14 +362,32 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     if not scenario.simulation_mode.isidentifier():
         raise ParameterError(f"'simulation_mode' must name a backend (e.g. 'python' or 'fast'), got "
                              f"{scenario.simulation_mode!r}")
+
+
+def _validate_limits(scenario: Scenario) -> None:
+    """Checks the run limits and the vehicle limits that stop a run."""
     for i, name in enumerate(scenario.limits.stop_at_vehicle_limits):
-        if name not in VEHICLE_LIMITS:
-            raise ParameterError(f"'limits.stop_at_vehicle_limits[{i}]' must be one of {list(VEHICLE_LIMITS)}, got "
-                                 f"{name!r}")
+        one_of(name, VEHICLE_LIMITS, f"limits.stop_at_vehicle_limits[{i}]")
     for field in dataclasses.fields(RunLimits):
         value = getattr(scenario.limits, field.name)
         if field.name == "stop_at_vehicle_limits":
             continue
         if not (np.isfinite(value) and value > 0):
             raise ParameterError(f"'limits.{field.name}' must be positive, got {value}")
+
+
+SECTION_VALIDATORS = (_validate_run, _validate_aircraft, _validate_multicopter, _validate_pilot,
+                      _validate_controller_and_simulator, _validate_limits)
+"""One validator per section of a scenario, in the order :func:`validate_scenario` applies them."""
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Checks every value of a scenario, one section after another (:data:`SECTION_VALIDATORS`); returns it or
+    raises ParameterError naming the field.
+
+    The vehicles' parameter files are read and checked by
+    :func:`~fwemu_drake.scenario.resolve.resolve`.
+    """
+    for validate_section in SECTION_VALIDATORS:
+        validate_section(scenario)
     return scenario
