@@ -21,7 +21,7 @@ import importlib
 _EXPORTS = {
     "ControllerGains": ".models.dfl", "initial_state_on_reference": ".models.dfl",
     "TrimPoint": ".models.fixed_wing", "trim_level_flight": ".models.fixed_wing",
-    "FixedWingParams": ".models.params", "MulticopterParams": ".models.params", "ParameterError": ".models.params",
+    "FixedWingParams": ".models.params", "MulticopterParams": ".models.params", "ParameterError": ".strict_yaml",
     "load_fixed_wing_params": ".models.params", "load_multicopter_params": ".models.params",
     "EmulationDiagram": ".run.diagram", "build_emulation_diagram": ".run.diagram",
     "RunLog": ".run.results", "RunResult": ".run.results", "SimulationStopped": ".run.results",

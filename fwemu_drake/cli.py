@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from .models.params import ParameterError
+from .strict_yaml import ParameterError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INFEASIBLE, EXIT_NO_RENDERING = 0, 1, 2, 3, 4, 5
 EXIT_INTERRUPTED = 130

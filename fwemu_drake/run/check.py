@@ -13,7 +13,7 @@ import numpy as np
 
 from ..layouts import INPUT_GIMBAL_RATE, INPUT_TORQUE
 from ..models.dfl import dfl_control, initial_state_on_reference
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 from ..scenario.resolve import ResolvedScenario
 from .aircraft import aircraft_reference_data, fly_aircraft
 from .feasibility import Requirements, feasibility_report, requirements_from_states

@@ -17,7 +17,7 @@ import socket
 import sys
 from pathlib import Path
 
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 
 PART_FOLDER = ".fwemu-part"
 """The hidden folder, inside the output folder, that files are written into before they replace their

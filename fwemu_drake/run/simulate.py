@@ -19,7 +19,7 @@ from .folders import RunFolder
 from .outputs import write_outputs
 from .provenance import RunSource
 from .python_mode import PythonBackend
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 from .results import RunResult, SimulationStopped
 
 BACKENDS: dict[str, Backend] = {"python": PythonBackend(), "fast": FastBackend()}

@@ -20,7 +20,8 @@ from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..layouts import GIMBALS
 from ..models.dfl import feedback_coefficients_of
-from ..models.params import DRAG_MODELS, ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
+from ..models.params import DRAG_MODELS
+from ..strict_yaml import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
 from ..models.turbulence import TURBULENCE_INTENSITIES
 from .resolve import TARGET_COMPENSATIONS, lever_arm_compensation_of

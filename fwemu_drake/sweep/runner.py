@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 from ..run.folders import LOCK_FILE, FolderLock, create_folder
 from ..run.results import SimulationStopped
 from ..run.simulate import simulate

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..models.params import ParameterError, parse_yaml, read_text
+from ..strict_yaml import ParameterError, parse_yaml, read_text
 from ..scenario import load_scenario
 from ..scenario.schema import Scenario
 

@@ -34,7 +34,7 @@ try:
 except ImportError:  # the video falls back to an animated GIF
     imageio_ffmpeg = None
 
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 from ..run.folders import RunFolder
 from ..run.outputs import CAMERA_OUTPUT_FILES
 from .camera_render import CameraRenderer, check_offscreen_rendering

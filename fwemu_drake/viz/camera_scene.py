@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.image import imsave
 
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 from ..numerics.rotation import rotation_matrix_from_quaternion
 
 R_CD = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

@@ -39,7 +39,7 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 from ..run.folders import RunFolder
 from ..run.outputs import REPLAY_FILE
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion

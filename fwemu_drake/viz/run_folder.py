@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..models.params import ParameterError
+from ..strict_yaml import ParameterError
 
 _POSE_COLUMNS = {
     "aircraft": ("fw_x", "fw_y", "fw_z", "fw_qw", "fw_qx", "fw_qy", "fw_qz"),
