@@ -92,7 +92,7 @@ def test_a_stopped_runs_figures_say_when_and_why():
     result = info.value.result
     made = run_figures(result.log, result.resolved.multicopter, result.stop)
     for name, figure in made.items():
-        title = (figure.axes[0].get_title() if name == "trajectory_3d.png" else figure._suptitle.get_text())
+        title = (figure.axes[0].get_title() if name == "trajectory_3d.png" else figure.get_suptitle())
         assert "STOPPED at t = 1.850 s: infeasible: multicopter body rate" in title, name
         if name != "trajectory_3d.png":
             assert all(any(line.get_label() == "stop at 1.850 s" for line in ax.lines) for ax in figure.axes), name
