@@ -12,6 +12,7 @@ and :func:`format_report`.
 """
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 
@@ -53,13 +54,20 @@ class Requirements:
     """``[φ̇_G, θ̇_G]`` (2, N)."""
     speed_m_s: np.ndarray
     """``|v_WM|`` (N)."""
-    tilt_deg: np.ndarray
-    """The body z axis's angle from W's z (N)."""
+    quaternion: np.ndarray
+    """``q_WM`` (4, N), whence :attr:`tilt_deg`."""
     rotor_thrusts_N: np.ndarray | None
     """(rotors, N), where the vehicle file gives its rotors."""
     singular: str = ""
     """Where the reference first admits no regular emulation (free fall, the gimbal's lock): the
     requirements end there. Empty if they cover the run."""
+
+    @functools.cached_property
+    def tilt_deg(self) -> np.ndarray:
+        """The body z axis's angle from W's z (N; deg), computed where a limit or a metric reads it."""
+        with np.errstate(invalid="ignore"):
+            R_WM = rotation_matrix_from_quaternion(self.quaternion)
+            return np.degrees(np.arctan2(np.hypot(R_WM[0, 2], R_WM[1, 2]), R_WM[2, 2]))
 
 
 def requirements_from_states(resolved: ResolvedScenario, times_s: np.ndarray, multicopter_state: np.ndarray,
@@ -72,8 +80,6 @@ def requirements_from_states(resolved: ResolvedScenario, times_s: np.ndarray, mu
     thrust = np.asarray(compensator_state, dtype=float)[COMPENSATOR_THRUST]
     torque = np.asarray(torque_Nm, dtype=float)
     rotors = resolved.multicopter.rotors
-    with np.errstate(invalid="ignore"):
-        R_WM = rotation_matrix_from_quaternion(x[QUATERNION])
     given = all(np.isfinite([rotors.arm_length_m, rotors.torque_per_thrust_m]))
     return Requirements(
         times_s=np.asarray(times_s, dtype=float), position_m=x[POSITION], thrust_N=thrust, torque_Nm=torque,
@@ -81,7 +87,7 @@ def requirements_from_states(resolved: ResolvedScenario, times_s: np.ndarray, mu
         gimbal_angles_deg=np.degrees(x[[GIMBAL_ROLL, GIMBAL_PITCH]]),
         gimbal_rates_deg_s=np.degrees(np.asarray(gimbal_rate, dtype=float)[GIMBAL_RATE_TWO_AXIS]),
         speed_m_s=np.linalg.norm(x[VELOCITY], axis=0),
-        tilt_deg=np.degrees(np.arctan2(np.hypot(R_WM[0, 2], R_WM[1, 2]), R_WM[2, 2])),
+        quaternion=x[QUATERNION],
         rotor_thrusts_N=rotor_thrusts(thrust, torque, rotors) if given else None, singular=singular)
 
 
@@ -102,12 +108,17 @@ class VehicleLimit:
     required: Callable[[Requirements], np.ndarray]
     """The requirement it bounds: (N,) or (k, N) values at the requirements' times."""
 
-    def crossing(self, requirements: Requirements) -> dict | None:
-        """The first time the requirement leaves ``[lower, upper]``: ``{"time_s", "value", "bound", "margin",
-        "position_m"}`` (``margin`` negative, in the unit), or None if it stays within."""
+    def _extremes(self, requirements: Requirements) -> tuple[np.ndarray, np.ndarray]:
+        """The requirement's lowest and highest value at each time (N each; a (k, N) requirement's over k)."""
         values = np.asarray(self.required(requirements), dtype=float)
+        return (values.min(axis=0), values.max(axis=0)) if values.ndim > 1 else (values, values)
+
+    def crossing(self, requirements: Requirements, extremes: tuple | None = None) -> dict | None:
+        """The first time the requirement leaves ``[lower, upper]``: ``{"time_s", "value", "bound", "margin",
+        "position_m"}`` (``margin`` negative, in the unit), or None if it stays within. ``extremes``: the
+        requirement's, where the caller has them."""
+        lowest, highest = extremes or self._extremes(requirements)
         with np.errstate(invalid="ignore"):  # a non-finite step is the run's divergence, stopped as such
-            lowest, highest = (values.min(axis=0), values.max(axis=0)) if values.ndim > 1 else (values, values)
             below, above = lowest < self.lower, highest > self.upper
         violated = (below | above) & np.isfinite(lowest) & np.isfinite(highest)
         if not violated.any():
@@ -120,11 +131,9 @@ class VehicleLimit:
     def entry(self, requirements: Requirements) -> dict:
         """The limit's report entry: the required range (its peak is the end nearer a bound), the bounds, the
         margin (the smaller distance inside the bounds; negative when violated) and the first violation."""
-        required = np.asarray(self.required(requirements), dtype=float)
-        lowest, highest = (required.min(axis=0), required.max(axis=0)) if required.ndim > 1 else (required,
-                                                                                                     required)
+        lowest, highest = self._extremes(requirements)
         below, above = float(np.min(lowest)) - self.lower, self.upper - float(np.max(highest))  # inf: unbounded
-        crossing = self.crossing(requirements)
+        crossing = self.crossing(requirements, (lowest, highest))
         return {
             "limit": self.name, "unit": self.unit, "source": self.source,
             "required_min": float(np.min(lowest)), "required_max": float(np.max(highest)),
@@ -252,21 +261,15 @@ def envelope_section(resolved: ResolvedScenario, report: dict, step_crossings: d
             continue
         peak = entry["required_peak"]
         crossed.append((entry["first_violation_s"], limits[entry["limit"]].describe(peak)))
-    for name, crossing in step_crossings.items():
-        if report_entry_clear(report, name):
-            crossed.append((crossing["time_s"], limits[name].describe(crossing["value"])))
+    in_log = {entry["limit"] for entry in report["limits"] if entry["first_violation_s"] is not None}
+    crossed += [(crossing["time_s"], limits[name].describe(crossing["value"]))  # seen between log samples only
+                for name, crossing in step_crossings.items() if name not in in_log]
     crossed.sort()
     vehicle = resolved.multicopter.name
     verdict = (f"within the {vehicle}'s envelope" if not crossed else
                f"outside the {vehicle}'s envelope: {', '.join(words for _, words in crossed)}")
     return {"vehicle": vehicle, "within": not crossed, "verdict": verdict, "limits": report["limits"],
             "unchecked": report["unchecked"], "step_crossings": step_crossings}
-
-
-def report_entry_clear(report: dict, name: str) -> bool:
-    """Whether the report's entry for limit ``name`` records no violation (a crossing seen only between log
-    samples)."""
-    return all(entry["first_violation_s"] is None for entry in report["limits"] if entry["limit"] == name)
 
 
 def level_flight_thrust_N(params: MulticopterParams, speed_m_s: float) -> float:

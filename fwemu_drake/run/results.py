@@ -172,8 +172,9 @@ def crossed_limits(limits: RunLimits, weight_N: float, finite: object, thrust_N:
         lever_arm_kappa: the lever arm feedforward's ``κ`` (0 without one).
     """
     finite, thrust, roll, error, airspeed, rate, kappa = np.broadcast_arrays(
-        *(np.atleast_1d(np.asarray(v, dtype=float if i else bool)) for i, v in enumerate(
-            (finite, thrust_N, gimbal_roll_rad, camera_error_m, airspeed_m_s, body_rate_rad_s, lever_arm_kappa))))
+        np.atleast_1d(np.asarray(finite, dtype=bool)),
+        *(np.atleast_1d(np.asarray(value, dtype=float))
+          for value in (thrust_N, gimbal_roll_rad, camera_error_m, airspeed_m_s, body_rate_rad_s, lever_arm_kappa)))
     with np.errstate(all="ignore"):  # a diverged step is what this finds
         thrust_to_weight, cos_roll = thrust / weight_N, np.abs(np.cos(roll))
         checks = np.array([~finite | ~np.isfinite(error) | np.isnan(airspeed),
@@ -294,8 +295,8 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict,
     if x_M.shape[1] == 0:
         return {**metrics, **cost}
     thrust = values("compensator_state")[COMPENSATOR_THRUST]
-    R_WM = rotation_matrix_from_quaternion(x_M[QUATERNION])  # (3, 3, samples)
-    tilt = np.degrees(np.arctan2(np.hypot(R_WM[0, 2], R_WM[1, 2]), R_WM[2, 2]))
+    met = requirements_from_states(resolved, log.t[finite], x_M, values("compensator_state"), values("torque"),
+                                   values("gimbal_rate"))  # fwemu check's figures, from what the run met
     size = int(round(math.sqrt(log["decoupling_matrix"].shape[0])))  # 6, or 7 with the three-axis gimbal
     decoupling = values("decoupling_matrix").T.reshape(-1, size, size)
     singular_values = np.linalg.svd(decoupling, compute_uv=False)
@@ -315,7 +316,7 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict,
         "gimbal_rate_max_deg_s": float(gimbal_rate.max()),
         "gimbal_roll_range_deg": [float(roll.min()), float(roll.max())],
         "gimbal_pitch_range_deg": [float(pitch.min()), float(pitch.max())],
-        "multicopter_tilt_max_deg": float(tilt.max()),
+        "multicopter_tilt_max_deg": float(met.tilt_deg.max()),
         "multicopter_body_rate_max_deg_s": float(body_rate.max()),
         "min_abs_cos_gimbal_roll": float(np.abs(np.cos(x_M[GIMBAL_ROLL])).min()),
         "gimbal_lock_margin_min_deg": float(90.0 - np.abs(np.degrees(np.arcsin(np.sin(x_M[GIMBAL_ROLL])))).max()),
@@ -345,8 +346,6 @@ def compute_metrics(resolved: ResolvedScenario, log: RunLog, cost: dict,
     if "rotor_saturation" in log.signals:
         metrics.update(saturation_metrics(log.t, log["rotor_saturation"][0], position_error, scenario.log_period_s))
     # fwemu check's figures, from what the run met (docs/feasibility.md).
-    met = requirements_from_states(resolved, log.t[finite], x_M, values("compensator_state"), values("torque"),
-                                   values("gimbal_rate"))
     metrics["envelope"] = envelope_section(resolved, feasibility_report(resolved, met), step_crossings or {})
     metrics["within_vehicle_envelope"] = metrics["envelope"]["within"]
     if "lever_arm_error" in log.signals:
