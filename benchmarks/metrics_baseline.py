@@ -16,10 +16,9 @@ import math
 import sys
 from pathlib import Path
 
-from fwemu_drake.models.params import ParameterError
 from fwemu_drake.run.results import TIMING_FIELDS, SimulationStopped
-from fwemu_drake.run.simulate import simulate
-from fwemu_drake.scenario import load_scenario
+from fwemu_drake.run.simulate import BACKENDS, simulate
+from fwemu_drake.scenario import load_scenario, resolve
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 UNCOMPARED = (*TIMING_FIELDS, "simulation_mode")
@@ -31,12 +30,11 @@ def scenario_metrics() -> dict[str, dict]:
     results = {}
     for path in [*sorted(SCENARIOS.glob("*.yaml")), *sorted((SCENARIOS / "manoeuvres").glob("*.yaml"))]:
         for mode in ("python", "fast"):
-            try:
-                scenario = load_scenario(path, overrides=[f"simulation_mode: {mode}"])
-            except ParameterError:
+            resolved = resolve(load_scenario(path, overrides=[f"simulation_mode: {mode}"]))
+            if BACKENDS[mode].supports(resolved) is not None:
                 continue  # a scenario fast mode does not run
             try:
-                metrics = simulate(scenario).metrics
+                metrics = simulate(resolved).metrics
             except SimulationStopped as stopped:
                 metrics = stopped.result.metrics if stopped.result is not None else {"status": str(stopped)}
             key = f"{path.relative_to(SCENARIOS).with_suffix('')} {mode}"

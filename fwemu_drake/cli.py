@@ -71,7 +71,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         from .run.provenance import RunSource
         from .run.results import SimulationStopped, StopKind
-        from .run.simulate import check_backend, run_scenario
+        from .run.simulate import check_backend, check_supported, run_scenario
         from .scenario import load_scenario, resolve
 
         _quiet_drake(args)
@@ -90,6 +90,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 return EXIT_NO_RENDERING
             args.rendering_checked = True
         resolved = resolve(scenario)
+        check_supported(resolved)
         matplotlib.use("Agg")  # this process only draws files
         if folder.previous is not None:
             previous = folder.previous

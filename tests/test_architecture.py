@@ -156,8 +156,6 @@ MAX_FUNCTION_LINES = 80
 """The longest function outside the exceptions (lines, decorators excluded)."""
 
 LONG_FUNCTIONS = {
-    "fwemu_drake.run.diagram.build_emulation_diagram": "wires every optional part itself until the stages do",
-    "fwemu_drake.run.fast.diagram.build_fast_diagram": "wires every optional part itself until the stages do",
     "fwemu_drake.analysis.report.analyse": "the analysis's steps in order, one report; to be split by step",
     "fwemu_drake.run.results.compute_metrics": "every metric group inline; to be split into the metrics' module",
     "fwemu_drake.run.aircraft._flight": "the aircraft's flight with its monitor and samplers; to be split",
@@ -189,3 +187,45 @@ def test_no_function_is_longer_than_80_lines_but_the_listed_exceptions():
     long = _long_functions()
     assert set(long) - set(LONG_FUNCTIONS) == set(), long
     assert set(LONG_FUNCTIONS) - set(long) == set(), "exceptions no longer needed"
+
+
+BUILDERS = ("fwemu_drake.run.diagram.build_emulation_diagram", "fwemu_drake.run.fast.diagram.build_fast_diagram")
+"""The Diagram builders, loops over the stages (:data:`fwemu_drake.run.stages.STAGES`)."""
+
+
+def _function(qualified: str) -> ast.FunctionDef:
+    module, name = qualified.rsplit(".", 1)
+    return next(node for node in ast.walk(ast.parse(MODULES[module].read_text()))
+                if isinstance(node, ast.FunctionDef) and node.name == name)
+
+
+def test_the_builders_are_short_loops_over_the_stages():
+    for qualified in BUILDERS:
+        node = _function(qualified)
+        assert node.end_lineno - node.lineno + 1 < 60, qualified
+        assert "add_stages" in ast.unparse(node), qualified
+
+
+def _backend_names() -> set[str]:
+    """The backends' names as the registry spells them (``name = "…"`` in the backend classes)."""
+    names = set()
+    for module in ("fwemu_drake.run.python_mode", "fwemu_drake.run.fast.mode"):
+        for node in ast.walk(ast.parse(MODULES[module].read_text())):
+            if (isinstance(node, ast.Assign) and [ast.unparse(t) for t in node.targets] == ["name"]
+                    and isinstance(node.value, ast.Constant)):
+                names.add(node.value.value)
+    return names
+
+
+def test_the_scenario_layer_never_branches_on_a_backend():
+    """No comparison in ``scenario/`` reads a backend's name: what a backend can run is its own
+    ``supports`` (the schema's default ``simulation_mode`` is a value, not a branch)."""
+    names = _backend_names()
+    assert names == {"python", "fast"}
+    for module, path in MODULES.items():
+        if not module.startswith("fwemu_drake.scenario"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Compare):
+                constants = {n.value for n in ast.walk(node) if isinstance(n, ast.Constant)}
+                assert not constants & names, f"{module}:{node.lineno} compares with a backend's name"

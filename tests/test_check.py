@@ -14,7 +14,7 @@ from fwemu_drake.models.params import DATA_DIR, ParameterError, load_multicopter
 from fwemu_drake.models.rotors import allocation_matrix, rotor_thrusts
 from fwemu_drake.run.check import check_report, requirements_of
 from fwemu_drake.run.feasibility import drag_limited_speed_m_s, level_flight_thrust_N
-from fwemu_drake.run.simulate import simulate
+from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.systems import RotorActuation
 
@@ -143,7 +143,7 @@ def test_instant_rotors_leave_the_emulation_exact_and_lagging_ones_cost_centimet
 
 def test_rotor_actuation_is_refused_by_name_where_it_cannot_run(tmp_path):
     with pytest.raises(ParameterError, match="'multicopter.actuation: rotors' runs in python mode only"):
-        load_scenario(LOOP, overrides=["simulation_mode: fast", "multicopter: {actuation: rotors}"])
+        check_supported(resolve(load_scenario(LOOP, overrides=["simulation_mode: fast", "multicopter: {actuation: rotors}"])))
     with pytest.raises(ParameterError, match="'multicopter.actuation' must be one of"):
         load_scenario(LOOP, overrides=["multicopter: {actuation: turbines}"])
     with pytest.raises(ParameterError, match="'multicopter.motor_time_constant_s' must be a non-negative"):

@@ -14,7 +14,7 @@ from fwemu_drake.models.params import ParameterError
 from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.run.preview import with_lever_arm_preview
 from fwemu_drake.run.results import SimulationStopped, preview_stop
-from fwemu_drake.run.simulate import simulate
+from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 
 LEVER = [0.1, 0.0, -0.15]
@@ -174,11 +174,11 @@ def test_a_kappa_beyond_the_limit_stops_the_run_by_name():
 
 def test_fast_mode_refuses_the_position_targets_by_name():
     with pytest.raises(ParameterError, match=r"'multicopter.lever_arm_compensation: preview' \(the default"):
-        load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "simulation_mode: fast"])
+        check_supported(resolve(load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "simulation_mode: fast"])))
     with pytest.raises(ParameterError, match="'multicopter.lever_arm_compensation: feedforward' runs in python"):
-        load_scenario(LOOP, overrides=[*FEEDFORWARD, "simulation_mode: fast"])
-    load_scenario(LOOP, overrides=[*OFFSET_PIVOT, "simulation_mode: fast",
-                                   "multicopter: {lever_arm_compensation: current_attitude}"])
+        check_supported(resolve(load_scenario(LOOP, overrides=[*FEEDFORWARD, "simulation_mode: fast"])))
+    assert check_supported(resolve(load_scenario(LOOP, overrides=[
+        *OFFSET_PIVOT, "simulation_mode: fast", "multicopter: {lever_arm_compensation: current_attitude}"]))).name == "fast"
     with pytest.raises(ParameterError, match="'multicopter.lever_arm_compensation' must be one of"):
         load_scenario(LOOP, overrides=["multicopter: {lever_arm_compensation: magic}"])
 

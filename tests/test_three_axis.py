@@ -28,7 +28,7 @@ from fwemu_drake.models.redundancy import (
     virtual_reference,
 )
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
-from fwemu_drake.run.simulate import simulate
+from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.systems import CameraRollPlanner, FixedWingPlant, PilotSchedule, ReferenceCameraExtractor
 
@@ -142,6 +142,6 @@ def test_the_loop_is_emulated_exactly_with_the_three_axis_gimbal():
 
 def test_fast_mode_refuses_the_three_axis_gimbal_by_name():
     with pytest.raises(ParameterError, match="'multicopter.gimbal: three_axis' runs in python mode only"):
-        load_scenario(LOOP, overrides=[*THREE_AXIS, "simulation_mode: fast"])
+        check_supported(resolve(load_scenario(LOOP, overrides=[*THREE_AXIS, "simulation_mode: fast"])))
     with pytest.raises(ParameterError, match="'multicopter.gimbal' must be one of"):
         load_scenario(LOOP, overrides=["multicopter: {gimbal: four_axis}"])

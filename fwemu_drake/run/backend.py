@@ -29,6 +29,12 @@ class Backend(Protocol):
     name: str
     """The ``simulation_mode`` that selects it."""
 
+    def supports(self, resolved: ResolvedScenario) -> str | None:
+        """Why this backend cannot run ``resolved`` (a refusal naming the field to change), or None when it can:
+        it has a wiring for every stage the scenario asks for (:func:`~fwemu_drake.run.stages.unsupported_stage`)
+        and the run fits in memory. :func:`~fwemu_drake.run.simulate.simulate` asks before it runs."""
+        ...
+
     def simulate(self, resolved: ResolvedScenario, *, progress: bool = False) -> RunResult:
         """Runs the scenario from its resolved start to ``duration_s``.
 

@@ -10,15 +10,13 @@ alone is :mod:`fwemu_drake.run.aircraft`.
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, RandomSource, VectorLogSink
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, RandomSource, VectorLogSink
 
-from ..layouts import VELOCITY
 from ..models.dfl import InitialState
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from ..systems import (
-    AircraftGusts,
     CameraRollPlanner,
     DflController,
     DynamicCompensator,
@@ -26,16 +24,17 @@ from ..systems import (
     LeverArmTarget,
     LinearisingOutputs,
     MulticopterGimbalPlant,
-    PilotSchedule,
     MulticopterWind,
+    PilotSchedule,
     ReferenceCameraExtractor,
     RotorActuation,
     WindObserver,
 )
 from .preview import with_lever_arm_preview
 from .results import LOGGED_SIGNALS
-from .sensing import SensingBlocks, add_sensing, start_sensing
-from .weather import add_multicopter_turbulence, seed_random_source
+from .sensing import SensingBlocks, start_sensing
+from .stages import PythonWiring, add_stages, constant_aircraft_wind, rotors_saturate
+from .weather import seed_random_source
 
 
 @dataclasses.dataclass
@@ -72,69 +71,43 @@ class EmulationDiagram:
     plant's state and the controller."""
 
 
-def connect_multicopter_side(builder: DiagramBuilder, reference_port, controller: DflController,
-                             compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant,
-                             camera_roll_planner: CameraRollPlanner | None = None,
-                             lever_arm_target: LeverArmTarget | None = None,
-                             rotor_actuation: RotorActuation | None = None,
-                             sensed_state_port=None) -> None:
+def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort, controller: DflController,
+                             compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant, *,
+                             sensed_state_port: OutputPort | None = None, thrust_port: OutputPort | None = None,
+                             torque_port: OutputPort | None = None) -> None:
     """Wires the closed loop: reference → controller → compensator and multicopter, states back.
 
     Args:
         builder: the builder holding the systems.
-        reference_port: an output port carrying the camera reference ``v_MC`` (25).
-        camera_roll_planner: with the three-axis gimbal, the planner: the reference goes to it, and its
-            virtual camera and camera roll target to the controller.
-        rotor_actuation: with ``actuation: rotors``, the rotors between the compensator's thrust and the
-            controller's torque and the multicopter.
-        lever_arm_target: with a lever arm compensated by a position target, the target block (its aircraft inputs wired by the
-            caller): the (virtual) reference goes through it to the controller, built with no lever arm.
-        sensed_state_port: what the controller reads instead of the plant's state (a measurement or an
-            estimate, :func:`~fwemu_drake.run.sensing.add_sensing`).
+        reference_port: an output port carrying the camera reference ``v_MC`` (25) the controller tracks.
+        sensed_state_port: what the controller reads instead of the plant's state ``x_M`` (15; a measurement or
+            an estimate, :func:`~fwemu_drake.run.sensing.add_sensing`).
+        thrust_port: what the multicopter's thrust input reads instead of the compensator's ``T`` (N; the
+            rotors', :class:`~fwemu_drake.systems.RotorActuation`).
+        torque_port: what its torque input reads instead of the controller's ``τ`` (N·m).
     """
-    if camera_roll_planner is not None:
-        builder.Connect(reference_port, camera_roll_planner.get_reference_input_port())
-        builder.Connect(camera_roll_planner.get_camera_roll_target_output_port(),
-                        controller.get_camera_roll_target_input_port())
-        reference_port = camera_roll_planner.get_virtual_reference_output_port()
-    if lever_arm_target is not None:
-        builder.Connect(reference_port, lever_arm_target.get_reference_input_port())
-        if camera_roll_planner is not None:
-            builder.Connect(camera_roll_planner.get_camera_roll_target_output_port(),
-                            lever_arm_target.get_camera_roll_target_input_port())
-        reference_port = lever_arm_target.get_reference_output_port()
     builder.Connect(reference_port, controller.get_reference_input_port())
     builder.Connect(sensed_state_port or multicopter.get_state_output_port(),
                     controller.get_multicopter_state_input_port())
     builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
     builder.Connect(controller.get_thrust_second_derivative_output_port(),
                     compensator.get_thrust_second_derivative_input_port())
-    if rotor_actuation is None:
-        builder.Connect(compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
-        builder.Connect(controller.get_torque_output_port(), multicopter.get_torque_input_port())
-    else:
-        builder.Connect(compensator.get_thrust_output_port(), rotor_actuation.get_thrust_input_port())
-        builder.Connect(controller.get_torque_output_port(), rotor_actuation.get_torque_input_port())
-        builder.Connect(rotor_actuation.get_thrust_output_port(), multicopter.get_thrust_input_port())
-        builder.Connect(rotor_actuation.get_torque_output_port(), multicopter.get_torque_input_port())
-        if compensator.get_realised_thrust_input_port() is not None:
-            builder.Connect(rotor_actuation.get_allocated_thrust_output_port(),
-                            compensator.get_realised_thrust_input_port())
+    builder.Connect(thrust_port or compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
+    builder.Connect(torque_port or controller.get_torque_output_port(), multicopter.get_torque_input_port())
     builder.Connect(controller.get_gimbal_rate_output_port(), multicopter.get_gimbal_rate_input_port())
 
 
 def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: bool = True,
                             external_v: bool = False) -> EmulationDiagram:
-    """Builds the closed-loop emulation Diagram of a scenario.
+    """Builds the closed-loop emulation Diagram of a scenario: its core, then every stage it asks for.
 
-    Subsystems (by name): ``pilot`` (``u_A`` schedule), ``wind`` (the virtual aircraft's, constant or its gusts; with
-    ``multicopter.wind_velocity_m_s``, ``multicopter_wind`` the real air's at the multicopter),
-    ``fixed_wing``, ``reference_extractor``, ``controller``, ``compensator``,
-    ``multicopter``, and one ``VectorLogSink`` per logged signal (named
-    ``<signal>_log``). The blocks' default states are the scenario's start
-    (the aircraft at ``x_A(0)``, the multicopter and compensator on the
-    reference plus the initial offset), so a default context is ready to run.
-    Every subsystem is scalar-convertible: ``diagram.ToAutoDiffXd()`` works.
+    Subsystems (by name): ``pilot`` (``u_A`` schedule), ``wind`` (the virtual aircraft's air, constant or its
+    gusts), ``fixed_wing``, ``reference_extractor``, ``controller``, ``compensator``, ``multicopter``, each
+    stage's blocks (:data:`~fwemu_drake.run.stages.STAGES`: ``camera_roll_planner``, ``lever_arm_target``,
+    ``rotors``, ``multicopter_wind``, the sensing chain, ``wind_observer``), and one ``VectorLogSink`` per
+    logged signal (named ``<signal>_log``). The blocks' default states are the scenario's start (the
+    aircraft at ``x_A(0)``, the multicopter and compensator on the reference plus the initial offset), so a
+    default context is ready to run. Every subsystem is scalar-convertible: ``diagram.ToAutoDiffXd()`` works.
 
     Args:
         scenario: a scenario (resolved here) or a resolved one.
@@ -146,107 +119,79 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
             closed loop from ``v`` to ``y`` (Brunovsky-form analysis).
     """
     resolved = with_lever_arm_preview(scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario))
-    s = resolved.scenario
-    builder = DiagramBuilder()
-    pilot = builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))
-    aircraft_gusts = resolved.aircraft_gusts
-    if aircraft_gusts is None:
-        wind = builder.AddNamedSystem("wind", ConstantVectorSource(resolved.wind_W))
-        wind_port = wind.get_output_port()
-    else:  # the aircraft's turbulence, a sum of sinusoids with its exact derivatives
-        wind = builder.AddNamedSystem("wind", AircraftGusts(aircraft_gusts))
-        wind_port = wind.get_wind_velocity_output_port()
-    actuators = resolved.aircraft_constants.actuated
-    fixed_wing = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
-        resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
-    extractor = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
-        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators,
-        moving_wind=aircraft_gusts is not None))
-    gimbal, position_target = resolved.gimbal, resolved.lever_arm_target
-    controller = builder.AddNamedSystem("controller", DflController(
-        resolved.multicopter, s.controller, np.zeros(3) if position_target else resolved.multicopter_camera_lever_arm_m,
-        external_v=external_v, gimbal=gimbal, wind_observer=resolved.feedback.wind_observer is not None))
-    rotors = None
-    if s.multicopter.actuation == "rotors":
-        rotors = builder.AddNamedSystem("rotors", RotorActuation(
-            resolved.multicopter.rotors, np.full(resolved.multicopter.rotors.count,
-                                                 resolved.start.compensator[0] / resolved.multicopter.rotors.count),
-            s.multicopter.motor_time_constant_s))
-    saturating = rotors is not None and rotors.saturates  # the anti-windup follows what the rotors realise
-    compensator = builder.AddNamedSystem("compensator", DynamicCompensator(
-        *resolved.start.compensator, anti_windup_gains=resolved.feedback.thrust_anti_windup if saturating else None))
-    multicopter = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(  # the controller keeps the nominal
-        resolved.plant, resolved.plant_camera_lever_arm_m, default_state=resolved.start.multicopter,
-        gimbal=gimbal, camera_offset_m=resolved.camera_offset_C))
-    planner = None
-    if gimbal == "three_axis":
-        planner = builder.AddNamedSystem("camera_roll_planner", CameraRollPlanner(
-            resolved.multicopter.gravity_m_s2, resolved.feedback.camera_roll_planner_rate,
-            resolved.start.planned_camera_roll))
-    target = None
-    if position_target:
-        target = builder.AddNamedSystem("lever_arm_target", LeverArmTarget(
-            resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators, resolved.multicopter_camera_lever_arm_m,
-            resolved.multicopter.gravity_m_s2, resolved.start.heading_sign,
-            resolved.feedback.camera_roll_planner_rate if planner is not None else 0.0, resolved.camera_offset_C,
-            s.multicopter.lever_arm_refinement_passes, resolved.lever_arm_preview))
-    control = pilot.get_aircraft_control_output_port()
-    builder.Connect(control, fixed_wing.get_control_input_port())
-    builder.Connect(wind_port, fixed_wing.get_wind_velocity_input_port())
-    air, noise = None, None
-    if any(s.multicopter.wind_velocity_m_s) or resolved.multicopter_turbulence is not None:
-        # The real air at the multicopter, unknown to the controller (its observer estimates it).
-        air = builder.AddNamedSystem("multicopter_wind", MulticopterWind(
-            s.multicopter.wind_velocity_m_s, s.multicopter.wind_reference_height_m, s.multicopter.wind_shear_exponent,
-            turbulence=resolved.multicopter_turbulence is not None, gimbal=gimbal))
-        builder.Connect(multicopter.get_state_output_port(), air.get_multicopter_state_input_port())
-        builder.Connect(air.get_wind_velocity_output_port(), multicopter.get_wind_velocity_input_port())
-        if resolved.multicopter_turbulence is not None:
-            noise, gusts = add_multicopter_turbulence(builder, resolved.multicopter_turbulence,
-                                                      s.multicopter.turbulence.noise_period_s)
-            builder.Connect(gusts, air.get_turbulence_input_port())
-    sensing = None
-    if s.multicopter.sensing.mode != "ideal":
-        sensing = add_sensing(builder, s.multicopter.sensing, resolved.multicopter, multicopter.get_state_output_port(),
-                              resolved.start.multicopter)
-    sensed = multicopter.get_state_output_port() if sensing is None else sensing.state_port
-    observer = None
-    if resolved.feedback.wind_observer is not None:
-        observer = builder.AddNamedSystem("wind_observer", WindObserver(
-            resolved.multicopter, resolved.feedback.wind_observer, resolved.start.multicopter[VELOCITY], gimbal))
-        builder.Connect(sensed, observer.get_multicopter_state_input_port())
-        builder.Connect(compensator.get_state_output_port(), observer.get_compensator_state_input_port())
-        builder.Connect(observer.get_wind_estimate_output_port(), controller.get_wind_estimate_input_port())
-    builder.Connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
-    builder.Connect(control, extractor.get_aircraft_control_input_port())
-    builder.Connect(wind_port, extractor.get_wind_velocity_input_port())
-    if aircraft_gusts is not None:
-        builder.Connect(wind.get_wind_derivatives_output_port(), extractor.get_wind_derivatives_input_port())
-    if target is not None:
-        builder.Connect(fixed_wing.get_state_output_port(), target.get_aircraft_state_input_port())
-        builder.Connect(control, target.get_aircraft_control_input_port())
-        builder.Connect(pilot.get_command_piece_output_port(), target.get_command_piece_input_port())
-        builder.Connect(wind_port, target.get_wind_velocity_input_port())
-    connect_multicopter_side(builder, extractor.get_reference_output_port(), controller, compensator, multicopter,
-                             planner, target, rotors, None if sensing is None else sensed)
-    if sensing is not None and sensing.estimator is not None:
-        builder.Connect(compensator.get_thrust_output_port(), sensing.estimator.get_thrust_input_port())
-        builder.Connect(controller.get_torque_output_port(), sensing.estimator.get_torque_input_port())
-        builder.Connect(controller.get_gimbal_rate_output_port(), sensing.estimator.get_gimbal_rate_input_port())
+    wiring = _core_wiring(DiagramBuilder(), resolved, external_v)
+    add_stages(wiring, "python")
+    _close_loop(wiring)
+    blocks, builder = wiring.blocks, wiring.builder
     if external_v:
-        builder.ExportInput(controller.get_v_input_port(), "v")
+        builder.ExportInput(blocks["controller"].get_v_input_port(), "v")
         outputs = builder.AddNamedSystem("linearising_outputs", LinearisingOutputs())
-        builder.Connect(multicopter.get_state_output_port(), outputs.get_multicopter_state_input_port())
-        builder.Connect(extractor.get_reference_output_port(), outputs.get_reference_input_port())
+        builder.Connect(blocks["multicopter"].get_state_output_port(), outputs.get_multicopter_state_input_port())
+        builder.Connect(blocks["reference_extractor"].get_reference_output_port(), outputs.get_reference_input_port())
         builder.ExportOutput(outputs.get_y_output_port(), "y")
+    sinks = {}
+    if loggers:
+        for name, port in {**_core_logged_ports(blocks), **wiring.logged}.items():
+            sinks[name] = LogVectorOutput(port, builder, publish_period=resolved.scenario.log_period_s)
+            sinks[name].set_name(f"{name}_log")
+    diagram = builder.Build()
+    diagram.set_name(f"emulation_{resolved.scenario.name}")
+    return EmulationDiagram(diagram=diagram, loggers=sinks, resolved=resolved, **blocks)
+
+
+def _core_wiring(builder: DiagramBuilder, resolved: ResolvedScenario, external_v: bool) -> PythonWiring:
+    """Adds the core blocks (the pilot, the aircraft, the extractor, the controller, the compensator and the
+    multicopter) and returns the wiring the stages continue, its signals the core's own."""
+    s, actuators = resolved.scenario, resolved.aircraft_constants.actuated
+    blocks = {"pilot": builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))}
+    blocks["fixed_wing"] = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
+        resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
+    blocks["reference_extractor"] = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
+        resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators,
+        moving_wind=resolved.aircraft_gusts is not None))
+    lever_arm = np.zeros(3) if resolved.lever_arm_target else resolved.multicopter_camera_lever_arm_m
+    controller = blocks["controller"] = builder.AddNamedSystem("controller", DflController(
+        resolved.multicopter, s.controller, lever_arm, external_v=external_v, gimbal=resolved.gimbal,
+        wind_observer=resolved.feedback.wind_observer is not None))
+    compensator = blocks["compensator"] = builder.AddNamedSystem("compensator", DynamicCompensator(
+        *resolved.start.compensator,
+        anti_windup_gains=resolved.feedback.thrust_anti_windup if rotors_saturate(resolved) else None))
+    blocks["multicopter"] = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(  # the controller keeps
+        resolved.plant, resolved.plant_camera_lever_arm_m, default_state=resolved.start.multicopter,  # the nominal
+        gimbal=resolved.gimbal, camera_offset_m=resolved.camera_offset_C))
+    return PythonWiring(builder, resolved, blocks, blocks["reference_extractor"].get_reference_output_port(),
+                        blocks["multicopter"].get_state_output_port(), compensator.get_thrust_output_port(),
+                        controller.get_torque_output_port())
+
+
+def _close_loop(w: PythonWiring) -> None:
+    """Connects the aircraft's side (its control and air) and the multicopter's loop on the wiring's signals."""
+    blocks, connect = w.blocks, w.builder.Connect
+    fixed_wing, extractor = blocks["fixed_wing"], blocks["reference_extractor"]
+    control = blocks["pilot"].get_aircraft_control_output_port()
+    wind = w.aircraft_wind or constant_aircraft_wind(w)
+    for port in (fixed_wing.get_control_input_port(), extractor.get_aircraft_control_input_port()):
+        connect(control, port)
+    for port in (fixed_wing.get_wind_velocity_input_port(), extractor.get_wind_velocity_input_port(),
+                 *w.aircraft_wind_readers):
+        connect(wind, port)
+    connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
+    connect_multicopter_side(w.builder, w.reference, blocks["controller"], blocks["compensator"],
+                             blocks["multicopter"], sensed_state_port=w.sensed_state, thrust_port=w.thrust,
+                             torque_port=w.torque)
+
+
+def _core_logged_ports(blocks: dict) -> dict[str, OutputPort]:
+    """The core's logged signals (:data:`~fwemu_drake.run.results.LOGGED_SIGNALS`) by name."""
+    fixed_wing, multicopter, controller = blocks["fixed_wing"], blocks["multicopter"], blocks["controller"]
     ports = {
         "aircraft_state": fixed_wing.get_state_output_port(),
-        "aircraft_control": control,
+        "aircraft_control": blocks["pilot"].get_aircraft_control_output_port(),
         "air_data": fixed_wing.get_air_data_output_port(),
-        "reference": extractor.get_reference_output_port(),
+        "reference": blocks["reference_extractor"].get_reference_output_port(),
         "multicopter_state": multicopter.get_state_output_port(),
         "camera_pose": multicopter.get_camera_pose_output_port(),
-        "compensator_state": compensator.get_state_output_port(),
+        "compensator_state": blocks["compensator"].get_state_output_port(),
         "thrust_second_derivative": controller.get_thrust_second_derivative_output_port(),
         "torque": controller.get_torque_output_port(),
         "gimbal_rate": controller.get_gimbal_rate_output_port(),
@@ -254,27 +199,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         "decoupling_matrix": controller.get_decoupling_matrix_output_port(),
     }
     assert tuple(ports) == LOGGED_SIGNALS
-    if target is not None:
-        ports["lever_arm_error"] = target.get_lever_arm_error_output_port()
-    if rotors is not None:
-        ports["rotor_thrust"] = rotors.get_rotor_thrust_output_port()
-        ports["rotor_saturation"] = rotors.get_saturation_output_port()
-    if air is not None:
-        ports["multicopter_wind"] = air.get_wind_velocity_output_port()
-    if observer is not None:
-        ports["wind_estimate"] = observer.get_wind_estimate_output_port()
-    if sensing is not None:
-        ports["sensed_state"] = sensed
-    sinks = {}
-    if loggers:
-        for name, port in ports.items():
-            sink = LogVectorOutput(port, builder, publish_period=s.log_period_s)
-            sink.set_name(f"{name}_log")
-            sinks[name] = sink
-    diagram = builder.Build()
-    diagram.set_name(f"emulation_{s.name}")
-    return EmulationDiagram(diagram, pilot, fixed_wing, extractor, controller, compensator, multicopter, sinks,
-                            resolved, planner, target, rotors, air, noise, observer, sensing)
+    return ports
 
 
 def set_initial_conditions(emulation: EmulationDiagram, context: Context,

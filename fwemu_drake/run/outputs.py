@@ -28,7 +28,7 @@ from ..layouts import (
     gimbal_joints,
 )
 from ..viz.plotting import FIGURE_FILES, run_figures
-from .folders import PART_FOLDER, RunFolder
+from .folders import RunFolder
 from .provenance import PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, RunSource, resolved_scenario_yaml, run_provenance
 from .results import RunLog, RunResult
 

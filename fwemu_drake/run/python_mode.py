@@ -32,6 +32,7 @@ from .backend import ProgressReporter, envelope_stop, step_status
 from .interrupts import INTERRUPT_REASON, interrupt_requested
 from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
 from .feasibility import EnvelopeMonitor, requirements_from_states
+from .stages import unsupported_stage
 from .results import RunLog, RunResult, StopKind, crossed_limits, finish_run, preview_stop, run_cost
 
 
@@ -103,6 +104,11 @@ class PythonBackend:
     """``simulation_mode: python``: the Python blocks in one Diagram (see the module)."""
 
     name = "python"
+
+    def supports(self, resolved: ResolvedScenario) -> str | None:
+        """Why python mode cannot run ``resolved``, or None (:meth:`~fwemu_drake.run.backend.Backend.supports`):
+        it wires every stage, and the loader checked that the log fits in memory."""
+        return unsupported_stage(resolved, self.name)
 
     def simulate(self, resolved: ResolvedScenario, *, progress: bool = False) -> RunResult:
         """Builds, integrates and logs the scenario (:class:`~fwemu_drake.run.backend.Backend`)."""

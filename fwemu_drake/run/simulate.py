@@ -37,20 +37,34 @@ def check_backend(scenario: Scenario) -> Backend:
     return BACKENDS[scenario.simulation_mode]
 
 
+def check_supported(resolved: ResolvedScenario) -> Backend:
+    """The backend ``resolved`` 's ``simulation_mode`` names, once it says it can run the scenario
+    (:meth:`~fwemu_drake.run.backend.Backend.supports`).
+
+    Raises:
+        ParameterError: no backend of that name, or it cannot run the scenario (the message names the field).
+    """
+    backend = check_backend(resolved.scenario)
+    refusal = backend.supports(resolved)
+    if refusal is not None:
+        raise ParameterError(refusal)
+    return backend
+
+
 def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -> RunResult:
-    """Runs a scenario with the backend its ``simulation_mode`` names.
+    """Runs a scenario with the backend its ``simulation_mode`` names, once the backend says it can.
 
     Args:
         scenario: a scenario (resolved here) or a resolved one.
         progress: progress lines on stderr every 10 % of the run.
 
     Raises:
-        ParameterError: no backend of that name, or the scenario does not resolve.
+        ParameterError: no backend of that name, the scenario does not resolve, or the backend cannot run it.
         SimulationStopped: a limit was crossed; its ``result`` holds what was logged.
     """
-    backend = check_backend(scenario.scenario if isinstance(scenario, ResolvedScenario) else scenario)
+    check_backend(scenario.scenario if isinstance(scenario, ResolvedScenario) else scenario)
     resolved = scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario)
-    return backend.simulate(resolved, progress=progress)
+    return check_supported(resolved).simulate(resolved, progress=progress)
 
 
 def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True, figures: bool = True,

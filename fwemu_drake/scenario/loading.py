@@ -198,7 +198,7 @@ def _validate_multicopter_air(scenario: Scenario) -> None:
 
 LOG_BYTES_PER_SAMPLE = 8192
 """What one logged sample costs a run in memory, with room to spare (bytes): measured on level flight's log
-(``/usr/bin/time -f %M``, 10 s against 80 s simulated), about 4 KB in fast mode and 2.6 KB in python mode,
+(``/usr/bin/time -f %M``, 10 s against 80 s simulated), about 4 KB and 2.6 KB in the two backends,
 without the figures."""
 
 
@@ -217,28 +217,26 @@ def available_memory_bytes() -> int | None:
         return None
 
 
-FAST_KNOT_BYTES = 16384
-"""What one knot of fast mode's reference polynomials costs in memory, with room to spare (bytes): measured on
-level flight at 0.2 s knots (``/usr/bin/time -f %M``, 100 s against 800 s simulated, the log at 1 s), about
-9 KB."""
-FAST_KNOT_PERIOD_MIN_S = 0.02
-"""The shortest knot period the memory estimate assumes for fast mode (s): its default is 0.2 s, or 2/ω_n
-with the aircraft's actuators (0.1 s at the shipped 20 rad/s)."""
+def memory_refusal(scenario: Scenario, extra_items: float = 0.0, bytes_per_item: float = 0.0,
+                   items_name: str = "") -> str | None:
+    """Why a run could not fit in memory, or None: its log (:data:`LOG_BYTES_PER_SAMPLE` per sample) plus what a
+    backend holds besides (``extra_items`` of ``bytes_per_item`` each, called ``items_name``) against 80 % of the
+    memory this machine has available now; the refusal names ``duration_s``, ``log_period_s`` and the figures."""
+    samples = scenario.duration_s / scenario.log_period_s + 1.0
+    needed, available = samples * LOG_BYTES_PER_SAMPLE + extra_items * bytes_per_item, available_memory_bytes()
+    if available is None or needed <= 0.8 * available:
+        return None
+    extra = f" and {extra_items:.3g} {items_name}" if extra_items else ""
+    return (f"'duration_s' {scenario.duration_s:g} s at 'log_period_s' {scenario.log_period_s:g} s is "
+            f"{samples:.3g} log samples{extra}, an estimated {needed / 2**30:.3g} GiB of memory, more than 80 % of "
+            f"the {available / 2**30:.3g} GiB this machine has available: shorten the run or log less often")
 
 
 def _check_log_fits_in_memory(scenario: Scenario) -> None:
-    """Refuses a run whose log (:data:`LOG_BYTES_PER_SAMPLE` per sample) and, in fast mode, reference
-    (:data:`FAST_KNOT_BYTES` per knot every :data:`FAST_KNOT_PERIOD_MIN_S`) could not fit in 80 % of the memory
-    this machine has available now, naming ``duration_s``, ``log_period_s`` and the figures."""
-    samples = scenario.duration_s / scenario.log_period_s + 1.0
-    knots = scenario.duration_s / FAST_KNOT_PERIOD_MIN_S if scenario.simulation_mode == "fast" else 0.0
-    needed, available = samples * LOG_BYTES_PER_SAMPLE + knots * FAST_KNOT_BYTES, available_memory_bytes()
-    if available is not None and needed > 0.8 * available:
-        reference = f" and {knots:.3g} reference knots" if knots else ""
-        raise ParameterError(f"'duration_s' {scenario.duration_s:g} s at 'log_period_s' {scenario.log_period_s:g} s is "
-                             f"{samples:.3g} log samples{reference}, an estimated {needed / 2**30:.3g} GiB of memory, "
-                             f"more than 80 % of the {available / 2**30:.3g} GiB this machine has available: shorten "
-                             "the run or log less often")
+    """Refuses a run whose log could not fit in memory (:func:`memory_refusal`)."""
+    refusal = memory_refusal(scenario)
+    if refusal is not None:
+        raise ParameterError(refusal)
 
 
 def _validate_run(scenario: Scenario) -> None:
@@ -274,26 +272,14 @@ def _validate_multicopter(scenario: Scenario) -> None:
     one_of(scenario.multicopter.gimbal, GIMBALS, "multicopter.gimbal")
     _vector(scenario.multicopter.camera_offset_in_camera_m, "multicopter.camera_offset_in_camera_m")
     compensation = scenario.multicopter.lever_arm_compensation
-    if any(scenario.multicopter.camera_offset_in_camera_m) and (
-            scenario.simulation_mode == "fast" or compensation not in ("preview", "feedforward")):
+    if any(scenario.multicopter.camera_offset_in_camera_m) and compensation not in ("preview", "feedforward"):
         raise ParameterError("'multicopter.camera_offset_in_camera_m' is compensated by a position target only: "
-                             "set 'simulation_mode: python' and 'multicopter.lever_arm_compensation' to preview "
-                             "or feedforward")
+                             "set 'multicopter.lever_arm_compensation' to preview or feedforward")
     passes = scenario.multicopter.lever_arm_refinement_passes
     if isinstance(passes, bool) or not isinstance(passes, int) or not 0 <= passes <= 3:
         raise ParameterError(f"'multicopter.lever_arm_refinement_passes' must be an integer from 0 to 3, got {passes!r}")
     one_of(scenario.multicopter.lever_arm_compensation, LEVER_ARM_COMPENSATIONS, "multicopter.lever_arm_compensation")
-    if (scenario.simulation_mode == "fast" and compensation in ("preview", "feedforward")
-            and any(scenario.multicopter.camera_lever_arm_m)):
-        default = " (the default with a lever arm)" if compensation == "preview" else ""
-        raise ParameterError(f"'multicopter.lever_arm_compensation: {compensation}'{default} runs in python mode "
-                             "only: set 'simulation_mode: python', or 'multicopter.lever_arm_compensation: "
-                             "current_attitude' for fast mode")
     one_of(scenario.multicopter.actuation, ACTUATIONS, "multicopter.actuation")
-    if scenario.multicopter.actuation == "rotors" and scenario.simulation_mode == "fast":
-        raise ParameterError("'multicopter.actuation: rotors' runs in python mode only (compiled, the saturating "
-                             "allocation runs slower than python mode: docs/feasibility.md): set "
-                             "'simulation_mode: python'")
     _validate_multicopter_air(scenario)
     drag = scenario.multicopter.drag
     if drag is not None:
@@ -307,8 +293,6 @@ def _validate_multicopter(scenario: Scenario) -> None:
     tau = scenario.multicopter.motor_time_constant_s
     if tau is not None and not (isinstance(tau, (int, float)) and np.isfinite(tau) and tau >= 0.0):
         raise ParameterError(f"'multicopter.motor_time_constant_s' must be a non-negative number (s), got {tau!r}")
-    if scenario.multicopter.gimbal == "three_axis" and scenario.simulation_mode == "fast":
-        raise ParameterError("'multicopter.gimbal: three_axis' runs in python mode only: set 'simulation_mode: python'")
 
 
 def _validate_pilot(scenario: Scenario) -> None:
@@ -361,8 +345,7 @@ def _validate_controller_and_simulator(scenario: Scenario) -> None:
     if config.start_time != 0.0:
         raise ParameterError(f"'simulator_config.start_time' must be 0 (runs start at t = 0), got {config.start_time}")
     if not scenario.simulation_mode.isidentifier():
-        raise ParameterError(f"'simulation_mode' must name a backend (e.g. 'python' or 'fast'), got "
-                             f"{scenario.simulation_mode!r}")
+        raise ParameterError(f"'simulation_mode' must name a backend, got {scenario.simulation_mode!r}")
 
 
 def _validate_limits(scenario: Scenario) -> None:

@@ -16,6 +16,7 @@ import numpy as np
 from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DERIVATIVES
 from ..models.aircraft_gusts import GUST_DERIVATIVES, SinusoidalGusts, gust_jet, sinusoidal_dryden_gusts
 from ..models.camera_reference import FastCameraReference
+from ..models.drag import drag_coefficients, has_coefficients
 from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
@@ -105,6 +106,27 @@ class ResolvedScenario:
         """Whether a :class:`~fwemu_drake.systems.LeverArmTarget` sets the controller's position target
         (``preview`` or ``feedforward``; the controller then has no lever arm of its own)."""
         return self.lever_arm_compensation in TARGET_COMPENSATIONS
+
+    @property
+    def multicopter_air_moves(self) -> bool:
+        """Whether the real air at the multicopter moves (``multicopter.wind_velocity_m_s`` or ``turbulence``)."""
+        return self.multicopter_turbulence is not None or bool(any(self.scenario.multicopter.wind_velocity_m_s))
+
+    @property
+    def sensed(self) -> bool:
+        """Whether the controller reads a measurement or an estimate (``multicopter.sensing.mode`` not ideal)."""
+        return self.scenario.multicopter.sensing.mode != "ideal"
+
+    @property
+    def has_drag(self) -> bool:
+        """Whether the controller's model has drag (:func:`~fwemu_drake.models.drag.drag_coefficients`)."""
+        return drag_coefficients(self.multicopter) is not None
+
+    @property
+    def has_body_drag(self) -> bool:
+        """Whether that drag has the quadratic body term (``rotor_and_body``)."""
+        coefficients = drag_coefficients(self.multicopter)
+        return coefficients is not None and has_coefficients(coefficients[1])
 
     def pilot_input_at(self, t: float) -> np.ndarray:
         """The pilot's command (4) at time ``t`` (s): a step's input from its own time on."""

@@ -144,7 +144,7 @@ class SensorNoise:
 
 @dataclasses.dataclass
 class Sensing:
-    """What the multicopter's controller knows of its state (python mode)."""
+    """What the multicopter's controller knows of its state (both backends)."""
 
     mode: str = "ideal"
     """``ideal`` (the true state), ``measured`` (noisy samples, held) or ``estimated`` (the estimator on them)."""
@@ -173,20 +173,21 @@ class MulticopterSetup:
     """Added to the on-reference start position (m, W)."""
     camera_offset_in_camera_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """``t_C``: the camera's optical centre from the gimbal's pivot, in camera axes (m, FLU of the camera);
-    compensated exactly from the reference (python mode)."""
+    compensated exactly from the reference by a position target (``preview`` or ``feedforward``)."""
     lever_arm_compensation: str = "preview"
     """With ``camera_lever_arm_m ≠ 0``: ``preview`` tracks the stable inversion of the whole scheduled run,
-    exact to its grid (python mode); ``feedforward`` tracks ``p_M* = p_AC − R_ref t_G`` from the reference
-    at the current time alone, causal, with a stated error bound (python mode); ``current_attitude`` uses the
-    current attitude in the target, to second order (the paper's, and fast mode's)."""
+    exact to its grid (non-causal: it reads the schedule ahead); ``feedforward`` tracks
+    ``p_M* = p_AC − R_ref t_G`` from the reference at the current time alone, causal, with a stated error
+    bound; ``current_attitude`` uses the current attitude in the target, to second order (the paper's). The
+    first two are the ``lever_arm_target`` stage (which backends run it: ``docs/architecture.md``)."""
     lever_arm_refinement_passes: int = 0
     """Fixed-point refinements of the feedforward target's attitude (0–3): each contracts its error by about
     ``κ`` where the flight is smooth, but reads two more derivatives of the reference, which transients
     amplify (``docs/model.md``)."""
     actuation: str = "ideal"
     """``ideal`` (the paper's: the commanded thrust and torque act at once) or ``rotors`` (allocated to the
-    vehicle file's rotors, each following its command with the motor time constant; python mode only,
-    ``docs/feasibility.md``)."""
+    vehicle file's rotors, each following its command with the motor time constant, ``docs/feasibility.md``; the
+    ``rotors`` stage, and which backends run it: ``docs/architecture.md``)."""
     drag: str | None = None
     """The multicopter's drag, instead of the vehicle file's ``drag_model``: ``none`` (the paper's model),
     ``rotor`` (rotor drag linear in the body's velocity) or ``rotor_and_body`` (plus quadratic body drag), with
@@ -194,23 +195,24 @@ class MulticopterSetup:
     camera at the body's centre and the two-axis gimbal."""
     wind_velocity_m_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """The real air's constant velocity at the multicopter (m/s, W), apart from the virtual aircraft's wind; it
-    acts through the multicopter's drag, and the controller does not know it (python mode). With a shear it is
+    acts through the multicopter's drag, and the controller does not know it (both backends). With a shear it is
     the wind at ``wind_reference_height_m``."""
     wind_shear_exponent: float = 0.0
     """The power-law shear ``w(z) = w_ref (z/z_ref)^α``: ``α`` (0 for a uniform wind; 1/7 over open ground)."""
     wind_reference_height_m: float = 10.0
     """``z_ref`` (m above the ground at z = 0), where the wind is ``wind_velocity_m_s``."""
     turbulence: MulticopterTurbulence = dataclasses.field(default_factory=MulticopterTurbulence)
-    """Gusts in the real air at the multicopter (python mode)."""
+    """Gusts in the real air at the multicopter (both backends)."""
     plant_mismatch: PlantMismatch = dataclasses.field(default_factory=PlantMismatch)
     """The plant's mass, inertia and drag against the controller's nominal model (both modes)."""
     sensing: Sensing = dataclasses.field(default_factory=Sensing)
-    """Sensor noise, latency and the on-board estimator (python mode; the default, ``ideal``, is the paper's)."""
+    """Sensor noise, latency and the on-board estimator (both backends; the default, ``ideal``, is the paper's)."""
     motor_time_constant_s: float | None = None
     """With ``actuation: rotors``, the motors' time constant (s) instead of the vehicle file's."""
     gimbal: str = "two_axis"
     """``two_axis`` (roll–pitch, the paper's) or ``three_axis`` (roll–pitch, then the camera's roll about its
-    optical axis, planned by the redundancy law of ``docs/model.md``; python mode only)."""
+    optical axis, planned by the redundancy law of ``docs/model.md``; the ``camera_roll_planner`` stage
+    of ``docs/architecture.md``, which says which backends run it)."""
 
 
 @dataclasses.dataclass
@@ -260,6 +262,7 @@ class Scenario:
     )
     limits: RunLimits = dataclasses.field(default_factory=RunLimits)
     simulation_mode: str = "python"
-    """The backend that runs it (``fwemu_drake.run.simulate.BACKENDS``): ``python``, the five blocks as
-    Python systems; ``fast``, the same model compiled (SymbolicVectorSystems, the reference as
-    polynomials: see ``docs/performance.md``)."""
+    """The backend that runs it (``fwemu_drake.run.simulate.BACKENDS``): ``python``, the blocks as Python
+    systems; ``fast``, the same model compiled (SymbolicVectorSystems, the reference as polynomials: see
+    ``docs/performance.md``). Each backend says which scenarios it runs (its ``supports``, from the stages
+    of ``docs/architecture.md``), before any simulation."""

@@ -17,7 +17,8 @@ import numpy as np
 import yaml
 
 from ..strict_yaml import ParameterError, parse_yaml, read_text
-from ..scenario import load_scenario
+from ..run.simulate import BACKENDS
+from ..scenario import load_scenario, resolve
 from ..scenario.schema import Scenario
 
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
@@ -25,7 +26,11 @@ DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
 or lists of one length for a vector field), ``integers: [low, high]`` (``low ≤ k < high``), ``choice: [v₁, …]``
 (any YAML values, equally likely)."""
 SIMULATION_MODES = ("auto", "python", "fast")
-"""``auto``: each run in fast mode where its scenario allows it, else python mode (``docs/performance.md``)."""
+"""``auto``: each run in the first backend of :data:`AUTO_PREFERENCE` that can run its scenario
+(``docs/sweeps.md``)."""
+
+AUTO_PREFERENCE = ("fast", "python")
+"""The backends ``auto`` mode tries, fastest first."""
 DEFAULT_METRICS = (
     "camera_position_error_max_m", "camera_position_error_rms_m",
     "camera_position_error_max_after_transient_m", "camera_position_error_rms_after_transient_m",
@@ -234,6 +239,31 @@ def run_overrides(base: Scenario, values: dict) -> str:
     return yaml.safe_dump(tree, default_flow_style=True, width=10 ** 6).strip()
 
 
+def _run_mode(spec: SweepSpec, run: int, scenario: Scenario) -> str:
+    """The backend a run uses: in ``auto`` mode the first of :data:`AUTO_PREFERENCE` that says it can run the
+    run's scenario (:meth:`~fwemu_drake.run.backend.Backend.supports`), else the scenario's own; otherwise the
+    sweep's mode, which must say it can.
+
+    Raises:
+        ParameterError: the sweep's mode cannot run the run's scenario (naming the run and the field).
+    """
+    if spec.simulation_mode != "auto" and spec.simulation_mode == scenario.simulation_mode:
+        return spec.simulation_mode
+    try:
+        resolved = resolve(scenario)
+    except ParameterError as e:
+        raise ParameterError(f"sweep {spec.name}, run {run}: {e}") from None
+    if spec.simulation_mode == "auto":
+        for name in AUTO_PREFERENCE:
+            if BACKENDS[name].supports(resolved) is None:
+                return name
+        return scenario.simulation_mode
+    refusal = BACKENDS[spec.simulation_mode].supports(resolved)
+    if refusal is not None:
+        raise ParameterError(f"sweep {spec.name}, run {run}: 'simulation_mode: {spec.simulation_mode}': {refusal}")
+    return spec.simulation_mode
+
+
 def sweep_cases(spec: SweepSpec) -> list[SweepCase]:
     """Every run of the sweep, its parameters drawn and its scenario validated (before any simulation).
 
@@ -255,19 +285,7 @@ def sweep_cases(spec: SweepSpec) -> list[SweepCase]:
         except ParameterError as e:
             raise ParameterError(f"sweep {spec.name}, run {run} ({overrides[-1] if values else 'no parameters'}): "
                                  f"{e}") from None
-        if mode == "auto":
-            mode = scenario.simulation_mode
-            if mode == "python":
-                try:
-                    load_scenario(spec.scenario_file, overrides=[*overrides, "simulation_mode: fast"])
-                    mode = "fast"
-                except ParameterError:
-                    pass
-        elif mode != scenario.simulation_mode:
-            try:
-                load_scenario(spec.scenario_file, overrides=[*overrides, f"simulation_mode: {mode}"])
-            except ParameterError as e:
-                raise ParameterError(f"sweep {spec.name}, run {run}: 'simulation_mode: {mode}': {e}") from None
+        mode = _run_mode(spec, run, scenario)
         cases.append(SweepCase(run, str(spec.scenario_file), (*overrides, f"simulation_mode: {mode}"), values, mode,
                                spec.metrics))
     return cases

@@ -6,9 +6,18 @@
 :mod:`~fwemu_drake.run.fast.mode` (the backend). See ``docs/performance.md``.
 """
 
-from .diagram import FastEmulation, advance_fast, build_fast_diagram, fast_simulator, restart_fast_run
-from .mode import FastBackend
-from .reference import ReferencePolynomials, build_reference_polynomials
+import importlib
 
-__all__ = ["FastBackend", "FastEmulation", "ReferencePolynomials", "advance_fast", "build_fast_diagram",
-           "build_reference_polynomials", "fast_simulator", "restart_fast_run"]
+_EXPORTS = {"FastBackend": "mode", "FastEmulation": "diagram", "ReferencePolynomials": "reference",
+            "advance_fast": "diagram", "build_fast_diagram": "diagram", "build_reference_polynomials": "reference",
+            "fast_simulator": "diagram", "restart_fast_run": "diagram"}
+"""The package's names and their modules, imported on first use (PEP 562): the stages
+(:mod:`fwemu_drake.run.stages`) import the compiled systems without the Diagram that imports them."""
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)

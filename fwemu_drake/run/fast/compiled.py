@@ -16,8 +16,6 @@ when evaluated, stay small. With moving air at the multicopter the real air is a
 stateful one (:func:`symbolic_wind_observer`).
 """
 
-import dataclasses
-
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.framework import LeafSystem
@@ -53,7 +51,6 @@ from ...layouts import (
     WIND_OBSERVER_STATE_SIZE,
 )
 from ...models.dfl import dfl_intermediates, dfl_outputs, law_drag_terms
-from ...models.drag import drag_coefficients, has_coefficients
 from ...models.turbulence import sheared_wind
 from ...models.wind_observer import wind_observer_rates
 from ...numerics.rotation import rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
@@ -79,40 +76,10 @@ def quiet_symbolic():
     return np.errstate(invalid="ignore")
 
 
-@dataclasses.dataclass(frozen=True)
-class FastFeatures:
-    """Which optional stages a scenario's fast Diagram has (:func:`fast_features`)."""
-
-    drag: bool
-    """The law's model has drag: the drag stage feeds the law and the input map."""
-    body_drag: bool
-    """Its drag has the quadratic body term (``rotor_and_body``): the wind observer then runs in Python."""
-    observer: bool
-    """``controller.wind_observer_poles``: the wind observer feeds the drag stage."""
-    moving_air: bool
-    """A wind or turbulence at the multicopter: the real air feeds the plant's drag."""
-    turbulence: bool
-    """``multicopter.turbulence``: the Dryden gusts feed the real air."""
-    sensing: bool
-    """``multicopter.sensing.mode`` measured or estimated: the controller's side reads the sensed state
-    (:func:`symbolic_sensed_side`) and the input map is a stage of its own (:func:`symbolic_input_map`)."""
-
-
-def fast_features(resolved: ResolvedScenario) -> FastFeatures:
-    """The optional stages of ``resolved`` 's fast Diagram."""
-    turbulence = resolved.multicopter_turbulence is not None
-    coefficients = drag_coefficients(resolved.multicopter)
-    return FastFeatures(drag=coefficients is not None,
-                        body_drag=coefficients is not None and has_coefficients(coefficients[1]),
-                        observer=resolved.feedback.wind_observer is not None,
-                        moving_air=turbulence or bool(any(resolved.scenario.multicopter.wind_velocity_m_s)),
-                        turbulence=turbulence, sensing=resolved.scenario.multicopter.sensing.mode != "ideal")
-
-
 def _drag_terms_input(resolved: ResolvedScenario, inputs: list) -> np.ndarray | None:
     """With drag, appends the drag stage's 18 input variables to ``inputs`` and returns them as Expressions;
     None without drag."""
-    if not fast_features(resolved).drag:
+    if not resolved.has_drag:
         return None
     drag, edrag = expression_variables(DRAG_TERMS_SIZE, "d")
     inputs.append(drag)
@@ -163,7 +130,7 @@ class DragTermsStage(LeafSystem):
     def __init__(self, resolved: ResolvedScenario):
         super().__init__()
         self._params = resolved.multicopter
-        self._observer = fast_features(resolved).observer
+        self._observer = resolved.feedback.wind_observer is not None
         size = FAST_MULTICOPTER_OUTPUT_SIZE + (AIR_MOTION_SIZE if self._observer else 0)
         self._input = self.DeclareVectorInputPort("input", size)
         self.DeclareVectorOutputPort("drag_terms", DRAG_TERMS_SIZE, self._calc_terms,
@@ -202,7 +169,7 @@ def symbolic_multicopter_wind(resolved: ResolvedScenario) -> SymbolicVectorSyste
     with quiet_symbolic():
         height = eside[FAST_MULTICOPTER_EXTENDED][EXTENDED_MULTICOPTER][HEIGHT]
         wind = sheared_wind(setup.wind_velocity_m_s, height, setup.wind_reference_height_m, setup.wind_shear_exponent)
-        if fast_features(resolved).turbulence:
+        if resolved.multicopter_turbulence is not None:
             gust, egust = expression_variables(3, "g")
             inputs.append(gust)
             wind = np.array([wind[i] + egust[i] for i in range(3)])
@@ -257,22 +224,21 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
     """
     params = resolved.multicopter
     state, estate = expression_variables(EXTENDED_STATE_SIZE, "x")
-    features = fast_features(resolved)
     inputs, edrag, eair = [], None, None
-    if features.sensing:  # the input map is a stage of its own, on the sensed state
+    if resolved.sensed:  # the input map is a stage of its own, on the sensed state
         mapped, u_hat = expression_variables(EXTENDED_INPUT_SIZE, "u")
         inputs.append(mapped)
     else:
         law, elaw = expression_variables(LAW_OUTPUT_SIZE, "v")
         inputs.append(law)
         edrag = _drag_terms_input(resolved, inputs)
-    if features.moving_air:
+    if resolved.multicopter_air_moves:
         air, eair = expression_variables(3, "air")
         inputs.append(air)
     ex, echi = estate[EXTENDED_MULTICOPTER], estate[EXTENDED_COMPENSATOR]
     with quiet_symbolic():
         R_WM = rotation_matrix_from_unit_quaternion(ex[QUATERNION]).reshape(-1)
-        if not features.sensing:
+        if not resolved.sensed:
             u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params,
                                 drag_terms=edrag)[0]
         plant = MulticopterGimbalPlant(resolved.plant,  # the controller above keeps the nominal params

@@ -11,42 +11,17 @@ import dataclasses
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
-from pydrake.systems.primitives import (
-    Demultiplexer,
-    LogVectorOutput,
-    Multiplexer,
-    RandomSource,
-    SymbolicVectorSystem,
-    TrajectorySource,
-    VectorLogSink,
-)
+from pydrake.systems.primitives import LogVectorOutput, RandomSource, SymbolicVectorSystem, TrajectorySource, VectorLogSink
 from pydrake.trajectories import CompositeTrajectory
 
-from ...layouts import (
-    COMPENSATOR_STATE_SIZE,
-    EXTENDED_STATE_SIZE,
-    FAST_MULTICOPTER_OUTPUT_SIZE,
-    INPUT_GIMBAL_RATE,
-    INPUT_THRUST_ACCEL,
-    INPUT_TORQUE,
-    MULTICOPTER_STATE_SIZE,
-    VELOCITY,
-)
+from ...layouts import VELOCITY
 from ...scenario.resolve import ResolvedScenario
 from ...models.wind_observer import wind_observer_start
 from ...systems import WindObserver
-from ..sensing import SensingBlocks, add_sensing, start_sensing
-from ..weather import add_multicopter_turbulence, seed_random_source
-from .compiled import (
-    DragTermsStage,
-    fast_features,
-    symbolic_controller_law,
-    symbolic_extended_multicopter,
-    symbolic_input_map,
-    symbolic_multicopter_wind,
-    symbolic_sensed_side,
-    symbolic_wind_observer,
-)
+from ..sensing import SensingBlocks, start_sensing
+from ..stages import FastWiring, add_stages
+from ..weather import seed_random_source
+from .compiled import DragTermsStage, symbolic_controller_law, symbolic_extended_multicopter
 from .reference import ReferencePolynomials, build_reference_polynomials, law_reference
 
 
@@ -96,7 +71,8 @@ class FastEmulation:
 
 def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynomials | None = None,
                        knot_period_s: float | None = None) -> FastEmulation:
-    """Wires the reference source, the controller's law and the extended multicopter, all compiled.
+    """Wires the reference source, the controller's law and the extended multicopter, all compiled, then every
+    stage the scenario asks for (:data:`~fwemu_drake.run.stages.STAGES`).
 
     Args:
         resolved: the resolved scenario.
@@ -104,97 +80,37 @@ def build_fast_diagram(resolved: ResolvedScenario, polynomials: ReferencePolynom
             the same object to every run of a sweep over multicopter settings.
         knot_period_s: knot spacing (s) when the polynomials are built here (default: the scenario's,
             :func:`~fwemu_drake.run.fast.reference.default_knot_period`).
+
+    Raises:
+        ValueError: the scenario asks for a stage fast mode has no wiring for (:meth:`FastBackend.supports`).
     """
     polynomials = polynomials or build_reference_polynomials(resolved, knot_period_s)
     builder = DiagramBuilder()
-
-    def mux(sources):
-        m = builder.AddSystem(Multiplexer([source.size() for source in sources]))
-        for i, source in enumerate(sources):
-            builder.Connect(source, m.get_input_port(i))
-        return m.get_output_port()
-
     law_curves = law_reference(polynomials.values, resolved.feedback).bezier_curves()
     law_trajectory = CompositeTrajectory(law_curves)
     source = builder.AddNamedSystem("reference", TrajectorySource(law_trajectory))
     controller = builder.AddNamedSystem("controller", symbolic_controller_law(resolved))
     multicopter = builder.AddNamedSystem("multicopter", symbolic_extended_multicopter(resolved))
-    features = fast_features(resolved)
-    side = multicopter.get_output_port()  # what the controller reads: [x_M, χ, R_WM], or with sensing the sensed one
-    logged = [("multicopter", multicopter.get_output_port()), ("controller", controller.get_output_port())]
-    sensing = input_map = None
-    if features.sensing:
-        parts = builder.AddSystem(Demultiplexer([MULTICOPTER_STATE_SIZE, 1, FAST_MULTICOPTER_OUTPUT_SIZE
-                                                 - MULTICOPTER_STATE_SIZE - 1]))  # x_M, T, the rest
-        builder.Connect(multicopter.get_output_port(), parts.get_input_port())
-        sensing = add_sensing(builder, resolved.scenario.multicopter.sensing, resolved.multicopter,
-                              parts.get_output_port(0), resolved.start.multicopter)
-        sensed_side = builder.AddNamedSystem("sensed_side", symbolic_sensed_side(resolved))
-        builder.Connect(mux([sensing.state_port, multicopter.get_output_port()]), sensed_side.get_input_port())
-        side = sensed_side.get_output_port()
-        logged.append(("sensed_side", side))
-        input_map = builder.AddNamedSystem("input_map", symbolic_input_map(resolved))
-    law_inputs, map_inputs = [side, source.get_output_port()], [side, controller.get_output_port()]
-    plant_inputs = [input_map.get_output_port()] if input_map is not None else [controller.get_output_port()]
-    drag_stage = observer = air = noise = None
-    if features.drag:
-        drag_stage = builder.AddNamedSystem("drag_terms", DragTermsStage(resolved))
-        drag_inputs = [side]
-        if features.observer and features.body_drag:
-            # The body drag's |u| terms make the compiled observer's expressions so large that Drake's
-            # feedthrough analysis alone takes tens of seconds: the Python block runs instead.
-            observer = builder.AddNamedSystem("wind_observer", WindObserver(
-                resolved.multicopter, resolved.feedback.wind_observer, resolved.start.multicopter[VELOCITY]))
-            state_parts = builder.AddSystem(Demultiplexer([MULTICOPTER_STATE_SIZE, COMPENSATOR_STATE_SIZE,
-                                                           FAST_MULTICOPTER_OUTPUT_SIZE - EXTENDED_STATE_SIZE]))
-            builder.Connect(side, state_parts.get_input_port())
-            builder.Connect(state_parts.get_output_port(0), observer.get_multicopter_state_input_port())
-            builder.Connect(state_parts.get_output_port(1), observer.get_compensator_state_input_port())
-            drag_inputs.append(observer.get_wind_estimate_output_port())
-            logged.append(("wind_estimate", observer.get_wind_estimate_output_port()))
-        elif features.observer:
-            observer = builder.AddNamedSystem("wind_observer", symbolic_wind_observer(resolved))
-            builder.Connect(side, observer.get_input_port())
-            drag_inputs.append(observer.get_output_port())
-            logged.append(("wind_estimate", observer.get_output_port()))
-        builder.Connect(mux(drag_inputs), drag_stage.get_input_port())
-        law_inputs.append(drag_stage.get_output_port())
-        (map_inputs if input_map is not None else plant_inputs).append(drag_stage.get_output_port())
-        logged.append(("drag_terms", drag_stage.get_output_port()))
-    if input_map is not None:
-        builder.Connect(mux(map_inputs), input_map.get_input_port())
-        if sensing.estimator is not None:  # it predicts with the thrust and the commanded torque and gimbal rates
-            commands = builder.AddSystem(Demultiplexer([INPUT_TORQUE.start - INPUT_THRUST_ACCEL,
-                                                        INPUT_TORQUE.stop - INPUT_TORQUE.start,
-                                                        INPUT_GIMBAL_RATE.stop - INPUT_GIMBAL_RATE.start]))
-            builder.Connect(input_map.get_output_port(), commands.get_input_port())
-            builder.Connect(parts.get_output_port(1), sensing.estimator.get_thrust_input_port())
-            builder.Connect(commands.get_output_port(1), sensing.estimator.get_torque_input_port())
-            builder.Connect(commands.get_output_port(2), sensing.estimator.get_gimbal_rate_input_port())
-    if features.moving_air:
-        air = builder.AddNamedSystem("multicopter_wind", symbolic_multicopter_wind(resolved))
-        air_inputs = [multicopter.get_output_port()]
-        if features.turbulence:
-            noise, gusts = add_multicopter_turbulence(builder, resolved.multicopter_turbulence,
-                                                      resolved.scenario.multicopter.turbulence.noise_period_s)
-            air_inputs.append(gusts)
-        builder.Connect(mux(air_inputs), air.get_input_port())
-        plant_inputs.append(air.get_output_port())
-        logged.append(("multicopter_wind", air.get_output_port()))
-    builder.Connect(mux(law_inputs), controller.get_input_port())
-    builder.Connect(mux(plant_inputs) if len(plant_inputs) > 1 else plant_inputs[0], multicopter.get_input_port())
+    plant = multicopter.get_output_port()
+    w = FastWiring(builder, resolved, plant, plant, controller.get_output_port(),
+                   logged=[("multicopter", plant), ("controller", controller.get_output_port())])
+    add_stages(w, "fast")
+    builder.Connect(w.mux([w.side, source.get_output_port(), *w.law_extra]), controller.get_input_port())
+    if w.input_map is not None:
+        builder.Connect(w.mux([w.side, controller.get_output_port(), *w.map_extra]), w.input_map.get_input_port())
+    builder.Connect(w.mux([w.commands, *w.plant_extra]), multicopter.get_input_port())
     # One logger for everything (each periodic logger adds its own event to every step's bookkeeping).
-    everything = mux([port for _, port in logged])
+    everything = w.mux([port for _, port in w.logged])
     logger = LogVectorOutput(everything, builder, publish_period=resolved.scenario.log_period_s)
-    offsets = np.cumsum([0] + [port.size() for _, port in logged])
-    log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(logged)}
+    offsets = np.cumsum([0] + [port.size() for _, port in w.logged])
+    log_rows = {name: slice(offsets[i], offsets[i + 1]) for i, (name, _) in enumerate(w.logged)}
     step_logger = builder.AddNamedSystem("step_logger", VectorLogSink(everything.size(), {TriggerType.kPerStep}))
     builder.Connect(everything, step_logger.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"emulation_{resolved.scenario.name}_fast")
     whole = (float(polynomials.knot_times[0]), float(polynomials.knot_times[-1]))
-    return FastEmulation(diagram, multicopter, controller, logger, step_logger, log_rows, source, law_curves, law_trajectory,
-                         resolved, polynomials, drag_stage, observer, air, noise, sensing, whole)
+    return FastEmulation(diagram, multicopter, controller, logger, step_logger, log_rows, source, law_curves,
+                         law_trajectory, resolved, polynomials, fed_piece=whole, **w.blocks)
 
 
 def fast_simulator(resolved: ResolvedScenario,

@@ -42,10 +42,12 @@ from ...models.aerodynamics import air_data_of_state
 from ...models.dfl import dfl_outputs
 from ...models.multicopter import camera_pose
 from ...numerics.rotation import rotation_matrix_from_quaternion
+from ...scenario.loading import memory_refusal
 from ...scenario.resolve import ResolvedScenario
 from ..backend import ProgressReporter, envelope_stop
 from ..interrupts import INTERRUPT_REASON, interrupt_requested
 from ..feasibility import EnvelopeMonitor, requirements_from_states
+from ..stages import unsupported_stage
 from ..results import RunLog, RunResult, StopKind, crossed_limits, finish_run, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
@@ -54,6 +56,14 @@ from .reference import ReferencePolynomials, build_reference_polynomials
 AIRSPEED_MARGIN = 1.5
 """Segments whose sampled airspeed comes below this factor times ``limits.min_airspeed_m_s`` get the
 airspeed checked at every multicopter step (:class:`FastLimitChecks`)."""
+
+KNOT_BYTES = 16384
+"""What one knot of the reference polynomials costs in memory, with room to spare (bytes): measured on level
+flight at 0.2 s knots (``/usr/bin/time -f %M``, 100 s against 800 s simulated, the log at 1 s), about 9 KB."""
+
+KNOT_PERIOD_MIN_S = 0.02
+"""The shortest knot period the memory estimate assumes (s): the default is 0.2 s, or 2/ω_n with the
+aircraft's actuators (0.1 s at the shipped 20 rad/s)."""
 
 CHECK_EVERY_LOG_SAMPLES = 50
 """Fast mode advances this many log periods at a time, then checks the steps it took
@@ -219,6 +229,14 @@ class FastBackend:
 
     def __init__(self, knot_period_s: float | None = None, aircraft_accuracy: float = 1e-8):
         self.knot_period_s, self.aircraft_accuracy = knot_period_s, aircraft_accuracy
+
+    def supports(self, resolved: ResolvedScenario) -> str | None:
+        """Why fast mode cannot run ``resolved``, or None (:meth:`~fwemu_drake.run.backend.Backend.supports`):
+        a stage it has no compiled wiring for, or a log and reference (:data:`KNOT_BYTES` a knot, one every
+        :data:`KNOT_PERIOD_MIN_S`) that could not fit in memory."""
+        scenario = resolved.scenario
+        return unsupported_stage(resolved, self.name) or memory_refusal(
+            scenario, scenario.duration_s / KNOT_PERIOD_MIN_S, KNOT_BYTES, "reference knots")
 
     def simulate(self, resolved: ResolvedScenario, *, progress: bool = False,
                  polynomials: ReferencePolynomials | None = None) -> RunResult:

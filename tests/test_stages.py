@@ -1,0 +1,85 @@
+"""The optional stages: when each is wanted, which blocks it adds to each backend's Diagram, and what a
+backend that has no wiring for it says."""
+
+import pytest
+
+from conftest import SCENARIOS
+from fwemu_drake.run.diagram import build_emulation_diagram
+from fwemu_drake.run.fast.diagram import build_fast_diagram
+from fwemu_drake.run.simulate import BACKENDS, check_supported
+from fwemu_drake.run.stages import STAGES, unsupported_stage, wanted_stages
+from fwemu_drake.scenario import load_scenario, resolve
+from fwemu_drake.strict_yaml import ParameterError
+
+LOOP = SCENARIOS / "loop.yaml"
+
+ASKING = {
+    "aircraft_turbulence": ["aircraft: {turbulence: {intensity: light, seed: 3}}"],
+    "camera_roll_planner": ["multicopter: {gimbal: three_axis}"],
+    "lever_arm_target": ["multicopter: {camera_lever_arm_m: [0.1, 0.0, 0.05]}"],
+    "rotors": ["multicopter: {actuation: rotors}"],
+    "sensing": ["multicopter: {sensing: {mode: estimated, seed: 1}}"],
+    "wind_observer": ["multicopter: {drag: rotor}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}"],
+    "drag": ["multicopter: {drag: rotor}"],
+    "multicopter_air": ["multicopter: {drag: rotor, wind_velocity_m_s: [2.0, 0.0, 0.0]}"],
+}
+"""Overrides of the loop that ask for each stage."""
+
+PYTHON_BLOCKS = {
+    "aircraft_turbulence": set(), "camera_roll_planner": {"camera_roll_planner"},
+    "lever_arm_target": {"lever_arm_target"}, "rotors": {"rotors"},
+    "sensing": {"sensor_noise", "state_measurement", "state_estimator"}, "wind_observer": {"wind_observer"},
+    "drag": set(), "multicopter_air": {"multicopter_wind"},
+}
+"""What each stage adds to python mode's Diagram (the drag is inside the plant's and the controller's blocks,
+and the aircraft's air is a ``wind`` block either way, its gusts or a constant)."""
+
+FAST_BLOCKS = {
+    "aircraft_turbulence": set(), "sensing": {"sensor_noise", "state_measurement", "state_estimator", "sensed_side",
+                                              "input_map"},
+    "wind_observer": {"wind_observer"}, "drag": {"drag_terms"}, "multicopter_air": {"multicopter_wind"},
+}
+"""What each stage adds to fast mode's Diagram (the aircraft's gusts are in the reference polynomials)."""
+
+
+def _names(diagram) -> set[str]:
+    return {system.get_name() for system in diagram.GetSystems()}
+
+
+def test_every_stage_has_a_scenario_that_asks_for_it():
+    assert [stage.name for stage in STAGES] == list(ASKING)
+    plain = resolve(load_scenario(LOOP))
+    assert wanted_stages(plain) == []
+    for stage in STAGES:
+        resolved = resolve(load_scenario(LOOP, overrides=ASKING[stage.name]))
+        assert stage in wanted_stages(resolved), stage.name
+
+
+@pytest.mark.parametrize("name", list(ASKING))
+def test_each_stage_adds_its_blocks_to_each_backend_that_wires_it(name):
+    resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 1.0", *ASKING[name]]))
+    extra = set().union(*(PYTHON_BLOCKS[stage.name] for stage in wanted_stages(resolved)))
+    plain = _names(build_emulation_diagram(resolve(load_scenario(LOOP, overrides=["duration_s: 1.0"]))).diagram)
+    assert _names(build_emulation_diagram(resolved).diagram) - plain >= extra
+    assert BACKENDS["python"].supports(resolved) is None
+    stage = next(stage for stage in STAGES if stage.name == name)
+    if "fast" not in stage.wirings:
+        assert name not in FAST_BLOCKS
+        return
+    fast_extra = set().union(*(FAST_BLOCKS[s.name] for s in wanted_stages(resolved)))
+    fast_plain = _names(build_fast_diagram(resolve(load_scenario(LOOP, overrides=["duration_s: 1.0"]))).diagram)
+    assert _names(build_fast_diagram(resolved).diagram) - fast_plain >= fast_extra
+
+
+@pytest.mark.parametrize("name, field", [("camera_roll_planner", "'multicopter.gimbal: three_axis'"),
+                                         ("lever_arm_target", "'multicopter.lever_arm_compensation: preview'"),
+                                         ("rotors", "'multicopter.actuation: rotors'")])
+def test_fast_mode_refuses_by_name_the_stages_it_does_not_compile(name, field):
+    resolved = resolve(load_scenario(LOOP, overrides=["simulation_mode: fast", *ASKING[name]]))
+    reason = unsupported_stage(resolved, "fast")
+    assert reason.startswith(field) and "python" in reason
+    assert BACKENDS["fast"].supports(resolved) == reason
+    with pytest.raises(ParameterError, match=field):
+        check_supported(resolved)
+    with pytest.raises(ValueError, match=field):
+        build_fast_diagram(resolved)
