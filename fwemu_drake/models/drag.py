@@ -1,8 +1,9 @@
 """The multicopter's aerodynamic drag and the derivatives the linearising law needs (pure equations).
 
-This module owns the drag force (:func:`drag_force_body`) and :func:`drag_derivatives`: the drag's
-acceleration, its first derivative, the part of its second derivative free of ``ω̇``, and the matrix by
-which ``ω̇`` enters it. The plant (:func:`~fwemu_drake.models.multicopter.multicopter_state_derivative`),
+This module owns the drag model, stated once as its body force (:func:`drag_force_of`), and what is
+derived from it on Taylor jets: its Jacobian (:func:`drag_force_jacobian`) and :func:`drag_derivatives`,
+the drag's acceleration, its first derivative, the part of its second derivative free of ``ω̇``, and the
+matrix by which ``ω̇`` enters it. The plant (:func:`~fwemu_drake.models.multicopter.multicopter_state_derivative`),
 the controller (:mod:`~fwemu_drake.models.dfl`), the start on the reference and the feasibility check all
 use them, so the model and the plant agree. The derivation is in ``docs/model.md``.
 
@@ -17,6 +18,7 @@ samples as well as 3-vectors.
 """
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,7 +31,8 @@ from ..layouts import (
     DRAG_JERK,
     DRAG_SNAP_BODY,
 )
-from ..numerics.rotation import cross, dot, matTvec, matvec
+from ..numerics.jets import Jet
+from ..numerics.rotation import cross, matTvec, matvec
 from .params import MulticopterParams
 
 SPEED_FLOOR_SQUARED_M2_S2 = 1e-24
@@ -37,20 +40,28 @@ SPEED_FLOOR_SQUARED_M2_S2 = 1e-24
 airspeed, and below every float's resolution elsewhere."""
 
 
-def drag_coefficients(params: MulticopterParams) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(d, c)`` (each 3, body axes) of the drag ``params.drag_model`` switches on; None without drag.
+class DragCoefficients(NamedTuple):
+    """The coefficients of the drag a vehicle file's ``drag_model`` switches on (body axes, FLU); a kind that is
+    off is float zeros. They keep their scalar type (float, or AutoDiffXd and Expression where the plant's
+    numeric parameters hold them)."""
 
-    The coefficients keep their scalar type (float, or AutoDiffXd and Expression where the plant's numeric
-    parameters hold them); a switched-off kind is float zeros.
-    """
+    rotor: np.ndarray
+    """``d`` (3; N per m/s): rotor drag ``−d ∘ u``."""
+    body: np.ndarray
+    """``c`` (3; N per (m/s)²): body drag ``−c ∘ u |u|``."""
+
+
+def drag_coefficients(params: MulticopterParams) -> DragCoefficients | None:
+    """The coefficients of the drag ``params.drag_model`` switches on; None without drag."""
     model = params.drag_model
     if model == "none":
         return None
     d = np.array(list(params.drag.rotor_kg_s)) if model in ("rotor", "rotor_and_body") else np.zeros(3)
     c = np.array(list(params.drag.body_kg_m)) if model == "rotor_and_body" else np.zeros(3)
-    if not (has_coefficients(d) or has_coefficients(c)):
+    coefficients = DragCoefficients(d, c)
+    if not any(has_coefficients(kind) for kind in coefficients):
         return None
-    return d, c
+    return coefficients
 
 
 def has_coefficients(coefficients: np.ndarray) -> bool:
@@ -58,20 +69,50 @@ def has_coefficients(coefficients: np.ndarray) -> bool:
     return coefficients.dtype == object or bool(coefficients.any())
 
 
-def _gains_and_force(u: np.ndarray, d: np.ndarray, c: np.ndarray) -> tuple[list, np.ndarray]:
-    """``e = d + c|u|`` (3, as a list) and ``f = −e ∘ u`` (N, body) at body air velocity ``u``."""
+def drag_force_of(u: list, k: DragCoefficients) -> list:
+    """The drag model: its body force ``f(u)`` (3, N, body) at the body's air velocity ``u`` (3, m/s, body).
+
+    This is the one place the drag's equation is written: its derivatives (:func:`drag_force_jacobian`,
+    :func:`drag_derivatives`) come from evaluating it on Taylor jets (:class:`~fwemu_drake.numerics.jets.Jet`),
+    so ``u`` may hold floats, columns of samples, AutoDiffXd, Expressions or jets of them.
+    """
     # The floor keeps automatic derivatives finite at zero airspeed (|u| u is C¹ there); absorbed elsewhere.
-    speed = np.sqrt(dot(u, u) + SPEED_FLOOR_SQUARED_M2_S2) if has_coefficients(c) else 0.0
-    e = [d[i] + c[i] * speed for i in range(3)]
-    return e, np.array([-e[i] * u[i] for i in range(3)])
+    speed = (np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + SPEED_FLOOR_SQUARED_M2_S2)
+             if has_coefficients(k.body) else 0.0)
+    return [-(k.rotor[i] + k.body[i] * speed) * u[i] for i in range(3)]
+
+
+def _along(u: np.ndarray, directions: list, k: DragCoefficients, orders: int) -> list:
+    """``f(u + x t)`` for several directions ``x`` at once, as jets of ``orders`` coefficients whose entries
+    hold one value per direction (``directions[i]`` : component ``i`` of each): per component of ``f``,
+    ``[f, J_f x, H_f[x, x]/2]``. Each direction is its own univariate series, so one evaluation gives them all."""
+    zero = 0.0 * np.asarray(directions[0])
+    jets = [Jet([u[i], np.asarray(directions[i]) + zero] + [zero] * (orders - 2)) for i in range(3)]
+    return [component.c for component in drag_force_of(jets, k)]
+
+
+def _unit_directions(u: np.ndarray, extra: np.ndarray | None = None) -> list:
+    """Per component ``i``, the entries ``e_i`` of the three unit directions (then ``extra[i]``), of ``u``'s
+    scalar type."""
+    zero = 0.0 * u[0]
+    return [np.array([zero + (1.0 if i == j else 0.0) for j in range(3)] + ([extra[i]] if extra is not None else []))
+            for i in range(3)]
+
+
+def drag_force_jacobian(u: np.ndarray, k: DragCoefficients) -> list:
+    """``J_f = ∂f/∂u`` (3 × 3 nested rows; N per m/s) at ``u`` (3, m/s, body), from one evaluation of
+    :func:`drag_force_of` on jets along the three axes."""
+    rows = _along(u, _unit_directions(u), k, 2)
+    return [[rows[i][1][j] for j in range(3)] for i in range(3)]
 
 
 def drag_force_body(u: np.ndarray, params: MulticopterParams) -> np.ndarray:
-    """The drag force ``f(u) = −(d + c|u|) ∘ u`` (N, body axes) at body air velocity ``u`` (m/s, body axes)."""
+    """The drag force ``f(u)`` (N, body axes) at body air velocity ``u`` (m/s, body axes): :func:`drag_force_of`
+    with the drag ``params.drag_model`` switches on (zero without drag)."""
     coefficients = drag_coefficients(params)
     if coefficients is None:
         return 0.0 * np.asarray(u)
-    return _gains_and_force(u, *coefficients)[1]
+    return np.array(drag_force_of(u, coefficients))
 
 
 @dataclasses.dataclass
@@ -131,42 +172,37 @@ def drag_derivatives(R_WM: np.ndarray, v_W: np.ndarray, w: np.ndarray, thrust_ac
         air_motion_W: ``[w_air (m/s), ẇ_air (m/s²), ẅ_air (m/s³)]`` (9, W), e.g. the wind observer's estimate
             (:mod:`~fwemu_drake.models.wind_observer`); None for still air.
     """
-    coefficients = drag_coefficients(params)
-    if coefficients is None:
+    k = drag_coefficients(params)
+    if k is None:
         return None
-    d, c = coefficients
-    quadratic = has_coefficients(c)
     inverse_mass = 1.0 / params.mass_kg
     air = None if air_motion_W is None else np.asarray(air_motion_W)
     u = matTvec(R_WM, v_W if air is None else v_W - air[AIR_VELOCITY])
-    e, f = _gains_and_force(u, d, c)
+    f = np.array(drag_force_of(u, k))
     a_d = matvec(R_WM, f) * inverse_mass
     if thrust_acceleration_W is None:
         return DragDerivatives(f, a_d, None, None, None)
-    inverse_speed = 1.0 / np.sqrt(dot(u, u) + SPEED_FLOOR_SQUARED_M2_S2) if quadratic else 0.0
-
-    def jacobian(x):  # J_f x = −e ∘ x − c ∘ u (u·x)/|u|
-        projection = dot(u, x) * inverse_speed if quadratic else 0.0
-        return np.array([-e[i] * x[i] - c[i] * u[i] * projection for i in range(3)])
-
     a_relative = thrust_acceleration_W + a_d
     a_body = matTvec(R_WM, a_relative if air is None else a_relative - air[AIR_ACCELERATION])
     u_rate = a_body - cross(w, u)
+    # One evaluation of the force on jets along the three axes and along u̇: J_f, J_f u̇ and H_f[u̇, u̇].
+    series = _along(u, _unit_directions(u, u_rate), k, 3)
+    J = [[series[i][1][j] for j in range(3)] for i in range(3)]
+
+    def jacobian(direction):  # J_f x
+        return np.array([J[i][0] * direction[0] + J[i][1] * direction[1] + J[i][2] * direction[2]
+                         for i in range(3)])
+
     w_x_f = cross(w, f)
-    J_u_rate = jacobian(u_rate)
+    J_u_rate = np.array([series[i][1][3] for i in range(3)])
     jerk = matvec(R_WM, w_x_f + J_u_rate) * inverse_mass
     if thrust_jerk_W is None:
         return DragDerivatives(f, a_d, jerk, None, None)
     j_relative = thrust_jerk_W + jerk if air is None else thrust_jerk_W + jerk - air[AIR_JERK]
     u_ddot_0 = matTvec(R_WM, j_relative) - cross(w, a_body) - cross(w, u_rate)
-    snap = cross(w, w_x_f) + 2.0 * cross(w, J_u_rate) + jacobian(u_ddot_0)
-    if quadratic:  # H_f[x, x] = −c ∘ (2 x (u·x)/|u| + u (|x|²/|u| − (u·x)²/|u|³))
-        projection = dot(u, u_rate) * inverse_speed
-        transverse = (dot(u_rate, u_rate) - projection * projection) * inverse_speed
-        snap = snap - np.array([c[i] * (2.0 * u_rate[i] * projection + u[i] * transverse) for i in range(3)])
+    curvature = np.array([2.0 * series[i][2][3] for i in range(3)])  # H_f[u̇, u̇]
+    snap = cross(w, w_x_f) + 2.0 * cross(w, J_u_rate) + jacobian(u_ddot_0) + curvature
     skew_u, skew_f = _skew_product(u), _skew_product(f)
-    coupling = []
-    for i in range(3):  # (J_f [u]×)_ij = −e_i [u]×_ij − c_i u_i (u·[u]× e_j)/|u|, and u·([u]× e_j) = 0
-        coupling.append([-e[i] * skew_u[i][j] - skew_f[i][j] for j in range(3)])
+    coupling = [[J[i][0] * skew_u[0][j] + J[i][1] * skew_u[1][j] + J[i][2] * skew_u[2][j] - skew_f[i][j]
+                 for j in range(3)] for i in range(3)]  # M = J_f [u]× − [f]×
     return DragDerivatives(f, a_d, jerk, snap, coupling)
-

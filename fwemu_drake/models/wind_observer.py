@@ -37,9 +37,9 @@ from ..layouts import (
     VELOCITY,
     WIND_OBSERVER_STATE_SIZE,
 )
-from ..numerics.rotation import dot, matTvec, matvec, rotation_matrix_from_quaternion
+from ..numerics.rotation import matTvec, matvec, rotation_matrix_from_quaternion
 from ..numerics.small_linear import solve3
-from .drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, has_coefficients
+from .drag import drag_coefficients, drag_force_jacobian
 from .multicopter import translational_acceleration
 from .params import MulticopterParams, ParameterError
 
@@ -107,7 +107,6 @@ def wind_observer_rates(x_M: np.ndarray, chi_thrust: object, observer_state: np.
     if coefficients is None:
         raise ParameterError("the wind observer needs the multicopter's drag (multicopter.drag: rotor or "
                              "rotor_and_body): without it the wind does not act on the vehicle")
-    d, c = coefficients
     R = rotation_matrix_from_quaternion(x_M[QUATERNION])
     v = x_M[VELOCITY]
     z1, z2, z3 = observer_state[OBSERVER_Z1], observer_state[OBSERVER_Z2], observer_state[OBSERVER_Z3]
@@ -115,14 +114,9 @@ def wind_observer_rates(x_M: np.ndarray, chi_thrust: object, observer_state: np.
     wind_rate = z2 * gains.numerator + z3 * gains.rate_numerator
     acceleration = translational_acceleration(R, v, chi_thrust, params, wind)
     innovation = v - observer_state[OBSERVER_VELOCITY]
-    # G⁻¹ e = m R (−J_f)⁻¹ Rᵀ e, −J_f = diag(d + c|u|) + (c ∘ u) uᵀ/|u| at u = Rᵀ(v − ŵ).
-    u = matTvec(R, v - wind)
-    quadratic = has_coefficients(c)
-    speed = np.sqrt(dot(u, u) + SPEED_FLOOR_SQUARED_M2_S2) if quadratic else 0.0
-    inverse_speed = 1.0 / speed if quadratic else 0.0
-    sensitivity = [[(d[i] + c[i] * speed if i == j else 0.0 * speed)
-                    + (c[i] * u[i] * u[j] * inverse_speed if quadratic else 0.0) for j in range(3)]
-                   for i in range(3)]
+    # G⁻¹ e = m R (−J_f)⁻¹ Rᵀ e, with the drag's Jacobian J_f at u = Rᵀ(v − ŵ).
+    jacobian = drag_force_jacobian(matTvec(R, v - wind), coefficients)
+    sensitivity = [[-jacobian[i][j] for j in range(3)] for i in range(3)]
     body_innovation = matTvec(R, innovation)
     scaled = matvec(R, np.array(solve3(sensitivity, list(body_innovation)))) * params.mass_kg
     z3_rate = scaled - z2 * gains.filter_stiffness - z3 * gains.filter_damping

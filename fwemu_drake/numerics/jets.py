@@ -153,7 +153,7 @@ class Jet:
     def sqrt(self) -> "Jet":
         """The jet of ``√x``."""
         a = self.c
-        out = [dm.sqrt(a[0])]
+        out = [np.sqrt(a[0]) if isinstance(a[0], np.ndarray) else dm.sqrt(a[0])]  # columns of samples too
         inverse = 0.5 / out[0]
         for k in range(1, len(a)):
             out.append((a[k] - sum(out[j] * out[k - j] for j in range(1, k))) * inverse)

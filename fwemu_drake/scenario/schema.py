@@ -189,9 +189,9 @@ class MulticopterSetup:
     vehicle file's rotors, each following its command with the motor time constant, ``docs/feasibility.md``; the
     ``rotors`` stage, and which backends run it: ``docs/architecture.md``)."""
     drag: str | None = None
-    """The multicopter's drag, instead of the vehicle file's ``drag_model``: ``none`` (the paper's model),
-    ``rotor`` (rotor drag linear in the body's velocity) or ``rotor_and_body`` (plus quadratic body drag), with
-    the vehicle file's coefficients; the plant and the controller both have it (``docs/model.md``). Needs the
+    """The multicopter's drag, instead of the vehicle file's ``drag_model``: one of the drag models of
+    ``docs/model.md`` (``fwemu_drake.models.params.DRAG_MODELS``; ``none`` is the paper's model), with the
+    vehicle file's coefficients; the plant and the controller both have it (``docs/model.md``). Needs the
     camera at the body's centre and the two-axis gimbal."""
     wind_velocity_m_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """The real air's constant velocity at the multicopter (m/s, W), apart from the virtual aircraft's wind; it
