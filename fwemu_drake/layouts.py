@@ -217,17 +217,14 @@ SENSOR_NOISE_SIZE = 14
 
 # --- The multicopter plant's numeric parameters ---------------------------------------------
 
-MulticopterPhysicalParameters = namedview("MulticopterPhysicalParameters", [
-    "mass", "inertia_xx", "inertia_yy", "inertia_zz", "rotor_drag_x", "rotor_drag_y", "rotor_drag_z",
-    "body_drag_x", "body_drag_y", "body_drag_z"])
-"""The plant's Drake numeric parameter (10): mass (kg), the inertia's diagonal (kg·m²), rotor drag ``d``
-(N per m/s) and body drag ``c`` (N per (m/s)²), body axes. Its controller keeps its own, nominal, values."""
-
+# The plant's Drake numeric parameter: mass (kg), the inertia's diagonal (kg·m²), then every drag coefficient
+# (``DragParams.flat()``: rotor drag ``d`` (N per m/s), body drag ``c`` (N per (m/s)²), body axes, and any
+# further drag model's, in ``DragParams``' field order). Its controller keeps its own, nominal, values.
 PARAMETER_MASS = 0
 PARAMETER_INERTIA = slice(1, 4)
-PARAMETER_ROTOR_DRAG = slice(4, 7)
-PARAMETER_BODY_DRAG = slice(7, 10)
-PHYSICAL_PARAMETER_SIZE = 10
+PARAMETER_DRAG = slice(4, None)
+PHYSICAL_PARAMETER_BASE_SIZE = 4
+"""The numeric parameter's entries before the drag's coefficients."""
 
 # --- The air at the multicopter and the wind observer ----------------------------------------
 

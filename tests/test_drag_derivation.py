@@ -6,7 +6,16 @@ import pytest
 
 from conftest import LOOP
 from fwemu_drake.layouts import ANGULAR_VELOCITY, QUATERNION, VELOCITY
-from fwemu_drake.models.drag import SPEED_FLOOR_SQUARED_M2_S2, drag_coefficients, drag_derivatives, drag_force_jacobian
+from fwemu_drake.models.drag import (
+    COEFFICIENT_FIELDS,
+    DRAG_MODEL_KINDS,
+    SPEED_FLOOR_SQUARED_M2_S2,
+    DragCoefficients,
+    drag_coefficients,
+    drag_derivatives,
+    drag_force_jacobian,
+)
+from fwemu_drake.models.params import DRAG_MODELS, DragParams
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
@@ -83,3 +92,11 @@ def test_the_derived_terms_take_columns_of_samples(flight):
                                params)
         np.testing.assert_allclose(many.snap_body[:, k], one.snap_body, rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(np.array(many.coupling)[:, :, k], np.array(one.coupling), rtol=1e-14, atol=1e-14)
+
+
+def test_every_drag_model_names_its_kinds_and_every_kind_its_coefficients():
+    assert set(DRAG_MODEL_KINDS) == set(DRAG_MODELS)
+    assert set(COEFFICIENT_FIELDS) == set(DragCoefficients._fields)
+    assert set(COEFFICIENT_FIELDS.values()) == set(DragParams.sizes())
+    drag = DragParams.from_flat(np.arange(len(DragParams().flat()), dtype=float))
+    assert DragParams.from_flat(drag.flat()) == drag and drag.scaled(2.0).flat() == [2.0 * v for v in drag.flat()]

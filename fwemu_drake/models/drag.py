@@ -33,7 +33,7 @@ from ..layouts import (
 )
 from ..numerics.jets import Jet
 from ..numerics.rotation import cross, matTvec, matvec
-from .params import MulticopterParams
+from .params import DragParams, MulticopterParams
 
 SPEED_FLOOR_SQUARED_M2_S2 = 1e-24
 """Added to ``|u|²`` where the law divides by ``|u|`` (m²/s², i.e. 1e-12 m/s): finite at exactly zero
@@ -51,14 +51,20 @@ class DragCoefficients(NamedTuple):
     """``c`` (3; N per (m/s)²): body drag ``−c ∘ u |u|``."""
 
 
+COEFFICIENT_FIELDS = {"rotor": "rotor_kg_s", "body": "body_kg_m"}
+"""The :class:`~fwemu_drake.models.params.DragParams` field behind each of :class:`DragCoefficients`' kinds."""
+
+DRAG_MODEL_KINDS = {"none": (), "rotor": ("rotor",), "rotor_and_body": ("rotor", "body")}
+"""The kinds of drag each ``drag_model`` (:data:`~fwemu_drake.models.params.DRAG_MODELS`) switches on."""
+
+
 def drag_coefficients(params: MulticopterParams) -> DragCoefficients | None:
-    """The coefficients of the drag ``params.drag_model`` switches on; None without drag."""
-    model = params.drag_model
-    if model == "none":
-        return None
-    d = np.array(list(params.drag.rotor_kg_s)) if model in ("rotor", "rotor_and_body") else np.zeros(3)
-    c = np.array(list(params.drag.body_kg_m)) if model == "rotor_and_body" else np.zeros(3)
-    coefficients = DragCoefficients(d, c)
+    """The coefficients of the drag ``params.drag_model`` switches on (the others float zeros); None without
+    drag."""
+    kinds, sizes = DRAG_MODEL_KINDS[params.drag_model], DragParams.sizes()
+    coefficients = DragCoefficients(*(
+        np.array(list(getattr(params.drag, field))) if kind in kinds else np.zeros(sizes[field])
+        for kind, field in COEFFICIENT_FIELDS.items()))
     if not any(has_coefficients(kind) for kind in coefficients):
         return None
     return coefficients

@@ -18,11 +18,9 @@ import numpy as np
 
 from ..layouts import (
     ANGULAR_VELOCITY,
-    PARAMETER_BODY_DRAG,
+    PARAMETER_DRAG,
     PARAMETER_INERTIA,
     PARAMETER_MASS,
-    PARAMETER_ROTOR_DRAG,
-    PHYSICAL_PARAMETER_SIZE,
     GIMBAL_CAMERA_ROLL,
     GIMBAL_PITCH,
     GIMBAL_ROLL,
@@ -44,21 +42,18 @@ from .params import DragParams, MulticopterParams
 
 
 def physical_parameters(params: MulticopterParams) -> np.ndarray:
-    """The plant's numeric parameter of ``params`` (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`):
-    mass (kg), inertia diagonal (kg·m²), rotor drag (N per m/s), body drag (N per (m/s)²)."""
-    values = np.zeros(PHYSICAL_PARAMETER_SIZE)
-    values[PARAMETER_MASS] = params.mass_kg
-    values[PARAMETER_INERTIA] = params.inertia_diagonal_kg_m2
-    values[PARAMETER_ROTOR_DRAG] = params.drag.rotor_kg_s
-    values[PARAMETER_BODY_DRAG] = params.drag.body_kg_m
-    return values
+    """The plant's numeric parameter of ``params`` (``PHYSICAL_PARAMETER_BASE_SIZE`` + the drag's coefficients,
+    :data:`~fwemu_drake.layouts.PARAMETER_DRAG`): mass (kg), inertia diagonal (kg·m²), then
+    ``params.drag.flat()`` (rotor drag, N per m/s; body drag, N per (m/s)²; …)."""
+    return np.array([params.mass_kg, *params.inertia_diagonal_kg_m2, *params.drag.flat()], dtype=float)
 
 
 def params_with_physical_parameters(params: MulticopterParams, values: np.ndarray) -> MulticopterParams:
-    """``params`` with its mass, inertia and drag taken from a numeric parameter (10, any scalar type)."""
+    """``params`` with its mass, inertia and drag taken from a numeric parameter (:func:`physical_parameters`'
+    layout, any scalar type)."""
     return dataclasses.replace(
         params, mass_kg=values[PARAMETER_MASS], inertia_diagonal_kg_m2=list(values[PARAMETER_INERTIA]),
-        drag=DragParams(list(values[PARAMETER_ROTOR_DRAG]), list(values[PARAMETER_BODY_DRAG])))
+        drag=DragParams.from_flat(values[PARAMETER_DRAG]))
 
 
 def multicopter_state_derivative(

@@ -163,6 +163,27 @@ class DragParams:
     rotor_kg_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     body_kg_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
+    @classmethod
+    def sizes(cls) -> dict[str, int]:
+        """Each coefficient field's number of coefficients (its default's), in field order."""
+        return {field.name: len(field.default_factory()) for field in dataclasses.fields(cls)}
+
+    def flat(self) -> list:
+        """Every coefficient, field after field (:meth:`sizes`), of any scalar type."""
+        return [value for name in self.sizes() for value in getattr(self, name)]
+
+    @classmethod
+    def from_flat(cls, values) -> "DragParams":
+        """The coefficients :meth:`flat` lists, back into their fields."""
+        fields, start = {}, 0
+        for name, size in cls.sizes().items():
+            fields[name], start = list(values[start:start + size]), start + size
+        return cls(**fields)
+
+    def scaled(self, factor: float) -> "DragParams":
+        """Every coefficient times ``factor`` (a plant's ``drag_scale``)."""
+        return DragParams.from_flat([factor * value for value in self.flat()])
+
 
 @dataclasses.dataclass
 class GimbalLimits:
@@ -306,14 +327,17 @@ def validate_multicopter_params(params: MulticopterParams) -> MulticopterParams:
     _validate_given_positive(limits.max_rate_deg_s, "gimbal_limits.max_rate_deg_s")
     if params.drag_model not in DRAG_MODELS:
         raise ParameterError(f"'drag_model' must be one of {list(DRAG_MODELS)}, got {params.drag_model!r}")
-    for name in ("rotor_kg_s", "body_kg_m"):
+    for name, size in DragParams.sizes().items():
         values = getattr(params.drag, name)
-        if len(values) != 3:
-            raise ParameterError(f"'drag.{name}' needs three coefficients (body x, y, z), got {list(values)}")
+        if len(values) != size:
+            axes = " (body x, y, z)" if size == 3 else ""
+            raise ParameterError(f"'drag.{name}' needs {size} coefficient{'s' if size > 1 else ''}{axes}, got "
+                                 f"{list(values)}")
         for i, value in enumerate(values):
             _require_finite(value, f"drag.{name}[{i}]")
             if value < 0.0:
-                raise ParameterError(f"'drag.{name}[{i}]' must be non-negative (a drag resists motion), got {value}")
+                raise ParameterError(f"'drag.{name}[{i}]' must be non-negative (the drag models' signs are fixed: "
+                                     f"docs/model.md), got {value}")
     return params
 
 

@@ -21,7 +21,6 @@ from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficien
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
     PILOT_THRUST_FACTOR,
-    DragParams,
     FixedWingParams,
     MulticopterParams,
     ParameterError,
@@ -281,11 +280,10 @@ def mismatched(params: MulticopterParams, mismatch: PlantMismatch) -> Multicopte
     inertia = np.asarray(mismatch.inertia_scale, dtype=float)
     if mismatch.mass_scale == 1.0 and mismatch.drag_scale == 1.0 and np.all(inertia == 1.0):
         return None
-    scale = mismatch.drag_scale
     return dataclasses.replace(
         params, mass_kg=params.mass_kg * mismatch.mass_scale,
         inertia_diagonal_kg_m2=list(np.asarray(params.inertia_diagonal_kg_m2, dtype=float) * inertia),
-        drag=DragParams([scale * d for d in params.drag.rotor_kg_s], [scale * c for c in params.drag.body_kg_m]))
+        drag=params.drag.scaled(mismatch.drag_scale))
 
 
 def resolve(scenario: Scenario) -> ResolvedScenario:

@@ -60,7 +60,7 @@ def MulticopterGimbalPlant_(T):
           camera axes) from the pivot to the camera.
 
         The mass, inertia and drag coefficients are a Drake numeric parameter
-        (:data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`, defaults from ``params``), and the lever
+        (:func:`~fwemu_drake.models.multicopter.physical_parameters`, defaults from ``params``), and the lever
         arm ``t_G`` another (:meth:`get_camera_lever_arm`): :meth:`set_physical_parameters` and
         :meth:`set_camera_lever_arm` perturb the plant in a context, its controller keeping the nominal model
         (:func:`~fwemu_drake.run.mismatch.make_random_plant_simulator` draws them for ``RandomSimulation``).
@@ -105,11 +105,11 @@ def MulticopterGimbalPlant_(T):
                             other.camera_offset_m, converter=converter)
 
         def get_physical_parameters(self, context):
-            """The context's physical parameters (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`)."""
+            """The context's physical parameters (:func:`~fwemu_drake.models.multicopter.physical_parameters` layout)."""
             return context.get_numeric_parameter(self._parameter_index).CopyToVector()
 
         def set_physical_parameters(self, context, values) -> None:
-            """Sets the context's physical parameters (10, :data:`~fwemu_drake.layouts.MulticopterPhysicalParameters`):
+            """Sets the context's physical parameters (:func:`~fwemu_drake.models.multicopter.physical_parameters` layout):
             the plant then flies with them, whatever its controller assumes."""
             context.get_mutable_numeric_parameter(self._parameter_index).SetFromVector(values)
 
