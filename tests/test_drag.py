@@ -11,7 +11,7 @@ import pytest
 from conftest import LOOP, SCENARIOS
 from fwemu_drake.analysis.relative_degree import extended_decoupling_determinant, random_extended_state
 from fwemu_drake.models.camera_reference import FastCameraReference
-from fwemu_drake.layouts import CAMERA_REFERENCE_SIZE, REF_QUATERNION, QUATERNION, REF_ACCELERATION, REF_JERK, REF_VELOCITY, VELOCITY
+from fwemu_drake.layouts import ANGULAR_VELOCITY, CAMERA_REFERENCE_SIZE, REF_QUATERNION, QUATERNION, REF_ACCELERATION, REF_JERK, REF_VELOCITY, VELOCITY
 from fwemu_drake.models.dfl import dfl_control, initial_state_on_reference
 from fwemu_drake.models.drag import drag_derivatives, drag_force_body
 from fwemu_drake.models.multicopter import multicopter_state_derivative
@@ -75,7 +75,7 @@ def test_the_start_on_the_reference_meets_its_acceleration_and_jerk_with_drag(dr
     xdot = multicopter_state_derivative(x, thrust, np.zeros(3), np.zeros(2), params)
     np.testing.assert_allclose(xdot[VELOCITY], reference[REF_ACCELERATION], atol=1e-9 * 30)
     R = rotation_matrix_from_quaternion(x[QUATERNION])
-    w = x[10:13]
+    w = x[ANGULAR_VELOCITY]
     thrust_acceleration = R[:, 2] * thrust / params.mass_kg - np.array([0.0, 0.0, params.gravity_m_s2])
     thrust_jerk = (R[:, 2] * thrust_rate + R @ np.array([w[1], -w[0], 0.0]) * thrust) / params.mass_kg
     drag = drag_derivatives(R, x[VELOCITY], w, thrust_acceleration, None, params)
@@ -102,15 +102,15 @@ def test_the_laws_drag_derivatives_match_the_plant_along_a_flight():
     x, chi = log["multicopter_state"], log["compensator_state"]
     h = log.t[1] - log.t[0]
     R = rotation_matrix_from_quaternion(x[QUATERNION])
-    a_d = np.array([drag_derivatives(R[:, :, k], x[VELOCITY, k], x[10:13, k], None, None, params).acceleration_W
+    a_d = np.array([drag_derivatives(R[:, :, k], x[VELOCITY, k], x[ANGULAR_VELOCITY, k], None, None, params).acceleration_W
                     for k in range(len(log.t))]).T
     for k in (300, 900, 1500):
-        Rk, v, w = R[:, :, k], x[VELOCITY, k], x[10:13, k]
+        Rk, v, w = R[:, :, k], x[VELOCITY, k], x[ANGULAR_VELOCITY, k]
         T, Td = chi[:, k]
         thrust_acceleration = Rk[:, 2] * T / params.mass_kg - np.array([0.0, 0.0, params.gravity_m_s2])
         thrust_jerk = (Rk[:, 2] * Td + Rk @ np.array([w[1], -w[0], 0.0]) * T) / params.mass_kg
         terms = drag_derivatives(Rk, v, w, thrust_acceleration, thrust_jerk, params)
-        wdot = (x[10:13, k + 1] - x[10:13, k - 1]) / (2 * h)
+        wdot = (x[ANGULAR_VELOCITY, k + 1] - x[ANGULAR_VELOCITY, k - 1]) / (2 * h)
         jerk_fd = (a_d[:, k + 1] - a_d[:, k - 1]) / (2 * h)
         snap_fd = (a_d[:, k + 1] - 2 * a_d[:, k] + a_d[:, k - 1]) / h**2
         snap = Rk @ (terms.snap_body + np.array(terms.coupling) @ wdot) / params.mass_kg
