@@ -88,6 +88,8 @@ def test_the_draws_are_seeded_per_run_and_parameter_and_every_scenario_is_valida
     ("scenario: {loop}\nruns: 3\nparameters: {{duration_s: {{uniform: [-3, 1]}}}}\n", "run 0"),
     ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['multicopter: {{actuation: rotors}}']\n",
      "simulation_mode: fast"),
+    ("scenario: {loop}\nruns: 2\nsimulation_mode: fast\nset: ['simulation_mode: fast', 'multicopter: {{gimbal: "
+     "three_axis}}']\n", "'multicopter.gimbal: three_axis' runs in python mode only"),
     ("scenario: missing.yaml\nruns: 2\n", "cannot read"),
 ])
 def test_a_bad_sweep_is_refused_by_name_before_any_run(tmp_path, text, named, capsys):

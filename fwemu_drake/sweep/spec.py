@@ -240,28 +240,24 @@ def run_overrides(base: Scenario, values: dict) -> str:
 
 
 def _run_mode(spec: SweepSpec, run: int, scenario: Scenario) -> str:
-    """The backend a run uses: in ``auto`` mode the first of :data:`AUTO_PREFERENCE` that says it can run the
-    run's scenario (:meth:`~fwemu_drake.run.backend.Backend.supports`), else the scenario's own; otherwise the
-    sweep's mode, which must say it can.
+    """The backend a run uses, once it says it can run the run's resolved scenario
+    (:meth:`~fwemu_drake.run.backend.Backend.supports`): in ``auto`` mode the first of :data:`AUTO_PREFERENCE`
+    that can, otherwise the sweep's mode.
 
     Raises:
-        ParameterError: the sweep's mode cannot run the run's scenario (naming the run and the field).
+        ParameterError: the run's scenario does not resolve, or the backend cannot run it (naming the run and
+            the field).
     """
-    if spec.simulation_mode != "auto" and spec.simulation_mode == scenario.simulation_mode:
-        return spec.simulation_mode
     try:
         resolved = resolve(scenario)
     except ParameterError as e:
         raise ParameterError(f"sweep {spec.name}, run {run}: {e}") from None
-    if spec.simulation_mode == "auto":
-        for name in AUTO_PREFERENCE:
-            if BACKENDS[name].supports(resolved) is None:
-                return name
-        return scenario.simulation_mode
-    refusal = BACKENDS[spec.simulation_mode].supports(resolved)
-    if refusal is not None:
-        raise ParameterError(f"sweep {spec.name}, run {run}: 'simulation_mode: {spec.simulation_mode}': {refusal}")
-    return spec.simulation_mode
+    candidates = AUTO_PREFERENCE if spec.simulation_mode == "auto" else (spec.simulation_mode,)
+    for name in candidates:
+        refusal = BACKENDS[name].supports(resolved)
+        if refusal is None:
+            return name
+    raise ParameterError(f"sweep {spec.name}, run {run}: 'simulation_mode: {name}': {refusal}")
 
 
 def sweep_cases(spec: SweepSpec) -> list[SweepCase]:
