@@ -14,7 +14,10 @@ table) and ``data/alta_x.yaml`` (Freefly Alta X).
 """
 
 import dataclasses
+import functools
 import math
+import types
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -164,9 +167,11 @@ class DragParams:
     body_kg_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     @classmethod
-    def sizes(cls) -> dict[str, int]:
-        """Each coefficient field's number of coefficients (its default's), in field order."""
-        return {field.name: len(field.default_factory()) for field in dataclasses.fields(cls)}
+    @functools.cache
+    def sizes(cls) -> Mapping[str, int]:
+        """Each coefficient field's number of coefficients (its default's), in field order (computed once: the
+        plant and the law read it at every evaluation; read-only)."""
+        return types.MappingProxyType({field.name: len(field.default_factory()) for field in dataclasses.fields(cls)})
 
     def flat(self) -> list:
         """Every coefficient, field after field (:meth:`sizes`), of any scalar type."""

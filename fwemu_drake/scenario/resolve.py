@@ -125,7 +125,7 @@ class ResolvedScenario:
     def has_body_drag(self) -> bool:
         """Whether that drag has the quadratic body term (``rotor_and_body``)."""
         coefficients = drag_coefficients(self.multicopter)
-        return coefficients is not None and has_coefficients(coefficients[1])
+        return coefficients is not None and has_coefficients(coefficients.body)
 
     def pilot_input_at(self, t: float) -> np.ndarray:
         """The pilot's command (4) at time ``t`` (s): a step's input from its own time on."""
