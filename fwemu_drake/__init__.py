@@ -19,7 +19,7 @@ The names below are the ones most users need.
 import importlib
 
 _EXPORTS = {
-    "ControllerGains": ".models.dfl", "initial_state_on_reference": ".models.dfl",
+    "ControllerGains": ".models.dfl", "initial_state_on_reference": ".models.start",
     "TrimPoint": ".models.fixed_wing", "trim_level_flight": ".models.fixed_wing",
     "FixedWingParams": ".models.params", "MulticopterParams": ".models.params", "ParameterError": ".strict_yaml",
     "load_fixed_wing_params": ".models.params", "load_multicopter_params": ".models.params",

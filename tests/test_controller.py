@@ -14,8 +14,8 @@ from fwemu_drake.models.dfl import (
     dfl_outputs,
     feedback_coefficients,
     feedback_coefficients_of,
-    initial_state_on_reference,
 )
+from fwemu_drake.models.start import initial_state_on_reference
 from fwemu_drake.models.fixed_wing import fixed_wing_state_derivative
 from fwemu_drake.models.multicopter import camera_pose, multicopter_state_derivative
 from fwemu_drake.models.params import ParameterError

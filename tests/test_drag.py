@@ -12,10 +12,11 @@ from conftest import LOOP, SCENARIOS
 from fwemu_drake.analysis.relative_degree import extended_decoupling_determinant, random_extended_state
 from fwemu_drake.models.camera_reference import FastCameraReference
 from fwemu_drake.layouts import ANGULAR_VELOCITY, CAMERA_REFERENCE_SIZE, REF_QUATERNION, QUATERNION, REF_ACCELERATION, REF_JERK, REF_VELOCITY, VELOCITY
-from fwemu_drake.models.dfl import dfl_control, initial_state_on_reference
-from fwemu_drake.models.drag import drag_derivatives, drag_force_body
+from fwemu_drake.models.dfl import dfl_control
+from fwemu_drake.models.start import attitude_for_force, initial_state_on_reference
+from fwemu_drake.models.drag import drag_coefficients, drag_derivatives, drag_force_body
 from fwemu_drake.models.multicopter import multicopter_state_derivative
-from fwemu_drake.models.params import DATA_DIR, ParameterError, load_multicopter_params
+from fwemu_drake.models.params import DATA_DIR, DragParams, ParameterError, load_multicopter_params
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
@@ -80,6 +81,24 @@ def test_the_start_on_the_reference_meets_its_acceleration_and_jerk_with_drag(dr
     thrust_jerk = (R[:, 2] * thrust_rate + R @ np.array([w[1], -w[0], 0.0]) * thrust) / params.mass_kg
     drag = drag_derivatives(R, x[VELOCITY], w, thrust_acceleration, None, params)
     np.testing.assert_allclose(thrust_jerk + drag.jerk_W, reference[REF_JERK], atol=1e-9 * 30)
+
+
+@pytest.mark.parametrize("speed", [0.0, 12.0, 52.0])
+def test_the_starts_attitude_balances_an_asymmetric_drag_at_any_speed(speed):
+    """``attitude_for_force`` solves ``T b3 − R (e ∘ Rᵀ v) = force`` with ``e = d + c |v|`` and ``e_x ≠ e_y``
+    (no closed form) to 1e-12 of the force, on the heading branch (``b1 ∝ c2 × b3``, ``b1·c1 > 0``), up to
+    the loop's top speed."""
+    d, c = np.array([3.0, 6.5, 7.95]), np.array([0.1, 0.3, 0.2])
+    force = np.array([4.0, -2.0, 110.0])
+    v = speed * np.array([0.8, 0.36, 0.48])
+    c1, c2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, np.cos(0.3), np.sin(0.3)])
+    params = dataclasses.replace(ALTA_X, drag_model="rotor_and_body", drag=DragParams(list(d), list(c)))
+    R, thrust = attitude_for_force(force, v, c1, c2, drag_coefficients(params))
+    u = R.T @ v
+    residual = thrust * R[:, 2] - R @ ((d + c * np.linalg.norm(v)) * u) - force
+    assert np.abs(residual).max() <= 1e-12 * np.linalg.norm(force)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-15)
+    assert abs(R[:, 0] @ c2) <= 1e-15 and R[:, 0] @ c1 > 0.0
 
 
 def test_the_drag_force_is_rotor_drag_plus_body_drag_in_body_axes():

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import LOOP, random_actuated_aircraft_state, random_aircraft_control, random_aircraft_state
 from fwemu_drake.models.camera_reference import camera_reference
-from fwemu_drake.models.dfl import initial_state_on_reference
+from fwemu_drake.models.start import initial_state_on_reference
 from fwemu_drake.run.diagram import build_emulation_diagram
 from fwemu_drake.scenario import load_scenario
 from fwemu_drake.systems import (

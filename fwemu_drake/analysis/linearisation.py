@@ -38,7 +38,7 @@ from ..layouts import (
     V_SIZE,
 )
 from ..models.camera_reference import camera_reference
-from ..models.dfl import initial_state_on_reference
+from ..models.start import initial_state_on_reference
 from ..models.params import MulticopterParams
 from ..models.pilot_command import PilotCommand
 from ..numerics.rotation import quaternion_about_y

@@ -1,9 +1,9 @@
 """The dynamic feedback linearising control law of the extended multicopter (pure equations).
 
 This module owns the control law (:func:`dfl_control` and its stages), the
-controller gains (:class:`ControllerGains`) and the start-on-the-reference
-state (:func:`initial_state_on_reference`); the Drake system is
-:class:`~fwemu_drake.systems.dfl_controller.DflController`. The derivation is
+controller gains (:class:`ControllerGains`) and the linearising outputs; the
+start on the reference is :mod:`~fwemu_drake.models.start` and the Drake system
+is :class:`~fwemu_drake.systems.dfl_controller.DflController`. The derivation is
 in ``docs/model.md``.
 
 Linearising outputs of the extended system ``f̂_M`` (state ``x̂ = [x_M, χ]``,
@@ -65,7 +65,6 @@ from ..numerics.rotation import (
     gimbal_rotation_from_cos_sin,
     matTvec,
     matvec,
-    quaternion_from_rotation_matrix,
     rotation_matrix_from_quaternion,
 )
 from ..numerics.small_linear import solve3
@@ -428,135 +427,6 @@ def scaled_decoupling_matrix(R_WM: np.ndarray, thrust: object, b2_c2: object, b3
         ]
     )
     return decoupling.reshape(DECOUPLING_MATRIX_SIZE, *np.shape(thrust))
-
-
-@dataclasses.dataclass
-class InitialState:
-    """The extended multicopter state that starts exactly on the reference."""
-
-    multicopter: np.ndarray
-    """``x_M`` (15)."""
-    compensator: np.ndarray
-    """``χ = [T, Ṫ]`` (N, N/s)."""
-    planned_camera_roll: float = 0.0
-    """With the three-axis gimbal, the redundancy planner's start ``γ*(0)`` (rad; ``x_M`` then ends with
-    ``γ_G = γ*(0)``)."""
-    heading_sign: float = 1.0
-    """The branch of the body's x axis, the sign of ``(d2 × f̂)·b1`` (``d2`` the tracked camera's y axis),
-    which the lever arm's feedforward target keeps (:func:`~fwemu_drake.models.lever_arm.lever_arm_target`)."""
-
-
-def initial_state_on_reference(
-    reference: np.ndarray,
-    params: MulticopterParams,
-    camera_lever_arm_M: np.ndarray = np.zeros(3),
-    position_offset_W: np.ndarray = np.zeros(3),
-) -> InitialState:
-    """Returns the multicopter state whose camera matches the reference.
-
-    Camera pose, velocity, acceleration and jerk equal the reference's at t₀
-    (exactly for ``t_G = 0``; with a lever arm the acceleration and jerk
-    ignore its rotation terms): ``T = m|a + g e3|``, ``b3`` along ``a + g e3``,
-    ``b1 ∝ c2 × b3`` with ``b1·c1 > 0``; ``m Rᵀ j = (T ω_y, −T ω_x, Ṫ)``;
-    ``ω_z`` from ``ḣ = 0``; gimbal angles from ``R_WMᵀ R_WA``.
-
-    Args:
-        reference: the camera reference ``v_MC`` (25) at t₀.
-        params: the multicopter.
-        camera_lever_arm_M: ``t_G`` (m, body).
-        position_offset_W: added to the multicopter position (m, W).
-
-    Raises:
-        ParameterError: the reference needs zero thrust (free fall) or puts the
-            gimbal at its singularity, so no regular start exists.
-    """
-    ref = np.asarray(reference, dtype=float)
-    m, g = params.mass_kg, params.gravity_m_s2
-    lever = np.asarray(camera_lever_arm_M, dtype=float)
-    R_WA = rotation_matrix_from_quaternion(ref[REF_QUATERNION])
-    c1, c2 = R_WA[:, 0], R_WA[:, 1]
-    w_A = ref[REF_ANGULAR_VELOCITY]
-    c2_dot = R_WA @ cross(w_A, _E2)
-    force = m * (ref[REF_ACCELERATION] + np.array([0.0, 0.0, g]))  # T b3 + R f(u), with drag
-    coefficients = drag_coefficients(params)
-    if coefficients is not None and lever.any():
-        raise ParameterError("the start with drag needs the camera at the body's centre (camera_lever_arm_m = 0)")
-    R, thrust = attitude_for_force(force, ref[REF_VELOCITY], c1, c2, coefficients)
-    b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
-    drag = drag_derivatives(R, ref[REF_VELOCITY], np.zeros(3), thrust * b3 / m - np.array([0.0, 0.0, g]),
-                            np.zeros(3), params)
-    # m Rᵀ j = (T ω_y, −T ω_x, Ṫ) + J_f Rᵀ a + M ω (the drag's jerk is linear in ω), and ḣ = 0 on the heading:
-    # the same 3×3 system in ω as the law's in ω̇.
-    body_jerk = m * R.T @ ref[REF_JERK]
-    if drag is None:
-        w_y, w_x, thrust_rate = body_jerk[0] / thrust, -body_jerk[1] / thrust, body_jerk[2]
-        w_z = (w_y * (b3 @ c2) - b1 @ c2_dot) / (b2 @ c2)
-        w = np.array([w_x, w_y, w_z])
-    else:
-        # At ω = 0, drag.jerk_W is R J_f Rᵀ a / m, and the coupling M depends on u and f alone.
-        body_jerk = body_jerk - m * R.T @ drag.jerk_W
-        M = np.array(drag.coupling, dtype=float)
-        A = np.array([[M[0, 0], thrust + M[0, 1], M[0, 2]], [M[1, 0] - thrust, M[1, 1], M[1, 2]],
-                      [0.0, -(b3 @ c2), b2 @ c2]])
-        w = np.linalg.solve(A, [body_jerk[0], body_jerk[1], -(b1 @ c2_dot)])
-        thrust_rate = body_jerk[2] - M[2] @ w
-    R_G = R.T @ R_WA
-    roll, pitch = np.arctan2(R_G[2, 1], R_G[1, 1]), np.arctan2(R_G[0, 2], R_G[0, 0])
-    x = np.concatenate([
-        ref[REF_POSITION] - R @ lever + np.asarray(position_offset_W, dtype=float),
-        quaternion_from_rotation_matrix(R),
-        ref[REF_VELOCITY] - R @ cross(w, lever),
-        w,
-        [roll, pitch],
-    ])
-    return InitialState(x, np.array([thrust, thrust_rate]))
-
-
-
-
-def _heading_frame(b3: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
-    """``R_WM`` with thrust axis ``b3`` and ``b1 ∝ c2 × b3``, ``b1·c1 > 0`` (the heading output's branch)."""
-    b1 = cross(c2, b3)
-    if np.linalg.norm(b1) < 1e-9:
-        raise ParameterError("the reference puts the gimbal at its singularity (camera y axis along thrust)")
-    b1 /= np.linalg.norm(b1)
-    if b1 @ c1 < 0:
-        b1 = -b1
-    return np.column_stack([b1, cross(b3, b1), b3])
-
-
-def attitude_for_force(force: np.ndarray, v_W: np.ndarray, c1: np.ndarray, c2: np.ndarray,
-                        coefficients: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, float]:
-    """``(R_WM, T)`` with ``T b3 + R f(Rᵀ v) = force`` (N, W) on the heading branch.
-
-    Without drag ``b3 = force/|force|``. With drag ``e = d + c|v|`` (``|u| = |v|`` whatever ``R``), the
-    drag ``R f = −ē v + Σ_i (ē − e_i)(b_i·v) b_i``, ``ē = (e_x + e_y)/2``: its part along ``b3`` adds to the
-    thrust, so ``b3 ∝ force + ē v − (ē − e_x)(b1·v) b1 − (ē − e_y)(b2·v) b2``, exact at once where
-    ``e_x = e_y`` and a fixed point otherwise.
-    """
-    speed = float(np.linalg.norm(v_W))
-    e = np.zeros(3) if coefficients is None else coefficients[0] + coefficients[1] * speed
-    mean = 0.5 * (e[0] + e[1])
-    direction = force + mean * v_W
-    R = None
-    for _ in range(100):
-        norm = np.linalg.norm(direction)
-        if norm <= 1e-9 * max(1.0, np.linalg.norm(force)):
-            raise ParameterError("the reference starts in free fall: the multicopter would need zero thrust")
-        R_next = _heading_frame(direction / norm, c1, c2)
-        if R is not None and np.max(np.abs(R_next - R)) < 1e-15:
-            break
-        R = R_next
-        b1, b2 = R[:, 0], R[:, 1]
-        direction = force + mean * v_W - (mean - e[0]) * (b1 @ v_W) * b1 - (mean - e[1]) * (b2 @ v_W) * b2
-    else:
-        raise ParameterError("the start with drag found no attitude: the drag's x and y coefficients differ too "
-                             "much for its fixed point")
-    R = R_next
-    thrust = float(R[:, 2] @ force + e[2] * (R[:, 2] @ v_W))  # b3·(force − R f), R f's b3 part −e_z (b3·v)
-    if thrust <= 1e-9 * max(1.0, np.linalg.norm(force)):
-        raise ParameterError("the reference starts where the multicopter would need zero thrust")
-    return R, thrust
 
 
 def linearising_outputs(x_M: np.ndarray, reference: np.ndarray) -> np.ndarray:

@@ -213,7 +213,7 @@ def pivot_offset_residual(derivatives_P: np.ndarray, R_WA: np.ndarray, offset: n
 def heading_sign_at(reference: np.ndarray, gravity_m_s2: float) -> float:
     """The branch of ``b1`` (±1) of the ``t_G = 0`` start on a camera reference (25): the sign of
     ``(c2 × f)·c1``, ``f = p̈_AC + g e3``, which is where
-    :func:`~fwemu_drake.models.dfl.initial_state_on_reference` puts the body's x axis (``b1·c1 ≥ 0``)."""
+    :func:`~fwemu_drake.models.start.initial_state_on_reference` puts the body's x axis (``b1·c1 ≥ 0``)."""
     R_WA = rotation_matrix_from_quaternion(np.asarray(reference[REF_QUATERNION], dtype=float))
     f = np.asarray(reference[REF_ACCELERATION], dtype=float) + np.array([0.0, 0.0, gravity_m_s2])
     return 1.0 if np.cross(R_WA[:, 1], f) @ R_WA[:, 0] >= 0.0 else -1.0

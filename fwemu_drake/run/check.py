@@ -2,7 +2,7 @@
 
 This module owns :func:`requirements_of`, the inverse dynamics on the emulation
 manifold: at each log time the multicopter state that puts its camera on the
-reference (:func:`~fwemu_drake.models.dfl.initial_state_on_reference`) and the
+reference (:func:`~fwemu_drake.models.start.initial_state_on_reference`) and the
 control law's own inputs there with no tracking error
 (:func:`~fwemu_drake.models.dfl.dfl_control`), and :func:`check_report`, their
 :func:`~fwemu_drake.run.feasibility.feasibility_report`. No closed loop is
@@ -12,7 +12,8 @@ simulated: the aircraft alone is flown once.
 import numpy as np
 
 from ..layouts import INPUT_GIMBAL_RATE, INPUT_TORQUE
-from ..models.dfl import dfl_control, initial_state_on_reference
+from ..models.dfl import dfl_control
+from ..models.start import initial_state_on_reference
 from ..strict_yaml import ParameterError
 from ..scenario.resolve import ResolvedScenario
 from .aircraft import aircraft_reference_data, fly_aircraft

@@ -13,7 +13,7 @@ import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, RandomSource, VectorLogSink
 
-from ..models.dfl import InitialState
+from ..models.start import InitialState
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from ..systems import (

@@ -28,7 +28,7 @@ from ..layouts import (
     QUATERNION,
     VELOCITY,
 )
-from ..models.dfl import attitude_for_force
+from ..models.start import attitude_for_force
 from ..models.drag import drag_coefficients
 from ..models.params import MulticopterParams
 from ..models.rotors import rotor_thrusts

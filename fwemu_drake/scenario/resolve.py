@@ -17,7 +17,8 @@ from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DER
 from ..models.aircraft_gusts import GUST_DERIVATIVES, SinusoidalGusts, gust_jet, sinusoidal_dryden_gusts
 from ..models.camera_reference import FastCameraReference
 from ..models.drag import drag_coefficients, has_coefficients
-from ..models.dfl import FeedbackCoefficients, InitialState, feedback_coefficients_of, initial_state_on_reference
+from ..models.dfl import FeedbackCoefficients, feedback_coefficients_of
+from ..models.start import InitialState, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
     PILOT_THRUST_FACTOR,
