@@ -220,8 +220,9 @@ class MulticopterParams:
     drag: DragParams = dataclasses.field(default_factory=DragParams)
     """The drag coefficients the vehicle has; ``drag_model`` says which act."""
     drag_model: str = "none"
-    """``none`` (the paper's model), ``rotor`` (rotor drag) or ``rotor_and_body`` (both, :class:`DragParams`):
-    the plant and the controller both use it, so the emulation stays exact."""
+    """One of :data:`DRAG_MODELS`: ``none`` (the paper's model) or the drag forces that act (:class:`DragParams`,
+    :data:`~fwemu_drake.models.drag.DRAG_MODEL_KINDS`). The plant and the controller both use it, so the
+    emulation stays exact."""
 
     def inertia_matrix_kg_m2(self) -> np.ndarray:
         """Returns the 3×3 body inertia ``J_M`` (FLU axes, kg·m²)."""

@@ -120,7 +120,7 @@ class PlantMismatch:
     inertia_scale: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0, 1.0])
     """The plant's inertia diagonal over the file's, per body axis."""
     drag_scale: float = 1.0
-    """The plant's drag coefficients (rotor and body) over the file's."""
+    """The plant's drag coefficients (every one of the vehicle file's ``drag``) over the file's."""
     camera_lever_arm_offset_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """The plant's gimbal lever arm minus ``camera_lever_arm_m``, the controller's (m, body)."""
 
