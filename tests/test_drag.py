@@ -172,7 +172,12 @@ def test_bad_drag_settings_are_refused_by_name(override, named):
 def test_bad_drag_coefficients_are_refused_by_name(text, named, tmp_path):
     vehicle = tmp_path / "vehicle.yaml"
     base = (DATA_DIR / "alta_x.yaml").read_text()
-    base = "\n".join(line for line in base.splitlines() if not line.startswith(("drag", "  rotor_kg_s", "  body_kg_m")))
+    kept, in_drag = [], False
+    for line in base.splitlines():  # the file without its drag keys and the drag block's indented lines
+        in_drag = line.startswith("drag") or (in_drag and line.startswith(" "))
+        if not in_drag:
+            kept.append(line)
+    base = "\n".join(kept)
     vehicle.write_text(base + "\n" + text + "\n")
     with pytest.raises(ParameterError, match=named.replace("[", r"\[").replace("]", r"\]")):
         load_multicopter_params(vehicle)

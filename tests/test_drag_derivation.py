@@ -26,7 +26,8 @@ RTOL = 1e-12
 def _closed_forms(R, v, w, a_thrust, j_thrust, params, air):
     """The drag ``f = −(d + c|u|) ∘ u`` and its terms by their hand-derived formulas: ``J_f x = −e ∘ x − c ∘ u
     (u·x)/|u|``, ``H_f[x, x] = −c ∘ (2 x (u·x)/|u| + u (|x|²/|u| − (u·x)²/|u|³))``, ``M = J_f [u]× − [f]×``."""
-    d, c = drag_coefficients(params)
+    coefficients = drag_coefficients(params)
+    d, c = coefficients.rotor, coefficients.body
     m = params.mass_kg
     u = R.T @ (v - air[0:3])
     speed = np.sqrt(u @ u + SPEED_FLOOR_SQUARED_M2_S2)
