@@ -360,7 +360,7 @@ def constructed_singular_states(params: MulticopterParams, rng: np.random.Genera
     states = {"T = 0": (zero_thrust, c2), "cos φ_G = 0 (c2 = b3)": (gimbal_singular, R[:, 2])}
     coefficients = drag_coefficients(params)
     if coefficients is not None:  # T + (e_xy − e_z) u_z = 0: the body's velocity along b3 that cancels T
-        d, c = coefficients
+        d, c = coefficients.rotor, coefficients.body
         if d[0] == d[1] and c[0] == c[1]:
             drag_singular = x.copy()
             u = R.T @ x[VELOCITY]
