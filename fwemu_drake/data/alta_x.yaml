@@ -48,7 +48,10 @@ gimbal_limits:
 # held at its hover value (an assumption: rotor drag grows with rotor speed).
 # Body drag |u| C u (rotorpy's parasitic drag): C = ½ ρ C_D A with C_D ≈ 1 and the frame, gimbal and camera's
 # area seen from the front (≈ 0.15 m²) and from above (≈ 0.3 m²): an assumption.
+# Translational lift k_h (u_x² + u_y²) along b3 (Faessler et al.'s thrust model, 'drag_model: rotor_and_lift'):
+# not identified for the Alta X, so zero here; a flight test's k_h (N per (m/s)²) goes in its place.
 drag_model: none
 drag:
   rotor_kg_s: [4.08, 4.08, 7.95]
   body_kg_m: [0.09, 0.09, 0.18]
+  translational_lift_kg_m: [0.0]

@@ -8,8 +8,9 @@ the controller (:mod:`~fwemu_drake.models.dfl`), the start on the reference and 
 use them, so the model and the plant agree. The derivation is in ``docs/model.md``.
 
 With ``u = R_WMᵀ v_WM`` the body's velocity through still air (m/s, body axes) and ``e(u) = d + c |u|``,
-the body force is ``f(u) = −e(u) ∘ u`` (N): rotor drag ``d`` (N per m/s, Faessler et al. 2018) and body
-drag ``c`` (N per (m/s)², rotorpy's parasitic drag), both diagonal in body axes. ``|u| u`` is only C¹ at
+the body force is ``f(u) = −e(u) ∘ u + k_h (u_x² + u_y²) e3`` (N): rotor drag ``d`` (N per m/s, Faessler et
+al. 2018) and body drag ``c`` (N per (m/s)², rotorpy's parasitic drag), both diagonal in body axes, and
+Faessler et al.'s translational lift ``k_h`` (N per (m/s)²). ``|u| u`` is only C¹ at
 ``u = 0``: its second derivative is bounded there but jumps, so the law's snap term is discontinuous at
 zero airspeed (``docs/model.md``).
 
@@ -49,12 +50,15 @@ class DragCoefficients(NamedTuple):
     """``d`` (3; N per m/s): rotor drag ``−d ∘ u``."""
     body: np.ndarray
     """``c`` (3; N per (m/s)²): body drag ``−c ∘ u |u|``."""
+    lift: np.ndarray
+    """``k_h`` (1; N per (m/s)²): translational lift ``k_h (u_x² + u_y²) e3``."""
 
 
-COEFFICIENT_FIELDS = {"rotor": "rotor_kg_s", "body": "body_kg_m"}
+COEFFICIENT_FIELDS = {"rotor": "rotor_kg_s", "body": "body_kg_m", "lift": "translational_lift_kg_m"}
 """The :class:`~fwemu_drake.models.params.DragParams` field behind each of :class:`DragCoefficients`' kinds."""
 
-DRAG_MODEL_KINDS = {"none": (), "rotor": ("rotor",), "rotor_and_body": ("rotor", "body")}
+DRAG_MODEL_KINDS = {"none": (), "rotor": ("rotor",), "rotor_and_body": ("rotor", "body"),
+                    "rotor_and_lift": ("rotor", "lift")}
 """The kinds of drag each ``drag_model`` (:data:`~fwemu_drake.models.params.DRAG_MODELS`) switches on."""
 
 
@@ -85,7 +89,10 @@ def drag_force_of(u: list, k: DragCoefficients) -> list:
     # The floor keeps automatic derivatives finite at zero airspeed (|u| u is C¹ there); absorbed elsewhere.
     speed = (np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + SPEED_FLOOR_SQUARED_M2_S2)
              if has_coefficients(k.body) else 0.0)
-    return [-(k.rotor[i] + k.body[i] * speed) * u[i] for i in range(3)]
+    f = [-(k.rotor[i] + k.body[i] * speed) * u[i] for i in range(3)]
+    if has_coefficients(k.lift):  # the thrust's gain with the speed across the rotor discs
+        f[2] = f[2] + k.lift[0] * (u[0] * u[0] + u[1] * u[1])
+    return f
 
 
 def _along(u: np.ndarray, directions: list, k: DragCoefficients, orders: int) -> list:

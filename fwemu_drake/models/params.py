@@ -150,7 +150,7 @@ class RotorParams:
     """The first-order lag from commanded to produced thrust (s)."""
 
 
-DRAG_MODELS = ("none", "rotor", "rotor_and_body")
+DRAG_MODELS = ("none", "rotor", "rotor_and_body", "rotor_and_lift")
 """Which of the multicopter's drag forces act (:class:`DragParams`, ``MulticopterParams.drag_model``)."""
 
 
@@ -160,11 +160,14 @@ class DragParams:
     body's velocity through the air:
 
     - rotor drag ``−D u`` (Faessler et al., RA-L 2018), ``D = diag(rotor_kg_s)`` (N per m/s);
-    - body drag ``−|u| C u`` (rotorpy's parasitic drag), ``C = diag(body_kg_m)`` (N per (m/s)²).
+    - body drag ``−|u| C u`` (rotorpy's parasitic drag), ``C = diag(body_kg_m)`` (N per (m/s)²);
+    - translational lift ``k_h (u_x² + u_y²) e3`` (Faessler et al.'s thrust model), ``k_h =
+      translational_lift_kg_m[0]`` (N per (m/s)²).
     """
 
     rotor_kg_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     body_kg_m: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    translational_lift_kg_m: list[float] = dataclasses.field(default_factory=lambda: [0.0])
 
     @classmethod
     @functools.cache
