@@ -16,7 +16,7 @@ Run: ``python benchmarks/capability_table.py [--workers N]`` (default 2 processe
 from pathlib import Path
 
 from fwemu_drake.layouts import LEVER_ARM_KAPPA
-from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
 from table_rows import print_table

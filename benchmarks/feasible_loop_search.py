@@ -28,7 +28,7 @@ from fwemu_drake.models.camera_reference import FastCameraReference
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.run.check import check_report
-from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.scenario import load_scenario, resolve
 
 LOOP = Path(__file__).resolve().parents[1] / "scenarios" / "loop.yaml"

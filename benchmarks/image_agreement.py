@@ -25,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fwemu_drake.run.results import SimulationStopped  # noqa: E402
+from fwemu_drake.run.log import SimulationStopped  # noqa: E402
 from fwemu_drake.run.simulate import run_scenario  # noqa: E402
 from fwemu_drake.scenario import load_scenario, resolve  # noqa: E402
 from fwemu_drake.viz.camera_outputs import CAMERA_METRIC_PREFIXES, write_camera_outputs  # noqa: E402

@@ -11,7 +11,7 @@ Run: ``python benchmarks/manoeuvre_table.py``.
 
 from pathlib import Path
 
-from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
 

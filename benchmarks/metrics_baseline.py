@@ -16,7 +16,9 @@ import math
 import sys
 from pathlib import Path
 
-from fwemu_drake.run.results import TIMING_FIELDS, SimulationStopped
+from fwemu_drake.run.log import SimulationStopped
+
+from fwemu_drake.run.metrics import TIMING_FIELDS
 from fwemu_drake.run.simulate import BACKENDS, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 

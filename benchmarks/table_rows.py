@@ -6,7 +6,7 @@ import multiprocessing
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from fwemu_drake.run.results import RunResult, SimulationStopped
+from fwemu_drake.run.log import RunResult, SimulationStopped
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
 

@@ -24,7 +24,7 @@ _EXPORTS = {
     "FixedWingParams": ".models.params", "MulticopterParams": ".models.params", "ParameterError": ".strict_yaml",
     "load_fixed_wing_params": ".models.params", "load_multicopter_params": ".models.params",
     "EmulationDiagram": ".run.diagram", "build_emulation_diagram": ".run.diagram",
-    "RunLog": ".run.results", "RunResult": ".run.results", "SimulationStopped": ".run.results",
+    "RunLog": ".run.log", "RunResult": ".run.log", "SimulationStopped": ".run.log",
     "run_scenario": ".run.simulate", "simulate": ".run.simulate",
     "ResolvedScenario": ".scenario", "Scenario": ".scenario", "load_scenario": ".scenario", "resolve": ".scenario",
     **{name: ".systems" for name in (

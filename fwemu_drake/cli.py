@@ -70,7 +70,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         import matplotlib
 
         from .run.provenance import RunSource
-        from .run.results import SimulationStopped, StopKind
+        from .run.log import SimulationStopped, StopKind
         from .run.simulate import check_backend, check_supported, run_scenario
         from .scenario import load_scenario, resolve
 
@@ -207,7 +207,7 @@ def _cmd_render(args: argparse.Namespace, folder: object = None) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from .run.check import check_report
     from .run.feasibility import format_report
-    from .run.results import SimulationStopped
+    from .run.log import SimulationStopped
     from .scenario import load_scenario, resolve
 
     json_path = _writable_file(args.json, "--json") if args.json else None

@@ -157,7 +157,6 @@ MAX_FUNCTION_LINES = 80
 
 LONG_FUNCTIONS = {
     "fwemu_drake.analysis.report.analyse": "the analysis's steps in order, one report; to be split by step",
-    "fwemu_drake.run.results.compute_metrics": "every metric group inline; to be split into the metrics' module",
     "fwemu_drake.run.aircraft._flight": "the aircraft's flight with its monitor and samplers; to be split",
     "fwemu_drake.numerics.taylor_tape.expression": "one dispatch over the recorded operations' kinds",
 }

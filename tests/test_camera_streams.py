@@ -10,7 +10,7 @@ import pytest
 
 from conftest import LOOP, copy_run_files, restamp_run_files, run_files
 from fwemu_drake import cli
-from fwemu_drake.run.results import TIMING_FIELDS
+from fwemu_drake.run.metrics import TIMING_FIELDS
 from fwemu_drake.run.simulate import run_scenario
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.viz import camera_outputs

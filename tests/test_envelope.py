@@ -10,7 +10,8 @@ from conftest import LOOP, SCENARIOS
 from fwemu_drake.cli import main
 from fwemu_drake.layouts import GIMBAL_ROLL
 from fwemu_drake.run.feasibility import EnvelopeMonitor, requirements_from_states, vehicle_limits
-from fwemu_drake.run.results import SimulationStopped, StopKind, crossed_limits
+from fwemu_drake.run.limits import crossed_limits
+from fwemu_drake.run.log import SimulationStopped, StopKind
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 

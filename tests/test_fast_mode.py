@@ -15,7 +15,8 @@ from fwemu_drake.numerics.hermite import HermiteSegments, hermite_matrix
 from fwemu_drake.run.diagram import build_emulation_diagram
 from fwemu_drake.run.fast import advance_fast, fast_simulator, restart_fast_run
 from fwemu_drake.run.fast.reference import knot_times, law_reference
-from fwemu_drake.run.results import TIMING_FIELDS, SimulationStopped, StopKind
+from fwemu_drake.run.log import SimulationStopped, StopKind
+from fwemu_drake.run.metrics import TIMING_FIELDS
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 

@@ -11,7 +11,7 @@ from conftest import LOOP, SCENARIOS
 from fwemu_drake.run.outputs import trajectory_columns, trajectory_table
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
-from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.viz.plotting import (
     CAMERA,
     EULER_REGULAR_PITCH_DEG,

@@ -13,7 +13,8 @@ from fwemu_drake.models.lever_arm_preview import LeverArmPreviewError, solve_lev
 from fwemu_drake.models.params import ParameterError
 from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.run.preview import with_lever_arm_preview
-from fwemu_drake.run.results import SimulationStopped, preview_stop
+from fwemu_drake.run.limits import preview_stop
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 

@@ -13,7 +13,7 @@ import pytest
 from conftest import LOOP, copy_run_files, run_files
 from fwemu_drake.cli import main
 from fwemu_drake.run.folders import LOCK_FILE, RUN_MARKER, FolderLock
-from fwemu_drake.run.results import SimulationStopped, StopKind
+from fwemu_drake.run.log import SimulationStopped, StopKind
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
 

@@ -10,7 +10,7 @@ from pydrake.symbolic import Expression, Variable
 from conftest import LOOP
 from fwemu_drake.models.params import load_multicopter_params
 from fwemu_drake.models.rotors import allocation_matrix, prioritised_rotor_thrusts
-from fwemu_drake.run.results import RECOVERY_ERROR_M, saturation_metrics
+from fwemu_drake.run.metrics import RECOVERY_ERROR_M, saturation_metrics
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario
 from fwemu_drake.systems import DynamicCompensator, RotorActuation

@@ -11,7 +11,7 @@ from conftest import SCENARIOS, run_files
 from fwemu_drake.cli import main
 from fwemu_drake.models.params import DATA_DIR, ParameterError
 from fwemu_drake.run.outputs import TRAJECTORY_COLUMNS
-from fwemu_drake.run.results import SimulationStopped
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.run.simulate import run_scenario, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 REQUIRED_METRICS = [

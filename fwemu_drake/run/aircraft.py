@@ -33,7 +33,8 @@ from ..models.params import FixedWingParams
 from ..models.pilot_command import PIECE_PARAMETERS, PIECE_VALUE, piece_value
 from ..scenario.resolve import ResolvedScenario
 from ..systems import FixedWingPlant
-from .results import STOP_REASONS, SimulationStopped, StopKind, airspeed_stop
+from .limits import STOP_REASONS, airspeed_stop
+from .log import SimulationStopped, StopKind
 
 
 def symbolic_aircraft_system(params: FixedWingParams, wind_W: np.ndarray, actuators: bool = True,

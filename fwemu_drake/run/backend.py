@@ -4,8 +4,8 @@ This module owns :class:`Backend`, the progress lines (:class:`ProgressReporter`
 monitor's step status (:func:`step_status`) and the vehicle-limit stop
 (:func:`envelope_stop`). A backend turns a
 :class:`~fwemu_drake.scenario.resolve.ResolvedScenario` into a
-:class:`~fwemu_drake.run.results.RunResult` (or raises
-:class:`~fwemu_drake.run.results.SimulationStopped` holding one), checking the
+:class:`~fwemu_drake.run.log.RunResult` (or raises
+:class:`~fwemu_drake.run.log.SimulationStopped` holding one), checking the
 scenario's limits at every integrator step. Python mode
 (:mod:`fwemu_drake.run.python_mode`) and fast mode
 (:mod:`fwemu_drake.run.fast.mode`) implement it; a batched or distributed
@@ -20,7 +20,7 @@ from pydrake.systems.framework import Diagram, EventStatus
 
 from ..scenario.resolve import ResolvedScenario
 from .feasibility import EnvelopeMonitor, Requirements
-from .results import RunResult, StopKind
+from .log import RunResult, StopKind
 
 
 class Backend(Protocol):
@@ -71,7 +71,7 @@ class ProgressReporter:
 def step_status(diagram: Diagram, stop: dict, t: float, failed: str | None,
                 progress: ProgressReporter, kind: StopKind | None = None) -> EventStatus:
     """What a backend's per-step monitor returns: a failure recording ``stop["reason"]`` (with the time),
-    ``stop["time"]`` and ``stop["kind"]`` when a check gave a reason (:func:`~fwemu_drake.run.results.crossed_limits`,
+    ``stop["time"]`` and ``stop["kind"]`` when a check gave a reason (:func:`~fwemu_drake.run.limits.crossed_limits`,
     :func:`envelope_stop`, :data:`~fwemu_drake.run.interrupts.INTERRUPT_REASON`), else success after
     reporting progress."""
     if failed:

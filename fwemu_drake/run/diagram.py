@@ -31,7 +31,7 @@ from ..systems import (
     WindObserver,
 )
 from .preview import with_lever_arm_preview
-from .results import LOGGED_SIGNALS
+from .log import LOGGED_SIGNALS
 from .sensing import SensingBlocks, start_sensing
 from .stages import PythonWiring, add_stages, constant_aircraft_wind, rotors_saturate
 from .weather import seed_random_source
@@ -49,7 +49,7 @@ class EmulationDiagram:
     compensator: DynamicCompensator
     multicopter: MulticopterGimbalPlant
     loggers: dict[str, VectorLogSink]
-    """Named loggers, one per :data:`~fwemu_drake.run.results.LOGGED_SIGNALS` (sampled every
+    """Named loggers, one per :data:`~fwemu_drake.run.log.LOGGED_SIGNALS` (sampled every
     ``log_period_s``); empty when built without them."""
     resolved: ResolvedScenario
     camera_roll_planner: CameraRollPlanner | None = None
@@ -182,7 +182,7 @@ def _close_loop(w: PythonWiring) -> None:
 
 
 def _core_logged_ports(blocks: dict) -> dict[str, OutputPort]:
-    """The core's logged signals (:data:`~fwemu_drake.run.results.LOGGED_SIGNALS`) by name."""
+    """The core's logged signals (:data:`~fwemu_drake.run.log.LOGGED_SIGNALS`) by name."""
     fixed_wing, multicopter, controller = blocks["fixed_wing"], blocks["multicopter"], blocks["controller"]
     ports = {
         "aircraft_state": fixed_wing.get_state_output_port(),

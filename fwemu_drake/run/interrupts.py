@@ -25,7 +25,7 @@ _depth = 0
 @contextlib.contextmanager
 def interruptible() -> Iterator[None]:
     """Within it, SIGINT (Ctrl-C) asks the running simulation to stop at its next step, as a stop of kind
-    :attr:`~fwemu_drake.run.results.StopKind.INTERRUPTED` that keeps what was logged, instead of raising
+    :attr:`~fwemu_drake.run.log.StopKind.INTERRUPTED` that keeps what was logged, instead of raising
     KeyboardInterrupt; a SIGINT before the simulation starts stops it at its first step. Nested uses share
     the outermost one's handler and flag. Outside the main thread it changes nothing."""
     global _depth

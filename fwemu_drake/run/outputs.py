@@ -30,7 +30,7 @@ from ..layouts import (
 from ..viz.plotting import FIGURE_FILES, run_figures
 from .folders import RunFolder
 from .provenance import PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, RunSource, resolved_scenario_yaml, run_provenance
-from .results import RunLog, RunResult
+from .log import RunLog, RunResult
 
 TRAJECTORY_COLUMNS = (
     ["t", "fw_x", "fw_y", "fw_z", "fw_qw", "fw_qx", "fw_qy", "fw_qz", "ref_x", "ref_y", "ref_z",

@@ -23,7 +23,8 @@ from ..models.lever_arm_preview import (
 )
 from ..scenario.resolve import ResolvedScenario
 from .aircraft import fly_to_knots
-from .results import STOP_REASONS, SimulationStopped, StopKind
+from .limits import STOP_REASONS
+from .log import SimulationStopped, StopKind
 
 PREVIEW_AIRCRAFT_ACCURACY = 1e-10
 """The aircraft's flight ahead: error-controlled RK5 at this relative accuracy."""

@@ -3,7 +3,7 @@
 This module owns :class:`PythonBackend` (``simulation_mode: python``): it
 builds :func:`~fwemu_drake.run.diagram.build_emulation_diagram`, integrates
 it with the scenario's ``SimulatorConfig`` under a monitor that applies
-:func:`~fwemu_drake.run.results.crossed_limits` after every step, and collects
+:func:`~fwemu_drake.run.limits.crossed_limits` after every step, and collects
 the loggers.
 """
 
@@ -33,7 +33,9 @@ from .interrupts import INTERRUPT_REASON, interrupt_requested
 from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
 from .feasibility import EnvelopeMonitor, requirements_from_states
 from .stages import unsupported_stage
-from .results import RunLog, RunResult, StopKind, crossed_limits, finish_run, preview_stop, run_cost
+from .limits import crossed_limits, preview_stop
+from .log import RunLog, RunResult, StopKind
+from .metrics import finish_run, run_cost
 
 
 def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop: dict,

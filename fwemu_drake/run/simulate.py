@@ -2,7 +2,7 @@
 
 This module owns :data:`BACKENDS` (``simulation_mode`` → backend) and the two
 entry points every caller uses: :func:`simulate` returns a
-:class:`~fwemu_drake.run.results.RunResult`; :func:`run_scenario` also writes
+:class:`~fwemu_drake.run.log.RunResult`; :func:`run_scenario` also writes
 the output folder (:mod:`fwemu_drake.run.outputs`).
 """
 
@@ -20,7 +20,7 @@ from .outputs import write_outputs
 from .provenance import RunSource
 from .python_mode import PythonBackend
 from ..strict_yaml import ParameterError
-from .results import RunResult, SimulationStopped
+from .log import RunResult, SimulationStopped
 
 BACKENDS: dict[str, Backend] = {"python": PythonBackend(), "fast": FastBackend()}
 """The backends by ``simulation_mode``; a new backend registers here."""
@@ -73,7 +73,7 @@ def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = 
 
     The folder is held (:class:`~fwemu_drake.run.outputs.RunFolder`: created, locked and checked) for the
     whole run, and within it SIGINT stops the simulation at its next step as a stop of kind
-    :attr:`~fwemu_drake.run.results.StopKind.INTERRUPTED`, which keeps what was logged.
+    :attr:`~fwemu_drake.run.log.StopKind.INTERRUPTED`, which keeps what was logged.
 
     Args:
         resolved: the resolved scenario.

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..strict_yaml import ParameterError
 from ..run.folders import LOCK_FILE, FolderLock, create_folder
-from ..run.results import SimulationStopped
+from ..run.log import SimulationStopped
 from ..run.simulate import simulate
 from ..scenario import load_scenario
 from .figures import write_sweep_figures
@@ -63,7 +63,7 @@ def run_case(case: SweepCase) -> dict:
     """Runs one case in this process and returns its record; never raises (a failure is recorded).
 
     The record: ``run``, ``status`` (:data:`STATUSES`), ``stop_kind`` (a stopped run's
-    :class:`~fwemu_drake.run.results.StopKind` value), ``reason``, ``simulation_mode``, ``stop_time_s``,
+    :class:`~fwemu_drake.run.log.StopKind` value), ``reason``, ``simulation_mode``, ``stop_time_s``,
     ``values`` (the parameters), ``metrics`` (the case's metric names; None where the run has none) and
     ``timing`` (:data:`TIMING_COLUMNS`).
     """

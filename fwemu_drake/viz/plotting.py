@@ -8,7 +8,7 @@ actuation (thrust and torques against their limits, gimbal angles and rates).
 Every panel names its curves; a stopped run's figures say when and why it
 stopped. Every function returns its figure; none selects a matplotlib backend
 (the ``fwemu`` command uses Agg; a notebook keeps its own). A ``log`` is a
-:class:`~fwemu_drake.run.results.RunLog` (indexable by signal name, with ``t``
+:class:`~fwemu_drake.run.log.RunLog` (indexable by signal name, with ``t``
 and the camera error methods).
 """
 

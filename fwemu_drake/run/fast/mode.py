@@ -3,7 +3,7 @@
 This module owns :class:`FastBackend` (``simulation_mode: fast``): the
 reference polynomials (:mod:`fwemu_drake.run.fast.reference`), the compiled
 Diagram (:mod:`fwemu_drake.run.fast.diagram`), the per-step checks
-(:class:`FastLimitChecks`: :func:`~fwemu_drake.run.results.crossed_limits` on
+(:class:`FastLimitChecks`: :func:`~fwemu_drake.run.limits.crossed_limits` on
 the extended multicopter's state after every integrator step, recorded in C++
 and checked in numpy a chunk of the run at a time), and the post-processing
 that gives the logs python mode gives (the signals the compiled loop does not
@@ -48,7 +48,9 @@ from ..backend import ProgressReporter, envelope_stop
 from ..interrupts import INTERRUPT_REASON, interrupt_requested
 from ..feasibility import EnvelopeMonitor, requirements_from_states
 from ..stages import unsupported_stage
-from ..results import RunLog, RunResult, StopKind, crossed_limits, finish_run, run_cost
+from ..limits import crossed_limits
+from ..log import RunLog, RunResult, StopKind
+from ..metrics import finish_run, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
 from .reference import ReferencePolynomials, build_reference_polynomials
 

@@ -36,7 +36,7 @@ from ...numerics.hermite import HermiteSegments, hermite_segments
 from ...numerics.rotation import quaternion_product
 from ...scenario.resolve import ResolvedScenario
 from ..aircraft import aircraft_reference_expander, fly_to_knots
-from ..results import StopKind
+from ..log import StopKind
 
 POSITION_ORDER = 4
 """Derivatives of the camera position matched at both ends of a segment (degree 2·4 + 1 = 9)."""
