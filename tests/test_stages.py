@@ -83,3 +83,24 @@ def test_fast_mode_refuses_by_name_the_stages_it_does_not_compile(name, field):
         check_supported(resolved)
     with pytest.raises(ValueError, match=field):
         build_fast_diagram(resolved)
+
+
+@pytest.mark.parametrize("name", list(ASKING))
+def test_every_blocks_port_getters_return_the_port_they_name(name):
+    """``get_<port>_input_port()`` and ``get_<port>_output_port()`` of each of the package's blocks in the Diagram
+    that asks for each stage return the port called ``<port>``, or None where the block has no such port."""
+    diagram = build_emulation_diagram(resolve(load_scenario(LOOP, overrides=["duration_s: 1.0", *ASKING[name]])))
+    checked = 0
+    for system in diagram.diagram.GetSystems():
+        if not type(system).__module__.startswith("fwemu_drake"):
+            continue
+        for attribute in dir(system):
+            for kind, has in (("input", system.HasInputPort), ("output", system.HasOutputPort)):
+                suffix = f"_{kind}_port"
+                if attribute.startswith("get_") and attribute.endswith(suffix) and len(attribute) > len("get_" + suffix):
+                    port_name = attribute[len("get_"):-len(suffix)]
+                    port = getattr(system, attribute)()
+                    assert (port is None) == (not has(port_name)), (system.get_name(), attribute)
+                    assert port is None or port.get_name() == port_name, (system.get_name(), attribute)
+                    checked += 1
+    assert checked >= 30

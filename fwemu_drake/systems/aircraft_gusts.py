@@ -10,10 +10,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import AIR_MOTION_SIZE
 from ..models.aircraft_gusts import SinusoidalGusts, gust_jet
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("AircraftGusts_")
 def AircraftGusts_(T):
+    @port_getters(outputs=("wind_velocity", "wind_derivatives"))
     class Impl(LeafSystem_[T]):
         """The aircraft's wind ``w(t) = w̄ + Σ a cos(Ω t + φ)`` and its exact derivatives, a function of time.
 
@@ -42,14 +44,6 @@ def AircraftGusts_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.gusts, converter=converter)
-
-        def get_wind_velocity_output_port(self):
-            """Returns the ``wind_velocity`` output port."""
-            return self._wind_port
-
-        def get_wind_derivatives_output_port(self):
-            """Returns the ``wind_derivatives`` output port."""
-            return self._derivatives_port
 
         def _calc_wind(self, context, output):
             output.SetFromVector(gust_jet(self.gusts, context.get_time(), derivatives=0)[0])

@@ -10,10 +10,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import CAMERA_REFERENCE_SIZE, CAMERA_ROLL_TARGET_RATE, CAMERA_ROLL_TARGET_SIZE
 from ..models.redundancy import camera_roll_rate, virtual_reference
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("CameraRollPlanner_")
 def CameraRollPlanner_(T):
+    @port_getters(inputs=("reference",), outputs=("virtual_reference", "camera_roll_target"))
     class Impl(LeafSystem_[T]):
         """Plans the three-axis gimbal's camera roll ``γ*`` from the camera reference, and gives the
         two-axis law its virtual camera (:mod:`fwemu_drake.models.redundancy`).
@@ -60,18 +62,6 @@ def CameraRollPlanner_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.gravity_m_s2, other.gain, other.initial_camera_roll, converter=converter)
-
-        def get_reference_input_port(self):
-            """Returns the ``reference`` input port."""
-            return self._reference_port
-
-        def get_virtual_reference_output_port(self):
-            """Returns the ``virtual_reference`` output port."""
-            return self._virtual_port
-
-        def get_camera_roll_target_output_port(self):
-            """Returns the ``camera_roll_target`` output port."""
-            return self._target_port
 
         def _roll(self, context):
             return context.get_continuous_state_vector().GetAtIndex(0)

@@ -11,10 +11,15 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE, THRUST
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("DynamicCompensator_")
 def DynamicCompensator_(T):
+    @port_getters(
+        inputs=("thrust_second_derivative", ("realised_thrust", "with anti-windup only")),
+        outputs=("thrust", "state"),
+    )
     class Impl(LeafSystem_[T]):
         """Double integrator ``T̈ = u`` whose output is the thrust.
 
@@ -60,22 +65,6 @@ def DynamicCompensator_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.initial_thrust_N, other.initial_thrust_rate_N_s, other.anti_windup_gains,
                             converter=converter)
-
-        def get_thrust_second_derivative_input_port(self):
-            """Returns the ``thrust_second_derivative`` input port."""
-            return self._input_port
-
-        def get_realised_thrust_input_port(self):
-            """Returns the ``realised_thrust`` input port (with anti-windup only)."""
-            return self._realised_port
-
-        def get_thrust_output_port(self):
-            """Returns the ``thrust`` output port."""
-            return self._thrust_port
-
-        def get_state_output_port(self):
-            """Returns the ``state`` output port."""
-            return self._state_port
 
         def _calc_thrust(self, context, output: BasicVector_[T]):
             output.SetAtIndex(0, context.get_continuous_state_vector().GetAtIndex(COMPENSATOR_THRUST))

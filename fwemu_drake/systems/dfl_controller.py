@@ -27,6 +27,7 @@ from ..layouts import (
 )
 from ..models.dfl import ControllerGains, dfl_control, feedback_coefficients_of
 from ..models.params import MulticopterParams, load_multicopter_params, validate_multicopter_params
+from .port_getters import port_getters
 
 
 def _output_sizes(gimbal: str) -> dict[str, int]:
@@ -38,6 +39,12 @@ def _output_sizes(gimbal: str) -> dict[str, int]:
 
 @TemplateSystem.define("DflController_")
 def DflController_(T):
+    @port_getters(
+        inputs=("reference", "multicopter_state", "compensator_state",
+            ("camera_roll_target", "three-axis gimbal only"), ("v", "``external_v=True`` only"),
+            ("wind_estimate", "``wind_observer=True`` only")),
+        outputs=("thrust_second_derivative", "torque", "gimbal_rate", "commanded_v", "decoupling_matrix"),
+    )
     class Impl(LeafSystem_[T]):
         """Dynamic feedback linearisation of the extended multicopter (``docs/model.md``).
 
@@ -120,50 +127,6 @@ def DflController_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.gains, other.camera_lever_arm_m, other.external_v,
                             other.gimbal, other.wind_observer, converter=converter)
-
-        def get_reference_input_port(self):
-            """Returns the ``reference`` input port."""
-            return self._reference_port
-
-        def get_multicopter_state_input_port(self):
-            """Returns the ``multicopter_state`` input port."""
-            return self._state_port
-
-        def get_compensator_state_input_port(self):
-            """Returns the ``compensator_state`` input port."""
-            return self._compensator_port
-
-        def get_camera_roll_target_input_port(self):
-            """Returns the ``camera_roll_target`` input port (three-axis gimbal only)."""
-            return self._roll_target_port
-
-        def get_v_input_port(self):
-            """Returns the ``v`` input port (``external_v=True`` only)."""
-            return self._v_port
-
-        def get_wind_estimate_input_port(self):
-            """Returns the ``wind_estimate`` input port (``wind_observer=True`` only)."""
-            return self._wind_port
-
-        def get_thrust_second_derivative_output_port(self):
-            """Returns the ``thrust_second_derivative`` output port."""
-            return self._outputs["thrust_second_derivative"]
-
-        def get_torque_output_port(self):
-            """Returns the ``torque`` output port."""
-            return self._outputs["torque"]
-
-        def get_gimbal_rate_output_port(self):
-            """Returns the ``gimbal_rate`` output port."""
-            return self._outputs["gimbal_rate"]
-
-        def get_commanded_v_output_port(self):
-            """Returns the ``commanded_v`` output port."""
-            return self._outputs["commanded_v"]
-
-        def get_decoupling_matrix_output_port(self):
-            """Returns the ``decoupling_matrix`` output port."""
-            return self._outputs["decoupling_matrix"]
 
         def _calc_control(self, context) -> np.ndarray:
             x_M = self._state_port.Eval(context)

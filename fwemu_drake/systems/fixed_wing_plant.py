@@ -13,10 +13,12 @@ from ..layouts import AIR_DATA_SIZE, FIXED_WING_CONTROL_SIZE
 from ..models.aerodynamics import air_data_of_state
 from ..models.fixed_wing import actuated_state, fixed_wing_constants, fixed_wing_state_derivative, trim_level_flight
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("FixedWingPlant_")
 def FixedWingPlant_(T):
+    @port_getters(inputs=("control", ("wind_velocity", "optional")), outputs=("state", "air_data"))
     class Impl(LeafSystem_[T]):
         """The fixed-wing aircraft (Zivko Edge 540 by default; model in ``docs/model.md``).
 
@@ -73,22 +75,6 @@ def FixedWingPlant_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.default_state, other.actuators, converter=converter)
-
-        def get_control_input_port(self):
-            """Returns the ``control`` input port."""
-            return self._control_port
-
-        def get_wind_velocity_input_port(self):
-            """Returns the optional ``wind_velocity`` input port."""
-            return self._wind_port
-
-        def get_state_output_port(self):
-            """Returns the ``state`` output port."""
-            return self._state_port
-
-        def get_air_data_output_port(self):
-            """Returns the ``air_data`` output port."""
-            return self._air_data_port
 
         def _wind(self, context) -> np.ndarray:
             if self._wind_port.HasValue(context):

@@ -36,10 +36,16 @@ PREVIEW_SERIES_ORDER = 3
 """The body-axes series' order with a preview: the camera position to its fourth derivative."""
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
 from ..models.pilot_command import PIECE_PARAMETERS, piece_derivatives
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("LeverArmTarget_", T_list=(float, AutoDiffXd))
 def LeverArmTarget_(T):
+    @port_getters(
+        inputs=("aircraft_state", "aircraft_control", "wind_velocity", "reference", "command_piece",
+            ("camera_roll_target", "three-axis gimbal only")),
+        outputs=(("reference", "the target"), ("lever_arm_error", "``[κ, bound (m)]``")),
+    )
     class Impl(LeafSystem_[T]):
         """The multicopter's position target for a gimbal pivot off the centre of mass: ``p_M* = p_AC − R_WA t_C
         − c(t)``, with ``c`` the stable inversion's pivot offset over the whole run (``preview``,
@@ -137,38 +143,6 @@ def LeverArmTarget_(T):
             Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, other.gimbal_lever_arm_m,
                             other.gravity_m_s2, other.heading_sign, other.planner_rate, other.camera_offset_m,
                             other.refinement_passes, other.preview, converter=converter)
-
-        def get_aircraft_state_input_port(self):
-            """Returns the ``aircraft_state`` input port."""
-            return self._state_port
-
-        def get_aircraft_control_input_port(self):
-            """Returns the ``aircraft_control`` input port."""
-            return self._control_port
-
-        def get_wind_velocity_input_port(self):
-            """Returns the ``wind_velocity`` input port."""
-            return self._wind_port
-
-        def get_reference_input_port(self):
-            """Returns the ``reference`` input port."""
-            return self._reference_port
-
-        def get_command_piece_input_port(self):
-            """Returns the ``command_piece`` input port."""
-            return self._piece_port
-
-        def get_camera_roll_target_input_port(self):
-            """Returns the ``camera_roll_target`` input port (three-axis gimbal only)."""
-            return self._roll_port
-
-        def get_reference_output_port(self):
-            """Returns the ``reference`` output port (the target)."""
-            return self._target_port
-
-        def get_lever_arm_error_output_port(self):
-            """Returns the ``lever_arm_error`` output port (``[κ, bound (m)]``)."""
-            return self._error_port
 
         def _store_target(self, context, abstract_value):
             abstract_value.set_value(self._target(context))

@@ -9,10 +9,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE, OUTPUT_SIZE
 from ..models.dfl import linearising_outputs
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("LinearisingOutputs_")
 def LinearisingOutputs_(T):
+    @port_getters(inputs=("multicopter_state", "reference"), outputs=("y",))
     class Impl(LeafSystem_[T]):
         """The controller's linearising outputs, as a system for linearisation.
 
@@ -39,18 +41,6 @@ def LinearisingOutputs_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, converter=converter)
-
-        def get_multicopter_state_input_port(self):
-            """Returns the ``multicopter_state`` input port."""
-            return self._state_port
-
-        def get_reference_input_port(self):
-            """Returns the ``reference`` input port."""
-            return self._reference_port
-
-        def get_y_output_port(self):
-            """Returns the ``y`` output port."""
-            return self._y_port
 
         def _calc_y(self, context, output: BasicVector_[T]):
             output.SetFromVector(linearising_outputs(self._state_port.Eval(context),

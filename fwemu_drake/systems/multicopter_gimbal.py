@@ -25,10 +25,15 @@ from ..models.multicopter import (
     physical_parameters,
 )
 from ..models.params import MulticopterParams, load_multicopter_params, validate_multicopter_params
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("MulticopterGimbalPlant_")
 def MulticopterGimbalPlant_(T):
+    @port_getters(
+        inputs=("thrust", "torque", "gimbal_rate", ("wind_velocity", "optional")),
+        outputs=("state", "camera_pose"),
+    )
     class Impl(LeafSystem_[T]):
         """Multicopter (Freefly Alta X by default) carrying a gimbal camera: roll–pitch, or roll–pitch–camera roll.
 
@@ -126,30 +131,6 @@ def MulticopterGimbalPlant_(T):
             """The multicopter as the context's parameters make it (the constructor's ``params`` with its mass,
             inertia and drag replaced)."""
             return params_with_physical_parameters(self.params, self.get_physical_parameters(context))
-
-        def get_thrust_input_port(self):
-            """Returns the ``thrust`` input port."""
-            return self._thrust_port
-
-        def get_torque_input_port(self):
-            """Returns the ``torque`` input port."""
-            return self._torque_port
-
-        def get_gimbal_rate_input_port(self):
-            """Returns the ``gimbal_rate`` input port."""
-            return self._gimbal_rate_port
-
-        def get_wind_velocity_input_port(self):
-            """Returns the optional ``wind_velocity`` input port."""
-            return self._wind_port
-
-        def get_state_output_port(self):
-            """Returns the ``state`` output port."""
-            return self._state_port
-
-        def get_camera_pose_output_port(self):
-            """Returns the ``camera_pose`` output port."""
-            return self._camera_pose_port
 
         def _calc_camera_pose(self, context, output: BasicVector_[T]):
             x = context.get_continuous_state_vector().CopyToVector()

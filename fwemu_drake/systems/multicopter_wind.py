@@ -10,9 +10,14 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import GIMBALS, HEIGHT, multicopter_state_size
 from ..models.turbulence import sheared_wind
+from .port_getters import port_getters
 
 @TemplateSystem.define("MulticopterWind_")
 def MulticopterWind_(T):
+    @port_getters(
+        inputs=("multicopter_state", ("turbulence", "with ``turbulence=True`` only")),
+        outputs=("wind_velocity",),
+    )
     class Impl(LeafSystem_[T]):
         """The air's velocity at the multicopter: power-law shear of a mean wind, plus gusts.
 
@@ -52,18 +57,6 @@ def MulticopterWind_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.wind_velocity_m_s, other.reference_height_m, other.shear_exponent,
                             other.turbulence, other.gimbal, converter=converter)
-
-        def get_multicopter_state_input_port(self):
-            """Returns the ``multicopter_state`` input port."""
-            return self._state_port
-
-        def get_turbulence_input_port(self):
-            """Returns the ``turbulence`` input port (with ``turbulence=True`` only)."""
-            return self._turbulence_port
-
-        def get_wind_velocity_output_port(self):
-            """Returns the ``wind_velocity`` output port."""
-            return self._wind_port
 
         def _calc_wind(self, context, output):
             height = self._state_port.Eval(context)[HEIGHT]

@@ -5,10 +5,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import FIXED_WING_CONTROL_SIZE
 from ..models.pilot_command import PIECE_PARAMETERS, PilotCommand, piece_value
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("PilotSchedule_")
 def PilotSchedule_(T):
+    @port_getters(outputs=("aircraft_control", "command_piece"))
     class Impl(LeafSystem_[T]):
         """The pilot's command ``u_cmd(t)`` (:class:`~fwemu_drake.models.pilot_command.PilotCommand`).
 
@@ -70,14 +72,6 @@ def PilotSchedule_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.command, converter=converter)
-
-        def get_aircraft_control_output_port(self):
-            """Returns the ``aircraft_control`` output port."""
-            return self._output_port
-
-        def get_command_piece_output_port(self):
-            """Returns the ``command_piece`` output port."""
-            return self._piece_port
 
         def _updater(self, k: int):
             values = self.command.parameters[k].reshape(-1)

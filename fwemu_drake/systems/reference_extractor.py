@@ -15,10 +15,16 @@ from ..models.aircraft_gusts import GUST_DERIVATIVES
 from ..models.camera_reference import FastCameraReference, camera_reference
 from ..models.fixed_wing import fixed_wing_constants
 from ..models.params import FixedWingParams, load_fixed_wing_params, validate_fixed_wing_params
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("ReferenceCameraExtractor_", T_list=(float, AutoDiffXd))
 def ReferenceCameraExtractor_(T):
+    @port_getters(
+        inputs=("aircraft_state", "aircraft_control", ("wind_velocity", "optional"),
+            ("wind_derivatives", "with ``moving_wind=True`` only")),
+        outputs=("reference",),
+    )
     class Impl(LeafSystem_[T]):
         """Exact camera-pose derivatives of the aircraft along its own dynamics.
 
@@ -81,26 +87,6 @@ def ReferenceCameraExtractor_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.camera_lever_arm_m, other.actuators, other.moving_wind,
                             converter=converter)
-
-        def get_aircraft_state_input_port(self):
-            """Returns the ``aircraft_state`` input port."""
-            return self._state_port
-
-        def get_aircraft_control_input_port(self):
-            """Returns the ``aircraft_control`` input port."""
-            return self._control_port
-
-        def get_wind_velocity_input_port(self):
-            """Returns the optional ``wind_velocity`` input port."""
-            return self._wind_port
-
-        def get_wind_derivatives_input_port(self):
-            """Returns the ``wind_derivatives`` input port (with ``moving_wind=True`` only)."""
-            return self._wind_derivatives_port
-
-        def get_reference_output_port(self):
-            """Returns the ``reference`` output port."""
-            return self._reference_port
 
         def _calc_reference(self, context, output: BasicVector_[T]):
             wind = self._wind_port.Eval(context) if self._wind_port.HasValue(context) else np.zeros(3)

@@ -13,6 +13,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..models.params import RotorParams
 from ..models.rotors import generic_max, allocation_matrix, prioritised_rotor_thrusts
+from .port_getters import port_getters
 
 
 class RotorCommands(typing.NamedTuple):
@@ -26,6 +27,11 @@ class RotorCommands(typing.NamedTuple):
 
 @TemplateSystem.define("RotorActuation_")
 def RotorActuation_(T):
+    @port_getters(
+        inputs=(("thrust", "the command"), ("torque", "the command")),
+        outputs=(("thrust", "what the rotors give"), ("torque", "what the rotors give"), "rotor_thrust",
+            "allocated_thrust", "saturation"),
+    )
     class Impl(LeafSystem_[T]):
         """The collective thrust and body torque commands allocated to the rotors, each rotor's thrust
         following its command with a first-order lag, and the thrust and torque the rotors then give.
@@ -102,34 +108,6 @@ def RotorActuation_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.rotors, other.initial_rotor_thrusts_N, other.motor_time_constant_s,
                             converter=converter)
-
-        def get_thrust_input_port(self):
-            """Returns the ``thrust`` input port (the command)."""
-            return self._thrust_in
-
-        def get_torque_input_port(self):
-            """Returns the ``torque`` input port (the command)."""
-            return self._torque_in
-
-        def get_thrust_output_port(self):
-            """Returns the ``thrust`` output port (what the rotors give)."""
-            return self._thrust_out
-
-        def get_torque_output_port(self):
-            """Returns the ``torque`` output port (what the rotors give)."""
-            return self._torque_out
-
-        def get_rotor_thrust_output_port(self):
-            """Returns the ``rotor_thrust`` output port."""
-            return self._rotor_out
-
-        def get_allocated_thrust_output_port(self):
-            """Returns the ``allocated_thrust`` output port."""
-            return self._allocated_out
-
-        def get_saturation_output_port(self):
-            """Returns the ``saturation`` output port."""
-            return self._saturation_out
 
         def _store_commands(self, context, abstract_value):
             """Caches the :class:`RotorCommands` of the inputs."""

@@ -14,10 +14,15 @@ SAMPLE_TIME = 0
 """The one entry of the ``sample_time`` port (s)."""
 from ..models.params import MulticopterParams, validate_multicopter_params
 from ..models.sensing import EstimatorRates, estimator_rates
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("StateEstimator_")
 def StateEstimator_(T):
+    @port_getters(
+        inputs=("measured_state", "sample_time", "thrust", "torque", "gimbal_rate"),
+        outputs=("estimated_state",),
+    )
     class Impl(LeafSystem_[T]):
         """Filters the measurements with the nominal model, as a real vehicle's estimator would (``docs/model.md``).
 
@@ -59,30 +64,6 @@ def StateEstimator_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.rates, other.initial_state, converter=converter)
-
-        def get_measured_state_input_port(self):
-            """Returns the ``measured_state`` input port."""
-            return self._measured_port
-
-        def get_sample_time_input_port(self):
-            """Returns the ``sample_time`` input port."""
-            return self._sample_time_port
-
-        def get_thrust_input_port(self):
-            """Returns the ``thrust`` input port."""
-            return self._thrust_port
-
-        def get_torque_input_port(self):
-            """Returns the ``torque`` input port."""
-            return self._torque_port
-
-        def get_gimbal_rate_input_port(self):
-            """Returns the ``gimbal_rate`` input port."""
-            return self._gimbal_rate_port
-
-        def get_estimated_state_output_port(self):
-            """Returns the ``estimated_state`` output port."""
-            return self._estimate_port
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             derivatives.get_mutable_vector().SetFromVector(estimator_rates(

@@ -10,6 +10,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import MULTICOPTER_STATE_SIZE, SENSOR_NOISE_SIZE
 from ..models.sensing import measured_state
+from .port_getters import port_getters
 
 MEASUREMENT_GROUP, SAMPLE_TIME_GROUP = 0, 1
 """The discrete state's groups: the held measurement (15) and its sample time (1)."""
@@ -17,6 +18,7 @@ MEASUREMENT_GROUP, SAMPLE_TIME_GROUP = 0, 1
 
 @TemplateSystem.define("StateMeasurement_")
 def StateMeasurement_(T):
+    @port_getters(inputs=("multicopter_state", "noise"), outputs=("measured_state", "sample_time"))
     class Impl(LeafSystem_[T]):
         """Samples the multicopter's state every ``period_s`` with additive Gaussian noise, and holds it.
 
@@ -57,22 +59,6 @@ def StateMeasurement_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.period_s, other.sigma, other.initial_measurement, converter=converter)
-
-        def get_multicopter_state_input_port(self):
-            """Returns the ``multicopter_state`` input port."""
-            return self._state_port
-
-        def get_noise_input_port(self):
-            """Returns the ``noise`` input port."""
-            return self._noise_port
-
-        def get_measured_state_output_port(self):
-            """Returns the ``measured_state`` output port."""
-            return self._measured_port
-
-        def get_sample_time_output_port(self):
-            """Returns the ``sample_time`` output port."""
-            return self._time_port
 
         def _sample(self, context, discrete_state):
             discrete_state.get_mutable_vector(MEASUREMENT_GROUP).SetFromVector(measured_state(

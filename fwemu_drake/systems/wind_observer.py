@@ -19,10 +19,12 @@ from ..layouts import (
 )
 from ..models.params import MulticopterParams, validate_multicopter_params
 from ..models.wind_observer import WindObserverGains, wind_observer_rates, wind_observer_start
+from .port_getters import port_getters
 
 
 @TemplateSystem.define("WindObserver_")
 def WindObserver_(T):
+    @port_getters(inputs=("multicopter_state", "compensator_state"), outputs=("wind_estimate",))
     class Impl(LeafSystem_[T]):
         """Estimates the air's velocity at the multicopter inside its drag model (``docs/model.md``).
 
@@ -72,18 +74,6 @@ def WindObserver_(T):
         def initial_state(self, x_M) -> np.ndarray:
             """The observer's start for the multicopter's state ``x_M``: ``v̂ = v``, no wind estimated (12)."""
             return wind_observer_start(np.asarray(x_M, dtype=float)[VELOCITY])
-
-        def get_multicopter_state_input_port(self):
-            """Returns the ``multicopter_state`` input port."""
-            return self._state_port
-
-        def get_compensator_state_input_port(self):
-            """Returns the ``compensator_state`` input port."""
-            return self._compensator_port
-
-        def get_wind_estimate_output_port(self):
-            """Returns the ``wind_estimate`` output port."""
-            return self._estimate_port
 
         def _store_rates(self, context, abstract_value):
             abstract_value.set_value(wind_observer_rates(
