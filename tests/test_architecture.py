@@ -156,8 +156,6 @@ MAX_FUNCTION_LINES = 80
 """The longest function outside the exceptions (lines, decorators excluded)."""
 
 LONG_FUNCTIONS = {
-    "fwemu_drake.analysis.report.analyse": "the analysis's steps in order, one report; to be split by step",
-    "fwemu_drake.run.aircraft._flight": "the aircraft's flight with its monitor and samplers; to be split",
     "fwemu_drake.numerics.taylor_tape.expression": "one dispatch over the recorded operations' kinds",
 }
 """The functions allowed beyond :data:`MAX_FUNCTION_LINES`, each with its reason. A ``TemplateSystem``'s

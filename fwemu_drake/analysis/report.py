@@ -83,43 +83,38 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
             ranked at the start (t = 0) and at hover.
     """
     start = time.perf_counter()
-    vehicle = resolved.multicopter
-    params = dataclasses.replace(vehicle, drag_model="none")  # the paper's model; the drag's figures follow
+    params = dataclasses.replace(resolved.multicopter, drag_model="none")  # the paper's model; the drag's follow
     t_linear = resolved.scenario.duration_s / 2 if linearise_at_s is None else linearise_at_s
     rng = np.random.default_rng(seed)
     states = [random_extended_state(rng, params) for _ in range(samples)]
+    result = {"scenario": resolved.scenario.name, "linearised_at_s": t_linear, "samples": samples,
+              **_relative_degree_section(params, states, rng),
+              **drag_analysis(resolved.multicopter, states[:drag_samples], rng),
+              **_input_map_section(states),
+              **_linearisation_section(resolved, t_linear)}
+    result["analysis_time_s"] = time.perf_counter() - start
+    return result
+
+
+def _relative_degree_section(params: MulticopterParams, states: list, rng: np.random.Generator) -> dict:
+    """The symbolic checks at the random ``states`` (``(x̂, c)`` pairs): the static, extended and three-axis
+    systems' relative degrees and decoupling ranks, the decoupling determinant against its closed form, and the
+    rank on the constructed singular states (``rng`` draws the camera rolls and those states)."""
+    references = [c for _, c in states]
     static = relative_degree_analysis(symbolic_static_model(params), [x[EXTENDED_MULTICOPTER] for x, _ in states],
-                                      [c for _, c in states])
+                                      references)
     extended_model = symbolic_extended_model(params)
-    extended = relative_degree_analysis(extended_model, [x for x, _ in states], [c for _, c in states])
+    extended = relative_degree_analysis(extended_model, [x for x, _ in states], references)
     determinant_errors = [abs(np.linalg.det(D) / extended_decoupling_determinant(x, c, params) - 1.0)
                           for D, (x, c) in zip(extended.decoupling, states)]
     three_axis_states = [three_axis_state(x, rng.uniform(-np.pi, np.pi)) for x, _ in states]
-    three_axis = relative_degree_analysis(symbolic_three_axis_model(params), three_axis_states,
-                                          [c for _, c in states])
+    three_axis = relative_degree_analysis(symbolic_three_axis_model(params), three_axis_states, references)
     three_axis_determinant_errors = [abs(np.linalg.det(D) / extended_decoupling_determinant(x, c, params) - 1.0)
                                      for D, (x, c) in zip(three_axis.decoupling, states)]
     singular = constructed_singular_states(params, rng)
     singular_ranks = {name: relative_degree_analysis(extended_model, [x], [c]).decoupling_ranks[0]
                       for name, (x, c) in singular.items()}
-    drag = drag_analysis(vehicle, states[:drag_samples], rng)
-    rotational = rotational_input_map()
-    roll_samples = [x[GIMBAL_ROLL] for x, _ in states]
-    camera_ranks = [int(np.linalg.matrix_rank(camera_output_map(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))) for x, _ in states]
-    camera_rank_singular = int(np.linalg.matrix_rank(camera_output_map(np.pi / 2, 0.3)))
-    linearised = resolved
-    if resolved.gimbal == "three_axis":  # the linearisations are of the two-axis closed loop
-        linearised = resolve(dataclasses.replace(resolved.scenario, multicopter=dataclasses.replace(
-            resolved.scenario.multicopter, gimbal="two_axis")))
-    brunovsky = [brunovsky_check_at_reference(linearised, hover_reference(), "hover"),
-                 brunovsky_check(linearised, t_linear)]
-    controllability = [controllability_analysis(linearised, hover_reference(), "hover"),
-                       controllability_analysis(linearised, scenario_reference(linearised, 0.0),
-                                                f"{resolved.scenario.name} at t = 0 s")]
-    result = {
-        "scenario": resolved.scenario.name,
-        "linearised_at_s": t_linear,
-        "samples": samples,
+    return {
         "static_relative_degree": static.relative_degree,
         "static_relative_degree_sum": int(sum(static.relative_degree)),
         "static_state_dimension": static.state_dimension,
@@ -158,14 +153,39 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
             "SO(3)), and T = 0 stays singular whatever the gimbal; along a trajectory the body's yaw, a fourth "
             "rotational degree of freedom, lets the redundancy flow keep the lock away, except on the "
             "residual set above"),
-        **drag,
+    }
+
+
+def _input_map_section(states: list) -> dict:
+    """The rotational input map and the camera's output map: their determinants, and their ranks at the random
+    ``states`` and at the gimbal's lock."""
+    rotational = rotational_input_map()
+    roll_samples = [x[GIMBAL_ROLL] for x, _ in states]
+    camera_ranks = [int(np.linalg.matrix_rank(camera_output_map(x[GIMBAL_ROLL], x[GIMBAL_PITCH]))) for x, _ in states]
+    return {
         "rotational_map_determinant": rotational.determinant_text,
         "rotational_map": str(np.array([[str(e) for e in row] for row in rotational.matrix]).tolist()),
         "paper_rotational_map": rotational.paper_matrix_text,
         "paper_rotational_map_determinant": rotational.paper_determinant_text,
         "camera_output_map_rank": int(min(camera_ranks)),
-        "camera_output_map_rank_at_cos_phi_zero": camera_rank_singular,
+        "camera_output_map_rank_at_cos_phi_zero": int(np.linalg.matrix_rank(camera_output_map(np.pi / 2, 0.3))),
         "gimbal_roll_samples_deg": [float(np.degrees(min(roll_samples))), float(np.degrees(max(roll_samples)))],
+    }
+
+
+def _linearisation_section(resolved: ResolvedScenario, t_linear: float) -> dict:
+    """The closed loop linearised (the two-axis loop for a three-axis scenario): the Brunovsky check at hover and
+    at ``t_linear`` (s), and the controllability at hover and at the start."""
+    linearised = resolved
+    if resolved.gimbal == "three_axis":  # the linearisations are of the two-axis closed loop
+        linearised = resolve(dataclasses.replace(resolved.scenario, multicopter=dataclasses.replace(
+            resolved.scenario.multicopter, gimbal="two_axis")))
+    brunovsky = [brunovsky_check_at_reference(linearised, hover_reference(), "hover"),
+                 brunovsky_check(linearised, t_linear)]
+    controllability = [controllability_analysis(linearised, hover_reference(), "hover"),
+                       controllability_analysis(linearised, scenario_reference(linearised, 0.0),
+                                                f"{resolved.scenario.name} at t = 0 s")]
+    return {
         "linearised_gimbal": linearised.gimbal,
         "linearised_gimbal_why": ("the scenario's" if linearised is resolved else
                                   "the three-axis closed loop is not linearised here; its relative degrees and "
@@ -180,8 +200,6 @@ def analyse(resolved: ResolvedScenario, samples: int = 50, seed: int = 0,
                             for c in controllability},
         "controllability_coordinates": "tangent space: the quaternion replaced by a rotation vector (16 of 17)",
     }
-    result["analysis_time_s"] = time.perf_counter() - start
-    return result
 
 
 def format_report(result: dict) -> str:

@@ -11,6 +11,7 @@ camera's reference at many of them, in the scenario's wind).
 import dataclasses
 import gc
 import math
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable, Variable
@@ -107,24 +108,15 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
     return flight
 
 
-def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float,
-            sample_period_s: float | None = None) -> AircraftFlight:
-    """Flies the aircraft alone (compiled) through ``knots`` (s, increasing, the first 0) by error-controlled
-    RK5 at ``aircraft_accuracy`` (relative), under the scenario's pilot and wind.
+def _aircraft_diagram(resolved: ResolvedScenario, sample_period_s: float | None) -> tuple:
+    """The aircraft alone as a Diagram: ``(diagram, pilot, aircraft, sampler)``, the sampler a logger of its state
+    every ``sample_period_s`` (s), or None.
 
-    With ``sample_period_s`` a logger samples the state every period instead (the flight then stops only at
-    the pilot's breaks and the last knot; the integrator steps to each sample time), and the flight's
-    knots are the sample times.
-
-    A monitor checks every integrator step for a non-finite state or an
-    airspeed below ``limits.min_airspeed_m_s`` (where the aerodynamic model is
-    singular); the flight then ends at its last finite step.
+    The command runs compiled: the pilot source holds the current piece's parameters, replaced at each break (the
+    flight stops there), and the aircraft evaluates the piece at its own time.
     """
-    limits = resolved.scenario.limits
     command = resolved.pilot
     builder = DiagramBuilder()
-    # The command runs compiled: the source holds the current piece's parameters, replaced at each break
-    # (the flight stops there), and the aircraft evaluates the piece at its own time.
     pilot = builder.AddNamedSystem("pilot", ConstantVectorSource(command.parameters[0].reshape(-1)))
     aircraft = builder.AddNamedSystem("fixed_wing", symbolic_aircraft_system(
         resolved.aircraft, resolved.wind_W, resolved.aircraft_constants.actuated, command_pieces=True,
@@ -132,21 +124,16 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
     builder.Connect(pilot.get_output_port(), aircraft.get_input_port())
     sampler = (LogVectorOutput(aircraft.get_output_port(), builder, publish_period=sample_period_s)
                if sample_period_s else None)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    knot_period = float(np.max(np.diff(knots))) if len(knots) > 1 else resolved.scenario.duration_s
-    if sampler is not None:
-        knot_period = min(knot_period, sample_period_s)
-        knots = np.array([knots[0], knots[-1]])
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
-                                         max_step_size=knot_period), simulator)
-    context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    context.SetContinuousState(resolved.aircraft_initial_state)
-    stop: dict = {}
+    return builder.Build(), pilot, aircraft, sampler
 
-    state, wind = context.get_continuous_state_vector(), resolved.wind_W  # the gusts' mean with turbulence
+
+def _flight_monitor(resolved: ResolvedScenario, diagram: object, state: object, stop: dict,
+                    last_finite: list) -> Callable:
+    """The monitor of the aircraft's flight: at every integrator step it fails the step on a non-finite state or an
+    airspeed below ``limits.min_airspeed_m_s``, writing the stop's ``reason`` and ``kind`` into ``stop``, and
+    keeps the last finite step's ``[time (s), state]`` in ``last_finite``."""
+    limits, wind = resolved.scenario.limits, resolved.wind_W  # the gusts' mean with turbulence
     calm = not np.any(wind) and resolved.aircraft_gusts is None
-    last_finite: list = [0.0, resolved.aircraft_initial_state.copy()]  # the last step's time and state
 
     def monitor(root_context):
         x = state.CopyToVector()
@@ -163,6 +150,37 @@ def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: fl
             stop["reason"], stop["kind"] = stop_reason, StopKind.SINGULAR
         return EventStatus.Failed(diagram, stop["reason"])
 
+    return monitor
+
+
+def _flight(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accuracy: float,
+            sample_period_s: float | None = None) -> AircraftFlight:
+    """Flies the aircraft alone (compiled) through ``knots`` (s, increasing, the first 0) by error-controlled
+    RK5 at ``aircraft_accuracy`` (relative), under the scenario's pilot and wind.
+
+    With ``sample_period_s`` a logger samples the state every period instead (the flight then stops only at
+    the pilot's breaks and the last knot; the integrator steps to each sample time), and the flight's
+    knots are the sample times.
+
+    A monitor checks every integrator step for a non-finite state or an
+    airspeed below ``limits.min_airspeed_m_s`` (where the aerodynamic model is
+    singular); the flight then ends at its last finite step.
+    """
+    command = resolved.pilot
+    knot_period = float(np.max(np.diff(knots))) if len(knots) > 1 else resolved.scenario.duration_s
+    if sample_period_s:
+        knot_period = min(knot_period, sample_period_s)
+        knots = np.array([knots[0], knots[-1]])
+    diagram, pilot, aircraft, sampler = _aircraft_diagram(resolved, sample_period_s)
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", accuracy=aircraft_accuracy,
+                                         max_step_size=knot_period), simulator)
+    context = aircraft.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    context.SetContinuousState(resolved.aircraft_initial_state)
+    stop: dict = {}
+    state = context.get_continuous_state_vector()
+    last_finite: list = [0.0, resolved.aircraft_initial_state.copy()]  # the last step's time and state
+    monitor = _flight_monitor(resolved, diagram, state, stop, last_finite)
     simulator.set_monitor(monitor)
     pilot_context = pilot.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     breaks = command.inner_breaks()
