@@ -9,6 +9,7 @@ import pytest
 
 from conftest import ROOT
 from fwemu_drake.cli import build_parser
+from fwemu_drake.systems.block_table import PAGES, TABLES, system_ports, with_tables
 
 DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 """The pages that state today's behaviour (``benchmarks/HISTORY.md`` is a record of the past, left as written)."""
@@ -133,3 +134,21 @@ def test_the_checkers_find_what_they_must(tmp_path):
     assert not _resolves("run.results.compute_metrics") and _resolves("run.limits.crossed_limits")
     with pytest.raises(AssertionError, match="no-such-flag"):
         test_every_fwemu_command_the_page_shows_exists_with_its_options(page)
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_the_pages_block_tables_are_the_systems_docstrings(page):
+    """The marked tables equal what ``python -m fwemu_drake.systems.block_table --write`` makes of the
+    ``.. pydrake_system::`` docstrings."""
+    text = (ROOT / page).read_text()
+    assert "<!-- block-table:" in text
+    assert text == with_tables(text), f"{page}: run python -m fwemu_drake.systems.block_table --write"
+
+
+@pytest.mark.parametrize("block", TABLES["all"], ids=lambda block: block.__name__)
+def test_each_blocks_docstring_declares_the_ports_it_has_getters_for(block):
+    """The docstring's ``.. pydrake_system::`` ports are the block's port getters' (in order)."""
+    ports = system_ports(block)
+    assert block.__name__.startswith(ports.name + "_")  # the instantiation of the template of that name
+    declared = (tuple(name for name, _ in ports.inputs), tuple(name for name, _ in ports.outputs))
+    assert declared == block.port_getter_names

@@ -24,7 +24,8 @@ def _getter(kind: str, name: str, note: str) -> Callable:
 
 
 def port_getters(inputs: tuple[PortEntry, ...] = (), outputs: tuple[PortEntry, ...] = ()) -> Callable[[type], type]:
-    """A class decorator that adds a getter for each named input and output port (see the module's docstring).
+    """A class decorator that adds a getter for each named input and output port (see the module's docstring),
+    and ``port_getter_names``: the ``(inputs, outputs)`` names it was given.
 
     Args:
         inputs: the input ports' names (or ``(name, note)``).
@@ -32,6 +33,8 @@ def port_getters(inputs: tuple[PortEntry, ...] = (), outputs: tuple[PortEntry, .
     """
 
     def decorate(cls: type) -> type:
+        cls.port_getter_names = tuple(tuple(entry if isinstance(entry, str) else entry[0] for entry in entries)
+                                      for entries in (inputs, outputs))
         for kind, entries in (("input", inputs), ("output", outputs)):
             for entry in entries:
                 name, note = (entry, "") if isinstance(entry, str) else entry
