@@ -294,3 +294,46 @@ def test_the_shipped_sweeps_load_and_the_docs_show_the_one_they_name():
     example = docs.split("```yaml\n", 1)[1].split("```", 1)[0]
     assert example.strip() in (shipped / "loop_wind.yaml").read_text()
     assert "fwemu sweep scenarios/sweeps/loop_offsets.yaml --workers 2" in docs
+
+
+SHARED = f"""
+name: shared
+scenario: {LEVEL}
+runs: 3
+seed: 8
+set: ["duration_s: 1.0", "simulation_mode: fast"]
+parameters:
+  multicopter.initial_position_offset_m[0]: {{uniform: [-0.2, 0.2]}}
+  {{aircraft_field}}
+metrics: [camera_position_error_max_m, thrust_max_N, reference_build_time_s]
+"""
+"""Three fast runs over the multicopter's start; ``{aircraft_field}`` adds a parameter of the aircraft's or none."""
+
+
+@pytest.mark.parametrize("aircraft_field, flights", [("", 1), ("aircraft.wind_velocity_m_s[0]: {uniform: [-2, 2]}", 3)])
+def test_runs_of_one_aircraft_flight_share_its_reference_and_match_their_runs_alone(tmp_path, aircraft_field,
+                                                                                   flights):
+    """Runs that differ only in the multicopter have one ``shared_key`` and, in one process, build one reference
+    (the others' ``reference_build_time_s`` is 0); runs whose aircraft's wind differs build their own. Every
+    run's metrics equal those of the run alone, to the last bit, timing fields aside."""
+    from fwemu_drake.run.metrics import TIMING_FIELDS
+    from fwemu_drake.run.simulate import simulate
+    from fwemu_drake.scenario import load_scenario
+    from fwemu_drake.sweep.runner import forget_shared_parts, run_case, simulate_sharing
+
+    spec = load_sweep(_sweep_file(tmp_path, SHARED.replace("{aircraft_field}", aircraft_field)))
+    cases = sweep_cases(spec)
+    assert len({case.shared_key for case in cases}) == flights and None not in {case.shared_key for case in cases}
+    scenarios = [load_scenario(case.scenario_file, overrides=list(case.overrides)) for case in cases]
+    forget_shared_parts()
+    shared = [simulate_sharing(scenario).metrics for scenario in scenarios]
+    forget_shared_parts()
+    assert [metrics["reference_build_time_s"] > 0.0 for metrics in shared] == [True, *([flights > 1] * 2)]
+    for scenario, metrics in zip(scenarios, shared):
+        alone = simulate(scenario).metrics
+        assert metrics["status"] == "completed"
+        assert {name: value for name, value in metrics.items() if name not in TIMING_FIELDS} == {
+            name: value for name, value in alone.items() if name not in TIMING_FIELDS}
+    records = [run_case(case) for case in cases]  # a sweep's records: the same figures by name
+    forget_shared_parts()
+    assert [record["metrics"]["thrust_max_N"] for record in records] == [metrics["thrust_max_N"] for metrics in shared]

@@ -35,12 +35,24 @@ class Backend(Protocol):
         and the run fits in memory. :func:`~fwemu_drake.run.simulate.simulate` asks before it runs."""
         ...
 
-    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False) -> RunResult:
+    def shared_key(self, resolved: ResolvedScenario) -> str | None:
+        """What runs may share, as a key: runs with equal keys can reuse one another's :meth:`shared_part`
+        (fast mode: the aircraft's reference polynomials, keyed by the aircraft's flight); None where this
+        backend builds nothing worth sharing. A sweep orders its runs by it and reuses within a worker."""
+        ...
+
+    def shared_part(self, result: RunResult) -> object | None:
+        """The part of a finished run that a later run with the same :meth:`shared_key` may reuse (passed to
+        :meth:`simulate` as ``shared``), or None."""
+        ...
+
+    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False, shared: object | None = None) -> RunResult:
         """Runs the scenario from its resolved start to ``duration_s``.
 
         Args:
             resolved: the resolved scenario.
             progress: print a progress line to stderr every 10 % of the run.
+            shared: another run's :meth:`shared_part` of the same :meth:`shared_key`, reused instead of built.
 
         Raises:
             SimulationStopped: a limit was crossed at an integrator step; its

@@ -112,8 +112,17 @@ class PythonBackend:
         it wires every stage, and the loader checked that the log fits in memory."""
         return unsupported_stage(resolved, self.name)
 
-    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False) -> RunResult:
-        """Builds, integrates and logs the scenario (:class:`~fwemu_drake.run.backend.Backend`)."""
+    def shared_key(self, resolved: ResolvedScenario) -> None:
+        """Python mode shares nothing between runs (:meth:`~fwemu_drake.run.backend.Backend.shared_key`)."""
+        return None
+
+    def shared_part(self, result: RunResult) -> None:
+        """Nothing (:meth:`~fwemu_drake.run.backend.Backend.shared_part`)."""
+        return None
+
+    def simulate(self, resolved: ResolvedScenario, *, progress: bool = False, shared: None = None) -> RunResult:
+        """Builds, integrates and logs the scenario (:class:`~fwemu_drake.run.backend.Backend`; ``shared`` is
+        always None: :meth:`shared_key`)."""
         wall_start = time.perf_counter()  # both modes time the whole run: build, simulate, collect the logs
         emulation = build_emulation_diagram(resolved)
         simulator = Simulator(emulation.diagram)

@@ -51,12 +51,14 @@ def check_supported(resolved: ResolvedScenario) -> Backend:
     return backend
 
 
-def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -> RunResult:
+def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False, shared: object | None = None) -> RunResult:
     """Runs a scenario with the backend its ``simulation_mode`` names, once the backend says it can.
 
     Args:
         scenario: a scenario (resolved here) or a resolved one.
         progress: progress lines on stderr every 10 % of the run.
+        shared: what an earlier run of the same backend and :meth:`~fwemu_drake.run.backend.Backend.shared_key`
+            left to reuse (its :meth:`~fwemu_drake.run.backend.Backend.shared_part`; a sweep's runs pass it).
 
     Raises:
         ParameterError: no backend of that name, the scenario does not resolve, or the backend cannot run it.
@@ -64,7 +66,7 @@ def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False) -
     """
     check_backend(scenario.scenario if isinstance(scenario, ResolvedScenario) else scenario)
     resolved = scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario)
-    return check_supported(resolved).simulate(resolved, progress=progress)
+    return check_supported(resolved).simulate(resolved, progress=progress, shared=shared)
 
 
 def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True, figures: bool = True,

@@ -15,6 +15,7 @@ fails is recorded with its reason, never dropped. Each run's row is identical wh
 or the executor, apart from :data:`TIMING_COLUMNS`.
 """
 
+import collections
 import csv
 import dataclasses
 import io
@@ -32,9 +33,10 @@ from pathlib import Path
 
 from ..strict_yaml import ParameterError
 from ..run.folders import LOCK_FILE, FolderLock, create_folder
-from ..run.log import SimulationStopped
-from ..run.simulate import simulate
-from ..scenario import load_scenario
+from ..run.log import RunResult, SimulationStopped
+from ..run.simulate import check_supported, simulate
+from ..scenario import load_scenario, resolve
+from ..scenario.schema import Scenario
 from .figures import write_sweep_figures
 from .spec import SweepCase, SweepSpec, sweep_cases
 
@@ -59,8 +61,50 @@ SINGLE_THREAD_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"
 _TEMPORARY = ".tmp-"
 
 
+SHARED_PARTS_KEPT = 2
+"""How many runs' shared parts (:meth:`~fwemu_drake.run.backend.Backend.shared_part`: fast mode's reference
+polynomials) a worker process keeps for the runs after them, the most recent first."""
+_shared_parts: collections.OrderedDict = collections.OrderedDict()
+
+
+def forget_shared_parts() -> None:
+    """Drops what this process kept for later runs (the next run of each key builds its own again)."""
+    _shared_parts.clear()
+
+
+def simulate_sharing(scenario: Scenario) -> RunResult:
+    """Simulates a scenario, reusing what an earlier run in this process of the same backend and
+    :meth:`~fwemu_drake.run.backend.Backend.shared_key` left (and keeping this run's part for later runs).
+
+    Raises:
+        ParameterError, SimulationStopped: as :func:`~fwemu_drake.run.simulate.simulate`.
+    """
+    resolved = resolve(scenario)
+    backend = check_supported(resolved)
+    key = backend.shared_key(resolved)
+    slot = (backend.name, key)
+    result = None
+    try:
+        result = simulate(resolved, shared=_shared_parts.get(slot) if key is not None else None)
+    except SimulationStopped as stopped:
+        result = stopped.result
+        raise
+    finally:
+        if key is not None and result is not None and slot not in _shared_parts:
+            _shared_parts[slot] = backend.shared_part(result)
+            while len(_shared_parts) > SHARED_PARTS_KEPT:
+                _shared_parts.popitem(last=False)
+        elif slot in _shared_parts:
+            _shared_parts.move_to_end(slot)
+    return result
+
+
 def run_case(case: SweepCase) -> dict:
     """Runs one case in this process and returns its record; never raises (a failure is recorded).
+
+    A run reuses what an earlier run in the same process of the same ``shared_key`` left
+    (:func:`simulate_sharing`: fast mode's reference of the same aircraft flight); its metrics are those of
+    the run alone, apart from the timing fields (its ``reference_build_time_s`` is 0).
 
     The record: ``run``, ``status`` (:data:`STATUSES`), ``stop_kind`` (a stopped run's
     :class:`~fwemu_drake.run.log.StopKind` value), ``reason``, ``simulation_mode``, ``stop_time_s``,
@@ -70,7 +114,7 @@ def run_case(case: SweepCase) -> dict:
     start = time.perf_counter()
     status, reason, metrics, stop_time, stop_kind = "completed", "", {}, None, None
     try:
-        metrics = simulate(load_scenario(case.scenario_file, overrides=list(case.overrides))).metrics
+        metrics = simulate_sharing(load_scenario(case.scenario_file, overrides=list(case.overrides))).metrics
     except SimulationStopped as stopped:
         status, reason, stop_time = "stopped", str(stopped), float(stopped.time_s)
         stop_kind = stopped.kind.value if stopped.kind is not None else None
@@ -346,7 +390,9 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int = 1, scheduler: st
     create_folder(out_dir, "--out")
     with FolderLock(out_dir, "--out"):
         records = prepare_folder(out_dir, spec)
-        pending = [case for case in cases if case.run not in records]
+        # The runs of one shared key one after another, so that each worker reuses what they share.
+        pending = sorted((case for case in cases if case.run not in records),
+                         key=lambda case: (case.shared_key or "", case.run))
         bar = SweepProgress(spec.runs, len(records), progress)
         ran = 0
         try:

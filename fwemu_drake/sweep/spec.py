@@ -88,6 +88,9 @@ class SweepCase:
     """The drawn value of each parameter, by field (floats, ints, or lists of them)."""
     simulation_mode: str
     metrics: tuple[str, ...]
+    shared_key: str | None = None
+    """The run's backend's :meth:`~fwemu_drake.run.backend.Backend.shared_key` (fast mode: its aircraft flight):
+    the sweep runs cases of one key one after another, so a worker reuses what they share."""
 
 
 def _require(condition: bool, message: str) -> None:
@@ -239,10 +242,11 @@ def run_overrides(base: Scenario, values: dict) -> str:
     return yaml.safe_dump(tree, default_flow_style=True, width=10 ** 6).strip()
 
 
-def _run_mode(spec: SweepSpec, run: int, scenario: Scenario) -> str:
+def _run_mode(spec: SweepSpec, run: int, scenario: Scenario) -> tuple[str, str | None]:
     """The backend a run uses, once it says it can run the run's resolved scenario
     (:meth:`~fwemu_drake.run.backend.Backend.supports`): in ``auto`` mode the first of :data:`AUTO_PREFERENCE`
-    that can, otherwise the sweep's mode.
+    that can, otherwise the sweep's mode; and that backend's
+    :meth:`~fwemu_drake.run.backend.Backend.shared_key` for the run.
 
     Raises:
         ParameterError: the run's scenario does not resolve, or the backend cannot run it (naming the run and
@@ -256,7 +260,7 @@ def _run_mode(spec: SweepSpec, run: int, scenario: Scenario) -> str:
     for name in candidates:
         refusal = BACKENDS[name].supports(resolved)
         if refusal is None:
-            return name
+            return name, BACKENDS[name].shared_key(resolved)
     raise ParameterError(f"sweep {spec.name}, run {run}: 'simulation_mode: {name}': {refusal}")
 
 
@@ -281,7 +285,7 @@ def sweep_cases(spec: SweepSpec) -> list[SweepCase]:
         except ParameterError as e:
             raise ParameterError(f"sweep {spec.name}, run {run} ({overrides[-1] if values else 'no parameters'}): "
                                  f"{e}") from None
-        mode = _run_mode(spec, run, scenario)
+        mode, shared_key = _run_mode(spec, run, scenario)
         cases.append(SweepCase(run, str(spec.scenario_file), (*overrides, f"simulation_mode: {mode}"), values, mode,
-                               spec.metrics))
+                               spec.metrics, shared_key))
     return cases

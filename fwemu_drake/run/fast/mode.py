@@ -11,6 +11,7 @@ carry as ports, ``û`` and ``Δ_n``, from the controller's own functions).
 Everything runs on one thread: identical inputs give identical results.
 """
 
+import dataclasses
 import math
 import time
 
@@ -52,7 +53,7 @@ from ..limits import crossed_limits
 from ..log import RunLog, RunResult, StopKind
 from ..metrics import finish_run, run_cost
 from .diagram import FastEmulation, advance_fast, fast_simulator
-from .reference import ReferencePolynomials, build_reference_polynomials
+from .reference import ReferencePolynomials, build_reference_polynomials, reference_key
 
 
 AIRSPEED_MARGIN = 1.5
@@ -240,19 +241,29 @@ class FastBackend:
         return unsupported_stage(resolved, self.name) or memory_refusal(
             scenario, scenario.duration_s / KNOT_PERIOD_MIN_S, KNOT_BYTES, "reference knots")
 
+    def shared_key(self, resolved: ResolvedScenario) -> str:
+        """The aircraft's flight (:func:`~fwemu_drake.run.fast.reference.reference_key` at this backend's knot
+        period and accuracy): runs with equal keys fly the same reference (:meth:`shared_part`)."""
+        return reference_key(resolved, self.knot_period_s, self.aircraft_accuracy)
+
+    def shared_part(self, result: RunResult) -> ReferencePolynomials:
+        """The run's reference polynomials, with no build time of their own (a run that reuses them did not
+        build them: its ``reference_build_time_s`` is 0)."""
+        return dataclasses.replace(result.emulation.polynomials, build_time_s=0.0)
+
     def simulate(self, resolved: ResolvedScenario, *, progress: bool = False,
-                 polynomials: ReferencePolynomials | None = None) -> RunResult:
+                 shared: ReferencePolynomials | None = None) -> RunResult:
         """Runs a scenario in fast mode (:class:`~fwemu_drake.run.backend.Backend`).
 
         Args:
             resolved: the resolved scenario.
             progress: progress lines on stderr.
-            polynomials: a prebuilt reference of the same aircraft flight (a sweep's); built here
-                when omitted, and then its cost is part of the run's.
+            shared: the reference polynomials of the same aircraft flight (another run's :meth:`shared_part`,
+                or :func:`~fwemu_drake.run.fast.reference.build_reference_polynomials`); built here when
+                omitted, and then their cost is part of the run's.
         """
         wall_start = time.perf_counter()
-        polynomials = polynomials or build_reference_polynomials(resolved, self.knot_period_s,
-                                                                 self.aircraft_accuracy)
+        polynomials = shared or build_reference_polynomials(resolved, self.knot_period_s, self.aircraft_accuracy)
         simulator, emulation = fast_simulator(resolved, polynomials)
         checks = FastLimitChecks(emulation)
         reporter = ProgressReporter(f"{resolved.scenario.name} (fast)", resolved.scenario.duration_s, progress)

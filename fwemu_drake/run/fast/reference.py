@@ -1,6 +1,6 @@
 """Fast mode's reference: the aircraft flown alone, its camera as Hermite polynomials.
 
-This module owns :func:`build_reference_polynomials`. The reference does not
+This module owns :func:`build_reference_polynomials` and its :func:`reference_key`. The reference does not
 depend on the multicopter, so fast mode computes it once: the aircraft alone
 (compiled) is integrated by error-controlled RK5, stopping at knots every
 ``knot_period_s`` and at every pilot step, with its airspeed limit checked at
@@ -12,6 +12,7 @@ extractor's own generated code: the camera position to fourth order,
 """
 
 import dataclasses
+import hashlib
 import functools
 import math
 import time
@@ -184,6 +185,26 @@ def _sorted_distinct(values: np.ndarray) -> np.ndarray:
     short would divide the Hermite fit by its length)."""
     values = np.sort(values)
     return values[np.r_[True, np.diff(values) > 1e-9 * np.maximum(1.0, np.abs(values[1:]))]]
+
+
+def reference_key(resolved: ResolvedScenario, knot_period_s: float | None = None,
+                  aircraft_accuracy: float = 1e-8) -> str:
+    """A digest of everything :func:`build_reference_polynomials` reads: equal keys give equal polynomials.
+
+    It covers the scenario's ``aircraft`` section, its pilot, duration and ``limits.min_airspeed_m_s`` (the
+    flight's stop), the aircraft's parameters and its resolved start, winds and camera lever arm, and the knot
+    period and accuracy of the build. The multicopter, the controller and the rest of the limits do not enter,
+    so the runs of a sweep over them share one reference.
+    """
+    scenario = resolved.scenario
+    # The scenario's dataclasses print every float exactly (repr); the arrays enter as their bytes.
+    described = repr((scenario.aircraft, tuple(scenario.pilot), scenario.duration_s, scenario.limits.min_airspeed_m_s,
+                      resolved.aircraft, knot_period_s or default_knot_period(resolved), aircraft_accuracy))
+    digest = hashlib.sha256(described.encode())
+    for array in (resolved.aircraft_initial_state, resolved.wind_W, resolved.aircraft_camera_lever_arm_m,
+                  resolved.pilot.breaks, resolved.pilot.parameters):
+        digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+    return digest.hexdigest()
 
 
 def build_reference_polynomials(resolved: ResolvedScenario, knot_period_s: float | None = None,
