@@ -260,11 +260,21 @@ def _same_stop(python, fast, step_s):
         assert stop.result.log.t[-1] <= stop.time_s + 1e-12
 
 
+AT_TRIM_THRUST = ["pilot: [{time_s: 0.0, elevator_rad: -0.25}]"]
+"""The loop at trim thrust: its specific force passes near zero at the top (docs/model.md)."""
+
+
+@pytest.fixture(scope="module")
+def loop_at_trim_thrust():
+    """The loop at trim thrust, run once per backend: python mode's and fast mode's SimulationStopped."""
+    return _stops_in_both_modes(AT_TRIM_THRUST)
+
+
 @pytest.mark.slow
-def test_fast_mode_stops_where_python_mode_stops_at_the_thrust_singularity():
+def test_fast_mode_stops_where_python_mode_stops_at_the_thrust_singularity(loop_at_trim_thrust):
     """The loop at trim thrust: the thrust passes near zero at the top (docs/model.md). Both modes check
     every integrator step and stop with the same reason, within one step of each other."""
-    python, fast = _stops_in_both_modes(["pilot: [{time_s: 0.0, elevator_rad: -0.25}]"])
+    python, fast = loop_at_trim_thrust
     assert python.kind is StopKind.SINGULAR and str(python).startswith("singular: thrust fell to")
     _same_stop(python, fast, 0.005)
     assert 9.0 < fast.time_s < 11.0
@@ -301,14 +311,14 @@ def test_a_non_finite_first_failing_state_exits_3_and_keeps_the_log(tmp_path, ca
     assert (out / "trajectory.csv").exists()
 
 
-def test_identical_fast_runs_give_identical_results_apart_from_timing():
+@pytest.mark.slow
+def test_identical_fast_runs_give_identical_results_apart_from_timing(loop_at_trim_thrust):
     """Near a divergence (the loop at trim thrust, whose thrust passes near zero at the top), repeated runs
     give the same stop, the same logs bit for bit and the same metrics apart from the timing fields."""
-    overrides = ["simulation_mode: fast", "pilot: [{time_s: 0.0, elevator_rad: -0.25}]"]
-    runs = []
-    for _ in range(3):
+    runs = [loop_at_trim_thrust[1]]
+    for _ in range(2):
         with pytest.raises(SimulationStopped) as info:
-            simulate(load_scenario(LOOP, overrides=overrides))
+            simulate(load_scenario(LOOP, overrides=[*AT_TRIM_THRUST, "simulation_mode: fast"]))
         runs.append(info.value)
     first = runs[0]
     assert str(first).startswith("singular: thrust fell to")
