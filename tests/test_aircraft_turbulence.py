@@ -10,6 +10,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, Variable
 
 from conftest import LOOP
+from fwemu_drake.layouts import REF_ANGULAR_ACCELERATION, REF_ANGULAR_VELOCITY, REF_JERK, REF_SNAP
 from fwemu_drake.models.aircraft_gusts import GUST_DERIVATIVES, gust_jet, sinusoidal_dryden_gusts
 from fwemu_drake.models.camera_reference import FastCameraReference, camera_reference
 from fwemu_drake.models.fixed_wing import fixed_wing_state_derivative
@@ -108,13 +109,13 @@ def test_the_extractor_is_exact_in_a_moving_wind():
 
     h = 1e-3
     ahead, behind = flown(h), flown(-h)
-    snap = (ahead[9:12] - behind[9:12]) / (2 * h)  # the jerk's difference
-    angular_acceleration = (ahead[19:22] - behind[19:22]) / (2 * h)
-    np.testing.assert_allclose(reference[12:15], snap, rtol=0, atol=2e-5 * np.abs(snap).max())
-    np.testing.assert_allclose(reference[22:25], angular_acceleration, rtol=0,
+    snap = (ahead[REF_JERK] - behind[REF_JERK]) / (2 * h)  # the jerk's difference
+    angular_acceleration = (ahead[REF_ANGULAR_VELOCITY] - behind[REF_ANGULAR_VELOCITY]) / (2 * h)
+    np.testing.assert_allclose(reference[REF_SNAP], snap, rtol=0, atol=2e-5 * np.abs(snap).max())
+    np.testing.assert_allclose(reference[REF_ANGULAR_ACCELERATION], angular_acceleration, rtol=0,
                                atol=2e-5 * np.abs(angular_acceleration).max())
     constant = fast(x0, u, jet[0])
-    assert np.abs(constant[12:15] - reference[12:15]).max() > 1e3 * np.abs(snap - reference[12:15]).max()
+    assert np.abs(constant[REF_SNAP] - reference[REF_SNAP]).max() > 1e3 * np.abs(snap - reference[REF_SNAP]).max()
 
 
 @pytest.mark.parametrize("mode", [pytest.param("python", marks=pytest.mark.slow), "fast"])

@@ -9,6 +9,7 @@ import pytest
 from pydrake.symbolic import Evaluate
 
 from conftest import ROOT
+from fwemu_drake.layouts import EXTENDED_MULTICOPTER, POSITION, QUATERNION, REF_POSITION
 from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.analysis import linearisation
@@ -25,13 +26,13 @@ def samples(alta_x):
 
 def test_static_system_decoupling_is_singular_everywhere(alta_x, samples):
     result = analysis.relative_degree_analysis(analysis.symbolic_static_model(alta_x),
-                                               [x[:15] for x, _ in samples], [c for _, c in samples])
+                                               [x[EXTENDED_MULTICOPTER] for x, _ in samples], [c for _, c in samples])
     assert result.relative_degree == [2, 2, 2, 2, 1, 1]
     assert result.state_dimension == 15 and result.degrees_of_freedom == 14
     assert result.decoupling_ranks == [4] * 50
     for D, (x, c2) in zip(result.decoupling, samples):
         # The position rows are (1/m) b3 in the thrust column only: rank one among them.
-        R = rotation_matrix_from_quaternion(x[3:7])
+        R = rotation_matrix_from_quaternion(x[QUATERNION])
         np.testing.assert_allclose(D[0:3, 0], R[:, 2] / alta_x.mass_kg, rtol=1e-12)
         np.testing.assert_allclose(D[0:3, 1:], 0.0, atol=1e-12)
 
@@ -53,16 +54,16 @@ def test_three_axis_relative_degree_and_decoupling(alta_x, samples):
     the rank drops to 6."""
     model = analysis.symbolic_three_axis_model(alta_x)
     rng = np.random.default_rng(8)
-    states = [analysis.three_axis_state(x, rng.uniform(-np.pi, np.pi)) for x, _ in samples]
-    result = analysis.relative_degree_analysis(model, states, [c for _, c in samples])
+    three_axis_states = [analysis.three_axis_state(x, rng.uniform(-np.pi, np.pi)) for x, _ in samples]
+    result = analysis.relative_degree_analysis(model, three_axis_states, [c for _, c in samples])
     assert result.relative_degree == [4, 4, 4, 2, 1, 1, 1]
     assert sum(result.relative_degree) == 17 == result.degrees_of_freedom and result.state_dimension == 18
     assert result.decoupling_ranks == [7] * 50
     for D, (x, p2) in zip(result.decoupling, samples):
         assert np.linalg.det(D) == pytest.approx(analysis.extended_decoupling_determinant(x, p2, alta_x), rel=1e-10)
     x, _ = samples[0]
-    locked = rotation_matrix_from_quaternion(x[3:7])[:, 2]
-    assert analysis.relative_degree_analysis(model, [states[0]], [locked]).decoupling_ranks == [6]
+    locked = rotation_matrix_from_quaternion(x[QUATERNION])[:, 2]
+    assert analysis.relative_degree_analysis(model, [three_axis_states[0]], [locked]).decoupling_ranks == [6]
 
 
 def test_decoupling_rank_drops_on_the_singular_set(alta_x):
@@ -133,7 +134,7 @@ def test_a_frozen_scenario_holds_the_flight_at_that_time(loop):
     np.testing.assert_allclose(frozen.aircraft_initial_state, fly_aircraft(loop, [3.0])[:, 0], rtol=1e-12)
     np.testing.assert_array_equal(frozen.pilot_input_at(0.0), loop.pilot_input_at(3.0))
     reference = linearisation.scenario_reference(loop, 3.0)
-    assert np.linalg.norm(frozen.start.multicopter[0:3] - reference[0:3]) < 1e-9
+    assert np.linalg.norm(frozen.start.multicopter[POSITION] - reference[REF_POSITION]) < 1e-9
 
 
 @pytest.mark.parametrize("point", ["hover", "scenario"])

@@ -143,6 +143,15 @@ def test_no_bare_state_or_port_indices_outside_the_layouts_module():
     assert not bare, "\n".join(bare)
 
 
+def test_the_tests_use_the_named_layouts_too():
+    """The same rule over ``tests/``: a test reads ``x[QUATERNION]``, not ``x[3:7]`` (a foreign layout, such as
+    Drake's ``QuadrotorPlant`` state, gets named constants in its test)."""
+    bare = [f"{path.relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}"
+            for path in sorted((ROOT / "tests").glob("*.py"))
+            for node in ast.walk(ast.parse(path.read_text())) if _bare_layout_index(node)]
+    assert not bare, "\n".join(bare)
+
+
 def test_the_check_finds_bare_indices():
     """The checker itself, on code it must flag and code it must pass."""
     flagged = ast.parse("a = x_M[13] + xdot[7:10][0] + chi[0] + port.Eval(context)[0] + v.CopyToVector()[3:7]")

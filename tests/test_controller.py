@@ -5,6 +5,21 @@ import pytest
 
 from conftest import LEVER as LEVER_A
 from conftest import to_floats
+from fwemu_drake.layouts import (
+    CAMERA_POSITION,
+    CAMERA_QUATERNION,
+    COMPENSATOR_THRUST,
+    COMPENSATOR_THRUST_RATE,
+    INPUT_GIMBAL_RATE,
+    INPUT_THRUST_ACCEL,
+    INPUT_TORQUE,
+    QUATERNION,
+    REF_ACCELERATION,
+    REF_POSITION,
+    REF_QUATERNION,
+    REF_SNAP,
+    V_SNAP,
+)
 from fwemu_drake.models.camera_reference import camera_reference
 from fwemu_drake.models.dfl import (
     ControllerGains,
@@ -54,8 +69,8 @@ def _extended_flow(u_hat, params):
 
     def flow(X):
         x_M, chi = X[:15], X[15:17]
-        xdot = multicopter_state_derivative(x_M, chi[0], u_hat[1:4], u_hat[4:6], params)
-        return np.concatenate([xdot, [chi[1], u_hat[0] + 0.0 * chi[0]]])
+        xdot = multicopter_state_derivative(x_M, chi[COMPENSATOR_THRUST], u_hat[INPUT_TORQUE], u_hat[INPUT_GIMBAL_RATE], params)
+        return np.concatenate([xdot, [chi[COMPENSATOR_THRUST_RATE], u_hat[INPUT_THRUST_ACCEL] + 0.0 * chi[COMPENSATOR_THRUST]]])
 
     return flow
 
@@ -92,8 +107,8 @@ def test_decoupling_matrix_determinant_in_closed_form(edge540_constants, alta_x)
         reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
         x_M, chi = _random_multicopter(rng)
         _, _, decoupling = dfl_control(x_M, chi, reference, alta_x, coefficients, np.zeros(3))
-        R, R_WA = rotation_matrix_from_quaternion(x_M[3:7]), rotation_matrix_from_quaternion(reference[15:19])
-        expected = (chi[0] / weight) ** 2 * (R[:, 1] @ R_WA[:, 1])
+        R, R_WA = rotation_matrix_from_quaternion(x_M[QUATERNION]), rotation_matrix_from_quaternion(reference[REF_QUATERNION])
+        expected = (chi[COMPENSATOR_THRUST] / weight) ** 2 * (R[:, 1] @ R_WA[:, 1])
         assert np.linalg.det(decoupling.reshape(6, 6)) == pytest.approx(expected, rel=1e-10)
 
 
@@ -105,12 +120,12 @@ def test_start_on_reference_matches_camera_pose_and_derivatives(edge540_constant
         reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
         start = initial_state_on_reference(reference, alta_x)
         pose = camera_pose(start.multicopter, np.zeros(3))
-        np.testing.assert_allclose(pose[0:3], reference[0:3], rtol=1e-14)
-        R_WC = rotation_matrix_from_quaternion(pose[3:7])
-        np.testing.assert_allclose(R_WC, rotation_matrix_from_quaternion(reference[15:19]), atol=1e-12)
+        np.testing.assert_allclose(pose[CAMERA_POSITION], reference[REF_POSITION], rtol=1e-14)
+        R_WC = rotation_matrix_from_quaternion(pose[CAMERA_QUATERNION])
+        np.testing.assert_allclose(R_WC, rotation_matrix_from_quaternion(reference[REF_QUATERNION]), atol=1e-12)
         # On the reference the controller commands exactly the reference's snap, and h = ḣ = 0.
         u_hat, v, _ = dfl_control(start.multicopter, start.compensator, reference, alta_x, coefficients, np.zeros(3))
-        np.testing.assert_allclose(v[0:3], reference[12:15], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(v[V_SNAP], reference[REF_SNAP], rtol=1e-9, atol=1e-9)
         assert abs(v[3]) < 1e-9
         # Velocity, acceleration and jerk of the multicopter equal the reference's.
         rows = taylor_coefficients_of_flow(_extended_flow(u_hat, alta_x),
@@ -121,13 +136,13 @@ def test_start_on_reference_matches_camera_pose_and_derivatives(edge540_constant
         # Gimbal angles reproduce the relative attitude.
         R = rotation_matrix_from_quaternion(start.multicopter[3:7])
         np.testing.assert_allclose(gimbal_rotation(*start.multicopter[13:15]),
-                                   R.T @ rotation_matrix_from_quaternion(reference[15:19]), atol=1e-12)
+                                   R.T @ rotation_matrix_from_quaternion(reference[REF_QUATERNION]), atol=1e-12)
 
 
 def test_start_on_reference_refuses_free_fall(alta_x):
     reference = np.zeros(25)
-    reference[8] = -alta_x.gravity_m_s2
-    reference[15] = 1.0
+    reference[REF_ACCELERATION] = [0.0, 0.0, -alta_x.gravity_m_s2]
+    reference[REF_QUATERNION] = [1.0, 0.0, 0.0, 0.0]
     with pytest.raises(ParameterError, match="free fall"):
         initial_state_on_reference(reference, alta_x)
 
@@ -191,7 +206,7 @@ def test_input_map_and_rotation_helpers_on_samples_in_columns_equal_one_sample_c
             x_A, u_A = _random_aircraft(rng)
             reference = camera_reference(x_A, u_A, np.zeros(3), edge540_constants, LEVER_A)
             x_M, chi = _random_multicopter(rng)
-            R_WM = rotation_matrix_from_quaternion(x_M[3:7]).reshape(-1)
+            R_WM = rotation_matrix_from_quaternion(x_M[QUATERNION]).reshape(-1)
             law = dfl_intermediates(x_M, chi, reference, R_WM, aircraft_camera_axes(reference), alta_x,
                                     coefficients, np.zeros(3))
             samples.append((x_M, chi, R_WM, law))

@@ -11,7 +11,18 @@ import pytest
 from conftest import LOOP, SCENARIOS
 from fwemu_drake.analysis.relative_degree import extended_decoupling_determinant, random_extended_state
 from fwemu_drake.models.camera_reference import FastCameraReference
-from fwemu_drake.layouts import ANGULAR_VELOCITY, CAMERA_REFERENCE_SIZE, REF_QUATERNION, QUATERNION, REF_ACCELERATION, REF_JERK, REF_VELOCITY, VELOCITY
+from fwemu_drake.layouts import (
+    ANGULAR_VELOCITY,
+    CAMERA_REFERENCE_SIZE,
+    EXTENDED_COMPENSATOR,
+    EXTENDED_MULTICOPTER,
+    QUATERNION,
+    REF_ACCELERATION,
+    REF_JERK,
+    REF_QUATERNION,
+    REF_VELOCITY,
+    VELOCITY,
+)
 from fwemu_drake.models.dfl import dfl_control
 from fwemu_drake.models.start import attitude_for_force, initial_state_on_reference
 from fwemu_drake.models.drag import drag_coefficients, drag_derivatives, drag_force_body
@@ -146,7 +157,7 @@ def test_the_laws_decoupling_output_has_the_closed_form_determinant_with_drag():
     x, c2 = random_extended_state(rng, params)
     reference = np.zeros(CAMERA_REFERENCE_SIZE)
     reference[REF_QUATERNION] = [1.0, 0.0, 0.0, 0.0]
-    _, _, decoupling = dfl_control(x[:15], x[15:], reference, params, resolved.feedback, np.zeros(3))
+    _, _, decoupling = dfl_control(x[EXTENDED_MULTICOPTER], x[EXTENDED_COMPENSATOR], reference, params, resolved.feedback, np.zeros(3))
     J, m, g = params.inertia_diagonal_kg_m2, params.mass_kg, params.gravity_m_s2
     scale = m * J[0] / g * J[1] / g * J[2]
     c2_used = rotation_matrix_from_quaternion(reference[REF_QUATERNION])[:, 1]

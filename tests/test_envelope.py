@@ -8,7 +8,7 @@ import pytest
 
 from conftest import LOOP, SCENARIOS
 from fwemu_drake.cli import main
-from fwemu_drake.layouts import GIMBAL_ROLL
+from fwemu_drake.layouts import GIMBAL_ROLL, QUATERNION, VELOCITY
 from fwemu_drake.run.feasibility import EnvelopeMonitor, requirements_from_states, vehicle_limits
 from fwemu_drake.run.limits import crossed_limits
 from fwemu_drake.run.log import SimulationStopped, StopKind
@@ -115,8 +115,8 @@ def test_the_envelope_monitor_finds_the_first_crossing_of_each_limit_and_keeps_i
     resolved = resolve(load_scenario(LOOP))
     monitor = EnvelopeMonitor(resolved)
     x = np.zeros((15, 3))
-    x[3] = 1.0  # unit quaternions, level
-    x[7:10, :] = [[10.0, 40.0, 50.0], [0, 0, 0], [0, 0, 0]]  # speeds 10, 40, 50 m/s
+    x[QUATERNION][0] = 1.0  # unit quaternions, level
+    x[VELOCITY, :] = [[10.0, 40.0, 50.0], [0, 0, 0], [0, 0, 0]]  # speeds 10, 40, 50 m/s
     chi, torque, rates = np.array([[150.0] * 3, [0.0] * 3]), np.zeros((3, 3)), np.zeros((2, 3))
     requirements = requirements_from_states(resolved, np.array([0.0, 0.5, 1.0]), x, chi, torque, rates)
     assert monitor.observe(requirements, ["gimbal_roll"]) is None  # speed crossed, but only gimbal_roll stops

@@ -8,7 +8,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.primitives import Linearize
 
 from conftest import random_aircraft_state, to_float
-from fwemu_drake.layouts import FixedWingState
+from fwemu_drake.layouts import FW_POSITION, FW_QUATERNION, FW_VELOCITY, FixedWingState
 from fwemu_drake.models.aerodynamics import air_data
 from fwemu_drake.models.fixed_wing import fixed_wing_constants, fixed_wing_state_derivative, trim_level_flight
 from fwemu_drake.models.params import ParameterError
@@ -40,8 +40,8 @@ def test_trim_matches_hand_calculation(edge540):
     assert trim.thrust_N == pytest.approx(479.0, abs=0.5)
     # It is an equilibrium of the plant (apart from the steady translation).
     xdot = fixed_wing_state_derivative(trim.state, trim.control, np.zeros(3), fixed_wing_constants(edge540, actuators=False))
-    np.testing.assert_allclose(xdot[3:], 0.0, atol=1e-11)
-    np.testing.assert_allclose(xdot[:3], [trim.speed_m_s, 0, 0], rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(xdot[FW_POSITION.stop:], 0.0, atol=1e-11)
+    np.testing.assert_allclose(xdot[FW_POSITION], [trim.speed_m_s, 0, 0], rtol=1e-12, atol=1e-11)
 
 
 def test_trim_by_speed_inverts_trim_by_elevator(edge540):
@@ -72,18 +72,18 @@ def test_twenty_seconds_from_trim_stay_trimmed(edge540):
     trim = trim_level_flight(edge540, elevator_rad=-0.05)
     plant = FixedWingPlant(edge540, actuators=False)
     x0 = trim.state.copy()
-    x0[2] = 200.0
+    x0[FW_POSITION][2] = 200.0  # altitude (m)
     x = _simulate(plant, x0, trim.control, 20.0)
     s = FixedWingState(x)
     assert s.z == pytest.approx(200.0, rel=1e-6)
-    assert np.linalg.norm(x[7:10]) == pytest.approx(trim.speed_m_s, rel=1e-6)
+    assert np.linalg.norm(x[FW_VELOCITY]) == pytest.approx(trim.speed_m_s, rel=1e-6)
     assert s.x == pytest.approx(20.0 * trim.speed_m_s, rel=1e-6)
     # Quaternion norm: within 1e-9 of one over the whole run.
-    assert abs(np.linalg.norm(x[3:7]) - 1.0) < 1e-9
+    assert abs(np.linalg.norm(x[FW_QUATERNION]) - 1.0) < 1e-9
 
 
 def _pitch_and_left_wing_height(x):
-    R = rotation_matrix_from_quaternion(x[3:7])
+    R = rotation_matrix_from_quaternion(x[FW_QUATERNION])
     return np.arcsin(R[2, 0]), R[2, 1]  # nose-up angle; z of the body y (left) axis
 
 

@@ -43,7 +43,7 @@ def test_atan2_is_the_angle_of_a_moving_point():
 
 def test_flow_coefficients_of_linear_and_nonlinear_odes():
     # ẋ = −2x: x = e^{−2t}; ẏ = y²: y = 1/(1 − t) for y(0) = 1.
-    rows = taylor_coefficients_of_flow(lambda x: np.array([-2.0 * x[0], x[1] * x[1]]), [1.0, 1.0], 6)
+    rows = taylor_coefficients_of_flow(lambda y_: np.array([-2.0 * y_[0], y_[1] * y_[1]]), [1.0, 1.0], 6)
     np.testing.assert_allclose(rows[0], [(-2.0) ** k / math.factorial(k) for k in range(7)], rtol=1e-14)
     np.testing.assert_allclose(rows[1], np.ones(7), rtol=1e-14)
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import LOOP, SCENARIOS
-from fwemu_drake.layouts import LEVER_ARM_BOUND, LEVER_ARM_KAPPA, POSITION
+from fwemu_drake.layouts import LEVER_ARM_BOUND, LEVER_ARM_KAPPA, POSITION, REF_POSITION
 from fwemu_drake.models.camera_reference import FastCameraReference, camera_series
 from fwemu_drake.models.lever_arm import SERIES_COEFFICIENTS, lever_arm_target
 from fwemu_drake.models.lever_arm_preview import LeverArmPreviewError, solve_lever_arm_preview
@@ -90,8 +90,8 @@ def test_the_targets_rows_are_its_time_derivatives():
 
 def test_the_multicopter_starts_on_the_target():
     resolved = resolve(load_scenario(LOOP, overrides=FEEDFORWARD))
-    derivatives, kappa, bound = _target_at(resolved, resolved.aircraft_initial_state)
-    np.testing.assert_allclose(resolved.start.multicopter[POSITION], derivatives[0], atol=1e-12)
+    target_derivatives, kappa, bound = _target_at(resolved, resolved.aircraft_initial_state)
+    np.testing.assert_allclose(resolved.start.multicopter[POSITION], target_derivatives[0], atol=1e-12)
     assert 0.0 <= kappa < 1.0 and np.isfinite(bound)
 
 
@@ -129,7 +129,7 @@ def test_the_multicopter_starts_on_the_stable_inversion():
     camera = FastCameraReference(resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)(
         resolved.aircraft_initial_state, resolved.pilot_input_at(0.0), resolved.wind_W)
     np.testing.assert_allclose(resolved.start.multicopter[POSITION],
-                               camera[:3] - resolved.lever_arm_preview.derivatives(0.0)[0], atol=1e-12)
+                               camera[REF_POSITION] - resolved.lever_arm_preview.derivatives(0.0)[0], atol=1e-12)
 
 
 @pytest.mark.slow

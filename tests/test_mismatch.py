@@ -13,7 +13,7 @@ from pydrake.symbolic import Expression
 from pydrake.systems.analysis import RandomSimulation
 
 from conftest import SCENARIOS
-from fwemu_drake.layouts import PARAMETER_MASS, VELOCITY
+from fwemu_drake.layouts import PARAMETER_MASS, QUATERNION, VELOCITY
 from fwemu_drake.models.multicopter import multicopter_state_derivative, physical_parameters
 from fwemu_drake.models.params import ParameterError, load_multicopter_params
 from fwemu_drake.run.mismatch import PlantDistribution, camera_position_error_m, make_random_plant_simulator
@@ -65,7 +65,7 @@ def test_the_plant_flies_with_its_context_parameters_and_converts_them_to_every_
 def test_multicopter_state_derivative_takes_the_parameters_scalar_type():
     """With the inertia as AutoDiffXd, ``∂ω̇_x/∂J_xx = −ω̇_x/J_xx`` (no gyroscopic term at ω = 0)."""
     x = np.zeros(15)
-    x[3] = 1.0
+    x[QUATERNION][0] = 1.0
     inertia = [AutoDiffXd(ALTA_X.inertia_diagonal_kg_m2[0], [1.0]), *ALTA_X.inertia_diagonal_kg_m2[1:]]
     params = dataclasses.replace(ALTA_X, inertia_diagonal_kg_m2=inertia)
     wdot_x = multicopter_state_derivative(x, 100.0, np.array([0.3, 0.0, 0.0]), np.zeros(2), params)[10]

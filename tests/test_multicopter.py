@@ -11,13 +11,23 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Linearize
 
 from conftest import to_floats
+from fwemu_drake.layouts import (
+    ANGULAR_VELOCITY,
+    CAMERA_POSITION,
+    CAMERA_QUATERNION,
+    GIMBAL_ANGLES,
+    HEIGHT,
+    POSITION,
+    QUATERNION,
+    VELOCITY,
+)
 from fwemu_drake.numerics.rotation import gimbal_rotation, quaternion_from_rotation_matrix, rotation_matrix_from_quaternion
 from fwemu_drake.systems import DynamicCompensator, MulticopterGimbalPlant
 
 
 def _hover_state(z=5.0):
     x = np.zeros(15)
-    x[2], x[3] = z, 1.0
+    x[HEIGHT], x[QUATERNION][0] = z, 1.0
     return x
 
 
@@ -40,12 +50,12 @@ def test_free_fall_and_pure_torque(alta_x):
     plant = MulticopterGimbalPlant(alta_x)
     q = np.array([0.9, 0.1, -0.3, 0.2])
     x = _hover_state()
-    x[3:7] = q / np.linalg.norm(q)
+    x[QUATERNION] = q / np.linalg.norm(q)
     xdot = _derivatives(plant, x, 0.0, np.zeros(3), np.zeros(2))
-    np.testing.assert_allclose(xdot[7:10], [0, 0, -9.81], atol=1e-14)
+    np.testing.assert_allclose(xdot[VELOCITY], [0, 0, -9.81], atol=1e-14)
     torque = np.array([1.2, -0.7, 0.3])
     xdot = _derivatives(plant, _hover_state(), 0.0, torque, np.zeros(2))
-    np.testing.assert_allclose(xdot[10:13], torque / np.array([0.48, 0.48, 0.41]), rtol=1e-14)
+    np.testing.assert_allclose(xdot[ANGULAR_VELOCITY], torque / np.array([0.48, 0.48, 0.41]), rtol=1e-14)
 
 
 def test_gimbal_angles_integrate_their_rates(alta_x):
@@ -56,7 +66,7 @@ def test_gimbal_angles_integrate_their_rates(alta_x):
     plant.get_torque_input_port().FixValue(context, np.zeros(3))
     plant.get_gimbal_rate_input_port().FixValue(context, [0.2, -0.1])
     Simulator(plant, context).AdvanceTo(1.5)
-    np.testing.assert_allclose(context.get_continuous_state_vector().CopyToVector()[13:15], [0.3, -0.15], rtol=1e-12)
+    np.testing.assert_allclose(context.get_continuous_state_vector().CopyToVector()[GIMBAL_ANGLES], [0.3, -0.15], rtol=1e-12)
 
 
 def test_camera_pose_by_hand(alta_x):
@@ -64,9 +74,9 @@ def test_camera_pose_by_hand(alta_x):
     plant = MulticopterGimbalPlant(alta_x, camera_lever_arm_m=lever_arm)
     R_WM = RotationMatrix(RollPitchYaw(0.1, -0.2, 0.7))
     x = _hover_state()
-    x[0:3] = [1.0, 2.0, 3.0]
-    x[3:7] = quaternion_from_rotation_matrix(R_WM.matrix())
-    x[13:15] = [0.3, -0.4]
+    x[POSITION] = [1.0, 2.0, 3.0]
+    x[QUATERNION] = quaternion_from_rotation_matrix(R_WM.matrix())
+    x[GIMBAL_ANGLES] = [0.3, -0.4]
     context = plant.CreateDefaultContext()
     context.SetContinuousState(x)
     pose = plant.get_camera_pose_output_port().Eval(context)
@@ -74,10 +84,10 @@ def test_camera_pose_by_hand(alta_x):
     c, s = np.cos, np.sin
     Rx = np.array([[1, 0, 0], [0, c(0.3), -s(0.3)], [0, s(0.3), c(0.3)]])
     Ry = np.array([[c(-0.4), 0, s(-0.4)], [0, 1, 0], [-s(-0.4), 0, c(-0.4)]])
-    np.testing.assert_allclose(pose[:3], x[:3] + R_WM.matrix() @ lever_arm, rtol=1e-14)
-    np.testing.assert_allclose(rotation_matrix_from_quaternion(pose[3:]), R_WM.matrix() @ Rx @ Ry, atol=1e-14)
+    np.testing.assert_allclose(pose[CAMERA_POSITION], x[POSITION] + R_WM.matrix() @ lever_arm, rtol=1e-14)
+    np.testing.assert_allclose(rotation_matrix_from_quaternion(pose[CAMERA_QUATERNION]), R_WM.matrix() @ Rx @ Ry, atol=1e-14)
     np.testing.assert_allclose(gimbal_rotation(0.3, -0.4), Rx @ Ry, atol=1e-15)
-    assert np.linalg.norm(pose[3:]) == pytest.approx(1.0, abs=1e-15)
+    assert np.linalg.norm(pose[CAMERA_QUATERNION]) == pytest.approx(1.0, abs=1e-15)
 
 
 def test_scalar_conversion_gives_the_same_derivatives(alta_x):
@@ -131,7 +141,7 @@ def test_compensator_double_integrates():
     compensator.get_thrust_second_derivative_input_port().FixValue(context, [4.0])
     Simulator(compensator, context).AdvanceTo(2.0)
     np.testing.assert_allclose(compensator.get_state_output_port().Eval(context), [108.0, 8.0], rtol=1e-12)
-    assert compensator.get_thrust_output_port().Eval(context)[0] == pytest.approx(108.0, rel=1e-12)
+    assert compensator.get_thrust_output_port().Eval(context).item() == pytest.approx(108.0, rel=1e-12)
     linear = Linearize(compensator, context, equilibrium_check_tolerance=np.inf)
     np.testing.assert_array_equal(linear.A(), [[0, 1], [0, 0]])
     np.testing.assert_array_equal(linear.B(), [[0], [1]])
@@ -158,6 +168,12 @@ class Source(LeafSystem):
         self.DeclareVectorOutputPort("y", size, lambda c, out: out.SetFromVector(f(c.get_time())))
 
 
+DRAKE_QUADROTOR_VELOCITY = slice(6, 9)
+"""Drake's ``QuadrotorPlant`` state is ``[x, y, z, roll, pitch, yaw]`` and their rates: the velocity's rows."""
+DRAKE_QUADROTOR_RPY_RATES = slice(9, 12)
+"""The roll, pitch and yaw rates' rows of that state (at rest, their derivatives are the angular accelerations)."""
+
+
 def test_agrees_with_drakes_quadrotor_plant(alta_x):
     m, J = alta_x.mass_kg, alta_x.inertia_matrix_kg_m2()
     L, kF, kM = 0.7, 1.0, 0.02
@@ -170,8 +186,8 @@ def test_agrees_with_drakes_quadrotor_plant(alta_x):
         u[i] = 1.0
         quad.get_input_port(0).FixValue(context, u)
         xdot = quad.EvalTimeDerivatives(context).CopyToVector()
-        np.testing.assert_allclose(J @ xdot[9:12], mixer[1:, i], atol=1e-14)
-        assert xdot[8] == pytest.approx(mixer[0, i] / m - 9.81, abs=1e-14)
+        np.testing.assert_allclose(J @ xdot[DRAKE_QUADROTOR_RPY_RATES], mixer[1:, i], atol=1e-14)
+        assert xdot[DRAKE_QUADROTOR_VELOCITY][2] == pytest.approx(mixer[0, i] / m - 9.81, abs=1e-14)
 
     # One input history: hover plus a smooth, varying pattern over 2 s.
     hover = m * 9.81 / (4 * kF)

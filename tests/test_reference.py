@@ -3,6 +3,17 @@
 import numpy as np
 
 from conftest import LEVER
+from fwemu_drake.layouts import (
+    FW_ANGULAR_VELOCITY,
+    FW_POSITION,
+    FW_QUATERNION,
+    FW_VELOCITY,
+    REF_ANGULAR_ACCELERATION,
+    REF_ANGULAR_VELOCITY,
+    REF_POSITION,
+    REF_QUATERNION,
+    REF_VELOCITY,
+)
 from fwemu_drake.models.camera_reference import camera_reference
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.systems import FixedWingPlant, ReferenceCameraExtractor
@@ -21,10 +32,10 @@ def test_derivatives_match_finite_differences(edge540_constants, fine_loop):
     """Step choice: h = 0.04 s on 13 points gives stencils of order ≥ 9 (h⁹ ≈ 3e-13 truncation); the
     trajectory's integration noise (~1e-11 m) divided by h⁴ ≈ 2.6e-6 s⁴ stays ~1e-5 m/s⁴ for the snap."""
     states, h, c = fine_loop["states"], fine_loop["h"], fine_loop["centre"]
-    p_AC = np.array([x[0:3] + rotation_matrix_from_quaternion(x[3:7]) @ LEVER for x in states])
+    p_AC = np.array([x[FW_POSITION] + rotation_matrix_from_quaternion(x[FW_QUATERNION]) @ LEVER for x in states])
     offsets = (fine_loop["times"] - fine_loop["times"][c]) / h
     reference = camera_reference(states[c], fine_loop["control"], np.zeros(3), edge540_constants, LEVER)
-    np.testing.assert_allclose(reference[0:3], p_AC[c], rtol=1e-15)
+    np.testing.assert_allclose(reference[REF_POSITION], p_AC[c], rtol=1e-15)
     tolerances = {1: 1e-6, 2: 1e-6, 3: 1e-5, 4: 1e-3}
     for order, tolerance in tolerances.items():
         fd = fornberg_weights(offsets, order) @ p_AC / h**order
@@ -32,11 +43,11 @@ def test_derivatives_match_finite_differences(edge540_constants, fine_loop):
         relative = np.linalg.norm(exact - fd) / np.linalg.norm(exact)
         assert relative < tolerance, (order, exact, fd, relative)
     # Angular velocity and acceleration.
-    omega = states[:, 10:13]
-    np.testing.assert_allclose(reference[19:22], omega[c], rtol=1e-15)
+    omega = states[:, FW_ANGULAR_VELOCITY]
+    np.testing.assert_allclose(reference[REF_ANGULAR_VELOCITY], omega[c], rtol=1e-15)
     fd_wdot = fornberg_weights(offsets, 1) @ omega / h
-    assert np.linalg.norm(reference[22:25] - fd_wdot) / np.linalg.norm(fd_wdot) < 1e-6
-    np.testing.assert_allclose(reference[15:19], states[c, 3:7] / np.linalg.norm(states[c, 3:7]), rtol=1e-15)
+    assert np.linalg.norm(reference[REF_ANGULAR_ACCELERATION] - fd_wdot) / np.linalg.norm(fd_wdot) < 1e-6
+    np.testing.assert_allclose(reference[REF_QUATERNION], states[c, FW_QUATERNION] / np.linalg.norm(states[c, FW_QUATERNION]), rtol=1e-15)
 
 
 def test_first_derivatives_in_closed_form(edge540, edge540_constants):
@@ -49,13 +60,13 @@ def test_first_derivatives_in_closed_form(edge540, edge540_constants):
         u = np.array([800.0, 0.05, -0.1, 0.02])
         wind = rng.normal(size=3)
         reference = camera_reference(x, u, wind, edge540_constants, LEVER)
-        R = rotation_matrix_from_quaternion(x[3:7])
-        np.testing.assert_allclose(reference[3:6], R @ (x[7:10] + np.cross(x[10:13], LEVER)), rtol=1e-13)
+        R = rotation_matrix_from_quaternion(x[FW_QUATERNION])
+        np.testing.assert_allclose(reference[REF_VELOCITY], R @ (x[FW_VELOCITY] + np.cross(x[FW_ANGULAR_VELOCITY], LEVER)), rtol=1e-13)
         context = plant.CreateDefaultContext()
         context.SetContinuousState(x)
         plant.get_control_input_port().FixValue(context, u)
         plant.get_wind_velocity_input_port().FixValue(context, wind)
-        np.testing.assert_allclose(reference[22:25], plant.EvalTimeDerivatives(context).CopyToVector()[10:13],
+        np.testing.assert_allclose(reference[REF_ANGULAR_ACCELERATION], plant.EvalTimeDerivatives(context).CopyToVector()[FW_ANGULAR_VELOCITY],
                                    rtol=1e-13)
 
 

@@ -88,8 +88,8 @@ def test_the_rotor_block_reports_saturation_and_converts_scalars():
     for wrench, saturated in ((np.array([150.0, 5.0, -8.0, 1.0]), False), (np.array([600.0, 20.0, -15.0, 2.0]), True)):
         block.get_thrust_input_port().FixValue(context, wrench[:1])
         block.get_torque_input_port().FixValue(context, wrench[1:])
-        change = block.get_saturation_output_port().Eval(context)[0]
-        allocated = block.get_allocated_thrust_output_port().Eval(context)[0]
+        change = block.get_saturation_output_port().Eval(context).item()
+        allocated = block.get_allocated_thrust_output_port().Eval(context).item()
         assert (change > 1e-6) == saturated
         assert allocated == pytest.approx((B @ _allocate(wrench))[0], abs=1e-9)
         if not saturated:

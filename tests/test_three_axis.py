@@ -16,7 +16,9 @@ from fwemu_drake.layouts import (
     QUATERNION,
     REF_ANGULAR_ACCELERATION,
     REF_ANGULAR_VELOCITY,
+    REF_POSITION_DERIVATIVES,
     REF_QUATERNION,
+    TWO_AXIS_STATE,
 )
 from fwemu_drake.models.camera_reference import camera_reference
 from fwemu_drake.models.multicopter import camera_pose
@@ -56,7 +58,7 @@ def test_the_camera_rolls_about_its_optical_axis_after_the_pitch():
                 @ _rx(x[GIMBAL_CAMERA_ROLL]))
     got = rotation_matrix_from_quaternion(camera_pose(x, np.zeros(3))[CAMERA_QUATERNION])
     np.testing.assert_allclose(got, expected, atol=1e-14)
-    two_axis = rotation_matrix_from_quaternion(camera_pose(x[:15], np.zeros(3))[CAMERA_QUATERNION])
+    two_axis = rotation_matrix_from_quaternion(camera_pose(x[TWO_AXIS_STATE], np.zeros(3))[CAMERA_QUATERNION])
     np.testing.assert_allclose(two_axis, expected @ _rx(-x[GIMBAL_CAMERA_ROLL]), atol=1e-14)
 
 
@@ -126,7 +128,7 @@ def test_the_virtual_reference_keeps_the_position_and_turns_the_attitude_by_the_
     reference = camera_reference(random_aircraft_state(rng), random_aircraft_control(rng), rng.normal(size=3),
                                  edge540_constants, np.array([1.0, 0.0, 0.3]))
     virtual, _ = virtual_reference(0.7, reference, G, 20.0)
-    np.testing.assert_array_equal(virtual[:15], reference[:15])
+    np.testing.assert_array_equal(virtual[REF_POSITION_DERIVATIVES], reference[REF_POSITION_DERIVATIVES])
     np.testing.assert_allclose(rotation_matrix_from_quaternion(virtual[REF_QUATERNION]),
                                rotation_matrix_from_quaternion(reference[REF_QUATERNION]) @ _rx(-0.7), atol=1e-14)
 

@@ -54,8 +54,8 @@ def test_the_derived_terms_equal_the_closed_forms(vehicle):
         hessian = np.array([0.0, 0.0, 2.0 * K_H * (u_rate[0] ** 2 + u_rate[1] ** 2)])
         snap = np.cross(w, np.cross(w, f)) + 2.0 * np.cross(w, J @ u_rate) + J @ u_ddot + hessian
 
-        def skew(x):
-            return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+        def skew(a):
+            return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
         derived = drag_derivatives(R, v, w, a, j, params)
         for got, want in [(derived.jerk_W, jerk), (derived.snap_body, snap),

@@ -46,6 +46,11 @@ def _error_after(result, time_s: float) -> float:
     return float(error[log.t >= time_s].max())
 
 
+PLANT_VELOCITY = slice(0, 3)
+"""In the observer test's joint state ``z``: the plant's velocity (m/s, W), then the observer's state."""
+OBSERVER_STATE = slice(3, 3 + WIND_OBSERVER_STATE_SIZE)
+
+
 @pytest.mark.parametrize("poles", [[-2.0, -3.0, -5.0, -7.0], [-1.5, -4.0, -4.5, -9.0]])
 def test_the_observer_error_has_the_poles_it_was_given_on_each_axis(poles):
     """The Jacobian of plant velocity and observer together, at a frozen tilted attitude and thrust with a constant
@@ -58,11 +63,11 @@ def test_the_observer_error_has_the_poles_it_was_given_on_each_axis(poles):
     x_M = np.concatenate([np.zeros(3), q, [20.0, -5.0, 2.0], np.zeros(3), np.zeros(2)])
     thrust = 180.0
 
-    def rates(z: np.ndarray) -> np.ndarray:
+    def rates(z: np.ndarray) -> np.ndarray:  # z = [the plant's velocity, the observer's state]
         x = x_M.astype(object).copy()
-        x[VELOCITY] = z[:3]
+        x[VELOCITY] = z[PLANT_VELOCITY]
         plant = multicopter_state_derivative(x, thrust, np.zeros(3), np.zeros(2), ROTOR_DRAG, WIND)[VELOCITY]
-        observer, _ = wind_observer_rates(x, thrust, z[3:], ROTOR_DRAG, gains)
+        observer, _ = wind_observer_rates(x, thrust, z[OBSERVER_STATE], ROTOR_DRAG, gains)
         return np.concatenate([plant, observer])
 
     converged = np.zeros(3 + WIND_OBSERVER_STATE_SIZE)
@@ -152,7 +157,8 @@ def test_the_shear_follows_the_power_law_and_the_block_converts_scalars():
     assert isinstance(converted, MulticopterWind_[AutoDiffXd])
     ad_context = converted.CreateDefaultContext()
     converted.get_multicopter_state_input_port().FixValue(ad_context, np.array([AutoDiffXd(v) for v in x]))
-    assert converted.get_wind_velocity_output_port().Eval(ad_context)[0].value() == pytest.approx(expected[0])
+    wind = converted.get_wind_velocity_output_port().Eval(ad_context)
+    assert wind[0].value() == pytest.approx(expected[0])
 
 
 def test_the_dryden_intensities_and_scale_lengths_are_mil_f_8785c_low_altitude():
