@@ -20,29 +20,15 @@ from typing import NamedTuple
 
 import yaml
 
-from . import (
-    AircraftGusts,
-    CameraRollPlanner,
-    DflController,
-    DynamicCompensator,
-    FixedWingPlant,
-    LeverArmTarget,
-    LinearisingOutputs,
-    MulticopterGimbalPlant,
-    MulticopterWind,
-    PilotSchedule,
-    ReferenceCameraExtractor,
-    RotorActuation,
-    StateEstimator,
-    StateMeasurement,
-    WindObserver,
-)
+from .. import systems
 
-PAPER_BLOCKS = (FixedWingPlant, ReferenceCameraExtractor, DflController, DynamicCompensator, MulticopterGimbalPlant)
+PAPER_BLOCKS = tuple(getattr(systems, name) for name in (
+    "FixedWingPlant", "ReferenceCameraExtractor", "DflController", "DynamicCompensator", "MulticopterGimbalPlant"))
 """The paper's five blocks, in the loop's order."""
 
-OTHER_BLOCKS = (PilotSchedule, AircraftGusts, LeverArmTarget, CameraRollPlanner, RotorActuation, MulticopterWind,
-                StateMeasurement, StateEstimator, WindObserver, LinearisingOutputs)
+OTHER_BLOCKS = tuple(getattr(systems, name) for name in (
+    "PilotSchedule", "AircraftGusts", "LeverArmTarget", "CameraRollPlanner", "RotorActuation", "MulticopterWind",
+    "StateMeasurement", "StateEstimator", "WindObserver", "LinearisingOutputs"))
 """The optional stages' blocks and the analysis's, in the order a run's Diagram adds them."""
 
 TABLES = {"paper": PAPER_BLOCKS, "all": PAPER_BLOCKS + OTHER_BLOCKS}
