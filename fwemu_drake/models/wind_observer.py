@@ -41,7 +41,7 @@ from ..numerics.rotation import matTvec, matvec, rotation_matrix_from_quaternion
 from ..numerics.small_linear import solve3
 from .drag import drag_coefficients, drag_force_jacobian
 from .multicopter import translational_acceleration
-from .params import MulticopterParams, ParameterError
+from .params import DRAG_MODELS, MulticopterParams, ParameterError
 
 OBSERVER_POLE_COUNT = 4
 
@@ -105,8 +105,9 @@ def wind_observer_rates(x_M: np.ndarray, chi_thrust: object, observer_state: np.
     """
     coefficients = drag_coefficients(params)
     if coefficients is None:
-        raise ParameterError("the wind observer needs the multicopter's drag (multicopter.drag: rotor or "
-                             "rotor_and_body): without it the wind does not act on the vehicle")
+        raise ParameterError(f"the wind observer needs the multicopter's drag (multicopter.drag: one of "
+                             f"{[model for model in DRAG_MODELS if model != 'none']}): without it the wind does not "
+                             "act on the vehicle")
     R = rotation_matrix_from_quaternion(x_M[QUATERNION])
     v = x_M[VELOCITY]
     z1, z2, z3 = observer_state[OBSERVER_Z1], observer_state[OBSERVER_Z2], observer_state[OBSERVER_Z3]

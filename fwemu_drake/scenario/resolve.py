@@ -21,6 +21,7 @@ from ..models.dfl import FeedbackCoefficients, feedback_coefficients_of
 from ..models.start import InitialState, initial_state_on_reference
 from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
 from ..models.params import (
+    DRAG_MODELS,
     PILOT_THRUST_FACTOR,
     FixedWingParams,
     MulticopterParams,
@@ -311,7 +312,7 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
                                  f"vehicle file {scenario.multicopter.params_file or 'alta_x.yaml'}")
     if scenario.controller.wind_observer_poles and multicopter.drag_model == "none":
         raise ParameterError("'controller.wind_observer_poles' needs the multicopter's drag, through which the "
-                             "wind acts: set 'multicopter.drag: rotor' or 'rotor_and_body'")
+                             f"wind acts: set 'multicopter.drag' to one of {[m for m in DRAG_MODELS if m != 'none']}")
     trim = trim_level_flight(aircraft, elevator_rad=scenario.aircraft.trim_elevator_rad)
     turbulence = scenario.multicopter.turbulence
     dryden = None
