@@ -151,6 +151,25 @@ GIMBAL_RATE_CAMERA_ROLL = 2
 """With the three-axis gimbal, the third joint rate ``γ̇_G`` (rad/s)."""
 GIMBAL_RATE_TWO_AXIS = slice(0, 2)
 
+HOLD_THRUST = 0
+"""The flight software's hold (:class:`~fwemu_drake.systems.command_hold.CommandHold`, two-axis gimbal): its
+discrete state is the held thrust ``T`` (N),"""
+HOLD_TORQUE = slice(1, 4)
+"""the held body torque (N·m),"""
+HOLD_GIMBAL_RATE = slice(4, 6)
+"""the held gimbal rates (rad/s),"""
+HOLD_THRUST_ACCEL = 6
+"""the held ``T̈`` the compensator integrates (N/s²),"""
+HOLD_PREVIOUS_TORQUE = slice(7, 10)
+"""the law's torque at the last tick (N·m),"""
+HOLD_PREVIOUS_GIMBAL_RATE = slice(10, 12)
+"""its gimbal rates at the last tick (rad/s),"""
+HOLD_PREVIOUS_THRUST_ACCEL = 12
+"""its ``T̈`` at the last tick (N/s²),"""
+HOLD_STARTED = 13
+"""and 1 once a tick has run (0 before the first)."""
+COMMAND_HOLD_STATE_SIZE = 14
+
 CameraRollTarget = namedview("CameraRollTarget", ["camera_roll", "camera_roll_rate"])
 """The three-axis gimbal's redundancy target (2): the planned camera roll ``γ*`` (rad) and its rate (rad/s)."""
 

@@ -22,6 +22,7 @@ ASKING = {
     "wind_observer": ["multicopter: {drag: rotor}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}"],
     "drag": ["multicopter: {drag: rotor}"],
     "multicopter_air": ["multicopter: {drag: rotor, wind_velocity_m_s: [2.0, 0.0, 0.0]}"],
+    "sampled_law": ["controller: {rate_hz: 250.0, latency_s: 0.005}"],
 }
 """Overrides of the loop that ask for each stage."""
 
@@ -30,6 +31,7 @@ PYTHON_BLOCKS = {
     "lever_arm_target": {"lever_arm_target"}, "rotors": {"rotors"},
     "sensing": {"sensor_noise", "state_measurement", "state_estimator"}, "wind_observer": {"wind_observer"},
     "drag": set(), "multicopter_air": {"multicopter_wind"},
+    "sampled_law": {"command_hold", "latency_sampler", "latency_delay"},
 }
 """What each stage adds to python mode's Diagram (the drag is inside the plant's and the controller's blocks,
 and the aircraft's air is a ``wind`` block either way, its gusts or a constant)."""
@@ -73,7 +75,8 @@ def test_each_stage_adds_its_blocks_to_each_backend_that_wires_it(name):
 
 @pytest.mark.parametrize("name, field", [("camera_roll_planner", "'multicopter.gimbal: three_axis'"),
                                          ("lever_arm_target", "'multicopter.lever_arm_compensation: preview'"),
-                                         ("rotors", "'multicopter.actuation: rotors'")])
+                                         ("rotors", "'multicopter.actuation: rotors'"),
+                                         ("sampled_law", "'controller.rate_hz'")])
 def test_fast_mode_refuses_by_name_the_stages_it_does_not_compile(name, field):
     resolved = resolve(load_scenario(LOOP, overrides=["simulation_mode: fast", *ASKING[name]]))
     reason = unsupported_stage(resolved, "fast")

@@ -102,6 +102,22 @@ class ControllerGains:
     """Empty: no wind observer (the law assumes still air). Four real negative poles (1/s): the observer of
     :mod:`~fwemu_drake.models.wind_observer` estimates the air's velocity at the multicopter inside its drag
     model, and the law uses the estimate and its first two derivatives (needs the multicopter's drag)."""
+    rate_hz: float | None = None
+    """The flight software's rate ``f_c`` (Hz). None (the default, the paper's): the law runs in continuous
+    time, in the plant's integrator. A rate samples it: every ``1/f_c`` the law reads its inputs and its
+    commands ``[T, τ, gimbal rates]`` are held into the continuous plant until the next tick
+    (:class:`~fwemu_drake.systems.command_hold.CommandHold`, ``docs/flight_software.md``)."""
+    latency_s: float = 0.0
+    """With ``rate_hz``, the age (s) of the multicopter state the software reads at a tick: the state (or the
+    estimate, with sensing) of ``latency_s`` before it."""
+    hold: str = "predictive"
+    """With ``rate_hz``, what the software holds over a period (:data:`HOLDS`): ``zero_order``, the commands of
+    the tick; ``predictive``, each command at the middle of the period (the thrust from the compensator's own
+    polynomial, the torque and gimbal rates extrapolated from the last two ticks)."""
+
+
+HOLDS = ("zero_order", "predictive")
+"""The sampled law's holds (``ControllerGains.hold``)."""
 
 
 def feedback_coefficients(poles: list[float], order: int, channel: str) -> np.ndarray:

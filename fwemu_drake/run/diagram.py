@@ -11,13 +11,14 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
-from pydrake.systems.primitives import LogVectorOutput, RandomSource, VectorLogSink
+from pydrake.systems.primitives import DiscreteTimeDelay, LogVectorOutput, RandomSource, VectorLogSink, ZeroOrderHold
 
 from ..models.start import InitialState
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from ..systems import (
     CameraRollPlanner,
+    CommandHold,
     DflController,
     DynamicCompensator,
     FixedWingPlant,
@@ -69,12 +70,20 @@ class EmulationDiagram:
     sensing: SensingBlocks | None = None
     """With ``multicopter.sensing.mode`` other than ``ideal``, the measurement, delay and estimator between the
     plant's state and the controller."""
+    command_hold: CommandHold | None = None
+    """With ``controller.rate_hz``, the sampled law's hold between the controller and the multicopter."""
+    latency_sampler: ZeroOrderHold | None = None
+    """With ``controller.latency_s`` not a whole number of periods, the sampler that takes the state that
+    fraction of a period before each tick."""
+    latency_delay: DiscreteTimeDelay | None = None
+    """With ``controller.latency_s`` of a period or more, the delay of its whole periods."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort, controller: DflController,
                              compensator: DynamicCompensator, multicopter: MulticopterGimbalPlant, *,
                              sensed_state_port: OutputPort | None = None, thrust_port: OutputPort | None = None,
-                             torque_port: OutputPort | None = None) -> None:
+                             torque_port: OutputPort | None = None, gimbal_rate_port: OutputPort | None = None,
+                             thrust_second_derivative_port: OutputPort | None = None) -> None:
     """Wires the closed loop: reference → controller → compensator and multicopter, states back.
 
     Args:
@@ -85,16 +94,21 @@ def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort
         thrust_port: what the multicopter's thrust input reads instead of the compensator's ``T`` (N; the
             rotors', :class:`~fwemu_drake.systems.RotorActuation`).
         torque_port: what its torque input reads instead of the controller's ``τ`` (N·m).
+        gimbal_rate_port: what its gimbal-rate input reads instead of the controller's (rad/s; a held command,
+            :class:`~fwemu_drake.systems.CommandHold`).
+        thrust_second_derivative_port: what the compensator integrates instead of the controller's ``T̈``
+            (N/s²; the held one).
     """
     builder.Connect(reference_port, controller.get_reference_input_port())
     builder.Connect(sensed_state_port or multicopter.get_state_output_port(),
                     controller.get_multicopter_state_input_port())
     builder.Connect(compensator.get_state_output_port(), controller.get_compensator_state_input_port())
-    builder.Connect(controller.get_thrust_second_derivative_output_port(),
+    builder.Connect(thrust_second_derivative_port or controller.get_thrust_second_derivative_output_port(),
                     compensator.get_thrust_second_derivative_input_port())
     builder.Connect(thrust_port or compensator.get_thrust_output_port(), multicopter.get_thrust_input_port())
     builder.Connect(torque_port or controller.get_torque_output_port(), multicopter.get_torque_input_port())
-    builder.Connect(controller.get_gimbal_rate_output_port(), multicopter.get_gimbal_rate_input_port())
+    builder.Connect(gimbal_rate_port or controller.get_gimbal_rate_output_port(),
+                    multicopter.get_gimbal_rate_input_port())
 
 
 def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: bool = True,
@@ -178,7 +192,8 @@ def _close_loop(w: PythonWiring) -> None:
     connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
     connect_multicopter_side(w.builder, w.reference, blocks["controller"], blocks["compensator"],
                              blocks["multicopter"], sensed_state_port=w.sensed_state, thrust_port=w.thrust,
-                             torque_port=w.torque)
+                             torque_port=w.torque, gimbal_rate_port=w.gimbal_rate,
+                             thrust_second_derivative_port=w.thrust_second_derivative)
 
 
 def _core_logged_ports(blocks: dict) -> dict[str, OutputPort]:
@@ -237,6 +252,18 @@ def start_random_sources(emulation: EmulationDiagram, context: Context, start: I
         seed_random_source(emulation.turbulence_noise, context, emulation.resolved.scenario.multicopter.turbulence.seed)
     if emulation.sensing is not None:
         start_sensing(emulation.sensing, context, (start or emulation.resolved.start).multicopter)
+    start_flight_software(emulation, context, start)
+
+
+def start_flight_software(emulation: EmulationDiagram, context: Context, start: InitialState | None = None) -> None:
+    """With a latency, puts the start's ``x_M`` (default: the resolved one) into the sampled law's sampler and
+    delay, as the state the software read before t = 0; otherwise does nothing."""
+    x_M = (start or emulation.resolved.start).multicopter
+    if emulation.latency_sampler is not None:
+        emulation.latency_sampler.SetVectorState(emulation.latency_sampler.GetMyMutableContextFromRoot(context), x_M)
+    if emulation.latency_delay is not None:
+        delay = emulation.latency_delay.GetMyMutableContextFromRoot(context)
+        delay.SetDiscreteState(np.tile(x_M, delay.get_discrete_state_vector().size() // len(x_M)))
 
 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:

@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, Multiplexer
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, DiscreteTimeDelay, Multiplexer, ZeroOrderHold
 
 from ..layouts import (
     COMPENSATOR_STATE_SIZE,
@@ -35,6 +35,7 @@ from ..scenario.resolve import ResolvedScenario
 from ..systems import (
     AircraftGusts,
     CameraRollPlanner,
+    CommandHold,
     LeverArmTarget,
     MulticopterWind,
     RotorActuation,
@@ -71,6 +72,10 @@ class PythonWiring:
     """The thrust ``T`` (N) the multicopter receives: the compensator's, or the rotors' realised one."""
     torque: OutputPort
     """The body torque ``τ`` (N·m) the multicopter receives: the controller's, or the rotors'."""
+    gimbal_rate: OutputPort | None = None
+    """The gimbal rates the multicopter receives: the controller's (None), or the sampled law's held ones."""
+    thrust_second_derivative: OutputPort | None = None
+    """The ``T̈`` the compensator integrates: the controller's (None), or the sampled law's held one."""
     aircraft_wind: OutputPort | None = None
     """The air at the aircraft (3, m/s, W): a stage's, else the constant wind the builder adds."""
     camera_roll_target: OutputPort | None = None
@@ -386,11 +391,58 @@ def _drag_fast(w: FastWiring) -> None:
 DRAG = Stage("drag", lambda r: r.has_drag, {"python": _drag_python, "fast": _drag_fast})
 
 
+# --- the sampled law (flight software at a rate) ---------------------------------------------------------
+
+def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_s: float) -> OutputPort:
+    """``port`` as the software reads it at its ticks: ``latency_s`` old. A ``latency_sampler``
+    (``ZeroOrderHold``) takes it the fraction of a period before, and a ``latency_delay``
+    (``DiscreteTimeDelay``) holds it the whole periods more (:func:`start_flight_software` fills both)."""
+    periods = latency_s / period_s
+    whole = int(np.floor(periods + 1e-9))
+    fraction = (periods - whole) * period_s
+    if fraction > 1e-9 * period_s:
+        sampler = w.blocks["latency_sampler"] = w.add("latency_sampler", ZeroOrderHold(
+            period_s, port.size(), offset_sec=period_s - fraction))
+        w.builder.Connect(port, sampler.get_input_port())
+        port = sampler.get_output_port()
+    if whole:
+        delay = w.blocks["latency_delay"] = w.add("latency_delay", DiscreteTimeDelay(period_s, whole, port.size()))
+        w.builder.Connect(port, delay.get_input_port())
+        port = delay.get_output_port()
+    return port
+
+
+def _sampled_law_python(w: PythonWiring) -> None:
+    r, connect = w.resolved, w.builder.Connect
+    gains = r.scenario.controller
+    period = 1.0 / gains.rate_hz
+    controller, compensator = w.blocks["controller"], w.blocks["compensator"]
+    hold = w.blocks["command_hold"] = w.add("command_hold", CommandHold(period, gains.hold, r.start.compensator[0]))
+    connect(controller.get_thrust_second_derivative_output_port(), hold.get_thrust_second_derivative_input_port())
+    connect(compensator.get_state_output_port(), hold.get_compensator_state_input_port())
+    connect(w.torque, hold.get_torque_input_port())
+    connect(controller.get_gimbal_rate_output_port(), hold.get_gimbal_rate_input_port())
+    w.thrust, w.torque = hold.get_thrust_output_port(), hold.get_torque_output_port()
+    w.gimbal_rate = hold.get_gimbal_rate_output_port()
+    w.thrust_second_derivative = hold.get_thrust_second_derivative_output_port()
+    if gains.latency_s > 0.0:
+        w.sensed_state = _latency_python(w, w.sensed_state, gains.latency_s, period)
+    # What the vehicle receives is what the run logs.
+    w.logged.update(thrust_second_derivative=w.thrust_second_derivative, torque=w.torque, gimbal_rate=w.gimbal_rate)
+
+
+SAMPLED_LAW = Stage(
+    "sampled_law", lambda r: r.scenario.controller.rate_hz is not None, {"python": _sampled_law_python},
+    lambda r, backend: (f"'controller.rate_hz' (the sampled law) runs in python mode only: set "
+                        f"'simulation_mode: python', or leave out 'controller.rate_hz' for {backend} mode"))
+
+
 STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, ROTORS, SENSING,
-                             WIND_OBSERVER, DRAG, MULTICOPTER_AIR)
+                             WIND_OBSERVER, DRAG, MULTICOPTER_AIR, SAMPLED_LAW)
 """Every optional stage, in the order the builders add them. A stage may read what an earlier one set (the
 lever-arm target the planner's roll, the wind observer the sensed state, the drag the estimate), and the
-compiled systems' inputs follow this order (the extended multicopter reads the drag's terms, then the air)."""
+compiled systems' inputs follow this order (the extended multicopter reads the drag's terms, then the air).
+The sampled law comes last: it holds the commands and delays the state the earlier stages settled."""
 
 
 def wanted_stages(resolved: ResolvedScenario) -> list[Stage]:

@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..layouts import GIMBALS
-from ..models.dfl import feedback_coefficients_of
+from ..models.dfl import HOLDS, feedback_coefficients_of
 from ..models.params import DRAG_MODELS
 from ..strict_yaml import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
@@ -330,9 +330,34 @@ def _validate_pilot(scenario: Scenario) -> None:
             _deflection(getattr(entry, field), f"{where}.{field}")
 
 
+def _validate_sampling(scenario: Scenario) -> None:
+    """Checks the flight software's rate, latency and hold, and refuses the stages it does not sample yet."""
+    controller = scenario.controller
+    one_of(controller.hold, HOLDS, "controller.hold")
+    if not (np.isfinite(controller.latency_s) and controller.latency_s >= 0.0):
+        raise ParameterError(f"'controller.latency_s' must be a non-negative latency (s), got {controller.latency_s}")
+    if controller.rate_hz is None:
+        if controller.latency_s:
+            raise ParameterError("'controller.latency_s' needs 'controller.rate_hz': a continuous law reads its "
+                                 "state without delay (use multicopter.sensing's latency_s for a delayed estimate)")
+        return
+    if not (np.isfinite(controller.rate_hz) and controller.rate_hz > 0.0):
+        raise ParameterError(f"'controller.rate_hz' must be a positive rate (Hz), got {controller.rate_hz}")
+    unsampled = [(scenario.multicopter.actuation == "rotors", "multicopter.actuation: rotors"),
+                 (bool(controller.wind_observer_poles), "controller.wind_observer_poles"),
+                 (scenario.multicopter.gimbal == "three_axis", "multicopter.gimbal: three_axis"),
+                 (scenario.multicopter.sensing.mode == "estimated", "multicopter.sensing.mode: estimated")]
+    for asked, field in unsampled:
+        if asked:
+            raise ParameterError(f"'controller.rate_hz' does not sample '{field}' yet: run it with the continuous "
+                                 "law (no rate_hz)")
+
+
 def _validate_controller_and_simulator(scenario: Scenario) -> None:
-    """Checks the controller's poles, Drake's ``SimulatorConfig`` and the simulation mode's name."""
+    """Checks the controller's poles, the flight software's sampling, Drake's ``SimulatorConfig`` and the
+    simulation mode's name."""
     feedback_coefficients_of(scenario.controller)  # raises naming the channel
+    _validate_sampling(scenario)
     config = scenario.simulator_config
     schemes = GetIntegrationSchemes()
     if config.integration_scheme not in schemes:
