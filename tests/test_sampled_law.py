@@ -1,0 +1,112 @@
+"""The sampled law (``controller.rate_hz``): the hold's equations, the latency's delay, the measured order of
+each hold against the derived one, and the refusals by name."""
+
+import numpy as np
+import pytest
+
+from conftest import LOOP
+from fwemu_drake.layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE
+from fwemu_drake.models.sampled import held_commands
+from fwemu_drake.run.diagram import build_emulation_diagram, start_random_sources
+from fwemu_drake.run.simulate import check_supported, simulate
+from fwemu_drake.scenario import load_scenario, resolve
+from fwemu_drake.strict_yaml import ParameterError
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+
+def test_the_zero_order_hold_sends_the_ticks_commands():
+    chi = np.array([120.0, 30.0])
+    accel, thrust, torque, rate = held_commands("zero_order", 0.004, 50.0, chi, [1.0, 2.0, 3.0], [0.1, 0.2],
+                                                10.0, [0.0, 0.0, 0.0], [0.0, 0.0])
+    assert (accel, thrust) == (50.0, 120.0)
+    np.testing.assert_array_equal(torque, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(rate, [0.1, 0.2])
+
+
+def test_the_predictive_hold_sends_each_command_at_the_middle_of_the_period():
+    """Commands linear in time (``c(t) = a + b t``, ticks at 0 and h) are extrapolated to ``c(h + h/2)`` exactly;
+    the thrust is the compensator's own ``T + Ṫ h/2 + T̈ h²/8`` under that ``T̈``."""
+    h = 0.004
+
+    def command(t):
+        return 2.0 + 300.0 * t
+
+    chi = np.array([120.0, 30.0])
+    accel, thrust, torque, rate = held_commands(
+        "predictive", h, command(h), chi, np.full(3, command(h)), np.full(2, command(h)),
+        command(0.0), np.full(3, command(0.0)), np.full(2, command(0.0)))
+    middle = command(1.5 * h)
+    assert accel == pytest.approx(middle, rel=1e-15)
+    np.testing.assert_allclose(torque, middle, rtol=1e-15)
+    np.testing.assert_allclose(rate, middle, rtol=1e-15)
+    expected = chi[COMPENSATOR_THRUST] + chi[COMPENSATOR_THRUST_RATE] * h / 2 + middle * h**2 / 8
+    assert thrust == pytest.approx(expected, rel=1e-15)
+
+
+def test_the_law_reads_the_state_of_the_latency_before():
+    """At 250 Hz with 5 ms of latency (one period and a quarter), the controller's state input between two ticks
+    is the plant's state 5 ms before the last tick, as logged every millisecond."""
+    resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.2", "log_period_s: 0.001",
+                                                      "controller: {rate_hz: 250.0, latency_s: 0.005}"]))
+    emulation = build_emulation_diagram(resolved)
+    assert emulation.latency_sampler is not None and emulation.latency_delay is not None
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    start_random_sources(emulation, context)
+    simulator.AdvanceTo(0.1 + 0.002)  # between the ticks at 0.100 and 0.104 s
+    read = emulation.controller.get_multicopter_state_input_port().Eval(
+        emulation.controller.GetMyContextFromRoot(context))
+    log = emulation.loggers["multicopter_state"].FindLog(context)
+    k = int(np.argmin(np.abs(log.sample_times() - (0.1 - 0.005))))
+    assert log.sample_times()[k] == pytest.approx(0.095, abs=1e-12)
+    np.testing.assert_allclose(read, log.data()[:, k], rtol=1e-12, atol=1e-12)
+
+
+def _camera_error(rate_hz: float, hold: str, duration_s: float = 2.0) -> float:
+    return simulate(load_scenario(LOOP, overrides=[f"duration_s: {duration_s}", f"controller: {{rate_hz: {rate_hz}, "
+                                                   f"hold: {hold}}}"])).metrics["camera_position_error_max_m"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hold, order", [("zero_order", 1), ("predictive", 2)])
+def test_each_holds_error_falls_with_the_rate_at_its_derived_order(hold, order):
+    """Doubling the rate from 250 to 500 Hz divides the loop's camera error by ``2^order`` (within 10 %): the
+    zero-order hold's mean lag of half a period makes it first order, the predictive hold second
+    (``docs/flight_software.md``). The predictive hold keeps the camera within 1e-4 m at 250 Hz."""
+    slow, fast = _camera_error(250.0, hold), _camera_error(500.0, hold)
+    assert slow / fast == pytest.approx(2.0**order, rel=0.1)
+    if hold == "predictive":
+        assert slow < 1e-4
+
+
+@pytest.mark.slow
+def test_the_whole_loop_at_1000_hz_stays_within_1e_4_m():
+    metrics = simulate(load_scenario(LOOP, overrides=["controller: {rate_hz: 1000.0}"])).metrics
+    assert metrics["status"] == "completed"
+    assert metrics["camera_position_error_max_m"] <= 1e-4
+
+
+@pytest.mark.parametrize("override, named", [
+    ("controller: {rate_hz: 0.0}", "controller.rate_hz"),
+    ("controller: {rate_hz: .nan}", "controller.rate_hz"),
+    ("controller: {latency_s: 0.005}", "controller.latency_s"),
+    ("controller: {rate_hz: 250.0, latency_s: -0.001}", "controller.latency_s"),
+    ("controller: {rate_hz: 250.0, hold: first_order}", "controller.hold"),
+    ("{controller: {rate_hz: 250.0}, multicopter: {actuation: rotors}}", "multicopter.actuation"),
+    ("{controller: {rate_hz: 250.0}, multicopter: {gimbal: three_axis}}", "multicopter.gimbal"),
+])
+def test_bad_sampling_is_refused_by_name(override, named):
+    with pytest.raises(ParameterError, match=named.replace(".", r"\.")):
+        load_scenario(LOOP, overrides=[override])
+
+
+def test_fast_mode_refuses_the_sampled_law_by_name():
+    resolved = resolve(load_scenario(LOOP, overrides=["simulation_mode: fast", "controller: {rate_hz: 250.0}"]))
+    with pytest.raises(ParameterError, match=r"'controller\.rate_hz'"):
+        check_supported(resolved)
+
+
+def test_without_a_rate_the_law_is_continuous_and_adds_no_hold():
+    emulation = build_emulation_diagram(resolve(load_scenario(LOOP, overrides=["duration_s: 0.1"])))
+    assert emulation.command_hold is None and emulation.latency_sampler is None
