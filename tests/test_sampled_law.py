@@ -43,23 +43,26 @@ def test_the_predictive_hold_sends_each_command_at_the_middle_of_the_period():
     assert thrust == pytest.approx(expected, rel=1e-15)
 
 
-def test_the_law_reads_the_state_of_the_latency_before():
-    """At 250 Hz with 5 ms of latency (one period and a quarter), the controller's state input between two ticks
-    is the plant's state 5 ms before the last tick, as logged every millisecond."""
+@pytest.mark.parametrize("rate_hz, latency_s", [(250.0, 0.002), (500.0, 0.002), (250.0, 0.005), (250.0, 0.008),
+                                               (100.0, 0.025)])
+def test_at_each_tick_the_law_reads_the_state_of_the_latency_before(rate_hz, latency_s):
+    """At a tick, before the blocks update there (what the hold reads), the controller's state input is the
+    plant's state ``latency_s`` before, as logged every millisecond: a fraction of a period, one period, one
+    and a quarter, two, and two and a half."""
     resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.2", "log_period_s: 0.001",
-                                                      "controller: {rate_hz: 250.0, latency_s: 0.005}"]))
+                                                      f"controller: {{rate_hz: {rate_hz}, latency_s: {latency_s}}}"]))
     emulation = build_emulation_diagram(resolved)
-    assert emulation.latency_sampler is not None and emulation.latency_delay is not None
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
     start_random_sources(emulation, context)
-    simulator.AdvanceTo(0.1 + 0.002)  # between the ticks at 0.100 and 0.104 s
+    tick = 0.1
+    simulator.AdvanceTo(tick)  # the events at the tick run at the next step
     read = emulation.controller.get_multicopter_state_input_port().Eval(
         emulation.controller.GetMyContextFromRoot(context))
     log = emulation.loggers["multicopter_state"].FindLog(context)
-    k = int(np.argmin(np.abs(log.sample_times() - (0.1 - 0.005))))
-    assert log.sample_times()[k] == pytest.approx(0.095, abs=1e-12)
+    k = int(np.argmin(np.abs(log.sample_times() - (tick - latency_s))))
+    assert log.sample_times()[k] == pytest.approx(tick - latency_s, abs=1e-12)
     np.testing.assert_allclose(read, log.data()[:, k], rtol=1e-12, atol=1e-12)
 
 

@@ -75,8 +75,10 @@ class EmulationDiagram:
     latency_sampler: ZeroOrderHold | None = None
     """With ``controller.latency_s`` not a whole number of periods, the sampler that takes the state that
     fraction of a period before each tick."""
+    latency_hold: ZeroOrderHold | None = None
+    """With ``controller.latency_s`` of one whole period (and a fraction), the hold of that period."""
     latency_delay: DiscreteTimeDelay | None = None
-    """With ``controller.latency_s`` of a period or more, the delay of its whole periods."""
+    """With ``controller.latency_s`` of two whole periods or more, the delay of them."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort, controller: DflController,
@@ -259,8 +261,9 @@ def start_flight_software(emulation: EmulationDiagram, context: Context, start: 
     """With a latency, puts the start's ``x_M`` (default: the resolved one) into the sampled law's sampler and
     delay, as the state the software read before t = 0; otherwise does nothing."""
     x_M = (start or emulation.resolved.start).multicopter
-    if emulation.latency_sampler is not None:
-        emulation.latency_sampler.SetVectorState(emulation.latency_sampler.GetMyMutableContextFromRoot(context), x_M)
+    for hold in (emulation.latency_sampler, emulation.latency_hold):
+        if hold is not None:
+            hold.SetVectorState(hold.GetMyMutableContextFromRoot(context), x_M)
     if emulation.latency_delay is not None:
         delay = emulation.latency_delay.GetMyMutableContextFromRoot(context)
         delay.SetDiscreteState(np.tile(x_M, delay.get_discrete_state_vector().size() // len(x_M)))

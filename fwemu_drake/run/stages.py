@@ -394,9 +394,14 @@ DRAG = Stage("drag", lambda r: r.has_drag, {"python": _drag_python, "fast": _dra
 # --- the sampled law (flight software at a rate) ---------------------------------------------------------
 
 def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_s: float) -> OutputPort:
-    """``port`` as the software reads it at its ticks: ``latency_s`` old. A ``latency_sampler``
-    (``ZeroOrderHold``) takes it the fraction of a period before, and a ``latency_delay``
-    (``DiscreteTimeDelay``) holds it the whole periods more (:func:`start_flight_software` fills both)."""
+    """``port`` as the software reads it at its ticks: ``latency_s`` old.
+
+    The hold reads at a tick before any block updates there, so a block that updates at the ticks passes on
+    what it took one tick before. ``latency_s = n h + r`` (``0 ≤ r < h``): a ``latency_sampler``
+    (``ZeroOrderHold``) takes the state ``r`` before each tick; ``n`` whole periods more are one tick's
+    ``latency_hold`` (``ZeroOrderHold``) for one, or a ``latency_delay`` (``DiscreteTimeDelay`` of ``n − 1``
+    steps, which passes on its input ``n`` ticks old). :func:`~fwemu_drake.run.diagram.start_flight_software`
+    fills them with the start."""
     periods = latency_s / period_s
     whole = int(np.floor(periods + 1e-9))
     fraction = (periods - whole) * period_s
@@ -405,8 +410,12 @@ def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_
             period_s, port.size(), offset_sec=period_s - fraction))
         w.builder.Connect(port, sampler.get_input_port())
         port = sampler.get_output_port()
-    if whole:
-        delay = w.blocks["latency_delay"] = w.add("latency_delay", DiscreteTimeDelay(period_s, whole, port.size()))
+    if whole == 1:
+        held = w.blocks["latency_hold"] = w.add("latency_hold", ZeroOrderHold(period_s, port.size()))
+        w.builder.Connect(port, held.get_input_port())
+        port = held.get_output_port()
+    elif whole > 1:
+        delay = w.blocks["latency_delay"] = w.add("latency_delay", DiscreteTimeDelay(period_s, whole - 1, port.size()))
         w.builder.Connect(port, delay.get_input_port())
         port = delay.get_output_port()
     return port
