@@ -1,7 +1,8 @@
 """The sampled law's camera error against its rate and latency (docs/flight_software.md).
 
 Each scenario runs in python mode with ``controller: {rate_hz, latency_s, hold}`` over a grid of rates and
-latencies, and once with the continuous law (the limit ``f_c → ∞``). The table gives the camera position and
+latencies (each latency with the latency predictor, ``predict_latency``, and without), and once with the
+continuous law (the limit ``f_c → ∞``). The table gives the camera position and
 attitude errors (max and RMS over the run) of each run; below it, each hold's measured order of convergence at
 zero latency, ``log(e(f₁)/e(f₂)) / log(f₂/f₁)`` between consecutive rates, against the derived one (1 for
 ``zero_order``, 2 for ``predictive``). The figure plots the position error against the rate, one line per
@@ -66,14 +67,17 @@ def main() -> None:
         continuous = _run(Path(scenario), args.set)
         print(_row(name, "continuous", "0", "—", continuous), flush=True)
         for hold in args.holds:
-            for latency in (args.latencies_ms if hold == args.holds[0] else [0.0]):
+            cases = [(latency, predict) for latency in (args.latencies_ms if hold == args.holds[0] else [0.0])
+                     for predict in ((True, False) if latency else (True,))]
+            for latency, predict in cases:
                 errors = []
+                label = f"{hold}{'' if predict or not latency else ', no predictor'}"
                 for rate in args.rates:
                     m = _run(Path(scenario), [*args.set, f"controller: {{rate_hz: {rate}, latency_s: {latency / 1000}, "
-                                                         f"hold: {hold}}}"])
-                    print(_row(name, f"{rate:g}", f"{latency:g}", hold, m), flush=True)
+                                                         f"hold: {hold}, predict_latency: {str(predict).lower()}}}"])
+                    print(_row(name, f"{rate:g}", f"{latency:g}", label, m), flush=True)
                     errors.append(m.get("camera_position_error_max_m"))
-                ax.loglog(args.rates, errors, "o-", label=f"{hold}, {latency:g} ms")
+                ax.loglog(args.rates, errors, "o-" if predict else "s--", label=f"{label}, {latency:g} ms")
                 if latency == 0.0 and all(errors):
                     measured = [math.log(errors[i] / errors[i + 1]) / math.log(args.rates[i + 1] / args.rates[i])
                                 for i in range(len(errors) - 1)]

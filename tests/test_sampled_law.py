@@ -1,12 +1,12 @@
-"""The sampled law (``controller.rate_hz``): the hold's equations, the latency's delay, the measured order of
-each hold against the derived one, and the refusals by name."""
+"""The sampled law (``controller.rate_hz``): the hold's equations, the latency's delay and its predictor, the
+measured order of each hold against the derived one, and the refusals by name."""
 
 import numpy as np
 import pytest
 
 from conftest import LOOP
-from fwemu_drake.layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE
-from fwemu_drake.models.sampled import held_commands
+from fwemu_drake.layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE, POSITION, QUATERNION
+from fwemu_drake.models.sampled import held_commands, predicted_state
 from fwemu_drake.run.diagram import build_emulation_diagram, start_random_sources
 from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
@@ -48,9 +48,9 @@ def test_the_predictive_hold_sends_each_command_at_the_middle_of_the_period():
 def test_at_each_tick_the_law_reads_the_state_of_the_latency_before(rate_hz, latency_s):
     """At a tick, before the blocks update there (what the hold reads), the controller's state input is the
     plant's state ``latency_s`` before, as logged every millisecond: a fraction of a period, one period, one
-    and a quarter, two, and two and a half."""
-    resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.2", "log_period_s: 0.001",
-                                                      f"controller: {{rate_hz: {rate_hz}, latency_s: {latency_s}}}"]))
+    and a quarter, two, and two and a half (without the predictor)."""
+    resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.2", "log_period_s: 0.001", (
+        f"controller: {{rate_hz: {rate_hz}, latency_s: {latency_s}, predict_latency: false}}")]))
     emulation = build_emulation_diagram(resolved)
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
@@ -64,6 +64,50 @@ def test_at_each_tick_the_law_reads_the_state_of_the_latency_before(rate_hz, lat
     k = int(np.argmin(np.abs(log.sample_times() - (tick - latency_s))))
     assert log.sample_times()[k] == pytest.approx(tick - latency_s, abs=1e-12)
     np.testing.assert_allclose(read, log.data()[:, k], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("latency_s", [0.002, 0.005, 0.0125])
+def test_with_the_predictor_the_law_reads_the_state_of_the_tick(latency_s):
+    """The model is the plant's (no drag, still air), so propagating the state read over the latency under the
+    held commands gives the plant's state at the tick, to the integrators' agreement (1e-9 of its scale)."""
+    resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.2", "log_period_s: 0.001",
+                                                      f"controller: {{rate_hz: 250.0, latency_s: {latency_s}}}"]))
+    emulation = build_emulation_diagram(resolved)
+    assert emulation.latency_predictor is not None
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    start_random_sources(emulation, context)
+    tick = 0.1
+    simulator.AdvanceTo(tick)
+    read = emulation.controller.get_multicopter_state_input_port().Eval(
+        emulation.controller.GetMyContextFromRoot(context))
+    now = emulation.multicopter.get_state_output_port().Eval(emulation.multicopter.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(read, now, rtol=0, atol=1e-9 * np.abs(now).max())
+
+
+def test_the_predicted_state_of_a_hover_stays_at_the_hover():
+    """At hover (``T = m g``, no torque, no gimbal rate) the propagation over any latency returns the state."""
+    params = resolve(load_scenario(LOOP)).multicopter
+    x = np.zeros(15)
+    x[POSITION] = [1.0, 2.0, 30.0]
+    x[QUATERNION] = [1.0, 0.0, 0.0, 0.0]
+    hover = np.concatenate([[params.mass_kg * params.gravity_m_s2], np.zeros(5)])
+    predicted = predicted_state(x, [(0.004, hover), (0.0, hover), (-0.004, hover)], 0.0067, 0.006, params)
+    np.testing.assert_allclose(predicted, x, rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_predictor_removes_the_latencys_error():
+    """Without the predictor 5 ms of latency leaves ``v τ`` (over 0.1 m on the loop's first 2 s); with it the
+    camera error is the latency-free one's, within 10 % (the model is the plant's)."""
+    free = _camera_error(250.0, "predictive")
+    late = simulate(load_scenario(LOOP, overrides=["duration_s: 2.0", "controller: {rate_hz: 250.0, latency_s: 0.005, "
+                                                   "predict_latency: false}"])).metrics["camera_position_error_max_m"]
+    predicted = simulate(load_scenario(LOOP, overrides=["duration_s: 2.0", "controller: {rate_hz: 250.0, "
+                                                        "latency_s: 0.005}"])).metrics["camera_position_error_max_m"]
+    assert late > 0.1
+    assert predicted == pytest.approx(free, rel=0.1)
 
 
 def _camera_error(rate_hz: float, hold: str, duration_s: float = 2.0) -> float:

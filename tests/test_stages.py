@@ -31,7 +31,7 @@ PYTHON_BLOCKS = {
     "lever_arm_target": {"lever_arm_target"}, "rotors": {"rotors"},
     "sensing": {"sensor_noise", "state_measurement", "state_estimator"}, "wind_observer": {"wind_observer"},
     "drag": set(), "multicopter_air": {"multicopter_wind"},
-    "sampled_law": {"command_hold", "latency_sampler", "latency_hold"},
+    "sampled_law": {"command_hold", "latency_sampler", "latency_hold", "latency_predictor"},
 }
 """What each stage adds to python mode's Diagram (the drag is inside the plant's and the controller's blocks,
 and the aircraft's air is a ``wind`` block either way, its gusts or a constant)."""

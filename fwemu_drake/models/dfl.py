@@ -110,6 +110,9 @@ class ControllerGains:
     latency_s: float = 0.0
     """With ``rate_hz``, the age (s) of the multicopter state the software reads at a tick: the state (or the
     estimate, with sensing) of ``latency_s`` before it."""
+    predict_latency: bool = True
+    """With a ``latency_s``, propagate the state read over the latency with the nominal model before the law
+    runs (:class:`~fwemu_drake.systems.latency_predictor.LatencyPredictor`); ``false`` reads it as it is."""
     hold: str = "predictive"
     """With ``rate_hz``, what the software holds over a period (:data:`HOLDS`): ``zero_order``, the commands of
     the tick; ``predictive``, each command at the middle of the period (the thrust from the compensator's own

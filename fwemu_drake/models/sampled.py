@@ -1,6 +1,6 @@
 """The sampled law's hold: what the flight software sends the vehicle for one period (pure equations).
 
-This module owns :func:`held_commands`. At a tick the software has the law's commands ``û`` at the state it
+This module owns :func:`held_commands` and, for a latency, :func:`predicted_state`. At a tick the software has the law's commands ``û`` at the state it
 read, and its own compensator ``χ = [T, Ṫ]``, a double integrator it advances exactly over the period under
 the held ``T̈``. It sends one command for the whole period (the vehicle holds it); ``docs/flight_software.md``
 derives the error each hold leaves:
@@ -16,6 +16,8 @@ derives the error each hold leaves:
 import numpy as np
 
 from ..layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE
+from .multicopter import multicopter_state_derivative
+from .params import MulticopterParams
 
 
 def held_commands(hold: str, period_s: float, thrust_accel: object, chi: np.ndarray, torque: np.ndarray,
@@ -43,3 +45,44 @@ def held_commands(hold: str, period_s: float, thrust_accel: object, chi: np.ndar
     thrust = chi[COMPENSATOR_THRUST] + chi[COMPENSATOR_THRUST_RATE] * half + thrust_accel * (0.5 * half * half)
     return (thrust_accel, thrust, torque + (torque - np.asarray(previous_torque)) * 0.5,
             gimbal_rate + (gimbal_rate - np.asarray(previous_gimbal_rate)) * 0.5)
+
+
+PREDICTOR_STEP_S = 1e-3
+"""The longest RK4 step (s) of :func:`predicted_state`'s propagation."""
+
+
+def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], latency_s: float, now_s: float,
+                    params: MulticopterParams) -> np.ndarray:
+    """The multicopter state at ``now_s`` (s) from the one read ``latency_s`` before, propagated with the
+    nominal model (still air) under the commands the vehicle held meanwhile. Scalar-generic.
+
+    Args:
+        x_M: the state read, of ``now_s − latency_s`` (15).
+        commands: ``(start_s, [T, τ (3), gimbal rates (2)])``, newest first: each held from its start to the
+            next newer one's (the newest to ``now_s``); the oldest must start at or before ``now_s − latency_s``.
+        latency_s: the state's age (s).
+        now_s: the time to propagate to (s).
+        params: the controller's nominal multicopter.
+    """
+    x = np.asarray(x_M)
+    t = now_s - latency_s
+    ends = [now_s] + [start for start, _ in commands[:-1]]
+    for (start, command), end in reversed(list(zip(commands, ends))):
+        start = max(start, t)
+        if end <= start:
+            continue
+        steps = max(1, int(np.ceil((end - start) / PREDICTOR_STEP_S - 1e-9)))
+        h = (end - start) / steps
+        thrust, torque, rate = command[0], command[1:4], command[4:]
+
+        def f(state):
+            return multicopter_state_derivative(state, thrust, torque, rate, params)
+
+        for _ in range(steps):
+            k1 = f(x)
+            k2 = f(x + k1 * (h / 2))
+            k3 = f(x + k2 * (h / 2))
+            k4 = f(x + k3 * h)
+            x = x + (k1 + 2 * k2 + 2 * k3 + k4) * (h / 6)
+        t = end
+    return x

@@ -22,6 +22,7 @@ from ..systems import (
     DflController,
     DynamicCompensator,
     FixedWingPlant,
+    LatencyPredictor,
     LeverArmTarget,
     LinearisingOutputs,
     MulticopterGimbalPlant,
@@ -79,6 +80,8 @@ class EmulationDiagram:
     """With ``controller.latency_s`` of one whole period (and a fraction), the hold of that period."""
     latency_delay: DiscreteTimeDelay | None = None
     """With ``controller.latency_s`` of two whole periods or more, the delay of them."""
+    latency_predictor: LatencyPredictor | None = None
+    """With ``controller.predict_latency``, the propagation of the state read over the latency."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort, controller: DflController,

@@ -36,6 +36,7 @@ from ..systems import (
     AircraftGusts,
     CameraRollPlanner,
     CommandHold,
+    LatencyPredictor,
     LeverArmTarget,
     MulticopterWind,
     RotorActuation,
@@ -436,6 +437,14 @@ def _sampled_law_python(w: PythonWiring) -> None:
     w.thrust_second_derivative = hold.get_thrust_second_derivative_output_port()
     if gains.latency_s > 0.0:
         w.sensed_state = _latency_python(w, w.sensed_state, gains.latency_s, period)
+        if gains.predict_latency:
+            predictor = w.blocks["latency_predictor"] = w.add("latency_predictor", LatencyPredictor(
+                r.multicopter, period, gains.latency_s, np.concatenate([[r.start.compensator[0]], np.zeros(5)])))
+            connect(w.sensed_state, predictor.get_delayed_state_input_port())
+            connect(w.thrust, predictor.get_thrust_input_port())
+            connect(w.torque, predictor.get_torque_input_port())
+            connect(w.gimbal_rate, predictor.get_gimbal_rate_input_port())
+            w.sensed_state = predictor.get_state_output_port()
     # What the vehicle receives is what the run logs.
     w.logged.update(thrust_second_derivative=w.thrust_second_derivative, torque=w.torque, gimbal_rate=w.gimbal_rate)
 

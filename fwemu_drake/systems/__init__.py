@@ -9,6 +9,7 @@ from .command_hold import CommandHold, CommandHold_
 from .compensator import DynamicCompensator, DynamicCompensator_
 from .dfl_controller import DflController, DflController_
 from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
+from .latency_predictor import LatencyPredictor, LatencyPredictor_
 from .lever_arm_target import LeverArmTarget, LeverArmTarget_
 from .linearising_outputs import LinearisingOutputs, LinearisingOutputs_
 from .multicopter_wind import MulticopterWind, MulticopterWind_
@@ -21,7 +22,7 @@ from .state_measurement import StateMeasurement, StateMeasurement_
 from .wind_observer import WindObserver, WindObserver_
 
 __all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPlanner_", "CommandHold", "CommandHold_", "DflController", "DflController_", "DynamicCompensator",
-           "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LeverArmTarget", "LeverArmTarget_",
+           "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LatencyPredictor", "LatencyPredictor_", "LeverArmTarget", "LeverArmTarget_",
            "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
            "RotorActuation", "RotorActuation_", "StateEstimator", "StateEstimator_", "StateMeasurement",

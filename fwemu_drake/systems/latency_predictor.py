@@ -1,0 +1,92 @@
+"""The flight software's latency predictor: the state it reads, brought up to the tick with the model.
+
+This module owns :class:`LatencyPredictor`. Its equations are :func:`~fwemu_drake.models.sampled.predicted_state`.
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..layouts import MULTICOPTER_STATE_SIZE, THRUST
+from ..models.params import MulticopterParams
+from ..models.sampled import predicted_state
+from .port_getters import port_getters
+
+COMMAND_SIZE = 6
+"""A held command ``[T (N), τ (3, N·m), gimbal rates (2, rad/s)]``."""
+
+
+@TemplateSystem.define("LatencyPredictor_")
+def LatencyPredictor_(T):
+    @port_getters(inputs=("delayed_state", "thrust", "torque", "gimbal_rate"), outputs=("state",))
+    class Impl(LeafSystem_[T]):
+        """Propagates the state the software reads, ``latency_s`` old, to the present with the nominal model.
+
+        .. pydrake_system::
+
+            name: LatencyPredictor
+            input_ports:
+            - delayed_state
+            - thrust
+            - torque
+            - gimbal_rate
+            output_ports:
+            - state
+
+        - ``delayed_state`` (15): the multicopter state (or its estimate) of ``latency_s`` before.
+        - ``thrust`` (1, N), ``torque`` (3, N·m), ``gimbal_rate`` (2, rad/s): the commands the vehicle holds
+          (:class:`~fwemu_drake.systems.command_hold.CommandHold`'s outputs).
+        - ``state`` (15): ``delayed_state`` propagated over ``latency_s`` by RK4 on the nominal model in still
+          air, under the commands held over that time (:func:`~fwemu_drake.models.sampled.predicted_state`);
+          before ``t = latency_s``, when the state read is the start's (of ``t = 0``), over ``t``.
+
+        Its discrete state keeps the time of its last tick and the commands of the last ``⌈latency/period⌉ + 1``
+        periods, newest first, updated at the ticks; before ``t = 0`` they are ``initial_command``.
+        """
+
+        def _construct(self, params: MulticopterParams, period_s: float, latency_s: float,
+                       initial_command=None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.params, self.period_s, self.latency_s = params, float(period_s), float(latency_s)
+            self.initial_command = (np.zeros(COMMAND_SIZE) if initial_command is None
+                                    else np.asarray(initial_command, dtype=float).reshape(COMMAND_SIZE))
+            self.periods_kept = int(np.ceil(self.latency_s / self.period_s - 1e-9)) + 1
+            self._state_in = self.DeclareVectorInputPort("delayed_state", MULTICOPTER_STATE_SIZE)
+            self._thrust_in = self.DeclareVectorInputPort("thrust", 1)
+            self._torque_in = self.DeclareVectorInputPort("torque", 3)
+            self._rate_in = self.DeclareVectorInputPort("gimbal_rate", 2)
+            self._state_index = self.DeclareDiscreteState(BasicVector_[T](
+                np.concatenate([[0.0], np.tile(self.initial_command, self.periods_kept)])))
+            self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._tick)
+            self.DeclareVectorOutputPort("state", MULTICOPTER_STATE_SIZE, self._calc_state, prerequisites_of_calc={
+                self.time_ticket(), self.xd_ticket(), self.all_input_ports_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.params, other.period_s, other.latency_s, other.initial_command,
+                            converter=converter)
+
+        def _command(self, context) -> np.ndarray:
+            return np.concatenate([[self._thrust_in.Eval(context)[THRUST]], self._torque_in.Eval(context),
+                                   self._rate_in.Eval(context)])
+
+        def _tick(self, context, discrete_state):
+            kept = context.get_discrete_state(self._state_index).CopyToVector()
+            history = np.concatenate([self._command(context), kept[1:1 + COMMAND_SIZE * (self.periods_kept - 1)]])
+            discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+                np.concatenate([[context.get_time()], history]))
+
+        def _calc_state(self, context, output):
+            kept = context.get_discrete_state(self._state_index).CopyToVector()
+            last = kept[0]
+            history = kept[1:].reshape(self.periods_kept, COMMAND_SIZE)
+            commands = [(last, self._command(context))]
+            commands += [(last - (j + 1) * self.period_s, history[j]) for j in range(self.periods_kept)]
+            # Before t = latency_s the state read is the start, of t = 0: propagate from there.
+            now = context.get_time()
+            output.SetFromVector(predicted_state(self._state_in.Eval(context), commands, min(self.latency_s, now),
+                                                 now, self.params))
+
+    return Impl
+
+
+LatencyPredictor = LatencyPredictor_[None]
