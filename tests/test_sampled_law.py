@@ -11,7 +11,8 @@ from fwemu_drake.run.diagram import build_emulation_diagram, start_random_source
 from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.strict_yaml import ParameterError
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, Simulator_
 
 
 def test_the_zero_order_hold_sends_the_ticks_commands():
@@ -157,3 +158,28 @@ def test_fast_mode_refuses_the_sampled_law_by_name():
 def test_without_a_rate_the_law_is_continuous_and_adds_no_hold():
     emulation = build_emulation_diagram(resolve(load_scenario(LOOP, overrides=["duration_s: 0.1"])))
     assert emulation.command_hold is None and emulation.latency_sampler is None
+
+
+def test_the_sampled_diagram_converts_to_autodiff_and_its_blocks_compute_as_on_floats():
+    """``diagram.ToAutoDiffXd()`` of a sampled run with a latency; after one tick the held commands and the
+    predicted state are the float Diagram's values."""
+    resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.1", "controller: {rate_hz: 250.0, "
+                                                      "latency_s: 0.005}"]))
+    emulation = build_emulation_diagram(resolved, loggers=False)
+    converted = emulation.diagram.ToAutoDiffXd()
+    values = []
+    for diagram, scalar, make in ((emulation.diagram, float, Simulator),
+                                  (converted, AutoDiffXd, Simulator_[AutoDiffXd])):
+        simulator = make(diagram)
+        context = simulator.get_mutable_context()
+        hold = diagram.GetSubsystemByName("command_hold")
+        predictor = diagram.GetSubsystemByName("latency_predictor")
+        start = np.array([scalar(v) for v in resolved.start.multicopter], dtype=object if scalar is AutoDiffXd else float)
+        for name in ("latency_sampler", "latency_hold"):
+            system = diagram.GetSubsystemByName(name)
+            system.SetVectorState(system.GetMyMutableContextFromRoot(context), start)
+        simulator.AdvanceTo(0.006)
+        torque = hold.get_torque_output_port().Eval(hold.GetMyContextFromRoot(context))
+        state = predictor.get_state_output_port().Eval(predictor.GetMyContextFromRoot(context))
+        values.append(np.array([getattr(v, "value", lambda v=v: v)() for v in np.concatenate([torque, state])]))
+    np.testing.assert_allclose(values[1], values[0], rtol=1e-12, atol=1e-12)

@@ -16,6 +16,12 @@ COMMAND_SIZE = 6
 """A held command ``[T (N), τ (3, N·m), gimbal rates (2, rad/s)]``."""
 
 
+def _time_value(t: object) -> float:
+    """A time (s) as a float: AutoDiffXd and Expression contexts carry it as their scalar, which times never
+    differentiate."""
+    return float(t.value()) if hasattr(t, "value") else float(t)
+
+
 @TemplateSystem.define("LatencyPredictor_")
 def LatencyPredictor_(T):
     @port_getters(inputs=("delayed_state", "thrust", "torque", "gimbal_rate"), outputs=("state",))
@@ -77,12 +83,12 @@ def LatencyPredictor_(T):
 
         def _calc_state(self, context, output):
             kept = context.get_discrete_state(self._state_index).CopyToVector()
-            last = kept[0]
+            last = _time_value(kept[0])
             history = kept[1:].reshape(self.periods_kept, COMMAND_SIZE)
             commands = [(last, self._command(context))]
             commands += [(last - (j + 1) * self.period_s, history[j]) for j in range(self.periods_kept)]
             # Before t = latency_s the state read is the start, of t = 0: propagate from there.
-            now = context.get_time()
+            now = _time_value(context.get_time())
             output.SetFromVector(predicted_state(self._state_in.Eval(context), commands, min(self.latency_s, now),
                                                  now, self.params))
 
