@@ -66,6 +66,8 @@ def drag_coefficients(params: MulticopterParams) -> DragCoefficients | None:
     """The coefficients of the drag ``params.drag_model`` switches on (the others float zeros); None without
     drag."""
     kinds, sizes = DRAG_MODEL_KINDS[params.drag_model], DragParams.sizes()
+    if not kinds:  # drag_model: none, the plant's most frequent question
+        return None
     coefficients = DragCoefficients(*(
         np.array(list(getattr(params.drag, field))) if kind in kinds else np.zeros(sizes[field])
         for kind, field in COEFFICIENT_FIELDS.items()))

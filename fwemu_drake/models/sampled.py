@@ -47,7 +47,7 @@ def held_commands(hold: str, period_s: float, thrust_accel: object, chi: np.ndar
             gimbal_rate + (gimbal_rate - np.asarray(previous_gimbal_rate)) * 0.5)
 
 
-PREDICTOR_STEP_S = 1e-3
+PREDICTOR_STEP_S = 5e-3
 """The longest RK4 step (s) of :func:`predicted_state`'s propagation."""
 
 

@@ -54,8 +54,9 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
     target = emulation.lever_arm_target
     kappa_port = target.get_lever_arm_error_output_port() if target is not None else None
     preview = resolved.lever_arm_preview
-    controller = emulation.controller
-    torque_port, gimbal_rate_port = controller.get_torque_output_port(), controller.get_gimbal_rate_output_port()
+    # The commands the vehicle receives: the controller's, or with a sampled law the held ones.
+    commands = emulation.command_hold or emulation.controller
+    torque_port, gimbal_rate_port = commands.get_torque_output_port(), commands.get_gimbal_rate_output_port()
     stopping = limits.stop_at_vehicle_limits
 
     def monitor(context):
@@ -82,11 +83,11 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         if failed is None and preview is not None:
             failed, kind = preview_stop(t, float(preview.times[-1]), preview.end_reason), StopKind.SINGULAR
         if finite:  # the vehicle's limits at every finite step; a run limit at the same step wins
-            controller_context = controller.GetMyContextFromRoot(context)
+            commands_context = commands.GetMyContextFromRoot(context)
             with np.errstate(invalid="ignore", over="ignore"):
                 requirements = requirements_from_states(
                     resolved, np.array([t]), x_M[:, None], chi[:, None],
-                    torque_port.Eval(controller_context)[:, None], gimbal_rate_port.Eval(controller_context)[:, None])
+                    torque_port.Eval(commands_context)[:, None], gimbal_rate_port.Eval(commands_context)[:, None])
             crossed = envelope_stop(envelope, requirements, stopping)
             if crossed is not None and failed is None:
                 return step_status(diagram, stop, t, crossed[0], progress, StopKind.ENVELOPE)
