@@ -6,6 +6,7 @@ import pytest
 
 from conftest import LOOP
 from fwemu_drake.layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE, POSITION, QUATERNION
+from fwemu_drake.models.multicopter import multicopter_state_derivative
 from fwemu_drake.models.sampled import held_commands, predicted_state
 from fwemu_drake.run.diagram import build_emulation_diagram, start_random_sources
 from fwemu_drake.run.simulate import check_supported, simulate
@@ -44,12 +45,14 @@ def test_the_predictive_hold_sends_each_command_at_the_middle_of_the_period():
     assert thrust == pytest.approx(expected, rel=1e-15)
 
 
+@pytest.mark.parametrize("tick", [0.02, 0.1])
 @pytest.mark.parametrize("rate_hz, latency_s", [(250.0, 0.002), (500.0, 0.002), (250.0, 0.005), (250.0, 0.008),
                                                (100.0, 0.025)])
-def test_at_each_tick_the_law_reads_the_state_of_the_latency_before(rate_hz, latency_s):
+def test_at_each_tick_the_law_reads_the_state_of_the_latency_before(rate_hz, latency_s, tick):
     """At a tick, before the blocks update there (what the hold reads), the controller's state input is the
     plant's state ``latency_s`` before, as logged every millisecond: a fraction of a period, one period, one
-    and a quarter, two, and two and a half (without the predictor)."""
+    and a quarter, two, and two and a half (without the predictor); at 0.02 s with 25 ms of latency that is the
+    start's, of t = 0."""
     resolved = resolve(load_scenario(LOOP, overrides=["duration_s: 0.2", "log_period_s: 0.001", (
         f"controller: {{rate_hz: {rate_hz}, latency_s: {latency_s}, predict_latency: false}}")]))
     emulation = build_emulation_diagram(resolved)
@@ -57,13 +60,13 @@ def test_at_each_tick_the_law_reads_the_state_of_the_latency_before(rate_hz, lat
     ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
     start_random_sources(emulation, context)
-    tick = 0.1
     simulator.AdvanceTo(tick)  # the events at the tick run at the next step
     read = emulation.controller.get_multicopter_state_input_port().Eval(
         emulation.controller.GetMyContextFromRoot(context))
     log = emulation.loggers["multicopter_state"].FindLog(context)
-    k = int(np.argmin(np.abs(log.sample_times() - (tick - latency_s))))
-    assert log.sample_times()[k] == pytest.approx(tick - latency_s, abs=1e-12)
+    then = max(tick - latency_s, 0.0)
+    k = int(np.argmin(np.abs(log.sample_times() - then)))
+    assert log.sample_times()[k] == pytest.approx(then, abs=1e-12)
     np.testing.assert_allclose(read, log.data()[:, k], rtol=1e-12, atol=1e-12)
 
 
@@ -96,6 +99,43 @@ def test_the_predicted_state_of_a_hover_stays_at_the_hover():
     hover = np.concatenate([[params.mass_kg * params.gravity_m_s2], np.zeros(5)])
     predicted = predicted_state(x, [(0.004, hover), (0.0, hover), (-0.004, hover)], 0.0067, 0.006, params)
     np.testing.assert_allclose(predicted, x, rtol=0, atol=1e-12)
+
+
+def test_the_predicted_state_follows_each_command_over_its_own_span():
+    """Three different commands, newest first, over a latency that starts inside the oldest: the propagation
+    equals a fine RK4 integration (0.01 ms steps) of the same segments, to 1e-11 of the state's scale; with the
+    commands' order swapped it does not."""
+    params = resolve(load_scenario(LOOP)).multicopter
+    x = np.zeros(15)
+    x[POSITION] = [1.0, 2.0, 30.0]
+    x[QUATERNION] = [0.98, 0.1, -0.1, 0.12] / np.linalg.norm([0.98, 0.1, -0.1, 0.12])
+    weight = params.mass_kg * params.gravity_m_s2
+    newest, middle, oldest = ([1.3 * weight, 2.0, -1.0, 0.5, 0.3, -0.2], [0.8 * weight, -1.5, 0.5, 0.0, -0.4, 0.1],
+                              [1.1 * weight, 0.5, 1.0, -0.8, 0.0, 0.5])
+    commands = [(0.008, np.array(newest)), (0.004, np.array(middle)), (0.0, np.array(oldest))]
+    now, latency = 0.011, 0.0095  # from 0.0015 s: 2.5 ms of the oldest, 4 ms of the middle, 3 ms of the newest
+
+    def fine(x0, spans):
+        state = np.array(x0)
+        for (start, end), command in spans:
+            steps = int(round((end - start) / 1e-5))
+            h = (end - start) / steps
+            for _ in range(steps):
+                def f(y):
+                    return multicopter_state_derivative(y, command[0], command[1:4], command[4:], params)
+                k1 = f(state)
+                k2 = f(state + k1 * h / 2)
+                k3 = f(state + k2 * h / 2)
+                k4 = f(state + k3 * h)
+                state = state + (k1 + 2 * k2 + 2 * k3 + k4) * h / 6
+        return state
+
+    expected = fine(x, [((0.0015, 0.004), oldest), ((0.004, 0.008), middle), ((0.008, 0.011), newest)])
+    got = predicted_state(x, commands, latency, now, params)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-11 * np.abs(expected).max())
+    swapped = predicted_state(x, [(0.008, np.array(oldest)), (0.004, np.array(middle)), (0.0, np.array(newest))],
+                              latency, now, params)
+    assert np.abs(swapped - expected).max() > 1e-6
 
 
 @pytest.mark.slow
@@ -143,6 +183,14 @@ def test_the_whole_loop_at_1000_hz_stays_within_1e_4_m():
     ("controller: {rate_hz: 250.0, hold: first_order}", "controller.hold"),
     ("{controller: {rate_hz: 250.0}, multicopter: {actuation: rotors}}", "multicopter.actuation"),
     ("{controller: {rate_hz: 250.0}, multicopter: {gimbal: three_axis}}", "multicopter.gimbal"),
+    ("{controller: {rate_hz: 250.0}, multicopter: {sensing: {mode: measured}}}", "multicopter.sensing.mode"),
+    ("{controller: {rate_hz: 250.0}, multicopter: {sensing: {mode: estimated}}}", "multicopter.sensing.mode"),
+    ("{controller: {rate_hz: 250.0, wind_observer_poles: [-4, -4, -4, -4]}, multicopter: {drag: rotor}}",
+     "controller.wind_observer_poles"),
+    ("controller: {rate_hz: 1.0e9}", "controller.rate_hz"),
+    ("{duration_s: 1.0, controller: {rate_hz: 0.5}}", "controller.rate_hz"),
+    ("controller: {rate_hz: 1000.0, latency_s: 2.0}", "controller.latency_s"),
+    ("{duration_s: 1.0, controller: {rate_hz: 250.0, latency_s: 1.5}}", "controller.latency_s"),
 ])
 def test_bad_sampling_is_refused_by_name(override, named):
     with pytest.raises(ParameterError, match=named.replace(".", r"\.")):

@@ -330,6 +330,12 @@ def _validate_pilot(scenario: Scenario) -> None:
             _deflection(getattr(entry, field), f"{where}.{field}")
 
 
+MAX_RATE_HZ = 1e5
+"""The highest flight-software rate a scenario may ask (Hz): beyond it the ticks alone would stall a run."""
+MAX_LATENCY_PERIODS = 1000
+"""The longest latency a scenario may ask, in periods of its rate: the delay and the predictor keep them all."""
+
+
 def _validate_sampling(scenario: Scenario) -> None:
     """Checks the flight software's rate, latency and hold, and refuses the stages it does not sample yet."""
     controller = scenario.controller
@@ -341,12 +347,19 @@ def _validate_sampling(scenario: Scenario) -> None:
             raise ParameterError("'controller.latency_s' needs 'controller.rate_hz': a continuous law reads its "
                                  "state without delay (use multicopter.sensing's latency_s for a delayed estimate)")
         return
-    if not (np.isfinite(controller.rate_hz) and controller.rate_hz > 0.0):
-        raise ParameterError(f"'controller.rate_hz' must be a positive rate (Hz), got {controller.rate_hz}")
+    if not (np.isfinite(controller.rate_hz) and 0.0 < controller.rate_hz <= MAX_RATE_HZ):
+        raise ParameterError(f"'controller.rate_hz' must be a rate in (0, {MAX_RATE_HZ:g}] Hz, got {controller.rate_hz}")
+    if controller.rate_hz * scenario.duration_s < 1.0:
+        raise ParameterError(f"'controller.rate_hz' {controller.rate_hz} Hz ticks less than once in 'duration_s' "
+                             f"{scenario.duration_s} s")
+    if controller.latency_s > scenario.duration_s or controller.latency_s * controller.rate_hz > MAX_LATENCY_PERIODS:
+        raise ParameterError(f"'controller.latency_s' {controller.latency_s} s must stay within 'duration_s' and "
+                             f"{MAX_LATENCY_PERIODS} periods of 'controller.rate_hz'")
     unsampled = [(scenario.multicopter.actuation == "rotors", "multicopter.actuation: rotors"),
                  (bool(controller.wind_observer_poles), "controller.wind_observer_poles"),
                  (scenario.multicopter.gimbal == "three_axis", "multicopter.gimbal: three_axis"),
-                 (scenario.multicopter.sensing.mode == "estimated", "multicopter.sensing.mode: estimated")]
+                 (scenario.multicopter.sensing.mode != "ideal",
+                  f"multicopter.sensing.mode: {scenario.multicopter.sensing.mode}")]
     for asked, field in unsampled:
         if asked:
             raise ParameterError(f"'controller.rate_hz' does not sample '{field}' yet: run it with the continuous "

@@ -60,7 +60,8 @@ def CommandHold_(T):
 
         The state (:data:`~fwemu_drake.layouts.COMMAND_HOLD_STATE_SIZE`, ``HOLD_*`` in
         :mod:`~fwemu_drake.layouts`) is discrete; a default context holds ``initial_thrust_N`` and zero
-        torque and rates until the first tick at ``t = 0``.
+        torque and rates until the first tick at ``t = 0``. It computes on floats and AutoDiffXd; its
+        Expression form exists, but its update branches on whether a tick has run.
         """
 
         def _construct(self, period_s: float, hold: str = "predictive", initial_thrust_N: float = 0.0,

@@ -47,7 +47,8 @@ def LatencyPredictor_(T):
           before ``t = latency_s``, when the state read is the start's (of ``t = 0``), over ``t``.
 
         Its discrete state keeps the time of its last tick and the commands of the last ``⌈latency/period⌉ + 1``
-        periods, newest first, updated at the ticks; before ``t = 0`` they are ``initial_command``.
+        periods, newest first, updated at the ticks; before ``t = 0`` they are ``initial_command``. It computes on
+        floats and AutoDiffXd (times as floats); its Expression form exists but cannot take a time's value.
         """
 
         def _construct(self, params: MulticopterParams, period_s: float, latency_s: float,
