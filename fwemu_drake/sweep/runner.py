@@ -34,7 +34,7 @@ from pathlib import Path
 from ..strict_yaml import ParameterError
 from ..run.folders import LOCK_FILE, FolderLock, create_folder
 from ..run.log import RunResult, SimulationStopped
-from ..run.simulate import check_supported, simulate
+from ..run.simulate import check_supported
 from ..scenario import load_scenario, resolve
 from ..scenario.schema import Scenario
 from .figures import write_sweep_figures
@@ -77,7 +77,8 @@ def simulate_sharing(scenario: Scenario) -> RunResult:
     :meth:`~fwemu_drake.run.backend.Backend.shared_key` left (and keeping this run's part for later runs).
 
     Raises:
-        ParameterError, SimulationStopped: as :func:`~fwemu_drake.run.simulate.simulate`.
+        ParameterError, SimulationStopped: as :func:`~fwemu_drake.run.simulate.simulate`, whose checks
+            (:func:`~fwemu_drake.run.simulate.check_supported`) it makes once before it runs the backend.
     """
     resolved = resolve(scenario)
     backend = check_supported(resolved)
@@ -85,7 +86,7 @@ def simulate_sharing(scenario: Scenario) -> RunResult:
     slot = (backend.name, key)
     result = None
     try:
-        result = simulate(resolved, shared=_shared_parts.get(slot) if key is not None else None)
+        result = backend.simulate(resolved, shared=_shared_parts.get(slot) if key is not None else None)
     except SimulationStopped as stopped:
         result = stopped.result
         raise
