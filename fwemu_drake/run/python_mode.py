@@ -55,7 +55,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
     kappa_port = target.get_lever_arm_error_output_port() if target is not None else None
     preview = resolved.lever_arm_preview
     # The commands the vehicle receives: the controller's, or with a sampled law the held ones.
-    commands = emulation.command_hold or emulation.controller
+    commands = emulation.command_hold if emulation.command_hold is not None else emulation.controller
     torque_port, gimbal_rate_port = commands.get_torque_output_port(), commands.get_gimbal_rate_output_port()
     stopping = limits.stop_at_vehicle_limits
 
