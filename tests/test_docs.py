@@ -9,7 +9,7 @@ import pytest
 
 from conftest import ROOT
 from fwemu_drake.cli import build_parser
-from fwemu_drake.systems.block_table import PAGES, TABLES, system_ports, with_tables
+from fwemu_drake.systems.block_table import OTHER_BLOCKS, PAGES, TABLES, system_ports, with_tables
 
 DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 """The pages that state today's behaviour (``benchmarks/HISTORY.md`` is a record of the past, left as written)."""
@@ -152,3 +152,10 @@ def test_each_blocks_docstring_declares_the_ports_it_has_getters_for(block):
     assert block.__name__.startswith(ports.name + "_")  # the instantiation of the template of that name
     declared = (tuple(name for name, _ in ports.inputs), tuple(name for name, _ in ports.outputs))
     assert declared == block.port_getter_names
+
+
+def test_the_readme_counts_the_other_blocks_right():
+    """The README names how many blocks besides the paper's five ``docs/architecture.md`` lists."""
+    words = {10: "ten", 11: "eleven", 12: "twelve", 13: "thirteen", 14: "fourteen", 15: "fifteen"}
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert f"lists the {words[len(OTHER_BLOCKS)]} others" in readme
