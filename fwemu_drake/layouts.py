@@ -170,6 +170,23 @@ HOLD_STARTED = 13
 """and 1 once a tick has run (0 before the first)."""
 COMMAND_HOLD_STATE_SIZE = 14
 
+COMMAND_THRUST = 0
+"""A held command the vehicle receives (:mod:`~fwemu_drake.run.flight_software`, two-axis gimbal): the thrust
+``T`` (N),"""
+COMMAND_TORQUE = slice(1, 4)
+"""the body torque (N·m, FLU),"""
+COMMAND_GIMBAL_RATE = slice(4, 6)
+"""and the gimbal's joint rates (rad/s)."""
+COMMAND_SIZE = 6
+
+ACTUATOR_CONTROL_TORQUE = slice(0, 3)
+"""``SET_ACTUATOR_CONTROL_TARGET.controls`` (group 0, :mod:`~fwemu_drake.run.mavlink_link`): the roll, pitch and
+yaw torques (FRD, each over its largest),"""
+ACTUATOR_CONTROL_THRUST = 3
+"""the thrust over the rotors' total,"""
+ACTUATOR_CONTROLS_USED = slice(0, 4)
+"""of its eight controls, the ones the emulation uses."""
+
 CameraRollTarget = namedview("CameraRollTarget", ["camera_roll", "camera_roll_rate"])
 """The three-axis gimbal's redundancy target (2): the planned camera roll ``γ*`` (rad) and its rate (rad/s)."""
 

@@ -119,8 +119,22 @@ class ControllerGains:
     polynomial, the torque and gimbal rates extrapolated from the last two ticks)."""
 
 
+    software_integrator: str = "runge_kutta3"
+    """With ``rate_hz``, the fixed-step integrator (:data:`SOFTWARE_INTEGRATORS`) with which the flight software
+    on its own (``fwemu serve``, :mod:`~fwemu_drake.run.flight_software`) integrates the virtual aircraft and
+    its compensator. A simulated run (``fwemu run``) integrates the aircraft with the plant instead: the
+    exact aircraft the camera error is measured against."""
+    software_steps_per_period: int = 1
+    """With ``rate_hz``, the software integrator's steps per period: its step is ``1 / (rate_hz · steps)`` (s)."""
+
+
 HOLDS = ("zero_order", "predictive")
 """The sampled law's holds (``ControllerGains.hold``)."""
+SOFTWARE_INTEGRATORS = ("explicit_euler", "runge_kutta2", "runge_kutta3", "runge_kutta5")
+"""The flight software's integrators (``ControllerGains.software_integrator``): Drake's explicit schemes, in
+fixed-step mode."""
+MAX_SOFTWARE_STEPS_PER_PERIOD = 100
+"""The most software integrator steps per period (``ControllerGains.software_steps_per_period``)."""
 
 
 def feedback_coefficients(poles: list[float], order: int, channel: str) -> np.ndarray:

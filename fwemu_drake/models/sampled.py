@@ -52,7 +52,7 @@ PREDICTOR_STEP_S = 5e-3
 
 
 def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], latency_s: float, now_s: float,
-                    params: MulticopterParams) -> np.ndarray:
+                    params: MulticopterParams, derivative=None) -> np.ndarray:
     """The multicopter state at ``now_s`` (s) from the one read ``latency_s`` before, propagated with the
     nominal model (still air) under the commands the vehicle held meanwhile. Scalar-generic.
 
@@ -63,6 +63,8 @@ def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], l
         latency_s: the state's age (s).
         now_s: the time to propagate to (s).
         params: the controller's nominal multicopter.
+        derivative: ``ẋ_M(x_M, command)`` to propagate with (a compiled form of the same model); None:
+            :func:`~fwemu_drake.models.multicopter.multicopter_state_derivative` with ``params`` in still air.
     """
     x = np.asarray(x_M)
     t = now_s - latency_s
@@ -76,6 +78,8 @@ def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], l
         thrust, torque, rate = command[0], command[1:4], command[4:]
 
         def f(state):
+            if derivative is not None:
+                return derivative(state, command)
             return multicopter_state_derivative(state, thrust, torque, rate, params)
 
         for _ in range(steps):

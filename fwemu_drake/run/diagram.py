@@ -138,7 +138,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
             closed loop from ``v`` to ``y`` (Brunovsky-form analysis).
     """
     resolved = with_lever_arm_preview(scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario))
-    wiring = _core_wiring(DiagramBuilder(), resolved, external_v)
+    wiring = core_wiring(DiagramBuilder(), resolved, external_v)
     add_stages(wiring, "python")
     _close_loop(wiring)
     blocks, builder = wiring.blocks, wiring.builder
@@ -150,7 +150,7 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         builder.ExportOutput(outputs.get_y_output_port(), "y")
     sinks = {}
     if loggers:
-        for name, port in {**_core_logged_ports(blocks), **wiring.logged}.items():
+        for name, port in {**core_logged_ports(blocks), **wiring.logged}.items():
             sinks[name] = LogVectorOutput(port, builder, publish_period=resolved.scenario.log_period_s)
             sinks[name].set_name(f"{name}_log")
     diagram = builder.Build()
@@ -158,9 +158,11 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
     return EmulationDiagram(diagram=diagram, loggers=sinks, resolved=resolved, **blocks)
 
 
-def _core_wiring(builder: DiagramBuilder, resolved: ResolvedScenario, external_v: bool) -> PythonWiring:
-    """Adds the core blocks (the pilot, the aircraft, the extractor, the controller, the compensator and the
-    multicopter) and returns the wiring the stages continue, its signals the core's own."""
+def core_wiring(builder: DiagramBuilder, resolved: ResolvedScenario, external_v: bool = False,
+                multicopter: bool = True) -> PythonWiring:
+    """Adds the core blocks (the pilot, the aircraft, the extractor, the controller, the compensator and, unless
+    ``multicopter`` is false, the multicopter) and returns the wiring the stages continue, its signals the
+    core's own (without the multicopter, ``sensed_state`` is None until the caller sets it)."""
     s, actuators = resolved.scenario, resolved.aircraft_constants.actuated
     blocks = {"pilot": builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))}
     blocks["fixed_wing"] = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
@@ -175,16 +177,34 @@ def _core_wiring(builder: DiagramBuilder, resolved: ResolvedScenario, external_v
     compensator = blocks["compensator"] = builder.AddNamedSystem("compensator", DynamicCompensator(
         *resolved.start.compensator,
         anti_windup_gains=resolved.feedback.thrust_anti_windup if rotors_saturate(resolved) else None))
-    blocks["multicopter"] = builder.AddNamedSystem("multicopter", MulticopterGimbalPlant(  # the controller keeps
-        resolved.plant, resolved.plant_camera_lever_arm_m, default_state=resolved.start.multicopter,  # the nominal
-        gimbal=resolved.gimbal, camera_offset_m=resolved.camera_offset_C))
+    if multicopter:
+        blocks["multicopter"] = builder.AddNamedSystem("multicopter", multicopter_plant(resolved))
     return PythonWiring(builder, resolved, blocks, blocks["reference_extractor"].get_reference_output_port(),
-                        blocks["multicopter"].get_state_output_port(), compensator.get_thrust_output_port(),
-                        controller.get_torque_output_port())
+                        blocks["multicopter"].get_state_output_port() if multicopter else None,
+                        compensator.get_thrust_output_port(), controller.get_torque_output_port())
+
+
+def multicopter_plant(resolved: ResolvedScenario) -> MulticopterGimbalPlant:
+    """The scenario's multicopter-gimbal plant, started on the reference (the controller keeps the nominal
+    model; the plant is ``resolved.plant``)."""
+    return MulticopterGimbalPlant(resolved.plant, resolved.plant_camera_lever_arm_m,
+                                  default_state=resolved.start.multicopter, gimbal=resolved.gimbal,
+                                  camera_offset_m=resolved.camera_offset_C)
 
 
 def _close_loop(w: PythonWiring) -> None:
     """Connects the aircraft's side (its control and air) and the multicopter's loop on the wiring's signals."""
+    blocks = w.blocks
+    connect_aircraft_side(w)
+    connect_multicopter_side(w.builder, w.reference, blocks["controller"], blocks["compensator"],
+                             blocks["multicopter"], sensed_state_port=w.sensed_state, thrust_port=w.thrust,
+                             torque_port=w.torque, gimbal_rate_port=w.gimbal_rate,
+                             thrust_second_derivative_port=w.thrust_second_derivative)
+
+
+def connect_aircraft_side(w: PythonWiring) -> None:
+    """Connects the pilot's control and the air at the aircraft (a stage's, or a constant ``wind``) to the
+    aircraft, the extractor and the stages that read them, and the aircraft's state to the extractor."""
     blocks, connect = w.blocks, w.builder.Connect
     fixed_wing, extractor = blocks["fixed_wing"], blocks["reference_extractor"]
     control = blocks["pilot"].get_aircraft_control_output_port()
@@ -195,22 +215,19 @@ def _close_loop(w: PythonWiring) -> None:
                  *w.aircraft_wind_readers):
         connect(wind, port)
     connect(fixed_wing.get_state_output_port(), extractor.get_aircraft_state_input_port())
-    connect_multicopter_side(w.builder, w.reference, blocks["controller"], blocks["compensator"],
-                             blocks["multicopter"], sensed_state_port=w.sensed_state, thrust_port=w.thrust,
-                             torque_port=w.torque, gimbal_rate_port=w.gimbal_rate,
-                             thrust_second_derivative_port=w.thrust_second_derivative)
 
 
-def _core_logged_ports(blocks: dict) -> dict[str, OutputPort]:
-    """The core's logged signals (:data:`~fwemu_drake.run.log.LOGGED_SIGNALS`) by name."""
-    fixed_wing, multicopter, controller = blocks["fixed_wing"], blocks["multicopter"], blocks["controller"]
+def core_logged_ports(blocks: dict) -> dict[str, OutputPort]:
+    """The core's logged signals (:data:`~fwemu_drake.run.log.LOGGED_SIGNALS`) by name; without a
+    ``multicopter`` block (the flight software alone), all but its ``multicopter_state`` and ``camera_pose``."""
+    fixed_wing, multicopter, controller = blocks["fixed_wing"], blocks.get("multicopter"), blocks["controller"]
     ports = {
         "aircraft_state": fixed_wing.get_state_output_port(),
         "aircraft_control": blocks["pilot"].get_aircraft_control_output_port(),
         "air_data": fixed_wing.get_air_data_output_port(),
         "reference": blocks["reference_extractor"].get_reference_output_port(),
-        "multicopter_state": multicopter.get_state_output_port(),
-        "camera_pose": multicopter.get_camera_pose_output_port(),
+        "multicopter_state": multicopter.get_state_output_port() if multicopter else None,
+        "camera_pose": multicopter.get_camera_pose_output_port() if multicopter else None,
         "compensator_state": blocks["compensator"].get_state_output_port(),
         "thrust_second_derivative": controller.get_thrust_second_derivative_output_port(),
         "torque": controller.get_torque_output_port(),
@@ -219,7 +236,7 @@ def _core_logged_ports(blocks: dict) -> dict[str, OutputPort]:
         "decoupling_matrix": controller.get_decoupling_matrix_output_port(),
     }
     assert tuple(ports) == LOGGED_SIGNALS
-    return ports
+    return {name: port for name, port in ports.items() if port is not None}
 
 
 def set_initial_conditions(emulation: EmulationDiagram, context: Context,

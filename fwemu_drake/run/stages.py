@@ -423,11 +423,24 @@ def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_
 
 
 def _sampled_law_python(w: PythonWiring) -> None:
+    add_sampled_law(w)
+
+
+def add_sampled_law(w: PythonWiring, state_time: OutputPort | None = None,
+                    max_state_age_s: float | None = None) -> None:
+    """Adds the sampled law's ``command_hold`` and, for a latency, the state's delay and ``latency_predictor``.
+
+    With ``state_time`` (the flight software on its own, :mod:`~fwemu_drake.run.flight_software`), the state
+    the law reads comes with the time it is of, from outside: no delay blocks, and the predictor (unless
+    ``controller.predict_latency`` is false) propagates each state over its own age, up to
+    ``max_state_age_s``."""
     r, connect = w.resolved, w.builder.Connect
     gains = r.scenario.controller
     period = 1.0 / gains.rate_hz
     controller, compensator = w.blocks["controller"], w.blocks["compensator"]
-    hold = w.blocks["command_hold"] = w.add("command_hold", CommandHold(period, gains.hold, r.start.compensator[0]))
+    clocked = state_time is None  # on its own, the software ticks its blocks itself
+    hold = w.blocks["command_hold"] = w.add("command_hold", CommandHold(period, gains.hold, r.start.compensator[0],
+                                                                        clocked))
     connect(controller.get_thrust_second_derivative_output_port(), hold.get_thrust_second_derivative_input_port())
     connect(compensator.get_state_output_port(), hold.get_compensator_state_input_port())
     connect(w.torque, hold.get_torque_input_port())
@@ -435,16 +448,20 @@ def _sampled_law_python(w: PythonWiring) -> None:
     w.thrust, w.torque = hold.get_thrust_output_port(), hold.get_torque_output_port()
     w.gimbal_rate = hold.get_gimbal_rate_output_port()
     w.thrust_second_derivative = hold.get_thrust_second_derivative_output_port()
-    if gains.latency_s > 0.0:
+    horizon = gains.latency_s if state_time is None else max_state_age_s
+    if state_time is None and gains.latency_s > 0.0:
         w.sensed_state = _latency_python(w, w.sensed_state, gains.latency_s, period)
-        if gains.predict_latency:
-            predictor = w.blocks["latency_predictor"] = w.add("latency_predictor", LatencyPredictor(
-                r.multicopter, period, gains.latency_s, np.concatenate([[r.start.compensator[0]], np.zeros(5)])))
-            connect(w.sensed_state, predictor.get_delayed_state_input_port())
-            connect(w.thrust, predictor.get_thrust_input_port())
-            connect(w.torque, predictor.get_torque_input_port())
-            connect(w.gimbal_rate, predictor.get_gimbal_rate_input_port())
-            w.sensed_state = predictor.get_state_output_port()
+    if gains.predict_latency and horizon > 0.0:
+        predictor = w.blocks["latency_predictor"] = w.add("latency_predictor", LatencyPredictor(
+            r.multicopter, period, horizon, np.concatenate([[r.start.compensator[0]], np.zeros(5)]),
+            stamped=not clocked, clocked=clocked))
+        connect(w.sensed_state, predictor.get_delayed_state_input_port())
+        connect(w.thrust, predictor.get_thrust_input_port())
+        connect(w.torque, predictor.get_torque_input_port())
+        connect(w.gimbal_rate, predictor.get_gimbal_rate_input_port())
+        if state_time is not None:
+            connect(state_time, predictor.get_state_time_input_port())
+        w.sensed_state = predictor.get_state_output_port()
     # What the vehicle receives is what the run logs.
     w.logged.update(thrust_second_derivative=w.thrust_second_derivative, torque=w.torque, gimbal_rate=w.gimbal_rate)
 

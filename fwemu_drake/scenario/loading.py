@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..layouts import GIMBALS
-from ..models.dfl import HOLDS, feedback_coefficients_of
+from ..models.dfl import HOLDS, MAX_SOFTWARE_STEPS_PER_PERIOD, SOFTWARE_INTEGRATORS, feedback_coefficients_of
 from ..models.params import DRAG_MODELS
 from ..strict_yaml import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
@@ -340,6 +340,11 @@ def _validate_sampling(scenario: Scenario) -> None:
     """Checks the flight software's rate, latency and hold, and refuses the stages it does not sample yet."""
     controller = scenario.controller
     one_of(controller.hold, HOLDS, "controller.hold")
+    one_of(controller.software_integrator, SOFTWARE_INTEGRATORS, "controller.software_integrator")
+    steps = controller.software_steps_per_period
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= MAX_SOFTWARE_STEPS_PER_PERIOD:
+        raise ParameterError(f"'controller.software_steps_per_period' must be a whole number from 1 to "
+                             f"{MAX_SOFTWARE_STEPS_PER_PERIOD}, got {steps!r}")
     if not (np.isfinite(controller.latency_s) and controller.latency_s >= 0.0):
         raise ParameterError(f"'controller.latency_s' must be a non-negative latency (s), got {controller.latency_s}")
     if controller.rate_hz is None:

@@ -58,6 +58,10 @@ def CommandHold_(T):
           the period), which the compensator integrates exactly over the period (a double integrator under a
           constant input).
 
+        ``clocked`` (the default) ticks it every ``period_s`` from ``t = 0`` (a periodic discrete update);
+        otherwise its caller ticks it (a forced discrete update, as
+        :class:`~fwemu_drake.run.boundary.FlightSoftware` does at each of its ticks).
+
         The state (:data:`~fwemu_drake.layouts.COMMAND_HOLD_STATE_SIZE`, ``HOLD_*`` in
         :mod:`~fwemu_drake.layouts`) is discrete; a default context holds ``initial_thrust_N`` and zero
         torque and rates until the first tick at ``t = 0``. It computes on floats and AutoDiffXd; its
@@ -65,11 +69,12 @@ def CommandHold_(T):
         """
 
         def _construct(self, period_s: float, hold: str = "predictive", initial_thrust_N: float = 0.0,
-                       converter=None):
+                       clocked: bool = True, converter=None):
             LeafSystem_[T].__init__(self, converter)
             if hold not in HOLDS:
                 raise ValueError(f"CommandHold: hold must be one of {HOLDS}, got {hold!r}")
             self.period_s, self.hold, self.initial_thrust_N = float(period_s), hold, float(initial_thrust_N)
+            self.clocked = bool(clocked)
             self._thrust_accel_in = self.DeclareVectorInputPort("thrust_second_derivative", 1)
             self._chi_in = self.DeclareVectorInputPort("compensator_state", COMPENSATOR_STATE_SIZE)
             self._torque_in = self.DeclareVectorInputPort("torque", 3)
@@ -77,7 +82,10 @@ def CommandHold_(T):
             initial = np.zeros(COMMAND_HOLD_STATE_SIZE)
             initial[HOLD_THRUST] = self.initial_thrust_N
             self._state_index = self.DeclareDiscreteState(BasicVector_[T](initial))
-            self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._tick)
+            if self.clocked:
+                self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._tick)
+            else:
+                self.DeclareForcedDiscreteUpdateEvent(self._tick)
             for name, rows in (("thrust", slice(HOLD_THRUST, HOLD_THRUST + 1)), ("torque", HOLD_TORQUE),
                                ("gimbal_rate", HOLD_GIMBAL_RATE),
                                ("thrust_second_derivative", slice(HOLD_THRUST_ACCEL, HOLD_THRUST_ACCEL + 1))):
@@ -85,7 +93,8 @@ def CommandHold_(T):
                                              prerequisites_of_calc={self.xd_ticket()})
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.period_s, other.hold, other.initial_thrust_N, converter=converter)
+            Impl._construct(self, other.period_s, other.hold, other.initial_thrust_N, other.clocked,
+                            converter=converter)
 
         def _copier(self, rows: slice):
             def copy(context, output):

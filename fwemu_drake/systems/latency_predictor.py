@@ -7,13 +7,11 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import MULTICOPTER_STATE_SIZE, THRUST
+from ..layouts import COMMAND_SIZE, MULTICOPTER_STATE_SIZE, THRUST
 from ..models.params import MulticopterParams
 from ..models.sampled import predicted_state
 from .port_getters import port_getters
 
-COMMAND_SIZE = 6
-"""A held command ``[T (N), τ (3, N·m), gimbal rates (2, rad/s)]``."""
 
 
 def _time_value(t: object) -> float:
@@ -24,7 +22,7 @@ def _time_value(t: object) -> float:
 
 @TemplateSystem.define("LatencyPredictor_")
 def LatencyPredictor_(T):
-    @port_getters(inputs=("delayed_state", "thrust", "torque", "gimbal_rate"), outputs=("state",))
+    @port_getters(inputs=("delayed_state", "thrust", "torque", "gimbal_rate", "state_time"), outputs=("state",))
     class Impl(LeafSystem_[T]):
         """Propagates the state the software reads, ``latency_s`` old, to the present with the nominal model.
 
@@ -36,25 +34,36 @@ def LatencyPredictor_(T):
             - thrust
             - torque
             - gimbal_rate
+            - state_time (optional)
             output_ports:
             - state
 
         - ``delayed_state`` (15): the multicopter state (or its estimate) of ``latency_s`` before.
         - ``thrust`` (1, N), ``torque`` (3, N·m), ``gimbal_rate`` (2, rad/s): the commands the vehicle holds
           (:class:`~fwemu_drake.systems.command_hold.CommandHold`'s outputs).
-        - ``state`` (15): ``delayed_state`` propagated over ``latency_s`` by RK4 on the nominal model in still
+        - ``state_time`` (1, s; only when built ``stamped``): the time the state read is of. The state is then
+          propagated over its own age, ``t − state_time``, which may be anything from 0 to ``latency_s``
+          (the flight software on a wire, :mod:`~fwemu_drake.run.flight_software`).
+        - ``derivative``: on floats, a compiled ``ẋ_M(x_M, [T, τ, gimbal rates])`` of the same model to propagate
+          with instead of the Python one (:mod:`~fwemu_drake.run.fast.flight_software`); None: the model's.
+        - ``state`` (15): ``delayed_state`` propagated over ``latency_s`` (or its age) by RK4 on the nominal model in still
           air, under the commands held over that time (:func:`~fwemu_drake.models.sampled.predicted_state`);
           before ``t = latency_s``, when the state read is the start's (of ``t = 0``), over ``t``.
 
         Its discrete state keeps the time of its last tick and the commands of the last ``⌈latency/period⌉ + 1``
-        periods, newest first, updated at the ticks; before ``t = 0`` they are ``initial_command``. It computes on
+        periods, newest first, updated at the ticks (every ``period_s`` when ``clocked``, the default; otherwise
+        when its caller forces an update); before ``t = 0`` they are ``initial_command``. It computes on
         floats and AutoDiffXd (times as floats); its Expression form exists but cannot take a time's value.
         """
 
         def _construct(self, params: MulticopterParams, period_s: float, latency_s: float,
-                       initial_command=None, converter=None):
+                       initial_command=None, stamped: bool = False, clocked: bool = True, derivative=None,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params, self.period_s, self.latency_s = params, float(period_s), float(latency_s)
+            self.stamped, self.clocked = bool(stamped), bool(clocked)
+            self.derivative = derivative
+            self._derivative = derivative if T == float else None
             self.initial_command = (np.zeros(COMMAND_SIZE) if initial_command is None
                                     else np.asarray(initial_command, dtype=float).reshape(COMMAND_SIZE))
             self.periods_kept = int(np.ceil(self.latency_s / self.period_s - 1e-9)) + 1
@@ -62,15 +71,19 @@ def LatencyPredictor_(T):
             self._thrust_in = self.DeclareVectorInputPort("thrust", 1)
             self._torque_in = self.DeclareVectorInputPort("torque", 3)
             self._rate_in = self.DeclareVectorInputPort("gimbal_rate", 2)
+            self._time_in = self.DeclareVectorInputPort("state_time", 1) if self.stamped else None
             self._state_index = self.DeclareDiscreteState(BasicVector_[T](
                 np.concatenate([[0.0], np.tile(self.initial_command, self.periods_kept)])))
-            self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._tick)
+            if self.clocked:
+                self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._tick)
+            else:
+                self.DeclareForcedDiscreteUpdateEvent(self._tick)
             self.DeclareVectorOutputPort("state", MULTICOPTER_STATE_SIZE, self._calc_state, prerequisites_of_calc={
                 self.time_ticket(), self.xd_ticket(), self.all_input_ports_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.period_s, other.latency_s, other.initial_command,
-                            converter=converter)
+                            other.stamped, other.clocked, other.derivative, converter=converter)
 
         def _command(self, context) -> np.ndarray:
             return np.concatenate([[self._thrust_in.Eval(context)[THRUST]], self._torque_in.Eval(context),
@@ -90,8 +103,10 @@ def LatencyPredictor_(T):
             commands += [(last - (j + 1) * self.period_s, history[j]) for j in range(self.periods_kept)]
             # Before t = latency_s the state read is the start, of t = 0: propagate from there.
             now = _time_value(context.get_time())
-            output.SetFromVector(predicted_state(self._state_in.Eval(context), commands, min(self.latency_s, now),
-                                                 now, self.params))
+            age = (now - _time_value(self._time_in.Eval(context).item()) if self.stamped else now)
+            output.SetFromVector(predicted_state(self._state_in.Eval(context), commands,
+                                                 min(self.latency_s, max(age, 0.0)), now, self.params,
+                                                 self._derivative))
 
     return Impl
 

@@ -129,8 +129,14 @@ def MulticopterGimbalPlant_(T):
 
         def params_in(self, context) -> MulticopterParams:
             """The multicopter as the context's parameters make it (the constructor's ``params`` with its mass,
-            inertia and drag replaced)."""
-            return params_with_physical_parameters(self.params, self.get_physical_parameters(context))
+            inertia and drag replaced). On floats, the last one made is kept for the same values."""
+            values = self.get_physical_parameters(context)
+            if values.dtype != float:
+                return params_with_physical_parameters(self.params, values)
+            cached = getattr(self, "_params_made", None)
+            if cached is None or not np.array_equal(cached[0], values):
+                cached = self._params_made = (values, params_with_physical_parameters(self.params, values))
+            return cached[1]
 
         def _calc_camera_pose(self, context, output: BasicVector_[T]):
             x = context.get_continuous_state_vector().CopyToVector()

@@ -174,6 +174,26 @@ def law_commands(emulation: FastEmulation, logs: dict[str, np.ndarray]) -> tuple
     return x_M, chi, control, decoupling
 
 
+def aircraft_signals(resolved: ResolvedScenario, polynomials: ReferencePolynomials, t: np.ndarray) -> dict:
+    """The aircraft's logged signals at the times ``t`` (s) from its polynomials: ``aircraft_state``,
+    ``aircraft_control``, ``air_data`` and the camera ``reference`` (its derivatives as the controller read
+    them: a sample on a pilot step from the piece before it, which the source held)."""
+    x_A = polynomials.aircraft_states_at(t)
+    R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
+    lever_A = resolved.aircraft_camera_lever_arm_m
+    derivatives = polynomials.values.rows(slice(ref_position_derivative(1).start, REFERENCE_ANGULAR_VELOCITY.stop))
+    values = derivatives.values(t, from_left=True)  # ṗ … p⁗, ω_A
+    angular = polynomials.values.rows(REFERENCE_ANGULAR_VELOCITY).values(t, 1, from_left=True)  # ω̇_A
+    reference = np.concatenate([
+        x_A[FW_POSITION] + (R_WA * lever_A[None, :, None]).sum(axis=1), values[:-3],
+        x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0), values[-3:], angular])
+    with np.errstate(all="ignore"):
+        air_data = air_data_of_state(x_A, resolved.aircraft_wind_at(t))
+    # At a break's own time the log holds the piece before it, as python mode's held pilot piece.
+    return {"aircraft_state": x_A, "aircraft_control": resolved.pilot.values(t, from_left=True),
+            "air_data": air_data, "reference": reference}
+
+
 def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> RunLog:
     """Python mode's log from fast mode's: its samples ``data`` at the times ``t`` (s) and the polynomials.
 
@@ -185,25 +205,11 @@ def fast_run_log(emulation: FastEmulation, t: np.ndarray, data: np.ndarray) -> R
     resolved, polynomials = emulation.resolved, emulation.polynomials
     logs = {name: data[rows] for name, rows in emulation.log_rows.items()}
     x_M, chi, control, decoupling = law_commands(emulation, logs)
-    x_A = polynomials.aircraft_states_at(t)
-    R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
-    lever_A = resolved.aircraft_camera_lever_arm_m
-    derivatives = polynomials.values.rows(slice(ref_position_derivative(1).start, REFERENCE_ANGULAR_VELOCITY.stop))
-    values = derivatives.values(t, from_left=True)  # ṗ … p⁗, ω_A
-    angular = polynomials.values.rows(REFERENCE_ANGULAR_VELOCITY).values(t, 1, from_left=True)  # ω̇_A
-    reference = np.concatenate([
-        x_A[FW_POSITION] + (R_WA * lever_A[None, :, None]).sum(axis=1), values[:-3],
-        x_A[FW_QUATERNION] / np.linalg.norm(x_A[FW_QUATERNION], axis=0), values[-3:], angular])
     with np.errstate(all="ignore"):  # a run that went non-finite logged it; the metrics skip such samples
         camera = camera_pose(x_M, resolved.plant_camera_lever_arm_m)
         law = logs["controller"][LAW_OUTPUT_INTERMEDIATES]
-        air_data = air_data_of_state(x_A, resolved.aircraft_wind_at(t))
     signals = {
-        "aircraft_state": x_A,
-        # At a break's own time the log holds the piece before it, as python mode's held pilot piece.
-        "aircraft_control": resolved.pilot.values(t, from_left=True),
-        "air_data": air_data,
-        "reference": reference,
+        **aircraft_signals(resolved, polynomials, t),
         "multicopter_state": x_M,
         "camera_pose": camera,
         "compensator_state": chi,
