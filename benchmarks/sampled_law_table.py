@@ -9,10 +9,11 @@ zero latency, ``log(e(f₁)/e(f₂)) / log(f₂/f₁)`` between consecutive rate
 hold and latency, the continuous error as a floor.
 
 Run: ``python benchmarks/sampled_law_table.py [--scenario scenarios/loop.yaml …] [--rates 100 250 500 1000]
-[--latencies-ms 0 2 5 10] [--holds predictive zero_order] [--set 'YAML'…] [--figure FILE]``.
+[--latencies-ms 0 2 5 10] [--holds predictive zero_order] [--set 'YAML'…] [--figure FILE] [--workers N]``.
 """
 
 import argparse
+import concurrent.futures
 import math
 from pathlib import Path
 
@@ -48,6 +49,13 @@ def _row(name: str, rate: str, latency: str, hold: str, m: dict) -> str:
             f"{g('camera_attitude_error_rms_deg')} | {status} |")
 
 
+def _cases(args: argparse.Namespace, hold: str) -> list[tuple[float, bool]]:
+    """``(latency (ms), predict)`` of a hold's runs: every latency (with and without the predictor) for the
+    first hold, zero latency for the others."""
+    return [(latency, predict) for latency in (args.latencies_ms if hold == args.holds[0] else [0.0])
+            for predict in ((True, False) if latency else (True,))]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--scenario", nargs="+", default=[str(ROOT / "scenarios" / "loop.yaml")])
@@ -56,25 +64,33 @@ def main() -> None:
     parser.add_argument("--holds", nargs="+", default=["predictive", "zero_order"])
     parser.add_argument("--set", action="append", default=[], help="a scenario override for every run")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "sampled_law_error.png"))
+    parser.add_argument("--workers", type=int, default=1, help="runs at once, in processes of their own")
     args = parser.parse_args()
     print("| scenario | rate (Hz) | latency (ms) | hold | position max (m) | position RMS (m) | attitude max (deg) "
           "| attitude RMS (deg) | status |")
     print("|---|---|---|---|---|---|---|---|---|")
     figure, axes = plt.subplots(1, len(args.scenario), figsize=(6 * len(args.scenario), 4.5), squeeze=False)
+    plan = []  # (scenario, overrides) of every run, in the table's order
+    for scenario in args.scenario:
+        plan.append((Path(scenario), args.set))
+        for hold in args.holds:
+            for latency, predict in _cases(args, hold):
+                plan += [(Path(scenario), [*args.set, f"controller: {{rate_hz: {rate}, latency_s: {latency / 1000}, "
+                                                      f"hold: {hold}, predict_latency: {str(predict).lower()}}}"])
+                         for rate in args.rates]
+    with concurrent.futures.ProcessPoolExecutor(args.workers) as pool:
+        results = iter(pool.map(_run, *zip(*plan)))
     orders = []
     for ax, scenario in zip(axes[0], args.scenario):
         name = Path(scenario).stem
-        continuous = _run(Path(scenario), args.set)
+        continuous = next(results)
         print(_row(name, "continuous", "0", "—", continuous), flush=True)
         for hold in args.holds:
-            cases = [(latency, predict) for latency in (args.latencies_ms if hold == args.holds[0] else [0.0])
-                     for predict in ((True, False) if latency else (True,))]
-            for latency, predict in cases:
+            for latency, predict in _cases(args, hold):
                 errors = []
                 label = f"{hold}{'' if predict or not latency else ', no predictor'}"
                 for rate in args.rates:
-                    m = _run(Path(scenario), [*args.set, f"controller: {{rate_hz: {rate}, latency_s: {latency / 1000}, "
-                                                         f"hold: {hold}, predict_latency: {str(predict).lower()}}}"])
+                    m = next(results)
                     print(_row(name, f"{rate:g}", f"{latency:g}", label, m), flush=True)
                     errors.append(m.get("camera_position_error_max_m"))
                 ax.loglog(args.rates, errors, "o-" if predict else "s--", label=f"{label}, {latency:g} ms")

@@ -81,9 +81,10 @@ def test_lower_layers_import_nothing_above_them():
         return rank.get(parts[1], -1) if len(parts) > 1 else len(layers)
 
     graph = {module: _imports(module, tree) for module, tree in _trees().items()}
+    figures = ("fwemu_drake.viz.plotting", "fwemu_drake.viz.tick_timing")  # import nothing of run/
     upward = [(module, target) for module, targets in graph.items() for target in targets
               if module != "fwemu_drake" and layer(target) > layer(module)
-              and not (layer(module) == rank["run"] and target == "fwemu_drake.viz.plotting")]
+              and not (layer(module) == rank["run"] and target in figures)]
     assert not upward, upward
 
 

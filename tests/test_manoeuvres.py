@@ -23,6 +23,7 @@ from fwemu_drake.models.fixed_wing import (
 )
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.aircraft import fly_aircraft
+from fwemu_drake.run.check import check_report
 from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
@@ -189,7 +190,8 @@ def test_a_pushover_to_zero_g_stops_at_the_body_rate_limit(mode):
     assert stop.result.log.t[-1] <= stop.time_s + 1e-12
 
 
-@pytest.mark.parametrize("name, bank_deg_, climb_deg", [("level_turn", 50.0, 0.0), ("climbing_turn", 45.0, 10.0)])
+@pytest.mark.parametrize("name, bank_deg_, climb_deg", [("level_turn", 50.0, 0.0), ("climbing_turn", 45.0, 10.0),
+                                                        ("aerosonde_level_turn", 30.0, 0.0)])
 def test_the_turns_fly_their_steady_turns_trim(name, bank_deg_, climb_deg):
     """The turn files' inputs are trim_steady_turn's at their entry speed (to the 10 digits written)."""
     resolved = resolve(load_scenario(MANOEUVRES / f"{name}.yaml"))
@@ -260,3 +262,20 @@ def test_the_gimbal_roll_is_fixed_by_the_wing_axis_and_the_specific_force(fast_r
     c2 = rotation_matrix_from_quaternion(reference[REF_QUATERNION])[:, 1, :]
     predicted = np.arcsin(np.einsum("ik,ik->k", c2, f) / np.linalg.norm(f, axis=0))
     assert np.degrees(np.abs(predicted - x[GIMBAL_ROLL])).max() <= 1e-3
+
+
+def test_the_aerosonde_turn_is_flown_and_within_the_alta_x_envelope():
+    """Flown alone: after the roll-in (t ≥ 3 s) the bank stays within 30–40°, the heading turns right by more than
+    150° and the aircraft sinks less than 15 m; the emulation asks nothing beyond the Alta X's limits (the
+    check's verdict, at every sample of the flight), with a margin of 5 % or more on its speed."""
+    resolved = resolve(load_scenario(MANOEUVRES / "aerosonde_level_turn.yaml"))
+    t = np.arange(0.0, resolved.scenario.duration_s, 0.02)
+    x = fly_aircraft(resolved, t, accuracy=1e-9)
+    bank = bank_deg(x)[t >= 3.0]
+    assert 30.0 <= bank.min() and bank.max() <= 40.0
+    assert heading_deg(x)[-1] - heading_deg(x)[0] < -150.0
+    assert x[FW_POSITION][2][0] - x[FW_POSITION][2].min() < 15.0
+    report = check_report(resolved)
+    assert report["feasible"], report
+    speed = next(entry for entry in report["limits"] if entry["limit"] == "speed")
+    assert speed["margin"] >= 0.05 * speed["upper"]

@@ -12,14 +12,37 @@ from pydrake.systems.analysis import ApplySimulatorConfig, ResetIntegratorFromFl
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Multiplexer
 
-from ..layouts import COMMAND_GIMBAL_RATE, COMMAND_SIZE, COMMAND_THRUST, COMMAND_TORQUE, REF_POSITION
+from ..layouts import (
+    COMMAND_GIMBAL_RATE,
+    COMMAND_SIZE,
+    COMMAND_THRUST,
+    COMMAND_TORQUE,
+    FW_POSITION,
+    FW_QUATERNION,
+    REF_POSITION,
+)
 from ..models.multicopter import camera_pose
+from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .diagram import multicopter_plant
 from .fast.flight_software import CompiledMulticopterDynamics, build_compiled_flight_software_diagram
 from .flight_software import build_flight_software_diagram
-from .stages import MULTICOPTER_AIR, PythonWiring
+from .stages import MULTICOPTER_AIR, SAMPLED_LAW, STAGES, PythonWiring
 from .weather import seed_random_source
+
+
+def software_refusal(resolved: ResolvedScenario) -> str | None:
+    """Why the flight software on its own cannot run ``resolved`` (naming the field to change), or None."""
+    gains = resolved.scenario.controller
+    if gains.rate_hz is None:
+        return "'controller.rate_hz' is not set: the flight software runs at a rate (e.g. 'controller: {rate_hz: 250}')"
+    mode = resolved.scenario.simulation_mode
+    for stage in STAGES:
+        if stage is SAMPLED_LAW or not stage.wanted(resolved):
+            continue
+        if mode not in stage.wirings:
+            return stage.refusal_for(resolved, mode)
+    return None
 
 
 class FlightSoftware:
@@ -57,6 +80,9 @@ class FlightSoftware:
         self._outputs = [diagram.GetOutputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
         self._updated = diagram.AllocateDiscreteVariables()
         hold = self.built.blocks["command_hold"]
+        self._hold_context = hold.GetMyContextFromRoot(self._context)
+        self._hold_inputs = [hold.get_input_port(i) for i in range(hold.num_input_ports())]
+        self._prepared = None
         self._held_signals = {name: port for name, port in self.built.logged.items() if port.get_system() is hold}
         self._law_signals = {name: port for name, port in self.built.logged.items() if name not in self._held_signals}
         self._simulator.Initialize()
@@ -73,14 +99,27 @@ class FlightSoftware:
         with ``log``, the software's logged signals at the tick (every
         :data:`~fwemu_drake.run.log.LOGGED_SIGNALS` but :data:`VEHICLE_SIGNALS`, and the stages' own, by name;
         the law's as the hold read them, the commands as held), else None."""
-        self._state_in.FixValue(self._context, np.asarray(state, dtype=float))
-        self._time_in.FixValue(self._context, [float(state_time_s)])
+        if self._prepared != float(state_time_s):
+            self._take(state, state_time_s)
+        self._prepared = None
         signals = self._signals(self._law_signals) if log else None  # the update reads them from the cache
         self.built.diagram.CalcForcedDiscreteVariableUpdate(self._context, self._updated)
         self._context.SetDiscreteState(self._updated)
         if log:
             signals.update(self._signals(self._held_signals))
         return self.command(), signals
+
+    def prepare(self, state: np.ndarray, state_time_s: float) -> None:
+        """Computes the next tick's law on ``state`` (of ``state_time_s``, s) ahead of it, between ticks: the tick
+        that then reads a state of the same time sends it from Drake's caches (call after :meth:`advance`)."""
+        self._take(state, state_time_s)
+        for port in self._hold_inputs:
+            port.Eval(self._hold_context)
+        self._prepared = float(state_time_s)
+
+    def _take(self, state: np.ndarray, state_time_s: float) -> None:
+        self._state_in.FixValue(self._context, np.asarray(state, dtype=float))
+        self._time_in.FixValue(self._context, [float(state_time_s)])
 
     def command(self) -> np.ndarray:
         """The command held now (before the first tick, the start's thrust and zero torque and rates)."""
@@ -89,6 +128,7 @@ class FlightSoftware:
     def advance(self) -> None:
         """Integrates the aircraft and the compensator to the next tick, ``t_{k+1}``."""
         self.tick_index += 1
+        self._prepared = None
         self._simulator.AdvanceTo(self.tick_index * self.period_s)
 
     def camera_reference_position(self, t_s: float, signals: dict) -> np.ndarray:
@@ -96,8 +136,9 @@ class FlightSoftware:
         the compiled software's polynomials where it does not log the reference."""
         if "reference" in signals:
             return signals["reference"][REF_POSITION]
-        return self.built.complete_log(np.array([t_s]), {name: value[:, None] for name, value in signals.items()})[
-            "reference"][REF_POSITION, 0]
+        x_A = self.built.polynomials.aircraft_states_at(np.array([t_s]))[:, 0]
+        R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
+        return x_A[FW_POSITION] + R_WA @ self.built.resolved.aircraft_camera_lever_arm_m
 
     def _signals(self, ports: dict) -> dict[str, np.ndarray]:
         return {name: np.array(port.Eval(port.get_system().GetMyContextFromRoot(self._context)))

@@ -40,6 +40,8 @@ class StopKind(enum.Enum):
     """With ``limits.stop_at_vehicle_limits`` (``--strict``), the first crossing of a vehicle limit."""
     INTERRUPTED = "interrupted"
     """The user interrupted it (SIGINT, Ctrl-C)."""
+    LINK_LOST = "link_lost"
+    """A served session's failsafe: no usable state from the vehicle for its timeout (``fwemu serve``)."""
 
 
 class SimulationStopped(RuntimeError):
@@ -101,6 +103,8 @@ class RunResult:
     """The simulated time of the stop (s), or None for a complete run."""
     stop_kind: StopKind | None = None
     """Which kind of stop it was, or None for a complete run."""
+    tick_timing: dict | None = None
+    """A served session's per-tick timing (``fwemu serve``: name → array, s), or None."""
 
     @property
     def stop(self) -> tuple[str, float] | None:

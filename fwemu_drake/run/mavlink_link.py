@@ -339,6 +339,9 @@ class MavlinkVehicleLink:
         self.saturated += saturated
         self.connection.mav.set_actuator_control_target_send(stamp_us(t_k), 0, 1, 1, controls)
 
+    def idle(self, t_k: float) -> None:
+        self._receive()
+
     def vehicle_state(self, t_k: float) -> np.ndarray | None:
         self._receive()
         return self._by_stamp.get(stamp_us(t_k))

@@ -28,6 +28,7 @@ from ..layouts import (
     gimbal_joints,
 )
 from ..viz.plotting import FIGURE_FILES, run_figures
+from ..viz.tick_timing import TICK_TIMING_FILE
 from .folders import RunFolder
 from .provenance import PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, RunSource, resolved_scenario_yaml, run_provenance
 from .log import RunLog, RunResult
@@ -60,8 +61,10 @@ CAMERA_OUTPUT_FILES = ("camera_frames.csv", "camera_agreement.png", "cameras.mp4
 """The files ``fwemu render`` writes into a run's folder (see :mod:`fwemu_drake.viz.camera_outputs`)."""
 REPLAY_FILE = "replay.html"
 """The 3-D replay ``fwemu replay`` writes into a run's folder (see :mod:`fwemu_drake.viz.replay`)."""
+VEHICLE_FILES = ("vehicle.json", "vehicle_trajectory.csv")
+"""The files ``fwemu vehicle`` writes into its folder (:mod:`~fwemu_drake.run.vehicle_process`)."""
 OUTPUT_FILES = ("metrics.json", "trajectory.csv", PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, *FIGURE_FILES,
-                *CAMERA_OUTPUT_FILES, REPLAY_FILE)
+                TICK_TIMING_FILE, *CAMERA_OUTPUT_FILES, REPLAY_FILE, *VEHICLE_FILES)
 """Every file a run, its render and its replay may write into its folder."""
 
 def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "two_axis") -> np.ndarray:
@@ -82,14 +85,16 @@ def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "
 
 
 def write_outputs(result: RunResult, folder: RunFolder, *, figures: bool = True,
-                  source: RunSource | None = None, started: datetime.datetime | None = None) -> list[Path]:
+                  source: RunSource | None = None, started: datetime.datetime | None = None,
+                  command: str = "run", extra_figures: dict | None = None) -> list[Path]:
     """Writes a run's files into its held folder; returns their paths.
 
     ``metrics.json``, ``trajectory.csv``, ``run.json`` (:func:`~fwemu_drake.run.provenance.run_provenance`
     of ``source``: what made the run), ``resolved_scenario.yaml`` and (with ``figures``) the figures. They are
     written into the part folder and then moved over the earlier run's; the earlier run's files this run does
     not write (its figures after ``--no-figures``, its renders and replay) are removed, and the run marker
-    lists this run's files under a new run id.
+    lists this run's files under a new run id, made by ``command`` (``run``, ``serve``). ``extra_figures``
+    (file name → Figure, with ``figures``) are written beside the run's own.
     """
     started = started or datetime.datetime.now(datetime.timezone.utc)
     run_id = uuid.uuid4().hex
@@ -108,5 +113,8 @@ def write_outputs(result: RunResult, folder: RunFolder, *, figures: bool = True,
             figure.savefig(part / name, dpi=110)
             plt.close(figure)
             names.append(name)
-    return folder.publish(names, OUTPUT_FILES, new_run={"run_id": run_id, "command": "run",
+        for name, figure in (extra_figures or {}).items():
+            figure.savefig(part / name, dpi=110)
+            names.append(name)
+    return folder.publish(names, OUTPUT_FILES, new_run={"run_id": run_id, "command": command,
                                                         "started": started.isoformat(timespec="seconds")})

@@ -9,23 +9,38 @@ software's aircraft to the next tick.
 """
 
 import collections
+import contextlib
+import datetime
 import gc
 import dataclasses
 import math
+import os
 import time
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from ..layouts import CAMERA_POSITION, COMMAND_SIZE, COMMAND_THRUST, MULTICOPTER_STATE_SIZE
+from ..layouts import (
+    CAMERA_POSITION,
+    COMMAND_GIMBAL_RATE,
+    COMMAND_SIZE,
+    COMMAND_THRUST,
+    COMMAND_TORQUE,
+    MULTICOPTER_STATE_SIZE,
+)
 from ..models.multicopter import camera_pose
 from ..scenario.resolve import ResolvedScenario
+from ..viz.tick_timing import TICK_TIMING_FILE, plot_tick_timing
 from .boundary import FlightSoftware, Vehicle
 from .flight_software import VEHICLE_SIGNALS
-from .interrupts import INTERRUPT_REASON, interrupt_requested
-from .log import RunLog, RunResult, StopKind
+from .folders import RunFolder
+from .interrupts import INTERRUPT_REASON, interruptible, interrupt_requested
+from .log import RunLog, RunResult, SimulationStopped, StopKind
 from .mavlink_link import CommandScale, command_through_the_wire, state_through_the_wire
 from .metrics import finish_run, run_cost
+from .outputs import write_outputs
+from .provenance import RunSource
 
 class VehicleUnavailable(RuntimeError):
     """No state came from the vehicle before the session's first tick."""
@@ -44,6 +59,9 @@ class VehicleLink(Protocol):
     def send(self, t_k: float, command: np.ndarray) -> None:
         """Sends tick ``t_k`` 's held command ``[T (N), τ (3, N·m), gimbal rates (2, rad/s)]``."""
 
+    def idle(self, t_k: float) -> None:
+        """Work the link does after tick ``t_k`` 's send (the simulated vehicle's plant), off the tick's path."""
+
     def vehicle_state(self, t_k: float) -> np.ndarray | None:
         """The vehicle's state at ``t_k`` (s) as far as the link knows it (for the log; None if unknown yet)."""
 
@@ -58,8 +76,8 @@ class VehicleLink(Protocol):
 
 
 class SimulatedVehicleLink:
-    """The vehicle simulated in this process (:class:`~fwemu_drake.run.boundary.Vehicle`), stepped to each
-    tick: the plant under the last command to ``t_k``, its state sampled where the software's latency asks.
+    """The vehicle simulated in this process (:class:`~fwemu_drake.run.boundary.Vehicle`): after each tick's
+    send, the plant under that command to the next tick, its state sampled where the software's latency asks.
 
     With ``controller.latency_s = n h + r`` (``0 ≤ r < h``), the states are taken at ``t_j − r``, so that the
     state ``latency_s`` before each tick is one of them, as in the simulated run's sampler and delay.
@@ -83,17 +101,28 @@ class SimulatedVehicleLink:
         self.step_times_s: list[float] = []
 
     def state_at_or_before(self, t_k: float, wanted_s: float) -> tuple[float, np.ndarray] | None:
-        started = time.perf_counter()
-        if self.offset_s and t_k - self.offset_s > self.vehicle.time_s:
-            self.vehicle.advance_to(t_k - self.offset_s)
-            self._states.append((t_k - self.offset_s, self._read()))
-        self.vehicle.advance_to(t_k)
-        state = self._read()
-        self._truth = {t_k: state}
-        if not self.offset_s:
-            self._states.append((t_k, state))
-        self.step_times_s.append(time.perf_counter() - started)
+        self._step_to(t_k)
         return _newest_at_or_before(self._states, wanted_s)
+
+    def idle(self, t_k: float) -> None:
+        """After tick ``t_k`` 's send: the plant, under the command just sent, to what the next tick reads."""
+        self._step_to(t_k + self.period_s)
+
+    def _step_to(self, t_s: float) -> None:
+        """Integrates the plant to ``t_s``, taking its state at ``t_s − r`` and at ``t_s`` on the way."""
+        if self.vehicle.time_s >= t_s - 1e-12 and self._truth:
+            return
+        started = time.perf_counter()
+        if self.offset_s and t_s - self.offset_s > self.vehicle.time_s:
+            self.vehicle.advance_to(t_s - self.offset_s)
+            self._states.append((t_s - self.offset_s, self._read()))
+        self.vehicle.advance_to(t_s)
+        self._truth[round(t_s, 9)] = self.vehicle.state()
+        if len(self._truth) > 4:
+            del self._truth[min(self._truth)]
+        if not self.offset_s:
+            self._states.append((t_s, self._read()))
+        self.step_times_s.append(time.perf_counter() - started)
 
     def wait_for_vehicle(self, timeout_s: float) -> bool:
         return True
@@ -111,7 +140,7 @@ class SimulatedVehicleLink:
         self.vehicle.apply(command)
 
     def vehicle_state(self, t_k: float) -> np.ndarray | None:
-        return self._truth.get(t_k)
+        return self._truth.get(round(t_k, 9))
 
     def close(self) -> dict:
         return {"vehicle_step_s": distribution(self.step_times_s)}
@@ -136,6 +165,9 @@ class ServeOptions:
         state_timeout_s: how long (s) without a usable state before the failsafe.
         failsafe_hold_s: how long (s) the software commands the failsafe before it ends the session.
         vehicle_wait_s: how long (s) to wait for the vehicle's first state before the first tick.
+        realtime_priority: run the session under the OS's real-time scheduling (``SCHED_FIFO`` at
+            :data:`REALTIME_PRIORITY`; :func:`realtime_priority_refusal` says whether the OS allows it), as flight
+            software on a companion computer does, so that other processes do not delay its ticks.
     """
 
     duration_s: float | None = None
@@ -144,6 +176,39 @@ class ServeOptions:
     state_timeout_s: float = 0.2
     failsafe_hold_s: float = 1.0
     vehicle_wait_s: float = 30.0
+    realtime_priority: bool = False
+
+
+REALTIME_PRIORITY = 50
+"""The ``SCHED_FIFO`` priority (1–99) of a session with ``realtime_priority``."""
+
+
+def realtime_priority_refusal() -> str | None:
+    """Why this process cannot take ``SCHED_FIFO`` scheduling (it needs root or ``CAP_SYS_NICE`` on Linux), or
+    None; it tries, and puts the process's scheduling back."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "this OS has no real-time scheduling (os.sched_setscheduler)"
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+    except PermissionError:
+        return "the OS refused SCHED_FIFO scheduling (it needs root or CAP_SYS_NICE)"
+    os.sched_setscheduler(0, policy, param)
+    return None
+
+
+@contextlib.contextmanager
+def _scheduling(realtime: bool):
+    """Within, the process runs under ``SCHED_FIFO`` if ``realtime``; its scheduling is put back after."""
+    if not realtime:
+        yield
+        return
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, policy, param)
 
 
 def distribution(values) -> dict:
@@ -161,14 +226,22 @@ def hover_command(resolved: ResolvedScenario) -> np.ndarray:
     return command
 
 
+SPIN_S = 5e-4
+"""The last stretch (s) of a wait for a tick that :func:`_sleep_until` spins instead of sleeping."""
+POLL_S = 2e-4
+"""How often (s) a wait for a tick looks for the state it will read, sleeping in between (a poll that spun
+would take its core from the vehicle's process)."""
+
+
 def _sleep_until(deadline: float) -> None:
-    """Waits for ``time.perf_counter()`` to reach ``deadline``: sleeps, then spins its last half millisecond."""
+    """Waits for ``time.perf_counter()`` to reach ``deadline``: sleeps, then spins its last :data:`SPIN_S` (a
+    sleep's wake-up is late by up to about that)."""
     while True:
         left = deadline - time.perf_counter()
         if left <= 0.0:
             return
-        if left > 5e-4:
-            time.sleep(left - 5e-4)
+        if left > SPIN_S:
+            time.sleep(left - SPIN_S)
 
 
 def serve(resolved: ResolvedScenario, link: VehicleLink, options: ServeOptions = ServeOptions(),
@@ -200,17 +273,20 @@ def serve(resolved: ResolvedScenario, link: VehicleLink, options: ServeOptions =
     session.epoch = wall_started + 0.05  # the first tick, once the loop has settled
     link.begin(session.epoch)
     try:
-        for k in range(session.ticks):
-            busy = session.tick(k)
-            if on_tick is not None:
-                on_tick(k, k * session.period_s)
-            if session.stop is not None or k == session.ticks - 1:
-                break
-            session.software.advance()
-            busy = time.perf_counter() - busy
-            session.timing["busy_s"][-1] = busy
-            if collecting and busy < 0.5 * session.period_s:
-                gc.collect(0)
+        with _scheduling(options.realtime_priority):
+            for k in range(session.ticks):
+                busy = session.tick(k)
+                if on_tick is not None:
+                    on_tick(k, k * session.period_s)
+                if session.stop is not None or k == session.ticks - 1:
+                    break
+                session.software.advance()
+                if options.pace:
+                    session.prepare(k + 1)
+                busy = time.perf_counter() - busy
+                session.timing["busy_s"][-1] = busy
+                if collecting and busy < 0.5 * session.period_s:
+                    gc.collect(0)
     finally:
         if collecting:
             gc.enable()
@@ -231,7 +307,8 @@ class _Session:
         self.ticks = int(math.floor(duration / self.period_s + 1e-9)) + 1
         self.rows: dict[str, list] = {name: [] for name in (*self.software.built.logged, *VEHICLE_SIGNALS)}
         self.times: list[float] = []
-        self.timing = {"lateness_s": [], "read_s": [], "compute_s": [], "busy_s": []}
+        self.timing = {"lateness_s": [], "read_s": [], "prepare_s": [], "compute_s": [], "busy_s": []}
+        self.prepared_for = None
         self.counters = collections.Counter()
         self.events: list[dict] = []
         self.last_good = (0.0, resolved.start.multicopter)
@@ -245,7 +322,9 @@ class _Session:
         h, t_k = self.period_s, k * self.period_s
         scheduled = self.epoch + t_k
         if self.options.pace:
-            _sleep_until(scheduled)
+            self._wait(k, scheduled)
+        if self.prepared_for != k:
+            self.prepare(k)  # without the wall clock (and for the first tick) right before the tick
         began = time.perf_counter()
         self.timing["lateness_s"].append(max(0.0, began - scheduled) if self.options.pace else 0.0)
         self._read(t_k)
@@ -255,15 +334,47 @@ class _Session:
         command, signals = self.software.tick(self.last_good[1], self.last_good[0], log=logging)
         if self.failsafe_since is not None:
             command = hover_command(self.resolved)
+            if signals is not None:  # the log holds what the vehicle is sent
+                signals.update(thrust_second_derivative=np.zeros(1), torque=command[COMMAND_TORQUE],
+                               gimbal_rate=command[COMMAND_GIMBAL_RATE])
         self.link.send(t_k, command)
         sent = time.perf_counter()
         self.timing["compute_s"].append(sent - computing)
         if self.options.pace and sent > scheduled + h:
             self.counters["missed_deadlines"] += 1
+        self.link.idle(t_k)
         truth = self._log(t_k, signals) if logging else None
         self._check(t_k, truth, signals)
         self.timing["busy_s"].append(time.perf_counter() - began)
         return began
+
+    def prepare(self, k: int) -> None:
+        """Computes tick ``k`` 's law ahead of it (:meth:`~fwemu_drake.run.boundary.FlightSoftware.prepare`) once
+        the state it reads is there; the time it takes is the tick's ``prepare_s``."""
+        t_k = k * self.period_s
+        wanted = t_k - self.latency_s
+        started = time.perf_counter()
+        read = ((0.0, self.resolved.start.multicopter) if wanted < -STAMP_TOLERANCE_S
+                else self.link.state_at_or_before(t_k, wanted))
+        if read is None or (wanted >= -STAMP_TOLERANCE_S and abs(read[0] - wanted) > STAMP_TOLERANCE_S
+                            ) or not np.all(np.isfinite(read[1])):
+            return  # not there yet: the tick computes when it comes
+        self.software.prepare(read[1], read[0])
+        self.prepared_for = k
+        self.timing["prepare_s"].append(time.perf_counter() - started)
+
+    def _wait(self, k: int, scheduled: float) -> None:
+        """Waits for tick ``k`` 's time, preparing it as soon as its state is there (:meth:`prepare`)."""
+        while time.perf_counter() < scheduled:
+            if self.prepared_for == k:
+                _sleep_until(scheduled)
+                return
+            self.prepare(k)
+            if self.prepared_for != k and scheduled - time.perf_counter() > POLL_S + SPIN_S:
+                time.sleep(POLL_S)  # the link has not brought the state yet: look again shortly, sleeping
+            elif self.prepared_for != k:
+                _sleep_until(scheduled)
+                return
 
     def _read(self, t_k: float) -> None:
         """Takes the link's state for tick ``t_k`` into ``last_good`` (the start's before ``t = latency_s``);
@@ -302,7 +413,7 @@ class _Session:
         """Sets ``stop``: the failsafe held its time, an interrupt, or the camera error past its limit."""
         r, since = self.resolved, self.failsafe_since
         if self.stop is None and since is not None and t_k - since >= self.options.failsafe_hold_s:
-            self.stop = (self.events[-1]["reason"] + f" from t = {since:.4f} s", t_k, StopKind.DIVERGED)
+            self.stop = (self.events[-1]["reason"] + f" from t = {since:.4f} s", t_k, StopKind.LINK_LOST)
         if self.stop is None and interrupt_requested():
             self.stop = (f"{INTERRUPT_REASON} at t = {t_k:.4f} s", t_k, StopKind.INTERRUPTED)
         if self.stop is None and truth is not None:
@@ -338,5 +449,43 @@ class _Session:
         }
         cost = run_cost(wall_s, times[-1] if times else 0.0, len(self.timing["busy_s"]), realtime=realtime)
         stop_reason, stop_time, stop_kind = self.stop if self.stop is not None else (None, 0.0, None)
-        return finish_run(r, RunLog(np.array(times), signals), cost, stop_reason, stop_time, self.software,
-                          stop_kind=stop_kind)
+        try:
+            result = finish_run(r, RunLog(np.array(times), signals), cost, stop_reason, stop_time, self.software,
+                                stop_kind=stop_kind)
+        except SimulationStopped as stopped:
+            stopped.result.tick_timing = {name: np.array(values) for name, values in self.timing.items()}
+            raise
+        result.tick_timing = {name: np.array(values) for name, values in self.timing.items()}
+        return result
+
+
+def serve_scenario(resolved: ResolvedScenario, link: VehicleLink, out_dir: Path, options: ServeOptions = ServeOptions(),
+                   *, figures: bool = True, source: RunSource | None = None,
+                   folder: RunFolder | None = None) -> RunResult:
+    """Serves a scenario (:func:`serve`) and writes the session's folder as ``fwemu run`` does, with the tick
+    timing's figure (``tick_timing.png``); SIGINT ends the session at its next tick, keeping what it logged.
+
+    Raises:
+        ParameterError: the folder is refused.
+        VehicleUnavailable: no state came from the vehicle.
+        SimulationStopped: after writing what was logged up to the stop.
+    """
+    started = datetime.datetime.now(datetime.timezone.utc)
+    with (contextlib.nullcontext(folder) if folder is not None else RunFolder(out_dir)) as held, interruptible():
+        try:
+            result = serve(resolved, link, options)
+        except SimulationStopped as stopped:
+            if stopped.result is not None:
+                _write(stopped.result, held, figures, source, started)
+            raise
+        _write(result, held, figures, source, started)
+    return result
+
+
+def _write(result: RunResult, folder: RunFolder, figures: bool, source: RunSource | None,
+           started: datetime.datetime) -> None:
+    realtime = result.metrics["realtime"]
+    extra = {TICK_TIMING_FILE: plot_tick_timing(result.tick_timing, 1.0 / realtime["rate_hz"],
+                                                realtime["missed_deadlines"])} if figures else None
+    write_outputs(result, folder, figures=figures, source=source, started=started, command="serve",
+                  extra_figures=extra)

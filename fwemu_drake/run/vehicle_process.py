@@ -17,9 +17,14 @@ tick's command is there before its time:
 """
 
 import collections
+import contextlib
 import dataclasses
+import datetime
+import json
 import math
 import time
+import uuid
+from pathlib import Path
 
 import numpy as np
 
@@ -37,7 +42,10 @@ from ..layouts import (
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .boundary import Vehicle
-from .interrupts import interrupt_requested
+from .folders import RunFolder
+from .interrupts import interruptible, interrupt_requested
+from .outputs import OUTPUT_FILES, VEHICLE_FILES
+from .provenance import RunSource, run_provenance
 from .serve import distribution
 from ..models.frames import frd_from_flu
 from .mavlink_link import (
@@ -91,14 +99,11 @@ class VehicleSession:
     """Counters (commands taken, late, rejected by name, states sent), events (the failsafe), timing."""
 
 
-STATE_TRANSPORT_S = 1e-3
-"""What the default command margin leaves the state's transport (s): :func:`default_command_margin`."""
-
-
 def default_command_margin(latency_s: float) -> float:
-    """The vehicle clock's lag behind the software's (s) by default: ``latency_s`` less
-    :data:`STATE_TRANSPORT_S`, or half of it where that is more."""
-    return max(latency_s - STATE_TRANSPORT_S, 0.5 * latency_s)
+    """The vehicle clock's lag behind the software's (s) by default: half of ``latency_s``. The command, sent
+    from the caches of a law computed ahead, needs little of it; the state gets the other half, in which the
+    software computes the law on it ahead of its tick."""
+    return 0.5 * latency_s
 
 
 def failsafe_command(resolved: ResolvedScenario, state: np.ndarray) -> np.ndarray:
@@ -302,6 +307,7 @@ class _VehicleRun:
                    "late_commands": self.counters["late_commands"], "states_sent": self.counters["states_sent"],
                    "rejected": {name: self.rejected[name] for name in REJECTIONS},
                    "event_lateness_s": distribution(self.lateness), "events": self.events,
+                   "last_command_time_s": self.applied_us * 1e-6 if self.applied_us >= 0 else None,
                    "failsafe_time_s": self.failsafe_since}
         empty = np.zeros((0, COMMAND_SIZE))
         return VehicleSession(np.array(self.times), np.array(self.states).T if self.states else empty.T,
@@ -311,3 +317,38 @@ class _VehicleRun:
 def _odometry_arguments(fields: dict) -> list:
     """``ODOMETRY`` 's pose and twist arguments in their order."""
     return [fields[name] for name in ("x", "y", "z", "q", "vx", "vy", "vz", "rollspeed", "pitchspeed", "yawspeed")]
+
+
+VEHICLE_TRAJECTORY_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz",
+                              "gimbal_roll", "gimbal_pitch", "thrust", "torque_x", "torque_y", "torque_z",
+                              "gimbal_roll_rate", "gimbal_pitch_rate")
+"""``vehicle_trajectory.csv`` 's columns: the tick time (s), the true state ``x_M`` (W, FLU: m, m/s, rad/s,
+rad) and the command held from the tick (N, N·m, rad/s)."""
+
+
+def fly_vehicle_into(resolved: ResolvedScenario, address: str, out_dir: Path,
+                     options: VehicleOptions = VehicleOptions(), *, source: RunSource | None = None,
+                     folder: RunFolder | None = None, on_ready=None) -> VehicleSession:
+    """Flies the vehicle (:func:`fly_vehicle`) and writes its folder: ``vehicle.json`` (the session's metrics,
+    events and provenance) and ``vehicle_trajectory.csv`` (:data:`VEHICLE_TRAJECTORY_COLUMNS`), within the held
+    ``out_dir``; an interrupt ends the session at its next event and keeps what it logged.
+
+    Raises:
+        ParameterError: the folder is refused.
+        TimeoutError: no command came (nothing is written).
+    """
+    started = datetime.datetime.now(datetime.timezone.utc)
+    with (contextlib.nullcontext(folder) if folder is not None else RunFolder(out_dir)) as held, interruptible():
+        session = fly_vehicle(resolved, address, options, on_ready=on_ready)
+        run_id = uuid.uuid4().hex
+        part = held.part_folder()
+        record = {"scenario": resolved.scenario.name, "address": address, **session.metrics,
+                  "provenance": run_provenance(source or RunSource(), run_id, started)}
+        (part / VEHICLE_FILES[0]).write_text(json.dumps(record, indent=2) + "\n")
+        table = np.vstack([session.t[None, :], session.states, session.commands]).T if len(session.t) else (
+            np.zeros((0, len(VEHICLE_TRAJECTORY_COLUMNS))))
+        np.savetxt(part / VEHICLE_FILES[1], table, delimiter=",", header=",".join(VEHICLE_TRAJECTORY_COLUMNS),
+                   comments="", fmt="%.12g")
+        held.publish(list(VEHICLE_FILES), OUTPUT_FILES, new_run={
+            "run_id": run_id, "command": "vehicle", "started": started.isoformat(timespec="seconds")})
+    return session
