@@ -4,8 +4,8 @@ Serves a sampled scenario to the in-process vehicle for a stated time, paced by 
 mode asked (``fast``: the compiled software and vehicle; ``python``: the Python blocks), one after the other
 in one process, and prints one row per mode: the ticks, the missed deadlines (a command sent after the next
 tick's time), the times of the law computed ahead of its tick, of the tick's read and of the tick to its send,
-of the whole tick, and the lateness of the ticks' starts (median, 99th percentile, max), and the camera error. The figure is the last mode's ``tick_timing.png``,
-written with the run's folder into ``--out``.
+of the whole tick, and the lateness of the ticks' starts (median, 99th percentile, max), and the camera error.
+Each mode's ``tick_timing.png`` is written with its run's folder into ``--out``.
 
 Run: ``python benchmarks/serve_realtime.py [--scenario scenarios/loop.yaml] [--seconds 300] [--rate 250]
 [--latency-ms 5] [--modes fast python] [--out results/serve_realtime] [--realtime-priority]``.

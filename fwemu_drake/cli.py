@@ -338,76 +338,63 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _positive_seconds(value: float | None, name: str) -> None:
-    """Refuses a time argument that is given and is not a positive, finite number of seconds."""
-    if value is not None and not (math.isfinite(value) and value > 0.0):
-        raise ParameterError(f"argument {name}: must be a positive number of seconds, got {value}")
-
-
-def _live_scenario(args: argparse.Namespace, command: str):
-    """Loads and resolves ``fwemu serve`` 's or ``fwemu vehicle`` 's scenario, refusing what the flight software
-    on its own cannot run (by the field's name)."""
+def _live_session(args: argparse.Namespace, command: str, stack, times: dict):
+    """The start of ``fwemu serve`` and ``fwemu vehicle``: the time arguments checked, the output folder held, the
+    scenario loaded and resolved, refusing what the flight software on its own cannot run (by the field's
+    name). Returns ``(resolved, out_dir, folder)``."""
     from .run.boundary import software_refusal
+    from .run.folders import RunFolder
+    from .run.interrupts import interruptible
+    from .run.mavlink_link import mavlink_address
     from .scenario import load_scenario, resolve
 
-    scenario = load_scenario(args.scenario, overrides=args.set)
-    resolved = resolve(scenario)
+    for name, value in times.items():
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            raise ParameterError(f"argument {name}: must be a positive number of seconds, got {value}")
+    if args.mavlink is not None:
+        mavlink_address(args.mavlink)
+    stack.enter_context(interruptible())
+    folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
+    _quiet_drake(args)
+    resolved = resolve(load_scenario(args.scenario, overrides=args.set))
     refusal = software_refusal(resolved)
     if refusal is not None:
-        raise ParameterError(f"{command}: {refusal}")
-    if args.mavlink is not None and scenario.controller.latency_s <= 0.0:
-        raise ParameterError(f"{command} --mavlink: 'controller.latency_s' must be positive over a link: a state "
-                             "takes time to arrive, and the latency is the time the software gives it")
-    return resolved
+        raise ParameterError(f"fwemu {command}: {refusal}")
+    if args.mavlink is not None and resolved.scenario.controller.latency_s <= 0.0:
+        raise ParameterError(f"fwemu {command} --mavlink: 'controller.latency_s' must be positive over a link: a "
+                             "state takes time to arrive, and the latency is the time the software gives it")
+    out_dir = Path(args.out) if args.out else Path("results") / f"{resolved.scenario.name}_{command}"
+    return resolved, out_dir, folder or stack.enter_context(RunFolder(out_dir))
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     import contextlib
 
-    from .run.folders import RunFolder
-    from .run.interrupts import interruptible
-
-    for value, name in ((args.duration, "--duration"), (args.state_timeout, "--state-timeout"),
-                        (args.wait, "--wait")):
-        _positive_seconds(value, name)
     if args.lockstep and args.mavlink is not None:
         raise ParameterError("argument --lockstep: only with the in-process vehicle (not with --mavlink)")
-    if args.realtime_priority:
-        from .run.serve import realtime_priority_refusal
+    from .run.serve import ServeOptions, SimulatedVehicleLink, VehicleUnavailable, realtime_priority_refusal
 
-        refusal = realtime_priority_refusal()
-        if refusal is not None:
-            raise ParameterError(f"argument --realtime-priority: {refusal}")
-    if args.mavlink is not None:
-        from .run.mavlink_link import mavlink_address
-
-        mavlink_address(args.mavlink)
+    refusal = realtime_priority_refusal() if args.realtime_priority else None
+    if refusal is not None:
+        raise ParameterError(f"argument --realtime-priority: {refusal}")
     with contextlib.ExitStack() as stack:
-        stack.enter_context(interruptible())
-        folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
+        resolved, out_dir, folder = _live_session(args, "serve", stack, {
+            "--duration": args.duration, "--state-timeout": args.state_timeout, "--wait": args.wait})
         import matplotlib
 
         from .run.log import SimulationStopped, StopKind
+        from .run.mavlink_link import MavlinkVehicleLink
         from .run.provenance import RunSource
-        from .run.serve import ServeOptions, SimulatedVehicleLink, VehicleUnavailable, serve_scenario
+        from .run.serve import serve_scenario
 
-        _quiet_drake(args)
-        resolved = _live_scenario(args, "fwemu serve")
-        out_dir = Path(args.out) if args.out else Path("results") / f"{resolved.scenario.name}_serve"
-        folder = folder or stack.enter_context(RunFolder(out_dir))
         matplotlib.use("Agg")
         options = ServeOptions(duration_s=args.duration, pace=not args.lockstep, state_timeout_s=args.state_timeout,
                                vehicle_wait_s=args.wait, realtime_priority=args.realtime_priority)
-        if args.mavlink is not None:
-            from .run.mavlink_link import MavlinkVehicleLink
-
-            link = MavlinkVehicleLink(resolved, args.mavlink)
-            where = f"the vehicle at {args.mavlink}"
-        else:
-            link, where = SimulatedVehicleLink(resolved), "the in-process vehicle"
-        gains = resolved.scenario.controller
-        print(f"fwemu: serving {resolved.scenario.name} at {gains.rate_hz:g} Hz ({resolved.scenario.simulation_mode} "
-              f"mode, {gains.latency_s * 1e3:g} ms latency) to {where}, into {out_dir}/", file=sys.stderr)
+        link = (SimulatedVehicleLink(resolved) if args.mavlink is None else MavlinkVehicleLink(resolved, args.mavlink))
+        gains, name = resolved.scenario.controller, resolved.scenario.name
+        print(f"fwemu: serving {name} at {gains.rate_hz:g} Hz ({resolved.scenario.simulation_mode} mode, "
+              f"{gains.latency_s * 1e3:g} ms latency) to {args.mavlink or 'the in-process vehicle'}, into "
+              f"{out_dir}/", file=sys.stderr)
         try:
             result = serve_scenario(resolved, link, out_dir, options, figures=not args.no_figures, folder=folder,
                                     source=RunSource.of_file(args.scenario, args.set))
@@ -415,38 +402,25 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             print(f"fwemu serve: {error}", file=sys.stderr)
             return EXIT_STOPPED
         except SimulationStopped as stopped:
-            print(f"fwemu serve: {resolved.scenario.name} stopped: {stopped}; what was logged is in {out_dir}/",
-                  file=sys.stderr)
+            print(f"fwemu serve: {name} stopped: {stopped}; what was logged is in {out_dir}/", file=sys.stderr)
             return EXIT_INTERRUPTED if stopped.kind is StopKind.INTERRUPTED else EXIT_STOPPED
-        m = result.metrics
-        rt = m["realtime"]
-        print(f"{resolved.scenario.name}: served {rt['ticks']} ticks, {rt['missed_deadlines']} missed deadlines; "
-              f"compute median {rt['compute_s']['median'] * 1e3:.3f} ms, p99 {rt['compute_s']['p99'] * 1e3:.3f} "
-              f"ms; camera error max {m['camera_position_error_max_m']:.3e} m; {m['summary']}; wrote {out_dir}/")
+        m, rt = result.metrics, result.metrics["realtime"]
+        print(f"{name}: served {rt['ticks']} ticks, {rt['missed_deadlines']} missed deadlines; to the send median "
+              f"{rt['compute_s']['median'] * 1e3:.3f} ms, p99 {rt['compute_s']['p99'] * 1e3:.3f} ms; camera error "
+              f"max {m['camera_position_error_max_m']:.3e} m; {m['summary']}; wrote {out_dir}/")
         return EXIT_OK
 
 
 def _cmd_vehicle(args: argparse.Namespace) -> int:
     import contextlib
 
-    from .run.folders import RunFolder
-    from .run.interrupts import interruptible
-    from .run.mavlink_link import mavlink_address
-
-    for value, name in ((args.duration, "--duration"), (args.command_timeout, "--command-timeout"),
-                        (args.command_margin, "--command-margin"), (args.wait, "--wait")):
-        _positive_seconds(value, name)
-    mavlink_address(args.mavlink)
     with contextlib.ExitStack() as stack:
-        stack.enter_context(interruptible())
-        folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
+        resolved, out_dir, folder = _live_session(args, "vehicle", stack, {
+            "--duration": args.duration, "--command-timeout": args.command_timeout,
+            "--command-margin": args.command_margin, "--wait": args.wait})
         from .run.provenance import RunSource
         from .run.vehicle_process import VehicleOptions, fly_vehicle_into
 
-        _quiet_drake(args)
-        resolved = _live_scenario(args, "fwemu vehicle")
-        out_dir = Path(args.out) if args.out else Path("results") / f"{resolved.scenario.name}_vehicle"
-        folder = folder or stack.enter_context(RunFolder(out_dir))
         options = VehicleOptions(duration_s=args.duration, command_margin_s=args.command_margin,
                                  command_timeout_s=args.command_timeout, wait_s=args.wait)
         print(f"fwemu: vehicle {resolved.multicopter.name} for {resolved.scenario.name} at {args.mavlink}, waiting "
@@ -486,6 +460,45 @@ def _version() -> str:
         return version("fwemu-drake")
     except PackageNotFoundError:
         return "(not installed)"
+
+
+def _add_live_parsers(sub, overrides: dict) -> None:
+    """``fwemu serve`` and ``fwemu vehicle`` 's parsers."""
+    serve = sub.add_parser("serve", help="run the flight software against the wall clock at controller.rate_hz, "
+                                         "flying the in-process vehicle or one over MAVLink")
+    serve.add_argument("scenario", help="scenario YAML file with controller.rate_hz")
+    serve.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_serve/)")
+    serve.add_argument("--set", **overrides)
+    serve.add_argument("--mavlink", default=None, metavar="ADDRESS",
+                       help="fly the vehicle at this MAVLink address instead (udpout:HOST:PORT; `fwemu vehicle` "
+                            "listens on udpin:127.0.0.1:14560 by default)")
+    serve.add_argument("--duration", type=float, default=None, help="session length (s; default: duration_s)")
+    serve.add_argument("--state-timeout", type=float, default=0.2,
+                       help="seconds without a usable state before the failsafe (default 0.2)")
+    serve.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the vehicle's first state")
+    serve.add_argument("--lockstep", action="store_true",
+                       help="run the ticks back to back instead of on the wall clock (the in-process vehicle only)")
+    serve.add_argument("--realtime-priority", action="store_true",
+                       help="run the ticks under the OS's real-time scheduling (SCHED_FIFO; root or CAP_SYS_NICE)")
+    serve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    serve.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
+    serve.set_defaults(func=_cmd_serve)
+    vehicle = sub.add_parser("vehicle", help="the simulated vehicle as its own process, speaking MAVLink in real "
+                                             "time (for fwemu serve --mavlink)")
+    vehicle.add_argument("scenario", help="the scenario the flight software serves")
+    vehicle.add_argument("--mavlink", default="udpin:127.0.0.1:14560", metavar="ADDRESS",
+                         help="where to listen (default udpin:127.0.0.1:14560)")
+    vehicle.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_vehicle/)")
+    vehicle.add_argument("--set", **overrides)
+    vehicle.add_argument("--duration", type=float, default=None, help="session length (s; default: duration_s)")
+    vehicle.add_argument("--command-timeout", type=float, default=0.2,
+                         help="seconds without a command before the failsafe (default 0.2)")
+    vehicle.add_argument("--command-margin", type=float, default=None,
+                         help="seconds the vehicle's clock runs behind the software's (default: half of "
+                              "controller.latency_s)")
+    vehicle.add_argument("--wait", type=float, default=60.0, help="seconds to wait for the first command")
+    vehicle.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
+    vehicle.set_defaults(func=_cmd_vehicle)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -558,41 +571,7 @@ def build_parser() -> argparse.ArgumentParser:
     _render_options(render)
     render.add_argument("--quiet", action="store_true", help="no progress lines")
     render.set_defaults(func=_cmd_render)
-    serve = sub.add_parser("serve", help="run the flight software against the wall clock at controller.rate_hz, "
-                                         "flying the in-process vehicle or one over MAVLink")
-    serve.add_argument("scenario", help="scenario YAML file with controller.rate_hz")
-    serve.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_serve/)")
-    serve.add_argument("--set", **overrides)
-    serve.add_argument("--mavlink", default=None, metavar="ADDRESS",
-                       help="fly the vehicle at this MAVLink address instead (udpout:HOST:PORT; `fwemu vehicle` "
-                            "listens on udpin:127.0.0.1:14560 by default)")
-    serve.add_argument("--duration", type=float, default=None, help="session length (s; default: duration_s)")
-    serve.add_argument("--state-timeout", type=float, default=0.2,
-                       help="seconds without a usable state before the failsafe (default 0.2)")
-    serve.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the vehicle's first state")
-    serve.add_argument("--lockstep", action="store_true",
-                       help="run the ticks back to back instead of on the wall clock (the in-process vehicle only)")
-    serve.add_argument("--realtime-priority", action="store_true",
-                       help="run the ticks under the OS's real-time scheduling (SCHED_FIFO; root or CAP_SYS_NICE)")
-    serve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    serve.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
-    serve.set_defaults(func=_cmd_serve)
-    vehicle = sub.add_parser("vehicle", help="the simulated vehicle as its own process, speaking MAVLink in real "
-                                             "time (for fwemu serve --mavlink)")
-    vehicle.add_argument("scenario", help="the scenario the flight software serves")
-    vehicle.add_argument("--mavlink", default="udpin:127.0.0.1:14560", metavar="ADDRESS",
-                         help="where to listen (default udpin:127.0.0.1:14560)")
-    vehicle.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_vehicle/)")
-    vehicle.add_argument("--set", **overrides)
-    vehicle.add_argument("--duration", type=float, default=None, help="session length (s; default: duration_s)")
-    vehicle.add_argument("--command-timeout", type=float, default=0.2,
-                         help="seconds without a command before the failsafe (default 0.2)")
-    vehicle.add_argument("--command-margin", type=float, default=None,
-                         help="seconds the vehicle's clock runs behind the software's (default: half of "
-                              "controller.latency_s)")
-    vehicle.add_argument("--wait", type=float, default=60.0, help="seconds to wait for the first command")
-    vehicle.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
-    vehicle.set_defaults(func=_cmd_vehicle)
+    _add_live_parsers(sub, overrides)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
     trim.add_argument("--elevator", type=float, default=-0.05, help="elevator δe (rad)")
     trim.add_argument("--duration", type=float, default=20.0, help="seconds to fly from trim (0: none)")

@@ -90,7 +90,8 @@ def test_the_compiled_vehicle_is_the_python_plant():
         vehicle.apply(command)
         vehicle.advance_to(0.5)
         states.append(vehicle.state())
-    np.testing.assert_allclose(states[0], states[1], atol=1e-12)
+    python_state, compiled_state = states
+    np.testing.assert_allclose(python_state, compiled_state, atol=1e-12)
 
 
 def test_the_software_starts_on_the_start_and_holds_the_start_thrust_before_its_first_tick():

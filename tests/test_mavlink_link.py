@@ -10,6 +10,7 @@ import pytest
 
 from conftest import SCENARIOS
 from fwemu_drake.layouts import (
+    ACTUATOR_CONTROLS_USED,
     ANGULAR_VELOCITY,
     COMMAND_SIZE,
     GIMBAL_ANGLES,
@@ -97,7 +98,7 @@ def test_the_wires_frames_are_ned_and_frd():
     np.testing.assert_allclose(R[:, 0], [1.0, 0.0, 0.0], atol=1e-12)
     camera = rotation_matrix_from_quaternion(np.asarray(gimbal_status_quaternion(x)))
     np.testing.assert_allclose(camera, gimbal_frd_rotation(0.0, np.radians(30.0)), atol=1e-12)
-    assert camera[2, 0] > 0.0  # the camera's forward axis points down (FRD z) under the project's +30°
+    assert np.dot(camera @ [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]) > 0.0  # its forward axis points down (FRD z) at +30°
 
 
 def test_through_the_wire_a_state_and_a_command_lose_only_single_precision():
@@ -126,10 +127,10 @@ def test_the_commands_are_normalised_by_the_rotors_and_clipped_to_the_message():
     np.testing.assert_allclose(scale.torque_N_m, [2 * 122 * 0.68 * np.sin(np.pi / 4)] * 2 + [12.2], rtol=1e-12)
     command = np.array([244.0, 11.73, -5.0, 1.22, 0.0, 0.0])
     controls, clipped = scale.controls(command)
-    np.testing.assert_allclose(controls[:4], [0.1, 5.0 / 117.3, -0.1, 0.5], rtol=1e-3)  # FRD: y and z flip
+    np.testing.assert_allclose(controls[ACTUATOR_CONTROLS_USED], [0.1, 5.0 / 117.3, -0.1, 0.5], rtol=1e-3)  # FRD
     assert not clipped
     controls, clipped = scale.controls(np.array([600.0, 200.0, 0.0, -20.0, 0.0, 0.0]))
-    assert clipped and controls[:4] == [1.0, -0.0, 1.0, 1.0]
+    assert clipped and controls[ACTUATOR_CONTROLS_USED] == [1.0, -0.0, 1.0, 1.0]
 
 
 def test_bad_states_on_the_wire_are_named():

@@ -108,18 +108,19 @@ def test_killing_the_vehicle_triggers_the_softwares_failsafe_within_its_timeout(
 
 @pytest.mark.slow
 def test_killing_the_software_triggers_the_vehicles_failsafe_within_its_timeout(tmp_path):
-    """The flight software (``fwemu serve --mavlink``) is killed 1.5 s in: the vehicle's failsafe starts within
-    command_timeout_s of its last command, and from then on it holds the failsafe's hover thrust, levelling."""
+    """The flight software (``fwemu serve --mavlink``) is killed 1.5 s after its first command: the vehicle's
+    failsafe starts within command_timeout_s of its last command, and from then on it holds the failsafe's hover
+    thrust, levelling."""
     port = _free_port()
     software = subprocess.Popen(_fwemu("serve", str(TURN), "--set", PAIRED, "--set", "simulation_mode: fast",
                                        "--mavlink", f"udpout:127.0.0.1:{port}", "--out", str(tmp_path / "serve"),
                                        "--quiet", "--no-figures"),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    resolved = resolve(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: fast", "duration_s: 3.0"]))
+    resolved = resolve(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: fast", "duration_s: 4.0"]))
     killer = threading.Timer(1.5, software.kill)
     try:
-        session = fly_vehicle(resolved, f"udpin:127.0.0.1:{port}", VehicleOptions(command_timeout_s=0.2),
-                              on_ready=killer.start)
+        session = fly_vehicle(resolved, f"udpin:127.0.0.1:{port}",
+                              VehicleOptions(command_timeout_s=0.2, wait_s=120.0), on_started=killer.start)
     finally:
         killer.cancel()
         software.kill()

@@ -443,7 +443,8 @@ class _Session:
         realtime = {
             "rate_hz": r.scenario.controller.rate_hz, "paced": self.options.pace,
             "ticks": len(self.timing["busy_s"]), "missed_deadlines": self.counters["missed_deadlines"],
-            "stale_states": self.counters["stale_states"], "vehicle_states_missing": int(np.isnan(states).any(axis=0).sum()),
+            "stale_states": self.counters["stale_states"],
+            "vehicle_states_missing": int(np.isnan(states).any(axis=0).sum()),
             **{name: distribution(values) for name, values in self.timing.items()},
             "events": self.events, **link_counters,
         }

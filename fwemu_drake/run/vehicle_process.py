@@ -135,10 +135,11 @@ def _event_times(period_s: float, offset_s: float, duration_s: float) -> list[tu
 
 
 def fly_vehicle(resolved: ResolvedScenario, address: str, options: VehicleOptions = VehicleOptions(),
-                on_ready=None) -> VehicleSession:
+                on_ready=None, on_started=None) -> VehicleSession:
     """Flies the simulated vehicle at ``address`` until the session's end, an interrupt or a non-finite state.
 
-    ``on_ready`` (no arguments) is called once the link is open, before the wait for the first command.
+    ``on_ready`` (no arguments) is called once the link is open, before the wait for the first command;
+    ``on_started`` once the first command has come.
 
     Raises:
         TimeoutError: no command came within ``options.wait_s``.
@@ -148,6 +149,8 @@ def fly_vehicle(resolved: ResolvedScenario, address: str, options: VehicleOption
         if on_ready is not None:
             on_ready()
         run.wait_for_first_command()
+        if on_started is not None:
+            on_started()
         for event_s, is_tick, sends in _event_times(run.period_s, run.offset_s, run.duration_s):
             if not run.event(event_s, is_tick, sends):
                 break
