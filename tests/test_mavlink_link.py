@@ -183,19 +183,46 @@ def _drain(link, seconds: float = 0.3) -> None:
         time.sleep(0.01)
 
 
+def _peer_and_link(resolved):
+    """A vehicle's end on loopback (pymavlink, listening) and the software's, which has told it where it is."""
+    port = _free_port()
+    peer = connect(f"udpin:127.0.0.1:{port}", common.MAV_COMP_ID_AUTOPILOT1)
+    link = MavlinkVehicleLink(resolved, f"udpout:127.0.0.1:{port}")
+    link.heartbeat.tick(common.MAV_STATE_STANDBY)
+    deadline = time.monotonic() + 5.0
+    while peer.recv_msg() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return peer, link
+
+
+def test_the_softwares_end_takes_a_state_from_attitude_quaternion_and_local_position_ned(resolved):
+    """The two-message form: the attitude, then the position of the same time_boot_ms, NED velocity; the state is
+    the one sent, within single precision."""
+    peer, link = _peer_and_link(resolved)
+    try:
+        x = _random_state(np.random.default_rng(6))
+        f = odometry_fields(x)
+        ned_velocity = [x[VELOCITY][1], x[VELOCITY][0], -x[VELOCITY][2]]
+        peer.mav.gimbal_device_attitude_status_send(0, 0, 12, 32, gimbal_status_quaternion(x), 0.0, 0.0, 0.0, 0,
+                                                    0.0, 0.0, 0)
+        peer.mav.attitude_quaternion_send(12, *f["q"], f["rollspeed"], f["pitchspeed"], f["yawspeed"], [0.0] * 4)
+        peer.mav.local_position_ned_send(12, f["x"], f["y"], f["z"], *ned_velocity)
+        _drain(link)
+        stamp, state = link.state_at_or_before(1.0, 1.0)
+        assert stamp == pytest.approx(0.012) and not link.rejected
+        np.testing.assert_allclose(state, state_through_the_wire(x), atol=1e-5)
+    finally:
+        link.close()
+        peer.close()
+
+
 def test_the_softwares_end_takes_good_states_and_counts_the_bad_ones_by_name(resolved):
     """A peer on loopback sends a good state, then one each: non-finite, out of range, in a wrong frame, without
     its gimbal's status, and older than the newest: only the good states are used, and each refusal is counted
     under its name. The software's command arrives as SET_ACTUATOR_CONTROL_TARGET and GIMBAL_DEVICE_SET_ATTITUDE,
     normalised and in FRD."""
-    port = _free_port()
-    peer = connect(f"udpin:127.0.0.1:{port}", common.MAV_COMP_ID_AUTOPILOT1)
-    link = MavlinkVehicleLink(resolved, f"udpout:127.0.0.1:{port}")
+    peer, link = _peer_and_link(resolved)
     try:
-        link.heartbeat.tick(common.MAV_STATE_STANDBY)  # the peer learns where the software is
-        deadline = time.monotonic() + 5.0
-        while peer.recv_msg() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
         x = resolved.start.multicopter
         _send_state(peer, 4000, x)
         _send_state(peer, 8000, x, corrupt={"vx": float("nan")})

@@ -203,6 +203,12 @@ def connect(address: str, source_component: int):
     return mavutil.mavlink_connection(address, source_system=1, source_component=source_component, dialect="common")
 
 
+def waiting_messages(connection):
+    """Every message waiting on a pymavlink ``connection``, as ``(its type's name, it)``, until none is."""
+    while (message := connection.recv_msg()) is not None:
+        yield message.get_type(), message
+
+
 def stamp_us(t_s: float) -> int:
     """A time (s) as the wire's whole microseconds."""
     return int(round(t_s * 1e6))
@@ -257,11 +263,7 @@ class MavlinkVehicleLink:
         return False
 
     def _receive(self) -> None:
-        while True:
-            message = self.connection.recv_msg()
-            if message is None:
-                return
-            kind = message.get_type()
+        for kind, message in waiting_messages(self.connection):
             if kind == "GIMBAL_DEVICE_ATTITUDE_STATUS":
                 self._gimbal = message
             elif kind == "ATTITUDE_QUATERNION":

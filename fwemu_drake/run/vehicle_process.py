@@ -57,6 +57,7 @@ from .mavlink_link import (
     gimbal_status_quaternion,
     odometry_fields,
     stamp_us,
+    waiting_messages,
 )
 
 FAILSAFE_ATTITUDE_GAINS = (16.0, 8.0)
@@ -189,11 +190,7 @@ class _VehicleRun:
 
     def receive(self) -> None:
         """Takes every message waiting: the clock's ``TIMESYNC``, the gimbal's rates, the commands (checked)."""
-        while True:
-            message = self.connection.recv_msg()
-            if message is None:
-                return
-            kind = message.get_type()
+        for kind, message in waiting_messages(self.connection):
             if kind == "TIMESYNC" and message.tc1 == 0:  # the software's session time as it sent this
                 offset = time.perf_counter() - message.ts1 * 1e-9
                 self.clock_offset = offset if self.clock_offset is None else min(self.clock_offset, offset)
