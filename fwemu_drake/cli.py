@@ -344,6 +344,7 @@ def _live_session(args: argparse.Namespace, command: str, stack, times: dict):
     name). Returns ``(resolved, out_dir, folder)``."""
     from .run.boundary import software_refusal
     from .run.folders import RunFolder
+    from .run.serve import realtime_priority_refusal
     from .run.interrupts import interruptible
     from .run.mavlink_link import mavlink_address
     from .scenario import load_scenario, resolve
@@ -353,6 +354,8 @@ def _live_session(args: argparse.Namespace, command: str, stack, times: dict):
             raise ParameterError(f"argument {name}: must be a positive number of seconds, got {value}")
     if args.mavlink is not None:
         mavlink_address(args.mavlink)
+    if args.realtime_priority and (refusal := realtime_priority_refusal()) is not None:
+        raise ParameterError(f"argument --realtime-priority: {refusal}")
     stack.enter_context(interruptible())
     folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
     _quiet_drake(args)
@@ -369,14 +372,10 @@ def _live_session(args: argparse.Namespace, command: str, stack, times: dict):
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     import contextlib
-
     if args.lockstep and args.mavlink is not None:
         raise ParameterError("argument --lockstep: only with the in-process vehicle (not with --mavlink)")
-    from .run.serve import ServeOptions, SimulatedVehicleLink, VehicleUnavailable, realtime_priority_refusal
+    from .run.serve import ServeOptions, SimulatedVehicleLink, VehicleUnavailable
 
-    refusal = realtime_priority_refusal() if args.realtime_priority else None
-    if refusal is not None:
-        raise ParameterError(f"argument --realtime-priority: {refusal}")
     with contextlib.ExitStack() as stack:
         resolved, out_dir, folder = _live_session(args, "serve", stack, {
             "--duration": args.duration, "--state-timeout": args.state_timeout, "--wait": args.wait})
@@ -413,7 +412,6 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 def _cmd_vehicle(args: argparse.Namespace) -> int:
     import contextlib
-
     with contextlib.ExitStack() as stack:
         resolved, out_dir, folder = _live_session(args, "vehicle", stack, {
             "--duration": args.duration, "--command-timeout": args.command_timeout,
@@ -422,7 +420,8 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
         from .run.vehicle_process import VehicleOptions, fly_vehicle_into
 
         options = VehicleOptions(duration_s=args.duration, command_margin_s=args.command_margin,
-                                 command_timeout_s=args.command_timeout, wait_s=args.wait)
+                                 command_timeout_s=args.command_timeout, wait_s=args.wait,
+                                 realtime_priority=args.realtime_priority)
         print(f"fwemu: vehicle {resolved.multicopter.name} for {resolved.scenario.name} at {args.mavlink}, waiting "
               f"for the flight software's first command (at most {args.wait:g} s)", file=sys.stderr)
         try:
@@ -431,10 +430,8 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
         except TimeoutError as error:
             print(f"fwemu vehicle: {error}", file=sys.stderr)
             return EXIT_STOPPED
-        m = session.metrics
-        for event in m["events"]:
-            print(f"fwemu vehicle: at t = {event['time_s']:.3f} s, {event['event']}: {event['reason']}",
-                  file=sys.stderr)
+        for event in (m := session.metrics)["events"]:
+            print(f"fwemu vehicle: t = {event['time_s']:.3f} s, {event['event']}: {event['reason']}", file=sys.stderr)
         print(f"{resolved.scenario.name}: vehicle flew {m['ticks']} ticks, {m['commands_received']} commands "
               f"({m['late_commands']} late, {sum(m['rejected'].values())} rejected); wrote {out_dir}/")
         return EXIT_STOPPED if m["events"] else EXIT_OK
@@ -497,6 +494,8 @@ def _add_live_parsers(sub, overrides: dict) -> None:
                          help="seconds the vehicle's clock runs behind the software's (default: half of "
                               "controller.latency_s)")
     vehicle.add_argument("--wait", type=float, default=60.0, help="seconds to wait for the first command")
+    vehicle.add_argument("--realtime-priority", action="store_true",
+                         help="fly under the OS's real-time scheduling (SCHED_FIFO; root or CAP_SYS_NICE)")
     vehicle.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
     vehicle.set_defaults(func=_cmd_vehicle)
 

@@ -17,7 +17,7 @@ from fwemu_drake.layouts import CAMERA_POSITION, POSITION, REF_POSITION
 from fwemu_drake.models.multicopter import camera_pose
 from fwemu_drake.run.log import SimulationStopped, StopKind
 from fwemu_drake.run.mavlink_link import MavlinkVehicleLink
-from fwemu_drake.run.serve import ServeOptions, SimulatedVehicleLink, serve
+from fwemu_drake.run.serve import ServeOptions, SimulatedVehicleLink, realtime_priority_refusal, serve
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.run.vehicle_process import VehicleOptions, failsafe_command, fly_vehicle
 from fwemu_drake.scenario import load_scenario, resolve
@@ -40,8 +40,14 @@ def _fwemu(*arguments: str) -> list[str]:
     return [command, *arguments] if command else [sys.executable, "-m", "fwemu_drake.cli", *arguments]
 
 
+REALTIME = realtime_priority_refusal() is None
+"""Where the OS allows it, the pair runs under real-time scheduling (``--realtime-priority``), so that the test
+suite's other worker does not take the processes' cores from them."""
+
+
 def _vehicle_process(port: int, out, *overrides: str) -> subprocess.Popen:
-    arguments = ["vehicle", str(TURN), "--mavlink", f"udpin:127.0.0.1:{port}", "--out", str(out), "--quiet"]
+    arguments = ["vehicle", str(TURN), "--mavlink", f"udpin:127.0.0.1:{port}", "--out", str(out), "--quiet",
+                 *(["--realtime-priority"] if REALTIME else [])]
     for override in (PAIRED, *overrides):
         arguments += ["--set", override]
     return subprocess.Popen(_fwemu(*arguments), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -59,7 +65,8 @@ def test_the_pair_flies_the_turn_as_one_process_does_through_the_wires_rounding(
     vehicle = _vehicle_process(port, tmp_path / "vehicle", "simulation_mode: fast")
     try:
         resolved = resolve(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: fast"]))
-        served = serve(resolved, MavlinkVehicleLink(resolved, f"udpout:127.0.0.1:{port}"), ServeOptions())
+        served = serve(resolved, MavlinkVehicleLink(resolved, f"udpout:127.0.0.1:{port}"),
+                       ServeOptions(realtime_priority=REALTIME))
         assert vehicle.wait(timeout=120) == 0, vehicle.stderr.read()
     finally:
         vehicle.kill()
@@ -94,7 +101,8 @@ def test_killing_the_vehicle_triggers_the_softwares_failsafe_within_its_timeout(
 
     try:
         with pytest.raises(SimulationStopped) as info:
-            serve(resolved, link, ServeOptions(state_timeout_s=0.2, failsafe_hold_s=0.3), on_tick=kill_at_one_second)
+            serve(resolved, link, ServeOptions(state_timeout_s=0.2, failsafe_hold_s=0.3, realtime_priority=REALTIME),
+                  on_tick=kill_at_one_second)
     finally:
         vehicle.kill()
     stopped = info.value
@@ -114,13 +122,14 @@ def test_killing_the_software_triggers_the_vehicles_failsafe_within_its_timeout(
     port = _free_port()
     software = subprocess.Popen(_fwemu("serve", str(TURN), "--set", PAIRED, "--set", "simulation_mode: fast",
                                        "--mavlink", f"udpout:127.0.0.1:{port}", "--out", str(tmp_path / "serve"),
-                                       "--quiet", "--no-figures"),
+                                       "--quiet", "--no-figures", *(["--realtime-priority"] if REALTIME else [])),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     resolved = resolve(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: fast", "duration_s: 4.0"]))
     killer = threading.Timer(1.5, software.kill)
     try:
         session = fly_vehicle(resolved, f"udpin:127.0.0.1:{port}",
-                              VehicleOptions(command_timeout_s=0.2, wait_s=120.0), on_started=killer.start)
+                              VehicleOptions(command_timeout_s=0.2, wait_s=120.0, realtime_priority=REALTIME),
+                              on_started=killer.start)
     finally:
         killer.cancel()
         software.kill()

@@ -198,7 +198,7 @@ def realtime_priority_refusal() -> str | None:
 
 
 @contextlib.contextmanager
-def _scheduling(realtime: bool):
+def realtime_scheduling(realtime: bool):
     """Within, the process runs under ``SCHED_FIFO`` if ``realtime``; its scheduling is put back after."""
     if not realtime:
         yield
@@ -273,7 +273,7 @@ def serve(resolved: ResolvedScenario, link: VehicleLink, options: ServeOptions =
     session.epoch = wall_started + 0.05  # the first tick, once the loop has settled
     link.begin(session.epoch)
     try:
-        with _scheduling(options.realtime_priority):
+        with realtime_scheduling(options.realtime_priority):
             for k in range(session.ticks):
                 busy = session.tick(k)
                 if on_tick is not None:

@@ -46,7 +46,7 @@ from .folders import RunFolder
 from .interrupts import interruptible, interrupt_requested
 from .outputs import OUTPUT_FILES, VEHICLE_FILES
 from .provenance import RunSource, run_provenance
-from .serve import distribution
+from .serve import distribution, realtime_scheduling
 from ..models.frames import frd_from_flu
 from .mavlink_link import (
     REJECTIONS,
@@ -78,12 +78,15 @@ class VehicleOptions:
             transport gets the rest).
         command_timeout_s: how long (s) without a command before the failsafe.
         wait_s: how long (s) to wait for the first command before giving up.
+        realtime_priority: fly under the OS's real-time scheduling (``SCHED_FIFO``), as ``fwemu serve`` can
+            (:func:`~fwemu_drake.run.serve.realtime_priority_refusal`).
     """
 
     duration_s: float | None = None
     command_margin_s: float | None = None
     command_timeout_s: float = 0.2
     wait_s: float = 60.0
+    realtime_priority: bool = False
 
 
 @dataclasses.dataclass
@@ -152,9 +155,10 @@ def fly_vehicle(resolved: ResolvedScenario, address: str, options: VehicleOption
         run.wait_for_first_command()
         if on_started is not None:
             on_started()
-        for event_s, is_tick, sends in _event_times(run.period_s, run.offset_s, run.duration_s):
-            if not run.event(event_s, is_tick, sends):
-                break
+        with realtime_scheduling(options.realtime_priority):
+            for event_s, is_tick, sends in _event_times(run.period_s, run.offset_s, run.duration_s):
+                if not run.event(event_s, is_tick, sends):
+                    break
     finally:
         run.connection.close()
     return run.session()
