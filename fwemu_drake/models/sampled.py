@@ -1,6 +1,6 @@
 """The sampled law's hold: what the flight software sends the vehicle for one period (pure equations).
 
-This module owns :func:`held_commands` and, for a latency, :func:`predicted_state`. At a tick the software has the law's commands ``û`` at the state it
+This module owns :func:`held_commands` and, for a latency, :func:`latency_periods` and :func:`predicted_state`. At a tick the software has the law's commands ``û`` at the state it
 read, and its own compensator ``χ = [T, Ṫ]``, a double integrator it advances exactly over the period under
 the held ``T̈``. It sends one command for the whole period (the vehicle holds it); ``docs/flight_software.md``
 derives the error each hold leaves:
@@ -45,6 +45,15 @@ def held_commands(hold: str, period_s: float, thrust_accel: object, chi: np.ndar
     thrust = chi[COMPENSATOR_THRUST] + chi[COMPENSATOR_THRUST_RATE] * half + thrust_accel * (0.5 * half * half)
     return (thrust_accel, thrust, torque + (torque - np.asarray(previous_torque)) * 0.5,
             gimbal_rate + (gimbal_rate - np.asarray(previous_gimbal_rate)) * 0.5)
+
+
+def latency_periods(latency_s: float, period_s: float) -> tuple[int, float]:
+    """``latency_s = n h + r`` in periods ``h = period_s``: ``(n, r)`` with ``0 ≤ r < h`` (s), a whole number of
+    periods to within 1e-9 of one giving ``r = 0``."""
+    periods = latency_s / period_s
+    whole = int(np.floor(periods + 1e-9))
+    fraction = (periods - whole) * period_s
+    return whole, (fraction if fraction > 1e-9 * period_s else 0.0)
 
 
 PREDICTOR_STEP_S = 5e-3

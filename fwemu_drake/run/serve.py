@@ -30,6 +30,7 @@ from ..layouts import (
     MULTICOPTER_STATE_SIZE,
 )
 from ..models.multicopter import camera_pose
+from ..models.sampled import latency_periods
 from ..scenario.resolve import ResolvedScenario
 from ..viz.tick_timing import TICK_TIMING_FILE, plot_tick_timing
 from .boundary import FlightSoftware, Vehicle
@@ -91,11 +92,8 @@ class SimulatedVehicleLink:
         self.vehicle = Vehicle(resolved)
         self.wire = CommandScale.of_vehicle(resolved.multicopter) if wire else None
         self.period_s = 1.0 / gains.rate_hz
-        periods = gains.latency_s / self.period_s
-        self.offset_s = (periods - math.floor(periods + 1e-9)) * self.period_s
-        if self.offset_s < 1e-9 * self.period_s:
-            self.offset_s = 0.0
-        kept = int(math.ceil(periods - 1e-9)) + 3
+        whole, self.offset_s = latency_periods(gains.latency_s, self.period_s)
+        kept = whole + 4  # the states of the latency, and a few more
         self._states: collections.deque = collections.deque(maxlen=kept)
         self._truth: dict[float, np.ndarray] = {}
         self.step_times_s: list[float] = []

@@ -31,6 +31,7 @@ from ..layouts import (
     MULTICOPTER_STATE_SIZE,
     VELOCITY,
 )
+from ..models.sampled import latency_periods
 from ..scenario.resolve import ResolvedScenario
 from ..systems import (
     AircraftGusts,
@@ -403,10 +404,8 @@ def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_
     ``latency_hold`` (``ZeroOrderHold``) for one, or a ``latency_delay`` (``DiscreteTimeDelay`` of ``n − 1``
     steps, which passes on its input ``n`` ticks old). :func:`~fwemu_drake.run.diagram.start_flight_software`
     fills them with the start."""
-    periods = latency_s / period_s
-    whole = int(np.floor(periods + 1e-9))
-    fraction = (periods - whole) * period_s
-    if fraction > 1e-9 * period_s:
+    whole, fraction = latency_periods(latency_s, period_s)
+    if fraction:
         sampler = w.blocks["latency_sampler"] = w.add("latency_sampler", ZeroOrderHold(
             period_s, port.size(), offset_sec=period_s - fraction))
         w.builder.Connect(port, sampler.get_input_port())

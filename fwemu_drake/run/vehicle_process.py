@@ -48,6 +48,7 @@ from .outputs import OUTPUT_FILES, VEHICLE_FILES
 from .provenance import RunSource, run_provenance
 from .serve import distribution, realtime_scheduling
 from ..models.frames import frd_from_flu
+from ..models.sampled import latency_periods
 from .mavlink_link import (
     REJECTIONS,
     CommandScale,
@@ -172,9 +173,7 @@ class _VehicleRun:
         gains = s.controller
         self.resolved, self.options = resolved, options
         self.period_s = 1.0 / gains.rate_hz
-        periods = gains.latency_s / self.period_s
-        offset = (periods - math.floor(periods + 1e-9)) * self.period_s
-        self.offset_s = 0.0 if offset < 1e-9 * self.period_s else offset
+        self.offset_s = latency_periods(gains.latency_s, self.period_s)[1]
         self.margin_s = (default_command_margin(gains.latency_s) if options.command_margin_s is None
                          else options.command_margin_s)
         self.duration_s = s.duration_s if options.duration_s is None else options.duration_s
