@@ -273,16 +273,18 @@ def serve(resolved: ResolvedScenario, link: VehicleLink, options: ServeOptions =
     try:
         with realtime_scheduling(options.realtime_priority):
             for k in range(session.ticks):
-                busy = session.tick(k)
+                began = session.tick(k)
                 if on_tick is not None:
                     on_tick(k, k * session.period_s)
-                if session.stop is not None or k == session.ticks - 1:
+                last = session.stop is not None or k == session.ticks - 1
+                if not last:
+                    session.software.advance()
+                    if options.pace:
+                        session.prepare(k + 1)
+                busy = time.perf_counter() - began
+                session.timing["busy_s"].append(busy)
+                if last:
                     break
-                session.software.advance()
-                if options.pace:
-                    session.prepare(k + 1)
-                busy = time.perf_counter() - busy
-                session.timing["busy_s"][-1] = busy
                 if collecting and busy < 0.5 * session.period_s:
                     gc.collect(0)
     finally:
@@ -316,7 +318,8 @@ class _Session:
         self.epoch = time.perf_counter()
 
     def tick(self, k: int) -> float:
-        """Runs tick ``k`` up to its log and checks; returns when it began (``time.perf_counter()``, s)."""
+        """Runs tick ``k`` up to its log and checks; returns when it began (``time.perf_counter()``, s), from which
+        :func:`serve` takes the whole tick's time once it has integrated to the next."""
         h, t_k = self.period_s, k * self.period_s
         scheduled = self.epoch + t_k
         if self.options.pace:
@@ -343,7 +346,6 @@ class _Session:
         self.link.idle(t_k)
         truth = self._log(t_k, signals) if logging else None
         self._check(t_k, truth, signals)
-        self.timing["busy_s"].append(time.perf_counter() - began)
         return began
 
     def prepare(self, k: int) -> None:
@@ -352,8 +354,7 @@ class _Session:
         t_k = k * self.period_s
         wanted = t_k - self.latency_s
         started = time.perf_counter()
-        read = ((0.0, self.resolved.start.multicopter) if wanted < -STAMP_TOLERANCE_S
-                else self.link.state_at_or_before(t_k, wanted))
+        read = self._state_for(t_k)
         if read is None or (wanted >= -STAMP_TOLERANCE_S and abs(read[0] - wanted) > STAMP_TOLERANCE_S
                             ) or not np.all(np.isfinite(read[1])):
             return  # not there yet: the tick computes when it comes
@@ -374,13 +375,17 @@ class _Session:
                 _sleep_until(scheduled)
                 return
 
+    def _state_for(self, t_k: float) -> tuple[float, np.ndarray] | None:
+        """The link's newest state of at most ``t_k − latency_s``; before ``t = latency_s``, the start's, of
+        ``t = 0`` (the link is asked all the same: the in-process vehicle steps to the tick)."""
+        wanted = t_k - self.latency_s
+        read = self.link.state_at_or_before(t_k, wanted)
+        return (0.0, self.resolved.start.multicopter) if wanted < -STAMP_TOLERANCE_S else read
+
     def _read(self, t_k: float) -> None:
         """Takes the link's state for tick ``t_k`` into ``last_good`` (the start's before ``t = latency_s``);
         counts a stale one; enters the failsafe after ``state_timeout_s`` without one."""
-        wanted = t_k - self.latency_s
-        read = self.link.state_at_or_before(t_k, wanted)
-        if wanted < -STAMP_TOLERANCE_S:
-            read = (0.0, self.resolved.start.multicopter)
+        read = self._state_for(t_k)
         if read is not None and t_k - read[0] > self.max_age_s + STAMP_TOLERANCE_S:
             self.counters["stale_states"] += 1
             read = None
@@ -448,13 +453,14 @@ class _Session:
         }
         cost = run_cost(wall_s, times[-1] if times else 0.0, len(self.timing["busy_s"]), realtime=realtime)
         stop_reason, stop_time, stop_kind = self.stop if self.stop is not None else (None, 0.0, None)
+        tick_timing = {name: np.array(values) for name, values in self.timing.items()}
         try:
             result = finish_run(r, RunLog(np.array(times), signals), cost, stop_reason, stop_time, self.software,
                                 stop_kind=stop_kind)
         except SimulationStopped as stopped:
-            stopped.result.tick_timing = {name: np.array(values) for name, values in self.timing.items()}
+            stopped.result.tick_timing = tick_timing
             raise
-        result.tick_timing = {name: np.array(values) for name, values in self.timing.items()}
+        result.tick_timing = tick_timing
         return result
 
 
