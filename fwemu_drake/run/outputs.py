@@ -9,9 +9,11 @@ outputs of an earlier run that this run does not produce (figures after
 two runs.
 """
 
+import contextlib
 import datetime
 import json
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -31,7 +33,8 @@ from ..viz.plotting import FIGURE_FILES, run_figures
 from ..viz.tick_timing import TICK_TIMING_FILE
 from .folders import RunFolder
 from .provenance import PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, RunSource, resolved_scenario_yaml, run_provenance
-from .log import RunLog, RunResult
+from .interrupts import interruptible
+from .log import RunLog, RunResult, SimulationStopped
 
 TRAJECTORY_COLUMNS = (
     ["t", "fw_x", "fw_y", "fw_z", "fw_qw", "fw_qx", "fw_qy", "fw_qz", "ref_x", "ref_y", "ref_z",
@@ -82,6 +85,23 @@ def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "
         return columns.reshape(len(log.t), len(trajectory_columns(gimbal, "lever_arm_error" in log.signals)))
     stride = max(1, int(round(sample_period_s / np.median(np.diff(log.t)))))
     return columns[::stride]
+
+
+def run_into_folder(out_dir: Path, produce: Callable[[], RunResult], write: Callable[[RunResult, RunFolder], object],
+                    folder: RunFolder | None = None) -> RunResult:
+    """Holds ``out_dir`` (:class:`~fwemu_drake.run.folders.RunFolder`: created, locked and checked; or the
+    caller's ``folder``, which stays held on return) and, with SIGINT a stop at the next step, runs
+    ``produce``; ``write(result, folder)`` writes its result, or what a stopped run logged before the
+    :class:`~fwemu_drake.run.log.SimulationStopped` goes on."""
+    with (contextlib.nullcontext(folder) if folder is not None else RunFolder(out_dir)) as held, interruptible():
+        try:
+            result = produce()
+        except SimulationStopped as stopped:
+            if stopped.result is not None:
+                write(stopped.result, held)
+            raise
+        write(result, held)
+    return result
 
 
 def write_outputs(result: RunResult, folder: RunFolder, *, figures: bool = True,

@@ -36,11 +36,11 @@ from ..viz.tick_timing import TICK_TIMING_FILE, plot_tick_timing
 from .boundary import FlightSoftware, Vehicle
 from .flight_software import VEHICLE_SIGNALS
 from .folders import RunFolder
-from .interrupts import INTERRUPT_REASON, interruptible, interrupt_requested
+from .interrupts import INTERRUPT_REASON, interrupt_requested
 from .log import RunLog, RunResult, SimulationStopped, StopKind
 from .mavlink_link import CommandScale, command_through_the_wire, state_through_the_wire
 from .metrics import finish_run, run_cost
-from .outputs import write_outputs
+from .outputs import run_into_folder, write_outputs
 from .provenance import RunSource
 
 class VehicleUnavailable(RuntimeError):
@@ -476,15 +476,8 @@ def serve_scenario(resolved: ResolvedScenario, link: VehicleLink, out_dir: Path,
         SimulationStopped: after writing what was logged up to the stop.
     """
     started = datetime.datetime.now(datetime.timezone.utc)
-    with (contextlib.nullcontext(folder) if folder is not None else RunFolder(out_dir)) as held, interruptible():
-        try:
-            result = serve(resolved, link, options)
-        except SimulationStopped as stopped:
-            if stopped.result is not None:
-                _write(stopped.result, held, figures, source, started)
-            raise
-        _write(result, held, figures, source, started)
-    return result
+    return run_into_folder(out_dir, lambda: serve(resolved, link, options),
+                           lambda result, held: _write(result, held, figures, source, started), folder)
 
 
 def _write(result: RunResult, folder: RunFolder, figures: bool, source: RunSource | None,

@@ -6,21 +6,19 @@ entry points every caller uses: :func:`simulate` returns a
 the output folder (:mod:`fwemu_drake.run.outputs`).
 """
 
-import contextlib
 import datetime
 from pathlib import Path
 
 from ..scenario.resolve import ResolvedScenario, resolve
 from ..scenario.schema import Scenario
 from .backend import Backend
-from .interrupts import interruptible
 from .fast.mode import FastBackend
 from .folders import RunFolder
-from .outputs import write_outputs
+from .outputs import run_into_folder, write_outputs
 from .provenance import RunSource
 from .python_mode import PythonBackend
 from ..strict_yaml import ParameterError
-from .log import RunResult, SimulationStopped
+from .log import RunResult
 
 BACKENDS: dict[str, Backend] = {"python": PythonBackend(), "fast": FastBackend()}
 """The backends by ``simulation_mode``; a new backend registers here."""
@@ -91,12 +89,6 @@ def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = 
         SimulationStopped: after writing what was logged up to the stop.
     """
     started = datetime.datetime.now(datetime.timezone.utc)
-    with (contextlib.nullcontext(folder) if folder is not None else RunFolder(out_dir)) as held, interruptible():
-        try:
-            result = simulate(resolved, progress=progress)
-        except SimulationStopped as stopped:
-            if stopped.result is not None:
-                write_outputs(stopped.result, held, figures=figures, source=source, started=started)
-            raise
-        write_outputs(result, held, figures=figures, source=source, started=started)
-    return result
+    return run_into_folder(out_dir, lambda: simulate(resolved, progress=progress),
+                           lambda result, held: write_outputs(result, held, figures=figures, source=source,
+                                                              started=started), folder)
