@@ -1,6 +1,7 @@
 """The sampled law's hold: what the flight software sends the vehicle for one period (pure equations).
 
-This module owns :func:`held_commands` and, for a latency, :func:`latency_periods` and :func:`predicted_state`. At a tick the software has the law's commands ``û`` at the state it
+This module owns :func:`held_commands`, :func:`thrust_only_command` and, for a latency, :func:`latency_periods`
+and :func:`predicted_state`. At a tick the software has the law's commands ``û`` at the state it
 read, and its own compensator ``χ = [T, Ṫ]``, a double integrator it advances exactly over the period under
 the held ``T̈``. It sends one command for the whole period (the vehicle holds it); ``docs/flight_software.md``
 derives the error each hold leaves:
@@ -15,7 +16,7 @@ derives the error each hold leaves:
 
 import numpy as np
 
-from ..layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE
+from ..layouts import COMMAND_SIZE, COMMAND_THRUST, COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE
 from .multicopter import multicopter_state_derivative
 from .params import MulticopterParams
 
@@ -45,6 +46,14 @@ def held_commands(hold: str, period_s: float, thrust_accel: object, chi: np.ndar
     thrust = chi[COMPENSATOR_THRUST] + chi[COMPENSATOR_THRUST_RATE] * half + thrust_accel * (0.5 * half * half)
     return (thrust_accel, thrust, torque + (torque - np.asarray(previous_torque)) * 0.5,
             gimbal_rate + (gimbal_rate - np.asarray(previous_gimbal_rate)) * 0.5)
+
+
+def thrust_only_command(thrust_N: object) -> np.ndarray:
+    """A command ``[T, τ, gimbal rates]`` (:data:`~fwemu_drake.layouts.COMMAND_SIZE`) of ``thrust_N`` (N) alone: no
+    torque, the gimbal still. The one held before the first tick (the start's thrust), or a hover."""
+    command = np.zeros(COMMAND_SIZE)
+    command[COMMAND_THRUST] = thrust_N
+    return command
 
 
 def latency_periods(latency_s: float, period_s: float) -> tuple[int, float]:

@@ -14,7 +14,6 @@ from pydrake.systems.primitives import Multiplexer
 
 from ..layouts import (
     COMMAND_GIMBAL_RATE,
-    COMMAND_SIZE,
     COMMAND_THRUST,
     COMMAND_TORQUE,
     FW_POSITION,
@@ -22,6 +21,7 @@ from ..layouts import (
     REF_POSITION,
 )
 from ..models.multicopter import camera_pose
+from ..models.sampled import thrust_only_command
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .diagram import multicopter_plant
@@ -190,7 +190,7 @@ class Vehicle:
         if noise is not None:
             seed_random_source(noise, self._context, resolved.scenario.multicopter.turbulence.seed)
         self._inputs = [self.diagram.GetInputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
-        self.apply(np.concatenate([[resolved.start.compensator[0]], np.zeros(COMMAND_SIZE - 1)]))
+        self.apply(thrust_only_command(resolved.start.compensator[0]))
         self._state_out = self.diagram.GetOutputPort("state")
         plant = self.blocks["multicopter"]
         plant.GetMyMutableContextFromRoot(self._context).SetContinuousState(resolved.start.multicopter)

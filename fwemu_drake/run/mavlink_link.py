@@ -160,6 +160,19 @@ def state_from_wire(position_ned, q_ned_frd, velocity, velocity_in_body: bool, b
     return x
 
 
+def gimbal_rate_fields(gimbal_rate: np.ndarray) -> tuple[float, float]:
+    """``GIMBAL_DEVICE_SET_ATTITUDE.angular_velocity_x, _y`` of the gimbal's joint rates ``[φ̇_G, θ̇_G]`` (rad/s):
+    the roll and pitch joints' rates in the FRD sense."""
+    x, y, _ = frd_from_flu(np.append(gimbal_rate, 0.0))
+    return float(x), float(y)
+
+
+def gimbal_rates_from_fields(angular_velocity_x: float, angular_velocity_y: float) -> np.ndarray:
+    """The gimbal's joint rates ``[φ̇_G, θ̇_G]`` (rad/s) of ``GIMBAL_DEVICE_SET_ATTITUDE`` 's fields (the inverse of
+    :func:`gimbal_rate_fields`)."""
+    return frd_from_flu(np.array([angular_velocity_x, angular_velocity_y, 0.0]))[GIMBAL_RATE_TWO_AXIS]
+
+
 def state_through_the_wire(state: np.ndarray) -> np.ndarray:
     """``state`` as the software gets it from ``ODOMETRY`` and ``GIMBAL_DEVICE_ATTITUDE_STATUS``: converted to
     NED/FRD, rounded to their single-precision fields, and converted back."""
@@ -177,8 +190,8 @@ def command_through_the_wire(command: np.ndarray, scale: "CommandScale") -> np.n
     normalised and clipped (:meth:`CommandScale.controls`), rounded to single precision, and back."""
     controls, _ = scale.controls(command)
     thrust, torque = scale.thrust_and_torque(np.asarray(controls, dtype=np.float32))
-    rates = frd_from_flu(np.asarray(frd_from_flu(np.append(command[COMMAND_GIMBAL_RATE], 0.0)), dtype=np.float32))
-    return np.concatenate([[thrust], torque, rates[GIMBAL_RATE_TWO_AXIS]])
+    rates = gimbal_rates_from_fields(*np.float32(gimbal_rate_fields(command[COMMAND_GIMBAL_RATE])))
+    return np.concatenate([[thrust], torque, rates])
 
 
 def wire_problem(raw: list[float], state: np.ndarray | None = None) -> str | None:
@@ -333,10 +346,9 @@ class MavlinkVehicleLink:
     def send(self, t_k: float, command: np.ndarray) -> None:
         session_ns = int((time.perf_counter() - self.epoch_s) * 1e9)
         self.connection.mav.timesync_send(0, session_ns)
-        rates = frd_from_flu(np.append(command[COMMAND_GIMBAL_RATE], 0.0))  # roll, pitch joint rates, FRD sense
         nan = float("nan")
         self.connection.mav.gimbal_device_set_attitude_send(1, self.common.MAV_COMP_ID_GIMBAL, 0, [nan] * 4,
-                                                            float(rates[0]), float(rates[1]), nan)
+                                                            *gimbal_rate_fields(command[COMMAND_GIMBAL_RATE]), nan)
         controls, saturated = self.scale.controls(command)
         self.saturated += saturated
         self.connection.mav.set_actuator_control_target_send(stamp_us(t_k), 0, 1, 1, controls)

@@ -24,13 +24,11 @@ import numpy as np
 from ..layouts import (
     CAMERA_POSITION,
     COMMAND_GIMBAL_RATE,
-    COMMAND_SIZE,
-    COMMAND_THRUST,
     COMMAND_TORQUE,
     MULTICOPTER_STATE_SIZE,
 )
 from ..models.multicopter import camera_pose
-from ..models.sampled import latency_periods
+from ..models.sampled import latency_periods, thrust_only_command
 from ..scenario.resolve import ResolvedScenario
 from ..viz.tick_timing import TICK_TIMING_FILE, plot_tick_timing
 from .boundary import FlightSoftware, Vehicle
@@ -219,9 +217,7 @@ def distribution(values) -> dict:
 
 def hover_command(resolved: ResolvedScenario) -> np.ndarray:
     """The software's failsafe command: the weight's thrust, no torque, the gimbal still."""
-    command = np.zeros(COMMAND_SIZE)
-    command[COMMAND_THRUST] = resolved.multicopter.mass_kg * resolved.multicopter.gravity_m_s2
-    return command
+    return thrust_only_command(resolved.multicopter.mass_kg * resolved.multicopter.gravity_m_s2)
 
 
 SPIN_S = 5e-4

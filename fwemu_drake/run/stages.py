@@ -31,7 +31,7 @@ from ..layouts import (
     MULTICOPTER_STATE_SIZE,
     VELOCITY,
 )
-from ..models.sampled import latency_periods
+from ..models.sampled import latency_periods, thrust_only_command
 from ..scenario.resolve import ResolvedScenario
 from ..systems import (
     AircraftGusts,
@@ -452,7 +452,7 @@ def add_sampled_law(w: PythonWiring, state_time: OutputPort | None = None,
         w.sensed_state = _latency_python(w, w.sensed_state, gains.latency_s, period)
     if gains.predict_latency and horizon > 0.0:
         predictor = w.blocks["latency_predictor"] = w.add("latency_predictor", LatencyPredictor(
-            r.multicopter, period, horizon, np.concatenate([[r.start.compensator[0]], np.zeros(5)]),
+            r.multicopter, period, horizon, thrust_only_command(r.start.compensator[0]),
             stamped=not clocked, clocked=clocked))
         connect(w.sensed_state, predictor.get_delayed_state_input_port())
         connect(w.thrust, predictor.get_thrust_input_port())

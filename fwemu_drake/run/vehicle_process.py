@@ -34,9 +34,7 @@ from ..layouts import (
     ACTUATOR_CONTROLS_USED,
     ANGULAR_VELOCITY,
     COMMAND_SIZE,
-    COMMAND_THRUST,
     COMMAND_TORQUE,
-    GIMBAL_RATE_TWO_AXIS,
     QUATERNION,
 )
 from ..numerics.rotation import rotation_matrix_from_quaternion
@@ -47,14 +45,14 @@ from .interrupts import interruptible, interrupt_requested
 from .outputs import OUTPUT_FILES, VEHICLE_FILES
 from .provenance import RunSource, run_provenance
 from .serve import distribution, realtime_scheduling
-from ..models.frames import frd_from_flu
-from ..models.sampled import latency_periods
+from ..models.sampled import latency_periods, thrust_only_command
 from .mavlink_link import (
     REJECTIONS,
     CommandScale,
     Heartbeat,
     common,
     connect,
+    gimbal_rates_from_fields,
     gimbal_status_quaternion,
     odometry_fields,
     stamp_us,
@@ -121,8 +119,7 @@ def failsafe_command(resolved: ResolvedScenario, state: np.ndarray) -> np.ndarra
     k_R, k_w = FAILSAFE_ATTITUDE_GAINS
     tilt_error_body = R.T @ np.cross(b3, np.array([0.0, 0.0, 1.0]))
     torque = np.asarray(params.inertia_diagonal_kg_m2) * (k_R * tilt_error_body - k_w * state[ANGULAR_VELOCITY])
-    command = np.zeros(COMMAND_SIZE)
-    command[COMMAND_THRUST] = weight / max(b3[2], 0.5)
+    command = thrust_only_command(weight / max(b3[2], 0.5))
     command[COMMAND_TORQUE] = torque
     return command
 
@@ -189,7 +186,7 @@ class _VehicleRun:
         self.applied_us = -1
         self.failsafe_since = None
         self.events, self.times, self.states, self.commands, self.lateness = [], [], [], [], []
-        self.held = np.concatenate([[resolved.start.compensator[0]], np.zeros(COMMAND_SIZE - 1)])
+        self.held = thrust_only_command(resolved.start.compensator[0])
 
     def receive(self) -> None:
         """Takes every message waiting: the clock's ``TIMESYNC``, the gimbal's rates, the commands (checked)."""
@@ -198,8 +195,7 @@ class _VehicleRun:
                 offset = time.perf_counter() - message.ts1 * 1e-9
                 self.clock_offset = offset if self.clock_offset is None else min(self.clock_offset, offset)
             elif kind == "GIMBAL_DEVICE_SET_ATTITUDE":
-                self.gimbal_rates = frd_from_flu(np.array([message.angular_velocity_x, message.angular_velocity_y,
-                                                           0.0]))[GIMBAL_RATE_TWO_AXIS]
+                self.gimbal_rates = gimbal_rates_from_fields(message.angular_velocity_x, message.angular_velocity_y)
             elif kind == "SET_ACTUATOR_CONTROL_TARGET" and message.group_mlx == 0:
                 self._take_command(message)
 

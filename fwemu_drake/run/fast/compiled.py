@@ -54,6 +54,7 @@ from ...models.dfl import dfl_intermediates, dfl_outputs, law_drag_terms
 from ...models.turbulence import sheared_wind
 from ...models.wind_observer import wind_observer_rates
 from ...numerics.rotation import rotation_matrix_from_quaternion, rotation_matrix_from_unit_quaternion
+from ...models.params import MulticopterParams
 from ...scenario.resolve import ResolvedScenario
 from ...systems import DynamicCompensator, MulticopterGimbalPlant
 
@@ -208,6 +209,22 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
         return stateless_system(np.concatenate(inputs), np.concatenate([law, eR]))
 
 
+def symbolic_plant_rates(params: MulticopterParams, x_M: np.ndarray, thrust: np.ndarray, torque: np.ndarray,
+                         gimbal_rate: np.ndarray, air: np.ndarray | None = None) -> np.ndarray:
+    """The multicopter-gimbal plant's ``ẋ_M`` as Expressions: its ``ToSymbolic()`` form's time derivatives at the
+    state ``x_M`` under the inputs ``thrust`` (1, N), ``torque`` (3, N·m), ``gimbal_rate`` and, with moving air,
+    ``air`` (3, m/s, W; None: still air). Call it under :func:`quiet_symbolic`."""
+    plant = MulticopterGimbalPlant(params).ToSymbolic()
+    context = plant.CreateDefaultContext()
+    context.SetContinuousState(x_M)
+    plant.get_thrust_input_port().FixValue(context, thrust)
+    plant.get_torque_input_port().FixValue(context, torque)
+    plant.get_gimbal_rate_input_port().FixValue(context, gimbal_rate)
+    if air is not None:
+        plant.get_wind_velocity_input_port().FixValue(context, air)
+    return plant.EvalTimeDerivatives(context).CopyToVector()
+
+
 def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorSystem:
     """The multicopter, the compensator and the law's input map, as one SymbolicVectorSystem.
 
@@ -241,21 +258,14 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
         if not resolved.sensed:
             u_hat = dfl_outputs(ex, echi, elaw[LAW_OUTPUT_ROTATION], elaw[LAW_OUTPUT_INTERMEDIATES], params,
                                 drag_terms=edrag)[0]
-        plant = MulticopterGimbalPlant(resolved.plant,  # the controller above keeps the nominal params
-                                       camera_lever_arm_m=resolved.multicopter_camera_lever_arm_m).ToSymbolic()
-        context = plant.CreateDefaultContext()
-        context.SetContinuousState(ex)
-        plant.get_thrust_input_port().FixValue(context, echi[COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1])
-        plant.get_torque_input_port().FixValue(context, u_hat[INPUT_TORQUE])
-        plant.get_gimbal_rate_input_port().FixValue(context, u_hat[INPUT_GIMBAL_RATE])
-        if eair is not None:
-            plant.get_wind_velocity_input_port().FixValue(context, eair)
+        # The controller above keeps the nominal params; the plant flies the real ones.
+        plant_rates = symbolic_plant_rates(resolved.plant, ex, echi[COMPENSATOR_THRUST:COMPENSATOR_THRUST + 1],
+                                           u_hat[INPUT_TORQUE], u_hat[INPUT_GIMBAL_RATE], eair)
         compensator = DynamicCompensator().ToSymbolic()
         compensator_context = compensator.CreateDefaultContext()
         compensator_context.SetContinuousState(echi)
         compensator.get_thrust_second_derivative_input_port().FixValue(
             compensator_context, u_hat[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1])
-        dynamics = np.concatenate([plant.EvalTimeDerivatives(context).CopyToVector(),
-                                   compensator.EvalTimeDerivatives(compensator_context).CopyToVector()])
+        dynamics = np.concatenate([plant_rates, compensator.EvalTimeDerivatives(compensator_context).CopyToVector()])
         return SymbolicVectorSystem(state=state, input=np.concatenate(inputs), dynamics=dynamics,
                                     output=np.concatenate([estate, R_WM]))

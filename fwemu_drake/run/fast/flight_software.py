@@ -38,9 +38,10 @@ from ...layouts import (
     QUATERNION,
 )
 from ...models.dfl import dfl_outputs
+from ...models.sampled import thrust_only_command
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
-from ...systems import CommandHold, DynamicCompensator, LatencyPredictor, MulticopterGimbalPlant
+from ...systems import CommandHold, DynamicCompensator, LatencyPredictor
 from ..flight_software import FlightSoftwareDiagram
 from .compiled import (
     DragTermsStage,
@@ -49,6 +50,7 @@ from .compiled import (
     stateless_system,
     symbolic_controller_law,
     symbolic_input_map,
+    symbolic_plant_rates,
 )
 from .mode import aircraft_signals
 from .reference import ReferencePolynomials, build_reference_polynomials, law_reference
@@ -74,13 +76,9 @@ class CompiledMulticopterDynamics:
         state, estate = expression_variables(MULTICOPTER_STATE_SIZE, "x")
         command, ecommand = expression_variables(COMMAND_SIZE, "u")
         with quiet_symbolic():
-            plant = MulticopterGimbalPlant(params or resolved.multicopter).ToSymbolic()
-            context = plant.CreateDefaultContext()
-            context.SetContinuousState(estate)
-            plant.get_thrust_input_port().FixValue(context, ecommand[COMMAND_THRUST:COMMAND_THRUST + 1])
-            plant.get_torque_input_port().FixValue(context, ecommand[COMMAND_TORQUE])
-            plant.get_gimbal_rate_input_port().FixValue(context, ecommand[COMMAND_GIMBAL_RATE])
-            dynamics = plant.EvalTimeDerivatives(context).CopyToVector()
+            dynamics = symbolic_plant_rates(params or resolved.multicopter, estate,
+                                            ecommand[COMMAND_THRUST:COMMAND_THRUST + 1], ecommand[COMMAND_TORQUE],
+                                            ecommand[COMMAND_GIMBAL_RATE])
             self.system = SymbolicVectorSystem(state=state, input=command, dynamics=dynamics, output=estate)
         self._context = self.system.CreateDefaultContext()
         self._input = self.system.get_input_port()
@@ -118,7 +116,7 @@ def build_compiled_flight_software_diagram(resolved: ResolvedScenario, max_state
     if gains.predict_latency and max_state_age_s > 0.0:
         predictor = blocks["latency_predictor"] = add("latency_predictor", LatencyPredictor(
             resolved.multicopter, period, max_state_age_s,
-            np.concatenate([[resolved.start.compensator[0]], np.zeros(5)]), stamped=True, clocked=False,
+            thrust_only_command(resolved.start.compensator[0]), stamped=True, clocked=False,
             derivative=CompiledMulticopterDynamics(resolved)))
         connect(sensed, predictor.get_delayed_state_input_port())
         connect(time_in.get_output_port(), predictor.get_state_time_input_port())
