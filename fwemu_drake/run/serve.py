@@ -84,7 +84,7 @@ class SimulatedVehicleLink:
 
     def __init__(self, resolved: ResolvedScenario, wire: bool = False):
         """With ``wire``, every state and command passes through its MAVLink form and back, in the wire's single
-        precision (:func:`~fwemu_drake.run.mavlink_link.through_the_wire`): the link's rounding without its
+        precision (:func:`~fwemu_drake.run.mavlink_link.state_through_the_wire`): the link's rounding without its
         timing."""
         gains = resolved.scenario.controller
         self.vehicle = Vehicle(resolved)
