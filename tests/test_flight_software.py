@@ -10,7 +10,7 @@ import pytest
 
 from conftest import SCENARIOS
 from fwemu_drake.cli import main
-from fwemu_drake.layouts import CAMERA_POSITION, COMMAND_SIZE, COMMAND_THRUST, REF_POSITION
+from fwemu_drake.layouts import CAMERA_POSITION, COMMAND_SIZE, COMMAND_THRUST, POSITION, REF_POSITION
 from fwemu_drake.run.folders import RUN_MARKER
 from fwemu_drake.run.boundary import FlightSoftware, Vehicle, software_refusal
 from fwemu_drake.run.log import SimulationStopped, StopKind
@@ -92,6 +92,41 @@ def test_the_compiled_vehicle_is_the_python_plant():
         states.append(vehicle.state())
     python_state, compiled_state = states
     np.testing.assert_allclose(python_state, compiled_state, atol=1e-12)
+
+
+@pytest.mark.parametrize("sensing", [
+    "{mode: estimated, seed: 3}",
+    "{mode: measured, seed: 3, latency_s: 0.01}",
+])
+def test_with_sensing_the_vehicle_reports_its_estimate_and_the_pair_flies_the_single_process_run(sensing):
+    """The sensors and the estimator are the vehicle's (the estimator fed the commands it holds); the software
+    reads what the vehicle reports. Ticked in lockstep, the two Diagrams fly the single-process sampled run with
+    the same noise (seeded alike) to 1e-7 m, where the camera errors reach 5e-3 m (estimated) and 0.3 m
+    (measured, raw 5 ms samples 10 ms late). The measured mode's samples fall on the reads' instants (every
+    20 ms), and a read that took the sample on the other side of such a tie would move the run by 0.1 m."""
+    overrides = ["duration_s: 1.0", f"multicopter: {{sensing: {sensing}}}"]
+    resolved = _resolved("python", *overrides)
+    served = serve(resolved, SimulatedVehicleLink(resolved), ServeOptions(pace=False))
+    simulated = simulate(_resolved("python", *overrides))
+    common = np.round(np.arange(0.0, 1.0 + 1e-9, 0.02), 6)
+    rows_s = np.searchsorted(np.round(served.log.t, 6), common)
+    rows_r = np.searchsorted(np.round(simulated.log.t, 6), common)
+    x_s, x_r = served.log["multicopter_state"][:, rows_s], simulated.log["multicopter_state"][:, rows_r]
+    assert np.abs(x_s - x_r).max() < 1e-7
+    errors = _position_error(served.log)[rows_s]
+    assert np.abs(errors - _position_error(simulated.log)[rows_r]).max() < 1e-7
+    assert errors.max() > 4e-3
+
+
+def test_the_vehicle_reports_the_noisy_estimate_and_logs_the_plant():
+    """With sensing the vehicle's reported state is its estimate: the start, then off the plant's state by the
+    noise (GNSS 2 cm), the compiled vehicle as the Python one."""
+    for mode in ("python", "fast"):
+        vehicle = Vehicle(_resolved(mode, "multicopter: {sensing: {mode: estimated, seed: 3}}"))
+        np.testing.assert_array_equal(vehicle.reported_state(), vehicle.state())
+        vehicle.advance_to(0.5)
+        gap = np.abs(vehicle.reported_state()[POSITION] - vehicle.state()[POSITION]).max()
+        assert 1e-4 < gap < 0.1
 
 
 def test_the_software_starts_on_the_start_and_holds_the_start_thrust_before_its_first_tick():

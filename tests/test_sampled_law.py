@@ -183,8 +183,6 @@ def test_the_whole_loop_at_1000_hz_stays_within_1e_4_m():
     ("controller: {rate_hz: 250.0, hold: first_order}", "controller.hold"),
     ("{controller: {rate_hz: 250.0}, multicopter: {actuation: rotors}}", "multicopter.actuation"),
     ("{controller: {rate_hz: 250.0}, multicopter: {gimbal: three_axis}}", "multicopter.gimbal"),
-    ("{controller: {rate_hz: 250.0}, multicopter: {sensing: {mode: measured}}}", "multicopter.sensing.mode"),
-    ("{controller: {rate_hz: 250.0}, multicopter: {sensing: {mode: estimated}}}", "multicopter.sensing.mode"),
     ("{controller: {rate_hz: 250.0, wind_observer_poles: [-4, -4, -4, -4]}, multicopter: {drag: rotor}}",
      "controller.wind_observer_poles"),
     ("controller: {rate_hz: 1.0e9}", "controller.rate_hz"),
@@ -201,6 +199,34 @@ def test_fast_mode_refuses_the_sampled_law_by_name():
     resolved = resolve(load_scenario(LOOP, overrides=["simulation_mode: fast", "controller: {rate_hz: 250.0}"]))
     with pytest.raises(ParameterError, match=r"'controller\.rate_hz'"):
         check_supported(resolved)
+
+
+SILENT_SENSORS = "noise: {position_m: 0, velocity_m_s: 0, attitude_deg: 0, angular_velocity_deg_s: 0, gimbal_angle_deg: 0}"
+
+
+def test_with_a_rate_the_estimator_predicts_with_the_commands_the_vehicle_holds():
+    """The estimator's thrust, torque and gimbal-rate inputs come from the hold, not from the law."""
+    emulation = build_emulation_diagram(resolve(load_scenario(LOOP, overrides=[
+        "duration_s: 0.1", "controller: {rate_hz: 250.0, latency_s: 0.005}",
+        "multicopter: {sensing: {mode: estimated}}"])))
+    estimator, hold = emulation.sensing.estimator, emulation.command_hold
+    sources = emulation.diagram.connection_map()
+    for name in ("thrust", "torque", "gimbal_rate"):
+        assert sources[(estimator, estimator.GetInputPort(name).get_index())] == (
+            hold, hold.GetOutputPort(name).get_index())
+
+
+@pytest.mark.slow
+def test_the_sampled_law_on_the_estimate_flies_as_the_continuous_law_on_it():
+    """With noise-free sensors and the estimator, the loop's first 2 s: the estimate's own error (its
+    first-order carry-forward of each 5 ms sample, 1.1e-4 m) bounds the camera's, continuous (7.8e-5 m) or at
+    250 Hz with 5 ms of latency and the predictor (8.2e-5 m), within 10 % of each other."""
+    sensing = f"multicopter: {{sensing: {{mode: estimated, {SILENT_SENSORS}}}}}"
+    errors = [simulate(load_scenario(LOOP, overrides=["duration_s: 2.0", sensing, controller])).metrics
+              for controller in ("controller: {}", "controller: {rate_hz: 250.0, latency_s: 0.005}")]
+    continuous, sampled = (m["camera_position_error_max_m"] for m in errors)
+    assert sampled == pytest.approx(continuous, rel=0.1)
+    assert sampled < errors[1]["sensed_position_error_max_after_transient_m"] < 2e-4
 
 
 def test_without_a_rate_the_law_is_continuous_and_adds_no_hold():

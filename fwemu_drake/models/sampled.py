@@ -65,6 +65,16 @@ def latency_periods(latency_s: float, period_s: float) -> tuple[int, float]:
     return whole, (fraction if fraction > 1e-9 * period_s else 0.0)
 
 
+def read_times(tick: int, period_s: float, fraction_s: float) -> tuple[float, float]:
+    """Tick ``k`` 's time ``k h`` and the time ``t_k − r`` of the state read before it (``r`` is
+    :func:`latency_periods`' fraction, ``fraction_s``; the read is the tick with none), both in s and to the bit
+    as Drake's periodic events compute them (``offset + k h``: the run's ticks, and its ``latency_sampler`` at
+    ``offset = h − r``). A vehicle that reads at these times sees a sensor's sample taken at the same instant
+    exactly where the simulated run does."""
+    tick_s = tick * period_s
+    return tick_s, ((period_s - fraction_s) + (tick - 1) * period_s if fraction_s else tick_s)
+
+
 PREDICTOR_STEP_S = 5e-3
 """The longest RK4 step (s) of :func:`predicted_state`'s propagation."""
 

@@ -2,7 +2,7 @@
 
 This module owns :class:`FlightSoftware` (the software's Diagram, python mode's or the compiled one, ticked by
 its caller and integrated between ticks with ``controller.software_integrator``), :func:`build_vehicle_diagram`
-and :class:`Vehicle` (the multicopter-gimbal plant and its air under held commands, integrated with the
+and :class:`Vehicle` (the multicopter-gimbal plant, its air and its sensors under held commands, integrated with the
 scenario's ``simulator_config``). :mod:`~fwemu_drake.run.serve` runs them against the wall clock, in one process
 or across a MAVLink link.
 """
@@ -10,7 +10,7 @@ or across a MAVLink link.
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Multiplexer
+from pydrake.systems.primitives import Multiplexer, PassThrough
 
 from ..layouts import (
     COMMAND_GIMBAL_RATE,
@@ -27,6 +27,7 @@ from ..scenario.resolve import ResolvedScenario
 from .diagram import multicopter_plant
 from .fast.flight_software import CompiledMulticopterDynamics, build_compiled_flight_software_diagram
 from .flight_software import build_flight_software_diagram
+from .sensing import add_sensing, start_sensing
 from .stages import MULTICOPTER_AIR, SAMPLED_LAW, STAGES, PythonWiring
 from .weather import seed_random_source
 
@@ -146,39 +147,59 @@ class FlightSoftware:
 
 
 def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
-    """Builds the vehicle's side: the multicopter-gimbal plant (``resolved.plant``), and the air at it when it
-    moves (``multicopter_wind``, its turbulence). Returns the Diagram and its blocks by name. In still air a
+    """Builds the vehicle's side: the multicopter-gimbal plant (``resolved.plant``), the air at it when it moves
+    (``multicopter_wind``, its turbulence) and, with ``multicopter.sensing``, its sensors and estimator
+    (:func:`~fwemu_drake.run.sensing.add_sensing`; the estimator predicts with the commands the vehicle holds),
+    as a flight stack's estimator runs on the vehicle. Returns the Diagram and its blocks by name (the sensing
+    chain's :class:`~fwemu_drake.run.sensing.SensingBlocks` under ``sensing``). In still air a
     ``simulation_mode: fast`` scenario's plant is compiled (the plant's ``ToSymbolic()`` dynamics).
 
     Its exported inputs are ``thrust`` (1, N), ``torque`` (3, N·m) and ``gimbal_rate`` (2, rad/s); its exported
-    output ``state`` (15).
+    outputs ``state`` (15, the plant's) and ``reported_state`` (15, what the vehicle reports: the measurement or
+    estimate with sensing, else the plant's state).
     """
     builder = DiagramBuilder()
-    if resolved.scenario.simulation_mode == "fast" and not MULTICOPTER_AIR.wanted(resolved):
+    commands = {name: builder.AddNamedSystem(name, PassThrough(size)).get_output_port()
+                for name, size in (("thrust", 1), ("torque", 3), ("gimbal_rate", 2))}
+    for name in commands:
+        builder.ExportInput(builder.GetSubsystemByName(name).get_input_port(), name)
+    compiled = resolved.scenario.simulation_mode == "fast" and not MULTICOPTER_AIR.wanted(resolved)
+    if compiled:
         plant = builder.AddNamedSystem("multicopter", CompiledMulticopterDynamics(resolved, resolved.plant).system)
-        commands = builder.AddSystem(Multiplexer([1, 3, 2]))
-        builder.Connect(commands.get_output_port(), plant.get_input_port())
-        for i, name in enumerate(("thrust", "torque", "gimbal_rate")):
-            builder.ExportInput(commands.get_input_port(i), name)
-        builder.ExportOutput(plant.get_output_port(), "state")
-        diagram = builder.Build()
-        diagram.set_name(f"vehicle_{resolved.scenario.name}_compiled")
-        return diagram, {"multicopter": plant}
-    plant = builder.AddNamedSystem("multicopter", multicopter_plant(resolved))
-    wiring = PythonWiring(builder, resolved, {"multicopter": plant}, None, plant.get_state_output_port(), None, None)
-    if MULTICOPTER_AIR.wanted(resolved):
-        MULTICOPTER_AIR.wirings["python"](wiring)
-    for name in ("thrust", "torque", "gimbal_rate"):
-        builder.ExportInput(plant.GetInputPort(name), name)
-    builder.ExportOutput(plant.get_state_output_port(), "state")
+        mux = builder.AddSystem(Multiplexer([1, 3, 2]))
+        builder.Connect(mux.get_output_port(), plant.get_input_port())
+        for i, port in enumerate(commands.values()):
+            builder.Connect(port, mux.get_input_port(i))
+        state = plant.get_output_port()
+        blocks = {"multicopter": plant}
+    else:
+        plant = builder.AddNamedSystem("multicopter", multicopter_plant(resolved))
+        wiring = PythonWiring(builder, resolved, {"multicopter": plant}, None, plant.get_state_output_port(), None,
+                              None)
+        if MULTICOPTER_AIR.wanted(resolved):
+            MULTICOPTER_AIR.wirings["python"](wiring)
+        for name, port in commands.items():
+            builder.Connect(port, plant.GetInputPort(name))
+        state = plant.get_state_output_port()
+        blocks = wiring.blocks
+    reported = state
+    if resolved.sensed:
+        sensing = blocks["sensing"] = add_sensing(builder, resolved.scenario.multicopter.sensing, resolved.multicopter,
+                                                  state, resolved.start.multicopter)
+        if sensing.estimator is not None:
+            for name, port in commands.items():
+                builder.Connect(port, sensing.estimator.GetInputPort(name))
+        reported = sensing.state_port
+    builder.ExportOutput(state, "state")
+    builder.ExportOutput(reported, "reported_state")
     diagram = builder.Build()
-    diagram.set_name(f"vehicle_{resolved.scenario.name}")
-    return diagram, wiring.blocks
+    diagram.set_name(f"vehicle_{resolved.scenario.name}" + ("_compiled" if compiled else ""))
+    return diagram, blocks
 
 
 class Vehicle:
-    """The vehicle's side, simulated: held commands in, the plant integrated with the scenario's
-    ``simulator_config``, its state and camera pose out."""
+    """The vehicle's side, simulated: held commands in, the plant (and its sensors) integrated with the
+    scenario's ``simulator_config``; its state, what it reports and its camera pose out."""
 
     def __init__(self, resolved: ResolvedScenario):
         """Builds the vehicle (:func:`build_vehicle_diagram`) at the start, holding the start's thrust."""
@@ -189,9 +210,12 @@ class Vehicle:
         noise = self.blocks.get("turbulence_noise")
         if noise is not None:
             seed_random_source(noise, self._context, resolved.scenario.multicopter.turbulence.seed)
+        if "sensing" in self.blocks:
+            start_sensing(self.blocks["sensing"], self._context, resolved.start.multicopter)
         self._inputs = [self.diagram.GetInputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
         self.apply(thrust_only_command(resolved.start.compensator[0]))
         self._state_out = self.diagram.GetOutputPort("state")
+        self._reported_out = self.diagram.GetOutputPort("reported_state")
         plant = self.blocks["multicopter"]
         plant.GetMyMutableContextFromRoot(self._context).SetContinuousState(resolved.start.multicopter)
         self._camera = (resolved.plant_camera_lever_arm_m, resolved.camera_offset_C)
@@ -217,6 +241,11 @@ class Vehicle:
     def state(self) -> np.ndarray:
         """The multicopter state ``x_M`` (15) now."""
         return np.array(self._state_out.Eval(self._context))
+
+    def reported_state(self) -> np.ndarray:
+        """What the vehicle reports of its state now (15): with ``multicopter.sensing`` the measurement or the
+        estimate, else :meth:`state`."""
+        return np.array(self._reported_out.Eval(self._context))
 
     def camera_pose(self) -> np.ndarray:
         """The camera pose ``[p_WC (3, m), q_WC (4)]`` now."""

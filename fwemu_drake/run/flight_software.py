@@ -25,6 +25,7 @@ from .stages import (
     LEVER_ARM_TARGET,
     MULTICOPTER_AIR,
     SAMPLED_LAW,
+    SENSING,
     add_sampled_law,
     wanted_stages,
 )
@@ -34,6 +35,9 @@ VEHICLE_SIGNALS = ("multicopter_state", "camera_pose")
 gives the others."""
 _SOFTWARE_STAGES = (AIRCRAFT_TURBULENCE, LEVER_ARM_TARGET, DRAG)
 """The stages whose blocks are software (the drag is in the law's model; the sampled law is added apart)."""
+_VEHICLE_STAGES = (MULTICOPTER_AIR, SENSING)
+"""The stages whose blocks are the vehicle's (:func:`~fwemu_drake.run.boundary.build_vehicle_diagram`): the air
+at the multicopter, and its sensors and estimator (the software reads the state the vehicle reports)."""
 
 
 @dataclasses.dataclass
@@ -83,7 +87,7 @@ def build_flight_software_diagram(resolved: ResolvedScenario, max_state_age_s: f
             stage.wirings["python"](wiring)
         elif stage is SAMPLED_LAW:
             add_sampled_law(wiring, time_in.get_output_port(), max_state_age_s)
-        elif stage is not MULTICOPTER_AIR:  # the air at the multicopter is the vehicle's
+        elif stage not in _VEHICLE_STAGES:
             raise ValueError(f"the flight software on its own does not run the {stage.name} stage")
     connect_aircraft_side(wiring)
     blocks, connect = wiring.blocks, builder.Connect

@@ -28,7 +28,7 @@ from ..layouts import (
     MULTICOPTER_STATE_SIZE,
 )
 from ..models.multicopter import camera_pose
-from ..models.sampled import latency_periods, thrust_only_command
+from ..models.sampled import latency_periods, read_times, thrust_only_command
 from ..scenario.resolve import ResolvedScenario
 from ..viz.tick_timing import TICK_TIMING_FILE, plot_tick_timing
 from .boundary import FlightSoftware, Vehicle
@@ -105,13 +105,16 @@ class SimulatedVehicleLink:
         self._step_to(t_k + self.period_s)
 
     def _step_to(self, t_s: float) -> None:
-        """Integrates the plant to ``t_s``, taking its state at ``t_s − r`` and at ``t_s`` on the way."""
+        """Integrates the plant to the tick ``t_s``, taking its state at ``t_s − r`` and at ``t_s`` on the way.
+
+        The times are the simulated run's (:func:`~fwemu_drake.models.sampled.read_times`)."""
         if self.vehicle.time_s >= t_s - 1e-12 and self._truth:
             return
         started = time.perf_counter()
-        if self.offset_s and t_s - self.offset_s > self.vehicle.time_s:
-            self.vehicle.advance_to(t_s - self.offset_s)
-            self._states.append((t_s - self.offset_s, self._read()))
+        t_s, read_s = read_times(round(t_s / self.period_s), self.period_s, self.offset_s)
+        if self.offset_s and read_s > self.vehicle.time_s:
+            self.vehicle.advance_to(read_s)
+            self._states.append((read_s, self._read()))
         self.vehicle.advance_to(t_s)
         self._truth[round(t_s, 9)] = self.vehicle.state()
         if len(self._truth) > 4:
@@ -127,7 +130,7 @@ class SimulatedVehicleLink:
         pass
 
     def _read(self) -> np.ndarray:
-        state = self.vehicle.state()
+        state = self.vehicle.reported_state()
         return state if self.wire is None else state_through_the_wire(state)
 
     def send(self, t_k: float, command: np.ndarray) -> None:

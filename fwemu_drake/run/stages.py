@@ -309,7 +309,9 @@ def _sensing_python(w: PythonWiring) -> None:
     sensing = w.blocks["sensing"] = add_sensing(w.builder, r.scenario.multicopter.sensing, r.multicopter,
                                                 w.blocks["multicopter"].get_state_output_port(), r.start.multicopter)
     w.sensed_state = w.logged["sensed_state"] = sensing.state_port
-    if sensing.estimator is not None:  # it predicts with the thrust and the commanded torque and gimbal rates
+    # It predicts with the thrust and the commanded torque and gimbal rates: with a rate, the held ones, which
+    # the sampled law wires.
+    if sensing.estimator is not None and r.scenario.controller.rate_hz is None:
         connect(compensator.get_thrust_output_port(), sensing.estimator.get_thrust_input_port())
         connect(controller.get_torque_output_port(), sensing.estimator.get_torque_input_port())
         connect(controller.get_gimbal_rate_output_port(), sensing.estimator.get_gimbal_rate_input_port())
@@ -461,6 +463,11 @@ def add_sampled_law(w: PythonWiring, state_time: OutputPort | None = None,
         if state_time is not None:
             connect(state_time, predictor.get_state_time_input_port())
         w.sensed_state = predictor.get_state_output_port()
+    sensing = w.blocks.get("sensing")
+    if sensing is not None and sensing.estimator is not None:  # it predicts with what the vehicle holds
+        connect(w.thrust, sensing.estimator.get_thrust_input_port())
+        connect(w.torque, sensing.estimator.get_torque_input_port())
+        connect(w.gimbal_rate, sensing.estimator.get_gimbal_rate_input_port())
     # What the vehicle receives is what the run logs.
     w.logged.update(thrust_second_derivative=w.thrust_second_derivative, torque=w.torque, gimbal_rate=w.gimbal_rate)
 

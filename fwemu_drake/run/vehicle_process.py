@@ -45,7 +45,7 @@ from .interrupts import interruptible, interrupt_requested
 from .outputs import OUTPUT_FILES, VEHICLE_FILES
 from .provenance import RunSource, run_provenance
 from .serve import distribution, realtime_scheduling
-from ..models.sampled import latency_periods, thrust_only_command
+from ..models.sampled import latency_periods, read_times, thrust_only_command
 from .mavlink_link import (
     REJECTIONS,
     CommandScale,
@@ -125,13 +125,14 @@ def failsafe_command(resolved: ResolvedScenario, state: np.ndarray) -> np.ndarra
 
 
 def _event_times(period_s: float, offset_s: float, duration_s: float) -> list[tuple[float, bool, bool]]:
-    """``(time, is a tick, sends a state)`` in order: the ticks ``t_j`` and, with an offset, ``t_j − r``."""
+    """``(time, is a tick, sends a state)`` in order: the ticks ``t_j`` and, with an offset, ``t_j − r``
+    (:func:`~fwemu_drake.models.sampled.read_times`)."""
     ticks = int(math.floor(duration_s / period_s + 1e-9))
     events = []
     for j in range(ticks + 1):
-        t = j * period_s
+        t, read = read_times(j, period_s, offset_s)
         if offset_s and j > 0:
-            events.append((t - offset_s, False, True))
+            events.append((read, False, True))
         events.append((t, True, True))
     return events
 
@@ -216,8 +217,9 @@ class _VehicleRun:
             self.counters["commands_received"] += 1
 
     def send_state(self, stamp_s: float) -> None:
-        """Sends the plant's state of ``stamp_s`` (s): the gimbal's status, then ``ODOMETRY``."""
-        x = self.vehicle.state()
+        """Sends the state the vehicle reports at ``stamp_s`` (s; its estimate or measurement with
+        ``multicopter.sensing``, else the plant's): the gimbal's status, then ``ODOMETRY``."""
+        x = self.vehicle.reported_state()
         stamp = stamp_us(stamp_s)
         self.connection.mav.gimbal_device_attitude_status_send(
             0, 0, int(round(stamp / 1000)), common.GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME,
@@ -264,7 +266,7 @@ class _VehicleRun:
         if not np.all(np.isfinite(x)):
             self.events.append({"time_s": event_s, "event": "stopped", "reason": "the vehicle's state is not finite"})
             return False
-        self._apply_due(event_s, is_tick, x)
+        self._apply_due(event_s, is_tick)
         if sends:
             self.send_state(event_s)
         if is_tick:
@@ -276,7 +278,7 @@ class _VehicleRun:
             return False
         return True
 
-    def _apply_due(self, event_s: float, is_tick: bool, x: np.ndarray) -> None:
+    def _apply_due(self, event_s: float, is_tick: bool) -> None:
         """Applies the newest command due by ``event_s`` (counting a tick's that is not there as late), or in the
         failsafe its command; enters the failsafe after ``command_timeout_s`` without a command."""
         now_us = stamp_us(event_s)
@@ -295,8 +297,8 @@ class _VehicleRun:
                 self.failsafe_since = event_s
                 self.events.append({"time_s": event_s, "event": "failsafe", "reason": (
                     f"no command for {timeout:g} s: holding hover thrust, levelling")})
-        if self.failsafe_since is not None:
-            self.held = failsafe_command(self.resolved, x)
+        if self.failsafe_since is not None:  # it levels on what the vehicle knows of its state
+            self.held = failsafe_command(self.resolved, self.vehicle.reported_state())
             self.vehicle.apply(self.held)
 
     def session(self) -> VehicleSession:

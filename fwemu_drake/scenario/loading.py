@@ -362,9 +362,7 @@ def _validate_sampling(scenario: Scenario) -> None:
                              f"{MAX_LATENCY_PERIODS} periods of 'controller.rate_hz'")
     unsampled = [(scenario.multicopter.actuation == "rotors", "multicopter.actuation: rotors"),
                  (bool(controller.wind_observer_poles), "controller.wind_observer_poles"),
-                 (scenario.multicopter.gimbal == "three_axis", "multicopter.gimbal: three_axis"),
-                 (scenario.multicopter.sensing.mode != "ideal",
-                  f"multicopter.sensing.mode: {scenario.multicopter.sensing.mode}")]
+                 (scenario.multicopter.gimbal == "three_axis", "multicopter.gimbal: three_axis")]
     for asked, field in unsampled:
         if asked:
             raise ParameterError(f"'controller.rate_hz' does not sample '{field}' yet: run it with the continuous "
