@@ -118,6 +118,23 @@ def test_with_sensing_the_vehicle_reports_its_estimate_and_the_pair_flies_the_si
     assert errors.max() > 4e-3
 
 
+def test_with_rotors_the_vehicle_lags_and_the_pair_flies_the_single_process_run():
+    """The Alta X's rotors (their allocation and motor lag) are the vehicle's; the software keeps its own copy of
+    the allocation for the compensator's anti-windup. In lockstep the pair flies the single-process run on the
+    rotors to 2e-7 m over the loop's first second, where the lag leaves 0.1 m of camera error."""
+    overrides = ["duration_s: 1.0", "multicopter: {actuation: rotors}"]
+    resolved = _resolved("python", *overrides)
+    served = serve(resolved, SimulatedVehicleLink(resolved), ServeOptions(pace=False))
+    simulated = simulate(_resolved("python", *overrides))
+    common = np.round(np.arange(0.0, 1.0 + 1e-9, 0.02), 6)
+    rows_s = np.searchsorted(np.round(served.log.t, 6), common)
+    rows_r = np.searchsorted(np.round(simulated.log.t, 6), common)
+    assert np.abs(served.log["multicopter_state"][:, rows_s] - simulated.log["multicopter_state"][:, rows_r]).max() < 2e-7
+    errors = _position_error(served.log)[rows_s]
+    assert np.abs(errors - _position_error(simulated.log)[rows_r]).max() < 1e-7
+    assert errors.max() > 0.05
+
+
 def test_the_vehicle_reports_the_noisy_estimate_and_logs_the_plant():
     """With sensing the vehicle's reported state is its estimate: the start, then off the plant's state by the
     noise (GNSS 2 cm), the compiled vehicle as the Python one."""

@@ -4,7 +4,7 @@ measured order of each hold against the derived one, and the refusals by name.""
 import numpy as np
 import pytest
 
-from conftest import LOOP
+from conftest import LOOP, SCENARIOS
 from fwemu_drake.layouts import COMPENSATOR_THRUST, COMPENSATOR_THRUST_RATE, POSITION, QUATERNION
 from fwemu_drake.models.multicopter import multicopter_state_derivative
 from fwemu_drake.models.sampled import held_commands, predicted_state
@@ -181,7 +181,6 @@ def test_the_whole_loop_at_1000_hz_stays_within_1e_4_m():
     ("controller: {latency_s: 0.005}", "controller.latency_s"),
     ("controller: {rate_hz: 250.0, latency_s: -0.001}", "controller.latency_s"),
     ("controller: {rate_hz: 250.0, hold: first_order}", "controller.hold"),
-    ("{controller: {rate_hz: 250.0}, multicopter: {actuation: rotors}}", "multicopter.actuation"),
     ("{controller: {rate_hz: 250.0}, multicopter: {gimbal: three_axis}}", "multicopter.gimbal"),
     ("{controller: {rate_hz: 250.0, wind_observer_poles: [-4, -4, -4, -4]}, multicopter: {drag: rotor}}",
      "controller.wind_observer_poles"),
@@ -227,6 +226,20 @@ def test_the_sampled_law_on_the_estimate_flies_as_the_continuous_law_on_it():
     continuous, sampled = (m["camera_position_error_max_m"] for m in errors)
     assert sampled == pytest.approx(continuous, rel=0.1)
     assert sampled < errors[1]["sensed_position_error_max_after_transient_m"] < 2e-4
+
+
+def test_on_the_rotors_within_their_range_the_sampled_law_flies_as_on_ideal_actuation():
+    """The hold's commands go to the rotors, and within their range (3–98 N of 122 N on the Aerosonde's loop,
+    4 s) rotors without lag are the ideal actuation to 1e-12 m at 250 Hz with 5 ms. The compensator's
+    anti-windup reads its thrust less what the allocation took off the held command: reading the allocation
+    alone would pull it towards the held thrust (by ``Ṫ h/2``) and move the camera by 1e-4 m."""
+    base = ["duration_s: 4.0", "controller: {rate_hz: 250.0, latency_s: 0.005}"]
+    ideal, rotors = (simulate(load_scenario(SCENARIOS / "loop_feasible.yaml", overrides=[*base, actuation]))
+                     for actuation in ("multicopter: {actuation: ideal}",
+                                       "multicopter: {actuation: rotors, motor_time_constant_s: 0}"))
+    assert rotors.metrics["rotor_saturation_time_s"] == 0.0
+    assert np.abs(ideal.log["camera_pose"] - rotors.log["camera_pose"]).max() < 1e-12
+    assert ideal.metrics["camera_position_error_max_m"] > 1e-5
 
 
 def test_without_a_rate_the_law_is_continuous_and_adds_no_hold():

@@ -24,11 +24,12 @@ from ..models.multicopter import camera_pose
 from ..models.sampled import thrust_only_command
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
+from ..systems import RotorActuation
 from .diagram import multicopter_plant
 from .fast.flight_software import CompiledMulticopterDynamics, build_compiled_flight_software_diagram
 from .flight_software import build_flight_software_diagram
 from .sensing import add_sensing, start_sensing
-from .stages import MULTICOPTER_AIR, SAMPLED_LAW, STAGES, PythonWiring
+from .stages import MULTICOPTER_AIR, ROTORS, SAMPLED_LAW, SAMPLED_STATE, STAGES, PythonWiring
 from .weather import seed_random_source
 
 
@@ -39,7 +40,7 @@ def software_refusal(resolved: ResolvedScenario) -> str | None:
         return "'controller.rate_hz' is not set: the flight software runs at a rate (e.g. 'controller: {rate_hz: 250}')"
     mode = resolved.scenario.simulation_mode
     for stage in STAGES:
-        if stage is SAMPLED_LAW or not stage.wanted(resolved):
+        if stage in (SAMPLED_LAW, SAMPLED_STATE) or not stage.wanted(resolved):
             continue
         if mode not in stage.wirings:
             return stage.refusal_for(resolved, mode)
@@ -147,7 +148,9 @@ class FlightSoftware:
 
 
 def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
-    """Builds the vehicle's side: the multicopter-gimbal plant (``resolved.plant``), the air at it when it moves
+    """Builds the vehicle's side: with ``multicopter.actuation: rotors`` its rotors (``rotors``, the allocation
+    and the motors' lag between the commands and the plant), the multicopter-gimbal plant (``resolved.plant``),
+    the air at it when it moves
     (``multicopter_wind``, its turbulence) and, with ``multicopter.sensing``, its sensors and estimator
     (:func:`~fwemu_drake.run.sensing.add_sensing`; the estimator predicts with the commands the vehicle holds),
     as a flight stack's estimator runs on the vehicle. Returns the Diagram and its blocks by name (the sensing
@@ -178,7 +181,17 @@ def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
                               None)
         if MULTICOPTER_AIR.wanted(resolved):
             MULTICOPTER_AIR.wirings["python"](wiring)
-        for name, port in commands.items():
+        received = dict(commands)
+        if ROTORS.wanted(resolved):
+            rotors = resolved.multicopter.rotors
+            actuation = builder.AddNamedSystem("rotors", RotorActuation(
+                rotors, np.full(rotors.count, resolved.start.compensator[0] / rotors.count),
+                resolved.scenario.multicopter.motor_time_constant_s))
+            for name in ("thrust", "torque"):
+                builder.Connect(commands[name], actuation.GetInputPort(name))
+                received[name] = actuation.GetOutputPort(name)
+            wiring.blocks["rotor_actuation"] = actuation
+        for name, port in received.items():
             builder.Connect(port, plant.GetInputPort(name))
         state = plant.get_state_output_port()
         blocks = wiring.blocks

@@ -18,15 +18,22 @@ from pydrake.systems.primitives import PassThrough
 
 from ..layouts import MULTICOPTER_STATE_SIZE
 from ..scenario.resolve import ResolvedScenario
+from ..systems import RotorActuation
 from .diagram import connect_aircraft_side, core_logged_ports, core_wiring
 from .stages import (
     AIRCRAFT_TURBULENCE,
     DRAG,
     LEVER_ARM_TARGET,
     MULTICOPTER_AIR,
+    ROTORS,
     SAMPLED_LAW,
+    SAMPLED_STATE,
     SENSING,
-    add_sampled_law,
+    PythonWiring,
+    add_command_hold,
+    add_sampled_state,
+    connect_held_anti_windup,
+    rotors_saturate,
     wanted_stages,
 )
 
@@ -35,9 +42,10 @@ VEHICLE_SIGNALS = ("multicopter_state", "camera_pose")
 gives the others."""
 _SOFTWARE_STAGES = (AIRCRAFT_TURBULENCE, LEVER_ARM_TARGET, DRAG)
 """The stages whose blocks are software (the drag is in the law's model; the sampled law is added apart)."""
-_VEHICLE_STAGES = (MULTICOPTER_AIR, SENSING)
-"""The stages whose blocks are the vehicle's (:func:`~fwemu_drake.run.boundary.build_vehicle_diagram`): the air
-at the multicopter, and its sensors and estimator (the software reads the state the vehicle reports)."""
+_VEHICLE_STAGES = (ROTORS, MULTICOPTER_AIR, SENSING)
+"""The stages whose blocks are the vehicle's (:func:`~fwemu_drake.run.boundary.build_vehicle_diagram`): the
+rotors, the air at the multicopter, and its sensors and estimator (the software reads the state the vehicle
+reports)."""
 
 
 @dataclasses.dataclass
@@ -60,6 +68,18 @@ class FlightSoftwareDiagram:
     run's logged signals but :data:`VEHICLE_SIGNALS` from what it logged (name → (size, k)) at the times ``t``."""
     polynomials: object = None
     """The compiled software's reference polynomials (:class:`~fwemu_drake.run.fast.reference.ReferencePolynomials`)."""
+
+
+def _add_software_allocation(w: PythonWiring) -> None:
+    """Saturating rotors: the software's own copy of their allocation (``software_allocation``, a
+    :class:`~fwemu_drake.systems.rotor_actuation.RotorActuation` without lag) of the held command, whose
+    ``Σ f*`` the compensator's anti-windup reads, as a flight stack's allocator knows its saturation on board."""
+    rotors = w.resolved.multicopter.rotors
+    allocation = w.blocks["software_allocation"] = w.add("software_allocation", RotorActuation(
+        rotors, np.full(rotors.count, w.resolved.start.compensator[0] / rotors.count), 0.0))
+    w.builder.Connect(w.thrust, allocation.get_thrust_input_port())
+    w.builder.Connect(w.torque, allocation.get_torque_input_port())
+    connect_held_anti_windup(w, allocation.get_allocated_thrust_output_port())
 
 
 def build_flight_software_diagram(resolved: ResolvedScenario, max_state_age_s: float) -> FlightSoftwareDiagram:
@@ -86,7 +106,11 @@ def build_flight_software_diagram(resolved: ResolvedScenario, max_state_age_s: f
         if stage in _SOFTWARE_STAGES:
             stage.wirings["python"](wiring)
         elif stage is SAMPLED_LAW:
-            add_sampled_law(wiring, time_in.get_output_port(), max_state_age_s)
+            add_command_hold(wiring, clocked=False)
+        elif stage is SAMPLED_STATE:
+            add_sampled_state(wiring, time_in.get_output_port(), max_state_age_s)
+        elif stage is ROTORS and rotors_saturate(resolved):
+            _add_software_allocation(wiring)
         elif stage not in _VEHICLE_STAGES:
             raise ValueError(f"the flight software on its own does not run the {stage.name} stage")
     connect_aircraft_side(wiring)

@@ -19,7 +19,15 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, DiscreteTimeDelay, Multiplexer, ZeroOrderHold
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    Demultiplexer,
+    DiscreteTimeDelay,
+    Gain,
+    Multiplexer,
+    ZeroOrderHold,
+)
 
 from ..layouts import (
     COMPENSATOR_STATE_SIZE,
@@ -252,9 +260,11 @@ def _rotors_python(w: PythonWiring) -> None:
     connect(w.thrust, actuation.get_thrust_input_port())
     connect(w.torque, actuation.get_torque_input_port())
     w.thrust, w.torque = actuation.get_thrust_output_port(), actuation.get_torque_output_port()
-    compensator = w.blocks["compensator"]
-    if compensator.get_realised_thrust_input_port() is not None:
-        connect(actuation.get_allocated_thrust_output_port(), compensator.get_realised_thrust_input_port())
+    realised = w.blocks["compensator"].get_realised_thrust_input_port()
+    if realised is not None and "command_hold" in w.blocks:
+        connect_held_anti_windup(w, actuation.get_allocated_thrust_output_port())
+    elif realised is not None:
+        connect(actuation.get_allocated_thrust_output_port(), realised)
     w.logged["rotor_thrust"] = actuation.get_rotor_thrust_output_port()
     w.logged["rotor_saturation"] = actuation.get_saturation_output_port()
 
@@ -424,12 +434,51 @@ def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_
 
 
 def _sampled_law_python(w: PythonWiring) -> None:
-    add_sampled_law(w)
+    add_command_hold(w)
 
 
-def add_sampled_law(w: PythonWiring, state_time: OutputPort | None = None,
-                    max_state_age_s: float | None = None) -> None:
-    """Adds the sampled law's ``command_hold`` and, for a latency, the state's delay and ``latency_predictor``.
+def add_command_hold(w: PythonWiring, clocked: bool = True) -> None:
+    """Adds the sampled law's ``command_hold`` between the law and what receives its commands (the rotors, or the
+    multicopter), and the compensator's integration of the held ``T̈``. Unless ``clocked`` (the flight software
+    on its own, :mod:`~fwemu_drake.run.flight_software`, whose caller ticks its blocks), it ticks every period."""
+    r, connect = w.resolved, w.builder.Connect
+    gains = r.scenario.controller
+    controller, compensator = w.blocks["controller"], w.blocks["compensator"]
+    hold = w.blocks["command_hold"] = w.add("command_hold", CommandHold(
+        1.0 / gains.rate_hz, gains.hold, r.start.compensator[0], clocked))
+    connect(controller.get_thrust_second_derivative_output_port(), hold.get_thrust_second_derivative_input_port())
+    connect(compensator.get_state_output_port(), hold.get_compensator_state_input_port())
+    connect(w.torque, hold.get_torque_input_port())
+    connect(controller.get_gimbal_rate_output_port(), hold.get_gimbal_rate_input_port())
+    w.thrust, w.torque = hold.get_thrust_output_port(), hold.get_torque_output_port()
+    w.gimbal_rate = hold.get_gimbal_rate_output_port()
+    w.thrust_second_derivative = hold.get_thrust_second_derivative_output_port()
+    # What the vehicle receives is what the run logs.
+    w.logged.update(thrust_second_derivative=w.thrust_second_derivative, torque=w.torque, gimbal_rate=w.gimbal_rate)
+
+
+def connect_held_anti_windup(w: PythonWiring, allocated_thrust: OutputPort) -> None:
+    """With the sampled law and saturating rotors, the compensator's anti-windup reads ``χ_T + (Σ f* − T_held)``:
+    its own thrust less what the allocation ``f*`` of the held command took off it. (Its continuous reading,
+    ``Σ f*``, would also pull ``χ_T`` towards the held thrust, which departs from it by ``Ṫ h/2`` within the
+    rotors' range.) ``allocated_thrust`` is ``Σ f*`` (N) of the hold's command."""
+    compensator, hold = w.blocks["compensator"], w.blocks["command_hold"]
+    realised = w.add("held_realised_thrust", Adder(3, 1))
+    taken = w.add("held_thrust_negated", Gain(-1.0, 1))
+    w.builder.Connect(hold.get_thrust_output_port(), taken.get_input_port())
+    for i, port in enumerate((compensator.get_thrust_output_port(), allocated_thrust, taken.get_output_port())):
+        w.builder.Connect(port, realised.get_input_port(i))
+    w.builder.Connect(realised.get_output_port(), compensator.get_realised_thrust_input_port())
+
+
+def _sampled_state_python(w: PythonWiring) -> None:
+    add_sampled_state(w)
+
+
+def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
+                      max_state_age_s: float | None = None) -> None:
+    """Adds what the sampled law reads at its ticks: for a latency, the state's delay and ``latency_predictor``;
+    with the estimator, its inputs from the hold (it predicts with the commands the vehicle holds).
 
     With ``state_time`` (the flight software on its own, :mod:`~fwemu_drake.run.flight_software`), the state
     the law reads comes with the time it is of, from outside: no delay blocks, and the predictor (unless
@@ -438,52 +487,45 @@ def add_sampled_law(w: PythonWiring, state_time: OutputPort | None = None,
     r, connect = w.resolved, w.builder.Connect
     gains = r.scenario.controller
     period = 1.0 / gains.rate_hz
-    controller, compensator = w.blocks["controller"], w.blocks["compensator"]
+    hold = w.blocks["command_hold"]
+    held = [hold.GetOutputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
     clocked = state_time is None  # on its own, the software ticks its blocks itself
-    hold = w.blocks["command_hold"] = w.add("command_hold", CommandHold(period, gains.hold, r.start.compensator[0],
-                                                                        clocked))
-    connect(controller.get_thrust_second_derivative_output_port(), hold.get_thrust_second_derivative_input_port())
-    connect(compensator.get_state_output_port(), hold.get_compensator_state_input_port())
-    connect(w.torque, hold.get_torque_input_port())
-    connect(controller.get_gimbal_rate_output_port(), hold.get_gimbal_rate_input_port())
-    w.thrust, w.torque = hold.get_thrust_output_port(), hold.get_torque_output_port()
-    w.gimbal_rate = hold.get_gimbal_rate_output_port()
-    w.thrust_second_derivative = hold.get_thrust_second_derivative_output_port()
-    horizon = gains.latency_s if state_time is None else max_state_age_s
-    if state_time is None and gains.latency_s > 0.0:
+    horizon = gains.latency_s if clocked else max_state_age_s
+    if clocked and gains.latency_s > 0.0:
         w.sensed_state = _latency_python(w, w.sensed_state, gains.latency_s, period)
     if gains.predict_latency and horizon > 0.0:
         predictor = w.blocks["latency_predictor"] = w.add("latency_predictor", LatencyPredictor(
             r.multicopter, period, horizon, thrust_only_command(r.start.compensator[0]),
             stamped=not clocked, clocked=clocked))
         connect(w.sensed_state, predictor.get_delayed_state_input_port())
-        connect(w.thrust, predictor.get_thrust_input_port())
-        connect(w.torque, predictor.get_torque_input_port())
-        connect(w.gimbal_rate, predictor.get_gimbal_rate_input_port())
+        for name, port in zip(("thrust", "torque", "gimbal_rate"), held):
+            connect(port, predictor.GetInputPort(name))
         if state_time is not None:
             connect(state_time, predictor.get_state_time_input_port())
         w.sensed_state = predictor.get_state_output_port()
     sensing = w.blocks.get("sensing")
-    if sensing is not None and sensing.estimator is not None:  # it predicts with what the vehicle holds
-        connect(w.thrust, sensing.estimator.get_thrust_input_port())
-        connect(w.torque, sensing.estimator.get_torque_input_port())
-        connect(w.gimbal_rate, sensing.estimator.get_gimbal_rate_input_port())
-    # What the vehicle receives is what the run logs.
-    w.logged.update(thrust_second_derivative=w.thrust_second_derivative, torque=w.torque, gimbal_rate=w.gimbal_rate)
+    if sensing is not None and sensing.estimator is not None:
+        for name, port in zip(("thrust", "torque", "gimbal_rate"), held):
+            connect(port, sensing.estimator.GetInputPort(name))
 
+
+_SAMPLED = lambda r: r.scenario.controller.rate_hz is not None  # noqa: E731
 
 SAMPLED_LAW = Stage(
-    "sampled_law", lambda r: r.scenario.controller.rate_hz is not None, {"python": _sampled_law_python},
+    "sampled_law", _SAMPLED, {"python": _sampled_law_python},
     lambda r, backend: (f"'controller.rate_hz' (the sampled law) runs in python mode only: set "
                         f"'simulation_mode: python', or leave out 'controller.rate_hz' for {backend} mode"))
+SAMPLED_STATE = Stage("sampled_state", _SAMPLED, {"python": _sampled_state_python},
+                      SAMPLED_LAW.refusal)
 
 
-STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, ROTORS, SENSING,
-                             WIND_OBSERVER, DRAG, MULTICOPTER_AIR, SAMPLED_LAW)
+STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, SAMPLED_LAW, ROTORS,
+                             SENSING, WIND_OBSERVER, DRAG, MULTICOPTER_AIR, SAMPLED_STATE)
 """Every optional stage, in the order the builders add them. A stage may read what an earlier one set (the
 lever-arm target the planner's roll, the wind observer the sensed state, the drag the estimate), and the
 compiled systems' inputs follow this order (the extended multicopter reads the drag's terms, then the air).
-The sampled law comes last: it holds the commands and delays the state the earlier stages settled."""
+The sampled law's hold comes before the rotors, which receive the held commands, and the state it reads
+comes last: it delays the state the earlier stages settled."""
 
 
 def wanted_stages(resolved: ResolvedScenario) -> list[Stage]:
