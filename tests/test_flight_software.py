@@ -94,45 +94,37 @@ def test_the_compiled_vehicle_is_the_python_plant():
     np.testing.assert_allclose(python_state, compiled_state, atol=1e-12)
 
 
-@pytest.mark.parametrize("sensing", [
-    "{mode: estimated, seed: 3}",
-    "{mode: measured, seed: 3, latency_s: 0.01}",
+@pytest.mark.parametrize("overrides, state_m, least_error_m", [
+    pytest.param(["multicopter: {sensing: {mode: estimated, seed: 3}}"], 1e-7, 4e-3, id="estimator"),
+    pytest.param(["multicopter: {sensing: {mode: measured, seed: 3, latency_s: 0.01}}"], 1e-7, 0.1, id="measured"),
+    pytest.param(["multicopter: {actuation: rotors}"], 2e-7, 0.05, id="rotors"),
+    pytest.param(["multicopter: {drag: rotor, wind_velocity_m_s: [5.0, 3.0, 0.0]}",
+                  "controller: {wind_observer_poles: [-4, -4, -4, -4]}"], 1e-7, 0.1, id="wind_observer"),
 ])
-def test_with_sensing_the_vehicle_reports_its_estimate_and_the_pair_flies_the_single_process_run(sensing):
-    """The sensors and the estimator are the vehicle's (the estimator fed the commands it holds); the software
-    reads what the vehicle reports. Ticked in lockstep, the two Diagrams fly the single-process sampled run with
-    the same noise (seeded alike) to 1e-7 m, where the camera errors reach 5e-3 m (estimated) and 0.3 m
-    (measured, raw 5 ms samples 10 ms late). The measured mode's samples fall on the reads' instants (every
-    20 ms), and a read that took the sample on the other side of such a tie would move the run by 0.1 m."""
-    overrides = ["duration_s: 1.0", f"multicopter: {{sensing: {sensing}}}"]
+def test_with_each_stage_the_pair_in_lockstep_flies_the_single_process_run(overrides, state_m, least_error_m):
+    """The loop's first second at 250 Hz with 5 ms, in lockstep, against the single-process sampled run:
+
+    - sensing (seeded alike): the sensors and the estimator, fed the commands the vehicle holds, are the
+      vehicle's, and the software reads what it reports. The raw measured samples (5 ms, 10 ms late) fall on
+      the reads' instants every 20 ms; a read that took one on the other side of such a tie would move the
+      run by 0.1 m;
+    - the Alta X's rotors and their lag are the vehicle's; the software keeps its own copy of the allocation
+      for the compensator's anti-windup;
+    - the wind observer is the software's; between the ticks it integrates on the state the software had at
+      the last one, propagated in its estimated air.
+
+    The multicopters agree to ``state_m`` and the camera errors to 1e-7 m, where those reach ``least_error_m``."""
+    overrides = ["duration_s: 1.0", *overrides]
     resolved = _resolved("python", *overrides)
     served = serve(resolved, SimulatedVehicleLink(resolved), ServeOptions(pace=False))
     simulated = simulate(_resolved("python", *overrides))
     common = np.round(np.arange(0.0, 1.0 + 1e-9, 0.02), 6)
     rows_s = np.searchsorted(np.round(served.log.t, 6), common)
     rows_r = np.searchsorted(np.round(simulated.log.t, 6), common)
-    x_s, x_r = served.log["multicopter_state"][:, rows_s], simulated.log["multicopter_state"][:, rows_r]
-    assert np.abs(x_s - x_r).max() < 1e-7
+    assert np.abs(served.log["multicopter_state"][:, rows_s] - simulated.log["multicopter_state"][:, rows_r]).max() < state_m
     errors = _position_error(served.log)[rows_s]
     assert np.abs(errors - _position_error(simulated.log)[rows_r]).max() < 1e-7
-    assert errors.max() > 4e-3
-
-
-def test_with_rotors_the_vehicle_lags_and_the_pair_flies_the_single_process_run():
-    """The Alta X's rotors (their allocation and motor lag) are the vehicle's; the software keeps its own copy of
-    the allocation for the compensator's anti-windup. In lockstep the pair flies the single-process run on the
-    rotors to 2e-7 m over the loop's first second, where the lag leaves 0.1 m of camera error."""
-    overrides = ["duration_s: 1.0", "multicopter: {actuation: rotors}"]
-    resolved = _resolved("python", *overrides)
-    served = serve(resolved, SimulatedVehicleLink(resolved), ServeOptions(pace=False))
-    simulated = simulate(_resolved("python", *overrides))
-    common = np.round(np.arange(0.0, 1.0 + 1e-9, 0.02), 6)
-    rows_s = np.searchsorted(np.round(served.log.t, 6), common)
-    rows_r = np.searchsorted(np.round(simulated.log.t, 6), common)
-    assert np.abs(served.log["multicopter_state"][:, rows_s] - simulated.log["multicopter_state"][:, rows_r]).max() < 2e-7
-    errors = _position_error(served.log)[rows_s]
-    assert np.abs(errors - _position_error(simulated.log)[rows_r]).max() < 1e-7
-    assert errors.max() > 0.05
+    assert errors.max() > least_error_m
 
 
 def test_the_vehicle_reports_the_noisy_estimate_and_logs_the_plant():

@@ -182,8 +182,6 @@ def test_the_whole_loop_at_1000_hz_stays_within_1e_4_m():
     ("controller: {rate_hz: 250.0, latency_s: -0.001}", "controller.latency_s"),
     ("controller: {rate_hz: 250.0, hold: first_order}", "controller.hold"),
     ("{controller: {rate_hz: 250.0}, multicopter: {gimbal: three_axis}}", "multicopter.gimbal"),
-    ("{controller: {rate_hz: 250.0, wind_observer_poles: [-4, -4, -4, -4]}, multicopter: {drag: rotor}}",
-     "controller.wind_observer_poles"),
     ("controller: {rate_hz: 1.0e9}", "controller.rate_hz"),
     ("{duration_s: 1.0, controller: {rate_hz: 0.5}}", "controller.rate_hz"),
     ("controller: {rate_hz: 1000.0, latency_s: 2.0}", "controller.latency_s"),
@@ -261,7 +259,8 @@ def test_the_sampled_diagram_converts_to_autodiff_and_its_blocks_compute_as_on_f
         context = simulator.get_mutable_context()
         hold = diagram.GetSubsystemByName("command_hold")
         predictor = diagram.GetSubsystemByName("latency_predictor")
-        start = np.array([scalar(v) for v in resolved.start.multicopter], dtype=object if scalar is AutoDiffXd else float)
+        stamped = [*resolved.start.multicopter, 0.0]  # the start, of t = 0
+        start = np.array([scalar(v) for v in stamped], dtype=object if scalar is AutoDiffXd else float)
         for name in ("latency_sampler", "latency_hold"):
             system = diagram.GetSubsystemByName(name)
             system.SetVectorState(system.GetMyMutableContextFromRoot(context), start)

@@ -20,10 +20,10 @@ ASKING = {
     "sampled_law": ["controller: {rate_hz: 250.0, latency_s: 0.005}"],
     "rotors": ["multicopter: {actuation: rotors}"],
     "sensing": ["multicopter: {sensing: {mode: estimated, seed: 1}}"],
+    "sampled_state": ["controller: {rate_hz: 250.0, latency_s: 0.005}"],
     "wind_observer": ["multicopter: {drag: rotor}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}"],
     "drag": ["multicopter: {drag: rotor}"],
     "multicopter_air": ["multicopter: {drag: rotor, wind_velocity_m_s: [2.0, 0.0, 0.0]}"],
-    "sampled_state": ["controller: {rate_hz: 250.0, latency_s: 0.005}"],
 }
 """Overrides of the loop that ask for each stage."""
 
@@ -32,7 +32,7 @@ PYTHON_BLOCKS = {
     "lever_arm_target": {"lever_arm_target"}, "rotors": {"rotors"},
     "sensing": {"sensor_noise", "state_measurement", "state_estimator"}, "wind_observer": {"wind_observer"},
     "drag": set(), "multicopter_air": {"multicopter_wind"},
-    "sampled_law": {"command_hold"}, "sampled_state": {"latency_sampler", "latency_hold", "latency_predictor"},
+    "sampled_law": {"command_hold"}, "sampled_state": {"clock", "latency_sampler", "latency_hold", "latency_predictor"},
 }
 """What each stage adds to python mode's Diagram (the drag is inside the plant's and the controller's blocks,
 and the aircraft's air is a ``wind`` block either way, its gusts or a constant)."""

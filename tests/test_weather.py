@@ -97,6 +97,18 @@ def test_a_constant_wind_is_rejected_in_level_flight_and_the_estimate_converges_
     np.testing.assert_allclose(result.log["multicopter_wind"][:, -1], WIND, atol=0.0)
 
 
+@pytest.mark.slow
+def test_the_sampled_law_with_the_observer_rejects_a_constant_wind():
+    """250 Hz with 5 ms of latency, the observer in the software on the state it reads at the ticks, propagated
+    in the estimated air: in level flight the camera error after 5 s is ≤ 1e-4 m (measured 4.4e-6 m, against
+    the continuous law's 6.9e-6 m) and the estimate ends within 1e-4 m/s of the wind. The predictor's still air
+    would leave a bias; without the predictor the latency leaves 0.26 m."""
+    result = simulate(load_scenario(LEVEL, overrides=["duration_s: 6.0", *OBSERVED, "controller: {rate_hz: 250.0, "
+                                                      "latency_s: 0.005}"]))
+    assert _error_after(result, 5.0) <= 1e-4
+    np.testing.assert_allclose(result.log["wind_estimate"][AIR_VELOCITY, -1], WIND, atol=1e-4)
+
+
 @pytest.mark.parametrize("mode", [pytest.param("python", marks=pytest.mark.slow), "fast"])
 def test_a_constant_wind_is_rejected_in_the_loop(mode):
     """The loop, where the wind's force ``R D Rᵀ w`` turns with the body: ≤ 1e-3 m after 5 s (measured 9e-6 m),

@@ -80,9 +80,10 @@ PREDICTOR_STEP_S = 5e-3
 
 
 def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], latency_s: float, now_s: float,
-                    params: MulticopterParams, derivative=None) -> np.ndarray:
+                    params: MulticopterParams, derivative=None, wind_W: np.ndarray | None = None) -> np.ndarray:
     """The multicopter state at ``now_s`` (s) from the one read ``latency_s`` before, propagated with the
-    nominal model (still air) under the commands the vehicle held meanwhile. Scalar-generic.
+    nominal model (in still air, or in the constant air ``wind_W``) under the commands the vehicle held
+    meanwhile. Scalar-generic.
 
     Args:
         x_M: the state read, of ``now_s − latency_s`` (15).
@@ -91,9 +92,13 @@ def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], l
         latency_s: the state's age (s).
         now_s: the time to propagate to (s).
         params: the controller's nominal multicopter.
-        derivative: ``ẋ_M(x_M, command)`` to propagate with (a compiled form of the same model); None:
-            :func:`~fwemu_drake.models.multicopter.multicopter_state_derivative` with ``params`` in still air.
+        derivative: ``ẋ_M(x_M, command)`` to propagate with (a compiled form of the same model, in still air);
+            None: :func:`~fwemu_drake.models.multicopter.multicopter_state_derivative` with ``params``.
+        wind_W: the air's velocity (3, m/s, W) the drag acts in over the horizon (the wind observer's
+            estimate); None: still air. Not with ``derivative``.
     """
+    if derivative is not None and wind_W is not None:
+        raise ValueError("predicted_state: a compiled derivative propagates in still air only")
     x = np.asarray(x_M)
     t = now_s - latency_s
     ends = [now_s] + [start for start, _ in commands[:-1]]
@@ -108,7 +113,7 @@ def predicted_state(x_M: np.ndarray, commands: list[tuple[float, np.ndarray]], l
         def f(state):
             if derivative is not None:
                 return derivative(state, command)
-            return multicopter_state_derivative(state, thrust, torque, rate, params)
+            return multicopter_state_derivative(state, thrust, torque, rate, params, wind_W)
 
         for _ in range(steps):
             k1 = f(x)

@@ -29,7 +29,7 @@ from .diagram import multicopter_plant
 from .fast.flight_software import CompiledMulticopterDynamics, build_compiled_flight_software_diagram
 from .flight_software import build_flight_software_diagram
 from .sensing import add_sensing, start_sensing
-from .stages import MULTICOPTER_AIR, ROTORS, SAMPLED_LAW, SAMPLED_STATE, STAGES, PythonWiring
+from .stages import MULTICOPTER_AIR, ROTORS, SAMPLED_LAW, SAMPLED_STATE, STAGES, WIND_OBSERVER, PythonWiring
 from .weather import seed_random_source
 
 
@@ -39,8 +39,11 @@ def software_refusal(resolved: ResolvedScenario) -> str | None:
     if gains.rate_hz is None:
         return "'controller.rate_hz' is not set: the flight software runs at a rate (e.g. 'controller: {rate_hz: 250}')"
     mode = resolved.scenario.simulation_mode
+    if mode == "fast" and WIND_OBSERVER.wanted(resolved):
+        return ("'controller.wind_observer_poles' with the flight software on its own runs in python mode only: "
+                "set 'simulation_mode: python'")
     for stage in STAGES:
-        if stage in (SAMPLED_LAW, SAMPLED_STATE) or not stage.wanted(resolved):
+        if stage in (SAMPLED_LAW, SAMPLED_STATE, ROTORS) or not stage.wanted(resolved):  # the rotors are the vehicle's
             continue
         if mode not in stage.wirings:
             return stage.refusal_for(resolved, mode)
@@ -154,8 +157,8 @@ def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
     (``multicopter_wind``, its turbulence) and, with ``multicopter.sensing``, its sensors and estimator
     (:func:`~fwemu_drake.run.sensing.add_sensing`; the estimator predicts with the commands the vehicle holds),
     as a flight stack's estimator runs on the vehicle. Returns the Diagram and its blocks by name (the sensing
-    chain's :class:`~fwemu_drake.run.sensing.SensingBlocks` under ``sensing``). In still air a
-    ``simulation_mode: fast`` scenario's plant is compiled (the plant's ``ToSymbolic()`` dynamics).
+    chain's :class:`~fwemu_drake.run.sensing.SensingBlocks` under ``sensing``). In still air and on ideal
+    actuation a ``simulation_mode: fast`` scenario's plant is compiled (the plant's ``ToSymbolic()`` dynamics).
 
     Its exported inputs are ``thrust`` (1, N), ``torque`` (3, N·m) and ``gimbal_rate`` (2, rad/s); its exported
     outputs ``state`` (15, the plant's) and ``reported_state`` (15, what the vehicle reports: the measurement or
@@ -166,7 +169,8 @@ def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
                 for name, size in (("thrust", 1), ("torque", 3), ("gimbal_rate", 2))}
     for name in commands:
         builder.ExportInput(builder.GetSubsystemByName(name).get_input_port(), name)
-    compiled = resolved.scenario.simulation_mode == "fast" and not MULTICOPTER_AIR.wanted(resolved)
+    compiled = (resolved.scenario.simulation_mode == "fast" and not MULTICOPTER_AIR.wanted(resolved)
+                and not ROTORS.wanted(resolved))
     if compiled:
         plant = builder.AddNamedSystem("multicopter", CompiledMulticopterDynamics(resolved, resolved.plant).system)
         mux = builder.AddSystem(Multiplexer([1, 3, 2]))

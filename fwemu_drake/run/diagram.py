@@ -82,6 +82,11 @@ class EmulationDiagram:
     """With ``controller.latency_s`` of two whole periods or more, the delay of them."""
     latency_predictor: LatencyPredictor | None = None
     """With ``controller.predict_latency``, the propagation of the state read over the latency."""
+    observer_state_latch: ZeroOrderHold | None = None
+    """With the sampled law and the wind observer, the stamped state read at the last tick, which the observer
+    integrates on between the ticks."""
+    observer_predictor: LatencyPredictor | None = None
+    """With the sampled law and the wind observer, the latched state propagated to the present."""
 
 
 def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort, controller: DflController,
@@ -278,15 +283,15 @@ def start_random_sources(emulation: EmulationDiagram, context: Context, start: I
 
 
 def start_flight_software(emulation: EmulationDiagram, context: Context, start: InitialState | None = None) -> None:
-    """With a latency, puts the start's ``x_M`` (default: the resolved one) into the sampled law's sampler and
-    delay, as the state the software read before t = 0; otherwise does nothing."""
-    x_M = (start or emulation.resolved.start).multicopter
-    for hold in (emulation.latency_sampler, emulation.latency_hold):
+    """With a latency, puts the start's ``x_M`` (default: the resolved one), stamped t = 0, into the sampled
+    law's sampler and delay, as the state the software read before t = 0; otherwise does nothing."""
+    stamped = np.concatenate([(start or emulation.resolved.start).multicopter, [0.0]])
+    for hold in (emulation.latency_sampler, emulation.latency_hold, emulation.observer_state_latch):
         if hold is not None:
-            hold.SetVectorState(hold.GetMyMutableContextFromRoot(context), x_M)
+            hold.SetVectorState(hold.GetMyMutableContextFromRoot(context), stamped)
     if emulation.latency_delay is not None:
         delay = emulation.latency_delay.GetMyMutableContextFromRoot(context)
-        delay.SetDiscreteState(np.tile(x_M, delay.get_discrete_state_vector().size() // len(x_M)))
+        delay.SetDiscreteState(np.tile(stamped, delay.get_discrete_state_vector().size() // len(stamped)))
 
 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:

@@ -29,6 +29,7 @@ from .stages import (
     SAMPLED_LAW,
     SAMPLED_STATE,
     SENSING,
+    WIND_OBSERVER,
     PythonWiring,
     add_command_hold,
     add_sampled_state,
@@ -40,8 +41,9 @@ from .stages import (
 VEHICLE_SIGNALS = ("multicopter_state", "camera_pose")
 """The logged signals (:data:`~fwemu_drake.run.log.LOGGED_SIGNALS`) the vehicle's side gives; the software
 gives the others."""
-_SOFTWARE_STAGES = (AIRCRAFT_TURBULENCE, LEVER_ARM_TARGET, DRAG)
-"""The stages whose blocks are software (the drag is in the law's model; the sampled law is added apart)."""
+_SOFTWARE_STAGES = (AIRCRAFT_TURBULENCE, LEVER_ARM_TARGET, WIND_OBSERVER, DRAG)
+"""The stages whose blocks are software (the wind observer reads the state the software reads; the drag is in
+the law's model; the sampled law is added apart)."""
 _VEHICLE_STAGES = (ROTORS, MULTICOPTER_AIR, SENSING)
 """The stages whose blocks are the vehicle's (:func:`~fwemu_drake.run.boundary.build_vehicle_diagram`): the
 rotors, the air at the multicopter, and its sensors and estimator (the software reads the state the vehicle
@@ -70,7 +72,7 @@ class FlightSoftwareDiagram:
     """The compiled software's reference polynomials (:class:`~fwemu_drake.run.fast.reference.ReferencePolynomials`)."""
 
 
-def _add_software_allocation(w: PythonWiring) -> None:
+def add_software_allocation(w: PythonWiring) -> None:
     """Saturating rotors: the software's own copy of their allocation (``software_allocation``, a
     :class:`~fwemu_drake.systems.rotor_actuation.RotorActuation` without lag) of the held command, whose
     ``Σ f*`` the compensator's anti-windup reads, as a flight stack's allocator knows its saturation on board."""
@@ -110,7 +112,7 @@ def build_flight_software_diagram(resolved: ResolvedScenario, max_state_age_s: f
         elif stage is SAMPLED_STATE:
             add_sampled_state(wiring, time_in.get_output_port(), max_state_age_s)
         elif stage is ROTORS and rotors_saturate(resolved):
-            _add_software_allocation(wiring)
+            add_software_allocation(wiring)
         elif stage not in _VEHICLE_STAGES:
             raise ValueError(f"the flight software on its own does not run the {stage.name} stage")
     connect_aircraft_side(wiring)

@@ -44,6 +44,7 @@ from ..scenario.resolve import ResolvedScenario
 from ..systems import (
     AircraftGusts,
     CameraRollPlanner,
+    Clock,
     CommandHold,
     LatencyPredictor,
     LeverArmTarget,
@@ -62,8 +63,31 @@ from .sensing import add_sensing
 from .weather import add_multicopter_turbulence
 
 
+class _Builds:
+    """What both wirings do with their ``builder``: add a named block, mux ports, split one."""
+
+    def add(self, name: str, system):
+        """Adds ``system`` to the builder under ``name`` and returns it."""
+        return self.builder.AddNamedSystem(name, system)
+
+    def mux(self, sources: list[OutputPort]) -> OutputPort:
+        """One port carrying ``sources`` end to end (the port itself when there is one)."""
+        if len(sources) == 1:
+            return sources[0]
+        m = self.builder.AddSystem(Multiplexer([source.size() for source in sources]))
+        for i, source in enumerate(sources):
+            self.builder.Connect(source, m.get_input_port(i))
+        return m.get_output_port()
+
+    def split(self, port: OutputPort, sizes: list[int]) -> list[OutputPort]:
+        """``port`` cut into consecutive pieces of ``sizes`` (their sum is its size)."""
+        parts = self.builder.AddSystem(Demultiplexer(sizes))
+        self.builder.Connect(port, parts.get_input_port())
+        return [parts.get_output_port(i) for i in range(len(sizes))]
+
+
 @dataclasses.dataclass
-class PythonWiring:
+class PythonWiring(_Builds):
     """Python mode's Diagram while it is built: the builder, the blocks by name and the signals stages replace.
 
     ``blocks`` holds every block a caller reads later, by the name of its
@@ -88,6 +112,9 @@ class PythonWiring:
     """The ``T̈`` the compensator integrates: the controller's (None), or the sampled law's held one."""
     aircraft_wind: OutputPort | None = None
     """The air at the aircraft (3, m/s, W): a stage's, else the constant wind the builder adds."""
+    observed_state: OutputPort | None = None
+    """What the wind observer reads when it is not ``sensed_state``: with the sampled law, the state the
+    software had at the last tick, propagated."""
     camera_roll_target: OutputPort | None = None
     """With the three-axis gimbal, the planned camera roll (rad)."""
     aircraft_wind_readers: list = dataclasses.field(default_factory=list)
@@ -96,13 +123,8 @@ class PythonWiring:
     logged: dict = dataclasses.field(default_factory=dict)
     """Signals a stage adds to the log: name → output port."""
 
-    def add(self, name: str, system):
-        """Adds ``system`` to the builder under ``name`` and returns it."""
-        return self.builder.AddNamedSystem(name, system)
-
-
 @dataclasses.dataclass
-class FastWiring:
+class FastWiring(_Builds):
     """Fast mode's Diagram while it is built: the builder, the signals stages replace and the inputs they add.
 
     The compiled law reads ``[side, law reference, law_extra…]``, the input map (with sensing)
@@ -129,25 +151,6 @@ class FastWiring:
     """With the wind observer, its estimate ``[ŵ, ŵ̇, ŵ̈]`` (9, m/s…, W)."""
     logged: list = dataclasses.field(default_factory=list)
     """``(name, port)`` of every logged signal, in log order."""
-
-    def add(self, name: str, system):
-        """Adds ``system`` to the builder under ``name`` and returns it."""
-        return self.builder.AddNamedSystem(name, system)
-
-    def mux(self, sources: list[OutputPort]) -> OutputPort:
-        """One port carrying ``sources`` end to end (the port itself when there is one)."""
-        if len(sources) == 1:
-            return sources[0]
-        m = self.builder.AddSystem(Multiplexer([source.size() for source in sources]))
-        for i, source in enumerate(sources):
-            self.builder.Connect(source, m.get_input_port(i))
-        return m.get_output_port()
-
-    def split(self, port: OutputPort, sizes: list[int]) -> list[OutputPort]:
-        """``port`` cut into consecutive pieces of ``sizes`` (their sum is its size)."""
-        parts = self.builder.AddSystem(Demultiplexer(sizes))
-        self.builder.Connect(port, parts.get_input_port())
-        return [parts.get_output_port(i) for i in range(len(sizes))]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -357,9 +360,12 @@ def _wind_observer_python(w: PythonWiring) -> None:
     r, connect = w.resolved, w.builder.Connect
     observer = w.blocks["wind_observer"] = w.add("wind_observer", WindObserver(
         r.multicopter, r.feedback.wind_observer, r.start.multicopter[VELOCITY], r.gimbal))
-    connect(w.sensed_state, observer.get_multicopter_state_input_port())
+    connect(w.observed_state or w.sensed_state, observer.get_multicopter_state_input_port())
     connect(w.blocks["compensator"].get_state_output_port(), observer.get_compensator_state_input_port())
     connect(observer.get_wind_estimate_output_port(), w.blocks["controller"].get_wind_estimate_input_port())
+    for name in ("latency_predictor", "observer_predictor"):  # the sampled law's propagate in the estimated air
+        if name in w.blocks:
+            connect(observer.get_wind_estimate_output_port(), w.blocks[name].get_wind_estimate_input_port())
     w.logged["wind_estimate"] = observer.get_wind_estimate_output_port()
 
 
@@ -408,15 +414,19 @@ DRAG = Stage("drag", lambda r: r.has_drag, {"python": _drag_python, "fast": _dra
 # --- the sampled law (flight software at a rate) ---------------------------------------------------------
 
 def _latency_python(w: PythonWiring, port: OutputPort, latency_s: float, period_s: float) -> OutputPort:
-    """``port`` as the software reads it at its ticks: ``latency_s`` old.
+    """``port`` as the software reads it at its ticks, ``latency_s`` old, with the time it is of: ``[state,
+    time]`` (the state itself, stamped, without a latency).
 
-    The hold reads at a tick before any block updates there, so a block that updates at the ticks passes on
-    what it took one tick before. ``latency_s = n h + r`` (``0 ≤ r < h``): a ``latency_sampler``
-    (``ZeroOrderHold``) takes the state ``r`` before each tick; ``n`` whole periods more are one tick's
-    ``latency_hold`` (``ZeroOrderHold``) for one, or a ``latency_delay`` (``DiscreteTimeDelay`` of ``n − 1``
-    steps, which passes on its input ``n`` ticks old). :func:`~fwemu_drake.run.diagram.start_flight_software`
-    fills them with the start."""
+    The state travels with the ``clock`` 's time (:class:`~fwemu_drake.systems.clock.Clock`), so that each
+    state read comes stamped with its own time, between the ticks too. The hold reads at a tick before any
+    block updates there, so a block that updates at the ticks passes on what it took one tick before.
+    ``latency_s = n h + r`` (``0 ≤ r < h``): a ``latency_sampler`` (``ZeroOrderHold``) takes the state ``r``
+    before each tick; ``n`` whole periods more are one tick's ``latency_hold`` (``ZeroOrderHold``) for one, or
+    a ``latency_delay`` (``DiscreteTimeDelay`` of ``n − 1`` steps, which passes on its input ``n`` ticks old).
+    :func:`~fwemu_drake.run.diagram.start_flight_software` fills them with the start, of t = 0."""
     whole, fraction = latency_periods(latency_s, period_s)
+    clock = w.add("clock", Clock())
+    port = w.mux([port, clock.get_time_output_port()])
     if fraction:
         sampler = w.blocks["latency_sampler"] = w.add("latency_sampler", ZeroOrderHold(
             period_s, port.size(), offset_sec=period_s - fraction))
@@ -477,32 +487,48 @@ def _sampled_state_python(w: PythonWiring) -> None:
 
 def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
                       max_state_age_s: float | None = None) -> None:
-    """Adds what the sampled law reads at its ticks: for a latency, the state's delay and ``latency_predictor``;
-    with the estimator, its inputs from the hold (it predicts with the commands the vehicle holds).
+    """Adds what the sampled law reads at its ticks: for a latency, the state's delay, stamped with the time each
+    state is of, and ``latency_predictor`` (unless ``controller.predict_latency`` is false), which propagates
+    each state over its own age; with the estimator, its inputs from the hold (it predicts with the commands the
+    vehicle holds).
 
     With ``state_time`` (the flight software on its own, :mod:`~fwemu_drake.run.flight_software`), the state
-    the law reads comes with the time it is of, from outside: no delay blocks, and the predictor (unless
-    ``controller.predict_latency`` is false) propagates each state over its own age, up to
-    ``max_state_age_s``."""
+    the law reads comes with the time it is of, from outside: no delay blocks, and states up to
+    ``max_state_age_s`` old are propagated."""
     r, connect = w.resolved, w.builder.Connect
     gains = r.scenario.controller
     period = 1.0 / gains.rate_hz
     hold = w.blocks["command_hold"]
     held = [hold.GetOutputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
     clocked = state_time is None  # on its own, the software ticks its blocks itself
-    horizon = gains.latency_s if clocked else max_state_age_s
-    if clocked and gains.latency_s > 0.0:
-        w.sensed_state = _latency_python(w, w.sensed_state, gains.latency_s, period)
-    if gains.predict_latency and horizon > 0.0:
-        predictor = w.blocks["latency_predictor"] = w.add("latency_predictor", LatencyPredictor(
-            r.multicopter, period, horizon, thrust_only_command(r.start.compensator[0]),
-            stamped=not clocked, clocked=clocked))
-        connect(w.sensed_state, predictor.get_delayed_state_input_port())
-        for name, port in zip(("thrust", "torque", "gimbal_rate"), held):
-            connect(port, predictor.GetInputPort(name))
-        if state_time is not None:
-            connect(state_time, predictor.get_state_time_input_port())
-        w.sensed_state = predictor.get_state_output_port()
+    windy = WIND_OBSERVER.wanted(r)
+
+    def predicted(name: str, state: OutputPort, time: OutputPort, horizon_s: float) -> OutputPort:
+        predictor = w.blocks[name] = w.add(name, LatencyPredictor(
+            r.multicopter, period, horizon_s, thrust_only_command(r.start.compensator[0]), stamped=True,
+            clocked=clocked, windy=windy))
+        connect(state, predictor.get_delayed_state_input_port())
+        for port_name, port in zip(("thrust", "torque", "gimbal_rate"), held):
+            connect(port, predictor.GetInputPort(port_name))
+        connect(time, predictor.get_state_time_input_port())
+        return predictor.get_state_output_port()
+
+    if not clocked:
+        if gains.predict_latency and max_state_age_s > 0.0:
+            w.sensed_state = predicted("latency_predictor", w.sensed_state, state_time, max_state_age_s)
+    elif gains.latency_s > 0.0 or windy:
+        stamped = _latency_python(w, w.sensed_state, gains.latency_s, period)
+        if gains.latency_s > 0.0:
+            state, time = w.split(stamped, [MULTICOPTER_STATE_SIZE, 1])
+            w.sensed_state = (predicted("latency_predictor", state, time, gains.latency_s)
+                              if gains.predict_latency else state)
+        if windy:  # it reads, between the ticks, what the software had at the last one, as on its own
+            latch = w.blocks["observer_state_latch"] = w.add("observer_state_latch", ZeroOrderHold(
+                period, stamped.size()))
+            connect(stamped, latch.get_input_port())
+            state, time = w.split(latch.get_output_port(), [MULTICOPTER_STATE_SIZE, 1])
+            w.observed_state = (predicted("observer_predictor", state, time, gains.latency_s + period)
+                                if gains.predict_latency else state)
     sensing = w.blocks.get("sensing")
     if sensing is not None and sensing.estimator is not None:
         for name, port in zip(("thrust", "torque", "gimbal_rate"), held):
@@ -520,12 +546,12 @@ SAMPLED_STATE = Stage("sampled_state", _SAMPLED, {"python": _sampled_state_pytho
 
 
 STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, SAMPLED_LAW, ROTORS,
-                             SENSING, WIND_OBSERVER, DRAG, MULTICOPTER_AIR, SAMPLED_STATE)
+                             SENSING, SAMPLED_STATE, WIND_OBSERVER, DRAG, MULTICOPTER_AIR)
 """Every optional stage, in the order the builders add them. A stage may read what an earlier one set (the
 lever-arm target the planner's roll, the wind observer the sensed state, the drag the estimate), and the
 compiled systems' inputs follow this order (the extended multicopter reads the drag's terms, then the air).
 The sampled law's hold comes before the rotors, which receive the held commands, and the state it reads
-comes last: it delays the state the earlier stages settled."""
+after the sensing: it delays what the vehicle reports, and the wind observer, software too, reads it."""
 
 
 def wanted_stages(resolved: ResolvedScenario) -> list[Stage]:

@@ -360,8 +360,7 @@ def _validate_sampling(scenario: Scenario) -> None:
     if controller.latency_s > scenario.duration_s or controller.latency_s * controller.rate_hz > MAX_LATENCY_PERIODS:
         raise ParameterError(f"'controller.latency_s' {controller.latency_s} s must stay within 'duration_s' and "
                              f"{MAX_LATENCY_PERIODS} periods of 'controller.rate_hz'")
-    unsampled = [(bool(controller.wind_observer_poles), "controller.wind_observer_poles"),
-                 (scenario.multicopter.gimbal == "three_axis", "multicopter.gimbal: three_axis")]
+    unsampled = [(scenario.multicopter.gimbal == "three_axis", "multicopter.gimbal: three_axis")]
     for asked, field in unsampled:
         if asked:
             raise ParameterError(f"'controller.rate_hz' does not sample '{field}' yet: run it with the continuous "

@@ -5,6 +5,7 @@ Their equations live in :mod:`fwemu_drake.models`; :mod:`fwemu_drake.run.diagram
 
 from .aircraft_gusts import AircraftGusts, AircraftGusts_
 from .camera_roll_planner import CameraRollPlanner, CameraRollPlanner_
+from .clock import Clock, Clock_
 from .command_hold import CommandHold, CommandHold_
 from .compensator import DynamicCompensator, DynamicCompensator_
 from .dfl_controller import DflController, DflController_
@@ -21,7 +22,7 @@ from .state_estimator import StateEstimator, StateEstimator_
 from .state_measurement import StateMeasurement, StateMeasurement_
 from .wind_observer import WindObserver, WindObserver_
 
-__all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPlanner_", "CommandHold", "CommandHold_", "DflController", "DflController_", "DynamicCompensator",
+__all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPlanner_", "Clock", "Clock_", "CommandHold", "CommandHold_", "DflController", "DflController_", "DynamicCompensator",
            "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LatencyPredictor", "LatencyPredictor_", "LeverArmTarget", "LeverArmTarget_",
            "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",

@@ -28,7 +28,8 @@ PAPER_BLOCKS = tuple(getattr(systems, name) for name in (
 
 OTHER_BLOCKS = tuple(getattr(systems, name) for name in (
     "PilotSchedule", "AircraftGusts", "LeverArmTarget", "CameraRollPlanner", "RotorActuation", "MulticopterWind",
-    "StateMeasurement", "StateEstimator", "WindObserver", "CommandHold", "LatencyPredictor", "LinearisingOutputs"))
+    "StateMeasurement", "StateEstimator", "WindObserver", "CommandHold", "Clock", "LatencyPredictor",
+    "LinearisingOutputs"))
 """The optional stages' blocks and the analysis's, in the order a run's Diagram adds them."""
 
 TABLES = {"paper": PAPER_BLOCKS, "all": PAPER_BLOCKS + OTHER_BLOCKS}

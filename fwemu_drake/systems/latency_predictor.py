@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import COMMAND_SIZE, MULTICOPTER_STATE_SIZE, THRUST
+from ..layouts import AIR_MOTION_SIZE, AIR_VELOCITY, COMMAND_SIZE, MULTICOPTER_STATE_SIZE, THRUST
 from ..models.params import MulticopterParams
 from ..models.sampled import predicted_state
 from .port_getters import port_getters
@@ -22,7 +22,8 @@ def _time_value(t: object) -> float:
 
 @TemplateSystem.define("LatencyPredictor_")
 def LatencyPredictor_(T):
-    @port_getters(inputs=("delayed_state", "thrust", "torque", "gimbal_rate", "state_time"), outputs=("state",))
+    @port_getters(inputs=("delayed_state", "thrust", "torque", "gimbal_rate", "state_time", "wind_estimate"),
+                  outputs=("state",))
     class Impl(LeafSystem_[T]):
         """Propagates the state the software reads, ``latency_s`` old, to the present with the nominal model.
 
@@ -35,6 +36,7 @@ def LatencyPredictor_(T):
             - torque
             - gimbal_rate
             - state_time (optional)
+            - wind_estimate (optional)
             output_ports:
             - state
 
@@ -44,11 +46,16 @@ def LatencyPredictor_(T):
         - ``state_time`` (1, s; only when built ``stamped``): the time the state read is of. The state is then
           propagated over its own age, ``t − state_time``, which may be anything from 0 to ``latency_s``
           (the flight software on a wire, :mod:`~fwemu_drake.run.flight_software`).
+        - ``wind_estimate`` (9; only when built ``windy``): the wind observer's ``[ŵ, ŵ̇, ŵ̈]`` (m/s…, W). The
+          propagation's drag then acts in the air ``ŵ`` the block took at its last tick (0 before the first),
+          held over the horizon; the output does not feed through from this input, so the observer may read
+          the predicted state.
         - ``derivative``: on floats, a compiled ``ẋ_M(x_M, [T, τ, gimbal rates])`` of the same model to propagate
           with instead of the Python one (:mod:`~fwemu_drake.run.fast.flight_software`); None: the model's.
-        - ``state`` (15): ``delayed_state`` propagated over ``latency_s`` (or its age) by RK4 on the nominal model in still
-          air, under the commands held over that time (:func:`~fwemu_drake.models.sampled.predicted_state`);
-          before ``t = latency_s``, when the state read is the start's (of ``t = 0``), over ``t``.
+        - ``state`` (15): ``delayed_state`` propagated over ``latency_s`` (or its age) by RK4 on the nominal
+          model in still air (or in ``ŵ``), under the commands held over that time
+          (:func:`~fwemu_drake.models.sampled.predicted_state`); before ``t = latency_s``, when the state read is
+          the start's (of ``t = 0``), over ``t``.
 
         Its discrete state keeps the time of its last tick and the commands of the last ``⌈latency/period⌉ + 1``
         periods, newest first, updated at the ticks (every ``period_s`` when ``clocked``, the default; otherwise
@@ -58,10 +65,10 @@ def LatencyPredictor_(T):
 
         def _construct(self, params: MulticopterParams, period_s: float, latency_s: float,
                        initial_command=None, stamped: bool = False, clocked: bool = True, derivative=None,
-                       converter=None):
+                       windy: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params, self.period_s, self.latency_s = params, float(period_s), float(latency_s)
-            self.stamped, self.clocked = bool(stamped), bool(clocked)
+            self.stamped, self.clocked, self.windy = bool(stamped), bool(clocked), bool(windy)
             self.derivative = derivative
             self._derivative = derivative if T == float else None
             self.initial_command = (np.zeros(COMMAND_SIZE) if initial_command is None
@@ -72,18 +79,22 @@ def LatencyPredictor_(T):
             self._torque_in = self.DeclareVectorInputPort("torque", 3)
             self._rate_in = self.DeclareVectorInputPort("gimbal_rate", 2)
             self._time_in = self.DeclareVectorInputPort("state_time", 1) if self.stamped else None
+            self._wind_in = self.DeclareVectorInputPort("wind_estimate", AIR_MOTION_SIZE) if self.windy else None
             self._state_index = self.DeclareDiscreteState(BasicVector_[T](
                 np.concatenate([[0.0], np.tile(self.initial_command, self.periods_kept)])))
+            self._wind_index = self.DeclareDiscreteState(AIR_VELOCITY.stop) if self.windy else None
             if self.clocked:
                 self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._tick)
             else:
                 self.DeclareForcedDiscreteUpdateEvent(self._tick)
+            read = [port for port in (self._state_in, self._thrust_in, self._torque_in, self._rate_in, self._time_in)
+                    if port is not None]  # not the wind: the tick's copy of it, which breaks the observer's loop
             self.DeclareVectorOutputPort("state", MULTICOPTER_STATE_SIZE, self._calc_state, prerequisites_of_calc={
-                self.time_ticket(), self.xd_ticket(), self.all_input_ports_ticket()})
+                self.time_ticket(), self.xd_ticket(), *(port.ticket() for port in read)})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.period_s, other.latency_s, other.initial_command,
-                            other.stamped, other.clocked, other.derivative, converter=converter)
+                            other.stamped, other.clocked, other.derivative, other.windy, converter=converter)
 
         def _command(self, context) -> np.ndarray:
             return np.concatenate([[self._thrust_in.Eval(context)[THRUST]], self._torque_in.Eval(context),
@@ -94,6 +105,9 @@ def LatencyPredictor_(T):
             history = np.concatenate([self._command(context), kept[1:1 + COMMAND_SIZE * (self.periods_kept - 1)]])
             discrete_state.get_mutable_vector(self._state_index).SetFromVector(
                 np.concatenate([[context.get_time()], history]))
+            if self.windy:
+                discrete_state.get_mutable_vector(self._wind_index).SetFromVector(
+                    self._wind_in.Eval(context)[AIR_VELOCITY])
 
         def _calc_state(self, context, output):
             kept = context.get_discrete_state(self._state_index).CopyToVector()
@@ -104,9 +118,10 @@ def LatencyPredictor_(T):
             # Before t = latency_s the state read is the start, of t = 0: propagate from there.
             now = _time_value(context.get_time())
             age = (now - _time_value(self._time_in.Eval(context).item()) if self.stamped else now)
+            wind = context.get_discrete_state(self._wind_index).CopyToVector() if self.windy else None
             output.SetFromVector(predicted_state(self._state_in.Eval(context), commands,
                                                  min(self.latency_s, max(age, 0.0)), now, self.params,
-                                                 self._derivative))
+                                                 self._derivative, wind))
 
     return Impl
 

@@ -42,7 +42,8 @@ from ...models.sampled import thrust_only_command
 from ...numerics.rotation import rotation_matrix_from_quaternion
 from ...scenario.resolve import ResolvedScenario
 from ...systems import CommandHold, DynamicCompensator, LatencyPredictor
-from ..flight_software import FlightSoftwareDiagram
+from ..flight_software import FlightSoftwareDiagram, add_software_allocation
+from ..stages import PythonWiring, rotors_saturate
 from .compiled import (
     DragTermsStage,
     expression_variables,
@@ -109,10 +110,15 @@ def build_compiled_flight_software_diagram(resolved: ResolvedScenario, max_state
     time_in = add("state_time", PassThrough(1))
     builder.ExportInput(state_in.get_input_port(), "measured_state")
     builder.ExportInput(time_in.get_input_port(), "state_time")
-    compensator = add("compensator", DynamicCompensator(*resolved.start.compensator))
+    compensator = add("compensator", DynamicCompensator(
+        *resolved.start.compensator,
+        anti_windup_gains=resolved.feedback.thrust_anti_windup if rotors_saturate(resolved) else None))
     hold = add("command_hold", CommandHold(period, gains.hold, resolved.start.compensator[0], clocked=False))
     sensed = state_in.get_output_port()
     blocks = {"compensator": compensator, "command_hold": hold}
+    if rotors_saturate(resolved):
+        add_software_allocation(PythonWiring(builder, resolved, blocks, None, None, hold.get_thrust_output_port(),
+                                             hold.get_torque_output_port()))
     if gains.predict_latency and max_state_age_s > 0.0:
         predictor = blocks["latency_predictor"] = add("latency_predictor", LatencyPredictor(
             resolved.multicopter, period, max_state_age_s,
