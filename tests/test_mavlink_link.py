@@ -260,6 +260,30 @@ def test_the_softwares_end_takes_good_states_and_counts_the_bad_ones_by_name(res
         peer.close()
 
 
+def test_the_softwares_end_keeps_only_the_last_second_and_the_states_the_log_asked_for(resolved):
+    """States every 4 ms over 3 s: the link keeps the last second's (for the reads) and those of the ticks the
+    log asked for, whether it asked before their state came (kept when it comes) or after."""
+    peer, link = _peer_and_link(resolved)
+    try:
+        x = resolved.start.multicopter
+        assert link.vehicle_state(0.2) is None  # asked before it came
+        for k in range(751):
+            _send_state(peer, 4000 * k, x)
+            if k % 50 == 0:
+                _drain(link, 0.02)
+            if k == 125:
+                _drain(link, 0.05)
+                assert link.vehicle_state(0.5) is not None  # asked after it came
+        _drain(link)
+        assert link.received == 751 and not link.rejected
+        assert len(link._by_stamp) == len(link._states) <= 251
+        assert link.vehicle_state(0.2) is not None and link.vehicle_state(0.5) is not None
+        assert link.vehicle_state(0.1) is None and len(link._logged) == 2
+    finally:
+        link.close()
+        peer.close()
+
+
 def _command_message(stamp_us: int, controls) -> types.SimpleNamespace:
     return types.SimpleNamespace(time_usec=stamp_us, controls=list(controls) + [0.0] * 4, group_mlx=0)
 

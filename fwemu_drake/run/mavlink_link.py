@@ -255,7 +255,9 @@ class MavlinkVehicleLink:
         self.connection = connect(address, common.MAV_COMP_ID_ONBOARD_COMPUTER)
         self.heartbeat = Heartbeat(self.connection, common.MAV_TYPE_ONBOARD_CONTROLLER)
         self._states: collections.deque = collections.deque()
-        self._by_stamp: dict[int, np.ndarray] = {}
+        self._by_stamp: dict[int, np.ndarray] = {}  # the states of the last kept_s, by stamp (µs)
+        self._logged: dict[int, np.ndarray] = {}  # the states the log asked for, kept to the end
+        self._wanted: set[int] = set()  # the stamps the log asked for before their states came
         self._kept_us = stamp_us(kept_s)
         self._gimbal = None
         self._attitude = None
@@ -326,8 +328,11 @@ class MavlinkVehicleLink:
             return
         self._states.append((stamp, state))
         self._by_stamp[stamp] = state
+        if stamp in self._wanted:
+            self._wanted.discard(stamp)
+            self._logged[stamp] = state
         while self._states and self._states[0][0] < stamp - self._kept_us:
-            self._states.popleft()
+            del self._by_stamp[self._states.popleft()[0]]
 
     def state_at_or_before(self, t_k: float, wanted_s: float) -> tuple[float, np.ndarray] | None:
         self._receive()
@@ -357,8 +362,18 @@ class MavlinkVehicleLink:
         self._receive()
 
     def vehicle_state(self, t_k: float) -> np.ndarray | None:
+        """The state of the tick ``t_k`` if it has come; otherwise None, and it is kept when it comes (the log
+        asks again at the session's end). Only the states the log asks for are kept past ``kept_s``."""
         self._receive()
-        return self._by_stamp.get(stamp_us(t_k))
+        stamp = stamp_us(t_k)
+        state = self._logged.get(stamp)
+        if state is None:
+            state = self._by_stamp.get(stamp)
+        if state is None:
+            self._wanted.add(stamp)
+        else:
+            self._logged[stamp] = state
+        return state
 
     def close(self) -> dict:
         self._receive()
