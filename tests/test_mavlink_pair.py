@@ -18,7 +18,6 @@ from fwemu_drake.models.multicopter import camera_pose
 from fwemu_drake.run.log import SimulationStopped, StopKind
 from fwemu_drake.run.mavlink_link import MavlinkVehicleLink
 from fwemu_drake.run.serve import ServeOptions, SimulatedVehicleLink, realtime_priority_refusal, serve
-from fwemu_drake.run.simulate import simulate
 from fwemu_drake.run.vehicle_process import VehicleOptions, failsafe_command, fly_vehicle
 from fwemu_drake.scenario import load_scenario, resolve
 
@@ -60,7 +59,8 @@ def test_the_pair_flies_the_turn_as_one_process_does_through_the_wires_rounding(
     error ticked in one process with every state and command rounded as the wire rounds them (single
     precision), which leaves the wall clock's share alone. That rounding's own share is bounded by its size:
     the law drives the state it reads onto the reference, and that state's position is within 2⁻²⁴ |p| of the
-    true one, so the error grows by at most twice that over the single-process sampled run's."""
+    true one, so the error grows by at most twice that over the unrounded lockstep pair's, which is the
+    single-process sampled run's."""
     port = _free_port()
     vehicle = _vehicle_process(port, tmp_path / "vehicle", "simulation_mode: fast")
     try:
@@ -80,7 +80,8 @@ def test_the_pair_flies_the_turn_as_one_process_does_through_the_wires_rounding(
     assert len(errors) == len(served.log.t) > 1900 and served.metrics["status"] == "completed"
     rounded = serve(resolved, SimulatedVehicleLink(resolved, wire=True), ServeOptions(pace=False))
     assert max(errors) <= 2.0 * rounded.log.camera_position_error_m().max()
-    single = simulate(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: python"]))
+    # Unrounded, the lockstep pair is the single-process sampled run (tests/test_flight_software.py).
+    single = serve(resolved, SimulatedVehicleLink(resolved), ServeOptions(pace=False))
     reach = np.abs(rounded.log["multicopter_state"][POSITION]).max()
     assert (rounded.log.camera_position_error_m().max()
             <= single.metrics["camera_position_error_max_m"] + 2.0 * 2.0 ** -24 * np.sqrt(3) * reach)

@@ -178,6 +178,9 @@ class ServeOptions:
     realtime_priority: bool = False
 
 
+MISSED_TIMES_KEPT = 1000
+"""How many missed deadlines' tick times (s) a session's metrics list, the first ones."""
+
 REALTIME_PRIORITY = 50
 """The ``SCHED_FIFO`` priority (1–99) of a session with ``realtime_priority``."""
 
@@ -309,6 +312,7 @@ class _Session:
         self.timing = {"lateness_s": [], "read_s": [], "prepare_s": [], "compute_s": [], "busy_s": []}
         self.prepared_for = None
         self.counters = collections.Counter()
+        self.missed_at: list[float] = []
         self.events: list[dict] = []
         self.last_good = (0.0, resolved.start.multicopter)
         self.failsafe_since = None
@@ -342,6 +346,8 @@ class _Session:
         self.timing["compute_s"].append(sent - computing)
         if self.options.pace and sent > scheduled + h:
             self.counters["missed_deadlines"] += 1
+            if len(self.missed_at) < MISSED_TIMES_KEPT:
+                self.missed_at.append(t_k)
         self.link.idle(t_k)
         truth = self._log(t_k, signals) if logging else None
         self._check(t_k, truth, signals)
@@ -445,6 +451,7 @@ class _Session:
         realtime = {
             "rate_hz": r.scenario.controller.rate_hz, "paced": self.options.pace,
             "ticks": len(self.timing["busy_s"]), "missed_deadlines": self.counters["missed_deadlines"],
+            "missed_deadline_times_s": self.missed_at, "wall_clock_epoch_s": self.epoch,
             "stale_states": self.counters["stale_states"],
             "vehicle_states_missing": int(np.isnan(states).any(axis=0).sum()),
             **{name: distribution(values) for name, values in self.timing.items()},
