@@ -193,8 +193,8 @@ def test_without_states_the_software_enters_its_failsafe_and_ends_the_session():
 
 
 def test_what_the_software_alone_cannot_run_is_refused_by_name():
-    """No rate: refused naming controller.rate_hz. A compiled software with the lever arm's position target:
-    refused naming the field, as fast mode refuses it."""
+    """No rate: refused naming controller.rate_hz. A compiled software with the lever arm's position target or the
+    wind observer: refused naming the field; with the rotors, which are the vehicle's, it runs."""
     continuous = resolve(load_scenario(SCENARIOS / "loop.yaml"))
     assert "'controller.rate_hz'" in software_refusal(continuous)
     lever = _resolved("fast", "multicopter: {camera_lever_arm_m: [0.1, 0.0, -0.15], lever_arm_compensation: "
@@ -202,6 +202,9 @@ def test_what_the_software_alone_cannot_run_is_refused_by_name():
     assert "lever_arm_compensation" in software_refusal(lever)
     assert software_refusal(dataclasses.replace(lever, scenario=dataclasses.replace(
         lever.scenario, simulation_mode="python"))) is None
+    observed = _resolved("fast", "multicopter: {drag: rotor}", "controller: {wind_observer_poles: [-4, -4, -4, -4]}")
+    assert software_refusal(observed).startswith("'controller.wind_observer_poles'")
+    assert software_refusal(_resolved("fast", "multicopter: {actuation: rotors}")) is None  # the vehicle's
 
 
 def test_fwemu_serve_writes_the_sessions_folder(tmp_path, monkeypatch):

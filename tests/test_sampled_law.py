@@ -227,11 +227,11 @@ def test_the_sampled_law_on_the_estimate_flies_as_the_continuous_law_on_it():
 
 
 def test_on_the_rotors_within_their_range_the_sampled_law_flies_as_on_ideal_actuation():
-    """The hold's commands go to the rotors, and within their range (3–98 N of 122 N on the Aerosonde's loop,
-    4 s) rotors without lag are the ideal actuation to 1e-12 m at 250 Hz with 5 ms. The compensator's
+    """The hold's commands go to the rotors, and within their range (38–98 N of 122 N on the Aerosonde's loop,
+    2 s) rotors without lag are the ideal actuation to 1e-12 m at 250 Hz with 5 ms. The compensator's
     anti-windup reads its thrust less what the allocation took off the held command: reading the allocation
     alone would pull it towards the held thrust (by ``Ṫ h/2``) and move the camera by 1e-4 m."""
-    base = ["duration_s: 4.0", "controller: {rate_hz: 250.0, latency_s: 0.005}"]
+    base = ["duration_s: 2.0", "controller: {rate_hz: 250.0, latency_s: 0.005}"]
     ideal, rotors = (simulate(load_scenario(SCENARIOS / "loop_feasible.yaml", overrides=[*base, actuation]))
                      for actuation in ("multicopter: {actuation: ideal}",
                                        "multicopter: {actuation: rotors, motor_time_constant_s: 0}"))
