@@ -25,7 +25,7 @@ _EXPORTS = {
     "load_fixed_wing_params": ".models.params", "load_multicopter_params": ".models.params",
     "EmulationDiagram": ".run.diagram", "build_emulation_diagram": ".run.diagram",
     "RunLog": ".run.log", "RunResult": ".run.log", "SimulationStopped": ".run.log",
-    "run_scenario": ".run.simulate", "simulate": ".run.simulate",
+    "run_scenario": ".run.simulate", "simulate": ".run.simulate", "fly": ".run.live", "LiveFlight": ".run.live",
     "ResolvedScenario": ".scenario", "Scenario": ".scenario", "load_scenario": ".scenario", "resolve": ".scenario",
     **{name: ".systems" for name in (
         "CameraRollPlanner", "CameraRollPlanner_", "DflController", "DflController_", "DynamicCompensator",

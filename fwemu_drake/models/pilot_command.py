@@ -32,6 +32,8 @@ PIECE_PARAMETERS = 6
 _START, _SPAN, _VALUE, _CHANGE, _LINEAR, _COSINE = range(PIECE_PARAMETERS)
 PIECE_VALUE = _VALUE
 """The index of ``a``, the value before the transition (a constant piece's value), among a piece's parameters."""
+PIECE_SPAN = _SPAN
+"""The index of ``t_b − t_a``, the transition's span (s; 1 for a constant piece), among a piece's parameters."""
 
 
 @dataclasses.dataclass(frozen=True)

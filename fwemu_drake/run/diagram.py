@@ -10,7 +10,7 @@ alone is :mod:`fwemu_drake.run.aircraft`.
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import DiscreteTimeDelay, LogVectorOutput, RandomSource, VectorLogSink, ZeroOrderHold
 
 from ..models.start import InitialState
@@ -122,7 +122,7 @@ def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort
 
 
 def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: bool = True,
-                            external_v: bool = False) -> EmulationDiagram:
+                            external_v: bool = False, pilot: LeafSystem | None = None) -> EmulationDiagram:
     """Builds the closed-loop emulation Diagram of a scenario: its core, then every stage it asks for.
 
     Subsystems (by name): ``pilot`` (``u_A`` schedule), ``wind`` (the virtual aircraft's air, constant or its
@@ -141,9 +141,11 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
             tracking law, and a ``linearising_outputs`` subsystem gives the
             linearising outputs on an exported output port ``y`` (6): the
             closed loop from ``v`` to ``y`` (Brunovsky-form analysis).
+        pilot: a block in the pilot schedule's place (:func:`core_wiring`; a live pilot,
+            :func:`~fwemu_drake.run.live.fly`).
     """
     resolved = with_lever_arm_preview(scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario))
-    wiring = core_wiring(DiagramBuilder(), resolved, external_v)
+    wiring = core_wiring(DiagramBuilder(), resolved, external_v, pilot=pilot)
     add_stages(wiring, "python")
     _close_loop(wiring)
     blocks, builder = wiring.blocks, wiring.builder
@@ -164,14 +166,18 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
 
 
 def core_wiring(builder: DiagramBuilder, resolved: ResolvedScenario, external_v: bool = False,
-                multicopter: bool = True) -> PythonWiring:
+                multicopter: bool = True, pilot: LeafSystem | None = None) -> PythonWiring:
     """Adds the core blocks (the pilot, the aircraft, the extractor, the controller, the compensator and, unless
     ``multicopter`` is false, the multicopter) and returns the wiring the stages continue, its signals the
-    core's own (without the multicopter, ``sensed_state`` is None until the caller sets it)."""
+    core's own (without the multicopter, ``sensed_state`` is None until the caller sets it). ``pilot``: a block
+    in the schedule's place (:class:`~fwemu_drake.systems.live_pilot.LivePilot`, whose ``aircraft_state`` input
+    reads the aircraft), else the scenario's :class:`~fwemu_drake.systems.pilot.PilotSchedule`."""
     s, actuators = resolved.scenario, resolved.aircraft_constants.actuated
-    blocks = {"pilot": builder.AddNamedSystem("pilot", PilotSchedule(resolved.pilot))}
+    blocks = {"pilot": builder.AddNamedSystem("pilot", pilot or PilotSchedule(resolved.pilot))}
     blocks["fixed_wing"] = builder.AddNamedSystem("fixed_wing", FixedWingPlant(
         resolved.aircraft, default_state=resolved.aircraft_initial_state, actuators=actuators))
+    if blocks["pilot"].HasInputPort("aircraft_state"):
+        builder.Connect(blocks["fixed_wing"].get_state_output_port(), blocks["pilot"].GetInputPort("aircraft_state"))
     blocks["reference_extractor"] = builder.AddNamedSystem("reference_extractor", ReferenceCameraExtractor(
         resolved.aircraft, resolved.aircraft_camera_lever_arm_m, actuators=actuators,
         moving_wind=resolved.aircraft_gusts is not None))

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Context, EventStatus
+from pydrake.systems.framework import Context, EventStatus, LeafSystem
 
 from ..layouts import (
     AIR_DATA_AIRSPEED,
@@ -124,27 +124,33 @@ class PythonBackend:
     def simulate(self, resolved: ResolvedScenario, *, progress: bool = False, shared: None = None) -> RunResult:
         """Builds, integrates and logs the scenario (:class:`~fwemu_drake.run.backend.Backend`; ``shared`` is
         always None: :meth:`shared_key`)."""
-        wall_start = time.perf_counter()  # both modes time the whole run: build, simulate, collect the logs
-        emulation = build_emulation_diagram(resolved)
-        simulator = Simulator(emulation.diagram)
-        ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
-        context = simulator.get_mutable_context()  # its default state is the start
-        start_random_sources(emulation, context)
-        start_rotors_on_command(emulation, context)
-        stop: dict = {}
-        envelope = EnvelopeMonitor(resolved)
-        simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,
-                                                                         resolved.scenario.duration_s, progress),
-                                             stop, envelope))
-        try:
-            simulator.Initialize()
-            simulator.AdvanceTo(resolved.scenario.duration_s)
-        except RuntimeError as e:
-            if "reason" not in stop:
-                stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
-                stop["kind"] = StopKind.INTEGRATOR_FAILED
-        log = collect_log(emulation, context)
-        cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
-                        simulation_mode=self.name)
-        return finish_run(resolved, log, cost, stop.get("reason"), stop.get("time", context.get_time()), emulation,
-                          stop_kind=stop.get("kind"), step_crossings=envelope.crossings)
+        return simulate_python(resolved, progress=progress)
+
+
+def simulate_python(resolved: ResolvedScenario, *, progress: bool = False, pilot: LeafSystem | None = None) -> RunResult:
+    """Builds, integrates and logs ``resolved`` in python mode, with ``pilot`` in the pilot schedule's place
+    (:func:`~fwemu_drake.run.diagram.build_emulation_diagram`) where given."""
+    wall_start = time.perf_counter()  # both modes time the whole run: build, simulate, collect the logs
+    emulation = build_emulation_diagram(resolved, pilot=pilot)
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()  # its default state is the start
+    start_random_sources(emulation, context)
+    start_rotors_on_command(emulation, context)
+    stop: dict = {}
+    envelope = EnvelopeMonitor(resolved)
+    simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,
+                                                                     resolved.scenario.duration_s, progress),
+                                         stop, envelope))
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(resolved.scenario.duration_s)
+    except RuntimeError as e:
+        if "reason" not in stop:
+            stop["reason"], stop["time"] = f"the integrator failed: {e}", context.get_time()
+            stop["kind"] = StopKind.INTEGRATOR_FAILED
+    log = collect_log(emulation, context)
+    cost = run_cost(time.perf_counter() - wall_start, context.get_time(), simulator.get_num_steps_taken(),
+                    simulation_mode="python")
+    return finish_run(resolved, log, cost, stop.get("reason"), stop.get("time", context.get_time()), emulation,
+                      stop_kind=stop.get("kind"), step_crossings=envelope.crossings)

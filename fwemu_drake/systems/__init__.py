@@ -13,6 +13,7 @@ from .fixed_wing_plant import FixedWingPlant, FixedWingPlant_
 from .latency_predictor import LatencyPredictor, LatencyPredictor_
 from .lever_arm_target import LeverArmTarget, LeverArmTarget_
 from .linearising_outputs import LinearisingOutputs, LinearisingOutputs_
+from .live_pilot import LivePilot, LivePilot_
 from .multicopter_wind import MulticopterWind, MulticopterWind_
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
@@ -24,7 +25,7 @@ from .wind_observer import WindObserver, WindObserver_
 
 __all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPlanner_", "Clock", "Clock_", "CommandHold", "CommandHold_", "DflController", "DflController_", "DynamicCompensator",
            "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LatencyPredictor", "LatencyPredictor_", "LeverArmTarget", "LeverArmTarget_",
-           "LinearisingOutputs", "LinearisingOutputs_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
+           "LinearisingOutputs", "LinearisingOutputs_", "LivePilot", "LivePilot_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
            "RotorActuation", "RotorActuation_", "StateEstimator", "StateEstimator_", "StateMeasurement",
            "StateMeasurement_", "WindObserver", "WindObserver_"]
