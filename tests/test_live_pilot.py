@@ -6,7 +6,9 @@ import pytest
 
 import fwemu_drake
 from conftest import SCENARIOS
-from fwemu_drake.layouts import FIXED_WING_CONTROL_SIZE, FW_POSITION
+from fwemu_drake.layouts import FIXED_WING_CONTROL_SIZE, FW_POSITION, FW_QUATERNION
+from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
+from fwemu_drake.run.autopilot import UP, AltitudeHeadingHold
 from fwemu_drake.run.live import COMMAND_UPPER, fly, recorded_scenario
 from fwemu_drake.run.provenance import resolved_scenario_yaml
 from fwemu_drake.run.simulate import simulate
@@ -100,3 +102,19 @@ def test_the_live_pilot_converts_to_autodiff_and_reads_values():
     recorded = recorded_scenario(scenario, np.array([5.0, 0.0, -0.05, 0.0]), [(0.02, np.array([6.0, 0.1, 0, 0]))])
     assert recorded.pilot[0].time_s == 0.0 and recorded.pilot[0].thrust_N == 5.0
     assert recorded.pilot[1].time_s == 0.02 and recorded.pilot[1].aileron_rad == 0.1
+
+
+@pytest.mark.slow
+def test_the_example_autopilot_climbs_and_turns_to_what_it_holds():
+    """The altitude-and-heading hold asked for 10 m more and 20° to the left of the Edge 540's level flight:
+    after 30 s it is within 0.5 m and 0.5° of both (measured 0.05 m, 0.06°), and the emulation stayed exact
+    (the camera within 1e-6 m) through its closed loop."""
+    scenario = load_scenario(SCENARIOS / "level_flight.yaml", overrides=["duration_s: 30.0", *ACTUATED[1:]])
+    resolved = resolve(scenario)
+    start = resolved.aircraft_initial_state
+    flown = fly(scenario, AltitudeHeadingHold(resolved, start[FW_POSITION][UP] + 10.0, np.radians(20.0)))
+    end = flown.result.log["aircraft_state"][:, -1]
+    R = rotation_matrix_from_quaternion(end[FW_QUATERNION])
+    assert abs(end[FW_POSITION][UP] - start[FW_POSITION][UP] - 10.0) < 0.5
+    assert abs(np.degrees(np.arctan2(R[1, 0], R[0, 0])) - 20.0) < 0.5
+    assert flown.result.metrics["camera_position_error_max_m"] < 1e-6
