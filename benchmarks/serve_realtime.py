@@ -60,8 +60,14 @@ def main() -> None:
         stalls.parent.mkdir(parents=True, exist_ok=True)
         prober = (subprocess.Popen([sys.executable, str(ROOT / "benchmarks" / "stall_probe.py"), "--seconds",
                                     str(args.seconds + 5.0), "--out", str(stalls)]) if args.probe else None)
-        result = serve_scenario(resolved, SimulatedVehicleLink(resolved), Path(args.out) / mode,
-                                ServeOptions(realtime_priority=args.realtime_priority))
+        try:
+            result = serve_scenario(resolved, SimulatedVehicleLink(resolved), Path(args.out) / mode,
+                                    ServeOptions(realtime_priority=args.realtime_priority))
+        except BaseException:
+            if prober is not None:  # no probe outlives its session
+                prober.terminate()
+                prober.wait()
+            raise
         if prober is not None:
             prober.wait()
             probes[mode] = (result.metrics["realtime"], json.loads(stalls.read_text()))

@@ -53,6 +53,7 @@ def probe(seconds: float, threshold_s: float) -> dict:
 
 
 def main() -> None:
+    """Runs the probe for ``--seconds`` and writes its JSON to ``--out``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=300.0)
     parser.add_argument("--threshold-ms", type=float, default=2.0)

@@ -127,7 +127,7 @@ def test_with_each_stage_the_pair_in_lockstep_flies_the_single_process_run(overr
     assert errors.max() > least_error_m
 
 
-def test_the_vehicle_reports_the_noisy_estimate_and_logs_the_plant():
+def test_the_vehicle_reports_the_noisy_estimate_beside_the_plants_state():
     """With sensing the vehicle's reported state is its estimate: the start, then off the plant's state by the
     noise (GNSS 2 cm), the compiled vehicle as the Python one."""
     for mode in ("python", "fast"):

@@ -10,11 +10,16 @@ from fwemu_drake.layouts import FIXED_WING_CONTROL_SIZE, FW_POSITION, FW_QUATERN
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.autopilot import UP, AltitudeHeadingHold
 from fwemu_drake.run.live import COMMAND_UPPER, fly, recorded_scenario
+from fwemu_drake.run.log import SimulationStopped
 from fwemu_drake.run.provenance import resolved_scenario_yaml
 from fwemu_drake.run.simulate import simulate
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.strict_yaml import ParameterError
 from fwemu_drake.systems import LivePilot
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.analysis import Simulator_
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 ACTUATED = ["duration_s: 3.0", "aircraft: {actuators: true}"]
 AILERON, ELEVATOR = 1, 2
@@ -79,6 +84,28 @@ def test_a_command_past_its_limits_is_clipped_and_one_not_finite_is_not_used():
     assert np.all(commands[:, AILERON] == 0.6) and np.all(commands <= COMMAND_UPPER)
 
 
+def test_a_stopped_flight_keeps_its_reads_and_their_replay_stops_alike():
+    """A pilot who pushes the stick fully forward: the emulation stops (the multicopter's body rate passes its
+    limit at 0.65 s), and the stop holds the flight so far; its recorded scenario stops at the same time, for
+    the same reason."""
+    scenario = load_scenario(SCENARIOS / "level_flight.yaml", overrides=["duration_s: 4.0", *ACTUATED[1:]])
+    trim = resolve(scenario).pilot_input_at(0.0)
+
+    def push(t: float, x_A: np.ndarray) -> np.ndarray:
+        u = trim.copy()
+        u[ELEVATOR] = 0.6 if t > 0.5 else trim[ELEVATOR]
+        return u
+
+    with pytest.raises(SimulationStopped) as stopped:
+        fly(scenario, push)
+    flight = stopped.value.flight
+    assert flight.reads and flight.result.metrics["status"].startswith("stopped")
+    with pytest.raises(SimulationStopped) as replayed:
+        simulate(flight.scenario)
+    assert replayed.value.result.stop_time_s == flight.result.stop_time_s
+    assert replayed.value.kind is stopped.value.kind
+
+
 @pytest.mark.parametrize("overrides, read_rate_hz, named", [
     (["simulation_mode: fast"], 50.0, "simulation_mode"),
     (["multicopter: {camera_lever_arm_m: [0.1, 0.0, -0.15]}"], 50.0, "lever_arm_compensation"),
@@ -92,12 +119,27 @@ def test_what_cannot_be_flown_live_is_refused_by_name(overrides, read_rate_hz, n
 
 
 def test_the_live_pilot_converts_to_autodiff_and_reads_values():
-    """``ToAutoDiffXd()`` keeps the source; its reads see float values; the recorded scenario holds the trim at
-    t = 0."""
-    pilot = LivePilot(0.02, [1.0, 0.0, 0.0, 0.0], lambda t, x_A: np.array([2.0, 0.1, 0.0, 0.0]),
-                      [0.0, -0.6, -0.6, -0.6], [10.0, 0.6, 0.6, 0.6], 13)
-    converted = pilot.ToAutoDiffXd()
-    assert converted.source is pilot.source and converted.state_size == 13
+    """In a Diagram converted with ``ToAutoDiffXd()`` the source is the same and reads float values: after two
+    reads the command held is the source's, clipped (the thrust to 10 N); the recorded scenario holds the trim
+    at t = 0."""
+    seen = []
+
+    def source(t: float, x_A: np.ndarray) -> np.ndarray:
+        seen.append((type(t), x_A.dtype))
+        return np.array([12.0, 0.1, 0.0, 0.0])
+
+    builder = DiagramBuilder()
+    pilot = builder.AddSystem(LivePilot(0.02, [1.0, 0.0, 0.0, 0.0], source, [0.0, -0.6, -0.6, -0.6],
+                                        [10.0, 0.6, 0.6, 0.6], 13))
+    state = builder.AddSystem(ConstantVectorSource(np.arange(13.0)))
+    builder.Connect(state.get_output_port(), pilot.get_aircraft_state_input_port())
+    converted = builder.Build().ToAutoDiffXd()
+    simulator = Simulator_[AutoDiffXd](converted)
+    simulator.AdvanceTo(0.05)
+    held = converted.GetSystems()[0].get_aircraft_control_output_port().Eval(
+        converted.GetSystems()[0].GetMyContextFromRoot(simulator.get_context()))
+    assert [v.value() for v in held] == [10.0, 0.1, 0.0, 0.0]
+    assert seen == [(float, np.dtype(float))] * 2 and converted.GetSystems()[0].source is source
     scenario = load_scenario(SCENARIOS / "level_flight.yaml")
     recorded = recorded_scenario(scenario, np.array([5.0, 0.0, -0.05, 0.0]), [(0.02, np.array([6.0, 0.1, 0, 0]))])
     assert recorded.pilot[0].time_s == 0.0 and recorded.pilot[0].thrust_N == 5.0

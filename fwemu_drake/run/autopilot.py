@@ -56,7 +56,10 @@ class AltitudeHeadingHold:
     """
 
     def __init__(self, resolved: ResolvedScenario, altitude_m: float, heading_rad: float,
-                 gains: HoldGains = HoldGains()):
+                 gains: HoldGains | None = None) -> None:
+        """Takes the trim command, pitch and speed from ``resolved`` 's start; ``gains``: :class:`HoldGains`
+        (the defaults when None)."""
+        gains = gains if gains is not None else HoldGains()
         self.trim = np.asarray(resolved.pilot_input_at(0.0), dtype=float)
         x0 = resolved.aircraft_initial_state
         self.trim_pitch = _pitch(rotation_matrix_from_quaternion(x0[FW_QUATERNION]))
@@ -65,6 +68,7 @@ class AltitudeHeadingHold:
         self._integral, self._last_t = 0.0, None
 
     def __call__(self, t: float, x_A: np.ndarray) -> np.ndarray:
+        """The command ``[F (N), δa, δe, δr (rad)]`` at time ``t`` (s) for the aircraft's state ``x_A``."""
         g = self.gains
         R = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
         v, w = x_A[FW_VELOCITY], x_A[FW_ANGULAR_VELOCITY]

@@ -235,6 +235,10 @@ class Vehicle:
         self._reported_out = self.diagram.GetOutputPort("reported_state")
         plant = self.blocks["multicopter"]
         plant.GetMyMutableContextFromRoot(self._context).SetContinuousState(resolved.start.multicopter)
+        rotors = self.blocks.get("rotor_actuation")
+        if rotors is not None and rotors.lagged:  # on the start's command, as the simulated run's
+            rotors.GetMyMutableContextFromRoot(self._context).SetContinuousState(
+                rotors.commanded_rotor_thrusts(rotors.GetMyContextFromRoot(self._context)))
         self._camera = (resolved.plant_camera_lever_arm_m, resolved.camera_offset_C)
         self._simulator.Initialize()
 

@@ -23,6 +23,7 @@ from ..systems import (
     DynamicCompensator,
     FixedWingPlant,
     LatencyPredictor,
+    LivePilot,
     LeverArmTarget,
     LinearisingOutputs,
     MulticopterGimbalPlant,
@@ -44,7 +45,7 @@ class EmulationDiagram:
     """A built emulation: the Diagram, its named blocks and loggers, and the resolved scenario."""
 
     diagram: Diagram
-    pilot: PilotSchedule
+    pilot: PilotSchedule | LivePilot
     fixed_wing: FixedWingPlant
     reference_extractor: ReferenceCameraExtractor
     controller: DflController

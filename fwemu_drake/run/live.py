@@ -17,7 +17,7 @@ from ..scenario.schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, PilotInput
 from ..strict_yaml import ParameterError
 from ..systems import LivePilot
 from ..systems.live_pilot import PilotSource
-from .log import RunResult
+from .log import RunResult, SimulationStopped
 from .python_mode import simulate_python
 
 DEFAULT_READ_RATE_HZ = 50.0
@@ -70,7 +70,8 @@ def fly(scenario: Scenario | ResolvedScenario, pilot: PilotSource, *, read_rate_
 
     Raises:
         ParameterError: the scenario cannot be flown live (:func:`live_pilot_refusal`).
-        SimulationStopped: the run stopped, holding what it logged.
+        SimulationStopped: the run stopped, holding what it logged; its ``flight`` is the :class:`LiveFlight` so
+            far (the reads, and the scenario that replays them).
     """
     resolved = scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario)
     refusal = live_pilot_refusal(resolved, read_rate_hz)
@@ -78,9 +79,15 @@ def fly(scenario: Scenario | ResolvedScenario, pilot: PilotSource, *, read_rate_
         raise ParameterError(refusal)
     live = LivePilot(1.0 / read_rate_hz, resolved.pilot_input_at(0.0), pilot, COMMAND_LOWER, COMMAND_UPPER,
                      resolved.aircraft_initial_state.size)
-    result = simulate_python(resolved, progress=progress, pilot=live)
+    initial = resolved.pilot_input_at(0.0)
+    try:
+        result = simulate_python(resolved, progress=progress, pilot=live)
+    except SimulationStopped as stopped:  # the flight so far, and the scenario that replays it, go with it
+        stopped.flight = LiveFlight(stopped.result, list(live.reads), live.clipped, live.rejected,
+                                    recorded_scenario(resolved.scenario, initial, live.reads))
+        raise
     return LiveFlight(result, list(live.reads), live.clipped, live.rejected,
-                      recorded_scenario(resolved.scenario, resolved.pilot_input_at(0.0), live.reads))
+                      recorded_scenario(resolved.scenario, initial, live.reads))
 
 
 def recorded_scenario(scenario: Scenario, initial_command: np.ndarray,

@@ -18,7 +18,7 @@ import dataclasses
 from collections.abc import Callable
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
@@ -66,7 +66,7 @@ from .weather import add_multicopter_turbulence
 class _Builds:
     """What both wirings do with their ``builder``: add a named block, mux ports, split one."""
 
-    def add(self, name: str, system):
+    def add(self, name: str, system: LeafSystem) -> LeafSystem:
         """Adds ``system`` to the builder under ``name`` and returns it."""
         return self.builder.AddNamedSystem(name, system)
 
@@ -513,9 +513,10 @@ def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
         connect(time, predictor.get_state_time_input_port())
         return predictor.get_state_output_port()
 
-    if not clocked:
+    if not clocked:  # the observer reads the state between the ticks too, up to a period older
         if gains.predict_latency and max_state_age_s > 0.0:
-            w.sensed_state = predicted("latency_predictor", w.sensed_state, state_time, max_state_age_s)
+            w.sensed_state = predicted("latency_predictor", w.sensed_state, state_time,
+                                       max_state_age_s + (period if windy else 0.0))
     elif gains.latency_s > 0.0 or windy:
         stamped = _latency_python(w, w.sensed_state, gains.latency_s, period)
         if gains.latency_s > 0.0:
