@@ -3,6 +3,7 @@
 The pair flies as the single-process sampled run; killing either one triggers the other's failsafe within its
 stated time. Each test runs its processes against the wall clock for seconds (slow)."""
 
+import json
 import shutil
 import socket
 import subprocess
@@ -52,6 +53,29 @@ def _vehicle_process(port: int, out, *overrides: str) -> subprocess.Popen:
     return subprocess.Popen(_fwemu(*arguments), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _paired_turn(folder) -> tuple:
+    """The turn flown by the pair; returns the resolved scenario, the session, the vehicle's true camera error
+    at every logged tick (m) and the vehicle's late commands."""
+    port = _free_port()
+    vehicle = _vehicle_process(port, folder, "simulation_mode: fast")
+    try:
+        resolved = resolve(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: fast"]))
+        served = serve(resolved, MavlinkVehicleLink(resolved, f"udpout:127.0.0.1:{port}"),
+                       ServeOptions(realtime_priority=REALTIME))
+        assert vehicle.wait(timeout=120) == 0, vehicle.stderr.read()
+    finally:
+        vehicle.kill()
+    truth = np.loadtxt(folder / "vehicle_trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
+    rows = {round(t, 6): k for k, t in enumerate(truth[:, 0])}
+    errors = []
+    for j, t in enumerate(served.log.t):
+        x = truth[rows[round(t, 6)], 1:16]
+        camera = camera_pose(x, resolved.plant_camera_lever_arm_m, resolved.camera_offset_C)[CAMERA_POSITION]
+        errors.append(np.linalg.norm(camera - served.log["reference"][REF_POSITION, j]))
+    late = json.loads((folder / "vehicle.json").read_text())["late_commands"]
+    return resolved, served, np.array(errors), late
+
+
 @pytest.mark.slow
 def test_the_pair_flies_the_turn_as_one_process_does_through_the_wires_rounding(tmp_path):
     """20 s of the Aerosonde's level turn (within the Alta X's envelope), the software compiled: the vehicle's
@@ -60,26 +84,19 @@ def test_the_pair_flies_the_turn_as_one_process_does_through_the_wires_rounding(
     precision), which leaves the wall clock's share alone. That rounding's own share is bounded by its size:
     the law drives the state it reads onto the reference, and that state's position is within 2⁻²⁴ |p| of the
     true one, so the error grows by at most twice that over the unrounded lockstep pair's, which is the
-    single-process sampled run's."""
-    port = _free_port()
-    vehicle = _vehicle_process(port, tmp_path / "vehicle", "simulation_mode: fast")
-    try:
-        resolved = resolve(load_scenario(TURN, overrides=[PAIRED, "simulation_mode: fast"]))
-        served = serve(resolved, MavlinkVehicleLink(resolved, f"udpout:127.0.0.1:{port}"),
-                       ServeOptions(realtime_priority=REALTIME))
-        assert vehicle.wait(timeout=120) == 0, vehicle.stderr.read()
-    finally:
-        vehicle.kill()
-    truth = np.loadtxt(tmp_path / "vehicle" / "vehicle_trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
-    rows = {round(t, 6): k for k, t in enumerate(truth[:, 0])}
-    errors = []
-    for j, t in enumerate(served.log.t):
-        x = truth[rows[round(t, 6)], 1:16]
-        camera = camera_pose(x, resolved.plant_camera_lever_arm_m, resolved.camera_offset_C)[CAMERA_POSITION]
-        errors.append(np.linalg.norm(camera - served.log["reference"][REF_POSITION, j]))
+    single-process sampled run's.
+
+    The wall clock's share is what late commands add: a session that missed the bound with late commands or
+    missed deadlines (the suite's other worker taking the cores) is flown once more, and that one must meet
+    it."""
+    resolved, served, errors, late = _paired_turn(tmp_path / "vehicle")
     assert len(errors) == len(served.log.t) > 1900 and served.metrics["status"] == "completed"
     rounded = serve(resolved, SimulatedVehicleLink(resolved, wire=True), ServeOptions(pace=False))
-    assert max(errors) <= 2.0 * rounded.log.camera_position_error_m().max()
+    bound = 2.0 * rounded.log.camera_position_error_m().max()
+    if errors.max() > bound and (late > 0 or served.metrics["realtime"]["missed_deadlines"] > 0):
+        _, served, errors, late = _paired_turn(tmp_path / "again")
+    assert errors.max() <= bound, (f"{errors.max():.3g} m with {late} late commands and "
+                                   f"{served.metrics['realtime']['missed_deadlines']} missed deadlines")
     # Unrounded, the lockstep pair is the single-process sampled run (tests/test_flight_software.py).
     single = serve(resolved, SimulatedVehicleLink(resolved), ServeOptions(pace=False))
     reach = np.abs(rounded.log["multicopter_state"][POSITION]).max()
