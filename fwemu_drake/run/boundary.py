@@ -24,12 +24,20 @@ from ..models.multicopter import camera_pose
 from ..models.sampled import thrust_only_command
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
-from ..systems import RotorActuation
-from .diagram import multicopter_plant
+from .diagram import multicopter_plant, put_rotors_on_command
 from .fast.flight_software import CompiledMulticopterDynamics, build_compiled_flight_software_diagram
 from .flight_software import build_flight_software_diagram
 from .sensing import add_sensing, start_sensing
-from .stages import MULTICOPTER_AIR, ROTORS, SAMPLED_LAW, SAMPLED_STATE, STAGES, WIND_OBSERVER, PythonWiring
+from .stages import (
+    MULTICOPTER_AIR,
+    ROTORS,
+    SAMPLED_LAW,
+    SAMPLED_STATE,
+    STAGES,
+    WIND_OBSERVER,
+    PythonWiring,
+    rotor_actuation,
+)
 from .weather import seed_random_source
 
 
@@ -187,10 +195,7 @@ def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
             MULTICOPTER_AIR.wirings["python"](wiring)
         received = dict(commands)
         if ROTORS.wanted(resolved):
-            rotors = resolved.multicopter.rotors
-            actuation = builder.AddNamedSystem("rotors", RotorActuation(
-                rotors, np.full(rotors.count, resolved.start.compensator[0] / rotors.count),
-                resolved.scenario.multicopter.motor_time_constant_s))
+            actuation = builder.AddNamedSystem("rotors", rotor_actuation(resolved))
             for name in ("thrust", "torque"):
                 builder.Connect(commands[name], actuation.GetInputPort(name))
                 received[name] = actuation.GetOutputPort(name)
@@ -235,10 +240,7 @@ class Vehicle:
         self._reported_out = self.diagram.GetOutputPort("reported_state")
         plant = self.blocks["multicopter"]
         plant.GetMyMutableContextFromRoot(self._context).SetContinuousState(resolved.start.multicopter)
-        rotors = self.blocks.get("rotor_actuation")
-        if rotors is not None and rotors.lagged:  # on the start's command, as the simulated run's
-            rotors.GetMyMutableContextFromRoot(self._context).SetContinuousState(
-                rotors.commanded_rotor_thrusts(rotors.GetMyContextFromRoot(self._context)))
+        put_rotors_on_command(self.blocks.get("rotor_actuation"), self._context)  # as the simulated run's
         self._camera = (resolved.plant_camera_lever_arm_m, resolved.camera_offset_C)
         self._simulator.Initialize()
 

@@ -304,8 +304,13 @@ def start_flight_software(emulation: EmulationDiagram, context: Context, start: 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:
     """With lagged rotors, puts their thrusts on the start's command ``B⁺ [T, τ]`` (the controller's torque at
     the context's state), so that the lag starts without a step; otherwise does nothing."""
-    rotors = emulation.rotor_actuation
+    put_rotors_on_command(emulation.rotor_actuation, context)
+
+
+def put_rotors_on_command(rotors: RotorActuation | None, root_context: Context) -> None:
+    """With lagged ``rotors``, sets their thrusts in ``root_context`` to the command their inputs hold there,
+    ``B⁺ [T, τ]`` (within their range), so that the lag starts without a step; otherwise does nothing."""
     if rotors is None or not rotors.lagged:
         return
-    rotors.GetMyMutableContextFromRoot(context).SetContinuousState(
-        rotors.commanded_rotor_thrusts(rotors.GetMyContextFromRoot(context)))
+    rotors.GetMyMutableContextFromRoot(root_context).SetContinuousState(
+        rotors.commanded_rotor_thrusts(rotors.GetMyContextFromRoot(root_context)))

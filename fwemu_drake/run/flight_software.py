@@ -18,7 +18,6 @@ from pydrake.systems.primitives import PassThrough
 
 from ..layouts import MULTICOPTER_STATE_SIZE
 from ..scenario.resolve import ResolvedScenario
-from ..systems import RotorActuation
 from .diagram import connect_aircraft_side, core_logged_ports, core_wiring
 from .stages import (
     AIRCRAFT_TURBULENCE,
@@ -34,6 +33,7 @@ from .stages import (
     add_command_hold,
     add_sampled_state,
     connect_held_anti_windup,
+    rotor_actuation,
     rotors_saturate,
     wanted_stages,
 )
@@ -76,9 +76,8 @@ def add_software_allocation(w: PythonWiring) -> None:
     """Saturating rotors: the software's own copy of their allocation (``software_allocation``, a
     :class:`~fwemu_drake.systems.rotor_actuation.RotorActuation` without lag) of the held command, whose
     ``Σ f*`` the compensator's anti-windup reads, as a flight stack's allocator knows its saturation on board."""
-    rotors = w.resolved.multicopter.rotors
-    allocation = w.blocks["software_allocation"] = w.add("software_allocation", RotorActuation(
-        rotors, np.full(rotors.count, w.resolved.start.compensator[0] / rotors.count), 0.0))
+    allocation = w.blocks["software_allocation"] = w.add("software_allocation",
+                                                         rotor_actuation(w.resolved, lagged=False))
     w.builder.Connect(w.thrust, allocation.get_thrust_input_port())
     w.builder.Connect(w.torque, allocation.get_torque_input_port())
     connect_held_anti_windup(w, allocation.get_allocated_thrust_output_port())

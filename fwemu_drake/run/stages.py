@@ -254,12 +254,17 @@ def rotors_saturate(resolved: ResolvedScenario) -> bool:
     return ROTORS.wanted(resolved) and bool(np.isfinite(resolved.multicopter.rotors.max_thrust_N))
 
 
+def rotor_actuation(resolved: ResolvedScenario, lagged: bool = True) -> RotorActuation:
+    """The scenario's rotors as a block (defaulting to an equal share of the start's thrust each), with the
+    scenario's motor lag, or none (``lagged`` false: the allocation alone)."""
+    rotors = resolved.multicopter.rotors
+    return RotorActuation(rotors, np.full(rotors.count, resolved.start.compensator[0] / rotors.count),
+                          resolved.scenario.multicopter.motor_time_constant_s if lagged else 0.0)
+
+
 def _rotors_python(w: PythonWiring) -> None:
     r, connect = w.resolved, w.builder.Connect
-    rotors = r.multicopter.rotors
-    actuation = w.blocks["rotor_actuation"] = w.add("rotors", RotorActuation(
-        rotors, np.full(rotors.count, r.start.compensator[0] / rotors.count),
-        r.scenario.multicopter.motor_time_constant_s))
+    actuation = w.blocks["rotor_actuation"] = w.add("rotors", rotor_actuation(r))
     connect(w.thrust, actuation.get_thrust_input_port())
     connect(w.torque, actuation.get_torque_input_port())
     w.thrust, w.torque = actuation.get_thrust_output_port(), actuation.get_torque_output_port()
