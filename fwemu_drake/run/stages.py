@@ -510,8 +510,8 @@ def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
 
     def predicted(name: str, state: OutputPort, time: OutputPort, horizon_s: float) -> OutputPort:
         predictor = w.blocks[name] = w.add(name, LatencyPredictor(
-            r.multicopter, period, horizon_s, thrust_only_command(r.start.compensator[0]), stamped=True,
-            clocked=clocked, windy=windy))
+            r.multicopter, period, horizon_s, thrust_only_command(r.start.compensator[0]), clocked=clocked,
+            windy=windy))
         connect(state, predictor.get_delayed_state_input_port())
         for port_name, port in zip(("thrust", "torque", "gimbal_rate"), held):
             connect(port, predictor.GetInputPort(port_name))

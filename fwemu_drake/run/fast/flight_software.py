@@ -122,7 +122,7 @@ def build_compiled_flight_software_diagram(resolved: ResolvedScenario, max_state
     if gains.predict_latency and max_state_age_s > 0.0:
         predictor = blocks["latency_predictor"] = add("latency_predictor", LatencyPredictor(
             resolved.multicopter, period, max_state_age_s,
-            thrust_only_command(resolved.start.compensator[0]), stamped=True, clocked=False,
+            thrust_only_command(resolved.start.compensator[0]), clocked=False,
             derivative=CompiledMulticopterDynamics(resolved)))
         connect(sensed, predictor.get_delayed_state_input_port())
         connect(time_in.get_output_port(), predictor.get_state_time_input_port())
