@@ -178,6 +178,8 @@ COMMAND_TORQUE = slice(1, 4)
 COMMAND_GIMBAL_RATE = slice(4, 6)
 """and the gimbal's joint rates (rad/s)."""
 COMMAND_SIZE = 6
+COMMAND_PORTS = ("thrust", "torque", "gimbal_rate")
+"""The ports that carry a held command, in its order: the hold's outputs, the vehicle's inputs."""
 
 ACTUATOR_CONTROL_TORQUE = slice(0, 3)
 """``SET_ACTUATOR_CONTROL_TARGET.controls`` (group 0, :mod:`~fwemu_drake.run.mavlink_link`): the roll, pitch and

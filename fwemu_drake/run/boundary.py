@@ -14,6 +14,7 @@ from pydrake.systems.primitives import Multiplexer, PassThrough
 
 from ..layouts import (
     COMMAND_GIMBAL_RATE,
+    COMMAND_PORTS,
     COMMAND_THRUST,
     COMMAND_TORQUE,
     FW_POSITION,
@@ -90,7 +91,7 @@ class FlightSoftware:
         self._time_in = diagram.GetInputPort("state_time")
         self._state_in.FixValue(self._context, resolved.start.multicopter)
         self._time_in.FixValue(self._context, [0.0])
-        self._outputs = [diagram.GetOutputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
+        self._outputs = [diagram.GetOutputPort(name) for name in COMMAND_PORTS]
         self._updated = diagram.AllocateDiscreteVariables()
         hold = self.built.blocks["command_hold"]
         self._hold_context = hold.GetMyContextFromRoot(self._context)
@@ -173,10 +174,11 @@ def build_vehicle_diagram(resolved: ResolvedScenario) -> tuple[Diagram, dict]:
     estimate with sensing, else the plant's state).
     """
     builder = DiagramBuilder()
-    commands = {name: builder.AddNamedSystem(name, PassThrough(size)).get_output_port()
-                for name, size in (("thrust", 1), ("torque", 3), ("gimbal_rate", 2))}
-    for name in commands:
-        builder.ExportInput(builder.GetSubsystemByName(name).get_input_port(), name)
+    commands = {}
+    for name, size in zip(COMMAND_PORTS, (1, 3, 2)):
+        received = builder.AddNamedSystem(name, PassThrough(size))
+        builder.ExportInput(received.get_input_port(), name)
+        commands[name] = received.get_output_port()
     compiled = (resolved.scenario.simulation_mode == "fast" and not MULTICOPTER_AIR.wanted(resolved)
                 and not ROTORS.wanted(resolved))
     if compiled:
@@ -234,7 +236,7 @@ class Vehicle:
             seed_random_source(noise, self._context, resolved.scenario.multicopter.turbulence.seed)
         if "sensing" in self.blocks:
             start_sensing(self.blocks["sensing"], self._context, resolved.start.multicopter)
-        self._inputs = [self.diagram.GetInputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
+        self._inputs = [self.diagram.GetInputPort(name) for name in COMMAND_PORTS]
         self.apply(thrust_only_command(resolved.start.compensator[0]))
         self._state_out = self.diagram.GetOutputPort("state")
         self._reported_out = self.diagram.GetOutputPort("reported_state")

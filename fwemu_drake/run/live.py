@@ -79,15 +79,16 @@ def fly(scenario: Scenario | ResolvedScenario, pilot: PilotSource, *, read_rate_
         raise ParameterError(refusal)
     live = LivePilot(1.0 / read_rate_hz, resolved.pilot_input_at(0.0), pilot, COMMAND_LOWER, COMMAND_UPPER,
                      resolved.aircraft_initial_state.size)
-    initial = resolved.pilot_input_at(0.0)
+
+    def flown(result: RunResult) -> LiveFlight:
+        return LiveFlight(result, list(live.reads), live.clipped, live.rejected,
+                          recorded_scenario(resolved.scenario, resolved.pilot_input_at(0.0), live.reads))
+
     try:
-        result = simulate_python(resolved, progress=progress, pilot=live)
+        return flown(simulate_python(resolved, progress=progress, pilot=live))
     except SimulationStopped as stopped:  # the flight so far, and the scenario that replays it, go with it
-        stopped.flight = LiveFlight(stopped.result, list(live.reads), live.clipped, live.rejected,
-                                    recorded_scenario(resolved.scenario, initial, live.reads))
+        stopped.flight = flown(stopped.result)
         raise
-    return LiveFlight(result, list(live.reads), live.clipped, live.rejected,
-                      recorded_scenario(resolved.scenario, initial, live.reads))
 
 
 def recorded_scenario(scenario: Scenario, initial_command: np.ndarray,

@@ -30,6 +30,7 @@ from pydrake.systems.primitives import (
 )
 
 from ..layouts import (
+    COMMAND_PORTS,
     COMPENSATOR_STATE_SIZE,
     EXTENDED_STATE_SIZE,
     FAST_MULTICOPTER_OUTPUT_SIZE,
@@ -504,7 +505,7 @@ def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
     gains = r.scenario.controller
     period = 1.0 / gains.rate_hz
     hold = w.blocks["command_hold"]
-    held = [hold.GetOutputPort(name) for name in ("thrust", "torque", "gimbal_rate")]
+    held = {name: hold.GetOutputPort(name) for name in COMMAND_PORTS}
     clocked = state_time is None  # on its own, the software ticks its blocks itself
     windy = WIND_OBSERVER.wanted(r)
 
@@ -513,7 +514,7 @@ def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
             r.multicopter, period, horizon_s, thrust_only_command(r.start.compensator[0]), clocked=clocked,
             windy=windy))
         connect(state, predictor.get_delayed_state_input_port())
-        for port_name, port in zip(("thrust", "torque", "gimbal_rate"), held):
+        for port_name, port in held.items():
             connect(port, predictor.GetInputPort(port_name))
         connect(time, predictor.get_state_time_input_port())
         return predictor.get_state_output_port()
@@ -537,7 +538,7 @@ def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
                                 if gains.predict_latency else state)
     sensing = w.blocks.get("sensing")
     if sensing is not None and sensing.estimator is not None:
-        for name, port in zip(("thrust", "torque", "gimbal_rate"), held):
+        for name, port in held.items():
             connect(port, sensing.estimator.GetInputPort(name))
 
 

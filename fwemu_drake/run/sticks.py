@@ -50,8 +50,7 @@ def gamepad_sticks(axes: list[float], mode: int = 2, dead_zone: float = 0.05) ->
     """The four sticks (throttle in [0, 1], roll, pitch, yaw in [−1, 1]) from a gamepad's ``axes`` (each in
     [−1, 1]) in transmitter ``mode`` (1 or 2, :data:`MODES`). Within ``dead_zone`` of the centre an axis reads
     0, and beyond it the rest of its travel is stretched over [0, 1]."""
-    if mode not in MODES:
-        raise ValueError(f"the transmitter mode must be 1 or 2, got {mode}")
+    _check_mode(mode)
     sticks = np.zeros(len(STICKS))
     for i, name in enumerate(STICKS):
         axis, sign = MODES[mode][name]
@@ -86,8 +85,7 @@ class MeshcatSticks:
     def __init__(self, meshcat: Meshcat, trim: np.ndarray, authority: StickAuthority, *, mode: int = 2,
                  dead_zone: float = 0.05, spring_time_s: float = 0.5) -> None:
         """Adds the four sliders to ``meshcat``, at the trim (throttle 0.5, the others 0)."""
-        if mode not in MODES:
-            raise ValueError(f"the transmitter mode must be 1 or 2, got {mode}")
+        _check_mode(mode)
         self.meshcat, self.trim, self.authority = meshcat, np.asarray(trim, dtype=float), authority
         self.mode, self.dead_zone, self.spring_time_s = mode, dead_zone, spring_time_s
         self._set = np.array([0.5, 0.0, 0.0, 0.0])
@@ -118,6 +116,11 @@ class MeshcatSticks:
     def __call__(self, t: float, x_A: np.ndarray) -> np.ndarray:
         """The aircraft's command ``[F (N), δa, δe, δr (rad)]`` at ``t`` (s) (:func:`stick_command`)."""
         return stick_command(self.sticks(t), self.trim, self.authority)
+
+
+def _check_mode(mode: int) -> None:
+    if mode not in MODES:
+        raise ValueError(f"the transmitter mode must be 1 or 2, got {mode}")
 
 
 def _set_slider(meshcat: Meshcat, name: str, value: float) -> float:

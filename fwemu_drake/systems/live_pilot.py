@@ -85,9 +85,9 @@ def LivePilot_(T):
             t = _float(context.get_time())
             x_A = np.array([_float(v) for v in self._state_in.Eval(context)])
             command = np.asarray(self.source(t, x_A), dtype=float).reshape(FIXED_WING_CONTROL_SIZE)
-            last = np.array([_float(v) for v in context.get_discrete_state(self._held).CopyToVector()])
             finite = bool(np.all(np.isfinite(command)))
-            held = np.clip(command, self.lower, self.upper) if finite else last
+            held = (np.clip(command, self.lower, self.upper) if finite else  # else the last command stays
+                    np.array([_float(v) for v in context.get_discrete_state(self._held).CopyToVector()]))
             if T == float:
                 self.clipped += int(finite and np.any(held != command))
                 self.rejected += int(not finite)

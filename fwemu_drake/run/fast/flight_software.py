@@ -23,6 +23,7 @@ from pydrake.trajectories import CompositeTrajectory
 
 from ...layouts import (
     COMMAND_GIMBAL_RATE,
+    COMMAND_PORTS,
     COMMAND_SIZE,
     COMMAND_THRUST,
     COMMAND_TORQUE,
@@ -126,7 +127,7 @@ def build_compiled_flight_software_diagram(resolved: ResolvedScenario, max_state
             derivative=CompiledMulticopterDynamics(resolved)))
         connect(sensed, predictor.get_delayed_state_input_port())
         connect(time_in.get_output_port(), predictor.get_state_time_input_port())
-        for name in ("thrust", "torque", "gimbal_rate"):
+        for name in COMMAND_PORTS:
             connect(hold.GetOutputPort(name), predictor.GetInputPort(name))
         sensed = predictor.get_state_output_port()
     side = add("side", symbolic_software_side())
@@ -155,7 +156,7 @@ def build_compiled_flight_software_diagram(resolved: ResolvedScenario, max_state
         connect(commands.get_output_port(i), hold.GetInputPort(name))
     connect(compensator.get_state_output_port(), hold.get_compensator_state_input_port())
     connect(hold.get_thrust_second_derivative_output_port(), compensator.get_thrust_second_derivative_input_port())
-    for name in ("thrust", "torque", "gimbal_rate"):
+    for name in COMMAND_PORTS:
         builder.ExportOutput(hold.GetOutputPort(name), name)
     logged.update({"controller": law.get_output_port(), "compensator_state": compensator.get_state_output_port(),
                    **{name: hold.GetOutputPort(name) for name in ("thrust_second_derivative", "torque",
