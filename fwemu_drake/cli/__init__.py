@@ -1,11 +1,9 @@
 """The ``fwemu`` command line: run scenarios, check and analyse them, render their Diagrams, trim the aircraft.
 
-This module owns argument parsing, the exit codes (0 done, 2 refused input,
-3 a run stopped at a singularity or divergence, 4 ``fwemu check`` found a limit
-violated, 5 ``fwemu render`` found no offscreen rendering, 130 an interrupted
-sweep) and the terminal output.
-Each subcommand imports what it needs when it runs, so ``fwemu --help`` is quick.
-``fwemu analyse`` exits 1 when one of its structural checks fails.
+This package owns argument parsing and the terminal output: this module the offline subcommands and
+:func:`main`, :mod:`~fwemu_drake.cli.live` those against the wall clock (``serve``, ``vehicle``, ``fly``), and
+:mod:`~fwemu_drake.cli.common` the exit codes. Each subcommand imports what it needs when it runs, so
+``fwemu --help`` is quick.
 """
 
 import argparse
@@ -14,10 +12,19 @@ import math
 import sys
 from pathlib import Path
 
-from .strict_yaml import ParameterError
+from ..strict_yaml import ParameterError
+from .common import (
+    EXIT_BAD_INPUT,
+    EXIT_CHECK_FAILED,
+    EXIT_INFEASIBLE,
+    EXIT_INTERRUPTED,
+    EXIT_NO_RENDERING,
+    EXIT_OK,
+    EXIT_STOPPED,
+    quiet_drake,
+)
+from .live import add_live_parsers
 
-EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INFEASIBLE, EXIT_NO_RENDERING = 0, 1, 2, 3, 4, 5
-EXIT_INTERRUPTED = 130
 
 
 
@@ -43,7 +50,7 @@ def _writable_file(path: str, name: str) -> Path:
 def _strict_override(strict: str | None) -> list[str]:
     """What ``fwemu run --strict [LIMITS]`` merges over the scenario: ``limits.stop_at_vehicle_limits``, all the
     vehicle's limits or the comma-separated ones named."""
-    from .scenario.schema import VEHICLE_LIMITS
+    from ..scenario.schema import VEHICLE_LIMITS
 
     if strict is None:
         return []
@@ -58,8 +65,8 @@ def _strict_override(strict: str | None) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     import contextlib
 
-    from .run.interrupts import interruptible
-    from .run.folders import RunFolder
+    from ..run.interrupts import interruptible
+    from ..run.folders import RunFolder
 
     with contextlib.ExitStack() as stack:
         stack.enter_context(interruptible())  # a Ctrl-C while loading stops the run at its first step
@@ -69,18 +76,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides = [*args.set, *_strict_override(args.strict)]
         import matplotlib
 
-        from .run.provenance import RunSource
-        from .run.log import SimulationStopped, StopKind
-        from .run.simulate import check_backend, check_supported, run_scenario
-        from .scenario import load_scenario, resolve
+        from ..run.provenance import RunSource
+        from ..run.log import SimulationStopped, StopKind
+        from ..run.simulate import check_backend, check_supported, run_scenario
+        from ..scenario import load_scenario, resolve
 
-        _quiet_drake(args)
+        quiet_drake(args)
         scenario = load_scenario(args.scenario, overrides=overrides)
         check_backend(scenario)
         out_dir = Path(args.out) if args.out else Path("results") / scenario.name
         folder = folder or stack.enter_context(RunFolder(out_dir))
         if args.render:
-            from .viz.camera_render import RenderingUnavailable, check_offscreen_rendering
+            from ..viz.camera_render import RenderingUnavailable, check_offscreen_rendering
 
             _check_render_options(args)
             try:
@@ -124,16 +131,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return _after_run(args, out_dir, folder)
 
 
-def _quiet_drake(args: argparse.Namespace) -> None:
-    """With ``--quiet``, Drake's own INFO lines (Meshcat's address) are silenced too."""
-    if getattr(args, "quiet", False):
-        import logging
-
-        import pydrake.common  # noqa: F401 (routes Drake's C++ log to Python's "drake" logger)
-
-        logging.getLogger("drake").setLevel(logging.WARNING)
-
-
 def _after_run(args: argparse.Namespace, out_dir: Path, folder: object) -> int:
     """``fwemu run --replay`` and ``--render``: the replay and the camera streams of the run just written, in
     the folder the run still holds."""
@@ -148,7 +145,7 @@ def _after_run(args: argparse.Namespace, out_dir: Path, folder: object) -> int:
 
 def _check_render_options(args: argparse.Namespace):
     """The render's intrinsics from the arguments (refused by name before any work)."""
-    from .viz.camera_scene import CameraIntrinsics
+    from ..viz.camera_scene import CameraIntrinsics
 
     if args.every < 1:
         raise ParameterError(f"argument --every: must be a positive number of samples, got {args.every}")
@@ -165,9 +162,9 @@ def _check_render_options(args: argparse.Namespace):
 
 
 def _cmd_replay(args: argparse.Namespace, folder: object = None) -> int:
-    from .viz.replay import write_replay
+    from ..viz.replay import write_replay
 
-    _quiet_drake(args)
+    quiet_drake(args)
     path = write_replay(Path(args.results), Path(args.replay_out) if args.replay_out else None, folder=folder)
     print(f"fwemu: wrote the replay {path} (open it in a browser; it needs no network)", file=sys.stderr)
     return EXIT_OK
@@ -177,8 +174,8 @@ def _cmd_render(args: argparse.Namespace, folder: object = None) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # this process only draws files
-    from .viz.camera_outputs import write_camera_outputs
-    from .viz.camera_render import RenderingUnavailable
+    from ..viz.camera_outputs import write_camera_outputs
+    from ..viz.camera_render import RenderingUnavailable
 
     intrinsics = _check_render_options(args)
     results = Path(args.results)
@@ -205,10 +202,10 @@ def _cmd_render(args: argparse.Namespace, folder: object = None) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from .run.check import check_report
-    from .run.feasibility import format_report
-    from .run.log import SimulationStopped
-    from .scenario import load_scenario, resolve
+    from ..run.check import check_report
+    from ..run.feasibility import format_report
+    from ..run.log import SimulationStopped
+    from ..scenario import load_scenario, resolve
 
     json_path = _writable_file(args.json, "--json") if args.json else None
     resolved = resolve(load_scenario(args.scenario, overrides=args.set))
@@ -225,8 +222,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyse(args: argparse.Namespace) -> int:
-    from .analysis.report import analyse, format_report
-    from .scenario import load_scenario, resolve
+    from ..analysis.report import analyse, format_report
+    from ..scenario import load_scenario, resolve
 
     if args.samples < 1:
         raise ParameterError(f"argument --samples: must be at least 1, got {args.samples}")
@@ -250,9 +247,9 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagrams(args: argparse.Namespace) -> int:
-    from .run.folders import create_folder
-    from .scenario import load_scenario, resolve
-    from .viz.graphviz import write_diagram_files
+    from ..run.folders import create_folder
+    from ..scenario import load_scenario, resolve
+    from ..viz.graphviz import write_diagram_files
 
     out = Path(args.out) if args.out else _checkout("argument --out: give a folder") / "results" / "diagrams"
     create_folder(out, "--out")
@@ -282,11 +279,11 @@ def _checkout(refusal: str) -> Path:
 def _cmd_trim(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION, FW_VELOCITY
-    from .models.fixed_wing import trim_level_flight
-    from .models.params import load_fixed_wing_params
-    from .run.aircraft import fly_aircraft
-    from .scenario import load_scenario, resolve
+    from ..layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION, FW_VELOCITY
+    from ..models.fixed_wing import trim_level_flight
+    from ..models.params import load_fixed_wing_params
+    from ..run.aircraft import fly_aircraft
+    from ..scenario import load_scenario, resolve
 
     if not (math.isfinite(args.duration) and args.duration >= 0):
         raise ParameterError(f"argument --duration: must be a non-negative number of seconds, got {args.duration}")
@@ -314,7 +311,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # this process only draws files
-    from .sweep import load_sweep, run_sweep
+    from ..sweep import load_sweep, run_sweep
 
     if args.workers < 1:
         raise ParameterError(f"argument --workers: must be a positive number of processes, got {args.workers}")
@@ -338,105 +335,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _live_session(args: argparse.Namespace, command: str, stack, times: dict):
-    """The start of ``fwemu serve`` and ``fwemu vehicle``: the time arguments checked, the output folder held, the
-    scenario loaded and resolved, refusing what the flight software on its own cannot run (by the field's
-    name). Returns ``(resolved, out_dir, folder)``."""
-    from .run.boundary import software_refusal
-    from .run.folders import RunFolder
-    from .run.serve import realtime_priority_refusal
-    from .run.interrupts import interruptible
-    from .run.mavlink_link import mavlink_address
-    from .scenario import load_scenario, resolve
-
-    for name, value in times.items():
-        if value is not None and not (math.isfinite(value) and value > 0.0):
-            raise ParameterError(f"argument {name}: must be a positive number of seconds, got {value}")
-    if args.mavlink is not None:
-        mavlink_address(args.mavlink)
-    if args.realtime_priority and (refusal := realtime_priority_refusal()) is not None:
-        raise ParameterError(f"argument --realtime-priority: {refusal}")
-    stack.enter_context(interruptible())
-    folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
-    _quiet_drake(args)
-    resolved = resolve(load_scenario(args.scenario, overrides=args.set))
-    refusal = software_refusal(resolved)
-    if refusal is not None:
-        raise ParameterError(f"fwemu {command}: {refusal}")
-    if args.mavlink is not None and resolved.scenario.controller.latency_s <= 0.0:
-        raise ParameterError(f"fwemu {command} --mavlink: 'controller.latency_s' must be positive over a link: a "
-                             "state takes time to arrive, and the latency is the time the software gives it")
-    out_dir = Path(args.out) if args.out else Path("results") / f"{resolved.scenario.name}_{command}"
-    return resolved, out_dir, folder or stack.enter_context(RunFolder(out_dir))
-
-
-def _cmd_serve(args: argparse.Namespace) -> int:
-    import contextlib
-    if args.lockstep and args.mavlink is not None:
-        raise ParameterError("argument --lockstep: only with the in-process vehicle (not with --mavlink)")
-    from .run.serve import ServeOptions, SimulatedVehicleLink, VehicleUnavailable
-
-    with contextlib.ExitStack() as stack:
-        resolved, out_dir, folder = _live_session(args, "serve", stack, {
-            "--duration": args.duration, "--state-timeout": args.state_timeout, "--wait": args.wait})
-        import matplotlib
-
-        from .run.log import SimulationStopped, StopKind
-        from .run.mavlink_link import MavlinkVehicleLink
-        from .run.provenance import RunSource
-        from .run.serve import serve_scenario
-
-        matplotlib.use("Agg")
-        options = ServeOptions(duration_s=args.duration, pace=not args.lockstep, state_timeout_s=args.state_timeout,
-                               vehicle_wait_s=args.wait, realtime_priority=args.realtime_priority)
-        link = (SimulatedVehicleLink(resolved) if args.mavlink is None else MavlinkVehicleLink(resolved, args.mavlink))
-        gains, name = resolved.scenario.controller, resolved.scenario.name
-        print(f"fwemu: serving {name} at {gains.rate_hz:g} Hz ({resolved.scenario.simulation_mode} mode, "
-              f"{gains.latency_s * 1e3:g} ms latency) to {args.mavlink or 'the in-process vehicle'}, into "
-              f"{out_dir}/", file=sys.stderr)
-        try:
-            result = serve_scenario(resolved, link, out_dir, options, figures=not args.no_figures, folder=folder,
-                                    source=RunSource.of_file(args.scenario, args.set))
-        except VehicleUnavailable as error:
-            print(f"fwemu serve: {error}", file=sys.stderr)
-            return EXIT_STOPPED
-        except SimulationStopped as stopped:
-            print(f"fwemu serve: {name} stopped: {stopped}; what was logged is in {out_dir}/", file=sys.stderr)
-            return EXIT_INTERRUPTED if stopped.kind is StopKind.INTERRUPTED else EXIT_STOPPED
-        m, rt = result.metrics, result.metrics["realtime"]
-        print(f"{name}: served {rt['ticks']} ticks, {rt['missed_deadlines']} missed deadlines; to the send median "
-              f"{rt['compute_s']['median'] * 1e3:.3f} ms, p99 {rt['compute_s']['p99'] * 1e3:.3f} ms; camera error "
-              f"max {m['camera_position_error_max_m']:.3e} m; {m['summary']}; wrote {out_dir}/")
-        return EXIT_OK
-
-
-def _cmd_vehicle(args: argparse.Namespace) -> int:
-    import contextlib
-    with contextlib.ExitStack() as stack:
-        resolved, out_dir, folder = _live_session(args, "vehicle", stack, {
-            "--duration": args.duration, "--command-timeout": args.command_timeout,
-            "--command-margin": args.command_margin, "--wait": args.wait})
-        from .run.provenance import RunSource
-        from .run.vehicle_process import VehicleOptions, fly_vehicle_into
-
-        options = VehicleOptions(duration_s=args.duration, command_margin_s=args.command_margin,
-                                 command_timeout_s=args.command_timeout, wait_s=args.wait,
-                                 realtime_priority=args.realtime_priority)
-        print(f"fwemu: vehicle {resolved.multicopter.name} for {resolved.scenario.name} at {args.mavlink}, waiting "
-              f"for the flight software's first command (at most {args.wait:g} s)", file=sys.stderr)
-        try:
-            session = fly_vehicle_into(resolved, args.mavlink, out_dir, options, folder=folder,
-                                       source=RunSource.of_file(args.scenario, args.set))
-        except TimeoutError as error:
-            print(f"fwemu vehicle: {error}", file=sys.stderr)
-            return EXIT_STOPPED
-        for event in (m := session.metrics)["events"]:
-            print(f"fwemu vehicle: t = {event['time_s']:.3f} s, {event['event']}: {event['reason']}", file=sys.stderr)
-        print(f"{resolved.scenario.name}: vehicle flew {m['ticks']} ticks, {m['commands_received']} commands "
-              f"({m['late_commands']} late, {sum(m['rejected'].values())} rejected); wrote {out_dir}/")
-        return EXIT_STOPPED if m["events"] else EXIT_OK
-
-
 def _render_options(parser: argparse.ArgumentParser) -> None:
     """The camera render's options (``fwemu render`` and ``fwemu run --render``)."""
     parser.add_argument("--width", type=int, default=320, help="image width (px, default 320)")
@@ -457,47 +355,6 @@ def _version() -> str:
         return version("fwemu-drake")
     except PackageNotFoundError:
         return "(not installed)"
-
-
-def _add_live_parsers(sub, overrides: dict) -> None:
-    """``fwemu serve`` and ``fwemu vehicle`` 's parsers."""
-    serve = sub.add_parser("serve", help="run the flight software against the wall clock at controller.rate_hz, "
-                                         "flying the in-process vehicle or one over MAVLink")
-    serve.add_argument("scenario", help="scenario YAML file with controller.rate_hz")
-    serve.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_serve/)")
-    serve.add_argument("--set", **overrides)
-    serve.add_argument("--mavlink", default=None, metavar="ADDRESS",
-                       help="fly the vehicle at this MAVLink address instead (udpout:HOST:PORT; `fwemu vehicle` "
-                            "listens on udpin:127.0.0.1:14560 by default)")
-    serve.add_argument("--duration", type=float, default=None, help="session length (s; default: duration_s)")
-    serve.add_argument("--state-timeout", type=float, default=0.2,
-                       help="seconds without a usable state before the failsafe (default 0.2)")
-    serve.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the vehicle's first state")
-    serve.add_argument("--lockstep", action="store_true",
-                       help="run the ticks back to back instead of on the wall clock (the in-process vehicle only)")
-    serve.add_argument("--realtime-priority", action="store_true",
-                       help="run the ticks under the OS's real-time scheduling (SCHED_FIFO; root or CAP_SYS_NICE)")
-    serve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    serve.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
-    serve.set_defaults(func=_cmd_serve)
-    vehicle = sub.add_parser("vehicle", help="the simulated vehicle as its own process, speaking MAVLink in real "
-                                             "time (for fwemu serve --mavlink)")
-    vehicle.add_argument("scenario", help="the scenario the flight software serves")
-    vehicle.add_argument("--mavlink", default="udpin:127.0.0.1:14560", metavar="ADDRESS",
-                         help="where to listen (default udpin:127.0.0.1:14560)")
-    vehicle.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_vehicle/)")
-    vehicle.add_argument("--set", **overrides)
-    vehicle.add_argument("--duration", type=float, default=None, help="session length (s; default: duration_s)")
-    vehicle.add_argument("--command-timeout", type=float, default=0.2,
-                         help="seconds without a command before the failsafe (default 0.2)")
-    vehicle.add_argument("--command-margin", type=float, default=None,
-                         help="seconds the vehicle's clock runs behind the software's (default: half of "
-                              "controller.latency_s)")
-    vehicle.add_argument("--wait", type=float, default=60.0, help="seconds to wait for the first command")
-    vehicle.add_argument("--realtime-priority", action="store_true",
-                         help="fly under the OS's real-time scheduling (SCHED_FIFO; root or CAP_SYS_NICE)")
-    vehicle.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
-    vehicle.set_defaults(func=_cmd_vehicle)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -570,7 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     _render_options(render)
     render.add_argument("--quiet", action="store_true", help="no progress lines")
     render.set_defaults(func=_cmd_render)
-    _add_live_parsers(sub, overrides)
+    add_live_parsers(sub, overrides)
     trim = sub.add_parser("trim", help="trim the aircraft for an elevator and fly it")
     trim.add_argument("--elevator", type=float, default=-0.05, help="elevator δe (rad)")
     trim.add_argument("--duration", type=float, default=20.0, help="seconds to fly from trim (0: none)")
@@ -593,7 +450,3 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # outside a simulation (which stops as interrupted and writes its log)
         print(f"fwemu {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-
-
-if __name__ == "__main__":
-    sys.exit(main())
