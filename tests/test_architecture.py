@@ -73,7 +73,7 @@ def test_the_import_graph_has_no_cycle():
 
 
 def test_lower_layers_import_nothing_above_them():
-    layers = ["layouts", "numerics", "models", "systems", "scenario", "run", "viz", "analysis", "sweep", "cli"]
+    layers = ["layouts", "numerics", "models", "systems", "scenario", "run", "viz", "live", "analysis", "sweep", "cli"]
     rank = {name: i for i, name in enumerate(layers)}
 
     def layer(module: str) -> int:
