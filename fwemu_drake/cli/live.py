@@ -112,8 +112,89 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
         return EXIT_STOPPED if m["events"] else EXIT_OK
 
 
+def _fly_options(args: argparse.Namespace):
+    """``fwemu fly`` 's options, each checked by its argument's name."""
+    from ..live.fly import FlyOptions
+    from ..live.session import SessionOptions
+    from ..viz.camera_scene import CameraIntrinsics
+
+    checks = {"--read-rate": (args.read_rate, 0.0, 1000.0), "--frame-rate": (args.frame_rate, 0.0, 200.0),
+              "--camera-rate": (args.camera_rate, 0.0, 120.0), "--realtime-rate": (args.realtime_rate, -1e-300, 100.0)}
+    for name, (value, low, high) in checks.items():
+        if not (math.isfinite(value) and low < value <= high):
+            raise ParameterError(f"argument {name}: must lie in ({max(low, 0.0):g}, {high:g}], got {value}")
+    for name, port in (("--meshcat-port", args.meshcat_port), ("--page-port", args.page_port)):
+        if port is not None and not 0 <= port <= 65535:
+            raise ParameterError(f"argument {name}: not a port number: {port}")
+    if args.frame_rate > args.read_rate:
+        raise ParameterError(f"argument --frame-rate: at most the read rate ({args.read_rate:g} Hz), got "
+                             f"{args.frame_rate:g}")
+    session = SessionOptions(read_rate_hz=args.read_rate, frame_rate_hz=args.frame_rate,
+                             realtime_rate=args.realtime_rate)
+    return FlyOptions(session=session, transmitter_mode=args.mode, meshcat_port=args.meshcat_port,
+                      page_port=args.page_port or 0, cameras=not args.no_cameras, camera_rate_hz=args.camera_rate,
+                      intrinsics=CameraIntrinsics(supersample=1), seed=args.seed)
+
+
+def _cmd_fly(args: argparse.Namespace) -> int:
+    import contextlib
+    import json
+
+    options = _fly_options(args)
+    from ..run.folders import RunFolder
+    from ..run.interrupts import interruptible
+
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(interruptible())
+        folder = stack.enter_context(RunFolder(Path(args.out))) if args.out else None
+        quiet_drake(args)
+        from ..scenario import load_scenario, resolve
+        from ..scenario.schema import VEHICLE_LIMITS
+
+        forced = {"limits": {"stop_at_vehicle_limits": list(VEHICLE_LIMITS)}}
+        if args.duration is not None:
+            forced["duration_s"] = args.duration
+        scenario = load_scenario(args.scenario, overrides=[*args.set, json.dumps(forced)])
+        from ..run.live import live_pilot_refusal
+
+        resolved = resolve(scenario)
+        refusal = live_pilot_refusal(resolved, args.read_rate)
+        if refusal is not None:
+            raise ParameterError(f"fwemu fly: {refusal}")
+        if options.cameras:
+            from ..viz.camera_render import RenderingUnavailable, check_offscreen_rendering
+
+            try:
+                check_offscreen_rendering()
+            except RenderingUnavailable as error:
+                raise ParameterError(f"fwemu fly: the live cameras need offscreen rendering ({error}); "
+                                     "--no-cameras flies without them") from None
+        out_dir = Path(args.out) if args.out else Path("results") / f"{scenario.name}_fly"
+        folder = folder or stack.enter_context(RunFolder(out_dir))
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from ..live.fly import fly_in_browser, write_session
+        from ..run.provenance import RunSource
+
+        print(f"fwemu: flying {scenario.name} live at {options.session.realtime_rate:g}× real time, the pilot read "
+              f"at {options.session.read_rate_hz:g} Hz, into {out_dir}/ (Ctrl-C or Quit ends the session)",
+              file=sys.stderr)
+        record, figures = fly_in_browser(resolved, options, announce=lambda line: print(line, file=sys.stderr,
+                                                                                        flush=True))
+        write_session(record, folder, figures=not args.no_figures,
+                      source=RunSource.of_file(args.scenario, [*args.set, json.dumps(forced)]), extra=figures)
+        live, m = record.flight.result.metrics["live"], record.flight.result.metrics
+        print(f"{scenario.name}: {live['ended_by']}; segment of {live['segment_end_s']:.2f} s"
+              f"{', frozen: ' + live['frozen'] if live['frozen'] else ''}; camera error max "
+              f"{m['camera_position_error_max_m']:.3e} m; simulated time behind the wall clock {live['lag_end_s']:+.3f} s "
+              f"at the end ({live['lag_max_s']:.3f} s at worst), {live['reads_late_by_more_than_a_period']} of "
+              f"{live['reads']} reads more than a period late; wrote {out_dir}/ (flown_scenario.yaml replays it)")
+        return EXIT_OK
+
+
 def add_live_parsers(sub, overrides: dict) -> None:
-    """``fwemu serve`` and ``fwemu vehicle`` 's parsers."""
+    """``fwemu serve``, ``fwemu vehicle`` and ``fwemu fly`` 's parsers."""
     serve = sub.add_parser("serve", help="run the flight software against the wall clock at controller.rate_hz, "
                                          "flying the in-process vehicle or one over MAVLink")
     serve.add_argument("scenario", help="scenario YAML file with controller.rate_hz")
@@ -151,3 +232,23 @@ def add_live_parsers(sub, overrides: dict) -> None:
                          help="fly under the OS's real-time scheduling (SCHED_FIFO; root or CAP_SYS_NICE)")
     vehicle.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
     vehicle.set_defaults(func=_cmd_vehicle)
+
+    fly = sub.add_parser("fly", help="fly the aircraft live from the browser (keyboard, sliders, gamepad) in real "
+                                     "time, with the scene, a readout and both cameras; write the session's folder")
+    fly.add_argument("scenario", help="scenario YAML file (python mode; e.g. scenarios/live/aerosonde.yaml)")
+    fly.add_argument("--out", default=None, help="output folder (default: results/<scenario name>_fly/)")
+    fly.add_argument("--set", **overrides)
+    fly.add_argument("--duration", type=float, default=None,
+                     help="the longest a segment lasts (s of simulated time; default: duration_s)")
+    fly.add_argument("--read-rate", type=float, default=50.0, help="how often the sticks are read (Hz, default 50)")
+    fly.add_argument("--frame-rate", type=float, default=25.0, help="scene and readout updates (Hz, default 25)")
+    fly.add_argument("--realtime-rate", type=float, default=1.0, help="simulated seconds per second (default 1)")
+    fly.add_argument("--mode", type=int, choices=(1, 2), default=2, help="the gamepad's transmitter mode (default 2)")
+    fly.add_argument("--camera-rate", type=float, default=15.0, help="live camera renders a second (default 15)")
+    fly.add_argument("--no-cameras", action="store_true", help="no live camera images")
+    fly.add_argument("--seed", type=int, default=0, help="the world's textures' and landmarks' seed (default 0)")
+    fly.add_argument("--meshcat-port", type=int, default=None, help="Meshcat's port (default: from 7000)")
+    fly.add_argument("--page-port", type=int, default=None, help="the cockpit page's port (default: a free one)")
+    fly.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    fly.add_argument("--quiet", action="store_true", help="no INFO lines from Drake")
+    fly.set_defaults(func=_cmd_fly)

@@ -21,6 +21,7 @@ alone while the emulation is frozen (:class:`FrozenFlight`).
 """
 
 import dataclasses
+import gc
 import math
 import time
 from collections.abc import Callable
@@ -35,6 +36,7 @@ from ..run.aircraft import symbolic_aircraft_system
 from ..run.backend import ProgressReporter
 from ..run.diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
 from ..run.feasibility import EnvelopeMonitor
+from ..run.interrupts import INTERRUPT_REASON, interrupt_requested
 from ..run.live import COMMAND_LOWER, COMMAND_UPPER, LiveFlight, live_pilot_refusal, recorded_scenario
 from ..run.log import RunResult, SimulationStopped, StopKind
 from ..run.metrics import finish_run, run_cost
@@ -351,11 +353,18 @@ class LiveSession:
         ``poll()`` gives the controls pressed since its last call (:data:`CONTROLS`), and each frame goes to every
         observer. Returns the record (:meth:`record`)."""
         ended_by, duration = "the pilot quit", self.resolved.scenario.duration_s
+        # The objects built so far (the Diagram's) are moved out of the collector's reach: a full collection over
+        # them takes tens of milliseconds, which made reads late.
+        gc.collect()
+        gc.freeze()
+        self._restart_clock(self.time_s)  # the wall clock starts with the loop, not with the build
         try:
             while True:
                 actions = poll()
                 if "quit" in actions:
                     break
+                if interrupt_requested():  # while paused or frozen, where no monitor asks
+                    raise KeyboardInterrupt
                 for action in actions:
                     self.control(action)
                 if self.paused:
@@ -369,7 +378,9 @@ class LiveSession:
                 for observer in observers:
                     observer(frame)
         except KeyboardInterrupt:
-            ended_by = "interrupted (SIGINT)"
+            ended_by = INTERRUPT_REASON
+        finally:
+            gc.unfreeze()
         self._event("end", ended_by)
         return self.record(ended_by)
 

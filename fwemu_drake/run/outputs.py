@@ -66,8 +66,11 @@ REPLAY_FILE = "replay.html"
 """The 3-D replay ``fwemu replay`` writes into a run's folder (see :mod:`fwemu_drake.viz.replay`)."""
 VEHICLE_FILES = ("vehicle.json", "vehicle_trajectory.csv")
 """The files ``fwemu vehicle`` writes into its folder (:mod:`~fwemu_drake.run.vehicle_process`)."""
+FLOWN_SCENARIO_FILE = "flown_scenario.yaml"
+"""The scenario a live session writes (``fwemu fly``): its pilot's reads as the ``pilot:`` list, so that ``fwemu
+run`` on it flies the session's last segment again."""
 OUTPUT_FILES = ("metrics.json", "trajectory.csv", PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, *FIGURE_FILES,
-                TICK_TIMING_FILE, *CAMERA_OUTPUT_FILES, REPLAY_FILE, *VEHICLE_FILES)
+                TICK_TIMING_FILE, FLOWN_SCENARIO_FILE, *CAMERA_OUTPUT_FILES, REPLAY_FILE, *VEHICLE_FILES)
 """Every file a run, its render and its replay may write into its folder."""
 
 def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "two_axis") -> np.ndarray:
@@ -106,15 +109,17 @@ def run_into_folder(out_dir: Path, produce: Callable[[], RunResult], write: Call
 
 def write_outputs(result: RunResult, folder: RunFolder, *, figures: bool = True,
                   source: RunSource | None = None, started: datetime.datetime | None = None,
-                  command: str = "run", extra_figures: dict | None = None) -> list[Path]:
+                  command: str = "run", extra_figures: dict | None = None,
+                  extra_files: dict[str, str] | None = None) -> list[Path]:
     """Writes a run's files into its held folder; returns their paths.
 
     ``metrics.json``, ``trajectory.csv``, ``run.json`` (:func:`~fwemu_drake.run.provenance.run_provenance`
     of ``source``: what made the run), ``resolved_scenario.yaml`` and (with ``figures``) the figures. They are
     written into the part folder and then moved over the earlier run's; the earlier run's files this run does
     not write (its figures after ``--no-figures``, its renders and replay) are removed, and the run marker
-    lists this run's files under a new run id, made by ``command`` (``run``, ``serve``). ``extra_figures``
-    (file name → Figure, with ``figures``) are written beside the run's own.
+    lists this run's files under a new run id, made by ``command`` (``run``, ``serve``, ``fly``). ``extra_figures``
+    (file name → Figure, with ``figures``) are written beside the run's own, and ``extra_files`` (file name, one
+    of :data:`OUTPUT_FILES` → text) with them.
     """
     started = started or datetime.datetime.now(datetime.timezone.utc)
     run_id = uuid.uuid4().hex
@@ -128,6 +133,10 @@ def write_outputs(result: RunResult, folder: RunFolder, *, figures: bool = True,
     (part / PROVENANCE_FILE).write_text(json.dumps(run_provenance(source or RunSource(), run_id, started),
                                                    indent=2) + "\n")
     (part / RESOLVED_SCENARIO_FILE).write_text(resolved_scenario_yaml(result.scenario))
+    for name, text in (extra_files or {}).items():
+        assert name in OUTPUT_FILES, name
+        (part / name).write_text(text)
+        names.append(name)
     if figures and len(result.log.t) > 1:
         for name, figure in run_figures(result.log, result.resolved.multicopter, result.stop).items():
             figure.savefig(part / name, dpi=110)

@@ -149,20 +149,28 @@ class CameraRenderer:
     def _pose(self, position_W: np.ndarray, R_WC: np.ndarray) -> RigidTransform:
         return RigidTransform(RotationMatrix(np.asarray(R_WC) @ R_CD), np.asarray(position_W, dtype=float))
 
-    def render(self, position_W: np.ndarray, R_WC: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Renders from the camera at ``position_W`` (m, W) with attitude ``R_WC`` (C: FLU, optical axis +x).
-
-        Returns:
-            ``(rgb, labels)``: the colour image at the output size, ``(height, width, 3)`` uint8, box-averaged
-            from the supersampled render (rounded half up); the label image at ``label_supersample`` times the size.
-        """
+    def render_colour(self, position_W: np.ndarray, R_WC: np.ndarray) -> np.ndarray:
+        """The colour image from the camera at ``position_W`` (m, W) with attitude ``R_WC`` (C: FLU, optical axis
+        +x): ``(height, width, 3)`` uint8 at the output size, box-averaged from the supersampled render (rounded
+        half up)."""
         X_WD = self._pose(position_W, R_WC)
-        world = self._scene_graph.world_frame_id()
-        colour = self._query.RenderColorImage(self._colour_camera, world, X_WD).data[:, :, :3]
-        labels = self._query.RenderLabelImage(self._label_camera, world, X_WD).data[:, :, 0].copy()
+        colour = self._query.RenderColorImage(self._colour_camera, self._scene_graph.world_frame_id(),
+                                              X_WD).data[:, :, :3]
         s, height, width = self.intrinsics.supersample, self.intrinsics.height_px, self.intrinsics.width_px
         summed = np.zeros((height, width, 3), dtype=np.uint32)
         for row in range(s):
             for column in range(s):
                 summed += colour[row::s, column::s]
-        return ((summed + (s * s) // 2) // (s * s)).astype(np.uint8), labels
+        return ((summed + (s * s) // 2) // (s * s)).astype(np.uint8)
+
+    def render(self, position_W: np.ndarray, R_WC: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Renders from the camera at ``position_W`` (m, W) with attitude ``R_WC`` (C: FLU, optical axis +x).
+
+        Returns:
+            ``(rgb, labels)``: the colour image (:meth:`render_colour`); the label image at ``label_supersample``
+            times the size.
+        """
+        X_WD = self._pose(position_W, R_WC)
+        labels = self._query.RenderLabelImage(self._label_camera, self._scene_graph.world_frame_id(),
+                                              X_WD).data[:, :, 0].copy()
+        return self.render_colour(position_W, R_WC), labels

@@ -30,13 +30,12 @@ the interpolated position at any slider time.
 
 import contextlib
 import html
-import math
 import os
 import re
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
+from pydrake.geometry import Meshcat, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
 from ..strict_yaml import ParameterError
@@ -45,55 +44,15 @@ from ..run.outputs import REPLAY_FILE
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
 from .camera_scene import CameraIntrinsics
 from .run_folder import LoggedPoses, load_logged_poses
+from .scene_shapes import AIRCRAFT_CAMERA_RGBA, EDGE_540_WINGSPAN_M, GIMBAL_CAMERA_RGBA, SCENE_NODES, add_vehicles
 
-REPLAY_NODES = ("aircraft", "aircraft_camera", "multicopter", "gimbal_yoke", "gimbal_camera")
+REPLAY_NODES = SCENE_NODES
 """The animated nodes, under ``/fwemu/``."""
-AIRCRAFT_RGBA = Rgba(0.85, 0.2, 0.15, 0.35)
-MULTICOPTER_RGBA = Rgba(0.15, 0.3, 0.85, 1.0)
-AIRCRAFT_CAMERA_RGBA, GIMBAL_CAMERA_RGBA = Rgba(0.9, 0.1, 0.1, 1.0), Rgba(0.1, 0.3, 1.0, 1.0)
-FRUSTUM_DEPTH_M = 20.0
 POSITION_GRID_M = 8.0
 """The grid of the parent nodes' translations (m): a power of two, so that its multiples are exact in
 single precision."""
 TRAIL_CHUNKS = 120
 """Each trail is drawn as this many pieces, each shown from the time it begins."""
-
-
-def _aircraft(meshcat: Meshcat, path: str) -> None:
-    """A simple fixed-wing in body axes (FLU, origin at the centre of mass): fuselage, wings, tailplane, fin."""
-    parts = {"fuselage": (Box(6.3, 0.7, 0.8), [0.0, 0.0, 0.0]), "wing": (Box(1.6, 7.4, 0.12), [0.4, 0.0, 0.0]),
-             "tailplane": (Box(0.8, 2.6, 0.08), [-2.8, 0.0, 0.1]), "fin": (Box(0.9, 0.08, 1.2), [-2.8, 0.0, 0.7]),
-             "propeller": (Box(0.08, 1.9, 0.15), [3.2, 0.0, 0.0])}
-    for name, (shape, position) in parts.items():
-        meshcat.SetObject(f"{path}/{name}", shape, AIRCRAFT_RGBA)
-        meshcat.SetTransform(f"{path}/{name}", RigidTransform(position))
-
-
-def _multicopter(meshcat: Meshcat, path: str) -> None:
-    """A quadrotor in body axes (FLU): a body, two crossed arms and four rotor discs, 1.2 m across."""
-    meshcat.SetObject(f"{path}/body", Box(0.3, 0.3, 0.12), MULTICOPTER_RGBA)
-    for k, angle in enumerate((45.0, 135.0)):
-        meshcat.SetObject(f"{path}/arm_{k}", Box(1.2, 0.05, 0.04), MULTICOPTER_RGBA)
-        meshcat.SetTransform(f"{path}/arm_{k}", RigidTransform(RotationMatrix.MakeZRotation(math.radians(angle)),
-                                                               [0.0, 0.0, 0.0]))
-    for k in range(4):
-        angle = math.radians(45.0 + 90.0 * k)
-        meshcat.SetObject(f"{path}/rotor_{k}", Cylinder(0.25, 0.02), Rgba(0.2, 0.2, 0.2, 0.6))
-        meshcat.SetTransform(f"{path}/rotor_{k}", RigidTransform([0.6 * math.cos(angle), 0.6 * math.sin(angle), 0.08]))
-
-
-def _camera(meshcat: Meshcat, path: str, rgba: Rgba, intrinsics: CameraIntrinsics) -> None:
-    """A camera body and its frustum in camera axes (optical axis +x, y left, z up)."""
-    meshcat.SetObject(f"{path}/body", Box(0.16, 0.1, 0.1), rgba)
-    meshcat.SetObject(f"{path}/lens", Sphere(0.04), rgba)
-    meshcat.SetTransform(f"{path}/lens", RigidTransform([0.1, 0.0, 0.0]))
-    half_width = FRUSTUM_DEPTH_M * intrinsics.width_px / (2.0 * intrinsics.focal_px)
-    half_height = FRUSTUM_DEPTH_M * intrinsics.height_px / (2.0 * intrinsics.focal_px)
-    corners = np.array([[FRUSTUM_DEPTH_M, sy * half_width, sz * half_height]
-                        for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))]).T
-    starts = np.hstack([np.zeros((3, 4)), corners])
-    ends = np.hstack([corners, np.roll(corners, -1, axis=1)])
-    meshcat.SetLineSegments(f"{path}/frustum", starts, ends, 2.0, rgba)
 
 
 def _trail(meshcat: Meshcat, path: str, frames: np.ndarray, positions: np.ndarray, rgba: Rgba) -> None:
@@ -112,11 +71,7 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     intrinsics = intrinsics or CameraIntrinsics()
     meshcat = Meshcat(MeshcatParams(host="localhost", port=None, show_stats_plot=False))
     root = "/fwemu"
-    _aircraft(meshcat, f"{root}/aircraft/pose")
-    _multicopter(meshcat, f"{root}/multicopter/pose")
-    meshcat.SetObject(f"{root}/gimbal_yoke/pose/ring", Box(0.04, 0.22, 0.18), Rgba(0.3, 0.3, 0.3, 1.0))
-    _camera(meshcat, f"{root}/aircraft_camera/pose", AIRCRAFT_CAMERA_RGBA, intrinsics)
-    _camera(meshcat, f"{root}/gimbal_camera/pose", GIMBAL_CAMERA_RGBA, intrinsics)
+    add_vehicles(meshcat, root, intrinsics, EDGE_540_WINGSPAN_M)
     sample_period = float(np.median(np.diff(poses.t)))
     frames = np.round(poses.t / sample_period).astype(int)
     meshcat.StartRecording(frames_per_second=1.0 / sample_period, set_visualizations_while_recording=False)

@@ -1,0 +1,94 @@
+"""A live session's 3-D scene in Meshcat: the bodies at each frame, both cameras' trails, a chase view.
+
+This module owns :class:`LiveScene`, an observer of :class:`~fwemu_drake.live.session.LiveSession`'s frames. It
+draws the world and the bodies of :mod:`~fwemu_drake.viz.scene_shapes` (the replay's) under :data:`ROOT`, poses
+them at each frame (:func:`~fwemu_drake.live.readout.frame_poses`), draws the last :data:`TRAIL_SECONDS` of
+both cameras' paths, and, until the pilot turns it off with the ``Chase view`` button (key C), keeps Meshcat's
+camera behind and above the aircraft: :data:`CHASE_DISTANCE_SPANS` wingspans behind it along its heading,
+smoothed over :data:`CHASE_HEADING_TIME_S` so that a loop or a roll does not swing the view round at once.
+"""
+
+import collections
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+
+from ..scenario.resolve import ResolvedScenario
+from ..viz.camera_scene import CameraIntrinsics, CameraScene
+from ..viz.scene_shapes import AIRCRAFT_CAMERA_RGBA, GIMBAL_CAMERA_RGBA, add_vehicles, add_world, set_pose
+from .readout import frame_poses
+from .session import SessionFrame
+
+ROOT = "/fwemu"
+TRAIL_SECONDS = 30.0
+"""How much of each camera's path the trails show (s)."""
+TRAIL_REDRAW_FRAMES = 5
+"""The trails are drawn again every this many frames."""
+CHASE_DISTANCE_SPANS, CHASE_HEIGHT_SPANS, CHASE_AHEAD_SPANS = 6.0, 2.0, 2.0
+"""The chase view: the eye this many wingspans behind the aircraft and above it, looking at a point this many
+ahead of it."""
+CHASE_HEADING_TIME_S = 1.0
+"""The time constant of the chase view's heading (s)."""
+CHASE_BUTTON = "Chase view"
+
+
+class LiveScene:
+    """Draws a live session's frames into ``meshcat`` (see the module).
+
+    Args:
+        meshcat: the session's Meshcat.
+        resolved: the scenario flown.
+        scene: the rendered world (ground, sky, landmarks), as ``fwemu render`` and the live cameras see it.
+        intrinsics: the cameras' (their frusta).
+        folder: where the world's textures and meshes are written for Meshcat to read (a temporary folder).
+        frame_rate_hz: the session's frame rate (the trails' length in frames).
+    """
+
+    def __init__(self, meshcat: Meshcat, resolved: ResolvedScenario, scene: CameraScene, intrinsics: CameraIntrinsics,
+                 folder: Path, frame_rate_hz: float):
+        self.meshcat, self.resolved = meshcat, resolved
+        self.span_m = float(resolved.aircraft.wingspan_m)
+        add_world(meshcat, scene, folder)
+        add_vehicles(meshcat, ROOT, intrinsics, self.span_m)
+        points = max(2, int(TRAIL_SECONDS * frame_rate_hz))
+        self.trails = {name: collections.deque(maxlen=points) for name in ("aircraft_camera", "gimbal_camera")}
+        self.frame_period_s = 1.0 / frame_rate_hz
+        self.heading: np.ndarray | None = None
+        self.frames = 0
+        meshcat.AddButton(CHASE_BUTTON, "KeyC")
+
+    @property
+    def chase(self) -> bool:
+        """Whether the chase view is on (the button toggles it)."""
+        return self.meshcat.GetButtonClicks(CHASE_BUTTON) % 2 == 0
+
+    def __call__(self, frame: SessionFrame) -> None:
+        """Draws ``frame``."""
+        poses = frame_poses(self.resolved, frame)
+        for name, (position, R) in poses.items():
+            set_pose(self.meshcat, f"{ROOT}/{name}/pose", position, R)
+        for name, trail in self.trails.items():
+            trail.append(np.array(poses[name][0], dtype=float))
+        self.frames += 1
+        if self.frames % TRAIL_REDRAW_FRAMES == 0 and len(self.trails["aircraft_camera"]) > 1:
+            for name, rgba in (("aircraft_camera", AIRCRAFT_CAMERA_RGBA), ("gimbal_camera", GIMBAL_CAMERA_RGBA)):
+                self.meshcat.SetLine(f"{ROOT}/trails/{name}", np.array(self.trails[name]).T, 3.0, rgba)
+        self._chase(*poses["aircraft"])
+
+    def _chase(self, position: np.ndarray, R_WA: np.ndarray) -> None:
+        forward = np.array([R_WA[0, 0], R_WA[1, 0], 0.0])
+        if np.linalg.norm(forward) > 0.2:  # else (nose up or down) the heading stays
+            forward /= np.linalg.norm(forward)
+            if self.heading is None:
+                self.heading = forward
+            else:
+                blend = 1.0 - math.exp(-self.frame_period_s / CHASE_HEADING_TIME_S)
+                mixed = (1.0 - blend) * self.heading + blend * forward
+                self.heading = mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
+        if self.heading is None or not self.chase:
+            return
+        span = self.span_m
+        eye = position - CHASE_DISTANCE_SPANS * span * self.heading + np.array([0.0, 0.0, CHASE_HEIGHT_SPANS * span])
+        self.meshcat.SetCameraPose(eye, position + CHASE_AHEAD_SPANS * span * self.heading)
