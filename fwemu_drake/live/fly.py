@@ -28,7 +28,7 @@ from ..viz.camera_scene import CameraIntrinsics, CameraScene, scene_for_flight
 from .cameras import LiveCameras
 from .cockpit import CockpitServer, ReadoutKeeper
 from .scene import LiveScene
-from .session import LiveSession, SessionOptions, SessionRecord
+from .session import LiveSession, SessionFrame, SessionOptions, SessionRecord
 
 CONTROL_BUTTONS = {"pause": ("Pause", "KeyP"), "reset": ("Reset", "KeyR"), "quit": ("Quit", "KeyQ")}
 """Each control's Meshcat button and key."""
@@ -93,10 +93,12 @@ def live_camera_scene(resolved: ResolvedScenario, intrinsics: CameraIntrinsics, 
 
 
 def fly_in_browser(resolved: ResolvedScenario, options: FlyOptions = FlyOptions(),
-                   announce: Callable[[str], None] = print) -> tuple[SessionRecord, dict]:
+                   announce: Callable[[str], None] = print,
+                   observers: list[Callable[[SessionFrame], None]] = ()) -> tuple[SessionRecord, dict]:
     """Runs a live session of ``resolved`` in the browser (see the module) until the pilot quits, Ctrl-C, or a
-    segment's ``duration_s``; ``announce`` gets the addresses to open. Returns the record and the page's and
-    cameras' figures (``{"cameras", "page_fps", "limit_events"}``)."""
+    segment's ``duration_s``; ``announce`` gets the addresses to open (the cockpit page's, then Meshcat's, in one
+    line), and ``observers`` every frame after the scene, the readout and the cameras. Returns the record and the
+    page's and cameras' figures (``{"cameras", "page_fps", "limit_events"}``)."""
     meshcat = Meshcat(MeshcatParams(host="127.0.0.1", port=options.meshcat_port, show_stats_plot=False))
     trim = resolved.pilot_input_at(0.0)
     sticks = MeshcatSticks(meshcat, trim, StickAuthority(thrust_N=FULL_THROTTLE_TRIMS * float(trim[0])),
@@ -115,7 +117,7 @@ def fly_in_browser(resolved: ResolvedScenario, options: FlyOptions = FlyOptions(
                            title=f"fwemu fly: {resolved.scenario.name}", transmitter_mode=options.transmitter_mode)
     announce(f"fwemu fly: open {server.url} (the cockpit: the scene, the readout and both cameras); Meshcat alone "
              f"is at {meshcat.web_url()}")
-    observers = [scene, keeper, *([cameras] if cameras is not None else [])]
+    observers = [scene, keeper, *([cameras] if cameras is not None else []), *observers]
     try:
         record = session.run(controls, observers)
     finally:
