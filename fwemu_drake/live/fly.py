@@ -2,13 +2,15 @@
 
 This module owns :func:`fly_in_browser` (Drake's Meshcat on 127.0.0.1 with the sticks, the buttons, the 3-D
 scene, the cameras and the cockpit page around a :class:`~fwemu_drake.live.session.LiveSession`),
-:class:`FlyOptions`, :class:`MeshcatControls` (the Pause, Reset and Quit buttons, keys P, R and Q),
+:class:`FlyOptions`, :class:`MeshcatControls` (the Pause, Reset and Quit buttons, keys P, R and Q, and the keys
+pressed on the cockpit page),
 :func:`live_camera_scene` (the renders' world for a live flight) and :func:`write_session` (the folder).
 """
 
 import dataclasses
 import json
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -22,12 +24,11 @@ from ..run.feasibility import vehicle_limits
 from ..run.folders import RunFolder
 from ..run.outputs import FLOWN_SCENARIO_FILE, write_outputs
 from ..run.provenance import RunSource, resolved_scenario_yaml
-from ..run.sticks import MeshcatSticks, StickAuthority
+from ..run.sticks import KEYS, MeshcatSticks, StickAuthority
 from ..scenario.resolve import ResolvedScenario
 from ..viz.camera_scene import CameraIntrinsics, CameraScene, scene_for_flight
-from .cameras import LiveCameras
-from .cockpit import CockpitServer, ReadoutKeeper
-from .scene import LiveScene
+from .cockpit import Cockpit
+from .scene import CHASE_KEY, LiveScene
 from .session import LiveSession, SessionFrame, SessionOptions, SessionRecord
 
 CONTROL_BUTTONS = {"pause": ("Pause", "KeyP"), "reset": ("Reset", "KeyR"), "quit": ("Quit", "KeyQ")}
@@ -60,17 +61,42 @@ class FlyOptions:
 
 
 class MeshcatControls:
-    """The session's controls as Meshcat buttons (:data:`CONTROL_BUTTONS`): a poll of the clicks since the last."""
+    """The session's controls as Meshcat buttons (:data:`CONTROL_BUTTONS`), and the keys pressed on the cockpit
+    page: a poll of the clicks and keys since the last.
 
-    def __init__(self, meshcat: Meshcat):
-        self.meshcat = meshcat
+    The page's keys arrive on another thread (:meth:`press_key`); they are applied here, on the session's, so
+    that Meshcat is only ever called from one thread: a stick's key moves its slider a step
+    (:data:`~fwemu_drake.run.sticks.KEYS`), P, R and Q press the controls, C toggles the chase view, as the same
+    keys do in Meshcat's own page.
+    """
+
+    def __init__(self, meshcat: Meshcat, sticks: MeshcatSticks, scene: LiveScene):
+        self.meshcat, self.sticks, self.scene = meshcat, sticks, scene
         for name, key in CONTROL_BUTTONS.values():
             meshcat.AddButton(name, key)
         self._clicks = {action: 0 for action in CONTROL_BUTTONS}
+        self._keys: list[str] = []
+        self._lock = threading.Lock()
+
+    def press_key(self, code: str) -> None:
+        """Queues a key pressed on the page (a JavaScript ``KeyboardEvent.code``); safe from any thread."""
+        with self._lock:
+            self._keys.append(code)
 
     def __call__(self) -> list[str]:
-        """The controls pressed since the last call, each once per click."""
+        """The controls pressed since the last call, each once per click or key; the sticks' keys applied."""
+        with self._lock:
+            keys, self._keys = self._keys, []
+        stick_keys = {key: (name, sign) for name, pair in KEYS.items() for key, sign in zip(pair, (-1, 1))}
+        control_keys = {key: action for action, (_, key) in CONTROL_BUTTONS.items()}
         actions = []
+        for code in keys:
+            if code in stick_keys:
+                self.sticks.nudge(*stick_keys[code])
+            elif code in control_keys:
+                actions.append(control_keys[code])
+            elif code == CHASE_KEY:
+                self.scene.toggle_chase()
         for action, (name, _) in CONTROL_BUTTONS.items():
             clicks = self.meshcat.GetButtonClicks(name)
             actions += [action] * (clicks - self._clicks[action])
@@ -103,29 +129,26 @@ def fly_in_browser(resolved: ResolvedScenario, options: FlyOptions = FlyOptions(
     trim = resolved.pilot_input_at(0.0)
     sticks = MeshcatSticks(meshcat, trim, StickAuthority(thrust_N=FULL_THROTTLE_TRIMS * float(trim[0])),
                            mode=options.transmitter_mode)
-    controls = MeshcatControls(meshcat)
     session = LiveSession(resolved, sticks, options.session)
     world = live_camera_scene(resolved, options.intrinsics, options.seed)
     with tempfile.TemporaryDirectory(prefix="fwemu_fly_world_") as folder:
         scene = LiveScene(meshcat, resolved, world, options.intrinsics, Path(folder), options.session.frame_rate_hz)
-    keeper = ReadoutKeeper(resolved, vehicle_limits(resolved)[0])
-    cameras = LiveCameras(resolved, world, options.intrinsics, options.camera_rate_hz) if options.cameras else None
-    if cameras is not None and not cameras.wait_ready():  # its start (Drake's import) would slow the first seconds
-        cameras.close()
-        raise RuntimeError("the live cameras' renderer did not start (fwemu render checks offscreen rendering)")
-    server = CockpitServer(meshcat.web_url(), keeper, cameras, port=options.page_port,
-                           title=f"fwemu fly: {resolved.scenario.name}", transmitter_mode=options.transmitter_mode)
-    announce(f"fwemu fly: open {server.url} (the cockpit: the scene, the readout and both cameras); Meshcat alone "
+    controls = MeshcatControls(meshcat, sticks, scene)
+    # The page names Meshcat by another host than its own, so that the browser gives Meshcat's frame a process
+    # of its own: drawing the scene then does not hold up the page's images.
+    meshcat_url = meshcat.web_url().replace("127.0.0.1", "localhost")
+    cockpit = Cockpit(resolved, vehicle_limits(resolved)[0], meshcat_url, world if options.cameras else None,
+                      options.intrinsics, camera_rate_hz=options.camera_rate_hz,
+                      on_key=controls.press_key, port=options.page_port,
+                      title=f"fwemu fly: {resolved.scenario.name}", transmitter_mode=options.transmitter_mode)
+    announce(f"fwemu fly: open {cockpit.url} (the cockpit: the scene, the readout and both cameras); Meshcat alone "
              f"is at {meshcat.web_url()}")
-    observers = [scene, keeper, *([cameras] if cameras is not None else []), *observers]
     try:
-        record = session.run(controls, observers)
+        record = session.run(controls, [scene, cockpit, *observers])
     finally:
-        if cameras is not None:
-            cameras.close()
-        server.close()
-    figures = {"cameras": cameras.statistics() if cameras is not None else None, "page_fps": server.page_fps(),
-               "limit_events": keeper.events}
+        cockpit.close()
+    figures = {"cameras": cockpit.statistics() if options.cameras else None, "page_fps": cockpit.page_fps(),
+               "limit_events": cockpit.events}
     return record, figures
 
 

@@ -31,7 +31,7 @@ CHASE_DISTANCE_SPANS, CHASE_HEIGHT_SPANS, CHASE_AHEAD_SPANS = 6.0, 2.0, 2.0
 ahead of it."""
 CHASE_HEADING_TIME_S = 1.0
 """The time constant of the chase view's heading (s)."""
-CHASE_BUTTON = "Chase view"
+CHASE_BUTTON, CHASE_KEY = "Chase view", "KeyC"
 
 
 class LiveScene:
@@ -57,12 +57,17 @@ class LiveScene:
         self.frame_period_s = 1.0 / frame_rate_hz
         self.heading: np.ndarray | None = None
         self.frames = 0
-        meshcat.AddButton(CHASE_BUTTON, "KeyC")
+        self._toggles = 0
+        meshcat.AddButton(CHASE_BUTTON, CHASE_KEY)
 
     @property
     def chase(self) -> bool:
-        """Whether the chase view is on (the button toggles it)."""
-        return self.meshcat.GetButtonClicks(CHASE_BUTTON) % 2 == 0
+        """Whether the chase view is on (the button, and :meth:`toggle_chase`, toggle it)."""
+        return (self.meshcat.GetButtonClicks(CHASE_BUTTON) + self._toggles) % 2 == 0
+
+    def toggle_chase(self) -> None:
+        """Turns the chase view off or on, as its button does."""
+        self._toggles += 1
 
     def __call__(self, frame: SessionFrame) -> None:
         """Draws ``frame``."""

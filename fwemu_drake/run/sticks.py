@@ -21,8 +21,9 @@ from pydrake.geometry import Meshcat
 STICKS = ("throttle", "roll", "pitch", "yaw")
 """The four sticks, in the order of the aircraft's command ``[F, δa, δe, δr]``."""
 THROTTLE, ROLL, PITCH, YAW = range(4)
-SLIDER_STEP = 0.01
-"""The sliders' step: a key press moves a stick by it."""
+SLIDER_STEP = 0.05
+"""The sliders' step: a key press moves a stick by it, so that a held key (repeating about 30 times a second)
+moves a stick at about 1.5 a second."""
 KEYS = {"throttle": ("KeyS", "KeyW"), "roll": ("ArrowLeft", "ArrowRight"), "pitch": ("ArrowDown", "ArrowUp"),
         "yaw": ("KeyA", "KeyD")}
 """Each stick's keys (decrease, increase), as JavaScript key codes: W/S the throttle, A/D the yaw, the arrows
@@ -95,6 +96,13 @@ class MeshcatSticks:
                               decrement_keycode=low, increment_keycode=high)
         self._last_t = None
 
+    def nudge(self, stick: str, direction: int) -> None:
+        """Moves ``stick``'s slider a step (:data:`SLIDER_STEP`) in ``direction`` (±1), as its key does in
+        Meshcat's page (:data:`KEYS`)."""
+        low = 0.0 if stick == "throttle" else -1.0
+        value = self.meshcat.GetSliderValue(stick) + direction * SLIDER_STEP
+        _set_slider(self.meshcat, stick, min(max(value, low), 1.0))
+
     def sticks(self, t: float) -> np.ndarray:
         """The sticks at ``t`` (s): the gamepad's where one is connected, else the sliders' after the springs."""
         gamepad = self.meshcat.GetGamepad()
@@ -107,7 +115,7 @@ class MeshcatSticks:
         for i in (ROLL, PITCH, YAW):
             if values[i] == self._set[i] and values[i] != 0.0:  # left alone: back towards the centre
                 spring = values[i] * decay
-                if abs(round(spring, 2) - values[i]) < 0.5 * SLIDER_STEP:  # at least a step, which rounding keeps
+                if abs(round(spring / SLIDER_STEP) * SLIDER_STEP - values[i]) < 0.5 * SLIDER_STEP:  # at least a step
                     spring = values[i] - math.copysign(min(SLIDER_STEP, abs(values[i])), values[i])
                 values[i] = _set_slider(self.meshcat, STICKS[i], spring)
         self._set = values
