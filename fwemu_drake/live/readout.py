@@ -69,7 +69,8 @@ def frame_poses(resolved: ResolvedScenario, frame: SessionFrame) -> dict[str, tu
 
 
 def load_factor(resolved: ResolvedScenario, frame: SessionFrame) -> float:
-    """The aircraft's load factor: its specific force along its body z axis over g (1 in level flight)."""
+    """The aircraft's load factor: its specific force across its air velocity over g (1 in level flight,
+    ``1/cos φ`` in a level turn at bank φ), negative where it points below the body's x–y plane."""
     x_A, constants = frame.aircraft_state, resolved.aircraft_constants
     R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
     v, w = x_A[FW_VELOCITY], x_A[FW_ANGULAR_VELOCITY]
@@ -77,7 +78,9 @@ def load_factor(resolved: ResolvedScenario, frame: SessionFrame) -> float:
     gravity_A = R_WA.T @ constants.gravity_W
     v_dot, _ = body_axes_rates(v, w, gravity_A, R_WA.T @ resolved.aircraft_wind_at(frame.time_s), control, constants)
     specific_force = v_dot + np.cross(w, v) - gravity_A
-    return float(specific_force[2] / np.linalg.norm(constants.gravity_W))
+    air = v - R_WA.T @ resolved.aircraft_wind_at(frame.time_s)
+    across = specific_force - (specific_force @ air) / (air @ air) * air
+    return float(math.copysign(np.linalg.norm(across), across[2]) / np.linalg.norm(constants.gravity_W))
 
 
 def limit_margin(limit: VehicleLimit, lowest: float, highest: float) -> float:
