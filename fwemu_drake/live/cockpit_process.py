@@ -143,7 +143,10 @@ def _handler(shared: _Shared, page: bytes):
                                **(headers or {})}.items():
                 self.send_header(key, value)
             self.end_headers()
-            self.wfile.write(body)
+            try:
+                self.wfile.write(body)
+            except (BrokenPipeError, ConnectionResetError):  # the page went away meanwhile
+                pass
 
         def do_GET(self) -> None:
             path, _, query = self.path.partition("?")

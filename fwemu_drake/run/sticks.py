@@ -21,6 +21,9 @@ from pydrake.geometry import Meshcat
 STICKS = ("throttle", "roll", "pitch", "yaw")
 """The four sticks, in the order of the aircraft's command ``[F, δa, δe, δr]``."""
 THROTTLE, ROLL, PITCH, YAW = range(4)
+LET_GO_S = 0.15
+"""A stick is left alone once nobody has moved it for this long (s): longer than a held key's repeat interval,
+so that a held key is not sprung back between its repeats."""
 SLIDER_STEP = 0.05
 """The sliders' step: a key press moves a stick by it, so that a held key (repeating about 30 times a second)
 moves a stick at about 1.5 a second."""
@@ -79,7 +82,8 @@ class MeshcatSticks:
     """The sticks as Meshcat's sliders (with :data:`KEYS`) and its gamepad: a pilot source ``(t, x_A) → u``.
 
     A connected gamepad flies the aircraft; without one, the sliders do. A stick left alone springs back to
-    the centre with ``spring_time_s``: a slider that nobody moved since the last read is set nearer to it.
+    the centre with ``spring_time_s``: a slider that nobody moved for :data:`LET_GO_S` is set nearer to it at each
+    read, by at least a step.
     With nobody connected the sliders stay at the trim, and the aircraft holds its trim command.
     """
 
@@ -95,6 +99,7 @@ class MeshcatSticks:
             meshcat.AddSlider(name, 0.0 if name == "throttle" else -1.0, 1.0, SLIDER_STEP, value,
                               decrement_keycode=low, increment_keycode=high)
         self._last_t = None
+        self._moved_t = np.full(len(STICKS), -math.inf)
 
     def nudge(self, stick: str, direction: int) -> None:
         """Moves ``stick``'s slider a step (:data:`SLIDER_STEP`) in ``direction`` (±1), as its key does in
@@ -112,8 +117,10 @@ class MeshcatSticks:
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
         decay = math.exp(-dt / self.spring_time_s) if self.spring_time_s > 0.0 else 0.0
+        moved = values != self._set
+        self._moved_t[moved] = t
         for i in (ROLL, PITCH, YAW):
-            if values[i] == self._set[i] and values[i] != 0.0:  # left alone: back towards the centre
+            if t - self._moved_t[i] >= LET_GO_S and values[i] != 0.0:  # left alone: back towards the centre
                 spring = values[i] * decay
                 if abs(round(spring / SLIDER_STEP) * SLIDER_STEP - values[i]) < 0.5 * SLIDER_STEP:  # at least a step
                     spring = values[i] - math.copysign(min(SLIDER_STEP, abs(values[i])), values[i])
