@@ -114,7 +114,7 @@ def test_a_crossed_limit_freezes_the_multicopter_on_its_last_feasible_state_and_
     frozen = [frame for frame in frames if frame.frozen]
     assert frozen and "rotor_thrust" in frozen[0].frozen
     freeze = next(event for event in record.events if event["event"] == "freeze")
-    assert freeze["time_s"] == pytest.approx(0.505, abs=0.01)
+    assert freeze["time_s"] == pytest.approx(0.52)  # the end of the first 20 ms step after the kick at 0.5 s
     # The multicopter holds hover on the last step within the limits, while the aircraft flies on.
     held = frozen[0].multicopter_state
     assert all(np.array_equal(frame.multicopter_state, held) for frame in frozen)
@@ -138,7 +138,7 @@ def test_a_frozen_segment_records_its_stop_and_its_replay_stops_at_the_same_step
                           SessionOptions(realtime_rate=0.0))
     record = session.run(scripted({}))
     live = record.flight.result.metrics["live"]
-    assert "rotor_thrust" in live["frozen"] and live["segment_end_s"] == pytest.approx(0.505, abs=0.01)
+    assert "rotor_thrust" in live["frozen"] and live["segment_end_s"] == pytest.approx(0.52)
     assert record.flight.scenario.duration_s == live["segment_end_s"]
     with pytest.raises(fwemu_drake.SimulationStopped) as stopped:
         simulate_python(fwemu_drake.resolve(record.flight.scenario))
@@ -186,3 +186,33 @@ def test_the_readout_shows_the_checks_margins_and_levels():
     two_sided = VehicleLimit("gimbal_roll", "deg", -60.0, 60.0, "", lambda r: r)
     assert limit_margin(two_sided, -50.0, 10.0) == pytest.approx(10.0 / 120.0)
     assert limit_margin(two_sided, 0.0, 70.0) == pytest.approx(-10.0 / 120.0)
+
+
+def test_ctrl_c_ends_fwemu_fly_and_writes_the_folder_that_replays(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "session"
+    process = subprocess.Popen([sys.executable, "-m", "fwemu_drake.cli", "fly", str(LIVE), "--out", str(out),
+                                "--no-cameras", "--no-figures", "--quiet"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120.0
+    announced = ""
+    while "open http" not in announced and time.monotonic() < deadline:
+        announced += process.stderr.readline()
+    assert "open http" in announced, announced
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 0, stderr
+    assert "interrupted (SIGINT)" in stdout and "flown_scenario.yaml" in stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["live"]["ended_by"] == "interrupted (SIGINT)"
+    assert metrics["live"]["segment_end_s"] > 1.0
+    assert main(["run", str(out / "flown_scenario.yaml"), "--out", str(tmp_path / "replay"), "--quiet",
+                 "--no-figures"]) == 0
+    replayed = json.loads((tmp_path / "replay" / "metrics.json").read_text())
+    assert replayed["camera_position_error_max_m"] == pytest.approx(metrics["camera_position_error_max_m"],
+                                                                   abs=1e-9)

@@ -54,6 +54,27 @@ def test_headless_chromium_shows_the_logged_poses_at_two_slider_times(replay, lo
         assert X[:3, :3] == pytest.approx(rotation_matrix_from_quaternion(logged[3:]), abs=1e-6)
 
 
+@pytest.mark.skipif(BROWSER is None and not REQUIRED,
+                    reason="no Chromium on this machine (.ci/run installs Debian's chromium; docs/cameras.md)")
+def test_the_replay_chases_the_aircraft_over_the_renders_world_with_a_readout(replay, loop_run_folder, tmp_path):
+    """The view's camera stays behind and above the aircraft (6 and 2 wingspans in the rig's frame) at two slider
+    times; the page holds the ground, the sky and the readout."""
+    assert BROWSER is not None, "FWEMU_REQUIRE_BROWSER is set, but no Chromium was found"
+    poses = load_logged_poses(loop_run_folder)
+    times = [2.5, 9.0]
+    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated"], times, tmp_path)
+    for time_s, result in zip(times, found["poses"]):
+        root = np.array(result["root"]).reshape(4, 4).T
+        camera = np.linalg.solve(root, np.array(result["node"]).reshape(4, 4).T)[:3, 3]
+        aircraft = poses.poses["aircraft"][int(poses.rows_at(np.array([time_s]))[0]), :3]
+        offset = camera - aircraft
+        assert np.hypot(offset[0], offset[1]) == pytest.approx(6.0 * 7.4, rel=1e-3)
+        assert offset[2] == pytest.approx(2.0 * 7.4, rel=1e-3)
+    html = replay.read_text()
+    assert "fwemu-readout" in html and "camera error" in html
+    assert html.count("ground.png") >= 1 and html.count("sky.png") >= 1
+
+
 def test_replay_command_and_refusals(loop_run_folder, tmp_path, capsys):
     assert len(REPLAY_NODES) == 5
     assert cli.main(["replay", str(tmp_path)]) == 2

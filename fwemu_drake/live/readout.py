@@ -14,6 +14,8 @@ import numpy as np
 
 from ..layouts import (
     AIR_DATA_AIRSPEED,
+    CAMERA_POSITION,
+    CAMERA_QUATERNION,
     FW_ACTUATOR_POSITION,
     FW_ANGULAR_VELOCITY,
     FW_POSITION,
@@ -22,13 +24,9 @@ from ..layouts import (
     GIMBAL_ROLL,
     POSITION,
     QUATERNION,
-    REF_POSITION,
-    REF_QUATERNION,
 )
 from ..models.aerodynamics import air_data_of_state
-from ..models.camera_reference import camera_reference
 from ..models.fixed_wing import body_axes_rates
-from ..models.multicopter import camera_pose
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
 from ..run.feasibility import VehicleLimit, requirements_from_states
 from ..scenario.resolve import ResolvedScenario
@@ -57,15 +55,15 @@ def frame_poses(resolved: ResolvedScenario, frame: SessionFrame) -> dict[str, tu
     """The poses ``(p_W (m), R_W)`` of ``aircraft``, ``aircraft_camera`` (the reference's), ``multicopter``,
     ``gimbal_yoke`` (the roll ring, at the camera) and ``gimbal_camera`` at ``frame``."""
     x_A, x_M = frame.aircraft_state, frame.multicopter_state
-    reference = camera_reference(x_A, frame.command, resolved.aircraft_wind_at(frame.time_s),
-                                 resolved.aircraft_constants, resolved.aircraft_camera_lever_arm_m)
-    camera = camera_pose(x_M, resolved.plant_camera_lever_arm_m, resolved.camera_offset_C)
     R_WM = rotation_matrix_from_quaternion(x_M[QUATERNION])
+    aircraft_camera, gimbal_camera = frame.aircraft_camera_pose, frame.gimbal_camera_pose
     return {"aircraft": (x_A[FW_POSITION], rotation_matrix_from_quaternion(x_A[FW_QUATERNION])),
-            "aircraft_camera": (reference[REF_POSITION], rotation_matrix_from_quaternion(reference[REF_QUATERNION])),
+            "aircraft_camera": (aircraft_camera[CAMERA_POSITION],
+                                rotation_matrix_from_quaternion(aircraft_camera[CAMERA_QUATERNION])),
             "multicopter": (x_M[POSITION], R_WM),
-            "gimbal_yoke": (camera[POSITION], R_WM @ gimbal_rotation(x_M[GIMBAL_ROLL], 0.0)),
-            "gimbal_camera": (camera[POSITION], rotation_matrix_from_quaternion(camera[QUATERNION]))}
+            "gimbal_yoke": (gimbal_camera[CAMERA_POSITION], R_WM @ gimbal_rotation(x_M[GIMBAL_ROLL], 0.0)),
+            "gimbal_camera": (gimbal_camera[CAMERA_POSITION],
+                              rotation_matrix_from_quaternion(gimbal_camera[CAMERA_QUATERNION]))}
 
 
 def load_factor(resolved: ResolvedScenario, frame: SessionFrame) -> float:

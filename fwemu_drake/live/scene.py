@@ -17,7 +17,17 @@ from pydrake.geometry import Meshcat
 
 from ..scenario.resolve import ResolvedScenario
 from ..viz.camera_scene import CameraIntrinsics, CameraScene
-from ..viz.scene_shapes import AIRCRAFT_CAMERA_RGBA, GIMBAL_CAMERA_RGBA, add_vehicles, add_world, set_pose
+from ..viz.scene_shapes import (
+    AIRCRAFT_CAMERA_RGBA,
+    CHASE_AHEAD_SPANS,
+    CHASE_DISTANCE_SPANS,
+    CHASE_HEADING_TIME_S,
+    CHASE_HEIGHT_SPANS,
+    GIMBAL_CAMERA_RGBA,
+    add_vehicles,
+    add_world,
+    set_pose,
+)
 from .readout import frame_poses
 from .session import SessionFrame
 
@@ -26,11 +36,6 @@ TRAIL_SECONDS = 30.0
 """How much of each camera's path the trails show (s)."""
 TRAIL_REDRAW_FRAMES = 5
 """The trails are drawn again every this many frames."""
-CHASE_DISTANCE_SPANS, CHASE_HEIGHT_SPANS, CHASE_AHEAD_SPANS = 6.0, 2.0, 2.0
-"""The chase view: the eye this many wingspans behind the aircraft and above it, looking at a point this many
-ahead of it."""
-CHASE_HEADING_TIME_S = 1.0
-"""The time constant of the chase view's heading (s)."""
 CHASE_BUTTON, CHASE_KEY = "Chase view", "KeyC"
 
 

@@ -30,7 +30,9 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
-from ..layouts import COMPENSATOR_THRUST, GIMBAL_PITCH, GIMBAL_ROLL, POSITION, QUATERNION
+from ..layouts import COMPENSATOR_THRUST, GIMBAL_PITCH, GIMBAL_ROLL, POSITION, QUATERNION, REF_POSITION, REF_QUATERNION
+from ..models.camera_reference import camera_reference
+from ..models.multicopter import camera_pose
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..run.aircraft import symbolic_aircraft_system
 from ..run.backend import ProgressReporter
@@ -84,6 +86,10 @@ class SessionFrame:
     paused: bool
     lag_s: float
     """How far simulated time is behind the wall clock's target (s; negative: ahead)."""
+    aircraft_camera_pose: np.ndarray
+    """The aircraft camera's pose ``[p_AC (m, W), q_WC]`` (7): the reference's."""
+    gimbal_camera_pose: np.ndarray
+    """The multicopter's camera pose ``[p_MC (m, W), q_WC]`` (7)."""
 
 
 @dataclasses.dataclass
@@ -315,21 +321,28 @@ class LiveSession:
             chi = np.zeros(2)
             chi[COMPENSATOR_THRUST] = weight
             gimbal_rates = np.zeros(self.emulation.controller.get_gimbal_rate_output_port().size())
-            return SessionFrame(self.time_s, x_A, self._hover.copy(), chi, np.zeros(3), gimbal_rates, command, self.frozen, self.paused, self.lag_at(self.time_s))
+            reference = camera_reference(x_A, command, self.resolved.aircraft_wind_at(self.time_s),
+                                         self.resolved.aircraft_constants, self.resolved.aircraft_camera_lever_arm_m)
+            camera = camera_pose(self._hover, self.resolved.plant_camera_lever_arm_m, self.resolved.camera_offset_C)
+            return SessionFrame(self.time_s, x_A, self._hover.copy(), chi, np.zeros(3), gimbal_rates, command,
+                                self.frozen, self.paused, self.lag_at(self.time_s),
+                                np.concatenate([reference[REF_POSITION], reference[REF_QUATERNION]]), camera)
         emulation, context = self.emulation, self.simulator.get_context()
 
         def state(block) -> np.ndarray:
-            block_context = block.GetMyContextFromRoot(context)
-            return block_context.get_continuous_state_vector().CopyToVector()
+            return block.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+
+        def port(block, output) -> np.ndarray:  # cached where the step's logging evaluated it
+            return output.Eval(block.GetMyContextFromRoot(context))
 
         commands = emulation.command_hold if emulation.command_hold is not None else emulation.controller
-        commands_context = commands.GetMyContextFromRoot(context)
+        reference = port(emulation.reference_extractor, emulation.reference_extractor.get_reference_output_port())
         return SessionFrame(
             self.time_s, state(emulation.fixed_wing), state(emulation.multicopter), state(emulation.compensator),
-            commands.get_torque_output_port().Eval(commands_context),
-            commands.get_gimbal_rate_output_port().Eval(commands_context),
+            port(commands, commands.get_torque_output_port()), port(commands, commands.get_gimbal_rate_output_port()),
             self.pilot.GetMyContextFromRoot(context).get_discrete_state_vector().CopyToVector(), None, self.paused,
-            self.lag_at(self.time_s))
+            self.lag_at(self.time_s), np.concatenate([reference[REF_POSITION], reference[REF_QUATERNION]]),
+            port(emulation.multicopter, emulation.multicopter.get_camera_pose_output_port()))
 
     def frame_times(self, after_s: float) -> float:
         """The first frame time after ``after_s`` (s): a read time (Drake's, to the bit), every

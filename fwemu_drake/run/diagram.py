@@ -8,6 +8,7 @@ alone is :mod:`fwemu_drake.run.aircraft`.
 """
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem, OutputPort
@@ -123,7 +124,9 @@ def connect_multicopter_side(builder: DiagramBuilder, reference_port: OutputPort
 
 
 def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: bool = True,
-                            external_v: bool = False, pilot: LeafSystem | None = None) -> EmulationDiagram:
+                            external_v: bool = False, pilot: LeafSystem | None = None,
+                            extend: Callable[[DiagramBuilder, dict], dict[str, OutputPort]] | None = None
+                            ) -> EmulationDiagram:
     """Builds the closed-loop emulation Diagram of a scenario: its core, then every stage it asks for.
 
     Subsystems (by name): ``pilot`` (``u_A`` schedule), ``wind`` (the virtual aircraft's air, constant or its
@@ -144,6 +147,10 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
             closed loop from ``v`` to ``y`` (Brunovsky-form analysis).
         pilot: a block in the pilot schedule's place (:func:`core_wiring`; a live pilot,
             :func:`~fwemu_drake.run.live.fly`).
+        extend: called as ``extend(builder, blocks)`` (``blocks``: the named subsystems) once the loop is
+            closed, to add systems of one's own (the in-loop cameras, a perception system,
+            :func:`~fwemu_drake.viz.camera_sensors.add_camera_sensors`); the ports it returns by name are logged
+            with the others.
     """
     resolved = with_lever_arm_preview(scenario if isinstance(scenario, ResolvedScenario) else resolve(scenario))
     wiring = core_wiring(DiagramBuilder(), resolved, external_v, pilot=pilot)
@@ -156,9 +163,10 @@ def build_emulation_diagram(scenario: Scenario | ResolvedScenario, *, loggers: b
         builder.Connect(blocks["multicopter"].get_state_output_port(), outputs.get_multicopter_state_input_port())
         builder.Connect(blocks["reference_extractor"].get_reference_output_port(), outputs.get_reference_input_port())
         builder.ExportOutput(outputs.get_y_output_port(), "y")
+    extra = extend(builder, blocks) if extend is not None else {}
     sinks = {}
     if loggers:
-        for name, port in {**core_logged_ports(blocks), **wiring.logged}.items():
+        for name, port in {**core_logged_ports(blocks), **wiring.logged, **extra}.items():
             sinks[name] = LogVectorOutput(port, builder, publish_period=resolved.scenario.log_period_s)
             sinks[name].set_name(f"{name}_log")
     diagram = builder.Build()

@@ -127,11 +127,12 @@ class PythonBackend:
         return simulate_python(resolved, progress=progress)
 
 
-def simulate_python(resolved: ResolvedScenario, *, progress: bool = False, pilot: LeafSystem | None = None) -> RunResult:
-    """Builds, integrates and logs ``resolved`` in python mode, with ``pilot`` in the pilot schedule's place
-    (:func:`~fwemu_drake.run.diagram.build_emulation_diagram`) where given."""
+def simulate_python(resolved: ResolvedScenario, *, progress: bool = False, pilot: LeafSystem | None = None,
+                    extend: Callable | None = None) -> RunResult:
+    """Builds, integrates and logs ``resolved`` in python mode, with ``pilot`` in the pilot schedule's place and
+    ``extend`` 's systems added (:func:`~fwemu_drake.run.diagram.build_emulation_diagram`) where given."""
     wall_start = time.perf_counter()  # both modes time the whole run: build, simulate, collect the logs
-    emulation = build_emulation_diagram(resolved, pilot=pilot)
+    emulation = build_emulation_diagram(resolved, pilot=pilot, extend=extend)
     simulator = Simulator(emulation.diagram)
     ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()  # its default state is the start

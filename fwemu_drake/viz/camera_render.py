@@ -2,7 +2,9 @@
 
 This module owns :class:`CameraRenderer` (a SceneGraph holding the
 :class:`~fwemu_drake.viz.camera_scene.CameraScene` as anchored geometry, and
-one VTK render engine) and :func:`check_offscreen_rendering`. Colour and label
+one VTK render engine), what it shares with the cameras inside a Diagram
+(:mod:`~fwemu_drake.viz.camera_sensors`): :func:`add_scene_renderer`, :func:`register_scene` and
+:func:`colour_camera`, and :func:`check_offscreen_rendering`. Colour and label
 images are rendered at ``supersample`` times the output size; colour is
 box-averaged down to 8 bits (VTK's colour images also get FXAA, which is
 deterministic); labels, rendered at their own factor, are kept at full size for sub-pixel detection.
@@ -97,6 +99,51 @@ def check_offscreen_rendering(timeout_s: float = 120.0) -> None:
                                    f"{child.returncode} and said: {' | '.join(said)}")
 
 
+def add_scene_renderer(scene_graph: SceneGraph) -> None:
+    """Adds the scene's render engine to ``scene_graph``: ``RenderEngineVtk`` named :data:`RENDERER_NAME`, lit by
+    :data:`SCENE_LIGHTS`."""
+    lights = [LightParameter(type="directional", frame=frame, direction=list(direction), intensity=intensity)
+              for frame, direction, intensity in SCENE_LIGHTS]
+    scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(lights=lights)))
+
+
+def register_scene(scene_graph: SceneGraph, scene: CameraScene, texture_folder: Path) -> int:
+    """Registers ``scene`` (its textured ground and sky, its landmarks) as anchored geometry with perception
+    properties and labels, from a new source named ``fwemu_camera_scene``; returns the source's id. The
+    textures are written into ``texture_folder`` and read as the geometry is registered with the engine (add it
+    first, :func:`add_scene_renderer`); the folder may go afterwards."""
+    ground_texture, sky_texture = write_textures(texture_folder, scene.seed)
+    source = scene_graph.RegisterSource("fwemu_camera_scene")
+
+    def add(shape, position, rgb, label: int, name: str, texture: Path | None = None) -> None:
+        geometry = scene_graph.RegisterAnchoredGeometry(
+            source, GeometryInstance(RigidTransform(np.asarray(position, dtype=float)), shape, name))
+        properties = PerceptionProperties()
+        properties.AddProperty("phong", "diffuse", Rgba(*rgb, 1.0))
+        if texture is not None:
+            properties.AddProperty("phong", "diffuse_map", str(texture))
+        properties.AddProperty("label", "id", RenderLabel(label))
+        scene_graph.AssignRole(source, geometry, properties)
+
+    centre = scene.centre_m
+    add(Box(GROUND_SIZE_M, GROUND_SIZE_M, 1.0), [centre[0], centre[1], -0.5], (1.0, 1.0, 1.0), GROUND_LABEL, "ground",
+        ground_texture)
+    add(Box(SKY_SIZE_M, SKY_SIZE_M, SKY_SIZE_M), [centre[0], centre[1], 0.0], (1.0, 1.0, 1.0), SKY_LABEL, "sky",
+        sky_texture)
+    for landmark in scene.landmarks:
+        add(Sphere(landmark.radius_m), landmark.position_m, landmark.rgb, landmark.label, f"landmark_{landmark.label}")
+    return source
+
+
+def colour_camera(intrinsics: CameraIntrinsics, supersample: int = 1) -> ColorRenderCamera:
+    """The render camera of ``intrinsics`` at ``supersample`` times their size (on :data:`RENDERER_NAME`)."""
+    width, height = intrinsics.width_px * supersample, intrinsics.height_px * supersample
+    focal = intrinsics.focal_px * supersample
+    core = RenderCameraCore(RENDERER_NAME, CameraInfo(width, height, focal, focal, 0.5 * width, 0.5 * height),
+                            ClippingRange(intrinsics.near_m, intrinsics.far_m), RigidTransform())
+    return ColorRenderCamera(core, False)
+
+
 class CameraRenderer:
     """Renders :class:`CameraScene` from camera poses, at :class:`CameraIntrinsics`.
 
@@ -106,45 +153,16 @@ class CameraRenderer:
 
     def __init__(self, scene: CameraScene, intrinsics: CameraIntrinsics, texture_folder: Path):
         self.scene, self.intrinsics = scene, intrinsics
-        ground_texture, sky_texture = write_textures(texture_folder, scene.seed)
-        lights = [LightParameter(type="directional", frame=frame, direction=list(direction), intensity=intensity)
-                  for frame, direction, intensity in SCENE_LIGHTS]
         builder = DiagramBuilder()
         self._scene_graph = builder.AddSystem(SceneGraph())
-        self._scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams(lights=lights)))
-        self._source = self._scene_graph.RegisterSource("fwemu_camera_scene")
-        centre = scene.centre_m
-        self._add(Box(GROUND_SIZE_M, GROUND_SIZE_M, 1.0), [centre[0], centre[1], -0.5], (1.0, 1.0, 1.0), GROUND_LABEL,
-                  "ground", ground_texture)
-        self._add(Box(SKY_SIZE_M, SKY_SIZE_M, SKY_SIZE_M), [centre[0], centre[1], 0.0], (1.0, 1.0, 1.0), SKY_LABEL,
-                  "sky", sky_texture)
-        for landmark in scene.landmarks:
-            self._add(Sphere(landmark.radius_m), landmark.position_m, landmark.rgb, landmark.label,
-                      f"landmark_{landmark.label}")
+        add_scene_renderer(self._scene_graph)
+        register_scene(self._scene_graph, scene, texture_folder)
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._query = self._scene_graph.get_query_output_port().Eval(
             self._scene_graph.GetMyContextFromRoot(self._context))
-        self._colour_camera = self._render_camera(intrinsics.supersample)
-        self._label_camera = self._render_camera(intrinsics.label_supersample)
-
-    def _render_camera(self, supersample: int) -> ColorRenderCamera:
-        intrinsics = self.intrinsics
-        width, height = intrinsics.width_px * supersample, intrinsics.height_px * supersample
-        focal = intrinsics.focal_px * supersample
-        core = RenderCameraCore(RENDERER_NAME, CameraInfo(width, height, focal, focal, 0.5 * width, 0.5 * height),
-                                ClippingRange(intrinsics.near_m, intrinsics.far_m), RigidTransform())
-        return ColorRenderCamera(core, False)
-
-    def _add(self, shape, position, rgb, label: int, name: str, texture: Path | None = None) -> None:
-        geometry = self._scene_graph.RegisterAnchoredGeometry(
-            self._source, GeometryInstance(RigidTransform(np.asarray(position, dtype=float)), shape, name))
-        properties = PerceptionProperties()
-        properties.AddProperty("phong", "diffuse", Rgba(*rgb, 1.0))
-        if texture is not None:
-            properties.AddProperty("phong", "diffuse_map", str(texture))
-        properties.AddProperty("label", "id", RenderLabel(label))
-        self._scene_graph.AssignRole(self._source, geometry, properties)
+        self._colour_camera = colour_camera(intrinsics, intrinsics.supersample)
+        self._label_camera = colour_camera(intrinsics, intrinsics.label_supersample)
 
     def _pose(self, position_W: np.ndarray, R_WC: np.ndarray) -> RigidTransform:
         return RigidTransform(RotationMatrix(np.asarray(R_WC) @ R_CD), np.asarray(position_W, dtype=float))

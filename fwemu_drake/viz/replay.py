@@ -4,17 +4,19 @@ This module owns :func:`write_replay` (``fwemu replay``) and the names of the
 replay's animated nodes (:data:`REPLAY_NODES`). It draws the logged poses
 (:mod:`~fwemu_drake.viz.run_folder`) into Drake's Meshcat, records them as
 an animation at the log's rate, and writes Meshcat's static HTML export
-(three.js and the recording inlined; no server, no network). It shows:
+(three.js and the recording inlined; no server, no network). It shows the live session's scene
+(:mod:`~fwemu_drake.viz.scene_shapes`):
 
-- the aircraft (fuselage, wings, tailplane, fin; 6.3 m long and 7.4 m across,
-  the Edge 540's size) at its logged pose, translucent, so that the
-  multicopter flying inside it at its camera stays visible;
-- the multicopter (body, four arms and rotors), and its gimbal: the roll
-  yoke at ``R_WM Rx(φ_G)`` and the camera at its logged pose;
-- both cameras' frusta (aircraft red, gimbal blue), 20 m deep, at the
-  render intrinsics' field of view;
-- both cameras' trails, growing with time;
-- Meshcat's animation controls (play, pause, time slider, speed), and a view of the whole flight.
+- the renders' world: the textured ground and sky, and the landmarks ``fwemu render`` places for this log;
+- the aircraft (the Edge 540's shape, translucent, so that the multicopter flying inside it at its camera
+  stays visible), the multicopter and its gimbal: the roll yoke at ``R_WM Rx(φ_G)`` and the camera at its logged
+  pose;
+- both cameras' frusta (aircraft red, gimbal blue) at the render intrinsics' field of view, and their trails,
+  growing with time;
+- a chase view: Meshcat's camera rig (:data:`CAMERA_RIG`) is animated along the aircraft, turned to its smoothed
+  heading, with the camera behind and above it in the rig's frame (orbit it with the mouse);
+- a head-up readout at the animation's time (time, altitude, ground speed, both camera errors);
+- Meshcat's animation controls (play, pause, time slider, speed).
 
 The animated nodes are ``/fwemu/NAME/pose`` for NAME in :data:`REPLAY_NODES`
 (``aircraft``, ``aircraft_camera``, ``multicopter``, ``gimbal_yoke``,
@@ -30,8 +32,10 @@ the interpolated position at any slider time.
 
 import contextlib
 import html
+import json
 import os
 import re
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,15 +46,49 @@ from ..strict_yaml import ParameterError
 from ..run.folders import RunFolder
 from ..run.outputs import REPLAY_FILE
 from ..numerics.rotation import gimbal_rotation, rotation_matrix_from_quaternion
-from .camera_scene import CameraIntrinsics
+from .camera_scene import CameraIntrinsics, scene_for_flight
 from .run_folder import LoggedPoses, load_logged_poses
-from .scene_shapes import AIRCRAFT_CAMERA_RGBA, EDGE_540_WINGSPAN_M, GIMBAL_CAMERA_RGBA, SCENE_NODES, add_vehicles
+from .scene_shapes import (
+    AIRCRAFT_CAMERA_RGBA,
+    CHASE_AHEAD_SPANS,
+    CHASE_DISTANCE_SPANS,
+    CHASE_HEADING_TIME_S,
+    CHASE_HEIGHT_SPANS,
+    EDGE_540_WINGSPAN_M,
+    GIMBAL_CAMERA_RGBA,
+    SCENE_NODES,
+    add_vehicles,
+    add_world,
+)
 
 REPLAY_NODES = SCENE_NODES
 """The animated nodes, under ``/fwemu/``."""
 POSITION_GRID_M = 8.0
 """The grid of the parent nodes' translations (m): a power of two, so that its multiples are exact in
 single precision."""
+CAMERA_RIG = "/Cameras/default"
+"""Meshcat's camera's parent node, which the replay animates along the aircraft (the chase view)."""
+READOUT_RATE_HZ = 25.0
+"""The readout's samples of the log (Hz)."""
+READOUT_HTML = """<div id="fwemu-readout" style="position: fixed; left: 8px; bottom: 8px; padding: 6px 10px;
+font: 13px monospace; color: #8f8; background: rgba(0, 0, 0, 0.6); white-space: pre; pointer-events: none"></div>
+<script>
+(() => {
+  const S = SERIES, box = document.getElementById("fwemu-readout");
+  function show() {
+    const a = (typeof viewer !== "undefined" && viewer.animator && viewer.animator.actions.length)
+      ? viewer.animator.actions[0].time : 0;
+    let i = 0, lo = 0, hi = S.t.length - 1;
+    while (lo <= hi) { const m = (lo + hi) >> 1; if (S.t[m] <= a) { i = m; lo = m + 1; } else { hi = m - 1; } }
+    box.textContent = "t " + S.t[i].toFixed(2) + " s   altitude " + S.altitude[i].toFixed(1) + " m   speed "
+      + S.speed[i].toFixed(1) + " m/s\ncamera error " + S.position_error[i].toExponential(2) + " m, "
+      + S.attitude_error[i].toExponential(2) + " deg";
+    requestAnimationFrame(show);
+  }
+  show();
+})();
+</script>
+"""
 TRAIL_CHUNKS = 120
 """Each trail is drawn as this many pieces, each shown from the time it begins."""
 
@@ -64,6 +102,35 @@ def _trail(meshcat: Meshcat, path: str, frames: np.ndarray, positions: np.ndarra
         meshcat.SetLine(piece, positions[start:end + 1].T.copy(), 3.0, rgba)
         recording.SetProperty(int(frames[0]), piece, "visible", False)
         recording.SetProperty(int(frames[start]), piece, "visible", True)
+
+
+def _chase_rig(recording, frames: np.ndarray, position: np.ndarray, R_WA: np.ndarray, sample_period_s: float) -> None:
+    """Animates Meshcat's camera rig (``/Cameras/default``) along the aircraft: at its position, turned to its
+    heading smoothed over :data:`CHASE_HEADING_TIME_S` (kept where the nose points up or down), so that the
+    camera set in the rig's frame chases it."""
+    heading = None
+    blend = 1.0 - np.exp(-sample_period_s / CHASE_HEADING_TIME_S)
+    for k, frame in enumerate(frames.tolist()):
+        forward = np.array([R_WA[k][0, 0], R_WA[k][1, 0], 0.0])
+        if np.linalg.norm(forward) > 0.2:
+            forward /= np.linalg.norm(forward)
+            mixed = forward if heading is None else (1.0 - blend) * heading + blend * forward
+            heading = mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
+        yaw = 0.0 if heading is None else float(np.arctan2(heading[1], heading[0]))
+        recording.SetTransform(frame, CAMERA_RIG, RigidTransform(RotationMatrix.MakeZRotation(yaw), position[k]))
+
+
+def _readout(poses: LoggedPoses) -> str:
+    """The replay's head-up readout: an overlay that shows, at the animation's time, the time, the altitude, the
+    aircraft's ground speed and both camera errors, from :data:`READOUT_RATE_HZ` samples of the log."""
+    step = max(1, int(round(1.0 / (READOUT_RATE_HZ * float(np.median(np.diff(poses.t)))))))
+    rows = slice(None, None, step)
+    p = poses.poses["aircraft"][:, :3]
+    speed = np.linalg.norm(np.gradient(p, poses.t, axis=0), axis=1)
+    data = {"t": poses.t[rows], "altitude": p[rows, 2], "speed": speed[rows],
+            "position_error": poses.camera_position_error_m[rows], "attitude_error": poses.camera_attitude_error_deg[rows]}
+    series = json.dumps({name: [round(float(v), 9) for v in values] for name, values in data.items()})
+    return READOUT_HTML.replace("SERIES", series)
 
 
 def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, *, title: str = "fwemu replay") -> str:
@@ -92,14 +159,20 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     _trail(meshcat, f"{root}/trails/aircraft_camera", frames, poses.poses["aircraft_camera"][:, :3],
            AIRCRAFT_CAMERA_RGBA)
     _trail(meshcat, f"{root}/trails/gimbal_camera", frames, poses.poses["gimbal_camera"][:, :3], GIMBAL_CAMERA_RGBA)
+    _chase_rig(recording, frames, positions["aircraft"], rotations["aircraft"], sample_period)
     meshcat.StopRecording()
     meshcat.PublishRecording()
-    path = poses.poses["aircraft_camera"][:, :3]
-    centre, extent = path.mean(axis=0), max(float(np.ptp(path, axis=0).max()), 20.0)
-    meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=50.0, aspect=1.5, near=0.1, far=20.0 * extent))
-    meshcat.SetCameraPose(centre + np.array([0.0, -1.6, 0.6]) * extent, centre)
+    scene = scene_for_flight(poses.poses["aircraft_camera"],
+                             [poses.poses["gimbal_camera"][:, :3], poses.poses["multicopter"][:, :3]], intrinsics)
+    with tempfile.TemporaryDirectory(prefix="fwemu_replay_world_") as folder:
+        add_world(meshcat, scene, Path(folder))
+    span = EDGE_540_WINGSPAN_M
+    meshcat.SetCameraPose([-CHASE_DISTANCE_SPANS * span, 0.0, CHASE_HEIGHT_SPANS * span],
+                          [CHASE_AHEAD_SPANS * span, 0.0, 0.0])  # in the chase rig's frame
     page = meshcat.StaticHtml()
-    return re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
+    page = re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
+    at = page.rfind("</body>")
+    return page[:at] + _readout(poses) + page[at:]
 
 
 def write_replay(results_dir: Path, out: Path | None = None, *, folder: RunFolder | None = None) -> Path:

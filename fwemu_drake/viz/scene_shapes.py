@@ -28,6 +28,11 @@ from .camera_scene import GROUND_SIZE_M, SKY_SIZE_M, CameraIntrinsics, CameraSce
 SCENE_NODES = ("aircraft", "aircraft_camera", "multicopter", "gimbal_yoke", "gimbal_camera")
 """The posed nodes, under ``ROOT/``."""
 EDGE_540_WINGSPAN_M = 7.4
+CHASE_DISTANCE_SPANS, CHASE_HEIGHT_SPANS, CHASE_AHEAD_SPANS = 6.0, 2.0, 2.0
+"""The chase view (live and in the replay): the eye this many wingspans behind the aircraft and above it, looking
+at a point this many ahead of it."""
+CHASE_HEADING_TIME_S = 1.0
+"""The time constant of the chase view's heading (s)."""
 
 AIRCRAFT_RGBA = Rgba(0.85, 0.2, 0.15, 0.35)
 MULTICOPTER_RGBA = Rgba(0.15, 0.3, 0.85, 1.0)

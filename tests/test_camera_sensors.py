@@ -1,0 +1,106 @@
+"""Both cameras inside the emulation's Diagram: RgbdSensors posed by the emulation see what the offline renderer
+renders at the same pose, and the example tracker agrees between the two streams on the exact loop."""
+
+import os
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+import fwemu_drake
+from conftest import ROOT
+from fwemu_drake.layouts import CAMERA_POSITION, CAMERA_QUATERNION, REF_POSITION, REF_QUATERNION
+from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
+from fwemu_drake.run.diagram import build_emulation_diagram, start_random_sources
+from fwemu_drake.viz.camera_render import CameraRenderer, RenderingUnavailable, check_offscreen_rendering
+from fwemu_drake.viz.camera_scene import CameraIntrinsics
+from fwemu_drake.viz.camera_sensors import SENSOR_NAMES, add_camera_sensors, scene_before_the_run
+from fwemu_drake.viz.landmark_tracker import TRACK_SIZE, TRACKED_COLOURS, LandmarkTracker, track_landmarks
+
+REQUIRED = bool(os.environ.get("FWEMU_REQUIRE_RENDERING"))
+INTRINSICS = CameraIntrinsics(supersample=1)
+
+
+def _rendering() -> bool:
+    try:
+        check_offscreen_rendering()
+        return True
+    except RenderingUnavailable:
+        return False
+
+
+pytestmark = pytest.mark.skipif(not REQUIRED and not _rendering(), reason="no offscreen rendering on this machine")
+
+
+@pytest.fixture(scope="module")
+def loop_with_cameras(tmp_path_factory):
+    """The loop's first 6 s in python mode with both cameras at 10 Hz and a tracker on each, logged."""
+    resolved = fwemu_drake.resolve(fwemu_drake.load_scenario(ROOT / "scenarios" / "loop.yaml",
+                                                             overrides=["duration_s: 6.0"]))
+    scene = scene_before_the_run(resolved, INTRINSICS)
+    added = {}
+
+    def extend(builder, blocks):
+        cameras = add_camera_sensors(builder, scene, INTRINSICS, tmp_path_factory.mktemp("textures"),
+                                     blocks["reference_extractor"].get_reference_output_port(),
+                                     blocks["multicopter"].get_camera_pose_output_port(), rate_hz=10.0)
+        added["cameras"] = cameras
+        ports = {}
+        for name in SENSOR_NAMES:
+            tracker = builder.AddNamedSystem(f"{name}_tracker", LandmarkTracker())
+            builder.Connect(cameras.color_image_port(name), tracker.get_color_image_input_port())
+            ports[f"{name}_tracks"] = tracker.get_tracks_output_port()
+        return ports
+
+    emulation = build_emulation_diagram(resolved, extend=extend)
+    simulator = Simulator(emulation.diagram)
+    ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
+    start_random_sources(emulation, simulator.get_mutable_context())
+    simulator.AdvanceTo(resolved.scenario.duration_s)
+    context = simulator.get_context()
+    logs = {name: sink.FindLog(context) for name, sink in emulation.loggers.items()}
+    return resolved, scene, emulation, added["cameras"], context, logs
+
+
+def test_an_in_loop_image_equals_the_offline_render_at_the_same_pose(loop_with_cameras, tmp_path):
+    resolved, scene, emulation, cameras, context, logs = loop_with_cameras
+    # The sensors hold the image sampled at 5.9 s (the sample at 6.0 s is the next step's).
+    sample_s = 5.9
+    row = int(np.argmin(np.abs(logs["reference"].sample_times() - sample_s)))
+    assert logs["reference"].sample_times()[row] == pytest.approx(sample_s, abs=1e-12)
+    renderer = CameraRenderer(scene, INTRINSICS, tmp_path)
+    poses = {"aircraft_camera": logs["reference"].data()[:, row][np.r_[REF_POSITION, REF_QUATERNION]],
+             "gimbal_camera": logs["camera_pose"].data()[:, row][np.r_[CAMERA_POSITION, CAMERA_QUATERNION]]}
+    for name in SENSOR_NAMES:
+        port = cameras.color_image_port(name)
+        in_loop = port.Eval(port.get_system().GetMyContextFromRoot(context)).data[:, :, :3]
+        pose = poses[name]
+        offline = renderer.render_colour(pose[:3], rotation_matrix_from_quaternion(pose[3:] / np.linalg.norm(pose[3:])))
+        assert in_loop.shape == offline.shape == (INTRINSICS.height_px, INTRINSICS.width_px, 3)
+        difference = np.abs(in_loop.astype(int) - offline.astype(int))
+        assert difference.max() <= 1, (name, difference.max())
+        assert np.mean(difference == 0) >= 0.999
+
+
+def test_the_tracker_agrees_between_the_two_streams_on_the_exact_loop(loop_with_cameras):
+    resolved, scene, emulation, cameras, context, logs = loop_with_cameras
+    aircraft = logs["aircraft_camera_tracks"].data().reshape(len(TRACKED_COLOURS), TRACK_SIZE, -1)
+    gimbal = logs["gimbal_camera_tracks"].data().reshape(len(TRACKED_COLOURS), TRACK_SIZE, -1)
+    both = (aircraft[:, 2] > 20) & (gimbal[:, 2] > 20)  # a colour seen by both, on at least 20 pixels
+    assert np.count_nonzero(both) >= 50  # the loop shows the landmarks through most of its first 6 s
+    agreement = np.abs(aircraft[:, :2] - gimbal[:, :2]).transpose(0, 2, 1)[both]  # (seen, [u, v]) px
+    assert agreement.max() <= 0.1, agreement.max()
+    assert np.all(np.abs(aircraft[:, 2] - gimbal[:, 2]) <= 0.02 * np.maximum(aircraft[:, 2], 1.0) + 2)
+
+
+def test_the_tracker_finds_a_drawn_landmark_to_a_tenth_of_a_pixel():
+    image = np.zeros((240, 320, 3), dtype=np.uint8)
+    image[..., :] = (110, 150, 230)  # the sky's blue, unsaturated enough to be left out
+    rows, columns = np.mgrid[0:240, 0:320]
+    disc = (columns + 0.5 - 100.25) ** 2 + (rows + 0.5 - 60.75) ** 2 <= 8.0 ** 2
+    image[disc] = (229, 26, 26)  # the red landmark
+    tracks = track_landmarks(image).reshape(len(TRACKED_COLOURS), TRACK_SIZE)
+    red = TRACKED_COLOURS.index((0.9, 0.1, 0.1))
+    assert tracks[red, 0] == pytest.approx(100.25, abs=0.1) and tracks[red, 1] == pytest.approx(60.75, abs=0.1)
+    assert tracks[red, 2] == np.count_nonzero(disc)
+    assert np.all(np.delete(tracks, red, axis=0)[:, 2] == 0)
