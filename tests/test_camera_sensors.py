@@ -69,13 +69,14 @@ def test_an_in_loop_image_equals_the_offline_render_at_the_same_pose(loop_with_c
     row = int(np.argmin(np.abs(logs["reference"].sample_times() - sample_s)))
     assert logs["reference"].sample_times()[row] == pytest.approx(sample_s, abs=1e-12)
     renderer = CameraRenderer(scene, INTRINSICS, tmp_path)
-    poses = {"aircraft_camera": logs["reference"].data()[:, row][np.r_[REF_POSITION, REF_QUATERNION]],
+    poses = {"aircraft_camera": logs["reference"].data()[:, row][np.r_[REF_POSITION, REF_QUATERNION]],  # as [p, q]
              "gimbal_camera": logs["camera_pose"].data()[:, row][np.r_[CAMERA_POSITION, CAMERA_QUATERNION]]}
     for name in SENSOR_NAMES:
         port = cameras.color_image_port(name)
         in_loop = port.Eval(port.get_system().GetMyContextFromRoot(context)).data[:, :, :3]
         pose = poses[name]
-        offline = renderer.render_colour(pose[:3], rotation_matrix_from_quaternion(pose[3:] / np.linalg.norm(pose[3:])))
+        quaternion = pose[CAMERA_QUATERNION] / np.linalg.norm(pose[CAMERA_QUATERNION])
+        offline = renderer.render_colour(pose[CAMERA_POSITION], rotation_matrix_from_quaternion(quaternion))
         assert in_loop.shape == offline.shape == (INTRINSICS.height_px, INTRINSICS.width_px, 3)
         difference = np.abs(in_loop.astype(int) - offline.astype(int))
         assert difference.max() <= 1, (name, difference.max())

@@ -17,7 +17,7 @@ DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 OUTPUT_PREFIXES = ("results/", "records/", "figures/", "/tmp/", "frames/")
 """Paths inside a run's or a sweep's output folder, or a scratch file: named as what a command writes."""
 
-SUBPACKAGES = ("models", "run", "systems", "numerics", "sweep", "viz", "analysis", "scenario")
+SUBPACKAGES = ("models", "run", "systems", "numerics", "sweep", "viz", "live", "analysis", "scenario")
 """The package's layers (``docs/architecture.md``), which the docs cite by ``layer.module.name``."""
 
 FILE = re.compile(r"(?<![\w./-])((?:\.ci|[A-Za-z0-9_]+)(?:/[A-Za-z0-9_.-]+)+\.(?:py|md|yaml|json|csv|png|html|toml|txt))\b")

@@ -1,6 +1,7 @@
 """The 3-D replay: one self-contained HTML file that headless Chromium loads, whose animated nodes sit at the
 logged poses at any slider time."""
 
+import base64
 import os
 import re
 
@@ -62,7 +63,7 @@ def test_the_replay_chases_the_aircraft_over_the_renders_world_with_a_readout(re
     assert BROWSER is not None, "FWEMU_REQUIRE_BROWSER is set, but no Chromium was found"
     poses = load_logged_poses(loop_run_folder)
     times = [2.5, 9.0]
-    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated"], times, tmp_path)
+    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated", "<object>"], times, tmp_path)
     for time_s, result in zip(times, found["poses"]):
         root = np.array(result["root"]).reshape(4, 4).T
         camera = np.linalg.solve(root, np.array(result["node"]).reshape(4, 4).T)[:3, 3]
@@ -72,7 +73,11 @@ def test_the_replay_chases_the_aircraft_over_the_renders_world_with_a_readout(re
         assert offset[2] == pytest.approx(2.0 * 7.4, rel=1e-3)
     html = replay.read_text()
     assert "fwemu-readout" in html and "camera error" in html
-    assert html.count("ground.png") >= 1 and html.count("sky.png") >= 1
+    # Meshcat's messages are inlined as base64: the world's meshes and their textures are among them.
+    messages = [base64.b64decode(blob) for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)",
+                                                              html)]
+    for mesh in (b"usemtl ground", b"usemtl sky"):
+        assert any(mesh in message and b"PNG" in message for message in messages), mesh
 
 
 def test_replay_command_and_refusals(loop_run_folder, tmp_path, capsys):

@@ -269,7 +269,7 @@ def _default_scenario(given: str | None, argument: str) -> str:
 def _checkout(refusal: str) -> Path:
     """The source checkout this package runs from (found from the package, wherever the command runs);
     refused with ``refusal`` where the installation has none."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]  # fwemu_drake/cli/__init__.py
     if not (root / "pyproject.toml").is_file() or not (root / "scenarios" / "loop.yaml").is_file():
         raise ParameterError(f"{refusal} (the default is in the source checkout, which this installation does not "
                              "have)")

@@ -120,16 +120,18 @@ def live_camera_scene(resolved: ResolvedScenario, intrinsics: CameraIntrinsics, 
 
 def fly_in_browser(resolved: ResolvedScenario, options: FlyOptions = FlyOptions(),
                    announce: Callable[[str], None] = print,
-                   observers: list[Callable[[SessionFrame], None]] = ()) -> tuple[SessionRecord, dict]:
+                   observers: list[Callable[[SessionFrame], None]] = (),
+                   extend: Callable | None = None) -> tuple[SessionRecord, dict]:
     """Runs a live session of ``resolved`` in the browser (see the module) until the pilot quits, Ctrl-C, or a
     segment's ``duration_s``; ``announce`` gets the addresses to open (the cockpit page's, then Meshcat's, in one
-    line), and ``observers`` every frame after the scene, the readout and the cameras. Returns the record and the
-    page's and cameras' figures (``{"cameras", "page_fps", "limit_events"}``)."""
+    line), and ``observers`` every frame after the scene, the readout and the cameras; ``extend`` adds systems of
+    one's own to the emulation's Diagram (:class:`~fwemu_drake.live.session.LiveSession`). Returns the record and
+    the page's and cameras' figures (``{"cameras", "page_fps", "limit_events"}``)."""
     meshcat = Meshcat(MeshcatParams(host="127.0.0.1", port=options.meshcat_port, show_stats_plot=False))
     trim = resolved.pilot_input_at(0.0)
     sticks = MeshcatSticks(meshcat, trim, StickAuthority(thrust_N=FULL_THROTTLE_TRIMS * float(trim[0])),
                            mode=options.transmitter_mode)
-    session = LiveSession(resolved, sticks, options.session)
+    session = LiveSession(resolved, sticks, options.session, extend=extend)
     world = live_camera_scene(resolved, options.intrinsics, options.seed)
     with tempfile.TemporaryDirectory(prefix="fwemu_fly_world_") as folder:
         scene = LiveScene(meshcat, resolved, world, options.intrinsics, Path(folder), options.session.frame_rate_hz)

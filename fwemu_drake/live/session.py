@@ -173,12 +173,15 @@ class LiveSession:
             (``fwemu fly`` names all of the vehicle's); its ``duration_s`` is the longest a segment may last.
         source: the pilot (:data:`~fwemu_drake.systems.live_pilot.PilotSource`).
         options: the rates.
+        extend: systems of one's own added to the emulation's Diagram (``build_emulation_diagram(…, extend=…)``:
+            the in-loop cameras and a perception system reading them, :mod:`~fwemu_drake.viz.camera_sensors`).
 
     Raises:
         ParameterError: the scenario cannot be flown live (:func:`~fwemu_drake.run.live.live_pilot_refusal`).
     """
 
-    def __init__(self, resolved: ResolvedScenario, source: PilotSource, options: SessionOptions = SessionOptions()):
+    def __init__(self, resolved: ResolvedScenario, source: PilotSource, options: SessionOptions = SessionOptions(),
+                 extend: Callable | None = None):
         refusal = live_pilot_refusal(resolved, options.read_rate_hz)
         if refusal is None and not (math.isfinite(options.frame_rate_hz) and options.frame_rate_hz > 0.0):
             refusal = f"the frame rate must be positive, got {options.frame_rate_hz}"
@@ -191,7 +194,7 @@ class LiveSession:
         self.initial_command = resolved.pilot_input_at(0.0)
         self.pilot = LivePilot(1.0 / options.read_rate_hz, self.initial_command, self.reads, COMMAND_LOWER,
                                COMMAND_UPPER, resolved.aircraft_initial_state.size)
-        self.emulation: EmulationDiagram = build_emulation_diagram(resolved, pilot=self.pilot)
+        self.emulation: EmulationDiagram = build_emulation_diagram(resolved, pilot=self.pilot, extend=extend)
         self.simulator = Simulator(self.emulation.diagram)
         ApplySimulatorConfig(resolved.scenario.simulator_config, self.simulator)
         self.simulator.set_target_realtime_rate(options.realtime_rate)
