@@ -1,8 +1,6 @@
 """Both cameras inside the emulation's Diagram: RgbdSensors posed by the emulation see what the offline renderer
 renders at the same pose, and the example tracker agrees between the two streams on the exact loop."""
 
-import os
-
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -12,28 +10,16 @@ from conftest import ROOT
 from fwemu_drake.layouts import CAMERA_POSITION, CAMERA_QUATERNION, REF_POSITION, REF_QUATERNION
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.diagram import build_emulation_diagram, start_random_sources
-from fwemu_drake.viz.camera_render import CameraRenderer, RenderingUnavailable, check_offscreen_rendering
+from fwemu_drake.viz.camera_render import CameraRenderer
 from fwemu_drake.viz.camera_scene import CameraIntrinsics
 from fwemu_drake.viz.camera_sensors import SENSOR_NAMES, add_camera_sensors, scene_before_the_run
 from fwemu_drake.viz.landmark_tracker import TRACK_SIZE, TRACKED_COLOURS, LandmarkTracker, track_landmarks
 
-REQUIRED = bool(os.environ.get("FWEMU_REQUIRE_RENDERING"))
 INTRINSICS = CameraIntrinsics(supersample=1)
 
 
-def _rendering() -> bool:
-    try:
-        check_offscreen_rendering()
-        return True
-    except RenderingUnavailable:
-        return False
-
-
-pytestmark = pytest.mark.skipif(not REQUIRED and not _rendering(), reason="no offscreen rendering on this machine")
-
-
 @pytest.fixture(scope="module")
-def loop_with_cameras(tmp_path_factory):
+def loop_with_cameras(tmp_path_factory, offscreen_rendering):
     """The loop's first 6 s in python mode with both cameras at 10 Hz and a tracker on each, logged."""
     resolved = fwemu_drake.resolve(fwemu_drake.load_scenario(ROOT / "scenarios" / "loop.yaml",
                                                              overrides=["duration_s: 6.0"]))

@@ -17,7 +17,6 @@ from fwemu_drake.layouts import FW_ANGULAR_VELOCITY
 from fwemu_drake.live.fly import FlyOptions, fly_in_browser, write_session
 from fwemu_drake.run.folders import RunFolder
 from fwemu_drake.run.python_mode import simulate_python
-from fwemu_drake.viz.camera_render import RenderingUnavailable, check_offscreen_rendering
 
 BROWSER = chromium()
 REQUIRED = bool(os.environ.get("FWEMU_REQUIRE_BROWSER"))
@@ -25,14 +24,6 @@ LIVE = ROOT / "scenarios" / "live" / "aerosonde.yaml"
 # A slider's row in Meshcat's controls, by its name.
 SLIDER = ("Array.from(document.querySelectorAll('li.cr.number')).find(r => "
           "r.querySelector('.property-name').textContent === '{name}').querySelector('.slider')")
-
-
-def _rendering() -> bool:
-    try:
-        check_offscreen_rendering()
-        return True
-    except RenderingUnavailable:
-        return False
 
 
 class Session:
@@ -84,9 +75,9 @@ def _camera_pixels(png: bytes, devtools: DevTools) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif((BROWSER is None or not _rendering()) and not REQUIRED,
-                    reason="no Chromium or no offscreen rendering on this machine (.ci/run installs both)")
-def test_a_live_session_in_headless_chromium(tmp_path):
+@pytest.mark.skipif(BROWSER is None and not REQUIRED,
+                    reason="no Chromium on this machine (.ci/run installs Debian's chromium; docs/cameras.md)")
+def test_a_live_session_in_headless_chromium(tmp_path, offscreen_rendering):
     assert BROWSER is not None, "FWEMU_REQUIRE_BROWSER is set, but no Chromium was found"
     resolved = fwemu_drake.resolve(fwemu_drake.load_scenario(LIVE, overrides=["duration_s: 300.0"]))
     trim = resolved.pilot_input_at(0.0)

@@ -70,7 +70,9 @@ class LandmarkTracker(LeafSystem):
     def __init__(self):
         super().__init__()
         self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
-        self.DeclareVectorOutputPort("tracks", len(TRACKED_COLOURS) * TRACK_SIZE, self._calc)
+        # Computed again only when the image changes (at the sensor's samples), not at every step.
+        self.DeclareVectorOutputPort("tracks", len(TRACKED_COLOURS) * TRACK_SIZE, self._calc,
+                                     prerequisites_of_calc={self.input_port_ticket(self._image.get_index())})
 
     def get_color_image_input_port(self):
         """The ``color_image`` input port."""
