@@ -1,6 +1,8 @@
 """Both cameras inside the emulation's Diagram: RgbdSensors posed by the emulation see what the offline renderer
 renders at the same pose, and the example tracker agrees between the two streams on the exact loop."""
 
+import json
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -91,3 +93,21 @@ def test_the_tracker_finds_a_drawn_landmark_to_a_tenth_of_a_pixel():
     assert tracks[red, 0] == pytest.approx(100.25, abs=0.1) and tracks[red, 1] == pytest.approx(60.75, abs=0.1)
     assert tracks[red, 2] == np.count_nonzero(disc)
     assert np.all(np.delete(tracks, red, axis=0)[:, 2] == 0)
+
+
+def test_fwemu_run_with_the_cameras_in_the_loop(tmp_path, offscreen_rendering, capsys):
+    from fwemu_drake.cli import main
+
+    out = tmp_path / "run"
+    loop = str(ROOT / "scenarios" / "loop.yaml")
+    assert main(["run", loop, "--set", "duration_s: 1.5", "--cameras-in-loop", "--out", str(out), "--quiet",
+                 "--no-figures"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())["in_loop_cameras"]
+    assert metrics["images"] == 16 and metrics["tracks_compared"] > 0 and metrics["tracker_agreement_max_px"] <= 0.1
+    table = np.loadtxt(out / "in_loop_tracks.csv", delimiter=",", skiprows=1)
+    assert table.shape == (16, 1 + 2 * len(TRACKED_COLOURS) * TRACK_SIZE)
+    assert table[:, 0] == pytest.approx(np.arange(16) * 0.1, abs=1e-9)
+    for arguments, named in ((["--set", "simulation_mode: fast"], "python mode"), (["--camera-rate", "0"],
+                                                                                     "--camera-rate")):
+        assert main(["run", loop, "--cameras-in-loop", "--out", str(tmp_path / "refused"), *arguments]) == 2
+        assert named in capsys.readouterr().err

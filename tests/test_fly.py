@@ -216,3 +216,17 @@ def test_ctrl_c_ends_fwemu_fly_and_writes_the_folder_that_replays(tmp_path):
     replayed = json.loads((tmp_path / "replay" / "metrics.json").read_text())
     assert replayed["camera_position_error_max_m"] == pytest.approx(metrics["camera_position_error_max_m"],
                                                                    abs=1e-9)
+
+
+def test_a_session_with_the_flight_software_at_its_rate_replays_too():
+    resolved = fwemu_drake.resolve(fwemu_drake.load_scenario(LIVE, overrides=[
+        "duration_s: 2.0", FREEZING, "controller: {rate_hz: 250.0, latency_s: 0.004}"]))
+    session = LiveSession(resolved, gentle_pilot(resolved.pilot_input_at(0.0)), SessionOptions(realtime_rate=0.0))
+    record = session.run(scripted({}))
+    assert record.flight.result.metrics["status"] == "completed"
+    assert record.flight.result.emulation.command_hold is not None  # the sampled law flew
+    replay = simulate_python(fwemu_drake.resolve(record.flight.scenario))
+    flown, again = record.flight.result.log.signals["aircraft_state"], replay.log.signals["aircraft_state"]
+    assert np.abs(flown[POSITION] - again[POSITION]).max() <= 1e-9
+    assert abs(replay.metrics["camera_position_error_max_m"]
+               - record.flight.result.metrics["camera_position_error_max_m"]) <= 1e-9

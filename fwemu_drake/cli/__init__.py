@@ -7,6 +7,7 @@ This package owns argument parsing and the terminal output: this module the offl
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -86,18 +87,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
         check_backend(scenario)
         out_dir = Path(args.out) if args.out else Path("results") / scenario.name
         folder = folder or stack.enter_context(RunFolder(out_dir))
-        if args.render:
+        if args.render or args.cameras_in_loop:
             from ..viz.camera_render import RenderingUnavailable, check_offscreen_rendering
 
             _check_render_options(args)
             try:
                 check_offscreen_rendering()
             except RenderingUnavailable as error:
-                print(f"fwemu: --render: {error}", file=sys.stderr)
+                print(f"fwemu: {'--render' if args.render else '--cameras-in-loop'}: {error}", file=sys.stderr)
                 return EXIT_NO_RENDERING
             args.rendering_checked = True
         resolved = resolve(scenario)
         check_supported(resolved)
+        in_loop = _cameras_in_loop(args, resolved, stack)
         matplotlib.use("Agg")  # this process only draws files
         if folder.previous is not None:
             previous = folder.previous
@@ -109,7 +111,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         try:
             result = run_scenario(resolved, out_dir, progress=not args.quiet, figures=not args.no_figures,
                                   source=RunSource.of_file(args.scenario, args.set, strict=args.strict),
-                                  folder=folder)
+                                  folder=folder, **in_loop)
         except SimulationStopped as stopped:
             if stopped.kind is StopKind.INTERRUPTED:
                 print(f"fwemu: {scenario.name} interrupted at t = {stopped.time_s:.4f} s; what was logged up to then "
@@ -141,6 +143,27 @@ def _after_run(args: argparse.Namespace, out_dir: Path, folder: object) -> int:
         args.results = out_dir
         return _cmd_render(args, folder)
     return EXIT_OK
+
+
+def _cameras_in_loop(args: argparse.Namespace, resolved, stack) -> dict:
+    """``fwemu run --cameras-in-loop``: both cameras in the Diagram and the example tracker on each
+    (``run_scenario`` 's ``extend`` and ``finish``), or nothing without it."""
+    if not args.cameras_in_loop:
+        return {}
+    import tempfile
+
+    from ..viz.camera_sensors import scene_before_the_run, tracker_extension, tracker_outputs
+
+    if not (math.isfinite(args.camera_rate) and 0.0 < args.camera_rate <= 100.0):
+        raise ParameterError(f"argument --camera-rate: must lie in (0, 100] Hz, got {args.camera_rate}")
+    if resolved.scenario.simulation_mode != "python":
+        raise ParameterError("argument --cameras-in-loop: the cameras are Drake systems in python mode's Diagram: "
+                             "set 'simulation_mode: python'")
+    intrinsics = dataclasses.replace(_check_render_options(args), supersample=1)
+    textures = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="fwemu_in_loop_textures_")))
+    scene = scene_before_the_run(resolved, intrinsics, seed=args.seed)
+    return {"extend": tracker_extension(scene, intrinsics, textures, args.camera_rate),
+            "finish": lambda result: tracker_outputs(result, args.camera_rate)}
 
 
 def _check_render_options(args: argparse.Namespace):
@@ -378,6 +401,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--replay", action="store_true", help="also write the 3-D replay (replay.html)")
     run.add_argument("--render", action="store_true", help="also render and compare both cameras' images "
                                                            "(as `fwemu render`, with its defaults or options below)")
+    run.add_argument("--cameras-in-loop", action="store_true",
+                     help="put both cameras in the Diagram as RgbdSensors with the example landmark tracker on each "
+                          "(python mode; in_loop_tracks.csv, metrics in_loop_cameras)")
+    run.add_argument("--camera-rate", type=float, default=10.0, help="the in-loop cameras' rate (Hz, default 10)")
     _render_options(run)
     run.set_defaults(func=_cmd_run)
     check = sub.add_parser("check", help="feasibility before flight: what the emulation asks of the multicopter, "

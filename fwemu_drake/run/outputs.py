@@ -69,8 +69,11 @@ VEHICLE_FILES = ("vehicle.json", "vehicle_trajectory.csv")
 FLOWN_SCENARIO_FILE = "flown_scenario.yaml"
 """The scenario a live session writes (``fwemu fly``): its pilot's reads as the ``pilot:`` list, so that ``fwemu
 run`` on it flies the session's last segment again."""
+IN_LOOP_TRACKS_FILE = "in_loop_tracks.csv"
+"""The example tracker's tracks of both in-loop cameras (``fwemu run --cameras-in-loop``,
+:mod:`~fwemu_drake.viz.camera_sensors`)."""
 OUTPUT_FILES = ("metrics.json", "trajectory.csv", PROVENANCE_FILE, RESOLVED_SCENARIO_FILE, *FIGURE_FILES,
-                TICK_TIMING_FILE, FLOWN_SCENARIO_FILE, *CAMERA_OUTPUT_FILES, REPLAY_FILE, *VEHICLE_FILES)
+                TICK_TIMING_FILE, FLOWN_SCENARIO_FILE, IN_LOOP_TRACKS_FILE, *CAMERA_OUTPUT_FILES, REPLAY_FILE, *VEHICLE_FILES)
 """Every file a run, its render and its replay may write into its folder."""
 
 def trajectory_table(log: RunLog, sample_period_s: float = 0.01, gimbal: str = "two_axis") -> np.ndarray:

@@ -7,6 +7,7 @@ the output folder (:mod:`fwemu_drake.run.outputs`).
 """
 
 import datetime
+from collections.abc import Callable
 from pathlib import Path
 
 from ..scenario.resolve import ResolvedScenario, resolve
@@ -16,7 +17,7 @@ from .fast.mode import FastBackend
 from .folders import RunFolder
 from .outputs import run_into_folder, write_outputs
 from .provenance import RunSource
-from .python_mode import PythonBackend
+from .python_mode import PythonBackend, simulate_python
 from ..strict_yaml import ParameterError
 from .log import RunResult
 
@@ -68,7 +69,8 @@ def simulate(scenario: Scenario | ResolvedScenario, *, progress: bool = False, s
 
 
 def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = True, figures: bool = True,
-                 source: RunSource | None = None, folder: RunFolder | None = None) -> RunResult:
+                 source: RunSource | None = None, folder: RunFolder | None = None, extend: Callable | None = None,
+                 finish: Callable[[RunResult], dict[str, str]] | None = None) -> RunResult:
     """Simulates a scenario and writes its outputs to ``out_dir`` (see :func:`~fwemu_drake.run.outputs.write_outputs`).
 
     The folder is held (:class:`~fwemu_drake.run.outputs.RunFolder`: created, locked and checked) for the
@@ -82,13 +84,28 @@ def run_scenario(resolved: ResolvedScenario, out_dir: Path, *, progress: bool = 
         figures: write the figures.
         source: what the user asked for (the scenario file and its overrides), for ``run.json``.
         folder: ``out_dir`` already held by the caller (it stays held on return).
+        extend: systems of one's own added to python mode's Diagram
+            (:func:`~fwemu_drake.run.diagram.build_emulation_diagram`); refused in another mode.
+        finish: called with the result (a stopped run's too) before it is written; returns more files to write
+            (name → text, among :data:`~fwemu_drake.run.outputs.OUTPUT_FILES`) and may add metrics.
 
     Raises:
-        ParameterError: the folder is refused (another command holds it, it holds files fwemu did not write,
+        ParameterError: ``extend`` outside python mode, or the folder is refused (another command holds it, it holds files fwemu did not write,
             or it cannot be created or written).
         SimulationStopped: after writing what was logged up to the stop.
     """
     started = datetime.datetime.now(datetime.timezone.utc)
-    return run_into_folder(out_dir, lambda: simulate(resolved, progress=progress),
+    def produce() -> RunResult:
+        return (simulate_python(resolved, progress=progress, extend=extend) if extend is not None
+                else simulate(resolved, progress=progress))
+
+    if extend is not None:
+        if resolved.scenario.simulation_mode != "python":
+            raise ParameterError("systems added to the Diagram (the in-loop cameras) need python mode: set "
+                                 "'simulation_mode: python'")
+        check_supported(resolved)
+    return run_into_folder(out_dir, produce,
                            lambda result, held: write_outputs(result, held, figures=figures, source=source,
-                                                              started=started), folder)
+                                                              started=started,
+                                                              extra_files=finish(result) if finish else None),
+                           folder)

@@ -1,7 +1,8 @@
 """Both cameras inside a Diagram: Drake ``RgbdSensor`` s in the renders' scene, posed by the emulation.
 
-This module owns :func:`add_camera_sensors` and :func:`scene_before_the_run` (the scene, placed from the
-aircraft's flight before the run). :func:`add_camera_sensors` adds to a builder a ``SceneGraph`` holding the scene ``fwemu
+This module owns :func:`add_camera_sensors`, :func:`scene_before_the_run` (the scene, placed from the
+aircraft's flight before the run), and ``fwemu run --cameras-in-loop`` 's pieces: :func:`tracker_extension`
+(both cameras and the example tracker on each) and :func:`tracker_outputs` (the trackers' agreement and tracks). :func:`add_camera_sensors` adds to a builder a ``SceneGraph`` holding the scene ``fwemu
 render`` renders (:func:`~fwemu_drake.viz.camera_render.register_scene`: the textured ground and sky, the
 landmarks, the same lights and engine), a :class:`CameraFramePoser` that poses the two camera frames from the
 emulation's ports, and one ``RgbdSensor`` per camera at the render intrinsics, sampled at a rate
@@ -18,6 +19,7 @@ shipped example.
 """
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +41,18 @@ from ..layouts import (
 from ..models.camera_reference import camera_reference
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..run.aircraft import fly_aircraft
+from ..run.log import RunResult
+from ..run.outputs import IN_LOOP_TRACKS_FILE
 from ..scenario.resolve import ResolvedScenario
 from .camera_render import add_scene_renderer, colour_camera, register_scene
 from .camera_scene import R_CD, CameraIntrinsics, CameraScene, scene_for_flight
+from .landmark_tracker import TRACK_SIZE, TRACKED_COLOURS, LandmarkTracker
 
 SCENE_SAMPLES = 200
 """The aircraft's flight is sampled this many times to place the scene before a run."""
 SENSOR_NAMES = ("aircraft_camera", "gimbal_camera")
+DEPTH_RANGE_M = 65.0
+"""The depth images' far limit (m): what a 16-bit depth image holds in millimetres."""
 """The sensors, by the camera they are: the aircraft's and the multicopter's gimbal camera."""
 
 
@@ -153,7 +160,7 @@ def add_camera_sensors(builder: DiagramBuilder, scene: CameraScene, intrinsics: 
     builder.Connect(camera_pose_port, poser.get_camera_pose_input_port())
     builder.Connect(poser.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(source))
     colour = colour_camera(intrinsics)
-    depth = DepthRenderCamera(colour.core(), DepthRange(intrinsics.near_m, intrinsics.far_m * 0.999))
+    depth = DepthRenderCamera(colour.core(), DepthRange(intrinsics.near_m, DEPTH_RANGE_M))
     period = 1.0 / rate_hz
     sensors = {}
     for name in SENSOR_NAMES:
@@ -162,3 +169,53 @@ def add_camera_sensors(builder: DiagramBuilder, scene: CameraScene, intrinsics: 
         builder.Connect(scene_graph.get_query_output_port(), sampled.query_object_input_port())
         sensors[name] = sampled
     return CameraSensors(scene_graph, poser, sensors, period)
+
+
+TRACKS = {name: f"{name}_tracks" for name in SENSOR_NAMES}
+"""Each camera's tracker's logged signal."""
+MIN_TRACK_PIXELS = 20
+"""A colour counts in the trackers' agreement where both cameras see it on at least this many pixels."""
+
+
+def tracker_extension(scene: CameraScene, intrinsics: CameraIntrinsics, texture_folder: Path,
+                      rate_hz: float = 10.0) -> Callable:
+    """An ``extend`` for :func:`~fwemu_drake.run.diagram.build_emulation_diagram`: both cameras
+    (:func:`add_camera_sensors`) and the example :class:`~fwemu_drake.viz.landmark_tracker.LandmarkTracker` on
+    each, its ``tracks`` logged as :data:`TRACKS`."""
+
+    def extend(builder: DiagramBuilder, blocks: dict) -> dict[str, OutputPort]:
+        cameras = add_camera_sensors(builder, scene, intrinsics, texture_folder,
+                                     blocks["reference_extractor"].get_reference_output_port(),
+                                     blocks["multicopter"].get_camera_pose_output_port(), rate_hz=rate_hz)
+        ports = {}
+        for name in SENSOR_NAMES:
+            tracker = builder.AddNamedSystem(f"{name}_tracker", LandmarkTracker())
+            builder.Connect(cameras.color_image_port(name), tracker.get_color_image_input_port())
+            ports[TRACKS[name]] = tracker.get_tracks_output_port()
+        return ports
+
+    return extend
+
+
+def tracker_outputs(result: RunResult, rate_hz: float) -> dict[str, str]:
+    """The trackers' agreement in ``result.metrics["in_loop_cameras"]`` (the largest difference of the centroids,
+    px, over every colour both cameras see on :data:`MIN_TRACK_PIXELS` or more, at each image), and their
+    tracks at each image as :data:`~fwemu_drake.run.outputs.IN_LOOP_TRACKS_FILE`."""
+    log = result.log
+    period = 1.0 / rate_hz
+    images = np.isclose(np.mod(log.t + 0.5 * period, period), 0.5 * period, atol=1e-9)  # the samples' times
+    tracks = {name: log.signals[TRACKS[name]][:, images].reshape(len(TRACKED_COLOURS), TRACK_SIZE, -1)
+              for name in SENSOR_NAMES}
+    aircraft, gimbal = tracks["aircraft_camera"], tracks["gimbal_camera"]
+    both = (aircraft[:, 2] >= MIN_TRACK_PIXELS) & (gimbal[:, 2] >= MIN_TRACK_PIXELS)
+    differences = np.abs(aircraft[:, :2] - gimbal[:, :2]).transpose(0, 2, 1)[both]
+    result.metrics["in_loop_cameras"] = {
+        "rate_hz": rate_hz, "images": int(np.count_nonzero(images)), "tracked_colours": len(TRACKED_COLOURS),
+        "tracks_compared": int(differences.shape[0]),
+        "tracker_agreement_max_px": float(differences.max()) if differences.size else None}
+    columns = ["t"] + [f"{name}_{colour}_{field}" for name in SENSOR_NAMES for colour in range(len(TRACKED_COLOURS))
+                       for field in ("u_px", "v_px", "pixels")]
+    table = np.column_stack([log.t[images]] + [tracks[name].reshape(-1, tracks[name].shape[-1]).T
+                                               for name in SENSOR_NAMES])
+    lines = [",".join(columns)] + [",".join(f"{value:.10g}" for value in row) for row in table]
+    return {IN_LOOP_TRACKS_FILE: "\n".join(lines) + "\n"}
