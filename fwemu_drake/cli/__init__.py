@@ -380,14 +380,8 @@ def _version() -> str:
         return "(not installed)"
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Returns the argument parser of ``fwemu``."""
-    parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"fwemu {_version()}")
-    sub = parser.add_subparsers(dest="command", required=True)
-    overrides = {"action": "append", "default": [], "metavar": "YAML",
-                 "help": "YAML mapping merged over the scenario, e.g. "
-                         "--set 'multicopter: {initial_position_offset_m: [1, 0, 0.5]}' (repeatable)"}
+def _add_run_parser(sub, overrides: dict) -> None:
+    """``fwemu run`` 's parser."""
     run = sub.add_parser("run", help="run a scenario; write metrics.json, trajectory.csv and figures")
     run.add_argument("scenario", help="scenario YAML file (see scenarios/)")
     run.add_argument("--out", default=None, help="output folder (default: results/<scenario name>/)")
@@ -407,6 +401,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--camera-rate", type=float, default=10.0, help="the in-loop cameras' rate (Hz, default 10)")
     _render_options(run)
     run.set_defaults(func=_cmd_run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Returns the argument parser of ``fwemu``."""
+    parser = argparse.ArgumentParser(prog="fwemu", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"fwemu {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    overrides = {"action": "append", "default": [], "metavar": "YAML",
+                 "help": "YAML mapping merged over the scenario, e.g. "
+                         "--set 'multicopter: {initial_position_offset_m: [1, 0, 0.5]}' (repeatable)"}
+    _add_run_parser(sub, overrides)
     check = sub.add_parser("check", help="feasibility before flight: what the emulation asks of the multicopter, "
                                          "against its limits (exit 4 when one is violated)")
     check.add_argument("scenario", help="scenario YAML file")
