@@ -13,7 +13,7 @@ import fwemu_drake
 from browser import DevTools, chromium
 from conftest import ROOT
 from fwemu_drake.cli import main
-from fwemu_drake.layouts import FW_ANGULAR_VELOCITY
+from fwemu_drake.layouts import FW_ANGULAR_VELOCITY, FW_POSITION, FW_QUATERNION
 from fwemu_drake.live.fly import FlyOptions, fly_in_browser, write_session
 from fwemu_drake.run.folders import RunFolder
 from fwemu_drake.run.python_mode import simulate_python
@@ -121,7 +121,11 @@ def test_a_live_session_in_headless_chromium(tmp_path, offscreen_rendering):
         time.sleep(1.0)
         after = session.since(start)
         restart = next(i for i in range(1, len(after)) if after[i].time_s < after[i - 1].time_s)
-        assert after[restart].time_s < 0.2
+        first = after[restart]
+        assert first.time_s < 0.2 and first.frozen is None
+        x0 = resolved.aircraft_initial_state  # back at the start, flown on for one or two frames at ~30 m/s
+        assert np.linalg.norm(first.aircraft_state[FW_POSITION] - x0[FW_POSITION]) < 35.0 * first.time_s + 0.1
+        assert np.abs(first.aircraft_state[FW_QUATERNION] - x0[FW_QUATERNION]).max() < 0.01
         # Fly on a little, then quit from the page.
         session.hold(devtools, "ArrowLeft", 0.5, key="ArrowLeft", virtual=37)
         devtools.key("KeyQ", key="q", virtual=81)
