@@ -111,3 +111,20 @@ def test_fwemu_run_with_the_cameras_in_the_loop(tmp_path, offscreen_rendering, c
                                                                                      "--camera-rate")):
         assert main(["run", loop, "--cameras-in-loop", "--out", str(tmp_path / "refused"), *arguments]) == 2
         assert named in capsys.readouterr().err
+
+
+def test_a_live_session_carries_the_cameras_and_the_tracker_in_its_diagram(tmp_path, offscreen_rendering):
+    from fwemu_drake.live.session import LiveSession, SessionOptions
+    from fwemu_drake.viz.camera_sensors import TRACKS, tracker_extension
+
+    resolved = fwemu_drake.resolve(fwemu_drake.load_scenario(ROOT / "scenarios" / "live" / "aerosonde.yaml",
+                                                             overrides=["duration_s: 1.0"]))
+    scene = scene_before_the_run(resolved, INTRINSICS)
+    session = LiveSession(resolved, lambda t, x_A: resolved.pilot_input_at(0.0), SessionOptions(realtime_rate=0.0),
+                          extend=tracker_extension(scene, INTRINSICS, tmp_path, rate_hz=10.0))
+    record = session.run(lambda: [])
+    signals = record.flight.result.log.signals
+    aircraft, gimbal = (signals[TRACKS[name]].reshape(len(TRACKED_COLOURS), TRACK_SIZE, -1) for name in SENSOR_NAMES)
+    both = (aircraft[:, 2] > 20) & (gimbal[:, 2] > 20)
+    assert np.any(both)  # the landmarks ahead of the start are in view
+    assert np.abs(aircraft[:, :2] - gimbal[:, :2]).transpose(0, 2, 1)[both].max() <= 0.1

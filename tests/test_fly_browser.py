@@ -148,3 +148,5 @@ def test_a_live_session_in_headless_chromium(tmp_path, offscreen_rendering):
     assert main(["run", str(out / "flown_scenario.yaml"), "--out", str(tmp_path / "replay"), "--quiet",
                  "--no-figures"]) == 0
     assert main(["replay", str(out), "--quiet"]) == 0
+    assert main(["render", str(out), "--every", "25", "--no-video", "--quiet"]) == 0
+    assert (out / "camera_frames.csv").is_file()

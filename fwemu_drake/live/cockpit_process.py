@@ -41,6 +41,8 @@ from ..viz.camera_scene import CameraIntrinsics, CameraScene
 CAMERAS = ("aircraft_camera", "gimbal_camera")
 """The two streams: the aircraft's camera and the multicopter's gimbal camera."""
 JPEG_QUALITY = 85
+RENDERER_NICENESS = 10
+"""How much lower than the flight's the renderer's priority is (``os.nice``)."""
 IMAGE_WAIT_S = 1.0
 """How long a request for a newer image waits for one (s)."""
 PAGE_KEYS = ("KeyW", "KeyS", "KeyA", "KeyD", "ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "KeyP", "KeyR",
@@ -196,9 +198,11 @@ def _jpeg(rgb) -> bytes:
 def run_renderer(poses, images, scene: CameraScene, intrinsics: CameraIntrinsics) -> None:
     """The renderer's process: renders each ``(number, time_s, {camera: (p_W, R_WC)})`` from ``poses`` and sends
     ``(number, time_s, {camera: JPEG}, seconds it took)`` to the cockpit's process on ``images`` (after "ready",
-    once built); ends on None. Mesa's software renderer is kept to one thread (``LP_NUM_THREADS``), so that the
-    renders leave the flight its core."""
+    once built); ends on None. Mesa's software renderer is kept to one thread (``LP_NUM_THREADS``), and the
+    process runs at a lower priority (:data:`RENDERER_NICENESS`), so that the renders leave the flight its
+    core: when the machine is busy, images drop, never the flight."""
     os.environ.setdefault("LP_NUM_THREADS", "1")
+    os.nice(RENDERER_NICENESS)
     with tempfile.TemporaryDirectory(prefix="fwemu_live_textures_") as folder:
         renderer = CameraRenderer(scene, intrinsics, Path(folder))
     images.send("ready")
