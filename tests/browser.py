@@ -35,6 +35,9 @@ _PROBE = """<script>
     result.poses.push({t: t, node: Array.from(viewer.scene_tree.find(PATH).object.matrixWorld.elements),
                        root: Array.from(viewer.scene.matrixWorld.elements)});
   }
+  await new Promise(resolve => requestAnimationFrame(() => requestAnimationFrame(resolve)));
+  const readout = document.getElementById("fwemu-readout");
+  result.readout = readout ? readout.textContent : null;
   const out = document.createElement("pre");
   out.id = "fwemu-probe";
   out.textContent = JSON.stringify(result);

@@ -13,8 +13,8 @@ an animation at the log's rate, and writes Meshcat's static HTML export
   pose;
 - both cameras' frusta (aircraft red, gimbal blue) at the render intrinsics' field of view, and their trails,
   growing with time;
-- a chase view: Meshcat's camera rig (:data:`CAMERA_RIG`) is animated along the aircraft, turned to its smoothed
-  heading, with the camera behind and above it in the rig's frame (orbit it with the mouse);
+- a view from behind the aircraft at its start (:func:`_view_behind`, the live chase view's offsets), not of the
+  whole flight; the camera stays there (orbit and zoom it with the mouse);
 - a head-up readout at the animation's time (time, altitude, ground speed, both camera errors);
 - Meshcat's animation controls (play, pause, time slider, speed).
 
@@ -52,7 +52,6 @@ from .scene_shapes import (
     AIRCRAFT_CAMERA_RGBA,
     CHASE_AHEAD_SPANS,
     CHASE_DISTANCE_SPANS,
-    CHASE_HEADING_TIME_S,
     CHASE_HEIGHT_SPANS,
     EDGE_540_WINGSPAN_M,
     GIMBAL_CAMERA_RGBA,
@@ -66,8 +65,6 @@ REPLAY_NODES = SCENE_NODES
 POSITION_GRID_M = 8.0
 """The grid of the parent nodes' translations (m): a power of two, so that its multiples are exact in
 single precision."""
-CAMERA_RIG = "/Cameras/default"
-"""Meshcat's camera's parent node, which the replay animates along the aircraft (the chase view)."""
 READOUT_RATE_HZ = 25.0
 """The readout's samples of the log (Hz)."""
 READOUT_HTML = """<div id="fwemu-readout" style="position: fixed; left: 8px; bottom: 8px; padding: 6px 10px;
@@ -76,12 +73,12 @@ font: 13px monospace; color: #8f8; background: rgba(0, 0, 0, 0.6); white-space: 
 (() => {
   const S = SERIES, box = document.getElementById("fwemu-readout");
   function show() {
-    const a = (typeof viewer !== "undefined" && viewer.animator && viewer.animator.actions.length)
-      ? viewer.animator.actions[0].time : 0;
+    const ready = typeof viewer !== "undefined" && viewer.animator;
+    const a = ready && viewer.animator.actions.length ? viewer.animator.actions[0].time : 0;
     let i = 0, lo = 0, hi = S.t.length - 1;
     while (lo <= hi) { const m = (lo + hi) >> 1; if (S.t[m] <= a) { i = m; lo = m + 1; } else { hi = m - 1; } }
     box.textContent = "t " + S.t[i].toFixed(2) + " s   altitude " + S.altitude[i].toFixed(1) + " m   speed "
-      + S.speed[i].toFixed(1) + " m/s\ncamera error " + S.position_error[i].toExponential(2) + " m, "
+      + S.speed[i].toFixed(1) + " m/s\\ncamera error " + S.position_error[i].toExponential(2) + " m, "
       + S.attitude_error[i].toExponential(2) + " deg";
     requestAnimationFrame(show);
   }
@@ -104,20 +101,14 @@ def _trail(meshcat: Meshcat, path: str, frames: np.ndarray, positions: np.ndarra
         recording.SetProperty(int(frames[start]), piece, "visible", True)
 
 
-def _chase_rig(recording, frames: np.ndarray, position: np.ndarray, R_WA: np.ndarray, sample_period_s: float) -> None:
-    """Animates Meshcat's camera rig (``/Cameras/default``) along the aircraft: at its position, turned to its
-    heading smoothed over :data:`CHASE_HEADING_TIME_S` (kept where the nose points up or down), so that the
-    camera set in the rig's frame chases it."""
-    heading = None
-    blend = 1.0 - np.exp(-sample_period_s / CHASE_HEADING_TIME_S)
-    for k, frame in enumerate(frames.tolist()):
-        forward = np.array([R_WA[k][0, 0], R_WA[k][1, 0], 0.0])
-        if np.linalg.norm(forward) > 0.2:
-            forward /= np.linalg.norm(forward)
-            mixed = forward if heading is None else (1.0 - blend) * heading + blend * forward
-            heading = mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
-        yaw = 0.0 if heading is None else float(np.arctan2(heading[1], heading[0]))
-        recording.SetTransform(frame, CAMERA_RIG, RigidTransform(RotationMatrix.MakeZRotation(yaw), position[k]))
+def _view_behind(position: np.ndarray, R_WA: np.ndarray, span_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The eye and target (m, W) of a view from behind the aircraft at ``position`` with attitude ``R_WA``: the eye
+    :data:`CHASE_DISTANCE_SPANS` wingspans behind it along its heading and :data:`CHASE_HEIGHT_SPANS` above, the
+    target :data:`CHASE_AHEAD_SPANS` ahead of it."""
+    forward = np.array([R_WA[0, 0], R_WA[1, 0], 0.0])
+    forward = forward / np.linalg.norm(forward) if np.linalg.norm(forward) > 0.2 else np.array([1.0, 0.0, 0.0])
+    eye = position - CHASE_DISTANCE_SPANS * span_m * forward + np.array([0.0, 0.0, CHASE_HEIGHT_SPANS * span_m])
+    return eye, position + CHASE_AHEAD_SPANS * span_m * forward
 
 
 def _readout(poses: LoggedPoses) -> str:
@@ -159,16 +150,13 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
     _trail(meshcat, f"{root}/trails/aircraft_camera", frames, poses.poses["aircraft_camera"][:, :3],
            AIRCRAFT_CAMERA_RGBA)
     _trail(meshcat, f"{root}/trails/gimbal_camera", frames, poses.poses["gimbal_camera"][:, :3], GIMBAL_CAMERA_RGBA)
-    _chase_rig(recording, frames, positions["aircraft"], rotations["aircraft"], sample_period)
     meshcat.StopRecording()
     meshcat.PublishRecording()
     scene = scene_for_flight(poses.poses["aircraft_camera"],
                              [poses.poses["gimbal_camera"][:, :3], poses.poses["multicopter"][:, :3]], intrinsics)
     with tempfile.TemporaryDirectory(prefix="fwemu_replay_world_") as folder:
         add_world(meshcat, scene, Path(folder))
-    span = EDGE_540_WINGSPAN_M
-    meshcat.SetCameraPose([-CHASE_DISTANCE_SPANS * span, 0.0, CHASE_HEIGHT_SPANS * span],
-                          [CHASE_AHEAD_SPANS * span, 0.0, 0.0])  # in the chase rig's frame
+    meshcat.SetCameraPose(*_view_behind(positions["aircraft"][0], rotations["aircraft"][0], EDGE_540_WINGSPAN_M))
     page = meshcat.StaticHtml()
     page = re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
     at = page.rfind("</body>")

@@ -12,7 +12,7 @@ its frustum, and :func:`add_vehicles`, which puts all five under ``ROOT/NAME/pos
   field of view.
 - The world is the one ``fwemu render`` renders: a textured ground (z = 0) and the inside of a textured sky
   cube, both :data:`~fwemu_drake.viz.camera_scene.GROUND_SIZE_M` across and centred on the scene, as OBJ meshes
-  with the seeded textures; the landmarks as their coloured spheres. Meshcat's grid, axes and background are
+  with the seeded textures (as JPEG, for the page); the landmarks as their coloured spheres. Meshcat's grid, axes and background are
   hidden.
 """
 
@@ -21,10 +21,13 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Box, Cylinder, Mesh, Meshcat, Rgba, Sphere
+from PIL import Image
 from pydrake.math import RigidTransform, RotationMatrix
 
 from .camera_scene import GROUND_SIZE_M, SKY_SIZE_M, CameraIntrinsics, CameraScene, write_textures
 
+TEXTURE_JPEG_QUALITY = 90
+"""The world's textures go to Meshcat as JPEG at this quality."""
 SCENE_NODES = ("aircraft", "aircraft_camera", "multicopter", "gimbal_yoke", "gimbal_camera")
 """The posed nodes, under ``ROOT/``."""
 EDGE_540_WINGSPAN_M = 7.4
@@ -107,11 +110,19 @@ def _write_mesh(folder: Path, name: str, vertices: list, quads: list, texture: P
     return folder / f"{name}.obj"
 
 
+def _as_jpeg(texture: Path) -> Path:
+    """``texture`` (a PNG) as a JPEG beside it (:data:`TEXTURE_JPEG_QUALITY`): a tenth of the bytes, which a page
+    loads and decodes at once."""
+    jpeg = texture.with_suffix(".jpg")
+    Image.open(texture).convert("RGB").save(jpeg, format="JPEG", quality=TEXTURE_JPEG_QUALITY)
+    return jpeg
+
+
 def add_world(meshcat: Meshcat, scene: CameraScene, folder: Path, root: str = "/world") -> None:
     """Adds the renders' world under ``root`` (see the module): its textures and meshes are written into
     ``folder``, which Meshcat reads here (the caller may delete it afterwards)."""
     folder = Path(folder)
-    ground_texture, sky_texture = write_textures(folder, scene.seed)
+    ground_texture, sky_texture = (_as_jpeg(texture) for texture in write_textures(folder, scene.seed))
     cx, cy = float(scene.centre_m[0]), float(scene.centre_m[1])
     g, h = 0.5 * GROUND_SIZE_M, 0.5 * SKY_SIZE_M
     ground = [(cx - g, cy - g, 0.0), (cx + g, cy - g, 0.0), (cx + g, cy + g, 0.0), (cx - g, cy + g, 0.0)]
