@@ -31,6 +31,7 @@ _PROBE = """<script>
   for (const t of TIMES) {
     viewer.animator.pause();
     viewer.animator.seek(t);
+    await new Promise(resolve => requestAnimationFrame(() => requestAnimationFrame(resolve)));
     viewer.scene.updateMatrixWorld(true);
     result.poses.push({t: t, node: Array.from(viewer.scene_tree.find(PATH).object.matrixWorld.elements),
                        root: Array.from(viewer.scene.matrixWorld.elements)});

@@ -57,18 +57,21 @@ def test_headless_chromium_shows_the_logged_poses_at_two_slider_times(replay, lo
 
 @pytest.mark.skipif(BROWSER is None and not REQUIRED,
                     reason="no Chromium on this machine (.ci/run installs Debian's chromium; docs/cameras.md)")
-def test_the_replay_opens_behind_the_aircraft_over_the_renders_world_with_a_readout(replay, loop_run_folder,
-                                                                                    tmp_path):
-    """The view's camera sits behind and above the aircraft's start (6 and 2 wingspans); the page holds the ground,
-    the sky and the readout at the slider's time."""
+def test_the_replay_chases_the_aircraft_over_the_renders_world_with_a_readout(replay, loop_run_folder, tmp_path):
+    """At two slider times the view's camera sits behind and above the aircraft (6 and 2 wingspans); the page
+    holds the ground, the sky and the readout at the slider's time. The times fall on the readout's 25 Hz
+    samples, where the view is the aircraft's there."""
     assert BROWSER is not None, "FWEMU_REQUIRE_BROWSER is set, but no Chromium was found"
     poses = load_logged_poses(loop_run_folder)
-    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated", "<object>"], [2.5, 9.0], tmp_path)
-    root = np.array(found["poses"][0]["root"]).reshape(4, 4).T
-    camera = np.linalg.solve(root, np.array(found["poses"][0]["node"]).reshape(4, 4).T)[:3, 3]
-    offset = camera - poses.poses["aircraft"][0, :3]
-    assert np.hypot(offset[0], offset[1]) == pytest.approx(6.0 * 7.4, rel=1e-3)
-    assert offset[2] == pytest.approx(2.0 * 7.4, rel=1e-3)
+    times = [2.52, 9.0]
+    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated", "<object>"], times, tmp_path)
+    for time_s, result in zip(times, found["poses"]):
+        root = np.array(result["root"]).reshape(4, 4).T
+        camera = np.linalg.solve(root, np.array(result["node"]).reshape(4, 4).T)[:3, 3]
+        aircraft = poses.poses["aircraft"][int(poses.rows_at(np.array([time_s]))[0]), :3]
+        offset = camera - aircraft
+        assert np.hypot(offset[0], offset[1]) == pytest.approx(6.0 * 7.4, rel=1e-3)
+        assert offset[2] == pytest.approx(2.0 * 7.4, rel=1e-3)
     assert found["readout"].startswith("t 9.00 s") and "camera error" in found["readout"]  # at the last seek
     html = replay.read_text()
     # Meshcat's messages are inlined as base64: the world's meshes and their textures are among them.

@@ -13,8 +13,9 @@ an animation at the log's rate, and writes Meshcat's static HTML export
   pose;
 - both cameras' frusta (aircraft red, gimbal blue) at the render intrinsics' field of view, and their trails,
   growing with time;
-- a view from behind the aircraft at its start (:func:`_view_behind`, the live chase view's offsets), not of the
-  whole flight; the camera stays there (orbit and zoom it with the mouse);
+- a chase view: while the animation's time moves, the page's script puts the camera behind and above the
+  aircraft (:func:`_chase_views`, the live chase view's offsets, along its heading smoothed over 1 s), in the
+  y-up frame Meshcat's camera and orbit target use; paused, the mouse orbits and zooms it;
 - a head-up readout at the animation's time (time, altitude, ground speed, both camera errors);
 - Meshcat's animation controls (play, pause, time slider, speed).
 
@@ -52,6 +53,7 @@ from .scene_shapes import (
     AIRCRAFT_CAMERA_RGBA,
     CHASE_AHEAD_SPANS,
     CHASE_DISTANCE_SPANS,
+    CHASE_HEADING_TIME_S,
     CHASE_HEIGHT_SPANS,
     EDGE_540_WINGSPAN_M,
     GIMBAL_CAMERA_RGBA,
@@ -72,11 +74,19 @@ font: 13px monospace; color: #8f8; background: rgba(0, 0, 0, 0.6); white-space: 
 <script>
 (() => {
   const S = SERIES, box = document.getElementById("fwemu-readout");
+  let shown = null;
   function show() {
     const ready = typeof viewer !== "undefined" && viewer.animator;
     const a = ready && viewer.animator.actions.length ? viewer.animator.actions[0].time : 0;
     let i = 0, lo = 0, hi = S.t.length - 1;
     while (lo <= hi) { const m = (lo + hi) >> 1; if (S.t[m] <= a) { i = m; lo = m + 1; } else { hi = m - 1; } }
+    if (ready && viewer.controls && viewer.camera && a !== shown) {  // the chase view, when the time moves
+      viewer.camera.position.set(...S.eye[i]);
+      viewer.controls.target.set(...S.target[i]);
+      viewer.controls.update();
+      viewer.set_dirty();
+      shown = a;
+    }
     box.textContent = "t " + S.t[i].toFixed(2) + " s   altitude " + S.altitude[i].toFixed(1) + " m   speed "
       + S.speed[i].toFixed(1) + " m/s\\ncamera error " + S.position_error[i].toExponential(2) + " m, "
       + S.attitude_error[i].toExponential(2) + " deg";
@@ -101,6 +111,26 @@ def _trail(meshcat: Meshcat, path: str, frames: np.ndarray, positions: np.ndarra
         recording.SetProperty(int(frames[start]), piece, "visible", True)
 
 
+def _chase_views(positions: np.ndarray, R_WA: np.ndarray, sample_period_s: float,
+                 span_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The chase view's eyes and targets (k, 3; m, W) along the aircraft's path: :func:`_view_behind` along its
+    heading smoothed over :data:`CHASE_HEADING_TIME_S` (kept where the nose points up or down)."""
+    heading, eyes, targets = None, [], []
+    blend = 1.0 - np.exp(-sample_period_s / CHASE_HEADING_TIME_S)
+    for position, R in zip(positions, R_WA):
+        forward = np.array([R[0, 0], R[1, 0], 0.0])
+        if np.linalg.norm(forward) > 0.2:
+            forward /= np.linalg.norm(forward)
+            mixed = forward if heading is None else (1.0 - blend) * heading + blend * forward
+            heading = mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
+        smoothed = np.eye(3) if heading is None else np.column_stack([heading, np.cross([0.0, 0.0, 1.0], heading),
+                                                                      [0.0, 0.0, 1.0]])
+        eye, target = _view_behind(position, smoothed, span_m)
+        eyes.append(eye)
+        targets.append(target)
+    return np.array(eyes), np.array(targets)
+
+
 def _view_behind(position: np.ndarray, R_WA: np.ndarray, span_m: float) -> tuple[np.ndarray, np.ndarray]:
     """The eye and target (m, W) of a view from behind the aircraft at ``position`` with attitude ``R_WA``: the eye
     :data:`CHASE_DISTANCE_SPANS` wingspans behind it along its heading and :data:`CHASE_HEIGHT_SPANS` above, the
@@ -120,7 +150,13 @@ def _readout(poses: LoggedPoses) -> str:
     speed = np.linalg.norm(np.gradient(p, poses.t, axis=0), axis=1)
     data = {"t": poses.t[rows], "altitude": p[rows, 2], "speed": speed[rows],
             "position_error": poses.camera_position_error_m[rows], "attitude_error": poses.camera_attitude_error_deg[rows]}
-    series = json.dumps({name: [round(float(v), 9) for v in values] for name, values in data.items()})
+    series = {name: [round(float(v), 9) for v in values] for name, values in data.items()}
+    R_WA = np.moveaxis(rotation_matrix_from_quaternion(poses.poses["aircraft"][:, 3:].T), -1, 0)
+    views = _chase_views(p[rows], R_WA[rows], float(np.median(np.diff(poses.t[rows]))), EDGE_540_WINGSPAN_M)
+    # three.js's world is y-up: W's (x, y, z) is its (x, z, −y), the frame Meshcat's camera and its target use.
+    for name, points in zip(("eye", "target"), views):
+        series[name] = [[round(float(x), 4), round(float(z), 4), round(float(-y), 4)] for x, y, z in points]
+    series = json.dumps(series)
     return READOUT_HTML.replace("SERIES", series)
 
 
