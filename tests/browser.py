@@ -31,12 +31,12 @@ _PROBE = """<script>
   for (const t of TIMES) {
     viewer.animator.pause();
     viewer.animator.seek(t);
-    await new Promise(resolve => requestAnimationFrame(() => requestAnimationFrame(resolve)));
+    if (SETTLE_MS > 0) await new Promise(resolve => setTimeout(resolve, SETTLE_MS));
     viewer.scene.updateMatrixWorld(true);
     result.poses.push({t: t, node: Array.from(viewer.scene_tree.find(PATH).object.matrixWorld.elements),
                        root: Array.from(viewer.scene.matrixWorld.elements)});
   }
-  await new Promise(resolve => requestAnimationFrame(() => requestAnimationFrame(resolve)));
+  await new Promise(resolve => setTimeout(resolve, Math.max(SETTLE_MS, 50)));
   const readout = document.getElementById("fwemu-readout");
   result.readout = readout ? readout.textContent : null;
   const out = document.createElement("pre");
@@ -55,11 +55,15 @@ def chromium() -> str | None:
     return next((path for name in BROWSERS if (path := shutil.which(name))), None)
 
 
-def probe_replay(browser: str, html: Path, node_path: list[str], times_s: list[float], work: Path) -> dict:
+def probe_replay(browser: str, html: Path, node_path: list[str], times_s: list[float], work: Path,
+                 settle_ms: float = 0.0) -> dict:
     """Opens ``html`` in headless ``browser``, seeks the animation to each of ``times_s`` and returns, per time,
-    the named node's and the scene root's world matrices (three.js column-major 4 × 4, as 16 numbers)."""
+    the named node's and the scene root's world matrices (three.js column-major 4 × 4, as 16 numbers), read
+    ``settle_ms`` (the page's virtual time) after the seek, so that the page's own timers have run; and the
+    readout's text at the end."""
     page = html.read_text()
-    script = _PROBE.replace("TIMES", json.dumps(times_s)).replace("PATH", json.dumps(node_path))
+    script = (_PROBE.replace("TIMES", json.dumps(times_s)).replace("PATH", json.dumps(node_path))
+              .replace("SETTLE_MS", json.dumps(float(settle_ms))))
     at = page.rfind("</body>")
     probe = work / "probe.html"
     probe.write_text(page[:at] + script + page[at:])

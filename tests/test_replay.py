@@ -64,7 +64,8 @@ def test_the_replay_chases_the_aircraft_over_the_renders_world_with_a_readout(re
     assert BROWSER is not None, "FWEMU_REQUIRE_BROWSER is set, but no Chromium was found"
     poses = load_logged_poses(loop_run_folder)
     times = [2.52, 9.0]
-    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated", "<object>"], times, tmp_path)
+    found = probe_replay(BROWSER, replay, ["Cameras", "default", "rotated", "<object>"], times, tmp_path,
+                         settle_ms=100.0)
     for time_s, result in zip(times, found["poses"]):
         root = np.array(result["root"]).reshape(4, 4).T
         camera = np.linalg.solve(root, np.array(result["node"]).reshape(4, 4).T)[:3, 3]

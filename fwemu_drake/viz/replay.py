@@ -90,8 +90,8 @@ font: 13px monospace; color: #8f8; background: rgba(0, 0, 0, 0.6); white-space: 
     box.textContent = "t " + S.t[i].toFixed(2) + " s   altitude " + S.altitude[i].toFixed(1) + " m   speed "
       + S.speed[i].toFixed(1) + " m/s\\ncamera error " + S.position_error[i].toExponential(2) + " m, "
       + S.attitude_error[i].toExponential(2) + " deg";
-    requestAnimationFrame(show);
   }
+  setInterval(show, 20);  // timers, not animation frames: they run in a headless page's virtual time too
   show();
 })();
 </script>
