@@ -9,7 +9,6 @@ smoothed over :data:`CHASE_HEADING_TIME_S` so that a loop or a roll does not swi
 """
 
 import collections
-import math
 from pathlib import Path
 
 import numpy as np
@@ -19,13 +18,11 @@ from ..scenario.resolve import ResolvedScenario
 from ..viz.camera_scene import CameraIntrinsics, CameraScene
 from ..viz.scene_shapes import (
     AIRCRAFT_CAMERA_RGBA,
-    CHASE_AHEAD_SPANS,
-    CHASE_DISTANCE_SPANS,
-    CHASE_HEADING_TIME_S,
-    CHASE_HEIGHT_SPANS,
     GIMBAL_CAMERA_RGBA,
     add_vehicles,
     add_world,
+    chase_heading,
+    chase_view,
     set_pose,
 )
 from .readout import frame_poses
@@ -88,17 +85,6 @@ class LiveScene:
         self._chase(*poses["aircraft"])
 
     def _chase(self, position: np.ndarray, R_WA: np.ndarray) -> None:
-        forward = np.array([R_WA[0, 0], R_WA[1, 0], 0.0])
-        if np.linalg.norm(forward) > 0.2:  # else (nose up or down) the heading stays
-            forward /= np.linalg.norm(forward)
-            if self.heading is None:
-                self.heading = forward
-            else:
-                blend = 1.0 - math.exp(-self.frame_period_s / CHASE_HEADING_TIME_S)
-                mixed = (1.0 - blend) * self.heading + blend * forward
-                self.heading = mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
-        if self.heading is None or not self.chase:
-            return
-        span = self.span_m
-        eye = position - CHASE_DISTANCE_SPANS * span * self.heading + np.array([0.0, 0.0, CHASE_HEIGHT_SPANS * span])
-        self.meshcat.SetCameraPose(eye, position + CHASE_AHEAD_SPANS * span * self.heading)
+        self.heading = chase_heading(self.heading, R_WA, self.frame_period_s)
+        if self.heading is not None and self.chase:
+            self.meshcat.SetCameraPose(*chase_view(position, self.heading, self.span_m))

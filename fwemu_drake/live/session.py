@@ -234,7 +234,7 @@ class LiveSession:
         self.pilot.clipped = self.pilot.rejected = 0
         self.stop: dict = {}
         self.envelope = EnvelopeMonitor(self.resolved)
-        self._last_feasible: tuple[float, np.ndarray] | None = None
+        self._last_feasible: np.ndarray | None = None  # x_M at the last step within the limits
         self._frozen_flight: FrozenFlight | None = None
         self._hover: np.ndarray | None = None
         self.frozen = None
@@ -255,8 +255,8 @@ class LiveSession:
         def monitor(context):
             status = checks(context)
             if status.severity() != EventStatus.Severity.kFailed:
-                x_M = multicopter.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
-                self._last_feasible = (context.get_time(), x_M)
+                self._last_feasible = multicopter.GetMyContextFromRoot(
+                    context).get_continuous_state_vector().CopyToVector()
             return status
 
         return monitor
@@ -275,8 +275,7 @@ class LiveSession:
         x_A = self.emulation.fixed_wing.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
         command = self.pilot.GetMyContextFromRoot(context).get_discrete_state_vector().CopyToVector()
         last = self._last_feasible
-        x_M = last[1] if last is not None else self.resolved.start.multicopter
-        self._hover = hover_state(x_M)
+        self._hover = hover_state(last if last is not None else self.resolved.start.multicopter)
         self.frozen = reason
         self._event("freeze", reason)
         self._frozen_flight = FrozenFlight(self.resolved, self.reads, 1.0 / self.options.read_rate_hz,

@@ -51,15 +51,13 @@ from .camera_scene import CameraIntrinsics, scene_for_flight
 from .run_folder import LoggedPoses, load_logged_poses
 from .scene_shapes import (
     AIRCRAFT_CAMERA_RGBA,
-    CHASE_AHEAD_SPANS,
-    CHASE_DISTANCE_SPANS,
-    CHASE_HEADING_TIME_S,
-    CHASE_HEIGHT_SPANS,
     EDGE_540_WINGSPAN_M,
     GIMBAL_CAMERA_RGBA,
     SCENE_NODES,
     add_vehicles,
     add_world,
+    chase_heading,
+    chase_view,
 )
 
 REPLAY_NODES = SCENE_NODES
@@ -113,37 +111,21 @@ def _trail(meshcat: Meshcat, path: str, frames: np.ndarray, positions: np.ndarra
 
 def _chase_views(positions: np.ndarray, R_WA: np.ndarray, sample_period_s: float,
                  span_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """The chase view's eyes and targets (k, 3; m, W) along the aircraft's path: :func:`_view_behind` along its
-    heading smoothed over :data:`CHASE_HEADING_TIME_S` (kept where the nose points up or down)."""
+    """The chase view's eyes and targets (k, 3; m, W) along the aircraft's path (:func:`chase_heading`,
+    :func:`chase_view`, as the live scene's), looking along W's x until the heading is known."""
     heading, eyes, targets = None, [], []
-    blend = 1.0 - np.exp(-sample_period_s / CHASE_HEADING_TIME_S)
     for position, R in zip(positions, R_WA):
-        forward = np.array([R[0, 0], R[1, 0], 0.0])
-        if np.linalg.norm(forward) > 0.2:
-            forward /= np.linalg.norm(forward)
-            mixed = forward if heading is None else (1.0 - blend) * heading + blend * forward
-            heading = mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
-        smoothed = np.eye(3) if heading is None else np.column_stack([heading, np.cross([0.0, 0.0, 1.0], heading),
-                                                                      [0.0, 0.0, 1.0]])
-        eye, target = _view_behind(position, smoothed, span_m)
+        heading = chase_heading(heading, R, sample_period_s)
+        eye, target = chase_view(position, np.array([1.0, 0.0, 0.0]) if heading is None else heading, span_m)
         eyes.append(eye)
         targets.append(target)
     return np.array(eyes), np.array(targets)
 
 
-def _view_behind(position: np.ndarray, R_WA: np.ndarray, span_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """The eye and target (m, W) of a view from behind the aircraft at ``position`` with attitude ``R_WA``: the eye
-    :data:`CHASE_DISTANCE_SPANS` wingspans behind it along its heading and :data:`CHASE_HEIGHT_SPANS` above, the
-    target :data:`CHASE_AHEAD_SPANS` ahead of it."""
-    forward = np.array([R_WA[0, 0], R_WA[1, 0], 0.0])
-    forward = forward / np.linalg.norm(forward) if np.linalg.norm(forward) > 0.2 else np.array([1.0, 0.0, 0.0])
-    eye = position - CHASE_DISTANCE_SPANS * span_m * forward + np.array([0.0, 0.0, CHASE_HEIGHT_SPANS * span_m])
-    return eye, position + CHASE_AHEAD_SPANS * span_m * forward
-
-
-def _readout(poses: LoggedPoses) -> str:
-    """The replay's head-up readout: an overlay that shows, at the animation's time, the time, the altitude, the
-    aircraft's ground speed and both camera errors, from :data:`READOUT_RATE_HZ` samples of the log."""
+def _readout(poses: LoggedPoses, R_WA: np.ndarray) -> str:
+    """The replay's head-up readout and chase view: an overlay that shows, at the animation's time, the time, the
+    altitude, the aircraft's ground speed and both camera errors, and puts the camera at the chase view there,
+    from :data:`READOUT_RATE_HZ` samples of the log (``R_WA``: the aircraft's attitude at each)."""
     step = max(1, int(round(1.0 / (READOUT_RATE_HZ * float(np.median(np.diff(poses.t)))))))
     rows = slice(None, None, step)
     p = poses.poses["aircraft"][:, :3]
@@ -151,7 +133,6 @@ def _readout(poses: LoggedPoses) -> str:
     data = {"t": poses.t[rows], "altitude": p[rows, 2], "speed": speed[rows],
             "position_error": poses.camera_position_error_m[rows], "attitude_error": poses.camera_attitude_error_deg[rows]}
     series = {name: [round(float(v), 9) for v in values] for name, values in data.items()}
-    R_WA = np.moveaxis(rotation_matrix_from_quaternion(poses.poses["aircraft"][:, 3:].T), -1, 0)
     views = _chase_views(p[rows], R_WA[rows], float(np.median(np.diff(poses.t[rows]))), EDGE_540_WINGSPAN_M)
     # three.js's world is y-up: W's (x, y, z) is its (x, z, −y), the frame Meshcat's camera and its target use.
     for name, points in zip(("eye", "target"), views):
@@ -192,11 +173,13 @@ def replay_html(poses: LoggedPoses, intrinsics: CameraIntrinsics | None = None, 
                              [poses.poses["gimbal_camera"][:, :3], poses.poses["multicopter"][:, :3]], intrinsics)
     with tempfile.TemporaryDirectory(prefix="fwemu_replay_world_") as folder:
         add_world(meshcat, scene, Path(folder))
-    meshcat.SetCameraPose(*_view_behind(positions["aircraft"][0], rotations["aircraft"][0], EDGE_540_WINGSPAN_M))
+    eyes, targets = _chase_views(positions["aircraft"][:1], rotations["aircraft"][:1], sample_period,
+                                 EDGE_540_WINGSPAN_M)
+    meshcat.SetCameraPose(eyes[0], targets[0])  # the view until the page's script first sets it
     page = meshcat.StaticHtml()
     page = re.sub(r"<title>[^<]*</title>", lambda _: f"<title>{html.escape(title)}</title>", page, count=1)
     at = page.rfind("</body>")
-    return page[:at] + _readout(poses) + page[at:]
+    return page[:at] + _readout(poses, rotations["aircraft"]) + page[at:]
 
 
 def write_replay(results_dir: Path, out: Path | None = None, *, folder: RunFolder | None = None) -> Path:

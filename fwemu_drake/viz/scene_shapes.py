@@ -3,7 +3,8 @@
 This module owns the vehicles' shapes (:func:`add_aircraft`, :func:`add_multicopter`, :func:`add_camera` with
 its frustum, and :func:`add_vehicles`, which puts all five under ``ROOT/NAME/pose`` for NAME in
 :data:`SCENE_NODES`), :func:`add_world` (the renders' textured ground and sky, and their landmarks, from
-:mod:`~fwemu_drake.viz.camera_scene`) and :func:`set_pose`.
+:mod:`~fwemu_drake.viz.camera_scene`), :func:`set_pose`, and the chase view both scenes use
+(:func:`chase_heading`, :func:`chase_view`).
 
 - The aircraft (fuselage, wings, tailplane, fin) is the Edge 540's shape, 6.3 m long and 7.4 m across, scaled
   to the aircraft's wingspan; translucent, so that the multicopter flying inside it at its camera stays visible.
@@ -89,6 +90,29 @@ def add_vehicles(meshcat: Meshcat, root: str, intrinsics: CameraIntrinsics, wing
     meshcat.SetObject(f"{root}/gimbal_yoke/pose/ring", Box(0.04, 0.22, 0.18), Rgba(0.3, 0.3, 0.3, 1.0))
     add_camera(meshcat, f"{root}/aircraft_camera/pose", AIRCRAFT_CAMERA_RGBA, intrinsics)
     add_camera(meshcat, f"{root}/gimbal_camera/pose", GIMBAL_CAMERA_RGBA, intrinsics)
+
+
+def chase_heading(heading: np.ndarray | None, R_WA: np.ndarray, period_s: float) -> np.ndarray | None:
+    """The chase view's heading (a horizontal unit vector, W) after ``period_s`` (s) more of the aircraft at
+    attitude ``R_WA``: ``heading`` drawn towards the nose's horizontal direction over :data:`CHASE_HEADING_TIME_S`,
+    or that direction where ``heading`` is None; kept as it is while the nose points up or down."""
+    forward = np.array([R_WA[0, 0], R_WA[1, 0], 0.0])
+    if np.linalg.norm(forward) <= 0.2:
+        return heading
+    forward /= np.linalg.norm(forward)
+    if heading is None:
+        return forward
+    blend = 1.0 - math.exp(-period_s / CHASE_HEADING_TIME_S)
+    mixed = (1.0 - blend) * heading + blend * forward
+    return mixed / np.linalg.norm(mixed) if np.linalg.norm(mixed) > 1e-6 else forward
+
+
+def chase_view(position: np.ndarray, heading: np.ndarray, span_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The chase view's eye and target (m, W) for the aircraft at ``position`` along ``heading``: the eye
+    :data:`CHASE_DISTANCE_SPANS` wingspans ``span_m`` behind it and :data:`CHASE_HEIGHT_SPANS` above, the target
+    :data:`CHASE_AHEAD_SPANS` ahead of it."""
+    eye = position - CHASE_DISTANCE_SPANS * span_m * heading + np.array([0.0, 0.0, CHASE_HEIGHT_SPANS * span_m])
+    return eye, position + CHASE_AHEAD_SPANS * span_m * heading
 
 
 def set_pose(meshcat: Meshcat, path: str, position_W: np.ndarray, R_W: np.ndarray) -> None:
