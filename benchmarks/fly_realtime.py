@@ -8,18 +8,25 @@ page without its scene (``/?scene=0``), or with ``--page none`` no browser at al
 aircraft a little left and right every 5 s (a held key's repeats), so that the sticks move and spring back all
 through the session; a freeze (a limit crossed) is reset from the page and counted.
 
+The browser runs as a user's would: without the privilege to raise its own priority (as root, Chromium
+raises its GPU process to nice -8, above the flight; ``setpriv`` drops that privilege) and, as
+docs/live_sessions.md asks on a machine without a GPU, at ``--browser-nice`` (default 15). The JSON gives the
+niceness its GPU process had.
+
 Prints one JSON line: the session's real-time figures (the lag of simulated time behind the wall clock at the
 end and at worst; the reads, the largest lateness, and how many came more than a read period late), the
-cameras' renders (due, made, dropped) and the image rates the page measured (median and lowest of its
+cameras' renders (due, made, dropped) and the image rates the page measured (median, tenth percentile and lowest of its
 once-a-second reports), and the freezes.
 
 Run: ``python benchmarks/fly_realtime.py [--minutes 10] [--page full|cameras|none] [--camera-rate 15]
-[--mode python|fast]``.
+[--mode python|fast] [--browser-nice 15]``.
 """
 
 import argparse
 import json
+import os
 import re
+import shutil
 import sys
 import tempfile
 import threading
@@ -27,12 +34,32 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+NICE_FIELD = 16
+"""The niceness' place in ``/proc/PID/stat`` after the command's name (its 19th field)."""
 sys.path.insert(0, str(ROOT / "tests"))
 
 from browser import DevTools, chromium  # noqa: E402
 
 import fwemu_drake  # noqa: E402
+from fwemu_drake.live.cockpit_process import BROWSER_NICENESS  # noqa: E402
 from fwemu_drake.live.fly import FlyOptions, fly_in_browser  # noqa: E402
+
+
+def browser_launcher(niceness: int) -> tuple[str, ...]:
+    """The command that starts the browser at ``niceness``, without the privilege to raise it when run as root."""
+    drop = ("setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice")
+    return ("nice", "-n", str(niceness), *(drop if os.geteuid() == 0 and shutil.which("setpriv") else ()))
+
+
+def gpu_process_niceness() -> int | None:
+    """The niceness of the browser's GPU process (the one drawing WebGL), or None without one."""
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and b"--type=gpu-process" in (entry / "cmdline").read_bytes():
+                return int((entry / "stat").read_text().rsplit(")", 1)[1].split()[NICE_FIELD])
+        except OSError:
+            continue
+    return None
 
 
 def main() -> None:
@@ -41,6 +68,7 @@ def main() -> None:
     parser.add_argument("--page", choices=("full", "cameras", "none"), default="full")
     parser.add_argument("--camera-rate", type=float, default=15.0)
     parser.add_argument("--mode", choices=("python", "fast"), default="python")
+    parser.add_argument("--browser-nice", type=int, choices=range(0, 20), default=BROWSER_NICENESS, metavar="0..19")
     args = parser.parse_args()
     seconds = 60.0 * args.minutes
     resolved = fwemu_drake.resolve(fwemu_drake.load_scenario(
@@ -60,7 +88,8 @@ def main() -> None:
     page = re.search(r"open (\S+)", urls[0]).group(1)
     freezes = 0
     with tempfile.TemporaryDirectory() as work:
-        devtools = DevTools(chromium(), Path(work), size=(1280, 720)) if args.page != "none" else None
+        devtools = (DevTools(chromium(), Path(work), size=(1280, 720), launcher=browser_launcher(args.browser_nice))
+                    if args.page != "none" else None)
         if devtools is not None:
             devtools.open(page + ("?scene=0" if args.page == "cameras" else ""))
         start, side = time.monotonic(), 1
@@ -77,6 +106,7 @@ def main() -> None:
                 devtools.key(code, key=code, virtual=39 if side > 0 else 37)
                 time.sleep(0.04)
             side = -side
+        gpu_nice = gpu_process_niceness()
         if devtools is not None:
             devtools.key("KeyQ", key="q", virtual=81)
             thread.join(60.0)
@@ -84,7 +114,8 @@ def main() -> None:
     record, figures = out["record"], out["figures"]
     timing = {key: value for key, value in record.timing.items()}
     print(json.dumps({"mode": args.mode, "page": args.page, "minutes": args.minutes, "timing": timing, "cameras": figures["cameras"],
-                      "page_fps": figures["page_fps"], "freezes_reset": freezes,
+                      "page_fps": figures["page_fps"], "page_webgl": figures["page_webgl"],
+                      "browser_gpu_process_nice": gpu_nice, "freezes_reset": freezes,
                       "resets": sum(event["event"] == "reset" for event in record.events)}))
 
 

@@ -79,9 +79,11 @@ class DevTools:
     """A headless Chromium driven through the DevTools protocol over a pipe (``--remote-debugging-pipe``: it
     reads commands on its fd 3 and answers on its fd 4, each message JSON ended by a NUL byte), so that the
     tests need no WebSocket library. One page (:meth:`open`); :meth:`evaluate` runs JavaScript in it,
-    :meth:`key` presses a key, :meth:`screenshot` captures it."""
+    :meth:`key` presses a key, :meth:`screenshot` captures it. ``launcher`` is a command that runs the browser
+    (e.g. ``("nice", "-n", "10")``; empty: the browser itself)."""
 
-    def __init__(self, browser: str, work: Path, size: tuple[int, int] = (1400, 800)):
+    def __init__(self, browser: str, work: Path, size: tuple[int, int] = (1400, 800),
+                 launcher: tuple[str, ...] = ()):
         commands_read, self._commands = os.pipe()
         self._answers, answers_write = os.pipe()
         arguments = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
@@ -89,7 +91,8 @@ class DevTools:
                      f"--window-size={size[0]},{size[1]}", "about:blank"]
         # The browser's fds 3 and 4 are the pipes' ends: a shell puts them there and becomes the browser.
         redirect = f'exec "$0" "$@" 3<&{commands_read} 4>&{answers_write} {commands_read}<&- {answers_write}>&-'
-        self.process = subprocess.Popen(["bash", "-c", redirect, browser, *arguments], stdin=subprocess.DEVNULL,
+        command = [*launcher, browser, *arguments]
+        self.process = subprocess.Popen(["bash", "-c", redirect, *command], stdin=subprocess.DEVNULL,
                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                         pass_fds=(commands_read, answers_write))
         os.close(commands_read)

@@ -3,6 +3,8 @@ the frames fall on the reads, and the readout's margins are the check's."""
 
 import json
 import math
+import threading
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,6 +13,8 @@ import fwemu_drake
 from conftest import ROOT
 from fwemu_drake.cli import main
 from fwemu_drake.layouts import FW_ANGULAR_VELOCITY, POSITION, VELOCITY
+from fwemu_drake.live.cockpit import Cockpit
+from fwemu_drake.live.cockpit_process import software_webgl
 from fwemu_drake.live.readout import NEAR_FRACTION, frame_poses, limit_margin, load_factor, readout
 from fwemu_drake.live.session import LiveSession, SessionOptions, hover_state
 from fwemu_drake.run.feasibility import VehicleLimit, vehicle_limits
@@ -232,3 +236,21 @@ def test_a_session_with_the_flight_software_at_its_rate_replays_too():
     assert np.abs(flown[POSITION] - again[POSITION]).max() <= 1e-9
     assert abs(replay.metrics["camera_position_error_max_m"]
                - record.flight.result.metrics["camera_position_error_max_m"]) <= 1e-9
+
+
+def test_the_page_reports_keep_the_image_rates_percentiles_and_whether_webgl_is_drawn_in_software():
+    """The cockpit's figures from the page's reports: a report before both streams run is left out; the median,
+    tenth percentile (numpy's linear interpolation) and lowest of the rest; the last WebGL renderer named."""
+    reports = [{"fps": {"aircraft_camera": 0.0, "gimbal_camera": 3.0}, "webgl": None}]
+    reports += [{"fps": {"aircraft_camera": float(k), "gimbal_camera": 15.0}, "webgl": "llvmpipe (LLVM 15.0.6)"}
+                for k in range(1, 12)]
+    cockpit = SimpleNamespace(_lock=threading.Lock(), page_reports=reports)
+    fps = Cockpit.page_fps(cockpit)
+    # 1 … 11: the median 6, the tenth percentile 1 + 0.1 × 10 = 2.
+    assert fps["aircraft_camera"] == {"median": 6.0, "tenth_percentile": 2.0, "lowest": 1.0, "reports": 11}
+    assert fps["gimbal_camera"]["tenth_percentile"] == 15.0
+    assert Cockpit.page_webgl(cockpit) == {"renderer": "llvmpipe (LLVM 15.0.6)", "software": True}
+    assert Cockpit.page_webgl(SimpleNamespace(_lock=threading.Lock(), page_reports=[])) == {"renderer": None,
+                                                                                         "software": None}
+    assert software_webgl("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero) (0x0000C0DE)), SwiftShader driver)")
+    assert not software_webgl("ANGLE (NVIDIA, NVIDIA GeForce RTX 3080 Direct3D11 vs_5_0 ps_5_0, D3D11)")

@@ -117,6 +117,8 @@ def test_a_live_session_in_headless_chromium(tmp_path, offscreen_rendering):
         finally:
             meshcat.close()
         assert max(frame.command[0] for frame in session.since(start)) > 1.5 * trim[0]
+        # The browser draws WebGL in software (--disable-gpu: SwiftShader), and the page says so.
+        assert "draws the 3-D scene in software" in devtools.evaluate('document.getElementById("webgl").textContent')
         # Reset: back to the start.
         start = len(session.frames)
         devtools.key("KeyR", key="r", virtual=82)
@@ -139,6 +141,7 @@ def test_a_live_session_in_headless_chromium(tmp_path, offscreen_rendering):
     assert record.flight.result.metrics["live"]["ended_by"] == "the pilot quit"
     assert [event["event"] for event in record.events][-2:] == ["reset", "end"]
     assert figures["cameras"]["rendered"] > 10 and figures["page_fps"]
+    assert figures["page_webgl"]["software"] is True and "SwiftShader" in figures["page_webgl"]["renderer"]
     # The folder, and its replay through `fwemu run`.
     out = tmp_path / "session"
     with RunFolder(out) as folder:

@@ -10,7 +10,7 @@ process (:mod:`~fwemu_drake.live.cockpit_process`: the page and the camera rende
   poses, at the first frame the renderer is idle) to the renderer's process; one still unsent when the next
   falls due is dropped and counted. The flight never waits for the images.
 - **The page's keys** go to ``on_key`` (the session's sticks and controls), and what the page measured is kept
-  (:meth:`Cockpit.page_fps`).
+  (:meth:`Cockpit.page_fps`), with the browser's WebGL renderer (:meth:`Cockpit.page_webgl`).
 """
 
 import multiprocessing
@@ -23,7 +23,7 @@ import numpy as np
 from ..run.feasibility import VehicleLimit
 from ..scenario.resolve import ResolvedScenario
 from ..viz.camera_scene import CameraIntrinsics, CameraScene
-from .cockpit_process import CAMERAS, run_cockpit, run_renderer
+from .cockpit_process import CAMERAS, run_cockpit, run_renderer, software_webgl
 from .readout import frame_poses, readout
 from .session import SessionFrame
 
@@ -160,8 +160,8 @@ class Cockpit:
                     "render_s_max": float(times.max()) if times.size else None}
 
     def page_fps(self) -> dict:
-        """The image rates the page measured (images a second per camera): their median and lowest over its
-        reports once both streams were running, or {} if it never reported."""
+        """The image rates the page measured (images a second per camera): their median, tenth percentile and
+        lowest over its reports once both streams were running, or {} if it never reported."""
         rates: dict[str, list[float]] = {}
         with self._lock:
             reports = list(self.page_reports)
@@ -170,8 +170,18 @@ class Cockpit:
             if all(isinstance(fps.get(name), (int, float)) and fps[name] > 0 for name in CAMERAS):
                 for name in CAMERAS:
                     rates.setdefault(name, []).append(float(fps[name]))
-        return {name: {"median": float(np.median(values)), "lowest": min(values), "reports": len(values)}
+        return {name: {"median": float(np.median(values)), "tenth_percentile": float(np.percentile(values, 10.0)),
+                       "lowest": min(values), "reports": len(values)}
                 for name, values in rates.items()}
+
+    def page_webgl(self) -> dict:
+        """The browser's WebGL renderer as the page last reported it (``renderer``, None before a report) and
+        whether it draws in software (``software``: SwiftShader, llvmpipe and the like; None before a report)."""
+        with self._lock:
+            named = [report["webgl"] for report in self.page_reports if isinstance(report.get("webgl"), str)]
+        renderer = named[-1] if named else None
+        return {"renderer": renderer,
+                "software": None if renderer is None else software_webgl(renderer)}
 
     def close(self) -> None:
         """Ends the cockpit's processes."""

@@ -14,7 +14,8 @@ The child listens on 127.0.0.1 (Python's ``http.server``) and serves:
 - ``/readout.json``: the newest readout the flight sent.
 - ``/camera/aircraft_camera.jpg?after=N`` and ``/camera/gimbal_camera.jpg?after=N``: the newest image, once there
   is one newer than frame N (waiting at most a second), its frame number in the ``X-Frame`` header.
-- ``POST /key`` (``{"code"}``) and ``POST /page`` (``{"fps": {camera: images a second}}``), passed to the flight.
+- ``POST /key`` (``{"code"}``) and ``POST /page`` (``{"fps": {camera: images a second}, "webgl": the browser's
+  WebGL renderer}``), passed to the flight.
 
 From the flight it takes ``("readout", dict)`` and None (the end), and answers ``("ready", url)``,
 ``("rendered", number, seconds)``, ``("key", code)`` and ``("page", report)``. The flight sends the cameras'
@@ -41,13 +42,25 @@ from ..viz.camera_scene import CameraIntrinsics, CameraScene
 CAMERAS = ("aircraft_camera", "gimbal_camera")
 """The two streams: the aircraft's camera and the multicopter's gimbal camera."""
 JPEG_QUALITY = 85
-RENDERER_NICENESS = 10
-"""How much lower than the flight's the renderer's priority is (``os.nice``)."""
+RENDERER_NICENESS = 5
+"""How much lower than the flight's the renderer's priority is (``os.nice``): the flight first, then the images,
+then a browser started at :data:`BROWSER_NICENESS`."""
+BROWSER_NICENESS = 15
+"""The niceness the page asks for when the browser draws WebGL in software: ten below the renderer's, which then
+gets some nine tenths of what the two contend for (Linux's scheduler weighs each step of niceness by 1.25)."""
 IMAGE_WAIT_S = 1.0
 """How long a request for a newer image waits for one (s)."""
 PAGE_KEYS = ("KeyW", "KeyS", "KeyA", "KeyD", "ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "KeyP", "KeyR",
              "KeyQ", "KeyC")
 """The keys the page passes on (the sticks', the controls' and the chase view's)."""
+SOFTWARE_WEBGL = ("SwiftShader", "llvmpipe", "softpipe", "Software Rasterizer")
+"""Words in the name of a WebGL renderer that draws in software, as browsers name them (any case): on such a
+browser the page says so and asks for the browser to run at a lower priority."""
+
+
+def software_webgl(renderer: str) -> bool:
+    """Whether the WebGL renderer named ``renderer`` (as a browser names it) draws in software."""
+    return any(word.lower() in renderer.lower() for word in SOFTWARE_WEBGL)
 
 PAGE = """<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>TITLE</title>
@@ -62,6 +75,7 @@ body { margin: 0; display: flex; height: 100vh; font: 13px monospace; background
 <iframe id="scene" src="MESHCAT" allow="gamepad; fullscreen"></iframe>
 <div id="side">
 <div id="status"></div>
+<div id="webgl" class="near"></div>
 <div class="cams">
 <div class="cam"><div>aircraft camera <span id="fps_aircraft_camera">-</span> fps</div><img id="aircraft_camera"></div>
 <div class="cam"><div>multicopter camera <span id="fps_gimbal_camera">-</span> fps</div><img id="gimbal_camera"></div>
@@ -80,6 +94,16 @@ document.addEventListener("keydown", e => {
   fetch("/key", {method: "POST", body: JSON.stringify({code: e.code})}).catch(() => {});
 });
 const fps = {};
+const webgl = (() => {
+  const gl = document.createElement("canvas").getContext("webgl");
+  if (!gl) return null;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  return gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER);
+})();
+if (webgl && SOFTWARE_WEBGL.some(w => webgl.toLowerCase().includes(w)) && document.getElementById("scene"))
+  document.getElementById("webgl").textContent = "This browser draws the 3-D scene in software (" + webgl +
+    "): it takes every cycle it gets. Start the browser at a lower priority (nice -n BROWSER_NICENESS) so " +
+    "that the flight and the cameras keep their rates.";
 async function camera(name) {
   let last = -1, shown = [];
   for (;;) {
@@ -112,7 +136,8 @@ async function readout() {
     await new Promise(r => setTimeout(r, 100));
   }
 }
-setInterval(() => fetch("/page", {method: "POST", body: JSON.stringify({fps: fps})}).catch(() => {}), 1000);
+setInterval(() => fetch("/page", {method: "POST", body: JSON.stringify({fps: fps, webgl: webgl})})
+  .catch(() => {}), 1000);
 CAMERA_LOOPS
 readout();
 </script></body></html>
@@ -198,10 +223,8 @@ def _jpeg(rgb) -> bytes:
 def run_renderer(poses, images, scene: CameraScene, intrinsics: CameraIntrinsics) -> None:
     """The renderer's process: renders each ``(number, time_s, {camera: (p_W, R_WC)})`` from ``poses`` and sends
     ``(number, time_s, {camera: JPEG}, seconds it took)`` to the cockpit's process on ``images`` (after "ready",
-    once built); ends on None. The process runs at a lower priority (:data:`RENDERER_NICENESS`), so that the
-    renders leave the flight its core: when the machine is busy, images drop, never the flight. Mesa's software
-    renderer keeps its own thread count (one a core, or ``LP_NUM_THREADS``): at that priority its threads take
-    what the flight and the browser leave, on every core."""
+    once built); ends on None. It runs below the flight's priority (:data:`RENDERER_NICENESS`): when the machine
+    is busy, the images drop, never the flight."""
     os.nice(RENDERER_NICENESS)
     with tempfile.TemporaryDirectory(prefix="fwemu_live_textures_") as folder:
         renderer = CameraRenderer(scene, intrinsics, Path(folder))
@@ -238,7 +261,8 @@ def run_cockpit(connection, images, title: str, meshcat_url: str, transmitter_mo
     loops = "\n".join(f'camera("{name}");' for name in CAMERAS) if cameras else ""
     page = (PAGE.replace("TITLE", html.escape(title)).replace("MESHCAT", html.escape(meshcat_url))
             .replace("CAMERA_LOOPS", loops).replace("MODE", str(transmitter_mode))
-            .replace("PAGE_KEYS", json.dumps(list(PAGE_KEYS))))
+            .replace("PAGE_KEYS", json.dumps(list(PAGE_KEYS))).replace("BROWSER_NICENESS", str(BROWSER_NICENESS))
+            .replace("SOFTWARE_WEBGL", json.dumps([word.lower() for word in SOFTWARE_WEBGL])))
     if cameras:
         if images.recv() != "ready":
             return

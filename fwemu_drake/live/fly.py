@@ -126,7 +126,7 @@ def fly_in_browser(resolved: ResolvedScenario, options: FlyOptions = FlyOptions(
     segment's ``duration_s``; ``announce`` gets the addresses to open (the cockpit page's, then Meshcat's, in one
     line), and ``observers`` every frame after the scene, the readout and the cameras; ``extend`` adds systems of
     one's own to the emulation's Diagram (:class:`~fwemu_drake.live.session.LiveSession`). Returns the record and
-    the page's and cameras' figures (``{"cameras", "page_fps", "limit_events"}``)."""
+    the page's and cameras' figures (``{"cameras", "page_fps", "page_webgl", "limit_events"}``)."""
     meshcat = Meshcat(MeshcatParams(host="127.0.0.1", port=options.meshcat_port, show_stats_plot=False))
     trim = resolved.pilot_input_at(0.0)
     sticks = MeshcatSticks(meshcat, trim, StickAuthority(thrust_N=FULL_THROTTLE_TRIMS * float(trim[0])),
@@ -150,7 +150,7 @@ def fly_in_browser(resolved: ResolvedScenario, options: FlyOptions = FlyOptions(
     finally:
         cockpit.close()
     figures = {"cameras": cockpit.statistics() if options.cameras else None, "page_fps": cockpit.page_fps(),
-               "limit_events": cockpit.events}
+               "page_webgl": cockpit.page_webgl(), "limit_events": cockpit.events}
     return record, figures
 
 
