@@ -1,7 +1,8 @@
 """The aircraft's aerodynamic loads: air data, the coefficient tables, force and moment.
 
 This module owns the one aerodynamic model of the project (Beard & McLain's
-linear stability-derivative model, see ``docs/model.md``). Everything that
+linear stability-derivative model, with a quadratic drag polar's terms in α, β
+and δe; see ``docs/model.md``). Everything that
 needs the loads derives from it:
 
 - :func:`aerodynamic_force_moment` is scalar-generic (float, AutoDiffXd,
@@ -28,18 +29,20 @@ LOAD_ROWS = ("lift", "drag", "side", "roll", "pitch", "yaw")
 """Rows of the tables: lift, drag, side force coefficients; rolling, pitching and yawing moment
 coefficients times their reference length (b, c, b; m)."""
 
-FEATURES = ("one", "alpha", "beta", "p_hat", "q_hat", "r_hat")
-"""Columns of :attr:`AeroTables.features`: 1, α, β (rad) and the non-dimensional FRD rates
-``p̂ = p b/(2V)``, ``q̂ = q c/(2V)``, ``r̂ = r b/(2V)``."""
+FEATURES = ("one", "alpha", "beta", "p_hat", "q_hat", "r_hat", "alpha_squared", "beta_squared")
+"""Columns of :attr:`AeroTables.features`: 1, α, β (rad), the non-dimensional FRD rates
+``p̂ = p b/(2V)``, ``q̂ = q c/(2V)``, ``r̂ = r b/(2V)``, and α², β² (rad², a drag polar's terms)."""
 
-SURFACES = ("aileron", "elevator", "rudder")
-"""Columns of :attr:`AeroTables.surfaces`: δa, δe, δr (rad)."""
+SURFACES = ("aileron", "elevator", "rudder", "elevator_squared")
+"""Columns of :attr:`AeroTables.surfaces`: δa, δe, δr (rad) and δe² (rad², the elevator's drag)."""
 
 COEFFICIENT_LAYOUT: dict[str, tuple[str, str]] = {
     "C_L_0": ("lift", "one"), "C_L_alpha": ("lift", "alpha"), "C_L_q": ("lift", "q_hat"),
     "C_L_delta_e": ("lift", "elevator"),
     "C_D_0": ("drag", "one"), "C_D_alpha": ("drag", "alpha"), "C_D_p": ("drag", "p_hat"),
-    "C_D_q": ("drag", "q_hat"), "C_D_delta_e": ("drag", "elevator"),
+    "C_D_q": ("drag", "q_hat"), "C_D_delta_e": ("drag", "elevator"), "C_D_beta": ("drag", "beta"),
+    "C_D_alpha_squared": ("drag", "alpha_squared"), "C_D_beta_squared": ("drag", "beta_squared"),
+    "C_D_delta_e_squared": ("drag", "elevator_squared"),
     "C_m_0": ("pitch", "one"), "C_m_alpha": ("pitch", "alpha"), "C_m_q": ("pitch", "q_hat"),
     "C_m_delta_e": ("pitch", "elevator"),
     "C_Y_0": ("side", "one"), "C_Y_beta": ("side", "beta"), "C_Y_p": ("side", "p_hat"),
@@ -57,9 +60,10 @@ class AeroTables:
     """The aircraft's coefficient tables and reference quantities, as the load function reads them."""
 
     features: np.ndarray
-    """(6, 6): load row (:data:`LOAD_ROWS`) × feature (:data:`FEATURES`); moment rows times b, c, b (m)."""
+    """(6, 8): load row (:data:`LOAD_ROWS`) × feature (:data:`FEATURES`); moment rows times b, c, b (m)."""
     surfaces: np.ndarray
-    """(6, 3): load row × control surface (:data:`SURFACES`), per rad; moment rows times b, c, b (m)."""
+    """(6, 4): load row × control surface term (:data:`SURFACES`), per rad or rad²; moment rows times b, c, b
+    (m)."""
     rate_lengths_m: tuple[float, float, float]
     """``(b, c, b)``: the lengths that make the FRD rates ``p, q, r`` non-dimensional (times ``1/(2V)``)."""
     half_rho_S: float
@@ -78,7 +82,7 @@ def aero_tables(params: FixedWingParams) -> AeroTables:
     """Returns the coefficient tables of an aircraft (:data:`COEFFICIENT_LAYOUT` filled from ``params.aero``)."""
     lengths = {"lift": 1.0, "drag": 1.0, "side": 1.0, "roll": params.wingspan_m, "pitch": params.mean_chord_m,
                "yaw": params.wingspan_m}
-    features, surfaces = np.zeros((6, 6)), np.zeros((6, 3))
+    features, surfaces = np.zeros((len(LOAD_ROWS), len(FEATURES))), np.zeros((len(LOAD_ROWS), len(SURFACES)))
     for field in dataclasses.fields(AeroCoefficients):
         row, column = COEFFICIENT_LAYOUT[field.name]
         value = getattr(params.aero, field.name) * lengths[row]
@@ -120,8 +124,8 @@ def aerodynamic_force_moment(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Returns the aerodynamic force (N) and moment (N·m) in body FLU axes. Scalar-generic.
 
-    Each load coefficient is linear in the features ``(1, α, β, p̂, q̂, r̂)``
-    and the surfaces ``(δa, δe, δr)`` (:class:`AeroTables`); the force is
+    Each load coefficient is linear in the features ``(1, α, β, p̂, q̂, r̂, α², β²)``
+    and the surface terms ``(δa, δe, δr, δe²)`` (:class:`AeroTables`); the force is
     ``q̄S (−cos α C_D + sin α C_L, C_Y, −sin α C_D − cos α C_L)`` and the
     moment ``q̄S (b C_ℓ, c C_m, b C_n)`` in FRD, with ``q̄S = ½ ρ S V²``.
     Thrust is not included.
@@ -137,8 +141,9 @@ def aerodynamic_force_moment(
     b, c, b_yaw = tables.rate_lengths_m
     # FRD rates (p, q, r) = (ω_x, −ω_y, −ω_z), made non-dimensional.
     features = (None, alpha, beta, w_A[0] * (b * half_over_V), w_A[1] * (-c * half_over_V),
-                w_A[2] * (-b_yaw * half_over_V))
-    surfaces = (control[CONTROL_AILERON], control[CONTROL_ELEVATOR], control[CONTROL_RUDDER])
+                w_A[2] * (-b_yaw * half_over_V), alpha * alpha, beta * beta)
+    elevator = control[CONTROL_ELEVATOR]
+    surfaces = (control[CONTROL_AILERON], elevator, control[CONTROL_RUDDER], elevator * elevator)
     qbar_S = tables.half_rho_S * (v_rel_A[0] * v_rel_A[0] + v_rel_A[1] * v_rel_A[1] + v_rel_A[2] * v_rel_A[2])
     loads = []
     for row in range(len(LOAD_ROWS)):

@@ -48,6 +48,14 @@ class AeroCoefficients:
     C_D_p: float = _NAN
     C_D_q: float = _NAN
     C_D_delta_e: float = _NAN
+    C_D_beta: float = 0.0
+    """Drag per rad of sideslip (a polar's odd term; 0 for a symmetric aircraft's linear model)."""
+    C_D_alpha_squared: float = 0.0
+    """Drag per rad² of angle of attack (a quadratic drag polar's term)."""
+    C_D_beta_squared: float = 0.0
+    """Drag per rad² of sideslip."""
+    C_D_delta_e_squared: float = 0.0
+    """Drag per rad² of elevator."""
     C_m_0: float = _NAN
     C_m_alpha: float = _NAN
     C_m_q: float = _NAN
