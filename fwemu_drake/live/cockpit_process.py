@@ -46,8 +46,9 @@ RENDERER_NICENESS = 5
 """How much lower than the flight's the renderer's priority is (``os.nice``): the flight first, then the images,
 then a browser started at :data:`BROWSER_NICENESS`."""
 BROWSER_NICENESS = 15
-"""The niceness the page asks for when the browser draws WebGL in software: ten below the renderer's, which then
-gets some nine tenths of what the two contend for (Linux's scheduler weighs each step of niceness by 1.25)."""
+"""The niceness the page asks for when the browser draws WebGL in software: ten steps below the renderer's
+priority, so that the renderer gets some nine tenths of what the two contend for (Linux's scheduler weighs each
+step of niceness by about 1.25)."""
 IMAGE_WAIT_S = 1.0
 """How long a request for a newer image waits for one (s)."""
 PAGE_KEYS = ("KeyW", "KeyS", "KeyA", "KeyD", "ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "KeyP", "KeyR",
