@@ -2,10 +2,11 @@
 pilot's reads come, and how fast both cameras' images update in the page (docs/live_sessions.md).
 
 Runs a live session of ``scenarios/live/aerosonde.yaml`` at 1× for ``--minutes``, in python mode or with
-``--mode fast`` in fast mode (the reference built a read period at a time), with the cockpit's page open in headless Chromium (Debian's, software-rendered: this machine has
-no GPU) for the whole session: the full page (the 3-D scene and the cameras), or with ``--page cameras`` the
-page without its scene (``/?scene=0``), or with ``--page none`` no browser at all (the cameras still render). The browser's keys roll the
-aircraft a little left and right every 5 s (a held key's repeats), so that the sticks move and spring back all
+``--mode fast`` in fast mode (the reference built a read period at a time), with the cockpit's page open in
+headless Chromium (Debian's, software-rendered: this machine has no GPU) for the whole session: the full page
+(the 3-D scene and the cameras), or with ``--page cameras`` the page without its scene (``/?scene=0``), or with
+``--page none`` no browser at all (the cameras still render). The browser's keys roll the aircraft a little left
+and right every 5 s (a held key's repeats), so that the sticks move and spring back all
 through the session; a freeze (a limit crossed) is reset from the page and counted.
 
 The browser runs as a user's would: without the privilege to raise its own priority (as root, Chromium
@@ -34,8 +35,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-NICE_FIELD = 16
-"""The niceness' place in ``/proc/PID/stat`` after the command's name (its 19th field)."""
+UTIME_FIELD, STIME_FIELD, NICE_FIELD = 11, 12, 16
+"""User time's, system time's and the niceness' places in ``/proc/PID/stat`` after the command's name (its 14th,
+15th and 19th fields)."""
 sys.path.insert(0, str(ROOT / "tests"))
 
 from browser import DevTools, chromium  # noqa: E402
@@ -51,15 +53,22 @@ def browser_launcher(niceness: int) -> tuple[str, ...]:
     return ("nice", "-n", str(niceness), *(drop if os.geteuid() == 0 and shutil.which("setpriv") else ()))
 
 
-def gpu_process_niceness() -> int | None:
-    """The niceness of the browser's GPU process (the one drawing WebGL), or None without one."""
+def gpu_process_stats() -> list[list[str]]:
+    """The ``/proc/PID/stat`` fields after the command's name of each of the browser's GPU processes (the ones
+    drawing WebGL)."""
+    stats = []
     for entry in Path("/proc").iterdir():
         try:
             if entry.name.isdigit() and b"--type=gpu-process" in (entry / "cmdline").read_bytes():
-                return int((entry / "stat").read_text().rsplit(")", 1)[1].split()[NICE_FIELD])
+                stats.append((entry / "stat").read_text().rsplit(")", 1)[1].split())
         except OSError:
             continue
-    return None
+    return stats
+
+
+def gpu_process_niceness() -> int | None:
+    """The niceness of the browser's GPU process, or None without one."""
+    return next((int(fields[NICE_FIELD]) for fields in gpu_process_stats()), None)
 
 
 def main() -> None:
@@ -113,7 +122,8 @@ def main() -> None:
             devtools.close()
     record, figures = out["record"], out["figures"]
     timing = {key: value for key, value in record.timing.items()}
-    print(json.dumps({"mode": args.mode, "page": args.page, "minutes": args.minutes, "timing": timing, "cameras": figures["cameras"],
+    print(json.dumps({"mode": args.mode, "page": args.page, "minutes": args.minutes, "timing": timing,
+                      "cameras": figures["cameras"],
                       "page_fps": figures["page_fps"], "page_webgl": figures["page_webgl"],
                       "browser_gpu_process_nice": gpu_nice, "freezes_reset": freezes,
                       "resets": sum(event["event"] == "reset" for event in record.events)}))

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from browser import DevTools, chromium  # noqa: E402
-from fly_realtime import browser_launcher  # noqa: E402
+from fly_realtime import STIME_FIELD, UTIME_FIELD, browser_launcher, gpu_process_stats  # noqa: E402
 
 import fwemu_drake  # noqa: E402
 from fwemu_drake.live.cockpit_process import BROWSER_NICENESS  # noqa: E402
@@ -38,21 +38,11 @@ LOADED_S = 12.0
 COUNT_RENDERS = """(() => { window.fwemuRenders = 0; const render = viewer.render.bind(viewer);
 viewer.render = function () { window.fwemuRenders += 1; render(); }; return true; })()"""
 CASES = (("scene shown", "true"), ("scene hidden", "false"))
-UTIME_FIELD, STIME_FIELD = 11, 12
-"""User and system time's places in ``/proc/PID/stat`` after the command's name (its 14th and 15th fields)."""
 
 
 def gpu_process_ticks() -> int:
     """The CPU time (clock ticks) of the browser's GPU processes so far."""
-    ticks = 0
-    for entry in Path("/proc").iterdir():
-        try:
-            if entry.name.isdigit() and b"--type=gpu-process" in (entry / "cmdline").read_bytes():
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-                ticks += int(fields[UTIME_FIELD]) + int(fields[STIME_FIELD])
-        except OSError:
-            continue
-    return ticks
+    return sum(int(fields[UTIME_FIELD]) + int(fields[STIME_FIELD]) for fields in gpu_process_stats())
 
 
 def measure(devtools: DevTools, seconds: float) -> dict:

@@ -252,5 +252,6 @@ def test_the_page_reports_keep_the_image_rates_percentiles_and_whether_webgl_is_
     assert Cockpit.page_webgl(cockpit) == {"renderer": "llvmpipe (LLVM 15.0.6)", "software": True}
     assert Cockpit.page_webgl(SimpleNamespace(_lock=threading.Lock(), page_reports=[])) == {"renderer": None,
                                                                                          "software": None}
-    assert software_webgl("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero) (0x0000C0DE)), SwiftShader driver)")
+    assert software_webgl("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero) (0x0000C0DE)), "
+                          "SwiftShader driver)")
     assert not software_webgl("ANGLE (NVIDIA, NVIDIA GeForce RTX 3080 Direct3D11 vs_5_0 ps_5_0, D3D11)")

@@ -1,8 +1,9 @@
 """What a live session runs at and shows: its options, its frames, and the hover a frozen multicopter holds.
 
 This module owns :class:`SessionOptions` (the rates), :class:`SessionFrame` (what the session hands its observers
-at each frame), :func:`next_read_time` (where the reads fall, as Drake times them), :func:`hover_state` (the hover a frozen emulation holds) and :func:`frozen_frame` (the frame while
-frozen: the aircraft flying on, the multicopter hovering). Both live emulations
+at each frame), :func:`next_read_time` (where the reads fall, as Drake times them), :func:`hover_state` (the
+hover a frozen emulation holds) and :func:`frozen_frame` (the frame while frozen: the aircraft flying on, the
+multicopter hovering). Both live emulations
 (:mod:`~fwemu_drake.live.python_emulation`, :mod:`~fwemu_drake.live.fast_emulation`) give these frames.
 """
 

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from pydrake.common import MemoryFile
 from pydrake.geometry import (
     Box,
     ClippingRange,
@@ -27,15 +28,14 @@ from pydrake.geometry import (
     InMemoryMesh,
     LightParameter,
     MakeRenderEngineVtk,
+    Mesh,
     PerceptionProperties,
     RenderCameraCore,
     RenderEngineVtkParams,
     RenderLabel,
     Rgba,
-    Mesh,
     SceneGraph,
 )
-from pydrake.common import MemoryFile
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo
