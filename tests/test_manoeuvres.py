@@ -15,12 +15,14 @@ from fwemu_drake.layouts import (
     REF_QUATERNION,
     ref_position_derivative,
 )
+from fwemu_drake.models.aerodynamics import air_data
 from fwemu_drake.models.fixed_wing import (
     fixed_wing_constants,
     fixed_wing_state_derivative,
     trim_level_flight,
     trim_steady_turn,
 )
+from fwemu_drake.models.params import DATA_DIR, load_fixed_wing_params
 from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.aircraft import fly_aircraft
 from fwemu_drake.run.check import check_report
@@ -214,6 +216,22 @@ def test_a_steady_turn_trim_is_steady(edge540):
         assert np.sign(turn.turn_rate_rad_s) == -np.sign(bank)  # right wing down turns right (clockwise)
     level = trim_steady_turn(edge540, 60.0, 0.0)
     np.testing.assert_allclose(level.control, trim_level_flight(edge540, speed_m_s=60.0).control, rtol=1e-9)
+
+
+def test_a_flying_wings_steady_turn_holds_the_rudder_at_zero_and_solves_the_sideslip():
+    """The Skywalker X8 has no rudder (every δr coefficient 0): its turn trim keeps δr = 0 and solves β in its
+    place, and the body accelerations still vanish there; it is the level trim at no bank."""
+    x8 = load_fixed_wing_params(DATA_DIR / "skywalker_x8.yaml")
+    constants = fixed_wing_constants(x8, actuators=False)
+    turn = trim_steady_turn(x8, 18.0, np.radians(30.0), np.radians(5.0))
+    xdot = fixed_wing_state_derivative(turn.state, turn.control, np.zeros(3), constants)
+    np.testing.assert_allclose(xdot[FW_VELOCITY], 0.0, atol=1e-9)
+    np.testing.assert_allclose(xdot[FW_ANGULAR_VELOCITY], 0.0, atol=1e-9)
+    assert turn.control[3] == 0.0 and abs(turn.sideslip_rad) > np.radians(1.0)
+    assert np.degrees(air_data(turn.state[FW_VELOCITY])[2]) == pytest.approx(np.degrees(turn.sideslip_rad), abs=1e-9)
+    level = trim_steady_turn(x8, 18.0, 0.0)
+    assert level.sideslip_rad == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(level.control, trim_level_flight(x8, speed_m_s=18.0).control, rtol=1e-9, atol=1e-12)
 
 
 def test_the_aircraft_flies_the_knife_edge_pass():

@@ -74,3 +74,34 @@ def test_the_packaged_aerosonde_trims_with_lift_and_thrust_balancing_its_weight(
     assert lift + F * np.sin(a) == pytest.approx(weight, rel=1e-6)
     assert F * np.cos(a) == pytest.approx(drag, rel=1e-6)
     assert 24.0 < V < 28.0
+
+
+PROPELLER_DISC_M2 = 0.10178760197630929
+"""[KG]'s ``S_prop`` (a 0.36 m disc); with ``C_prop`` 1 and ``k_motor`` 40 m/s its thrust is
+``½ ρ S_prop C_prop V_d (V_d − V)``, ``V_d = V + δt (k_motor − V)`` (``forces.m``)."""
+
+
+def test_the_packaged_skywalker_x8_trims_where_its_published_model_does():
+    """The X8 file (krisgry/x8's coefficients, quadratic drag polar) trimmed level at 18 m/s gives the trim its
+    source publishes (``simX8.m``: α = 0.0308 rad, δe = 0.0370 rad, throttle 0.1219), to the 4 digits printed:
+    α and δe within 5e-5 rad, and the thrust within 0.0017 N of what the propeller gives at that throttle (the
+    throttle's rounding, 5e-5, times ∂F/∂δt = ½ ρ S_prop (2 V_d − V)(k_motor − V) = 32.0 N)."""
+    params = load_fixed_wing_params(DATA_DIR / "skywalker_x8.yaml")
+    trim = trim_level_flight(params, speed_m_s=18.0)
+    speed, motor_speed, throttle = 18.0, 40.0, 0.1219
+    discharge = speed + throttle * (motor_speed - speed)
+    propeller_thrust = 0.5 * params.air_density_kg_m3 * PROPELLER_DISC_M2 * discharge * (discharge - speed)
+    assert trim.alpha_rad == pytest.approx(0.0308, abs=5e-5)
+    assert trim.elevator_rad == pytest.approx(0.0370, abs=5e-5)
+    assert trim.thrust_N == pytest.approx(propeller_thrust, abs=0.0017)
+
+
+def test_the_skywalker_x8_sources_own_inertia_is_refused_as_no_rigid_bodys():
+    """[KG]'s inertia (Jx 1.229, Jy 0.1702, Jz 0.8808, Jxz 0.9343) has principal moments 0.105, 0.170, 2.005
+    kg m²: the file says why it ships another, and the loader refuses these by name."""
+    text = (DATA_DIR / "skywalker_x8.yaml").read_text()
+    published = text.replace("[0.340, 0.165, 0.400]", "[1.229, 0.1702, 0.8808]").replace(
+        "inertia_xz_kg_m2: 0.031", "inertia_xz_kg_m2: 0.9343")
+    assert published != text
+    with pytest.raises(ParameterError, match="'inertia_diagonal_kg_m2': principal moments .* triangle inequality"):
+        load_fixed_wing_params(data=published)

@@ -300,7 +300,8 @@ def trim_level_flight(
 
 @dataclasses.dataclass
 class TurnTrim:
-    """A steady coordinated turn (no sideslip) at constant speed, bank and flight-path angle."""
+    """A steady turn at constant speed, bank and flight-path angle: coordinated (no sideslip) where the rudder
+    acts, else at the sideslip that balances the yaw moment with the rudder at 0."""
 
     speed_m_s: float
     bank_rad: float
@@ -314,12 +315,16 @@ class TurnTrim:
     """Aircraft state (13) at ``p_WA = 0``, heading +x, at the start of the turn."""
     control: np.ndarray
     """``u_A = [F, δa, δe, δr]`` (N, rad) that holds it."""
+    sideslip_rad: float = 0.0
+    """β (rad): 0 in a coordinated turn; solved for an aircraft without a rudder."""
 
 
 def trim_steady_turn(params: FixedWingParams, speed_m_s: float, bank_rad: float, climb_angle_rad: float = 0.0,
                      tolerance: float = 1e-10, max_iterations: int = 50) -> TurnTrim:
     """Solves for a steady coordinated turn: speed, bank (positive: right wing down, a right turn) and
-    flight-path angle given; α, pitch, turn rate and the four inputs solved, with no sideslip.
+    flight-path angle given; α, pitch, turn rate and the four inputs solved, with no sideslip. An aircraft
+    whose rudder has no effect (every ``δr`` coefficient 0, as a flying wing's) holds the rudder at 0 and
+    turns at the sideslip β that is solved in its place.
 
     Newton's method with AutoDiffXd Jacobians on the plant's own body accelerations ``(v̇_A, ω̇_A) = 0``
     at the body rates of a turn about world z, ``ω_A = Ω R_WAᵀ e_z``, and the flight-path condition
@@ -331,18 +336,24 @@ def trim_steady_turn(params: FixedWingParams, speed_m_s: float, bank_rad: float,
     params = validate_fixed_wing_params(params)
     constants = fixed_wing_constants(params, actuators=False)
     level = trim_level_flight(params, speed_m_s=speed_m_s)
+    c = params.aero
+    rudderless = c.C_Y_delta_r == 0.0 and c.C_ell_delta_r == 0.0 and c.C_n_delta_r == 0.0
 
     def pose(unknowns):
         alpha, pitch, rate = unknowns[0], unknowns[1], unknowns[2]
+        beta = unknowns[6] if rudderless else 0.0 * alpha
         q = quaternion_product(quaternion_about_y(-pitch), quaternion_about_x(bank_rad + 0.0 * alpha))
-        v = np.array([speed_m_s * np.cos(alpha), 0.0 * alpha, -speed_m_s * np.sin(alpha)])
+        v = speed_m_s * np.array([np.cos(alpha) * np.cos(beta), -np.sin(beta), -np.sin(alpha) * np.cos(beta)])
         R = rotation_matrix_from_quaternion(q)
         w = matTvec(R, np.array([0.0 * rate, 0.0 * rate, rate]))
         return q, v, w, R
 
+    def inputs(unknowns):
+        return np.concatenate([unknowns[3:6], [0.0 * unknowns[6]]]) if rudderless else unknowns[3:]
+
     def residual(unknowns):
         q, v, w, R = pose(unknowns)
-        control = unknowns[3:]
+        control = inputs(unknowns)
         vdot, wdot = body_axes_rates(v, w, matTvec(R, constants.gravity_W), 0.0 * v, control, constants)
         climb = matvec(R, v)[2] - speed_m_s * np.sin(climb_angle_rad)
         return np.concatenate([vdot, wdot, [climb]])
@@ -358,4 +369,5 @@ def trim_steady_turn(params: FixedWingParams, speed_m_s: float, bank_rad: float,
     q, v, w, _ = pose(unknowns)
     return TurnTrim(speed_m_s=float(speed_m_s), bank_rad=float(bank_rad), climb_angle_rad=float(climb_angle_rad),
                     turn_rate_rad_s=float(unknowns[2]), alpha_rad=float(unknowns[0]), pitch_rad=float(unknowns[1]),
-                    state=np.concatenate([np.zeros(3), q, v, w]), control=unknowns[3:].copy())
+                    state=np.concatenate([np.zeros(3), q, v, w]), control=np.asarray(inputs(unknowns), float),
+                    sideslip_rad=float(unknowns[6]) if rudderless else 0.0)
