@@ -21,7 +21,8 @@ layout index)."""
 ALLOWED_LITERAL_SUBSCRIPTS = {"layouts"}
 """Modules that may index vectors by number: the layouts module, which defines the names."""
 
-LAZY_IMPORT_MODULES = {"fwemu_drake.cli", "fwemu_drake.cli.live", "fwemu_drake.cli.common"}
+LAZY_IMPORT_MODULES = {"fwemu_drake.cli", "fwemu_drake.cli.live", "fwemu_drake.cli.common",
+                       "fwemu_drake.cli.envelope"}
 """Modules whose functions may import: the command line's lazy subcommands."""
 
 

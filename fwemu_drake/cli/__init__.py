@@ -24,6 +24,7 @@ from .common import (
     EXIT_STOPPED,
     quiet_drake,
 )
+from .envelope import add_envelope_parser
 from .live import add_live_parsers
 
 
@@ -418,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--json", default=None, help="also write the report as JSON to this file")
     check.add_argument("--set", **overrides)
     check.set_defaults(func=_cmd_check)
+    add_envelope_parser(sub)
     analyse = sub.add_parser("analyse", help="relative degrees, decoupling, Brunovsky form, controllability")
     analyse.add_argument("scenario", nargs="?", default=None,
                          help="scenario whose multicopter and flight are analysed (default: the checkout's "

@@ -9,7 +9,15 @@ import dataclasses
 
 import numpy as np
 
-from ..layouts import REF_ACCELERATION, REF_ANGULAR_VELOCITY, REF_JERK, REF_POSITION, REF_QUATERNION, REF_VELOCITY
+from ..layouts import (
+    AIR_VELOCITY,
+    REF_ACCELERATION,
+    REF_ANGULAR_VELOCITY,
+    REF_JERK,
+    REF_POSITION,
+    REF_QUATERNION,
+    REF_VELOCITY,
+)
 from ..numerics.rotation import cross, quaternion_from_rotation_matrix, rotation_matrix_from_quaternion
 from .drag import DragCoefficients, drag_coefficients, drag_derivatives, drag_force_of
 from .params import MulticopterParams, ParameterError
@@ -45,6 +53,7 @@ def initial_state_on_reference(
     params: MulticopterParams,
     camera_lever_arm_M: np.ndarray = np.zeros(3),
     position_offset_W: np.ndarray = np.zeros(3),
+    air_motion_W: np.ndarray | None = None,
 ) -> InitialState:
     """Returns the multicopter state whose camera matches the reference.
 
@@ -59,6 +68,8 @@ def initial_state_on_reference(
         params: the multicopter.
         camera_lever_arm_M: ``t_G`` (m, body).
         position_offset_W: added to the multicopter position (m, W).
+        air_motion_W: with drag, the air's motion at the multicopter ``[w, ẇ, ẅ]`` (9; m/s, m/s², m/s³; W): the
+            drag acts on ``v − w``, as in the law's ``wind_estimate``. None: still air.
 
     Raises:
         ParameterError: the reference needs zero thrust (free fall) or puts the
@@ -75,10 +86,12 @@ def initial_state_on_reference(
     coefficients = drag_coefficients(params)
     if coefficients is not None and lever.any():
         raise ParameterError("the start with drag needs the camera at the body's centre (camera_lever_arm_m = 0)")
-    R, thrust = attitude_for_force(force, ref[REF_VELOCITY], c1, c2, coefficients)
+    air = None if air_motion_W is None else np.asarray(air_motion_W, dtype=float)
+    air_velocity = ref[REF_VELOCITY] if air is None else ref[REF_VELOCITY] - air[AIR_VELOCITY]
+    R, thrust = attitude_for_force(force, air_velocity, c1, c2, coefficients)
     b1, b2, b3 = R[:, 0], R[:, 1], R[:, 2]
     drag = drag_derivatives(R, ref[REF_VELOCITY], np.zeros(3), thrust * b3 / m - np.array([0.0, 0.0, g]),
-                            np.zeros(3), params)
+                            np.zeros(3), params, air)
     # m Rᵀ j = (T ω_y, −T ω_x, Ṫ) + J_f Rᵀ a + M ω (the drag's jerk is linear in ω), and ḣ = 0 on the heading:
     # the same 3×3 system in ω as the law's in ω̇.
     body_jerk = m * R.T @ ref[REF_JERK]

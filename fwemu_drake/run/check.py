@@ -6,14 +6,19 @@ reference (:func:`~fwemu_drake.models.start.initial_state_on_reference`) and the
 control law's own inputs there with no tracking error
 (:func:`~fwemu_drake.models.dfl.dfl_control`), and :func:`check_report`, their
 :func:`~fwemu_drake.run.feasibility.feasibility_report`. No closed loop is
-simulated: the aircraft alone is flown once.
+simulated: the aircraft alone is flown once. Where the scenario's multicopter flies in a steady wind
+(``multicopter.wind_velocity_m_s``, with its shear), the drag acts on the velocity through that air; its
+turbulence is left out.
 """
 
 import numpy as np
 
-from ..layouts import INPUT_GIMBAL_RATE, INPUT_TORQUE
-from ..models.dfl import dfl_control
+from ..layouts import INPUT_GIMBAL_RATE, INPUT_TORQUE, REF_ACCELERATION, REF_POSITION, REF_VELOCITY
+from ..models.dfl import FeedbackCoefficients, dfl_control
+from ..models.params import MulticopterParams
 from ..models.start import initial_state_on_reference
+from ..models.turbulence import SHEAR_HEIGHT_FLOOR, sheared_wind
+from ..scenario.schema import MulticopterSetup
 from ..strict_yaml import ParameterError
 from ..scenario.resolve import ResolvedScenario
 from .aircraft import aircraft_reference_data, fly_aircraft
@@ -34,6 +39,56 @@ def check_supported(resolved: ResolvedScenario) -> None:
                              "the camera at the centre of mass only")
 
 
+def steady_air_motion(setup: MulticopterSetup, references: np.ndarray) -> np.ndarray | None:
+    """The scenario's steady wind along the reference ``[w, ẇ, ẅ]`` (9, N; m/s, m/s², m/s³; W), or None in still
+    air: the shear ``w(z) = w_ref (z/z_ref)^α`` at the camera's height ``z``, differentiated along its climb
+    (``ẇ = w' ż``, ``ẅ = w'' ż² + w' z̈``; constant below the shear's height floor)."""
+    wind = np.asarray(setup.wind_velocity_m_s, dtype=float)
+    if not wind.any():
+        return None
+    z = references[REF_POSITION][2]
+    z_rate, z_acceleration = references[REF_VELOCITY][2], references[REF_ACCELERATION][2]
+    alpha = setup.wind_shear_exponent
+    w = sheared_wind(wind, z, setup.wind_reference_height_m, alpha) * np.ones_like(z)
+    above = z > SHEAR_HEIGHT_FLOOR * setup.wind_reference_height_m
+    height = np.where(above, z, 1.0)
+    slope, curvature = above * alpha * w / height, above * alpha * (alpha - 1.0) * w / height**2
+    return np.vstack([w, slope * z_rate, curvature * z_rate**2 + slope * z_acceleration])
+
+
+def inverse_dynamics(references: np.ndarray, times: np.ndarray, params: MulticopterParams,
+                     feedback: FeedbackCoefficients, air_motion_W: np.ndarray | None = None):
+    """The multicopter states and the law's inputs that fly the references (25, N) exactly, at ``times`` (s):
+    :func:`~fwemu_drake.models.start.initial_state_on_reference` and
+    :func:`~fwemu_drake.models.dfl.dfl_control` at each column, in the air ``air_motion_W`` (9, N) or still air.
+
+    Returns:
+        ``(times, x_M (15, K), χ (2, K), law inputs (6, K), singular)``: the columns up to the first with no
+        regular emulation (free fall or the gimbal's lock), which ``singular`` then describes (else "").
+
+    Raises:
+        ParameterError: no regular emulation at the first column.
+    """
+    zero = np.zeros(3)
+    states, compensators, law_inputs, singular = [], [], [], ""
+    for k, t in enumerate(times):
+        air = None if air_motion_W is None else air_motion_W[:, k]
+        try:
+            start = initial_state_on_reference(references[:, k], params, air_motion_W=air)
+        except ParameterError as e:  # free fall or the gimbal's lock: no emulation from here on
+            singular = f"at t = {t:.4f} s {e}"
+            times = times[:k]
+            break
+        inputs, _, _ = dfl_control(start.multicopter, start.compensator, references[:, k], params, feedback, zero,
+                                   wind_estimate=air)
+        states.append(start.multicopter)
+        compensators.append(start.compensator)
+        law_inputs.append(inputs)
+    if not states:
+        raise ParameterError(f"the reference admits no regular emulation from its start: {singular}")
+    return times, np.array(states).T, np.array(compensators).T, np.array(law_inputs).T, singular
+
+
 def requirements_of(resolved: ResolvedScenario) -> Requirements:
     """The inverse dynamics along the scenario's reference at its log times (see the module).
 
@@ -48,25 +103,11 @@ def requirements_of(resolved: ResolvedScenario) -> Requirements:
     times = times[times <= s.duration_s + 1e-9]
     states = fly_aircraft(resolved, times)
     references, _, _ = aircraft_reference_data(resolved, states, resolved.pilot.values(times), times)
-    params, zero = resolved.multicopter, np.zeros(3)
-    states, compensators, law_inputs, singular = [], [], [], ""
-    for k, t in enumerate(times):
-        try:
-            start = initial_state_on_reference(references[:, k], params)
-        except ParameterError as e:  # free fall or the gimbal's lock: no emulation from here on
-            singular = f"at t = {t:.4f} s {e}"
-            times = times[:k]
-            break
-        inputs, _, _ = dfl_control(start.multicopter, start.compensator, references[:, k], params,
-                                   resolved.feedback, zero)
-        states.append(start.multicopter)
-        compensators.append(start.compensator)
-        law_inputs.append(inputs)
-    if not states:
-        raise ParameterError(f"the reference admits no regular emulation from its start: {singular}")
-    inputs = np.array(law_inputs).T
-    return requirements_from_states(resolved, times, np.array(states).T, np.array(compensators).T,
-                                    inputs[INPUT_TORQUE], inputs[INPUT_GIMBAL_RATE], singular)
+    air = steady_air_motion(s.multicopter, references) if resolved.multicopter.drag_model != "none" else None
+    times, states, compensators, inputs, singular = inverse_dynamics(references, times, resolved.multicopter,
+                                                                     resolved.feedback, air)
+    return requirements_from_states(resolved, times, states, compensators, inputs[INPUT_TORQUE],
+                                    inputs[INPUT_GIMBAL_RATE], singular)
 
 
 def check_report(resolved: ResolvedScenario) -> dict:

@@ -108,6 +108,15 @@ class VehicleLimit:
     required: Callable[[Requirements], np.ndarray]
     """The requirement it bounds: (N,) or (k, N) values at the requirements' times."""
 
+    @property
+    def span(self) -> float:
+        """The scale of a relative margin (the unit): the range ``upper − lower`` where both bounds are finite,
+        else the magnitude of the finite one (1 where that is 0)."""
+        if math.isfinite(self.lower) and math.isfinite(self.upper):
+            return self.upper - self.lower
+        bound = self.upper if math.isfinite(self.upper) else self.lower
+        return abs(bound) or 1.0
+
     def _extremes(self, requirements: Requirements) -> tuple[np.ndarray, np.ndarray]:
         """The requirement's lowest and highest value at each time (N each; a (k, N) requirement's over k)."""
         values = np.asarray(self.required(requirements), dtype=float)
@@ -130,7 +139,8 @@ class VehicleLimit:
 
     def entry(self, requirements: Requirements) -> dict:
         """The limit's report entry: the required range (its peak is the end nearer a bound), the bounds, the
-        margin (the smaller distance inside the bounds; negative when violated) and the first violation."""
+        margin (the smaller distance inside the bounds; negative when violated), that margin as a fraction of the
+        limit's :attr:`span` and the first violation."""
         lowest, highest = self._extremes(requirements)
         below, above = float(np.min(lowest)) - self.lower, self.upper - float(np.max(highest))  # inf: unbounded
         crossing = self.crossing(requirements, (lowest, highest))
@@ -141,6 +151,7 @@ class VehicleLimit:
             "lower": None if not np.isfinite(self.lower) else float(self.lower),
             "upper": None if not np.isfinite(self.upper) else float(self.upper),
             "margin": min(below, above),
+            "relative_margin": min(below, above) / self.span,
             "first_violation_s": None if crossing is None else crossing["time_s"],
             "first_violation_position_m": None if crossing is None else crossing["position_m"],
         }
@@ -210,6 +221,7 @@ def feasibility_report(resolved: ResolvedScenario, requirements: Requirements) -
         end = float(req.times_s[-1]) + resolved.scenario.log_period_s
         entries.append({"limit": "regular_emulation", "unit": "", "source": req.singular, "required_min": None,
                         "required_max": None, "required_peak": None, "lower": None, "upper": None, "margin": None,
+                        "relative_margin": None,
                         "first_violation_s": end, "first_violation_position_m": req.position_m[:, -1].tolist()})
     return {"scenario": resolved.scenario.name, "vehicle": resolved.multicopter.name,
             "feasible": all(entry["first_violation_s"] is None for entry in entries),

@@ -263,6 +263,19 @@ def _validate_aircraft(scenario: Scenario) -> None:
     speed = scenario.aircraft.initial_speed_m_s
     if speed is not None and not (np.isfinite(speed) and speed > 0):
         raise ParameterError(f"'aircraft.initial_speed_m_s' must be positive, got {speed}")
+    turn = scenario.aircraft.steady_turn
+    if turn.speed_m_s is None:
+        if turn.bank_deg or turn.climb_deg:
+            raise ParameterError("'aircraft.steady_turn' needs its 'speed_m_s' (the turn's airspeed)")
+        return
+    if not (np.isfinite(turn.speed_m_s) and turn.speed_m_s > 0):
+        raise ParameterError(f"'aircraft.steady_turn.speed_m_s' must be positive, got {turn.speed_m_s}")
+    for name, value, bound in (("bank_deg", turn.bank_deg, 85.0), ("climb_deg", turn.climb_deg, 45.0)):
+        if not (np.isfinite(value) and abs(value) <= bound):
+            raise ParameterError(f"'aircraft.steady_turn.{name}' must lie within ±{bound:g}°, got {value}")
+    if speed is not None:
+        raise ParameterError("'aircraft.initial_speed_m_s' and 'aircraft.steady_turn' both set the start's speed: "
+                             "give one")
 
 
 def _validate_multicopter(scenario: Scenario) -> None:

@@ -19,7 +19,14 @@ from ..models.camera_reference import FastCameraReference
 from ..models.drag import drag_coefficients, has_coefficients
 from ..models.dfl import FeedbackCoefficients, feedback_coefficients_of
 from ..models.start import InitialState, initial_state_on_reference
-from ..models.fixed_wing import FixedWingConstants, TrimPoint, actuated_state, fixed_wing_constants, trim_level_flight
+from ..models.fixed_wing import (
+    FixedWingConstants,
+    TrimPoint,
+    actuated_state,
+    fixed_wing_constants,
+    trim_level_flight,
+    trim_steady_turn,
+)
 from ..models.params import (
     DRAG_MODELS,
     PILOT_THRUST_FACTOR,
@@ -48,7 +55,8 @@ class ResolvedScenario:
     """The aircraft's derived constants and coefficient tables."""
     multicopter: MulticopterParams
     trim: TrimPoint
-    """Wings-level trim for ``aircraft.trim_elevator_rad`` (at the origin)."""
+    """The start's trim (at the origin): wings level for ``aircraft.trim_elevator_rad``, or the steady turn of
+    ``aircraft.steady_turn`` (:func:`start_trim`)."""
     aircraft_initial_state: np.ndarray
     """``x_A(0)`` (13, or 21 with actuators): the trim at ``aircraft.initial_position_m``, speed replaced by
     ``initial_speed_m_s``; the actuators at rest on the trim input."""
@@ -288,6 +296,17 @@ def mismatched(params: MulticopterParams, mismatch: PlantMismatch) -> Multicopte
         drag=params.drag.scaled(mismatch.drag_scale))
 
 
+def start_trim(scenario: Scenario, aircraft: FixedWingParams) -> TrimPoint:
+    """The trim the aircraft starts in (at the origin, heading +x): wings level at ``aircraft.trim_elevator_rad``,
+    or the steady turn of ``aircraft.steady_turn``, whose inputs and state it then carries."""
+    start = scenario.aircraft.steady_turn
+    if start.speed_m_s is None:
+        return trim_level_flight(aircraft, elevator_rad=scenario.aircraft.trim_elevator_rad)
+    turn = trim_steady_turn(aircraft, start.speed_m_s, np.radians(start.bank_deg), np.radians(start.climb_deg))
+    return TrimPoint(speed_m_s=turn.speed_m_s, alpha_rad=turn.alpha_rad, thrust_N=float(turn.control[0]),
+                     elevator_rad=float(turn.control[2]), state=turn.state, control=turn.control)
+
+
 def resolve(scenario: Scenario) -> ResolvedScenario:
     """Resolves a validated scenario: reads and checks the parameter files, trims, schedules, starts.
 
@@ -313,7 +332,7 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
     if scenario.controller.wind_observer_poles and multicopter.drag_model == "none":
         raise ParameterError("'controller.wind_observer_poles' needs the multicopter's drag, through which the "
                              f"wind acts: set 'multicopter.drag' to one of {[m for m in DRAG_MODELS if m != 'none']}")
-    trim = trim_level_flight(aircraft, elevator_rad=scenario.aircraft.trim_elevator_rad)
+    trim = start_trim(scenario, aircraft)
     turbulence = scenario.multicopter.turbulence
     dryden = None
     if turbulence.intensity != "none":

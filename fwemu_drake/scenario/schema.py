@@ -72,6 +72,18 @@ class AircraftTurbulence:
 
 
 @dataclasses.dataclass
+class SteadyTurnStart:
+    """A start in a steady turn (:func:`~fwemu_drake.models.fixed_wing.trim_steady_turn`), set by its speed."""
+
+    speed_m_s: float | None = None
+    """The turn's airspeed (m/s); unset (the default): the aircraft starts in wings-level trim instead."""
+    bank_deg: float = 0.0
+    """Bank φ (deg; positive: right wing down, a right turn), within ±85°."""
+    climb_deg: float = 0.0
+    """Flight-path angle γ (deg; positive: climbing), within ±45°."""
+
+
+@dataclasses.dataclass
 class AircraftSetup:
     """The aircraft: parameters, camera, and its trimmed start."""
 
@@ -85,6 +97,10 @@ class AircraftSetup:
     """Trimmed for wings-level level flight at this elevator, heading +x."""
     initial_speed_m_s: float | None = None
     """If set, the trimmed attitude is kept but the speed replaced (a phugoid start)."""
+    steady_turn: SteadyTurnStart = dataclasses.field(default_factory=SteadyTurnStart)
+    """With its ``speed_m_s`` set, the aircraft starts in that steady turn, heading +x at ``initial_position_m``,
+    with the pilot's command starting at the turn's inputs (``trim_elevator_rad`` and ``initial_speed_m_s`` then
+    do not apply)."""
     wind_velocity_m_s: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Constant wind in W (m/s); with ``turbulence``, the gusts' mean."""
     turbulence: AircraftTurbulence = dataclasses.field(default_factory=AircraftTurbulence)
