@@ -203,7 +203,8 @@ def _body_rate_limit(resolved: ResolvedScenario) -> float:
 
 def level_turn_rate_load_factor(resolved: ResolvedScenario, speeds_m_s: np.ndarray) -> np.ndarray:
     """The load factor at which a level turn's rate reaches the body-rate limit ``ω_max`` at each speed: the body
-    turns with the camera at ``Ω = g √(n² − 1) / V`` in a steady level turn, so ``n = √(1 + (ω_max V / g)²)``."""
+    turns with the camera at ``Ω = g √(n² − 1) / V`` in a steady level turn, so
+    ``n = √(1 + (ω_max V / g)²)``."""
     g = resolved.multicopter.gravity_m_s2
     rate = math.radians(_body_rate_limit(resolved))
     return np.sqrt(1.0 + (rate * np.asarray(speeds_m_s, dtype=float) / g) ** 2)
