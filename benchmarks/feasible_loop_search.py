@@ -9,11 +9,12 @@ For each pair the aircraft is flown alone until its pitch has turned 360° (a lo
 loop"), and ``fwemu check`` runs over that time plus 0.5 s, with the scenario's drag (``--drag``, default
 ``none``, the paper's model). Each row gives the entry speed, the loop's time, its peak load factor
 ``max |a_C + g e3|/g`` at the camera (the drag-free thrust-to-weight), the required T/W with that drag, the
-speed range and the limits violated. The last line names the feasible loop with the highest peak load
+speed range, the limits violated and the smallest margin as a fraction of its limit's span. The last line
+names the feasible loop (with at least ``--margin`` of every span to spare) with the highest peak load
 factor, or says there is none.
 
 Run: ``python benchmarks/feasible_loop_search.py [--aircraft FILE] [--drag none|rotor|rotor_and_body]
-[--thrust N] [--trim a,b] [--elevator a,b]`` (~2 min for the default grid). ``docs/feasibility.md`` has the
+[--thrust N] [--trim a,b] [--elevator a,b] [--margin FRACTION]`` (~2 min for the default grid). ``docs/feasibility.md`` has the
 Edge 540's grid, and the Aerosonde's (``--aircraft fwemu_drake/data/aerosonde.yaml --thrust 20 --trim
 0.0,-0.02,-0.03,-0.04 --elevator=-0.45,-0.48,-0.5,-0.52``).
 """
@@ -81,7 +82,9 @@ def evaluate(trim: float, elevator: float, drag: str) -> dict:
     return {**row, "loop_s": loop_s, "entry_speed_m_s": resolved.trim.speed_m_s, "load_factor_max": float(load.max()),
             "thrust_to_weight_max": limits["thrust_to_weight"]["required_max"],
             "speed_m_s": (limits["speed"]["required_min"], limits["speed"]["required_max"]),
-            "violated": [name for name, entry in limits.items() if entry["first_violation_s"] is not None]}
+            "violated": [name for name, entry in limits.items() if entry["first_violation_s"] is not None],
+            "margin": min((entry["relative_margin"], name) for name, entry in limits.items()
+                          if entry["relative_margin"] is not None)}
 
 
 def main() -> None:
@@ -92,33 +95,37 @@ def main() -> None:
     parser.add_argument("--aircraft", default="", help="the aircraft's parameter file (default: the Edge 540)")
     parser.add_argument("--trim", default=",".join(map(str, TRIM_ELEVATORS_RAD)), help="trim elevators (rad), comma-separated")
     parser.add_argument("--elevator", default=",".join(map(str, ELEVATOR_STEPS_RAD)), help="elevator steps (rad)")
+    parser.add_argument("--margin", type=float, default=0.0,
+                        help="the smallest margin, as a fraction of each limit's span, a feasible loop keeps")
     args = parser.parse_args()
     THRUST_N, drag = args.thrust, args.drag
     AIRCRAFT_FILE = str(Path(args.aircraft).resolve()) if args.aircraft else ""
     trims = [float(v) for v in args.trim.split(",")]
     elevators = [float(v) for v in args.elevator.split(",")]
     print(f"| trim δe (rad) | entry (m/s) | δe step (rad) | loop (s) | peak load factor | T/W with drag {drag} "
-          "| speed (m/s) | violated |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| speed (m/s) | violated | smallest margin |")
+    print("|---|---|---|---|---|---|---|---|---|")
     feasible = []
     for trim in trims:
         for elevator in elevators:
             row = evaluate(trim, elevator, drag)
             if row["loop_s"] is None:
-                print(f"| {trim} | | {elevator} | no loop in {SEARCH_TIME_S:.0f} s | | | | |", flush=True)
+                print(f"| {trim} | | {elevator} | no loop in {SEARCH_TIME_S:.0f} s | | | | | |", flush=True)
                 continue
             low, high = row["speed_m_s"]
             print(f"| {trim} | {row['entry_speed_m_s']:.1f} | {elevator} | {row['loop_s']:.1f} | "
                   f"{row['load_factor_max']:.2f} | {row['thrust_to_weight_max']:.2f} | {low:.1f}–{high:.1f} | "
-                  f"{', '.join(row['violated']) or 'none'} |", flush=True)
-            if not row["violated"]:
+                  f"{', '.join(row['violated']) or 'none'} | {row['margin'][0]:.3f} ({row['margin'][1]}) |",
+                  flush=True)
+            if not row["violated"] and row["margin"][0] >= args.margin:
                 feasible.append(row)
     if feasible:
         best = max(feasible, key=lambda r: r["load_factor_max"])
         print(f"feasible loop with the highest peak load factor: trim δe {best['trim_elevator_rad']} rad, "
-              f"δe step {best['elevator_rad']} rad, n = {best['load_factor_max']:.2f}")
+              f"δe step {best['elevator_rad']} rad, n = {best['load_factor_max']:.2f}, smallest margin "
+              f"{best['margin'][0]:.3f} ({best['margin'][1]})")
     else:
-        print("feasible loops: none")
+        print(f"feasible loops with a margin of {args.margin:g} of every limit's span: none")
 
 
 if __name__ == "__main__":
