@@ -46,6 +46,9 @@ class InitialState:
     heading_sign: float = 1.0
     """The branch of the body's x axis, the sign of ``(d2 × f̂)·b1`` (``d2`` the tracked camera's y axis),
     which the lever arm's feedforward target keeps (:func:`~fwemu_drake.models.lever_arm.lever_arm_target`)."""
+    governor_offset: np.ndarray | None = None
+    """With the reference governor, its offset's start ``ξ(0)`` (12): the state starts on the reference with it
+    added (:func:`~fwemu_drake.models.governor.feasible_start_offset`)."""
 
 
 def initial_state_on_reference(

@@ -31,6 +31,7 @@ from ..systems import (
     MulticopterWind,
     PilotSchedule,
     ReferenceCameraExtractor,
+    ReferenceGovernor,
     RotorActuation,
     WindObserver,
 )
@@ -56,6 +57,8 @@ class EmulationDiagram:
     """Named loggers, one per :data:`~fwemu_drake.run.log.LOGGED_SIGNALS` (sampled every
     ``log_period_s``); empty when built without them."""
     resolved: ResolvedScenario
+    reference_governor: ReferenceGovernor | None = None
+    """With ``governor.enabled``, the governor between the extractor and the controller."""
     camera_roll_planner: CameraRollPlanner | None = None
     """With the three-axis gimbal, the redundancy planner between the extractor and the controller."""
     lever_arm_target: LeverArmTarget | None = None
@@ -279,6 +282,9 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
     if emulation.camera_roll_planner is not None:
         emulation.camera_roll_planner.GetMyMutableContextFromRoot(context).SetContinuousState(
             [start.planned_camera_roll])
+    if emulation.reference_governor is not None:
+        emulation.reference_governor.GetMyMutableContextFromRoot(context).SetContinuousState(
+            start.governor_offset)
     if emulation.wind_observer is not None:
         emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
             emulation.wind_observer.initial_state(start.multicopter))

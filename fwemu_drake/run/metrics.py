@@ -26,6 +26,7 @@ from ..layouts import (
 from ..numerics.rotation import rotation_angle_between_deg, rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .feasibility import envelope_section, feasibility_report, requirements_from_states
+from .governor_stage import governor_metrics
 from .log import LOGGED_SIGNALS, RunLog, RunResult, SimulationStopped, StopKind
 
 TIMING_FIELDS = ("wall_time_s", "realtime_factor", "reference_build_time_s", "camera_render_time_per_frame_s")
@@ -283,6 +284,10 @@ def finish_run(resolved: ResolvedScenario, log: RunLog, cost: dict, stop_reason:
     if stop_reason is not None and stop_kind is None:
         raise ValueError(f"finish_run: a stop needs its kind ({stop_reason!r})")
     metrics = compute_metrics(resolved, log, cost, step_crossings)
+    if "governor" in log.signals:
+        governor = getattr(emulation, "reference_governor", None)
+        metrics["governor"] = governor_metrics(log.t, log["governor"], log.camera_position_error_m(),
+                                               governor.solve_times_s if governor is not None else [])
     if stop_reason is None:
         metrics["status"] = "completed"
     elif stop_kind is StopKind.INTERRUPTED:

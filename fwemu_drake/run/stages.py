@@ -60,6 +60,7 @@ from .fast.compiled import (
     symbolic_sensed_side,
     symbolic_wind_observer,
 )
+from .governor_stage import add_governor, governor_refusal
 from .sensing import add_sensing
 from .weather import add_multicopter_turbulence
 
@@ -552,7 +553,10 @@ SAMPLED_STATE = Stage("sampled_state", _SAMPLED, {"python": _sampled_state_pytho
                       SAMPLED_LAW.refusal)
 
 
-STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, SAMPLED_LAW, ROTORS,
+REFERENCE_GOVERNOR = Stage("reference_governor", lambda r: r.scenario.governor.enabled, {"python": add_governor},
+                           governor_refusal)
+
+STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, REFERENCE_GOVERNOR, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, SAMPLED_LAW, ROTORS,
                              SENSING, SAMPLED_STATE, WIND_OBSERVER, DRAG, MULTICOPTER_AIR)
 """Every optional stage, in the order the builders add them. A stage may read what an earlier one set (the
 lever-arm target the planner's roll, the wind observer the sensed state, the drag the estimate), and the

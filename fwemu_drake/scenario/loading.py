@@ -412,8 +412,22 @@ def _validate_limits(scenario: Scenario) -> None:
             raise ParameterError(f"'limits.{field.name}' must be positive, got {value}")
 
 
+def _validate_governor(scenario: Scenario) -> None:
+    """Checks the reference governor's rate, horizon, margin and solver."""
+    governor = scenario.governor
+    if not (np.isfinite(governor.rate_hz) and 0.0 < governor.rate_hz <= 1000.0):
+        raise ParameterError(f"'governor.rate_hz' must lie in (0, 1000] Hz, got {governor.rate_hz}")
+    steps = governor.horizon_s * governor.rate_hz
+    if not (np.isfinite(steps) and steps >= 1.0 - 1e-9 and abs(steps - round(steps)) < 1e-6 and steps <= 200):
+        raise ParameterError(f"'governor.horizon_s' must be 1 to 200 of its periods (1/rate_hz), got "
+                             f"{governor.horizon_s} s")
+    if not (np.isfinite(governor.margin) and 0.0 <= governor.margin < 0.5):
+        raise ParameterError(f"'governor.margin' must lie in [0, 0.5), got {governor.margin}")
+    one_of(governor.solver, ("clarabel", "osqp"), "governor.solver")
+
+
 SECTION_VALIDATORS = (_validate_run, _validate_aircraft, _validate_multicopter, _validate_pilot,
-                      _validate_controller_and_simulator, _validate_limits)
+                      _validate_controller_and_simulator, _validate_limits, _validate_governor)
 """One validator per section of a scenario, in the order :func:`validate_scenario` applies them."""
 
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, REF_POSITION_DERIVATIVES
+from ..layouts import CONTROL_THRUST, FW_POSITION, FW_VELOCITY, QUATERNION, REF_POSITION_DERIVATIVES
 from ..models.aircraft_gusts import GUST_DERIVATIVES, SinusoidalGusts, gust_jet, sinusoidal_dryden_gusts
 from ..models.camera_reference import FastCameraReference
 from ..models.drag import drag_coefficients, has_coefficients
@@ -36,10 +36,12 @@ from ..models.params import (
     load_fixed_wing_params,
     load_multicopter_params,
 )
+from ..models.governor import GovernorLimits, feasible_start_offset, governor_limits_of, with_offset
 from ..models.lever_arm import heading_sign_at, lever_arm_target, pivot_derivatives, series_order
 from ..models.lever_arm_preview import LeverArmPreview
 from ..models.pilot_command import PilotCommand, PilotCommandError, Transition, pilot_command
 from ..models.redundancy import initial_camera_roll, virtual_reference
+from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..models.turbulence import TURBULENCE_INTENSITIES, DrydenTurbulence, dryden_low_altitude
 from .schema import MAX_DEFLECTION_RAD, PILOT_FIELDS, PlantMismatch, Scenario
 
@@ -245,10 +247,13 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
                        feedback: FeedbackCoefficients | None = None, position_target: bool = False,
                        camera_offset_C: np.ndarray | None = None, passes: int = 0,
                        preview: LeverArmPreview | None = None,
-                       wind_derivatives_W: np.ndarray | None = None) -> InitialState:
+                       wind_derivatives_W: np.ndarray | None = None,
+                       governor: GovernorLimits | None = None) -> InitialState:
     """The extended multicopter state on the aircraft camera's reference at ``(x_A, u_A, wind_W)``, plus
     ``offset_m`` (m, W) on its position (``initial_state_on_reference`` of the exact reference). With
-    ``wind_derivatives_W`` (``[ẇ, ẅ, w⃛]``, (3, 3)) the wind moves (the aircraft's gusts).
+    ``wind_derivatives_W`` (``[ẇ, ẅ, w⃛]``, (3, 3)) the wind moves (the aircraft's gusts). With ``governor``
+    (the reference governor's limits) it starts on the reference plus the governor's feasible start offset
+    (:func:`~fwemu_drake.models.governor.feasible_start_offset`, at the plain start's attitude).
 
     With the three-axis gimbal the body and the inner joints start on the virtual camera at the planner's
     start ``γ*(0)`` (:func:`~fwemu_drake.models.redundancy.initial_camera_roll`; ``feedback`` gives the
@@ -280,6 +285,11 @@ def start_on_reference(constants: FixedWingConstants, multicopter: MulticopterPa
         tracked[REF_POSITION_DERIVATIVES] = np.asarray(derivatives).reshape(-1)
         lever = np.zeros(3)
     start = initial_state_on_reference(tracked, multicopter, lever, offset_m)
+    if governor is not None:
+        R_WM = rotation_matrix_from_quaternion(start.multicopter[QUATERNION])
+        governor_offset = feasible_start_offset(tracked, governor, drag_coefficients(multicopter), R_WM)
+        start = initial_state_on_reference(with_offset(tracked, governor_offset), multicopter, lever, offset_m)
+        start = dataclasses.replace(start, governor_offset=governor_offset)
     if roll is None:
         return dataclasses.replace(start, heading_sign=heading_sign)
     return InitialState(np.concatenate([start.multicopter, [roll]]), start.compensator, roll, heading_sign)
@@ -371,7 +381,11 @@ def resolve(scenario: Scenario) -> ResolvedScenario:
                                lever_arm_compensation_of(scenario) in TARGET_COMPENSATIONS,
                                np.asarray(scenario.multicopter.camera_offset_in_camera_m, dtype=float),
                                scenario.multicopter.lever_arm_refinement_passes,
-                               wind_derivatives_W=None if jet_0 is None else jet_0[1:])
+                               wind_derivatives_W=None if jet_0 is None else jet_0[1:],
+                               governor=governor_limits_of(multicopter, scenario.limits.min_thrust_to_weight,
+                                                           scenario.limits.max_body_rate_deg_s,
+                                                           scenario.governor.margin)
+                               if scenario.governor.enabled else None)
     return ResolvedScenario(
         scenario=scenario, aircraft=aircraft, aircraft_constants=constants, multicopter=multicopter, trim=trim,
         aircraft_initial_state=x_A0, pilot=pilot, wind_W=wind_W,

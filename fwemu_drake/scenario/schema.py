@@ -259,6 +259,23 @@ class RunLimits:
 
 
 @dataclasses.dataclass
+class GovernorSetup:
+    """The reference governor (``docs/envelope.md``): a camera position offset that keeps the flight within the
+    vehicle's limits, the camera's attitude left exact."""
+
+    enabled: bool = False
+    rate_hz: float = 50.0
+    """How often its program is solved (Hz)."""
+    horizon_s: float = 0.5
+    """How far it looks ahead (s; a whole number of its periods)."""
+    margin: float = 0.1
+    """The fraction of each limit's span it keeps inside: the collective thrust's, the speed's and the body
+    rate's."""
+    solver: str = "clarabel"
+    """``clarabel`` or ``osqp``."""
+
+
+@dataclasses.dataclass
 class Scenario:
     """One emulation run (see ``scenarios/*.yaml``)."""
 
@@ -277,6 +294,7 @@ class Scenario:
                                                 max_step_size=0.1)
     )
     limits: RunLimits = dataclasses.field(default_factory=RunLimits)
+    governor: GovernorSetup = dataclasses.field(default_factory=GovernorSetup)
     simulation_mode: str = "python"
     """The backend that runs it (``fwemu_drake.run.simulate.BACKENDS``): ``python``, the blocks as Python
     systems; ``fast``, the same model compiled (SymbolicVectorSystems, the reference as polynomials: see

@@ -18,6 +18,7 @@ from .multicopter_wind import MulticopterWind, MulticopterWind_
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
+from .reference_governor import ReferenceGovernor, ReferenceGovernor_
 from .rotor_actuation import RotorActuation, RotorActuation_
 from .state_estimator import StateEstimator, StateEstimator_
 from .state_measurement import StateMeasurement, StateMeasurement_
@@ -27,5 +28,6 @@ __all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPl
            "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LatencyPredictor", "LatencyPredictor_", "LeverArmTarget", "LeverArmTarget_",
            "LinearisingOutputs", "LinearisingOutputs_", "LivePilot", "LivePilot_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
+           "ReferenceGovernor", "ReferenceGovernor_",
            "RotorActuation", "RotorActuation_", "StateEstimator", "StateEstimator_", "StateMeasurement",
            "StateMeasurement_", "WindObserver", "WindObserver_"]

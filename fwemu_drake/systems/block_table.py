@@ -27,7 +27,7 @@ PAPER_BLOCKS = tuple(getattr(systems, name) for name in (
 """The paper's five blocks, in the loop's order."""
 
 OTHER_BLOCKS = tuple(getattr(systems, name) for name in (
-    "PilotSchedule", "LivePilot", "AircraftGusts", "LeverArmTarget", "CameraRollPlanner", "RotorActuation", "MulticopterWind",
+    "PilotSchedule", "LivePilot", "AircraftGusts", "ReferenceGovernor", "LeverArmTarget", "CameraRollPlanner", "RotorActuation", "MulticopterWind",
     "StateMeasurement", "StateEstimator", "WindObserver", "CommandHold", "Clock", "LatencyPredictor",
     "LinearisingOutputs"))
 """The optional stages' blocks and the analysis's, in the order a run's Diagram adds them."""

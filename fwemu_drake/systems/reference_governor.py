@@ -1,0 +1,256 @@
+"""The reference governor between the reference extractor and the controller: :class:`ReferenceGovernor`.
+
+This module owns the block's ports, its state and its quadratic program (Drake's ``MathematicalProgram``,
+solved by Clarabel or OSQP); the model it predicts with is :mod:`fwemu_drake.models.governor`.
+"""
+
+import time
+
+import numpy as np
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE, QUATERNION, REF_POSITION_DERIVATIVES
+from ..models.drag import DragCoefficients
+from ..models.governor import (
+    OFFSET_ACCELERATION,
+    OFFSET_JERK,
+    OFFSET_STATE_SIZE,
+    OFFSET_VELOCITY,
+    GovernorLimits,
+    offset_chain,
+    predicted_reference,
+    thrust_force_model,
+    unit,
+    within_limits,
+)
+from ..numerics.rotation import rotation_matrix_from_quaternion
+from .port_getters import port_getters
+
+GOVERNOR_STATUS_SIZE = 4
+"""``[active (0 or 1), |e| (m), the largest slack the program used, its solve time (s)]``."""
+SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
+"""The solvers the program may be given to, by name (both ship with Drake)."""
+OFFSET_WEIGHTS = (1.0, 0.3, 0.03, 0.003)
+"""The cost's weights on ``|e|², |ė|², |ë|², |e⃛|²`` at each step of the horizon (1/m² … 1/(m/s³)²)."""
+SNAP_WEIGHT = 1e-4
+"""The cost's weight on the held snap ``|u|²`` (1/(m/s⁴)²)."""
+SLACK_WEIGHTS = (1e6, 1e3, 1e5)
+"""The cost of each unit of slack on the thrust (per N), the speed (per m/s) and the jerk across the force (per
+m/s³): the limits are soft, so that the program always has a solution, and kept wherever they can be, the
+thrust first (no rotor can exceed it) and the speed last (a flight that starts beyond it must slow down)."""
+PASSES = 2
+"""Solves per update: the second linearises the limits about the first's predicted flight."""
+
+
+def _float(value) -> float:
+    return float(value.value()) if hasattr(value, "value") else float(value)
+
+
+@TemplateSystem.define("ReferenceGovernor_")
+def ReferenceGovernor_(T):
+    @port_getters(inputs=("reference", "multicopter_state"), outputs=("governed_reference", "governor_status"))
+    class Impl(LeafSystem_[T]):
+        """The camera reference with a position offset ``e`` that keeps the flight within the vehicle's limits:
+        its attitude untouched, its position as near the reference as the limits allow, and the offset brought
+        back to zero when the reference returns within them.
+
+        .. pydrake_system::
+
+            name: ReferenceGovernor
+            input_ports:
+            - reference
+            - multicopter_state
+            output_ports:
+            - governed_reference
+            - governor_status
+
+        - ``reference`` (25): the camera reference ``v_MC``.
+        - ``multicopter_state`` (15): ``x_M``, whose attitude the drag's body axes are taken at.
+        - ``governed_reference`` (25): ``v_MC`` with ``[e, ė, ë, e⃛, u]`` added to ``p_AC`` and its four
+          derivatives (m … m/s⁴, W); the attitude, ``ω_A`` and ``ω̇_A`` as given.
+        - ``governor_status`` (4): whether the offset is in use, ``|e|`` (m), the largest slack of the last
+          program (0: every limit kept over its horizon) and its solve time (s).
+
+        The offset ``ξ = [e, ė, ë, e⃛]`` (12) is the continuous state, a chain of integrators driven by the snap
+        ``u`` (3, discrete state), which each update, every ``period_s``, sets for the next period. An update
+        predicts the reference over ``horizon_steps`` periods from its derivatives now (causal:
+        :func:`~fwemu_drake.models.governor.predicted_reference`). Where the offset is zero and that flight is
+        within the limits, ``u = 0`` and no program is solved, so the governed reference is the reference itself
+        and the run is unchanged. Otherwise a quadratic program over the held snaps minimises the offset and its
+        derivatives over the horizon, with the limits as linear constraints linearised about the predicted
+        flight (:data:`PASSES` solves):
+
+        - the thrust along the force's direction within ``[thrust_min_N, thrust_max_N]``, with the drag's force
+          at the predicted velocity (:func:`~fwemu_drake.models.governor.thrust_force_model`);
+        - the speed along the velocity's direction below ``speed_max_m_s``;
+        - the jerk across the force within ``body_rate_max_rad_s · |F|/m`` in each of two directions (a square
+          inside the circle the body rate bounds), and along it within ``thrust_rate_max_N_s / m``.
+
+        Each limit is soft, with a heavy cost on its slack (:data:`SLACK_WEIGHTS`), so a program always has a
+        solution. On floats,
+        ``solve_times_s`` keeps every program's solve time. It computes on float and AutoDiffXd (the program
+        reads values).
+
+        Args:
+            limits: what the governed flight keeps within.
+            drag: the multicopter's drag coefficients, or None.
+            period_s: the update period (s).
+            horizon_steps: the periods the program looks ahead.
+            solver: ``clarabel`` or ``osqp`` (:data:`SOLVERS`).
+            initial_offset: ``ξ(0)`` (12; None: zero), the state's default
+                (:func:`~fwemu_drake.models.governor.feasible_start_offset`).
+        """
+
+        def _construct(self, limits: GovernorLimits, drag: DragCoefficients | None, period_s: float,
+                       horizon_steps: int, solver: str = "clarabel", initial_offset=None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.limits, self.drag, self.period_s = limits, drag, float(period_s)
+            self.horizon_steps, self.solver_name = int(horizon_steps), solver
+            self.solver = SOLVERS[solver]()
+            self.solve_times_s: list[float] = []
+            self.initial_offset = (np.zeros(OFFSET_STATE_SIZE) if initial_offset is None
+                                   else np.asarray(initial_offset, dtype=float).reshape(OFFSET_STATE_SIZE))
+            self._prepare_prediction()
+            self._reference = self.DeclareVectorInputPort("reference", CAMERA_REFERENCE_SIZE)
+            self._state_in = self.DeclareVectorInputPort("multicopter_state", MULTICOPTER_STATE_SIZE)
+            self.DeclareContinuousState(BasicVector_[T](self.initial_offset))
+            self._held = self.DeclareDiscreteState(BasicVector_[T](np.zeros(3 + GOVERNOR_STATUS_SIZE)))
+            self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._update)
+            self.DeclareVectorOutputPort("governed_reference", CAMERA_REFERENCE_SIZE, self._calc_reference,
+                                         prerequisites_of_calc={self.all_sources_ticket()})
+            self.DeclareVectorOutputPort("governor_status", GOVERNOR_STATUS_SIZE, self._calc_status,
+                                         prerequisites_of_calc={self.xd_ticket(), self.xc_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.limits, other.drag, other.period_s, other.horizon_steps,
+                            other.solver_name, other.initial_offset, converter=converter)
+
+        def _prepare_prediction(self) -> None:
+            """``ξ_k = Φᵏ ξ₀ + L_k U`` for k = 1 … N, with ``U`` the N held snaps (3N)."""
+            phi, gamma = offset_chain(self.period_s)
+            n = self.horizon_steps
+            self.free = np.empty((n, OFFSET_STATE_SIZE, OFFSET_STATE_SIZE))
+            self.driven = np.zeros((n, OFFSET_STATE_SIZE, 3 * n))
+            power = np.eye(OFFSET_STATE_SIZE)
+            for k in range(n):
+                power = phi @ power
+                self.free[k] = power
+                if k > 0:
+                    self.driven[k] = phi @ self.driven[k - 1]
+                self.driven[k][:, 3 * k:3 * k + 3] = gamma
+            weights = np.repeat(OFFSET_WEIGHTS, 3)
+            self.hessian = 2.0 * (np.einsum("kia,i,kib->ab", self.driven, weights, self.driven)
+                                  + SNAP_WEIGHT * np.eye(3 * n))
+            self.weights = weights
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            xi = context.get_continuous_state_vector().CopyToVector()
+            u = context.get_discrete_state(self._held).CopyToVector()[:3]
+            derivatives.get_mutable_vector().SetFromVector(np.concatenate([xi[3:], u]))
+
+        def _calc_reference(self, context, output):
+            reference = self._reference.Eval(context).copy()
+            xi = context.get_continuous_state_vector().CopyToVector()
+            u = context.get_discrete_state(self._held).CopyToVector()[:3]
+            reference[REF_POSITION_DERIVATIVES] = reference[REF_POSITION_DERIVATIVES] + np.concatenate([xi, u])
+            output.SetFromVector(reference)
+
+        def _calc_status(self, context, output):
+            status = context.get_discrete_state(self._held).CopyToVector()[3:].copy()
+            xi = context.get_continuous_state_vector().CopyToVector()
+            status[1] = np.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2)
+            output.SetFromVector(status)
+
+        def _update(self, context, discrete_state):
+            reference = np.array([_float(v) for v in self._reference.Eval(context)])
+            xi = np.array([_float(v) for v in context.get_continuous_state_vector().CopyToVector()])
+            q = np.array([_float(v) for v in self._state_in.Eval(context)])[QUATERNION]
+            R_WM = rotation_matrix_from_quaternion(q / np.linalg.norm(q))
+            u, status = self.governed_snap(reference, xi, R_WM)
+            discrete_state.get_mutable_vector(self._held).SetFromVector(np.concatenate([u, status]))
+
+        def predicted_flight(self, reference: np.ndarray, xi: np.ndarray, snaps: np.ndarray):
+            """The governed flight over the horizon for the held ``snaps`` (3N): its offsets (12, N) and the
+            reference's velocity, acceleration and jerk there (3, N each)."""
+            offsets = (self.free @ xi + self.driven @ snaps).T
+            ahead = predicted_reference(reference, self.period_s * np.arange(1, self.horizon_steps + 1))
+            return offsets, ahead
+
+        def governed_snap(self, reference: np.ndarray, xi: np.ndarray, R_WM: np.ndarray):
+            """The snap for the next period and the status ``[active, |e|, slack, solve time]``."""
+            snaps = np.zeros(3 * self.horizon_steps)
+            offsets, ahead = self.predicted_flight(reference, xi, snaps)
+            if not xi.any():
+                forces = np.column_stack([thrust_force_model(ahead["acceleration"][:, k], ahead["velocity"][:, k],
+                                                             self.limits, self.drag, R_WM)[0]
+                                          for k in range(self.horizon_steps)])
+                if within_limits(forces, ahead["velocity"], ahead["jerk"], self.limits):
+                    return np.zeros(3), np.zeros(GOVERNOR_STATUS_SIZE)
+            started, slack = time.perf_counter(), 0.0
+            for _ in range(PASSES):
+                snaps, slack = self._solve(reference, xi, R_WM, snaps)
+            elapsed = time.perf_counter() - started
+            if T == float:
+                self.solve_times_s.append(elapsed)
+            return snaps[:3], np.array([1.0, np.linalg.norm(xi[:3]), slack, elapsed])
+
+        def _solve(self, reference: np.ndarray, xi: np.ndarray, R_WM: np.ndarray, about: np.ndarray):
+            """One program, its limits linearised about the flight the held snaps ``about`` give."""
+            n, lim = self.horizon_steps, self.limits
+            offsets, ahead = self.predicted_flight(reference, xi, about)
+            program = MathematicalProgram()
+            snaps = program.NewContinuousVariables(3 * n, "u")
+            slack = program.NewContinuousVariables(3 * n, "s")
+            free = (self.free @ xi)
+            gradient = 2.0 * np.einsum("kia,i,ki->a", self.driven, self.weights, free)
+            program.AddQuadraticCost(self.hessian, gradient, snaps, is_convex=True)
+            program.AddLinearCost(np.tile(SLACK_WEIGHTS, n), 0.0, slack)
+            program.AddBoundingBoxConstraint(0.0, np.inf, slack)
+            rows, upper, kinds = [], [], []
+            for k in range(n):
+                velocity = ahead["velocity"][:, k] + offsets[OFFSET_VELOCITY, k]
+                acceleration = ahead["acceleration"][:, k] + offsets[OFFSET_ACCELERATION, k]
+                jerk = ahead["jerk"][:, k] + offsets[OFFSET_JERK, k]
+                force, along_velocity = thrust_force_model(acceleration, velocity, lim, self.drag, R_WM)
+                # F(U) ≈ force + m Δë + (∂F/∂v) Δė, with Δ from the held snaps ``about``.
+                d_acceleration = self.driven[k][OFFSET_ACCELERATION]
+                d_velocity = self.driven[k][OFFSET_VELOCITY]
+                d_force = lim.mass_kg * d_acceleration + along_velocity @ d_velocity
+                base_force = force - d_force @ about
+                direction = unit(force)
+                thrust_row = direction @ d_force
+                thrust_base = direction @ base_force
+                rows += [thrust_row, -thrust_row]
+                upper += [lim.thrust_max_N - thrust_base, thrust_base - lim.thrust_min_N]
+                speed_direction = unit(velocity)
+                rows.append(speed_direction @ d_velocity)
+                upper.append(lim.speed_max_m_s - speed_direction @ (velocity - d_velocity @ about))
+                kinds += [3 * k, 3 * k, 3 * k + 1]
+                across = np.linalg.svd(direction[None, :])[2][1:]  # two unit vectors across the force
+                bound = lim.body_rate_max_rad_s * np.linalg.norm(force) / lim.mass_kg / np.sqrt(2.0)
+                d_jerk = self.driven[k][OFFSET_JERK]
+                base_jerk = jerk - d_jerk @ about
+                for axis in across:
+                    rows += [axis @ d_jerk, -(axis @ d_jerk)]
+                    upper += [bound - axis @ base_jerk, bound + axis @ base_jerk]
+                    kinds += [3 * k + 2, 3 * k + 2]
+                along = lim.thrust_rate_max_N_s / lim.mass_kg
+                rows += [direction @ d_jerk, -(direction @ d_jerk)]
+                upper += [along - direction @ base_jerk, along + direction @ base_jerk]
+                kinds += [3 * k, 3 * k]
+            A = np.zeros((len(rows), 6 * n))
+            A[:, :3 * n] = np.array(rows)
+            A[np.arange(len(rows)), 3 * n + np.array(kinds)] = -1.0
+            program.AddLinearConstraint(A, np.full(len(rows), -np.inf), np.array(upper),
+                                        np.concatenate([snaps, slack]))
+            result = self.solver.Solve(program)
+            if not result.is_success():
+                return about, float("inf")
+            return result.GetSolution(snaps), float(np.max(result.GetSolution(slack)))
+
+    return Impl
+
+
+ReferenceGovernor = ReferenceGovernor_[None]
