@@ -45,6 +45,10 @@ class GovernorLimits:
     """The tilting part of the body rate, ``|ȷ⊥| / |f|``, is kept below this (rad/s)."""
     thrust_rate_max_N_s: float
     """The collective thrust's rate ``|Ṫ| ≈ m |ȷ·F̂|`` is kept below this (N/s)."""
+    gimbal_roll_max_rad: float = math.inf
+    """``|φ_G|`` is kept below this (rad), through ``|c2·F| ≤ sin(φ_max) F̂·F``; inf: not kept."""
+    gimbal_pitch_range_rad: tuple[float, float] = (-math.inf, math.inf)
+    """``θ_G = atan2(−F·c1, F·c3)`` (at zero gimbal roll) is kept in this range (rad); infinite: not kept."""
 
 
 THRUST_RISE_TIME_S = 0.25
@@ -58,7 +62,8 @@ def governor_limits_of(params: MulticopterParams, min_thrust_to_weight: float, f
     (:func:`~fwemu_drake.run.feasibility.vehicle_limits`; a test holds the two together): the collective thrust
     within ``[min_thrust_to_weight · m g, count × max_thrust_N]``, the speed below ``max_speed_m_s`` and the body
     rate below ``max_body_rate_deg_s`` (else ``fallback_body_rate_deg_s``), each with ``margin`` of its span kept
-    inside, and the thrust's rate below ``(1 − 2 margin)`` of that range per :data:`THRUST_RISE_TIME_S`.
+    inside, the thrust's rate below ``(1 − 2 margin)`` of that range per :data:`THRUST_RISE_TIME_S`, and the
+    gimbal's roll and pitch within their ranges less ``margin`` of each span, where the file gives them.
 
     Raises:
         ParameterError: the vehicle file states no rotor thrust or speed limit.
@@ -70,7 +75,16 @@ def governor_limits_of(params: MulticopterParams, min_thrust_to_weight: float, f
     weight = params.mass_kg * params.gravity_m_s2
     low, high = min_thrust_to_weight * weight, rotors.max_thrust_N * rotors.count
     rate = params.max_body_rate_deg_s if math.isfinite(params.max_body_rate_deg_s) else fallback_body_rate_deg_s
-    return GovernorLimits(
+    gimbal = params.gimbal_limits
+    roll_low, roll_high = gimbal.roll_range_deg
+    pitch_low, pitch_high = gimbal.pitch_range_deg
+    roll_max = min(abs(roll_low), abs(roll_high)) - margin * (roll_high - roll_low)
+    pitch = (math.radians(pitch_low + margin * (pitch_high - pitch_low)),
+             math.radians(pitch_high - margin * (pitch_high - pitch_low)))
+    kept = {"gimbal_roll_max_rad": math.radians(roll_max)} if math.isfinite(roll_max) else {}
+    if all(math.isfinite(p) for p in pitch):
+        kept["gimbal_pitch_range_rad"] = pitch
+    return GovernorLimits(**kept,
         mass_kg=params.mass_kg, gravity_m_s2=params.gravity_m_s2,
         thrust_min_N=low + margin * (high - low), thrust_max_N=high - margin * (high - low),
         speed_max_m_s=params.max_speed_m_s * (1.0 - margin), body_rate_max_rad_s=math.radians(rate * (1.0 - margin)),
@@ -114,15 +128,44 @@ def thrust_force_model(acceleration_W: np.ndarray, velocity_W: np.ndarray, limit
     return m * np.asarray(acceleration_W, dtype=float) + gravity - drag_W(v), -jacobian
 
 
+def camera_axes_ahead(R_WA: np.ndarray, w_A: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """``R_WA`` at ``times_s`` ahead (K, 3, 3), turning at the body rate ``w_A`` (rad/s) held (Rodrigues)."""
+    angle_rate = float(np.linalg.norm(w_A))
+    axis = w_A / angle_rate if angle_rate > 0.0 else np.zeros(3)
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    turns = [np.eye(3) + np.sin(angle_rate * t) * K + (1.0 - np.cos(angle_rate * t)) * K @ K for t in times_s]
+    return np.array([R_WA @ turn for turn in turns])
+
+
+def gimbal_rows(R_WA: np.ndarray, limits: GovernorLimits, direction: np.ndarray) -> list[np.ndarray]:
+    """Rows ``n`` with ``n·F ≤ 0`` for each kept gimbal limit at the camera attitude ``R_WA``: the pitch's range
+    as a wedge in the camera's x–z plane, and the roll's as ``±c2·F − sin(φ_max) F̂·F ≤ 0`` about the force's
+    direction ``direction``."""
+    c1, c2, c3 = R_WA[:, 0], R_WA[:, 1], R_WA[:, 2]
+    rows = []
+    low, high = limits.gimbal_pitch_range_rad
+    if math.isfinite(low):
+        rows += [np.cos(low) * c1 + np.sin(low) * c3, -(np.cos(high) * c1 + np.sin(high) * c3)]
+    if math.isfinite(limits.gimbal_roll_max_rad):
+        s = math.sin(limits.gimbal_roll_max_rad)
+        rows += [c2 - s * direction, -c2 - s * direction]
+    return rows
+
+
 def unit(vector: np.ndarray) -> np.ndarray:
     """``vector / |vector|`` (the vector itself where it is zero)."""
     norm = float(np.linalg.norm(vector))
     return vector / norm if norm > 0.0 else vector
 
 
-def within_limits(force_N: np.ndarray, velocity_W: np.ndarray, jerk_W: np.ndarray, limits: GovernorLimits) -> bool:
-    """Whether forces (3, K), velocities and jerks along a flight are within the limits: the thrust's range and
-    rate ``m |ȷ·F̂|``, the speed and the tilting body rate ``|ȷ⊥| / (|F|/m)``."""
+def within_limits(force_N: np.ndarray, velocity_W: np.ndarray, jerk_W: np.ndarray, limits: GovernorLimits,
+                  camera_axes: np.ndarray) -> bool:
+    """Whether forces (3, K), velocities and jerks along a flight, with the camera's attitudes there (K, 3, 3), are
+    within the limits: the thrust's range and rate ``m |ȷ·F̂|``, the speed, the tilting body rate
+    ``|ȷ⊥| / (|F|/m)`` and the gimbal's (:func:`gimbal_rows`)."""
+    for k in range(force_N.shape[1]):
+        if any(row @ force_N[:, k] > 0.0 for row in gimbal_rows(camera_axes[k], limits, unit(force_N[:, k]))):
+            return False
     thrust = np.linalg.norm(force_N, axis=0)
     along = np.sum(jerk_W * force_N, axis=0) / np.where(thrust > 0.0, thrust, 1.0)
     perpendicular = np.sqrt(np.maximum(np.sum(jerk_W**2, axis=0) - along**2, 0.0))

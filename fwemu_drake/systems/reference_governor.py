@@ -11,7 +11,14 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE, QUATERNION, REF_POSITION_DERIVATIVES
+from ..layouts import (
+    CAMERA_REFERENCE_SIZE,
+    MULTICOPTER_STATE_SIZE,
+    QUATERNION,
+    REF_ANGULAR_VELOCITY,
+    REF_POSITION_DERIVATIVES,
+    REF_QUATERNION,
+)
 from ..models.drag import DragCoefficients
 from ..models.governor import (
     OFFSET_ACCELERATION,
@@ -19,6 +26,8 @@ from ..models.governor import (
     OFFSET_STATE_SIZE,
     OFFSET_VELOCITY,
     GovernorLimits,
+    camera_axes_ahead,
+    gimbal_rows,
     offset_chain,
     predicted_reference,
     thrust_force_model,
@@ -36,10 +45,12 @@ OFFSET_WEIGHTS = (1.0, 0.3, 0.03, 0.003)
 """The cost's weights on ``|e|², |ė|², |ë|², |e⃛|²`` at each step of the horizon (1/m² … 1/(m/s³)²)."""
 SNAP_WEIGHT = 1e-4
 """The cost's weight on the held snap ``|u|²`` (1/(m/s⁴)²)."""
-SLACK_WEIGHTS = (1e6, 1e3, 1e5)
-"""The cost of each unit of slack on the thrust (per N), the speed (per m/s) and the jerk across the force (per
-m/s³): the limits are soft, so that the program always has a solution, and kept wherever they can be, the
-thrust first (no rotor can exceed it) and the speed last (a flight that starts beyond it must slow down)."""
+SLACK_WEIGHTS = (1e6, 1e3, 1e5, 1e6)
+"""The cost of each unit of slack on the thrust (per N), the speed (per m/s), the jerk across the force (per
+m/s³) and the gimbal's range (per N of force beyond it): the limits are soft, so that the program always has a
+solution, and kept wherever they can be, the thrust and the gimbal's stops first (no rotor or joint can pass
+them) and the speed last (a flight that starts beyond it must slow down)."""
+SLACK_KINDS = len(SLACK_WEIGHTS)
 PASSES = 2
 """Solves per update: the second linearises the limits about the first's predicted flight."""
 
@@ -86,7 +97,9 @@ def ReferenceGovernor_(T):
           at the predicted velocity (:func:`~fwemu_drake.models.governor.thrust_force_model`);
         - the speed along the velocity's direction below ``speed_max_m_s``;
         - the jerk across the force within ``body_rate_max_rad_s · |F|/m`` in each of two directions (a square
-          inside the circle the body rate bounds), and along it within ``thrust_rate_max_N_s / m``.
+          inside the circle the body rate bounds), and along it within ``thrust_rate_max_N_s / m``;
+        - the gimbal's roll and pitch within their ranges, as half-spaces of the force about the camera's
+          attitude, turned ahead at its rate (:func:`~fwemu_drake.models.governor.gimbal_rows`).
 
         Each limit is soft, with a heavy cost on its slack (:data:`SLACK_WEIGHTS`), so a program always has a
         solution. On floats,
@@ -186,7 +199,10 @@ def ReferenceGovernor_(T):
                 forces = np.column_stack([thrust_force_model(ahead["acceleration"][:, k], ahead["velocity"][:, k],
                                                              self.limits, self.drag, R_WM)[0]
                                           for k in range(self.horizon_steps)])
-                if within_limits(forces, ahead["velocity"], ahead["jerk"], self.limits):
+                axes = camera_axes_ahead(rotation_matrix_from_quaternion(reference[REF_QUATERNION]),
+                                         reference[REF_ANGULAR_VELOCITY],
+                                         self.period_s * np.arange(1, self.horizon_steps + 1))
+                if within_limits(forces, ahead["velocity"], ahead["jerk"], self.limits, axes):
                     return np.zeros(3), np.zeros(GOVERNOR_STATUS_SIZE)
             started, slack = time.perf_counter(), 0.0
             for _ in range(PASSES):
@@ -202,13 +218,15 @@ def ReferenceGovernor_(T):
             offsets, ahead = self.predicted_flight(reference, xi, about)
             program = MathematicalProgram()
             snaps = program.NewContinuousVariables(3 * n, "u")
-            slack = program.NewContinuousVariables(3 * n, "s")
+            slack = program.NewContinuousVariables(SLACK_KINDS * n, "s")
             free = (self.free @ xi)
             gradient = 2.0 * np.einsum("kia,i,ki->a", self.driven, self.weights, free)
             program.AddQuadraticCost(self.hessian, gradient, snaps, is_convex=True)
             program.AddLinearCost(np.tile(SLACK_WEIGHTS, n), 0.0, slack)
             program.AddBoundingBoxConstraint(0.0, np.inf, slack)
             rows, upper, kinds = [], [], []
+            axes = camera_axes_ahead(rotation_matrix_from_quaternion(reference[REF_QUATERNION]),
+                                     reference[REF_ANGULAR_VELOCITY], self.period_s * np.arange(1, n + 1))
             for k in range(n):
                 velocity = ahead["velocity"][:, k] + offsets[OFFSET_VELOCITY, k]
                 acceleration = ahead["acceleration"][:, k] + offsets[OFFSET_ACCELERATION, k]
@@ -227,7 +245,11 @@ def ReferenceGovernor_(T):
                 speed_direction = unit(velocity)
                 rows.append(speed_direction @ d_velocity)
                 upper.append(lim.speed_max_m_s - speed_direction @ (velocity - d_velocity @ about))
-                kinds += [3 * k, 3 * k, 3 * k + 1]
+                kinds += [SLACK_KINDS * k, SLACK_KINDS * k, SLACK_KINDS * k + 1]
+                for row in gimbal_rows(axes[k], lim, direction):
+                    rows.append(row @ d_force)
+                    upper.append(-(row @ base_force))
+                    kinds.append(SLACK_KINDS * k + 3)
                 across = np.linalg.svd(direction[None, :])[2][1:]  # two unit vectors across the force
                 bound = lim.body_rate_max_rad_s * np.linalg.norm(force) / lim.mass_kg / np.sqrt(2.0)
                 d_jerk = self.driven[k][OFFSET_JERK]
@@ -235,12 +257,12 @@ def ReferenceGovernor_(T):
                 for axis in across:
                     rows += [axis @ d_jerk, -(axis @ d_jerk)]
                     upper += [bound - axis @ base_jerk, bound + axis @ base_jerk]
-                    kinds += [3 * k + 2, 3 * k + 2]
+                    kinds += [SLACK_KINDS * k + 2, SLACK_KINDS * k + 2]
                 along = lim.thrust_rate_max_N_s / lim.mass_kg
                 rows += [direction @ d_jerk, -(direction @ d_jerk)]
                 upper += [along - direction @ base_jerk, along + direction @ base_jerk]
-                kinds += [3 * k, 3 * k]
-            A = np.zeros((len(rows), 6 * n))
+                kinds += [SLACK_KINDS * k, SLACK_KINDS * k]
+            A = np.zeros((len(rows), (3 + SLACK_KINDS) * n))
             A[:, :3 * n] = np.array(rows)
             A[np.arange(len(rows)), 3 * n + np.array(kinds)] = -1.0
             program.AddLinearConstraint(A, np.full(len(rows), -np.inf), np.array(upper),
