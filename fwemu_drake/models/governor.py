@@ -51,9 +51,10 @@ class GovernorLimits:
     """``θ_G = atan2(−F·c1, F·c3)`` (at zero gimbal roll) is kept in this range (rad); infinite: not kept."""
 
 
-THRUST_RISE_TIME_S = 0.25
+THRUST_RISE_TIME_S = 0.05
 """The time the governed collective thrust may take to cross its whole range, at the least (s; an assumption:
-five of the Alta X's 50 ms motor time constants), which sets its rate limit."""
+the Alta X's 50 ms motor time constant, the time a lagging motor takes to cover a step across the range at its
+first rate), which sets its rate limit."""
 
 
 def governor_limits_of(params: MulticopterParams, min_thrust_to_weight: float, fallback_body_rate_deg_s: float,
@@ -199,8 +200,10 @@ def feasible_start_offset(reference: np.ndarray, limits: GovernorLimits, coeffic
     along, across = direction @ j, j - (direction @ j) * direction
     along_max = limits.thrust_rate_max_N_s / limits.mass_kg
     across_max = limits.body_rate_max_rad_s * target / limits.mass_kg
-    jerk = min(max(along, -along_max), along_max) * direction + _clipped(across, across_max)
-    return np.concatenate([np.zeros(3), velocity_offset, acceleration_offset, jerk - j])
+    within = abs(along) <= along_max and float(np.linalg.norm(across)) <= across_max
+    jerk_offset = np.zeros(3) if within else (min(max(along, -along_max), along_max) * direction
+                                              + _clipped(across, across_max) - j)
+    return np.concatenate([np.zeros(3), velocity_offset, acceleration_offset, jerk_offset])
 
 
 def with_offset(reference: np.ndarray, offset: np.ndarray, snap: np.ndarray | None = None) -> np.ndarray:

@@ -2,7 +2,8 @@
 mode's Diagram, and its metrics.
 
 This module owns :func:`governor_limits` (the vehicle's limits, less ``governor.margin`` of each span),
-:func:`add_governor` (the block between the reference and the controller) and :func:`governor_metrics`.
+:func:`flight_preview` (the reference ahead, for ``governor.preview: flight``), :func:`add_governor` (the block
+between the reference and the controller) and :func:`governor_metrics`.
 The block is :class:`~fwemu_drake.systems.ReferenceGovernor`; ``docs/envelope.md`` says what it does.
 """
 
@@ -12,7 +13,8 @@ from ..models.drag import drag_coefficients
 from ..models.governor import GovernorLimits, governor_limits_of
 from ..scenario.resolve import ResolvedScenario
 from ..strict_yaml import ParameterError
-from ..systems import ReferenceGovernor
+from ..systems import LivePilot, ReferenceGovernor
+from .aircraft import aircraft_reference_data, fly_aircraft
 
 RECOVERED_ERROR_M = 1e-3
 """The offset below which the governed flight counts as back on the reference (m)."""
@@ -39,16 +41,33 @@ def check_governor_supported(resolved: ResolvedScenario) -> None:
                              "set 'multicopter.gimbal: two_axis' and 'multicopter.camera_lever_arm_m: [0, 0, 0]'")
 
 
+def flight_preview(resolved: ResolvedScenario, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The aircraft camera's reference every ``period_s`` from 0 to the run's end (times (M,) in s, (25, M)):
+    the aircraft flown alone, ahead of the run (what ``governor.preview: flight`` reads)."""
+    times = np.arange(0.0, resolved.scenario.duration_s + 0.5 * period_s, period_s)
+    states = fly_aircraft(resolved, times)
+    return times, aircraft_reference_data(resolved, states, resolved.pilot.values(times), times)[0]
+
+
 def add_governor(w) -> None:
     """Puts the governor between the reference (``w.reference``) and the controller in python mode's wiring
-    (:class:`~fwemu_drake.run.stages.PythonWiring`); logs its status as ``governor``."""
+    (:class:`~fwemu_drake.run.stages.PythonWiring`); logs its status as ``governor``.
+
+    Raises:
+        ParameterError: a case :func:`check_governor_supported` refuses, or the flight's preview with a live
+            pilot, whose flight is not known ahead.
+    """
     r = w.resolved
     check_governor_supported(r)
     setup = r.scenario.governor
     period = 1.0 / setup.rate_hz
+    if setup.preview == "flight" and isinstance(w.blocks["pilot"], LivePilot):
+        raise ParameterError("'governor.preview: flight' reads the flight ahead, which a live pilot's is not: set "
+                             "'governor.preview: taylor'")
+    preview = flight_preview(r, period) if setup.preview == "flight" else None
     governor = w.blocks["reference_governor"] = w.add("reference_governor", ReferenceGovernor(
         governor_limits(r), drag_coefficients(r.multicopter), period, int(round(setup.horizon_s / period)),
-        setup.solver, r.start.governor_offset))
+        setup.solver, r.start.governor_offset, preview))
     w.builder.Connect(w.reference, governor.get_reference_input_port())
     w.builder.Connect(w.blocks["multicopter"].get_state_output_port(), governor.get_multicopter_state_input_port())
     w.reference = governor.get_governed_reference_output_port()

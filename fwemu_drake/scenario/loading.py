@@ -424,6 +424,7 @@ def _validate_governor(scenario: Scenario) -> None:
     if not (np.isfinite(governor.margin) and 0.0 <= governor.margin < 0.5):
         raise ParameterError(f"'governor.margin' must lie in [0, 0.5), got {governor.margin}")
     one_of(governor.solver, ("clarabel", "osqp"), "governor.solver")
+    one_of(governor.preview, ("flight", "taylor"), "governor.preview")
 
 
 SECTION_VALIDATORS = (_validate_run, _validate_aircraft, _validate_multicopter, _validate_pilot,

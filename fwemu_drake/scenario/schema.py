@@ -273,6 +273,10 @@ class GovernorSetup:
     rate's."""
     solver: str = "clarabel"
     """``clarabel`` or ``osqp``."""
+    preview: str = "flight"
+    """What it reads of the reference ahead: ``flight``, the aircraft's flight flown ahead of the run
+    (non-causal: a scripted flight's), or ``taylor``, its prediction from the reference's derivatives now
+    (causal, as a live pilot needs)."""
 
 
 @dataclasses.dataclass

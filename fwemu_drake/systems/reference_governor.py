@@ -15,9 +15,12 @@ from ..layouts import (
     CAMERA_REFERENCE_SIZE,
     MULTICOPTER_STATE_SIZE,
     QUATERNION,
+    REF_ACCELERATION,
     REF_ANGULAR_VELOCITY,
+    REF_JERK,
     REF_POSITION_DERIVATIVES,
     REF_QUATERNION,
+    REF_VELOCITY,
 )
 from ..models.drag import DragCoefficients
 from ..models.governor import (
@@ -86,8 +89,8 @@ def ReferenceGovernor_(T):
 
         The offset ``ξ = [e, ė, ë, e⃛]`` (12) is the continuous state, a chain of integrators driven by the snap
         ``u`` (3, discrete state), which each update, every ``period_s``, sets for the next period. An update
-        predicts the reference over ``horizon_steps`` periods from its derivatives now (causal:
-        :func:`~fwemu_drake.models.governor.predicted_reference`). Where the offset is zero and that flight is
+        reads the reference over ``horizon_steps`` periods ahead from ``preview`` (non-causal), or predicts it
+        from its derivatives now (causal: :func:`~fwemu_drake.models.governor.predicted_reference`). Where the offset is zero and that flight is
         within the limits, ``u = 0`` and no program is solved, so the governed reference is the reference itself
         and the run is unchanged. Otherwise a quadratic program over the held snaps minimises the offset and its
         derivatives over the horizon, with the limits as linear constraints linearised about the predicted
@@ -114,15 +117,19 @@ def ReferenceGovernor_(T):
             solver: ``clarabel`` or ``osqp`` (:data:`SOLVERS`).
             initial_offset: ``ξ(0)`` (12; None: zero), the state's default
                 (:func:`~fwemu_drake.models.governor.feasible_start_offset`).
+            preview: ``(times (M,), references (25, M))``, the reference at times every period from 0 (s), read
+                ahead instead of the prediction (non-causal: it needs the flight to come); None: predicted.
         """
 
         def _construct(self, limits: GovernorLimits, drag: DragCoefficients | None, period_s: float,
-                       horizon_steps: int, solver: str = "clarabel", initial_offset=None, converter=None):
+                       horizon_steps: int, solver: str = "clarabel", initial_offset=None, preview=None,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.limits, self.drag, self.period_s = limits, drag, float(period_s)
             self.horizon_steps, self.solver_name = int(horizon_steps), solver
             self.solver = SOLVERS[solver]()
             self.solve_times_s: list[float] = []
+            self.preview = preview
             self.initial_offset = (np.zeros(OFFSET_STATE_SIZE) if initial_offset is None
                                    else np.asarray(initial_offset, dtype=float).reshape(OFFSET_STATE_SIZE))
             self._prepare_prediction()
@@ -138,7 +145,7 @@ def ReferenceGovernor_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.limits, other.drag, other.period_s, other.horizon_steps,
-                            other.solver_name, other.initial_offset, converter=converter)
+                            other.solver_name, other.initial_offset, other.preview, converter=converter)
 
         def _prepare_prediction(self) -> None:
             """``ξ_k = Φᵏ ξ₀ + L_k U`` for k = 1 … N, with ``U`` the N held snaps (3N)."""
@@ -167,13 +174,15 @@ def ReferenceGovernor_(T):
             reference = self._reference.Eval(context).copy()
             xi = context.get_continuous_state_vector().CopyToVector()
             u = context.get_discrete_state(self._held).CopyToVector()[:3]
-            reference[REF_POSITION_DERIVATIVES] = reference[REF_POSITION_DERIVATIVES] + np.concatenate([xi, u])
+            with np.errstate(invalid="ignore"):  # a context not yet started carries NaN, passed on as such
+                reference[REF_POSITION_DERIVATIVES] = reference[REF_POSITION_DERIVATIVES] + np.concatenate([xi, u])
             output.SetFromVector(reference)
 
         def _calc_status(self, context, output):
             status = context.get_discrete_state(self._held).CopyToVector()[3:].copy()
             xi = context.get_continuous_state_vector().CopyToVector()
-            status[1] = np.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2)
+            with np.errstate(invalid="ignore"):
+                status[1] = np.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2)
             output.SetFromVector(status)
 
         def _update(self, context, discrete_state):
@@ -181,41 +190,52 @@ def ReferenceGovernor_(T):
             xi = np.array([_float(v) for v in context.get_continuous_state_vector().CopyToVector()])
             q = np.array([_float(v) for v in self._state_in.Eval(context)])[QUATERNION]
             R_WM = rotation_matrix_from_quaternion(q / np.linalg.norm(q))
-            u, status = self.governed_snap(reference, xi, R_WM)
+            u, status = self.governed_snap(reference, xi, R_WM, _float(context.get_time()))
             discrete_state.get_mutable_vector(self._held).SetFromVector(np.concatenate([u, status]))
 
-        def predicted_flight(self, reference: np.ndarray, xi: np.ndarray, snaps: np.ndarray):
-            """The governed flight over the horizon for the held ``snaps`` (3N): its offsets (12, N) and the
-            reference's velocity, acceleration and jerk there (3, N each)."""
-            offsets = (self.free @ xi + self.driven @ snaps).T
-            ahead = predicted_reference(reference, self.period_s * np.arange(1, self.horizon_steps + 1))
-            return offsets, ahead
+        def reference_ahead(self, reference: np.ndarray, t: float) -> dict[str, np.ndarray]:
+            """The reference over the horizon after ``t`` (s): its velocity, acceleration and jerk (3, N each) and
+            its attitude (N, 3, 3), from the preview where given (non-causal), else predicted from ``reference``
+            now (causal)."""
+            times = self.period_s * np.arange(1, self.horizon_steps + 1)
+            if self.preview is None:
+                ahead = predicted_reference(reference, times)
+                ahead["axes"] = camera_axes_ahead(rotation_matrix_from_quaternion(reference[REF_QUATERNION]),
+                                                  reference[REF_ANGULAR_VELOCITY], times)
+                return ahead
+            preview_times, previewed = self.preview
+            columns = np.minimum(np.searchsorted(preview_times, t + times - 1e-9), len(preview_times) - 1)
+            rows = previewed[:, columns]
+            return {"velocity": rows[REF_VELOCITY], "acceleration": rows[REF_ACCELERATION], "jerk": rows[REF_JERK],
+                    "axes": np.array([rotation_matrix_from_quaternion(rows[REF_QUATERNION, k])
+                                      for k in range(self.horizon_steps)])}
 
-        def governed_snap(self, reference: np.ndarray, xi: np.ndarray, R_WM: np.ndarray):
-            """The snap for the next period and the status ``[active, |e|, slack, solve time]``."""
+        def predicted_offsets(self, xi: np.ndarray, snaps: np.ndarray) -> np.ndarray:
+            """The offsets ``ξ`` (12, N) over the horizon for the held ``snaps`` (3N)."""
+            return (self.free @ xi + self.driven @ snaps).T
+
+        def governed_snap(self, reference: np.ndarray, xi: np.ndarray, R_WM: np.ndarray, t: float = 0.0):
+            """The snap for the next period and the status ``[active, |e|, slack, solve time]``, at ``t`` (s)."""
             snaps = np.zeros(3 * self.horizon_steps)
-            offsets, ahead = self.predicted_flight(reference, xi, snaps)
+            ahead = self.reference_ahead(reference, t)
             if not xi.any():
                 forces = np.column_stack([thrust_force_model(ahead["acceleration"][:, k], ahead["velocity"][:, k],
                                                              self.limits, self.drag, R_WM)[0]
                                           for k in range(self.horizon_steps)])
-                axes = camera_axes_ahead(rotation_matrix_from_quaternion(reference[REF_QUATERNION]),
-                                         reference[REF_ANGULAR_VELOCITY],
-                                         self.period_s * np.arange(1, self.horizon_steps + 1))
-                if within_limits(forces, ahead["velocity"], ahead["jerk"], self.limits, axes):
+                if within_limits(forces, ahead["velocity"], ahead["jerk"], self.limits, ahead["axes"]):
                     return np.zeros(3), np.zeros(GOVERNOR_STATUS_SIZE)
             started, slack = time.perf_counter(), 0.0
             for _ in range(PASSES):
-                snaps, slack = self._solve(reference, xi, R_WM, snaps)
+                snaps, slack = self._solve(ahead, xi, R_WM, snaps)
             elapsed = time.perf_counter() - started
             if T == float:
                 self.solve_times_s.append(elapsed)
             return snaps[:3], np.array([1.0, np.linalg.norm(xi[:3]), slack, elapsed])
 
-        def _solve(self, reference: np.ndarray, xi: np.ndarray, R_WM: np.ndarray, about: np.ndarray):
+        def _solve(self, ahead: dict, xi: np.ndarray, R_WM: np.ndarray, about: np.ndarray):
             """One program, its limits linearised about the flight the held snaps ``about`` give."""
             n, lim = self.horizon_steps, self.limits
-            offsets, ahead = self.predicted_flight(reference, xi, about)
+            offsets = self.predicted_offsets(xi, about)
             program = MathematicalProgram()
             snaps = program.NewContinuousVariables(3 * n, "u")
             slack = program.NewContinuousVariables(SLACK_KINDS * n, "s")
@@ -225,8 +245,7 @@ def ReferenceGovernor_(T):
             program.AddLinearCost(np.tile(SLACK_WEIGHTS, n), 0.0, slack)
             program.AddBoundingBoxConstraint(0.0, np.inf, slack)
             rows, upper, kinds = [], [], []
-            axes = camera_axes_ahead(rotation_matrix_from_quaternion(reference[REF_QUATERNION]),
-                                     reference[REF_ANGULAR_VELOCITY], self.period_s * np.arange(1, n + 1))
+            axes = ahead["axes"]
             for k in range(n):
                 velocity = ahead["velocity"][:, k] + offsets[OFFSET_VELOCITY, k]
                 acceleration = ahead["acceleration"][:, k] + offsets[OFFSET_ACCELERATION, k]
