@@ -374,3 +374,14 @@ REFERENCE_ATTITUDE = slice(15, 33)
 REFERENCE_VALUES_SIZE = 33
 """Rows of fast mode's reference polynomials: ``p_AC`` and its four derivatives (15, W), ``ω_A`` (3, body),
 ``R_WA`` (9, row-major), ``ċ2, c̈2`` (6, W)."""
+
+# --- The reference governor ----------------------------------------------------------------
+
+GOVERNOR_HELD_SNAP = slice(0, 3)
+"""Of the governor's discrete state: the snap ``u`` it holds (m/s⁴, W)."""
+GOVERNOR_HELD_STATUS = slice(3, 7)
+"""Of the governor's discrete state: its status, as the ``governor_status`` output."""
+GOVERNOR_STATUS_SIZE = 4
+GOVERNOR_ACTIVE, GOVERNOR_OFFSET_NORM, GOVERNOR_SLACK, GOVERNOR_SOLVE_TIME = range(GOVERNOR_STATUS_SIZE)
+"""The ``governor_status`` output (4): whether the offset is in use (0 or 1), ``|e|`` (m), the largest slack of
+the last program and its solve time (s)."""

@@ -9,13 +9,11 @@ import numpy as np
 import pytest
 
 from conftest import LOOP, SCENARIOS
-from fwemu_drake.layouts import VELOCITY
+from fwemu_drake.layouts import GOVERNOR_ACTIVE, GOVERNOR_OFFSET_NORM, REF_ACCELERATION, REF_JERK, REF_SNAP, REF_VELOCITY, VELOCITY
 from fwemu_drake.models.drag import drag_coefficients
 from fwemu_drake.models.governor import (
     camera_axes_ahead,
-    feasible_start_offset,
     gimbal_rows,
-    governor_limits_of,
     offset_chain,
     predicted_reference,
     thrust_force_model,
@@ -26,6 +24,7 @@ from fwemu_drake.run.governor_stage import governor_limits, governor_metrics
 from fwemu_drake.run.simulate import check_supported, simulate
 from fwemu_drake.scenario import load_scenario, resolve
 from fwemu_drake.strict_yaml import ParameterError
+from fwemu_drake.systems import ReferenceGovernor
 
 TURN = SCENARIOS / "reachable" / "coordinated_turn.yaml"
 GOVERNED_LOOP = ["multicopter: {drag: rotor_and_body, actuation: rotors}", "governor: {enabled: true}"]
@@ -69,7 +68,7 @@ def test_the_prediction_is_the_references_own_taylor_polynomial():
     reference = rng.normal(size=25)
     tau = np.array([0.0, 0.1, 0.3])
     ahead = predicted_reference(reference, tau)
-    v, a, j, s = reference[3:6], reference[6:9], reference[9:12], reference[12:15]
+    v, a, j, s = (reference[part] for part in (REF_VELOCITY, REF_ACCELERATION, REF_JERK, REF_SNAP))
     np.testing.assert_allclose(ahead["velocity"][:, 2], v + a * 0.3 + j * 0.045 + s * 0.0045, rtol=1e-12)
     np.testing.assert_allclose(ahead["acceleration"][:, 0], a, rtol=0)
     np.testing.assert_allclose(ahead["jerk"][:, 1], j + 0.1 * s, rtol=1e-12)
@@ -136,7 +135,7 @@ def test_the_governed_edge_540_loop_keeps_every_limit_and_the_camera_attitude():
     assert 20.0 < m["camera_position_error_max_m"] < 60.0
     assert m["governor"]["programs"] == 100 and m["governor"]["solve_time_max_s"] > 0.0
     status = result.log["governor"]
-    np.testing.assert_allclose(status[1], result.log.camera_position_error_m(), atol=0.5)
+    np.testing.assert_allclose(status[GOVERNOR_OFFSET_NORM], result.log.camera_position_error_m(), atol=0.5)
 
 
 @pytest.mark.parametrize("governor, message", [
@@ -166,9 +165,9 @@ def test_the_governor_metrics_time_its_use_and_the_recovery():
     use; the error while active is the log's."""
     t = np.arange(0.0, 5.0, 0.5)
     status = np.zeros((4, t.size))
-    status[0, 2:5] = 1.0
-    status[1] = [0.0, 0.0, 0.5, 2.0, 1.0, 0.1, 0.01, 0.0005, 0.0, 0.0]
-    error = status[1] + 1e-7
+    status[GOVERNOR_ACTIVE, 2:5] = 1.0
+    status[GOVERNOR_OFFSET_NORM] = [0.0, 0.0, 0.5, 2.0, 1.0, 0.1, 0.01, 0.0005, 0.0, 0.0]
+    error = status[GOVERNOR_OFFSET_NORM] + 1e-7
     metrics = governor_metrics(t, status, error, [0.01, 0.03])
     assert (metrics["first_active_s"], metrics["last_active_s"]) == (1.0, 2.0)
     assert metrics["active_time_s"] == pytest.approx(1.5)
@@ -192,3 +191,13 @@ def test_the_force_model_is_thrust_against_weight_and_drag():
     step = np.array([1e-3, 0.0, 0.0])
     ahead, _ = thrust_force_model(np.zeros(3), v + step, limits, k, R)
     np.testing.assert_allclose((ahead - force) / 1e-3, jacobian[:, 0], rtol=1e-4)
+
+
+def test_where_no_limit_binds_the_offset_decays_with_a_stable_linear_feedback():
+    """The program's first snap without binding limits is ``u = −K ξ``; the closed loop ``Φ − Γ K`` of the
+    default governor (50 Hz, 0.5 s) has every pole inside the unit circle, the slowest at −0.64 s⁻¹."""
+    resolved = resolve(load_scenario(TURN))
+    governor = ReferenceGovernor(governor_limits(resolved), None, 0.02, 25)
+    phi, gamma = offset_chain(0.02)
+    rates = np.log(np.abs(np.linalg.eigvals(phi - gamma @ governor.recovery_gain()))) / 0.02
+    assert rates.max() == pytest.approx(-0.643, abs=0.005)

@@ -51,10 +51,10 @@ class GovernorLimits:
     """``θ_G = atan2(−F·c1, F·c3)`` (at zero gimbal roll) is kept in this range (rad); infinite: not kept."""
 
 
-THRUST_RISE_TIME_S = 0.05
+THRUST_RISE_TIME_S = 0.25
 """The time the governed collective thrust may take to cross its whole range, at the least (s; an assumption:
-the Alta X's 50 ms motor time constant, the time a lagging motor takes to cover a step across the range at its
-first rate), which sets its rate limit."""
+five of the Alta X's 50 ms motor time constants, so that the lagging rotors follow it), which sets its rate
+limit."""
 
 
 def governor_limits_of(params: MulticopterParams, min_thrust_to_weight: float, fallback_body_rate_deg_s: float,

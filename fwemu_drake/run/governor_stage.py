@@ -9,6 +9,7 @@ The block is :class:`~fwemu_drake.systems.ReferenceGovernor`; ``docs/envelope.md
 
 import numpy as np
 
+from ..layouts import GOVERNOR_ACTIVE, GOVERNOR_OFFSET_NORM
 from ..models.drag import drag_coefficients
 from ..models.governor import GovernorLimits, governor_limits_of
 from ..scenario.resolve import ResolvedScenario
@@ -86,7 +87,7 @@ def governor_metrics(t: np.ndarray, status: np.ndarray, position_error_m: np.nda
         position_error_m: the camera position error at those times (m).
         solve_times_s: every program's solve time (s).
     """
-    active = status[0] > 0.5
+    active = status[GOVERNOR_ACTIVE] > 0.5
     period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     result = {"active_time_s": float(active.sum() * period), "first_active_s": None, "last_active_s": None,
               "position_error_max_while_active_m": None, "recovered_at_s": None, "recovery_time_s": None,
@@ -98,7 +99,7 @@ def governor_metrics(t: np.ndarray, status: np.ndarray, position_error_m: np.nda
     indices = np.flatnonzero(active)
     result["first_active_s"], result["last_active_s"] = float(t[indices[0]]), float(t[indices[-1]])
     result["position_error_max_while_active_m"] = float(np.nanmax(position_error_m[active]))
-    above = np.flatnonzero(status[1] > RECOVERED_ERROR_M)
+    above = np.flatnonzero(status[GOVERNOR_OFFSET_NORM] > RECOVERED_ERROR_M)
     if len(above) and above[-1] + 1 < len(t):
         result["recovered_at_s"] = float(t[above[-1] + 1])
         result["recovery_time_s"] = result["recovered_at_s"] - result["last_active_s"]

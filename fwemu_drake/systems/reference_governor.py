@@ -13,6 +13,10 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import (
     CAMERA_REFERENCE_SIZE,
+    GOVERNOR_HELD_SNAP,
+    GOVERNOR_HELD_STATUS,
+    GOVERNOR_OFFSET_NORM,
+    GOVERNOR_STATUS_SIZE,
     MULTICOPTER_STATE_SIZE,
     QUATERNION,
     REF_ACCELERATION,
@@ -26,6 +30,7 @@ from ..models.drag import DragCoefficients
 from ..models.governor import (
     OFFSET_ACCELERATION,
     OFFSET_JERK,
+    OFFSET_POSITION,
     OFFSET_STATE_SIZE,
     OFFSET_VELOCITY,
     GovernorLimits,
@@ -40,8 +45,6 @@ from ..models.governor import (
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from .port_getters import port_getters
 
-GOVERNOR_STATUS_SIZE = 4
-"""``[active (0 or 1), |e| (m), the largest slack the program used, its solve time (s)]``."""
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
 """The solvers the program may be given to, by name (both ship with Drake)."""
 OFFSET_WEIGHTS = (1.0, 0.3, 0.03, 0.003)
@@ -167,22 +170,22 @@ def ReferenceGovernor_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             xi = context.get_continuous_state_vector().CopyToVector()
-            u = context.get_discrete_state(self._held).CopyToVector()[:3]
-            derivatives.get_mutable_vector().SetFromVector(np.concatenate([xi[3:], u]))
+            u = context.get_discrete_state(self._held).CopyToVector()[GOVERNOR_HELD_SNAP]
+            derivatives.get_mutable_vector().SetFromVector(np.concatenate([xi[OFFSET_VELOCITY.start:], u]))
 
         def _calc_reference(self, context, output):
             reference = self._reference.Eval(context).copy()
             xi = context.get_continuous_state_vector().CopyToVector()
-            u = context.get_discrete_state(self._held).CopyToVector()[:3]
+            u = context.get_discrete_state(self._held).CopyToVector()[GOVERNOR_HELD_SNAP]
             with np.errstate(invalid="ignore"):  # a context not yet started carries NaN, passed on as such
                 reference[REF_POSITION_DERIVATIVES] = reference[REF_POSITION_DERIVATIVES] + np.concatenate([xi, u])
             output.SetFromVector(reference)
 
         def _calc_status(self, context, output):
-            status = context.get_discrete_state(self._held).CopyToVector()[3:].copy()
-            xi = context.get_continuous_state_vector().CopyToVector()
+            status = context.get_discrete_state(self._held).CopyToVector()[GOVERNOR_HELD_STATUS].copy()
+            e = context.get_continuous_state_vector().CopyToVector()[OFFSET_POSITION]
             with np.errstate(invalid="ignore"):
-                status[1] = np.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2)
+                status[GOVERNOR_OFFSET_NORM] = np.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
             output.SetFromVector(status)
 
         def _update(self, context, discrete_state):
@@ -210,6 +213,11 @@ def ReferenceGovernor_(T):
                     "axes": np.array([rotation_matrix_from_quaternion(rows[REF_QUATERNION, k])
                                       for k in range(self.horizon_steps)])}
 
+        def recovery_gain(self) -> np.ndarray:
+            """``K`` (3, 12): the first held snap, ``u = −K ξ``, of the program where no limit binds."""
+            gradient_of_offset = 2.0 * np.einsum("kia,i,kib->ab", self.driven, self.weights, self.free)
+            return np.linalg.solve(self.hessian, gradient_of_offset)[GOVERNOR_HELD_SNAP]
+
         def predicted_offsets(self, xi: np.ndarray, snaps: np.ndarray) -> np.ndarray:
             """The offsets ``ξ`` (12, N) over the horizon for the held ``snaps`` (3N)."""
             return (self.free @ xi + self.driven @ snaps).T
@@ -230,7 +238,7 @@ def ReferenceGovernor_(T):
             elapsed = time.perf_counter() - started
             if T == float:
                 self.solve_times_s.append(elapsed)
-            return snaps[:3], np.array([1.0, np.linalg.norm(xi[:3]), slack, elapsed])
+            return snaps[GOVERNOR_HELD_SNAP], np.array([1.0, np.linalg.norm(xi[OFFSET_POSITION]), slack, elapsed])
 
         def _solve(self, ahead: dict, xi: np.ndarray, R_WM: np.ndarray, about: np.ndarray):
             """One program, its limits linearised about the flight the held snaps ``about`` give."""

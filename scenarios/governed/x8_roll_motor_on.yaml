@@ -1,6 +1,12 @@
+# The reachable aileron roll (scenarios/reachable/aileron_roll.yaml) flown as a pilot who leaves the motor on
+# would: the Skywalker X8 at 18 m/s and 100 m, a pull, δa = 0.45 rad for 1.8 s, a pull-out, and the phugoid
+# that follows. The pull-out asks T/W 5.6 of the Alta X (with its drag) against its rotors' 4.69: beyond reach
+# for about a second, within it before and after. With the reference governor (docs/envelope.md) every limit is
+# kept, the camera's attitude stays exact up to the rotors' lag, and the position error grows while the
+# reference is beyond reach and returns below 1 mm once it is back.
 name: governed_x8_roll_motor_on
 description: "Skywalker X8 aileron roll with the motor left on: beyond the Alta X's rotors in the pull-out, governed"
-duration_s: 20.0
+duration_s: 30.0
 aircraft:
   params_file: ../../fwemu_drake/data/skywalker_x8.yaml
   initial_position_m: [0.0, 0.0, 100.0]
