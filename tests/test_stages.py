@@ -15,6 +15,7 @@ LOOP = SCENARIOS / "loop.yaml"
 
 ASKING = {
     "aircraft_turbulence": ["aircraft: {turbulence: {intensity: light, seed: 3}}"],
+    "reference_governor": ["governor: {enabled: true, preview: taylor}"],
     "camera_roll_planner": ["multicopter: {gimbal: three_axis}"],
     "lever_arm_target": ["multicopter: {camera_lever_arm_m: [0.1, 0.0, 0.05]}"],
     "sampled_law": ["controller: {rate_hz: 250.0, latency_s: 0.005}"],
@@ -28,7 +29,8 @@ ASKING = {
 """Overrides of the loop that ask for each stage."""
 
 PYTHON_BLOCKS = {
-    "aircraft_turbulence": set(), "camera_roll_planner": {"camera_roll_planner"},
+    "aircraft_turbulence": set(), "reference_governor": {"reference_governor"},
+    "camera_roll_planner": {"camera_roll_planner"},
     "lever_arm_target": {"lever_arm_target"}, "rotors": {"rotors"},
     "sensing": {"sensor_noise", "state_measurement", "state_estimator"}, "wind_observer": {"wind_observer"},
     "drag": set(), "multicopter_air": {"multicopter_wind"},
