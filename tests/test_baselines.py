@@ -4,6 +4,8 @@ tracking law must agree."""
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from conftest import SCENARIOS
 from fwemu_drake.layouts import (
@@ -20,6 +22,7 @@ from fwemu_drake.numerics.rotation import rotation_matrix_from_quaternion
 from fwemu_drake.run.aircraft import aircraft_reference_data, fly_aircraft
 from fwemu_drake.run.check import inverse_dynamics
 from fwemu_drake.scenario import load_scenario, resolve
+from fwemu_drake.systems import Se3Controller
 
 
 def _on_the_manifold(path, count=7):
@@ -72,3 +75,21 @@ def test_the_gains_keep_lees_loop_rates_at_the_vehicles_mass_and_inertia():
     assert (gains.position_per_mass, gains.velocity_per_mass) == (16.0, 5.6)
     assert (gains.attitude_at_lee_inertia, gains.rate_at_lee_inertia) == (8.81, 2.54)
     assert LEE_INERTIA_KG_M2 == (0.0820, 0.0845, 0.1377)
+
+
+def test_the_se3_controller_block_gives_the_laws_commands():
+    """``Se3Controller`` in a Diagram, fed the loop's reference and its exact state at 3.6 s: its three outputs
+    are :func:`se3_control`'s, bit for bit."""
+    resolved, references, x, _, _ = _on_the_manifold(SCENARIOS / "loop.yaml", count=3)
+    builder = DiagramBuilder()
+    block = builder.AddSystem(Se3Controller(resolved.multicopter))
+    reference = builder.AddSystem(ConstantVectorSource(references[:, 1]))
+    state = builder.AddSystem(ConstantVectorSource(x[:, 1]))
+    builder.Connect(reference.get_output_port(), block.get_reference_input_port())
+    builder.Connect(state.get_output_port(), block.get_multicopter_state_input_port())
+    diagram = builder.Build()
+    context = block.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    thrust, torque, gimbal_rate = se3_control(x[:, 1], references[:, 1], resolved.multicopter)
+    assert np.array_equal(block.get_thrust_output_port().Eval(context), [thrust])
+    assert np.array_equal(block.get_torque_output_port().Eval(context), torque)
+    assert np.array_equal(block.get_gimbal_rate_output_port().Eval(context), gimbal_rate)

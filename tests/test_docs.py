@@ -156,6 +156,6 @@ def test_each_blocks_docstring_declares_the_ports_it_has_getters_for(block):
 
 def test_the_readme_counts_the_other_blocks_right():
     """The README names how many blocks besides the paper's five ``docs/architecture.md`` lists."""
-    words = {10: "ten", 11: "eleven", 12: "twelve", 13: "thirteen", 14: "fourteen", 15: "fifteen"}
+    words = {10: "ten", 11: "eleven", 12: "twelve", 13: "thirteen", 14: "fourteen", 15: "fifteen", 16: "sixteen", 17: "seventeen"}
     readme = " ".join((ROOT / "README.md").read_text().split())
     assert f"lists the {words[len(OTHER_BLOCKS)]} others" in readme

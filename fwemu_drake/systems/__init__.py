@@ -20,6 +20,7 @@ from .pilot import PilotSchedule, PilotSchedule_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 from .reference_governor import ReferenceGovernor, ReferenceGovernor_
 from .rotor_actuation import RotorActuation, RotorActuation_
+from .se3_controller import Se3Controller, Se3Controller_
 from .state_estimator import StateEstimator, StateEstimator_
 from .state_measurement import StateMeasurement, StateMeasurement_
 from .wind_observer import WindObserver, WindObserver_
@@ -29,5 +30,5 @@ __all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPl
            "LinearisingOutputs", "LinearisingOutputs_", "LivePilot", "LivePilot_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
            "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
            "ReferenceGovernor", "ReferenceGovernor_",
-           "RotorActuation", "RotorActuation_", "StateEstimator", "StateEstimator_", "StateMeasurement",
+           "RotorActuation", "RotorActuation_", "Se3Controller", "Se3Controller_", "StateEstimator", "StateEstimator_", "StateMeasurement",
            "StateMeasurement_", "WindObserver", "WindObserver_"]
