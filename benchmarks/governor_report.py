@@ -47,7 +47,8 @@ def _run(job: tuple) -> dict:
 
 def _row(run: dict) -> str:
     g = run["governor"]
-    recovered = "—" if g["recovered_at_s"] is None else f"{g['recovered_at_s']:.2f} s"
+    recovered = ("—" if g["recovered_at_s"] is None
+                 else f"{g['recovered_at_s']:.2f} s ({g['recovery_time_s']:.1f} s after its peak)")
     within = "yes" if run["within"] else f"**no**: {run['verdict']}"
     return (f"| `{run['name']}` | {run['lag']} | {run['status']} | {within} | {run['margin'][0]:.1%} ({run['margin'][1]}) | "
             f"{run['position_max']:.3g} | {recovered} | {run['attitude_max']:.2g} | {g['active_time_s']:.2f} | "

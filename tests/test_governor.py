@@ -32,7 +32,8 @@ GOVERNED_LOOP = ["multicopter: {drag: rotor_and_body, actuation: rotors}", "gove
 
 def test_the_governors_limits_are_the_checks_less_the_margin():
     """With no margin the governor keeps exactly the vehicle limits ``fwemu check`` reads: the thrust range
-    (T/W × m g), the speed, the body rate and the gimbal's ranges; with 10 % each span shrinks by a tenth."""
+    (T/W × m g), the speed, the body rate and the gimbal's ranges. With 10 %, each bound moves inward by a
+    tenth of its span: the thrust's range keeps 0.8 of its width, the speed 0.9 of its bound, the roll ±64°."""
     resolved = resolve(load_scenario(TURN, overrides=["governor: {margin: 0.0}"]))
     limits = {limit.name: limit for limit in vehicle_limits(resolved)[0]}
     kept = governor_limits(resolved)
@@ -114,8 +115,8 @@ def test_the_feasible_start_puts_the_loops_start_on_the_limits_and_leaves_a_reac
 
 
 def test_within_the_envelope_the_governor_never_acts_and_the_run_is_unchanged():
-    """The X8's steady turn, 3 s, with and without the governor: no program is solved, and every logged signal
-    is the same to the bit (the bar: 1e-9 m)."""
+    """The X8's steady turn, 3 s, with and without the governor: no program is solved, and the state, the
+    thrust, the camera pose and the torque are the same to the bit (the issue's bar is 1e-9 m)."""
     overrides = ["duration_s: 3.0"]
     plain = simulate(load_scenario(TURN, overrides=overrides))
     governed = simulate(load_scenario(TURN, overrides=overrides + ["governor: {enabled: true}"]))
@@ -127,7 +128,7 @@ def test_within_the_envelope_the_governor_never_acts_and_the_run_is_unchanged():
 def test_the_governed_edge_540_loop_keeps_every_limit_and_the_camera_attitude():
     """The shipped loop with the vehicle file's drag and rotors (50 ms lag), its first 2 s: no limit of the
     Alta X crossed at any integrator step, the camera attitude within 1e-4°, the position error the offset the
-    limits force (the Edge flies at 52 m/s, the governed multicopter at 31 m/s at most)."""
+    limits force (the Edge enters at 52.5 m/s, the governed multicopter flies at 31 m/s at most)."""
     result = simulate(load_scenario(LOOP, overrides=GOVERNED_LOOP + ["duration_s: 2.0"]))
     m = result.metrics
     assert m["envelope"]["within"], m["envelope"]["verdict"]
@@ -161,8 +162,8 @@ def test_the_governor_is_refused_in_fast_mode_and_with_the_three_axis_gimbal():
 
 
 def test_the_governor_metrics_time_its_use_and_the_recovery():
-    """Active from 1 s to 2 s, its offset falling below 1 mm at 3.5 s: recovered at 3.5 s, 1.5 s after its last
-    use; the error while active is the log's."""
+    """Active from 1 s to 2 s, its offset largest (2 m) at 1.5 s and falling below 1 mm at 3.5 s: recovered at
+    3.5 s, 2 s after its peak; the error while active is the log's."""
     t = np.arange(0.0, 5.0, 0.5)
     status = np.zeros((4, t.size))
     status[GOVERNOR_ACTIVE, 2:5] = 1.0
@@ -171,7 +172,7 @@ def test_the_governor_metrics_time_its_use_and_the_recovery():
     metrics = governor_metrics(t, status, error, [0.01, 0.03])
     assert (metrics["first_active_s"], metrics["last_active_s"]) == (1.0, 2.0)
     assert metrics["active_time_s"] == pytest.approx(1.5)
-    assert metrics["recovered_at_s"] == 3.5 and metrics["recovery_time_s"] == pytest.approx(1.5)
+    assert metrics["recovered_at_s"] == 3.5 and metrics["recovery_time_s"] == pytest.approx(2.0)
     assert metrics["position_error_max_while_active_m"] == pytest.approx(2.0 + 1e-7)
     assert metrics["solve_time_median_s"] == pytest.approx(0.02) and metrics["programs"] == 2
 

@@ -6,7 +6,7 @@
 # XFLR's, C_ell_0 = C_n_0 = C_Y_0 = 0 by symmetry, and C_m_0, C_m_alpha, C_m_delta_e fitted to flight tests.
 # Its drag polar is quadratic in α, β and δe (forces.m): C_D = C_D_0 + C_D_alpha α + C_D_alpha_squared α²
 # + C_D_beta β + C_D_beta_squared β² + C_D_delta_e_squared δe². It has elevons and no rudder: δa and δe are the
-# elevons' mean and half-difference, and every δr term is 0. Not modelled: PyFly's stall blending (M = 50,
+# elevons' half-difference and mean, and every δr term is 0. Not modelled: PyFly's stall blending (M = 50,
 # α0 = 0.267), the propeller (the thrust F is the input) and the surfaces' rate limit.
 name: skywalker_x8
 mass_kg: 3.364

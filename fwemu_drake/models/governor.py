@@ -39,7 +39,7 @@ class GovernorLimits:
     thrust_min_N: float
     """The collective thrust's floor (N)."""
     thrust_max_N: float
-    """Its ceiling (N): the rotors' total, less a reserve for the torques."""
+    """Its ceiling (N): the rotors' total, less the margin."""
     speed_max_m_s: float
     body_rate_max_rad_s: float
     """The tilting part of the body rate, ``|ȷ⊥| / |f|``, is kept below this (rad/s)."""

@@ -77,9 +77,9 @@ def add_governor(w) -> None:
 
 def governor_metrics(t: np.ndarray, status: np.ndarray, position_error_m: np.ndarray,
                      solve_times_s: list[float]) -> dict:
-    """The governor's figures from the log: how long it was in use, the camera position error then, when the
-    offset was last above :data:`RECOVERED_ERROR_M` and the time it took to fall below it after the governor's
-    last use, and the programs' solve times (s).
+    """The governor's figures from the log: how long it was in use (while its offset is not exactly zero), the
+    camera position error then, when the offset fell below :data:`RECOVERED_ERROR_M` for the last time and how
+    long after its largest value, and the programs' solve times (s).
 
     Args:
         t: the log's times (s).
@@ -102,5 +102,6 @@ def governor_metrics(t: np.ndarray, status: np.ndarray, position_error_m: np.nda
     above = np.flatnonzero(status[GOVERNOR_OFFSET_NORM] > RECOVERED_ERROR_M)
     if len(above) and above[-1] + 1 < len(t):
         result["recovered_at_s"] = float(t[above[-1] + 1])
-        result["recovery_time_s"] = result["recovered_at_s"] - result["last_active_s"]
+        peak_s = float(t[int(np.argmax(status[GOVERNOR_OFFSET_NORM]))])
+        result["recovery_time_s"] = result["recovered_at_s"] - peak_s
     return result

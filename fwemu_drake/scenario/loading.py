@@ -413,7 +413,7 @@ def _validate_limits(scenario: Scenario) -> None:
 
 
 def _validate_governor(scenario: Scenario) -> None:
-    """Checks the reference governor's rate, horizon, margin and solver."""
+    """Checks the reference governor's rate, horizon, margin, solver and preview."""
     governor = scenario.governor
     if not (np.isfinite(governor.rate_hz) and 0.0 < governor.rate_hz <= 1000.0):
         raise ParameterError(f"'governor.rate_hz' must lie in (0, 1000] Hz, got {governor.rate_hz}")

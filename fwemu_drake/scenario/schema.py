@@ -269,8 +269,8 @@ class GovernorSetup:
     horizon_s: float = 0.5
     """How far it looks ahead (s; a whole number of its periods)."""
     margin: float = 0.1
-    """The fraction of each limit's span it keeps inside: the collective thrust's, the speed's and the body
-    rate's."""
+    """The fraction of each limit's span it keeps inside: the collective thrust's, the speed's, the body rate's
+    and the gimbal's roll and pitch ranges'."""
     solver: str = "clarabel"
     """``clarabel`` or ``osqp``."""
     preview: str = "flight"

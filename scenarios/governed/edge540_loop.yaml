@@ -1,9 +1,9 @@
 # The shipped Edge 540 loop (scenarios/loop.yaml) on an Alta X with the vehicle file's drag estimate, on its
-# rotors with their 50 ms lag, and with the reference governor (docs/envelope.md). The loop asks 52-76 m/s and
-# T/W up to 6.5 with the drag-free vehicle, far beyond an Alta X: the governor starts the multicopter at its
-# speed limit and keeps every limit at every step, while the camera's attitude stays exact and its position
-# falls behind the aircraft's camera by as little as the limits allow (83 m at the end: the Edge flies on at
-# 52-76 m/s, the multicopter at 31 m/s at most).
+# rotors with their 50 ms lag, and with the reference governor (docs/envelope.md). The loop enters at 52.5 m/s,
+# peaks at 76 m/s, slows to 31 m/s over its top and asks T/W up to 6.5 with the drag-free vehicle, far beyond
+# an Alta X: the governor starts the multicopter at its speed limit (31 m/s, the vehicle's less 10 %) and keeps
+# every limit at every step, while the camera's attitude stays exact and its position falls behind the
+# aircraft's camera by as little as the limits allow (82 m at the end).
 name: governed_edge540_loop
 description: "Edge 540 loop on the Alta X with drag and rotors, governed: every limit kept, the attitude exact"
 duration_s: 12.0
