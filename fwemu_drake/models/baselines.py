@@ -24,27 +24,29 @@ import numpy as np
 
 from ..layouts import (
     ANGULAR_VELOCITY,
+    AXES_C2_ACCELERATION,
+    AXES_C2_RATE,
+    AXES_ROTATION,
     GIMBAL_PITCH,
     GIMBAL_ROLL,
     POSITION,
     QUATERNION,
     REF_ACCELERATION,
-    REF_ANGULAR_ACCELERATION,
     REF_ANGULAR_VELOCITY,
     REF_JERK,
     REF_POSITION,
-    REF_QUATERNION,
     REF_SNAP,
     REF_VELOCITY,
     VELOCITY,
 )
 from ..numerics.jets import Jet
 from ..numerics.rotation import cross, dot, rotation_matrix_from_quaternion
+from .dfl import aircraft_camera_axes
 from .params import MulticopterParams
 
 LEE_INERTIA_KG_M2 = (0.0820, 0.0845, 0.1377)
 """The inertia of Lee, Leok & McClamroch's numerical example (4.34 kg), to which their gains belong."""
-_E2, _E3 = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
+_E3 = np.array([0.0, 0.0, 1.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,10 +136,10 @@ def se3_control(x_M: np.ndarray, reference: np.ndarray, params: MulticopterParam
     f_dot = F_dot @ b3 + F @ b3_dot
     e_j = (f_dot * b3 + f * b3_dot) / m - j_d
     F_ddot = -k_x * e_a - k_v * e_j + m * s_d
-    R_WA = rotation_matrix_from_quaternion(reference[REF_QUATERNION])
-    w_A, w_A_dot = reference[REF_ANGULAR_VELOCITY], reference[REF_ANGULAR_ACCELERATION]
-    c2_dot = R_WA @ np.cross(w_A, _E2)
-    c2_ddot = R_WA @ (np.cross(w_A_dot, _E2) + np.cross(w_A, np.cross(w_A, _E2)))
+    axes = aircraft_camera_axes(reference)  # R_WA, ċ2, c̈2 as the DFL law reads them
+    R_WA = np.asarray(axes[AXES_ROTATION], dtype=float).reshape(3, 3)
+    c2_dot, c2_ddot = axes[AXES_C2_RATE], axes[AXES_C2_ACCELERATION]
+    w_A = reference[REF_ANGULAR_VELOCITY]
     R_d, R_d_dot, R_d_ddot = desired_attitude_jets([F, F_dot, F_ddot], [R_WA[:, 1], c2_dot, c2_ddot])
     w_d = _vee(R_d.T @ R_d_dot)
     w_d_dot = _vee(R_d.T @ R_d_ddot - np.outer(w_d, w_d) + (w_d @ w_d) * np.eye(3))
