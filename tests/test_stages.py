@@ -18,6 +18,7 @@ ASKING = {
     "reference_governor": ["governor: {enabled: true, preview: taylor}"],
     "camera_roll_planner": ["multicopter: {gimbal: three_axis}"],
     "lever_arm_target": ["multicopter: {camera_lever_arm_m: [0.1, 0.0, 0.05]}"],
+    "baseline_law": ["controller: {law: se3}"],
     "sampled_law": ["controller: {rate_hz: 250.0, latency_s: 0.005}"],
     "rotors": ["multicopter: {actuation: rotors}"],
     "sensing": ["multicopter: {sensing: {mode: estimated, seed: 1}}"],
@@ -30,6 +31,7 @@ ASKING = {
 
 PYTHON_BLOCKS = {
     "aircraft_turbulence": set(), "reference_governor": {"reference_governor"},
+    "baseline_law": {"baseline_controller"},
     "camera_roll_planner": {"camera_roll_planner"},
     "lever_arm_target": {"lever_arm_target"}, "rotors": {"rotors"},
     "sensing": {"sensor_noise", "state_measurement", "state_estimator"}, "wind_observer": {"wind_observer"},

@@ -108,10 +108,10 @@ def gimbal_angles_and_rates(R_WM: np.ndarray, w_M: np.ndarray, R_WA: np.ndarray,
 
 
 def se3_control(x_M: np.ndarray, reference: np.ndarray, params: MulticopterParams,
-                gains: Se3Gains = Se3Gains()) -> tuple[float, np.ndarray, np.ndarray]:
+                gains: Se3Gains = Se3Gains()) -> tuple[float, np.ndarray, np.ndarray, float]:
     """The SE(3) controller's commands (float): the collective thrust ``f`` (N), the body torque ``M`` (N·m, FLU)
     and the gimbal's rates ``[φ̇_G, θ̇_G]`` (rad/s), tracking the camera reference ``v_MC`` (25) with the camera at
-    the body's centre (see the module).
+    the body's centre (see the module), and the thrust's rate ``ḟ`` (N/s) its model gives.
 
     Args:
         x_M: the multicopter state (15).
@@ -149,4 +149,4 @@ def se3_control(x_M: np.ndarray, reference: np.ndarray, params: MulticopterParam
     M = -k_R * e_R - k_w * e_w + np.cross(w, J @ w) - J @ (np.cross(w, carried @ w_d) - carried @ w_d_dot)
     angles, rates = gimbal_angles_and_rates(R, w, R_WA, w_A)
     current = np.array([x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]])
-    return float(f), M, rates + gains.gimbal * (angles - current)
+    return float(f), M, rates + gains.gimbal * (angles - current), float(f_dot)

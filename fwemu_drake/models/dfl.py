@@ -113,6 +113,10 @@ class ControllerGains:
     predict_latency: bool = True
     """With a ``latency_s``, propagate the state read over the latency with the nominal model before the law
     runs (:class:`~fwemu_drake.systems.latency_predictor.LatencyPredictor`); ``false`` reads it as it is."""
+    law: str = "dfl"
+    """The law that flies the multicopter: ``dfl``, this project's; ``se3``, the baseline geometric controller
+    of Lee, Leok & McClamroch (:mod:`~fwemu_drake.models.baselines`; python mode), which then takes the
+    commands the multicopter receives (its thrust straight, without the compensator)."""
     hold: str = "predictive"
     """With ``rate_hz``, what the software holds over a period (:data:`HOLDS`): ``zero_order``, the commands of
     the tick; ``predictive``, each command at the middle of the period (the thrust from the compensator's own

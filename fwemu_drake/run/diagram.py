@@ -33,6 +33,7 @@ from ..systems import (
     ReferenceCameraExtractor,
     ReferenceGovernor,
     RotorActuation,
+    Se3Controller,
     WindObserver,
 )
 from .preview import with_lever_arm_preview
@@ -57,6 +58,8 @@ class EmulationDiagram:
     """Named loggers, one per :data:`~fwemu_drake.run.log.LOGGED_SIGNALS` (sampled every
     ``log_period_s``); empty when built without them."""
     resolved: ResolvedScenario
+    baseline_controller: Se3Controller | None = None
+    """With ``controller.law: se3``, the baseline that flies the multicopter in the DFL law's place."""
     reference_governor: ReferenceGovernor | None = None
     """With ``governor.enabled``, the governor between the extractor and the controller."""
     camera_roll_planner: CameraRollPlanner | None = None
@@ -219,6 +222,10 @@ def _close_loop(w: PythonWiring) -> None:
     """Connects the aircraft's side (its control and air) and the multicopter's loop on the wiring's signals."""
     blocks = w.blocks
     connect_aircraft_side(w)
+    baseline = blocks.get("baseline_controller")
+    if baseline is not None:  # the baseline law reads the final reference and the state the law reads
+        w.builder.Connect(w.reference, baseline.get_reference_input_port())
+        w.builder.Connect(w.sensed_state, baseline.get_multicopter_state_input_port())
     connect_multicopter_side(w.builder, w.reference, blocks["controller"], blocks["compensator"],
                              blocks["multicopter"], sensed_state_port=w.sensed_state, thrust_port=w.thrust,
                              torque_port=w.torque, gimbal_rate_port=w.gimbal_rate,

@@ -54,8 +54,10 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
     target = emulation.lever_arm_target
     kappa_port = target.get_lever_arm_error_output_port() if target is not None else None
     preview = resolved.lever_arm_preview
-    # The commands the vehicle receives: the controller's, or with a sampled law the held ones.
-    commands = emulation.command_hold if emulation.command_hold is not None else emulation.controller
+    # The commands the vehicle receives: the controller's, with a sampled law the held ones, or the baseline's.
+    baseline = emulation.baseline_controller
+    commands = next(block for block in (emulation.command_hold, baseline, emulation.controller) if block is not None)
+    thrust_state = (baseline.get_thrust_state_output_port(), baseline) if baseline is not None else None
     torque_port, gimbal_rate_port = commands.get_torque_output_port(), commands.get_gimbal_rate_output_port()
     stopping = limits.stop_at_vehicle_limits
 
@@ -66,7 +68,8 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         x_A = aircraft.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
         multicopter_context = multicopter.GetMyContextFromRoot(context)
         x_M = multicopter_context.get_continuous_state_vector().CopyToVector()
-        chi = compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        chi = (compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+               if thrust_state is None else thrust_state[0].Eval(thrust_state[1].GetMyContextFromRoot(context)))
         with np.errstate(invalid="ignore", over="ignore"):
             R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
             airspeed = float(air_data_of_state(x_A, resolved.aircraft_wind_at(t), R_WA)[AIR_DATA_AIRSPEED])

@@ -60,6 +60,7 @@ from .fast.compiled import (
     symbolic_sensed_side,
     symbolic_wind_observer,
 )
+from .baseline_stage import add_baseline, baseline_refusal
 from .governor_stage import add_governor, governor_refusal
 from .sensing import add_sensing
 from .weather import add_multicopter_turbulence
@@ -555,9 +556,11 @@ SAMPLED_STATE = Stage("sampled_state", _SAMPLED, {"python": _sampled_state_pytho
 
 REFERENCE_GOVERNOR = Stage("reference_governor", lambda r: r.scenario.governor.enabled, {"python": add_governor},
                            governor_refusal)
-
-STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, REFERENCE_GOVERNOR, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET, SAMPLED_LAW, ROTORS,
-                             SENSING, SAMPLED_STATE, WIND_OBSERVER, DRAG, MULTICOPTER_AIR)
+BASELINE_LAW = Stage("baseline_law", lambda r: r.scenario.controller.law != "dfl", {"python": add_baseline},
+                     baseline_refusal)
+STAGES: tuple[Stage, ...] = (AIRCRAFT_TURBULENCE, REFERENCE_GOVERNOR, CAMERA_ROLL_PLANNER, LEVER_ARM_TARGET,
+                             BASELINE_LAW, SAMPLED_LAW, ROTORS, SENSING, SAMPLED_STATE, WIND_OBSERVER, DRAG,
+                             MULTICOPTER_AIR)
 """Every optional stage, in the order the builders add them. A stage may read what an earlier one set (the
 lever-arm target the planner's roll, the wind observer the sensed state, the drag the estimate), and the
 compiled systems' inputs follow this order (the extended multicopter reads the drag's terms, then the air).

@@ -384,6 +384,7 @@ def _validate_controller_and_simulator(scenario: Scenario) -> None:
     """Checks the controller's poles, the flight software's sampling, Drake's ``SimulatorConfig`` and the
     simulation mode's name."""
     feedback_coefficients_of(scenario.controller)  # raises naming the channel
+    one_of(scenario.controller.law, ("dfl", "se3"), "controller.law")
     _validate_sampling(scenario)
     config = scenario.simulator_config
     schemes = GetIntegrationSchemes()

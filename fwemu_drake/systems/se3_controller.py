@@ -14,8 +14,8 @@ from ..models.baselines import Se3Gains, se3_control
 from ..models.params import MulticopterParams
 from .port_getters import port_getters
 
-_SIZES = {"thrust": 1, "torque": 3, "gimbal_rate": 2}
-"""The outputs, in the order of the cached evaluation ``[f, M, φ̇_G, θ̇_G]``."""
+_SIZES = {"thrust": 1, "torque": 3, "gimbal_rate": 2, "thrust_state": 2}
+"""The outputs, in the order of the cached evaluation ``[f, M, φ̇_G, θ̇_G, f, ḟ]``."""
 
 
 def _float(value) -> float:
@@ -24,7 +24,8 @@ def _float(value) -> float:
 
 @TemplateSystem.define("Se3Controller_")
 def Se3Controller_(T):
-    @port_getters(inputs=("reference", "multicopter_state"), outputs=("thrust", "torque", "gimbal_rate"))
+    @port_getters(inputs=("reference", "multicopter_state"),
+                  outputs=("thrust", "torque", "gimbal_rate", "thrust_state"))
     class Impl(LeafSystem_[T]):
         """The geometric tracking controller on SE(3) of Lee, Leok & McClamroch (CDC 2010): the thrust and the
         body torque that track the camera's position, and the gimbal's rates that hold its attitude.
@@ -39,12 +40,15 @@ def Se3Controller_(T):
             - thrust
             - torque
             - gimbal_rate
+            - thrust_state
 
         - ``reference`` (25): the camera reference ``v_MC``, which it reads up to the snap and ``ω̇_A``.
         - ``multicopter_state`` (15): ``x_M``, the two-axis gimbal's.
         - ``thrust`` (1): the collective thrust ``f`` (N), straight to the multicopter: it has no compensator.
         - ``torque`` (3): ``M`` (N·m, body FLU).
         - ``gimbal_rate`` (2): ``[φ̇_G, θ̇_G]`` (rad/s).
+        - ``thrust_state`` (2): ``[f (N), ḟ (N/s)]``, the thrust and its rate in its model: what a run logs and
+          checks in the compensator's place.
 
         The law is :func:`~fwemu_drake.models.baselines.se3_control`: it knows no drag, and the camera sits at
         the body's centre. All outputs come from one cached evaluation per context. It computes on floats
@@ -75,8 +79,8 @@ def Se3Controller_(T):
         def _calc_control(self, context, abstract_value):
             x_M = np.array([_float(v) for v in self._state_port.Eval(context)])
             reference = np.array([_float(v) for v in self._reference_port.Eval(context)])
-            thrust, torque, gimbal_rate = se3_control(x_M, reference, self.params, self.gains)
-            abstract_value.set_value(np.concatenate([[thrust], torque, gimbal_rate]))
+            thrust, torque, gimbal_rate, thrust_rate = se3_control(x_M, reference, self.params, self.gains)
+            abstract_value.set_value(np.concatenate([[thrust], torque, gimbal_rate, [thrust, thrust_rate]]))
 
         def _output(self, offset: int, size: int):
             def calc(context, output):
