@@ -43,6 +43,7 @@ from ..numerics.jets import Jet
 from ..numerics.rotation import cross, dot, rotation_matrix_from_quaternion
 from .dfl import aircraft_camera_axes
 from .params import MulticopterParams
+from .start import gimbal_angles_between
 
 LEE_INERTIA_KG_M2 = (0.0820, 0.0845, 0.1377)
 """The inertia of Lee, Leok & McClamroch's numerical example (4.34 kg), to which their gains belong."""
@@ -65,10 +66,6 @@ class Se3Gains:
     """``k_Ω`` at Lee's inertia (N·m·s/rad)."""
     gimbal: float = 30.0
     """``k_g``, the gimbal angles' error gain (1/s; the DFL law's default gimbal pole)."""
-
-
-def _hat(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]], dtype=object)
 
 
 def _vee(S: np.ndarray) -> np.ndarray:
@@ -100,9 +97,8 @@ def gimbal_angles_and_rates(R_WM: np.ndarray, w_M: np.ndarray, R_WA: np.ndarray,
     """The joint angles ``(φ, θ)`` that put the camera at ``R_WA`` on the body at ``R_WM`` (``R_MC = Rx(φ)
     Ry(θ)``, as the start's), and their rates when the camera turns at ``w_A`` and the body at ``w_M`` (body
     rates, rad/s): from the camera's rate relative to the body in its own axes, ``Ry(θ)ᵀ e1 φ̇ + e2 θ̇``."""
-    R_G = R_WM.T @ R_WA
-    roll, pitch = np.arctan2(R_G[2, 1], R_G[1, 1]), np.arctan2(R_G[0, 2], R_G[0, 0])
-    relative = w_A - R_G.T @ w_M
+    roll, pitch = gimbal_angles_between(R_WM, R_WA)
+    relative = w_A - R_WA.T @ R_WM @ w_M
     roll_axis = np.array([np.cos(pitch), 0.0, np.sin(pitch)])
     return np.array([roll, pitch]), np.array([roll_axis @ relative, relative[1]])
 

@@ -110,8 +110,7 @@ def initial_state_on_reference(
                       [0.0, -(b3 @ c2), b2 @ c2]])
         w = np.linalg.solve(A, [body_jerk[0], body_jerk[1], -(b1 @ c2_dot)])
         thrust_rate = body_jerk[2] - M[2] @ w
-    R_G = R.T @ R_WA
-    roll, pitch = np.arctan2(R_G[2, 1], R_G[1, 1]), np.arctan2(R_G[0, 2], R_G[0, 0])
+    roll, pitch = gimbal_angles_between(R, R_WA)
     x = np.concatenate([
         ref[REF_POSITION] - R @ lever + np.asarray(position_offset_W, dtype=float),
         quaternion_from_rotation_matrix(R),
@@ -122,6 +121,13 @@ def initial_state_on_reference(
     return InitialState(x, np.array([thrust, thrust_rate]))
 
 
+
+
+def gimbal_angles_between(R_WM: np.ndarray, R_WA: np.ndarray) -> tuple[object, object]:
+    """The two-axis gimbal's joint angles ``(φ_G, θ_G)`` (rad) that put the camera at ``R_WA`` on the body at
+    ``R_WM``: ``R_MC = R_WMᵀ R_WA = Rx(φ_G) Ry(θ_G)``."""
+    R_G = R_WM.T @ R_WA
+    return np.arctan2(R_G[2, 1], R_G[1, 1]), np.arctan2(R_G[0, 2], R_G[0, 0])
 
 
 def _heading_frame(b3: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from ..layouts import INPUT_GIMBAL_RATE, INPUT_TORQUE, REF_ACCELERATION, REF_POS
 from ..models.dfl import FeedbackCoefficients, dfl_control
 from ..models.params import MulticopterParams
 from ..models.start import initial_state_on_reference
-from ..models.turbulence import SHEAR_HEIGHT_FLOOR
+from ..models.turbulence import SHEAR_HEIGHT_FLOOR, sheared_wind
 from ..scenario.schema import MulticopterSetup
 from ..strict_yaml import ParameterError
 from ..scenario.resolve import ResolvedScenario
@@ -51,7 +51,7 @@ def steady_air_motion(setup: MulticopterSetup, references: np.ndarray) -> np.nda
     alpha, reference = setup.wind_shear_exponent, setup.wind_reference_height_m
     above = z > SHEAR_HEIGHT_FLOOR * reference
     height = np.where(above, z, SHEAR_HEIGHT_FLOOR * reference)
-    w = wind[:, None] * (height / reference) ** alpha  # sheared_wind's law at each column
+    w = np.column_stack([sheared_wind(wind, float(h), reference, alpha) for h in z])
     slope, curvature = above * alpha * w / height, above * alpha * (alpha - 1.0) * w / height**2
     return np.vstack([w, slope * z_rate, curvature * z_rate**2 + slope * z_acceleration])
 
