@@ -107,8 +107,11 @@ def test_a_live_session_in_headless_chromium(tmp_path, offscreen_rendering):
         meshcat = DevTools(BROWSER, tmp_path / "meshcat", size=(1280, 720))
         try:
             meshcat.open(session.meshcat)
+            # The page's controls arrive over Meshcat's websocket after the page loads: wait for the slider.
             meshcat.wait_for("document.querySelector('.close-button') !== null")
-            time.sleep(1.0)
+            meshcat.wait_for(f"(() => {{ try {{ return ({SLIDER.format(name='throttle')}) != null; }} "
+                             "catch (error) { return false; } })()")
+            time.sleep(0.5)
             meshcat.click(*meshcat.centre_of("document.querySelector('.close-button')"))
             time.sleep(0.5)
             start = len(session.frames)
