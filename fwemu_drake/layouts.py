@@ -385,3 +385,17 @@ GOVERNOR_STATUS_SIZE = 4
 GOVERNOR_ACTIVE, GOVERNOR_OFFSET_NORM, GOVERNOR_SLACK, GOVERNOR_SOLVE_TIME = range(GOVERNOR_STATUS_SIZE)
 """The ``governor_status`` output (4): whether the offset is in use (0 or 1), ``|e|`` (m), the largest slack of
 the last program and its solve time (s)."""
+
+# --- The PX4-style cascade baseline -----------------------------------------------------------
+
+PX4_VELOCITY_INTEGRAL = slice(0, 3)
+"""Of the cascade's continuous state: the velocity loop's integral ``∫ K_vi e_v`` (m/s², W)."""
+PX4_VELOCITY_FILTER = slice(3, 6)
+"""The velocity low-passed at ``MPC_VELD_LP`` (m/s, W): its derivative estimate is ``ω_v (v − z_v)``."""
+PX4_RATE_INTEGRAL = slice(6, 9)
+"""The rate loop's integral (rad/s², body FLU: PX4's normalised integral times the torque's authority)."""
+PX4_RATE_FILTER = slice(9, 12)
+"""The body rate low-passed at ``IMU_DGYRO_CUTOFF`` (rad/s): its derivative estimate is ``ω_r (ω − z_ω)``."""
+PX4_YAW_TORQUE = 12
+"""The yaw torque low-passed at ``MC_YAW_TQ_CUTOFF`` (N·m), the one the multicopter receives."""
+PX4_CASCADE_STATE_SIZE = 13

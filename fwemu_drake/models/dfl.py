@@ -114,9 +114,11 @@ class ControllerGains:
     """With a ``latency_s``, propagate the state read over the latency with the nominal model before the law
     runs (:class:`~fwemu_drake.systems.latency_predictor.LatencyPredictor`); ``false`` reads it as it is."""
     law: str = "dfl"
-    """The law that flies the multicopter: ``dfl``, this project's; ``se3``, the baseline geometric controller
-    of Lee, Leok & McClamroch (:mod:`~fwemu_drake.models.baselines`; python mode), which then takes the
-    commands the multicopter receives (its thrust straight, without the compensator)."""
+    """The law that flies the multicopter (:data:`LAWS`): ``dfl``, this project's; or a baseline (python mode),
+    which then takes the commands the multicopter receives (its thrust straight, without the compensator):
+    ``se3``, the geometric controller of Lee, Leok & McClamroch (:mod:`~fwemu_drake.models.baselines`), or
+    ``px4_cascade``, PX4's cascaded controller (:mod:`~fwemu_drake.models.px4_cascade`). With ``rate_hz`` a
+    baseline's commands are held from tick to tick (zero-order), its own state running on between them."""
     hold: str = "predictive"
     """With ``rate_hz``, what the software holds over a period (:data:`HOLDS`): ``zero_order``, the commands of
     the tick; ``predictive``, each command at the middle of the period (the thrust from the compensator's own
@@ -133,6 +135,8 @@ class ControllerGains:
 
 
 HOLDS = ("zero_order", "predictive")
+LAWS = ("dfl", "se3", "px4_cascade")
+"""The laws ``controller.law`` names."""
 """The sampled law's holds (``ControllerGains.hold``)."""
 SOFTWARE_INTEGRATORS = ("explicit_euler", "runge_kutta2", "runge_kutta3", "runge_kutta5")
 """The flight software's integrators (``ControllerGains.software_integrator``): Drake's explicit schemes, in

@@ -33,6 +33,7 @@ from ..systems import (
     ReferenceCameraExtractor,
     ReferenceGovernor,
     RotorActuation,
+    Px4CascadeController,
     Se3Controller,
     WindObserver,
 )
@@ -58,8 +59,9 @@ class EmulationDiagram:
     """Named loggers, one per :data:`~fwemu_drake.run.log.LOGGED_SIGNALS` (sampled every
     ``log_period_s``); empty when built without them."""
     resolved: ResolvedScenario
-    baseline_controller: Se3Controller | None = None
-    """With ``controller.law: se3``, the baseline that flies the multicopter in the DFL law's place."""
+    baseline_controller: Se3Controller | Px4CascadeController | None = None
+    """With ``controller.law: se3`` or ``px4_cascade``, the baseline that flies the multicopter in the DFL law's
+    place."""
     reference_governor: ReferenceGovernor | None = None
     """With ``governor.enabled``, the governor between the extractor and the controller."""
     camera_roll_planner: CameraRollPlanner | None = None
@@ -81,6 +83,9 @@ class EmulationDiagram:
     plant's state and the controller."""
     command_hold: CommandHold | None = None
     """With ``controller.rate_hz``, the sampled law's hold between the controller and the multicopter."""
+    baseline_command_hold: ZeroOrderHold | None = None
+    """With a baseline law and ``controller.rate_hz``, the hold of its commands and thrust state, end to end
+    (:data:`~fwemu_drake.run.baseline_stage.BASELINE_COMMANDS`)."""
     latency_sampler: ZeroOrderHold | None = None
     """With ``controller.latency_s`` not a whole number of periods, the sampler that takes the state that
     fraction of a period before each tick."""
@@ -324,7 +329,11 @@ def start_flight_software(emulation: EmulationDiagram, context: Context, start: 
 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:
     """With lagged rotors, puts their thrusts on the start's command ``B⁺ [T, τ]`` (the controller's torque at
-    the context's state), so that the lag starts without a step; otherwise does nothing."""
+    the context's state), so that the lag starts without a step; otherwise does nothing. A baseline with a
+    state of its own (the PX4 cascade) is put on its start first, since its command depends on it."""
+    baseline = emulation.baseline_controller
+    if emulation.rotor_actuation is not None and isinstance(baseline, Px4CascadeController):
+        baseline.set_start(baseline.GetMyMutableContextFromRoot(context))
     put_rotors_on_command(emulation.rotor_actuation, context)
 
 

@@ -38,6 +38,32 @@ from .log import RunLog, RunResult, StopKind
 from .metrics import finish_run, run_cost
 
 
+def vehicle_commands(emulation: EmulationDiagram) -> tuple[Callable[[Context], np.ndarray],
+                                                            Callable[[Context], tuple[np.ndarray, np.ndarray]]]:
+    """Readers, in a root context, of what the vehicle receives: the thrust state ``[T, Ṫ]`` (N, N/s; the
+    compensator's, or a baseline's), and the torque (N·m) with the gimbal rates (rad/s): the law's, the sampled
+    law's held ones, or a baseline's (held with ``controller.rate_hz``)."""
+    held, baseline = emulation.baseline_command_hold, emulation.baseline_controller
+    if held is not None:
+        def held_commands(context):
+            return np.split(held.get_output_port().Eval(held.GetMyContextFromRoot(context)), [1, 4, 6])
+
+        return (lambda context: held_commands(context)[3]), (lambda context: tuple(held_commands(context)[1:3]))
+    commands = next(block for block in (emulation.command_hold, baseline, emulation.controller) if block is not None)
+
+    def torque_and_gimbal_rate(context):
+        commands_context = commands.GetMyContextFromRoot(context)
+        return (commands.get_torque_output_port().Eval(commands_context),
+                commands.get_gimbal_rate_output_port().Eval(commands_context))
+
+    if baseline is not None:
+        return (lambda context: baseline.get_thrust_state_output_port().Eval(baseline.GetMyContextFromRoot(context)),
+                torque_and_gimbal_rate)
+    compensator = emulation.compensator
+    return (lambda context: compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector(),
+            torque_and_gimbal_rate)
+
+
 def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop: dict,
                    envelope: EnvelopeMonitor) -> Callable[[Context], EventStatus]:
     """Returns the per-step monitor of python mode: an interrupt, the run limits (:func:`crossed_limits`), the
@@ -49,16 +75,12 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
     resolved, diagram = emulation.resolved, emulation.diagram
     limits, lever_A = resolved.scenario.limits, resolved.aircraft_camera_lever_arm_m
     weight = resolved.multicopter.mass_kg * resolved.multicopter.gravity_m_s2
-    aircraft, multicopter, compensator = emulation.fixed_wing, emulation.multicopter, emulation.compensator
+    aircraft, multicopter = emulation.fixed_wing, emulation.multicopter
     camera_port = multicopter.get_camera_pose_output_port()
     target = emulation.lever_arm_target
     kappa_port = target.get_lever_arm_error_output_port() if target is not None else None
     preview = resolved.lever_arm_preview
-    # The commands the vehicle receives: the controller's, with a sampled law the held ones, or the baseline's.
-    baseline = emulation.baseline_controller
-    commands = next(block for block in (emulation.command_hold, baseline, emulation.controller) if block is not None)
-    thrust_state = (baseline.get_thrust_state_output_port(), baseline) if baseline is not None else None
-    torque_port, gimbal_rate_port = commands.get_torque_output_port(), commands.get_gimbal_rate_output_port()
+    thrust_state, torque_and_gimbal_rate = vehicle_commands(emulation)
     stopping = limits.stop_at_vehicle_limits
 
     def monitor(context):
@@ -68,8 +90,7 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         x_A = aircraft.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
         multicopter_context = multicopter.GetMyContextFromRoot(context)
         x_M = multicopter_context.get_continuous_state_vector().CopyToVector()
-        chi = (compensator.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
-               if thrust_state is None else thrust_state[0].Eval(thrust_state[1].GetMyContextFromRoot(context)))
+        chi = thrust_state(context)
         with np.errstate(invalid="ignore", over="ignore"):
             R_WA = rotation_matrix_from_quaternion(x_A[FW_QUATERNION])
             airspeed = float(air_data_of_state(x_A, resolved.aircraft_wind_at(t), R_WA)[AIR_DATA_AIRSPEED])
@@ -86,11 +107,10 @@ def limits_monitor(emulation: EmulationDiagram, progress: ProgressReporter, stop
         if failed is None and preview is not None:
             failed, kind = preview_stop(t, float(preview.times[-1]), preview.end_reason), StopKind.SINGULAR
         if finite:  # the vehicle's limits at every finite step; a run limit at the same step wins
-            commands_context = commands.GetMyContextFromRoot(context)
+            torque, gimbal_rate = torque_and_gimbal_rate(context)
             with np.errstate(invalid="ignore", over="ignore"):
                 requirements = requirements_from_states(
-                    resolved, np.array([t]), x_M[:, None], chi[:, None],
-                    torque_port.Eval(commands_context)[:, None], gimbal_rate_port.Eval(commands_context)[:, None])
+                    resolved, np.array([t]), x_M[:, None], chi[:, None], torque[:, None], gimbal_rate[:, None])
             crossed = envelope_stop(envelope, requirements, stopping)
             if crossed is not None and failed is None:
                 return step_status(diagram, stop, t, crossed[0], progress, StopKind.ENVELOPE)

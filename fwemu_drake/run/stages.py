@@ -544,7 +544,7 @@ def add_sampled_state(w: PythonWiring, state_time: OutputPort | None = None,
             connect(port, sensing.estimator.GetInputPort(name))
 
 
-_SAMPLED = lambda r: r.scenario.controller.rate_hz is not None  # noqa: E731
+_SAMPLED = lambda r: r.scenario.controller.rate_hz is not None and r.scenario.controller.law == "dfl"  # noqa: E731
 
 SAMPLED_LAW = Stage(
     "sampled_law", _SAMPLED, {"python": _sampled_law_python},

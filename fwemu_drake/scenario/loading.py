@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..layouts import GIMBALS
-from ..models.dfl import HOLDS, MAX_SOFTWARE_STEPS_PER_PERIOD, SOFTWARE_INTEGRATORS, feedback_coefficients_of
+from ..models.dfl import HOLDS, LAWS, MAX_SOFTWARE_STEPS_PER_PERIOD, SOFTWARE_INTEGRATORS, feedback_coefficients_of
 from ..models.params import DRAG_MODELS
 from ..strict_yaml import ParameterError, check_yaml_keys, load_typed, parse_yaml, read_text
 from ..models.pilot_command import SHAPES
@@ -384,7 +384,7 @@ def _validate_controller_and_simulator(scenario: Scenario) -> None:
     """Checks the controller's poles, the flight software's sampling, Drake's ``SimulatorConfig`` and the
     simulation mode's name."""
     feedback_coefficients_of(scenario.controller)  # raises naming the channel
-    one_of(scenario.controller.law, ("dfl", "se3"), "controller.law")
+    one_of(scenario.controller.law, LAWS, "controller.law")
     _validate_sampling(scenario)
     config = scenario.simulator_config
     schemes = GetIntegrationSchemes()

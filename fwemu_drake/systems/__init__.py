@@ -17,6 +17,7 @@ from .live_pilot import LivePilot, LivePilot_
 from .multicopter_wind import MulticopterWind, MulticopterWind_
 from .multicopter_gimbal import MulticopterGimbalPlant, MulticopterGimbalPlant_
 from .pilot import PilotSchedule, PilotSchedule_
+from .px4_cascade_controller import Px4CascadeController, Px4CascadeController_
 from .reference_extractor import ReferenceCameraExtractor, ReferenceCameraExtractor_
 from .reference_governor import ReferenceGovernor, ReferenceGovernor_
 from .rotor_actuation import RotorActuation, RotorActuation_
@@ -28,7 +29,7 @@ from .wind_observer import WindObserver, WindObserver_
 __all__ = ["AircraftGusts", "AircraftGusts_", "CameraRollPlanner", "CameraRollPlanner_", "Clock", "Clock_", "CommandHold", "CommandHold_", "DflController", "DflController_", "DynamicCompensator",
            "DynamicCompensator_", "FixedWingPlant", "FixedWingPlant_", "LatencyPredictor", "LatencyPredictor_", "LeverArmTarget", "LeverArmTarget_",
            "LinearisingOutputs", "LinearisingOutputs_", "LivePilot", "LivePilot_", "MulticopterGimbalPlant", "MulticopterGimbalPlant_", "MulticopterWind", "MulticopterWind_",
-           "PilotSchedule", "PilotSchedule_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
+           "PilotSchedule", "PilotSchedule_", "Px4CascadeController", "Px4CascadeController_", "ReferenceCameraExtractor", "ReferenceCameraExtractor_",
            "ReferenceGovernor", "ReferenceGovernor_",
            "RotorActuation", "RotorActuation_", "Se3Controller", "Se3Controller_", "StateEstimator", "StateEstimator_", "StateMeasurement",
            "StateMeasurement_", "WindObserver", "WindObserver_"]

@@ -29,7 +29,7 @@ PAPER_BLOCKS = tuple(getattr(systems, name) for name in (
 OTHER_BLOCKS = tuple(getattr(systems, name) for name in (
     "PilotSchedule", "LivePilot", "AircraftGusts", "ReferenceGovernor", "LeverArmTarget", "CameraRollPlanner", "RotorActuation", "MulticopterWind",
     "StateMeasurement", "StateEstimator", "WindObserver", "CommandHold", "Clock", "LatencyPredictor",
-    "LinearisingOutputs", "Se3Controller"))
+    "LinearisingOutputs", "Se3Controller", "Px4CascadeController"))
 """The optional stages' blocks and the analysis's, in the order a run's Diagram adds them."""
 
 TABLES = {"paper": PAPER_BLOCKS, "all": PAPER_BLOCKS + OTHER_BLOCKS}
