@@ -115,11 +115,11 @@ def test_flown_in_the_dfl_laws_place_the_se3_baseline_is_exact_without_drag():
 def test_the_se3_baseline_does_not_know_the_drag_and_says_what_it_covers():
     """With the Alta X's drag at 18 m/s (the X8's steady turn), the baseline, which models none, leaves the
     reference by more than a metre within 3 s (the DFL law, which models it, stays within 1.2e-8 m:
-    docs/envelope.md). The sampled law and an unknown law are refused by name."""
+    docs/envelope.md). The flight software's latency and an unknown law are refused by name."""
     turn = SCENARIOS / "reachable" / "coordinated_turn.yaml"
     se3 = simulate(load_scenario(turn, overrides=["duration_s: 3.0", "controller: {law: se3}"]))
     assert se3.metrics["camera_position_error_max_m"] > 1.0
-    with pytest.raises(ParameterError, match="'controller.law: se3' runs continuously"):
-        simulate(load_scenario(turn, overrides=["controller: {law: se3, rate_hz: 250.0}"]))
+    with pytest.raises(ParameterError, match="'controller.law: se3' reads the state without the flight software's"):
+        simulate(load_scenario(turn, overrides=["controller: {law: se3, rate_hz: 250.0, latency_s: 0.004}"]))
     with pytest.raises(ParameterError, match="'controller.law'"):
         load_scenario(turn, overrides=["controller: {law: pid}"])

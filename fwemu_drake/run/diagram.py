@@ -329,12 +329,22 @@ def start_flight_software(emulation: EmulationDiagram, context: Context, start: 
 
 def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:
     """With lagged rotors, puts their thrusts on the start's command ``B⁺ [T, τ]`` (the controller's torque at
-    the context's state), so that the lag starts without a step; otherwise does nothing. A baseline with a
-    state of its own (the PX4 cascade) is put on its start first, since its command depends on it."""
-    baseline = emulation.baseline_controller
-    if emulation.rotor_actuation is not None and isinstance(baseline, Px4CascadeController):
-        baseline.set_start(baseline.GetMyMutableContextFromRoot(context))
+    the context's state), so that the lag starts without a step; otherwise does nothing. A baseline law is put
+    on its start first (:func:`start_baseline`), since the command is its own."""
+    start_baseline(emulation, context)
     put_rotors_on_command(emulation.rotor_actuation, context)
+
+
+def start_baseline(emulation: EmulationDiagram, context: Context) -> None:
+    """With a baseline law, puts its start into ``context`` before the simulator initializes: the PX4
+    cascade's own state settled, and with ``controller.rate_hz`` the hold of its commands on the command at
+    t = 0 (its first tick is at t = 0, after what reads it then); otherwise does nothing."""
+    baseline, hold = emulation.baseline_controller, emulation.baseline_command_hold
+    if isinstance(baseline, Px4CascadeController):
+        baseline.set_start(baseline.GetMyMutableContextFromRoot(context))
+    if hold is not None:
+        commands = hold.get_input_port().Eval(hold.GetMyContextFromRoot(context))
+        hold.SetVectorState(hold.GetMyMutableContextFromRoot(context), commands)
 
 
 def put_rotors_on_command(rotors: RotorActuation | None, root_context: Context) -> None:
