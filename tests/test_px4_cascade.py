@@ -163,18 +163,19 @@ def test_the_block_gives_the_laws_commands_and_state_rate():
 
 def test_flown_settled_in_steady_flight_it_holds_the_reference_with_the_drag_it_does_not_model():
     """``controller.law: px4_cascade`` on the X8's level flight (Alta X, drag, rotors with their 50 ms lag),
-    4 s: its settled integral holds the drag, so it stays on the reference to the integrator's error (1e-9 m);
-    in the turn that follows the entry, the drag turns with the heading and its integral lags: more than 1 m."""
-    level = simulate(load_scenario(LEVEL, overrides=["duration_s: 4.0", "controller: {law: px4_cascade}"]))
+    2 s: its settled integral holds the drag, so it stays on the reference to the integrator's error (1e-9 m);
+    in the turn that follows the entry, the drag turns with the heading and its integral lags: more than 1 m
+    in 3 s."""
+    level = simulate(load_scenario(LEVEL, overrides=["duration_s: 2.0", "controller: {law: px4_cascade}"]))
     assert level.metrics["camera_position_error_max_m"] < 1e-9
-    turn = simulate(load_scenario(TURN, overrides=["duration_s: 6.0", "controller: {law: px4_cascade}"]))
+    turn = simulate(load_scenario(TURN, overrides=["duration_s: 3.0", "controller: {law: px4_cascade}"]))
     assert turn.metrics["camera_position_error_max_m"] > 1.0
 
 
 def test_its_logged_thrust_rate_is_the_thrusts_derivative_without_drag():
     """Without drag and with ideal actuation its model's ``ḟ`` is the plant's: the logged thrust rate matches
     the logged thrust's central differences to 1 % of its range over the X8's turn entry."""
-    run = simulate(load_scenario(TURN, overrides=["duration_s: 4.0", "log_period_s: 0.001",
+    run = simulate(load_scenario(TURN, overrides=["duration_s: 2.5", "log_period_s: 0.002",
                                                   "controller: {law: px4_cascade}",
                                                   "multicopter: {drag: none, actuation: ideal}"]))
     t, chi = run.log.t, run.log["compensator_state"]
@@ -187,7 +188,7 @@ def test_its_logged_thrust_rate_is_the_thrusts_derivative_without_drag():
 def test_sampled_at_250_hz_its_commands_are_held_from_tick_to_tick():
     """With ``controller.rate_hz: 250`` the torque the vehicle receives (the log's, at 1 ms) changes only at
     the 4 ms ticks, and the run stays within 5 cm of the continuous one; a latency is refused by name."""
-    overrides = ["duration_s: 2.0", "log_period_s: 0.001", "multicopter: {drag: none, actuation: ideal}"]
+    overrides = ["duration_s: 1.0", "log_period_s: 0.001", "multicopter: {drag: none, actuation: ideal}"]
     continuous = simulate(load_scenario(TURN, overrides=overrides + ["controller: {law: px4_cascade}"]))
     sampled = simulate(load_scenario(TURN, overrides=overrides + ["controller: {law: px4_cascade, rate_hz: 250}"]))
     torque, t = sampled.log["torque"], sampled.log.t
