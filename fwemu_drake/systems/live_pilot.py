@@ -13,6 +13,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import FIXED_WING_CONTROL_SIZE
 from ..models.pilot_command import PIECE_PARAMETERS, PIECE_SPAN, PIECE_VALUE
+from .float_evaluation import float_value
 from .port_getters import port_getters
 
 PilotSource = Callable[[float, np.ndarray], np.ndarray]
@@ -29,10 +30,6 @@ def held_after_read(command: np.ndarray, held: np.ndarray, lower: np.ndarray,
         return np.asarray(held, dtype=float).copy(), False, True
     clipped = np.clip(command, lower, upper)
     return clipped, bool(np.any(clipped != command)), False
-
-
-def _float(value: object) -> float:
-    return float(value.value()) if hasattr(value, "value") else float(value)
 
 
 @TemplateSystem.define("LivePilot_")
@@ -94,9 +91,9 @@ def LivePilot_(T):
                             other.upper, other.state_size, converter=converter)
 
         def _read(self, context, discrete_state):
-            t = _float(context.get_time())
-            x_A = np.array([_float(v) for v in self._state_in.Eval(context)])
-            before = np.array([_float(v) for v in context.get_discrete_state(self._held).CopyToVector()])
+            t = float_value(context.get_time())
+            x_A = np.array([float_value(v) for v in self._state_in.Eval(context)])
+            before = np.array([float_value(v) for v in context.get_discrete_state(self._held).CopyToVector()])
             held, clipped, rejected = held_after_read(self.source(t, x_A), before, self.lower, self.upper)
             if T == float:
                 self.clipped += int(clipped)

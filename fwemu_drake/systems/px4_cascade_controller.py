@@ -12,15 +12,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from ..layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE, PX4_CASCADE_STATE_SIZE
 from ..models.params import MulticopterParams
 from ..models.px4_cascade import Px4Gains, px4_cascade, px4_cascade_start
+from .float_evaluation import cached_slice_output, float_vector
 from .port_getters import port_getters
 
 _SIZES = {"thrust": 1, "torque": 3, "gimbal_rate": 2, "thrust_state": 2}
 """The outputs, in the order of the cached evaluation ``[f, M, φ̇_G, θ̇_G, f, ḟ, ẋ_c]``."""
 _STATE_RATE = slice(sum(_SIZES.values()), sum(_SIZES.values()) + PX4_CASCADE_STATE_SIZE)
-
-
-def _float(value) -> float:
-    return float(value.value()) if hasattr(value, "value") else float(value)
 
 
 @TemplateSystem.define("Px4CascadeController_")
@@ -79,7 +76,7 @@ def Px4CascadeController_(T):
                 {self.all_input_ports_ticket(), self.all_state_ticket()})
             offset = 0
             for name, size in _SIZES.items():
-                self.DeclareVectorOutputPort(name, size, self._output(offset, size),
+                self.DeclareVectorOutputPort(name, size, cached_slice_output(self._cache, offset, size),
                                              prerequisites_of_calc={self._cache.ticket()})
                 offset += size
             self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
@@ -89,8 +86,7 @@ def Px4CascadeController_(T):
                             converter=converter)
 
         def _inputs(self, context) -> tuple[np.ndarray, np.ndarray]:
-            return (np.array([_float(v) for v in self._state_port.Eval(context)]),
-                    np.array([_float(v) for v in self._reference_port.Eval(context)]))
+            return float_vector(self._state_port.Eval(context)), float_vector(self._reference_port.Eval(context))
 
         def start_state(self, context) -> np.ndarray:
             """The state its start puts in ``context`` (its own), from the inputs there."""
@@ -109,16 +105,11 @@ def Px4CascadeController_(T):
 
         def _calc_control(self, context, abstract_value):
             x_M, reference = self._inputs(context)
-            x_c = np.array([_float(v) for v in context.get_continuous_state_vector().CopyToVector()])
+            x_c = float_vector(context.get_continuous_state_vector().CopyToVector())
             thrust, torque, gimbal_rate, thrust_rate, state_rate = px4_cascade(
                 x_M, reference, x_c, self.params, self.gains, self.heading_sign)
             abstract_value.set_value(np.concatenate([[thrust], torque, gimbal_rate, [thrust, thrust_rate],
                                                      state_rate]))
-
-        def _output(self, offset: int, size: int):
-            def calc(context, output):
-                output.SetFromVector(self._cache.Eval(context)[offset : offset + size])
-            return calc
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             derivatives.get_mutable_vector().SetFromVector(self._cache.Eval(context)[_STATE_RATE])

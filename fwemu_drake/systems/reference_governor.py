@@ -43,6 +43,7 @@ from ..models.governor import (
     within_limits,
 )
 from ..numerics.rotation import rotation_matrix_from_quaternion
+from .float_evaluation import float_value, float_vector
 from .port_getters import port_getters
 
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
@@ -59,10 +60,6 @@ them) and the speed last (a flight that starts beyond it must slow down)."""
 SLACK_KINDS = len(SLACK_WEIGHTS)
 PASSES = 2
 """Solves per update: the second linearises the limits about the first's predicted flight."""
-
-
-def _float(value) -> float:
-    return float(value.value()) if hasattr(value, "value") else float(value)
 
 
 @TemplateSystem.define("ReferenceGovernor_")
@@ -189,11 +186,11 @@ def ReferenceGovernor_(T):
             output.SetFromVector(status)
 
         def _update(self, context, discrete_state):
-            reference = np.array([_float(v) for v in self._reference.Eval(context)])
-            xi = np.array([_float(v) for v in context.get_continuous_state_vector().CopyToVector()])
-            q = np.array([_float(v) for v in self._state_in.Eval(context)])[QUATERNION]
+            reference = float_vector(self._reference.Eval(context))
+            xi = float_vector(context.get_continuous_state_vector().CopyToVector())
+            q = float_vector(self._state_in.Eval(context))[QUATERNION]
             R_WM = rotation_matrix_from_quaternion(q / np.linalg.norm(q))
-            u, status = self.governed_snap(reference, xi, R_WM, _float(context.get_time()))
+            u, status = self.governed_snap(reference, xi, R_WM, float_value(context.get_time()))
             discrete_state.get_mutable_vector(self._held).SetFromVector(np.concatenate([u, status]))
 
         def reference_ahead(self, reference: np.ndarray, t: float) -> dict[str, np.ndarray]:

@@ -12,14 +12,11 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from ..layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE
 from ..models.baselines import Se3Gains, se3_control
 from ..models.params import MulticopterParams
+from .float_evaluation import cached_slice_output, float_vector
 from .port_getters import port_getters
 
 _SIZES = {"thrust": 1, "torque": 3, "gimbal_rate": 2, "thrust_state": 2}
 """The outputs, in the order of the cached evaluation ``[f, M, φ̇_G, θ̇_G, f, ḟ]``."""
-
-
-def _float(value) -> float:
-    return float(value.value()) if hasattr(value, "value") else float(value)
 
 
 @TemplateSystem.define("Se3Controller_")
@@ -69,7 +66,7 @@ def Se3Controller_(T):
                 {self.all_input_ports_ticket()})
             offset = 0
             for name, size in _SIZES.items():
-                self.DeclareVectorOutputPort(name, size, self._output(offset, size),
+                self.DeclareVectorOutputPort(name, size, cached_slice_output(self._cache, offset, size),
                                              prerequisites_of_calc={self._cache.ticket()})
                 offset += size
 
@@ -77,15 +74,10 @@ def Se3Controller_(T):
             Impl._construct(self, other.params, other.gains, converter=converter)
 
         def _calc_control(self, context, abstract_value):
-            x_M = np.array([_float(v) for v in self._state_port.Eval(context)])
-            reference = np.array([_float(v) for v in self._reference_port.Eval(context)])
+            x_M = float_vector(self._state_port.Eval(context))
+            reference = float_vector(self._reference_port.Eval(context))
             thrust, torque, gimbal_rate, thrust_rate = se3_control(x_M, reference, self.params, self.gains)
             abstract_value.set_value(np.concatenate([[thrust], torque, gimbal_rate, [thrust, thrust_rate]]))
-
-        def _output(self, offset: int, size: int):
-            def calc(context, output):
-                output.SetFromVector(self._cache.Eval(context)[offset : offset + size])
-            return calc
 
     return Impl
 
