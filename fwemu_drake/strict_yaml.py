@@ -5,10 +5,17 @@ This module owns :class:`ParameterError` (what every refusal of bad input raises
 mapping walked against a dataclass schema, so an unknown key or a mistyped value is named by its dotted
 path, with a suggestion), :func:`read_text` and :func:`load_typed` (Drake's ``yaml_load_typed`` after
 both). It imports nothing of the package's, so every layer may use it.
+
+A file loaded without ``defaults`` is parsed once per process and text: the loaded instance is kept (the
+:data:`LOADED_CACHE_SIZE` most recent) and each caller gets a deep copy of it, so the vehicle files a sweep's
+runs all read cost their parse once.
 """
 
+import collections
+import copy
 import dataclasses
 import difflib
+import threading
 import types
 import typing
 from pathlib import Path
@@ -135,6 +142,12 @@ def read_text(filename: str | Path, what: str) -> str:
         raise ParameterError(f"cannot read {what} {filename}: {reason}") from None
 
 
+LOADED_CACHE_SIZE = 32
+"""How many loaded ``(schema, text)`` pairs :func:`load_typed` keeps."""
+_loaded: collections.OrderedDict = collections.OrderedDict()
+_loaded_lock = threading.Lock()
+
+
 def load_typed(schema: type, *, filename: str | Path | None = None, data: str | None = None,
                defaults: object | None = None, source: str | None = None) -> object:
     """Loads YAML into a dataclass with strict keys and errors that name the field.
@@ -148,7 +161,7 @@ def load_typed(schema: type, *, filename: str | Path | None = None, data: str | 
         source: what to call the YAML in messages (default: the file name, or "<yaml text>").
 
     Returns:
-        A ``schema`` instance.
+        A ``schema`` instance (a fresh one: the caller may change it).
 
     Raises:
         ParameterError: unreadable file, malformed YAML, duplicate or unknown key,
@@ -156,6 +169,24 @@ def load_typed(schema: type, *, filename: str | Path | None = None, data: str | 
     """
     source = source or (str(filename) if filename is not None else "<yaml text>")
     text = read_text(filename, "file") if filename is not None else data
+    key = (schema, text)
+    with _loaded_lock:
+        kept = _loaded.get(key) if defaults is None else None
+        if kept is not None:
+            _loaded.move_to_end(key)
+    if kept is not None:
+        return copy.deepcopy(kept)
+    loaded = _load_checked(schema, text, defaults, source)
+    if defaults is None:
+        with _loaded_lock:
+            _loaded[key] = copy.deepcopy(loaded)
+            while len(_loaded) > LOADED_CACHE_SIZE:
+                _loaded.popitem(last=False)
+    return loaded
+
+
+def _load_checked(schema: type, text: str, defaults: object | None, source: str) -> object:
+    """:func:`load_typed` 's parse, key check and typed load."""
     raw = parse_yaml(text, source)
     check_yaml_keys(raw, schema, "")
     try:

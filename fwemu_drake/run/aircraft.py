@@ -102,9 +102,19 @@ def fly_to_knots(resolved: ResolvedScenario, knots: np.ndarray, aircraft_accurac
     """:func:`_flight` (see there), then the garbage collector: the flight's compiled Diagram holds
     SymbolicVectorSystems, whose destruction sets the FPU's 'invalid' flag. Destroyed here, outside any numpy
     loop, nothing reports it; collected by chance inside a later numpy loop over objects, numpy would report a
-    spurious RuntimeWarning there."""
-    flight = _flight(resolved, knots, aircraft_accuracy, sample_period_s)
-    gc.collect()
+    spurious RuntimeWarning there.
+
+    The automatic collector is paused during the flight, so the Diagram's reference cycles are all in the
+    youngest generation when it ends, and collecting that one destroys them (a full collection cost ~40 ms a
+    run, most of a short run's overhead)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        flight = _flight(resolved, knots, aircraft_accuracy, sample_period_s)
+    finally:
+        if enabled:
+            gc.enable()
+    gc.collect(0)
     return flight
 
 
