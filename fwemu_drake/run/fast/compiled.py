@@ -16,6 +16,8 @@ when evaluated, stay small. With moving air at the multicopter the real air is a
 stateful one (:func:`symbolic_wind_observer`).
 """
 
+import dataclasses
+
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable
 from pydrake.systems.framework import LeafSystem
@@ -177,9 +179,31 @@ def symbolic_multicopter_wind(resolved: ResolvedScenario) -> SymbolicVectorSyste
         return stateless_system(np.concatenate(inputs), wind)
 
 
+@dataclasses.dataclass(frozen=True)
+class CompiledEquations:
+    """One compiled system's equations as Drake Expressions: what a SymbolicVectorSystem wraps, and what a
+    code generator reads."""
+
+    inputs: np.ndarray
+    """The input's Variables, in the system's input layout."""
+    output: np.ndarray
+    """The output's Expressions."""
+    state: np.ndarray | None = None
+    """The state's Variables (None: stateless)."""
+    dynamics: np.ndarray | None = None
+    """The state's time derivatives (Expressions; None: stateless)."""
+
+
 def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
-    """The controller's law up to the new input: :func:`~fwemu_drake.models.dfl.dfl_intermediates` as a
-    stateless SymbolicVectorSystem.
+    """The controller's law up to the new input (:func:`controller_law_equations`) as a stateless
+    SymbolicVectorSystem."""
+    equations = controller_law_equations(resolved)
+    return stateless_system(equations.inputs, equations.output)
+
+
+def controller_law_equations(resolved: ResolvedScenario) -> CompiledEquations:
+    """The controller's law up to the new input: :func:`~fwemu_drake.models.dfl.dfl_intermediates` on
+    Expressions.
 
     Input ``[x_M, χ, R_WM, law reference]`` (the extended multicopter's output,
     :data:`~fwemu_drake.layouts.FAST_MULTICOPTER_OUTPUT_SIZE`, then the reference
@@ -206,7 +230,7 @@ def symbolic_controller_law(resolved: ResolvedScenario) -> SymbolicVectorSystem:
         reference[REF_ANGULAR_VELOCITY] = eref[LAW_REFERENCE_ANGULAR_VELOCITY]
         law = dfl_intermediates(ex, echi, reference, eR, eref[LAW_REFERENCE_AXES], resolved.multicopter,
                                 resolved.feedback, resolved.multicopter_camera_lever_arm_m, drag_terms=edrag)
-        return stateless_system(np.concatenate(inputs), np.concatenate([law, eR]))
+        return CompiledEquations(np.concatenate(inputs), np.concatenate([law, eR]))
 
 
 def symbolic_plant_rates(params: MulticopterParams, x_M: np.ndarray, thrust: np.ndarray, torque: np.ndarray,
@@ -226,7 +250,15 @@ def symbolic_plant_rates(params: MulticopterParams, x_M: np.ndarray, thrust: np.
 
 
 def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorSystem:
-    """The multicopter, the compensator and the law's input map, as one SymbolicVectorSystem.
+    """The multicopter, the compensator and the law's input map (:func:`extended_multicopter_equations`), as one
+    SymbolicVectorSystem."""
+    equations = extended_multicopter_equations(resolved)
+    return SymbolicVectorSystem(state=equations.state, input=equations.inputs, dynamics=equations.dynamics,
+                                output=equations.output)
+
+
+def extended_multicopter_equations(resolved: ResolvedScenario) -> CompiledEquations:
+    """The multicopter, the compensator and the law's input map, as Expressions.
 
     State ``[x_M, χ]`` (17); input the controller law's output (``v``, the
     heading terms and ``R_WM``, :data:`~fwemu_drake.layouts.LAW_OUTPUT_SIZE`), then
@@ -267,5 +299,4 @@ def symbolic_extended_multicopter(resolved: ResolvedScenario) -> SymbolicVectorS
         compensator.get_thrust_second_derivative_input_port().FixValue(
             compensator_context, u_hat[INPUT_THRUST_ACCEL:INPUT_THRUST_ACCEL + 1])
         dynamics = np.concatenate([plant_rates, compensator.EvalTimeDerivatives(compensator_context).CopyToVector()])
-        return SymbolicVectorSystem(state=state, input=np.concatenate(inputs), dynamics=dynamics,
-                                    output=np.concatenate([estate, R_WM]))
+        return CompiledEquations(np.concatenate(inputs), np.concatenate([estate, R_WM]), state, dynamics)
