@@ -4,9 +4,9 @@ Expressions, evaluated by Drake, by numba and by C, side by side.
 The fused right-hand side is the extended multicopter's ``[ẋ_M, χ̇]`` (17) at its state (17) and the law's
 reference (21), with the law's output substituted into the multicopter's input: the two Expression systems of
 fast mode (``run.fast.compiled.controller_law_equations`` and ``extended_multicopter_equations``) joined,
-nothing retyped. It is converted with ``pydrake.symbolic.to_sympy`` (its variables keyed by id), integer-valued
-floats made exact integers, reduced by sympy's common-subexpression elimination, and printed with 17
-significant digits. The script reports, for the loop at 200 states and references along its flight:
+nothing retyped. ``numerics.codegen`` converts it (``to_sympy``, its variables keyed by id, integer-valued
+floats made exact integers), reduces it by sympy's common-subexpression elimination and compiles it with numba;
+the same reduced form is printed as C here. The script reports, for the loop at 200 states and references along its flight:
 
 - the operation counts before and after the elimination, and the conversion's and generation's cost;
 - each evaluator's cost per evaluation (the best of five passes over the 200 points, states varying so no
@@ -16,13 +16,12 @@ significant digits. The script reports, for the loop at 200 states and reference
 Needs ``sympy`` and ``numba``; the C evaluator needs a C compiler (``cc``), and is left out without one.
 Timing on a shared machine: compare the ratios of one run.
 
-Run: ``python benchmarks/compiled_rhs_choice.py [--points 200] [--cache DIR]``.
+Run: ``python benchmarks/compiled_rhs_choice.py [--points 200] [--cache DIR]`` (``--cached-build DIR``: only
+the cached build, in this interpreter).
 """
 
 import argparse
 import ctypes
-import hashlib
-import importlib.util
 import shutil
 import subprocess
 import sys
@@ -32,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 import sympy
-from sympy.printing.pycode import PythonCodePrinter
 from pydrake.symbolic import Evaluate, to_sympy
 from pydrake.trajectories import CompositeTrajectory
 
 from fwemu_drake.layouts import EXTENDED_STATE_SIZE, FAST_MULTICOPTER_OUTPUT_SIZE
+from fwemu_drake.numerics.codegen import compile_expressions, reduced_form
 from fwemu_drake.run.fast.compiled import controller_law_equations, extended_multicopter_equations
 from fwemu_drake.run.fast.reference import build_reference_polynomials, law_reference
 from fwemu_drake.run.simulate import simulate
@@ -56,49 +55,17 @@ def fused_equations(resolved):
     return plant.state, reference, np.array(fused)
 
 
-def _exact_integers(expression):
-    return expression.xreplace({f: sympy.Integer(int(f)) for f in expression.atoms(sympy.Float) if f == int(f)})
-
-
-def generate(state, reference, fused):
-    """The CSE'd assignments ``(replacements, outputs)`` and the sympy symbols of the inputs, in order."""
-    memo: dict = {}
+def counts(state, reference, fused) -> dict:
+    """The operation counts before and after the elimination, and the conversion's and elimination's cost."""
     start = time.perf_counter()
-    converted = [_exact_integers(to_sympy(e, memo=memo)) for e in fused]
+    converted = [sympy.sympify(to_sympy(e)) for e in fused]
     converted_s = time.perf_counter() - start
-    symbols = [sympy.Symbol(f"in_{i}") for i in range(len(state) + len(reference))]
-    renamed = {memo[v.get_id()]: symbols[i] for i, v in enumerate([*state, *reference]) if v.get_id() in memo}
-    converted = [e.xreplace(renamed) for e in converted]
-    before = sum(sympy.count_ops(e) for e in converted)
     start = time.perf_counter()
-    replacements, outputs = sympy.cse(converted, optimizations="basic")
-    cse_s = time.perf_counter() - start
+    symbols, replacements, outputs = reduced_form([state, reference], fused)
+    reduced_s = time.perf_counter() - start
     after = sum(sympy.count_ops(e) for _, e in replacements) + sum(sympy.count_ops(e) for e in outputs)
-    return symbols, replacements, outputs, {"ops_before": before, "ops_after": after, "to_sympy_s": converted_s,
-                                            "cse_s": cse_s}
-
-
-class _RoundTripPrinter(PythonCodePrinter):
-    """sympy's Python printer with floats in 17 significant digits (its own writes 15, which does not
-    round-trip)."""
-
-    def _print_Float(self, expr):
-        return repr(float(expr))
-
-
-def python_source(symbols, replacements, outputs) -> str:
-    """numba-compilable functions ``rhs(x, r, out)`` and ``rhs_many(X, R, OUT)`` (one row a point)."""
-    printer = _RoundTripPrinter({"standard": "python3"})
-    lines = ["import math", "import numba", "", "@numba.njit(cache=True, fastmath=False, error_model=\"numpy\")", "def rhs(x, r, out):"]
-    for i, s in enumerate(symbols):
-        lines.append(f"    {s} = {'x' if i < EXTENDED_STATE_SIZE else 'r'}[{i if i < EXTENDED_STATE_SIZE else i - EXTENDED_STATE_SIZE}]")
-    for name, e in replacements:
-        lines.append(f"    {name} = {printer.doprint(e)}")
-    for i, e in enumerate(outputs):
-        lines.append(f"    out[{i}] = {printer.doprint(e)}")
-    lines += ["", "", "@numba.njit(cache=True, error_model=\"numpy\")", "def rhs_many(X, R, OUT):",
-              "    for k in range(X.shape[0]):", "        rhs(X[k], R[k], OUT[k])"]
-    return "\n".join(lines) + "\n"
+    return {"ops_before": sum(sympy.count_ops(e) for e in converted), "ops_after": after,
+            "to_sympy_s": converted_s, "to_sympy_and_cse_s": reduced_s}
 
 
 def c_source(symbols, replacements, outputs) -> str:
@@ -146,11 +113,17 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=200)
     parser.add_argument("--cache", type=Path, default=None, help="where the generated code is kept (a temporary "
                         "folder by default)")
+    parser.add_argument("--cached-build", type=Path, default=None,
+                        help="only load the compiled right-hand side from this cache and print the time it took")
     args = parser.parse_args()
     resolved = resolve(load_scenario(ROOT / "scenarios" / "loop.yaml", overrides=["simulation_mode: fast"]))
     state, reference, fused = fused_equations(resolved)
-    symbols, replacements, outputs, counts = generate(state, reference, fused)
-    print(counts)
+    if args.cached_build is not None:
+        compiled = compile_expressions("loop_rhs", [state, reference], fused, args.cached_build)
+        print(f"{compiled.build_time_s:.2f} s (generated: {compiled.generated})")
+        return
+    print(counts(state, reference, fused))
+    symbols, replacements, outputs = reduced_form([state, reference], fused)
     states, references = points(resolved, args.points)
     variables = [*state, *reference]
 
@@ -161,33 +134,20 @@ def main() -> None:
     expected = [np.asarray(drake(x, r), dtype=float).reshape(-1) for x, r in zip(states, references)]
     results = {"drake Evaluate": timed(drake, states[:20], references[:20], 2)}
     cache = args.cache or Path(tempfile.mkdtemp())
-    cache.mkdir(parents=True, exist_ok=True)
-    source = python_source(symbols, replacements, outputs)
-    key = hashlib.sha256(source.encode()).hexdigest()[:16]
-    module_path = cache / f"rhs_{key}.py"
-    module_path.write_text(source)
-    start = time.perf_counter()
-    spec = importlib.util.spec_from_file_location(f"rhs_{key}", module_path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # numba's cache finds a function's module by name
-    spec.loader.exec_module(module)
-    out = np.zeros(len(outputs))
-    module.rhs(states[0], references[0], out)
-    numba_build = time.perf_counter() - start
-    cached = subprocess.run([sys.executable, "-c", f"import time, numpy as np, importlib.util; t = time.perf_counter(); "
-                             f"import sys; s = importlib.util.spec_from_file_location('rhs_{key}', {str(module_path)!r}); "
-                             f"m = importlib.util.module_from_spec(s); sys.modules[s.name] = m; s.loader.exec_module(m); "
-                             f"m.rhs(np.zeros(17), np.ones(21), np.zeros(17)); print(time.perf_counter() - t)"],
+    compiled = compile_expressions("loop_rhs", [state, reference], fused, cache)
+    cached = subprocess.run([sys.executable, str(Path(__file__)), "--cached-build", str(cache)],
                             capture_output=True, text=True, check=True)
-    print(f"numba: first build {numba_build:.2f} s, cached build (fresh interpreter) {float(cached.stdout):.2f} s")
+    print(f"numba: first build {compiled.build_time_s:.2f} s (generated: {compiled.generated}), cached build "
+          f"(fresh interpreter) {cached.stdout.strip()}")
+    module, key, out = compiled, compiled.key, np.zeros(len(outputs))
 
     def numba_rhs(x, r):
-        module.rhs(x, r, out)
+        module.function(x, r, out)
         return out
 
     results["numba njit (call from Python)"] = timed(numba_rhs, states, references)
     many_out = np.zeros((len(states), len(outputs)))
-    results["numba njit (compiled loop)"] = timed(lambda X, R: module.rhs_many(X, R, many_out), [states],
+    results["numba njit (compiled loop)"] = timed(lambda X, R: module.many(X, R, many_out), [states],
                                                    [references]) / len(states)
     expected_rows = np.array(expected)
 
@@ -198,7 +158,7 @@ def main() -> None:
                                      for x, r, e in zip(states, references, expected))}
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler:
-        c_path = cache / f"rhs_{key}.c"
+        c_path = cache / f"rhs_{key}.c"  # the same reduced form, printed as C
         c_path.write_text(c_source(symbols, replacements, outputs))
         start = time.perf_counter()
         subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(cache / f"rhs_{key}.so"), str(c_path), "-lm"],
