@@ -10,7 +10,8 @@ the same reduced form is printed as C here. The script reports, for the loop at 
 
 - the operation counts before and after the elimination, and the conversion's and generation's cost;
 - each evaluator's cost per evaluation (the best of five passes over the 200 points, states varying so no
-  compiler hoists the work) and its largest difference from Drake's (``Expression.Evaluate``);
+  compiler hoists the work; Drake's, the slowest, over 2 passes of the first 20) and its largest difference from
+  Drake's (``Expression.Evaluate``);
 - each compiler's first build and, where it keeps one, its cached build in a fresh interpreter.
 
 Needs ``sympy`` and ``numba``; the C evaluator needs a C compiler (``cc``), and is left out without one.

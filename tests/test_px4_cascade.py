@@ -121,8 +121,8 @@ def test_the_yaw_setpoint_puts_the_cameras_y_axis_where_the_two_axis_gimbal_hold
 
 def test_its_start_settles_its_integrals_in_the_starts_steady_flight():
     """On the X8's level flight with the Alta X's drag, started settled (``thrust_N`` the start's): the velocity
-    integral holds the drag's acceleration, the thrust is the start's to 1e-12 relative and the state's rate is
-    zero (1e-9) but the yaw torque's filter's; without ``thrust_N`` the integrals are zero."""
+    integral holds the drag's acceleration, the thrust is the start's to 1e-12 relative, the state's rate and
+    the torque are zero (1e-9); without ``thrust_N`` the integrals are zero."""
     resolved, references = _references(LEVEL, [0.0])
     start, params = resolved.start, resolved.multicopter
     settled = px4_cascade_start(start.multicopter, references[:, 0], params, px4_gains_for(params),

@@ -135,9 +135,9 @@ class ControllerGains:
 
 
 HOLDS = ("zero_order", "predictive")
+"""The sampled law's holds (``ControllerGains.hold``)."""
 LAWS = ("dfl", "se3", "px4_cascade")
 """The laws ``controller.law`` names."""
-"""The sampled law's holds (``ControllerGains.hold``)."""
 SOFTWARE_INTEGRATORS = ("explicit_euler", "runge_kutta2", "runge_kutta3", "runge_kutta5")
 """The flight software's integrators (``ControllerGains.software_integrator``): Drake's explicit schemes, in
 fixed-step mode."""

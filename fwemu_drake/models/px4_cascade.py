@@ -24,7 +24,9 @@ quadrotor, the x500 (:data:`X500_ANGULAR_ACCELERATION_PER_UNIT_TORQUE`), and the
 vehicle's inertia, so that every loop keeps the closed-loop rates PX4's defaults give the x500.
 
 It knows no drag, does not feed the reference's jerk forward, and commands nothing through the rotors'
-allocation: the multicopter's own limits (its rotors) saturate what it asks. The gimbal is held as the SE(3)
+allocation: the multicopter's own limits (its rotors) saturate what it asks. Not modelled: PX4's allocation
+feedback to its integrals, the velocity loop's anti-windup at saturated thrust (only the vertical integral's ±g
+clamp is here), the hover-thrust estimator, and each loop's own sampling rate. The gimbal is held as the SE(3)
 baseline holds it (:func:`~fwemu_drake.models.baselines.gimbal_angles_and_rates`).
 """
 
@@ -179,8 +181,8 @@ def attitude_setpoint(thrust_axis: np.ndarray, yaw: float) -> np.ndarray:
     b1 = np.cross(y_C, thrust_axis)
     if thrust_axis[2] < 0.0:
         b1 = -b1
-    if abs(thrust_axis[2]) < 1e-6:
-        b1 = np.array([0.0, 0.0, 1.0])
+    if abs(thrust_axis[2]) < 1e-6:  # PX4's (0, 0, 1) in NED: down
+        b1 = np.array([0.0, 0.0, -1.0])
     b1 /= np.linalg.norm(b1)
     return np.column_stack([b1, np.cross(thrust_axis, b1), thrust_axis])
 
@@ -257,9 +259,11 @@ def _velocity_loop(x_M, reference, state, params, gains, speed_max_m_s):
 
 
 def px4_cascade(x_M: np.ndarray, reference: np.ndarray, state: np.ndarray, params: MulticopterParams,
-                gains: Px4Gains = Px4Gains(), heading_sign: float = 1.0):
+                gains: Px4Gains = Px4Gains(),
+                heading_sign: float = 1.0) -> tuple[float, np.ndarray, np.ndarray, float, np.ndarray]:
     """The cascade's commands and its state's rate (floats): the collective thrust ``f`` (N), the body torque
-    ``M`` (N·m, FLU), the gimbal's rates ``[φ̇_G, θ̇_G]`` (rad/s), the thrust's rate ``ḟ`` (N/s) its model gives,
+    ``M`` (N·m, FLU), the gimbal's rates ``[φ̇_G, θ̇_G]`` (rad/s), the thrust's rate ``ḟ`` (N/s) its model gives
+    (approximate while the speed cap binds: the capped setpoint's turning is left out),
     and ``ẋ_c`` (:data:`~fwemu_drake.layouts.PX4_CASCADE_STATE_SIZE`, the ``PX4_*`` slices of
     :mod:`~fwemu_drake.layouts`).
 

@@ -12,8 +12,8 @@ Variables becomes a numba-compiled function ``f(in_0, …, in_k, out)`` on float
   by numba (``error_model="numpy"``: a division by zero gives inf or nan, as in C, instead of raising).
 
 The generated module and numba's compiled form of it are kept in a cache folder (:func:`default_cache_folder`),
-named by a hash of the expressions and their input layout, so the same model is converted and compiled once
-per machine. ``docs/performance.md`` says why numba (measured against C and Drake).
+named by a hash of the expressions over their inputs' positions and of the sympy and numba versions
+(:func:`cache_key`), so the same model is converted and compiled once per machine. ``docs/performance.md`` says why numba (measured against C and Drake).
 """
 
 import dataclasses
@@ -52,9 +52,11 @@ class CompiledFunction:
     many: Callable
     """``many(IN_0, …, IN_k, OUT)``: the same for each row of 2-D arrays."""
     input_sizes: tuple[int, ...]
+    """Each input group's size."""
     output_size: int
+    """The number of outputs."""
     key: str
-    """The cache key: a hash of the expressions in their input layout and of :data:`CODEGEN_VERSION`."""
+    """The cache key (:func:`cache_key`)."""
     path: Path
     """The generated module."""
     generated: bool

@@ -5,9 +5,10 @@ AutoDiffXd's value) and :func:`cached_slice_output` (an output port's calculator
 evaluation).
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 import numpy as np
+from pydrake.systems.framework import CacheEntry
 
 
 def float_value(value: object) -> float:
@@ -15,12 +16,12 @@ def float_value(value: object) -> float:
     return float(value.value()) if hasattr(value, "value") else float(value)
 
 
-def float_vector(values) -> np.ndarray:
+def float_vector(values: Iterable) -> np.ndarray:
     """A vector's entries as floats (:func:`float_value` of each)."""
     return np.array([float_value(v) for v in values])
 
 
-def cached_slice_output(cache, offset: int, size: int) -> Callable:
+def cached_slice_output(cache: CacheEntry, offset: int, size: int) -> Callable:
     """The calculator of an output port that holds entries ``offset … offset + size − 1`` of the vector
     ``cache`` (a cache entry) evaluates to in the port's context."""
     def calc(context, output):

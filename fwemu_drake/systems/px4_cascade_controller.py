@@ -6,7 +6,7 @@ cached evaluation; the law is :func:`~fwemu_drake.models.px4_cascade.px4_cascade
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.systems.framework import BasicVector_, EventStatus, LeafSystem_, ValueProducer
+from pydrake.systems.framework import BasicVector_, Context, EventStatus, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..layouts import CAMERA_REFERENCE_SIZE, MULTICOPTER_STATE_SIZE, PX4_CASCADE_STATE_SIZE
@@ -57,7 +57,8 @@ def Px4CascadeController_(T):
 
         Args:
             params: the multicopter (mass, inertia, gravity, rotors, speed limit).
-            gains: PX4's gains (default: its defaults, scaled to the vehicle).
+            gains: PX4's gains (default: ``Px4Gains()``, its defaults with the rate loop scaled; the stage passes
+                :func:`~fwemu_drake.models.px4_cascade.px4_gains_for`, configured for the vehicle).
             heading_sign: the start's branch of the body's heading (``InitialState.heading_sign``).
             start_thrust_N: the start's collective thrust (N): its integrals start settled in the start's steady
                 flight (:func:`~fwemu_drake.models.px4_cascade.px4_cascade_start`); None: they start at zero.
@@ -88,13 +89,13 @@ def Px4CascadeController_(T):
         def _inputs(self, context) -> tuple[np.ndarray, np.ndarray]:
             return float_vector(self._state_port.Eval(context)), float_vector(self._reference_port.Eval(context))
 
-        def start_state(self, context) -> np.ndarray:
+        def start_state(self, context: Context) -> np.ndarray:
             """The state its start puts in ``context`` (its own), from the inputs there."""
             x_M, reference = self._inputs(context)
             return px4_cascade_start(x_M, reference, self.params, self.gains, self.heading_sign,
                                      self.start_thrust_N)
 
-        def set_start(self, context) -> None:
+        def set_start(self, context: Context) -> None:
             """Puts its start into ``context`` (its own) now, as the initialization event will: for a caller
             that reads its commands before the simulator initializes (the lagged rotors' start)."""
             context.SetContinuousState(self.start_state(context))
