@@ -108,13 +108,15 @@ def dryden_spectrum(turbulence: DrydenTurbulence, omega_rad_s: np.ndarray) -> np
 def sheared_wind(wind_reference_W: np.ndarray, height_m: object, reference_height_m: float,
                  exponent: float) -> np.ndarray:
     """The power-law shear ``w(z) = w_ref (z/z_ref)^α`` (m/s, W) at height ``z`` (m, above the ground at
-    ``z = 0``); ``α = 0`` is a constant wind. Scalar-generic in ``height_m``; the height is floored at 1 % of
-    ``z_ref`` so that the law stays finite at the ground."""
+    ``z = 0``); ``α = 0`` is a constant wind. Scalar-generic in ``height_m``, or a float array of heights (the
+    winds then stacked along a new first axis, (3, …)); the height is floored at 1 % of ``z_ref`` so that the law
+    stays finite at the ground."""
     wind = np.asarray(wind_reference_W, dtype=float)
+    if isinstance(height_m, np.ndarray) and height_m.dtype != object:  # heights along a flight, at once
+        factor = np.maximum(height_m * (1.0 / reference_height_m), SHEAR_HEIGHT_FLOOR) ** exponent
+        return wind.reshape(3, *(1,) * height_m.ndim) * factor
     if exponent == 0.0:
         return wind + 0.0 * height_m
     factor = generic_max(height_m * (1.0 / reference_height_m), SHEAR_HEIGHT_FLOOR) ** exponent
-    if isinstance(factor, np.ndarray) and factor.dtype != object:
-        return wind.reshape(3, *(1,) * factor.ndim) * factor
     # Entry by entry: numpy's vectorised product with a symbolic factor warns (the FPU's 'invalid' flag).
     return np.array([wind[i] * factor for i in range(3)])

@@ -51,7 +51,7 @@ def steady_air_motion(setup: MulticopterSetup, references: np.ndarray) -> np.nda
     alpha, reference = setup.wind_shear_exponent, setup.wind_reference_height_m
     above = z > SHEAR_HEIGHT_FLOOR * reference
     height = np.where(above, z, SHEAR_HEIGHT_FLOOR * reference)
-    w = np.column_stack([sheared_wind(wind, float(h), reference, alpha) for h in z])
+    w = sheared_wind(wind, z, reference, alpha)
     slope, curvature = above * alpha * w / height, above * alpha * (alpha - 1.0) * w / height**2
     return np.vstack([w, slope * z_rate, curvature * z_rate**2 + slope * z_acceleration])
 
