@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from ..layouts import REF_POSITION, REF_QUATERNION
 from ..run.aircraft import symbolic_aircraft_system
 from ..run.backend import ProgressReporter
-from ..run.diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
+from ..run.diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_commands
 from ..run.feasibility import EnvelopeMonitor
 from ..run.live import COMMAND_LOWER, COMMAND_UPPER
 from ..run.log import RunResult, SimulationStopped, StopKind
@@ -96,7 +96,7 @@ class PythonLiveEmulation:
         context = self.emulation.diagram.CreateDefaultContext()
         self.simulator.reset_context(context)
         start_random_sources(self.emulation, context)
-        start_rotors_on_command(self.emulation, context)
+        start_commands(self.emulation, context)
         self.pilot.reads.clear()
         self.pilot.clipped = self.pilot.rejected = 0
         self.stop = {}

@@ -301,7 +301,7 @@ def set_initial_conditions(emulation: EmulationDiagram, context: Context,
         emulation.wind_observer.GetMyMutableContextFromRoot(context).SetContinuousState(
             emulation.wind_observer.initial_state(start.multicopter))
     start_random_sources(emulation, context, start)
-    start_rotors_on_command(emulation, context)
+    start_commands(emulation, context)
 
 
 def start_random_sources(emulation: EmulationDiagram, context: Context, start: InitialState | None = None) -> None:
@@ -327,10 +327,10 @@ def start_flight_software(emulation: EmulationDiagram, context: Context, start: 
         delay.SetDiscreteState(np.tile(stamped, delay.get_discrete_state_vector().size() // len(stamped)))
 
 
-def start_rotors_on_command(emulation: EmulationDiagram, context: Context) -> None:
-    """With lagged rotors, puts their thrusts on the start's command ``B⁺ [T, τ]`` (the controller's torque at
-    the context's state), so that the lag starts without a step; otherwise does nothing. A baseline law is put
-    on its start first (:func:`start_baseline`), since the command is its own."""
+def start_commands(emulation: EmulationDiagram, context: Context) -> None:
+    """Puts what carries the start's command into ``context`` before the simulator initializes: a baseline law on
+    its start (:func:`start_baseline`), then lagged rotors on the command ``B⁺ [T, τ]`` (the law's torque at the
+    context's state), so that the lag starts without a step. Without either it does nothing."""
     start_baseline(emulation, context)
     put_rotors_on_command(emulation.rotor_actuation, context)
 

@@ -29,8 +29,9 @@ from ..models.aerodynamics import air_data_of_state
 from ..numerics.rotation import rotation_matrix_from_quaternion
 from ..scenario.resolve import ResolvedScenario
 from .backend import ProgressReporter, envelope_stop, step_status
+from .baseline_stage import BASELINE_COMMANDS
 from .interrupts import INTERRUPT_REASON, interrupt_requested
-from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_rotors_on_command
+from .diagram import EmulationDiagram, build_emulation_diagram, start_random_sources, start_commands
 from .feasibility import EnvelopeMonitor, requirements_from_states
 from .stages import unsupported_stage
 from .limits import crossed_limits, preview_stop
@@ -44,11 +45,18 @@ def vehicle_commands(emulation: EmulationDiagram) -> tuple[Callable[[Context], n
     compensator's, or a baseline's), and the torque (N·m) with the gimbal rates (rad/s): the law's, the sampled
     law's held ones, or a baseline's (held with ``controller.rate_hz``)."""
     held, baseline = emulation.baseline_command_hold, emulation.baseline_controller
-    if held is not None:
-        def held_commands(context):
-            return np.split(held.get_output_port().Eval(held.GetMyContextFromRoot(context)), [1, 4, 6])
+    if held is not None:  # the hold's output is the baseline's BASELINE_COMMANDS, end to end
+        sizes = [baseline.GetOutputPort(name).size() for name in BASELINE_COMMANDS]
 
-        return (lambda context: held_commands(context)[3]), (lambda context: tuple(held_commands(context)[1:3]))
+        def held_commands(context) -> dict[str, np.ndarray]:
+            values = held.get_output_port().Eval(held.GetMyContextFromRoot(context))
+            return dict(zip(BASELINE_COMMANDS, np.split(values, np.cumsum(sizes)[:-1])))
+
+        def held_torque_and_gimbal_rate(context):
+            commands = held_commands(context)
+            return commands["torque"], commands["gimbal_rate"]
+
+        return (lambda context: held_commands(context)["thrust_state"]), held_torque_and_gimbal_rate
     commands = next(block for block in (emulation.command_hold, baseline, emulation.controller) if block is not None)
 
     def torque_and_gimbal_rate(context):
@@ -160,7 +168,7 @@ def simulate_python(resolved: ResolvedScenario, *, progress: bool = False, pilot
     ApplySimulatorConfig(resolved.scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()  # its default state is the start
     start_random_sources(emulation, context)
-    start_rotors_on_command(emulation, context)
+    start_commands(emulation, context)
     stop: dict = {}
     envelope = EnvelopeMonitor(resolved)
     simulator.set_monitor(limits_monitor(emulation, ProgressReporter(resolved.scenario.name,
