@@ -236,8 +236,8 @@ def _thrust_axis_and_collective(a_sp: np.ndarray, params: MulticopterParams, gai
 
 
 def _velocity_loop(x_M, reference, state, params, gains, speed_max_m_s):
-    """The velocity setpoint's error ``e_v`` (m/s), the acceleration setpoint (m/s²) and its rate along the
-    model (m/s³), and the velocity integral's rate (m/s³), all in W."""
+    """The velocity setpoint's error ``e_v`` (m/s), the acceleration setpoint (m/s²), the velocity integral's
+    rate (m/s³) and the velocity's derivative estimate (m/s²), all in W, and whether the speed cap binds."""
     p, v = x_M[POSITION], x_M[VELOCITY]
     k_p, k_vp = np.asarray(gains.position), np.asarray(gains.velocity_p)
     k_vi, k_vd = np.asarray(gains.velocity_i), np.asarray(gains.velocity_d)
@@ -256,6 +256,17 @@ def _velocity_loop(x_M, reference, state, params, gains, speed_max_m_s):
     if (integral[2] >= g and integral_rate[2] > 0.0) or (integral[2] <= -g and integral_rate[2] < 0.0):
         integral_rate[2] = 0.0
     return e_v, a_sp, integral_rate, v_dot_estimate, capped
+
+
+def _acceleration_setpoint_rate(x_M, reference, gains, v_dot, integral_rate, v_dot_estimate, capped):
+    """The rate of :func:`_velocity_loop` 's acceleration setpoint (m/s³, W) when the velocity changes at
+    ``v_dot`` (m/s²): the reference's jerk, the P term's rate (the setpoint's without the speed cap), the
+    integral's and the D term's through its filter."""
+    k_p, k_vp = np.asarray(gains.position), np.asarray(gains.velocity_p)
+    w_v = 2.0 * math.pi * gains.velocity_derivative_cutoff_hz
+    v_sp_dot = np.zeros(3) if capped else reference[REF_ACCELERATION] + k_p * (reference[REF_VELOCITY] - x_M[VELOCITY])
+    return (reference[REF_JERK] + k_vp * (v_sp_dot - v_dot) + integral_rate
+            - np.asarray(gains.velocity_d) * w_v * (v_dot - v_dot_estimate))
 
 
 def px4_cascade(x_M: np.ndarray, reference: np.ndarray, state: np.ndarray, params: MulticopterParams,
@@ -304,12 +315,8 @@ def px4_cascade(x_M: np.ndarray, reference: np.ndarray, state: np.ndarray, param
     torque = np.array([raw[0], raw[1], state[PX4_YAW_TORQUE]])
     yaw_torque_rate = 2.0 * math.pi * gains.yaw_torque_cutoff_hz * (raw[2] - state[PX4_YAW_TORQUE])
     # ḟ along the model (no drag): v̇ = f/m b3 − g e3.
-    v_dot = f / m * R[:, 2] - g * _E3
-    k_p, k_vp = np.asarray(gains.position), np.asarray(gains.velocity_p)
-    v_sp_dot = np.zeros(3) if capped else reference[REF_ACCELERATION] + k_p * (reference[REF_VELOCITY] - x_M[VELOCITY])
-    w_v = 2.0 * math.pi * gains.velocity_derivative_cutoff_hz
-    a_sp_dot = (reference[REF_JERK] + k_vp * (v_sp_dot - v_dot) + velocity_integral_rate
-                - np.asarray(gains.velocity_d) * w_v * (v_dot - v_dot_estimate))
+    a_sp_dot = _acceleration_setpoint_rate(x_M, reference, gains, f / m * R[:, 2] - g * _E3,
+                                           velocity_integral_rate, v_dot_estimate, capped)
     R_WA = np.asarray(axes[AXES_ROTATION], dtype=float).reshape(3, 3)
     angles, rates = gimbal_angles_and_rates(R, w, R_WA, reference[REF_ANGULAR_VELOCITY])
     current = np.array([x_M[GIMBAL_ROLL], x_M[GIMBAL_PITCH]])
